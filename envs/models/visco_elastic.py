@@ -1,0 +1,404 @@
+r"""The two-mass visco-elastic joint of seed 000, written once for the environment and the solvers.
+
+A motor of mass :math:`b` and a link of mass :math:`m` are joined by a spring :math:`k` and a
+viscous damper :math:`d`; a force :math:`F = u_{max} u`, :math:`|u| \le 1`, acts on the motor
+(eq. (1) of seed 000):
+
+.. math::
+
+    m \ddot q + d(\dot q - \dot\theta) + k(q - \theta) = 0, \qquad
+    b \ddot\theta + d(\dot\theta - \dot q) + k(\theta - q) = u_{max} u .
+
+The coordinates of eq. (2), the centre of mass :math:`r = (m q + b\theta)/M` and the deflection
+:math:`\phi = \theta - q`, decouple it into a double integrator and a damped oscillator
+(eq. (3)-(5)), :math:`M\ddot r = u_{max} u` and
+:math:`\ddot\phi + 2\zeta\dot\phi + \omega^2\phi = u_{max} u / b`, with :math:`M = m + b`,
+:math:`\mu = m b / M`, :math:`\omega^2 = k/\mu` and :math:`\zeta = d/(2\mu)` (seed 000 prints
+:math:`\zeta = d/2\mu`; it is a rate in 1/s, not the dimensionless damping ratio). The decoupled
+state :math:`x = (r, \phi, \dot r, \dot\phi)` obeys :math:`\dot x = A x + B u` (eq. (6)), where the
+input is the *normalised* force :math:`u`, so :math:`B` carries :math:`u_{max}`.
+
+Propagation is exact: for a constant input over a duration :math:`t`,
+:math:`x(t) = \Phi(t) x(0) + \Gamma(t) u` with :math:`\Phi = e^{A t}` and
+:math:`\Gamma = \int_0^t e^{A s} B\,ds`, evaluated in closed form (vectorised over ``t``) with
+formulas that stay accurate from the undamped to the strongly overdamped joint. The environment's
+zero-order hold uses :meth:`ViscoElasticJoint.zoh`, computed once per time step and cached.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models import validation
+
+FloatArray = npt.NDArray[np.float64]
+
+EigenvalueCase = Literal["real-distinct", "coincident", "complex"]
+
+# Below this |kappa * t| the hyperbolic/trigonometric closed forms lose accuracy to cancellation;
+# the power series in z = kappa^2 t^2 is used instead (it converges quickly for |z| < 1).
+_SERIES_TERMS = 20
+# Below this omega * t the integral of the impulse response is taken from its Taylor series:
+# the closed form (1 - Phi_11) / omega^2 would cancel catastrophically.
+_SMALL_OMEGA_T = 0.05
+_TAYLOR_TERMS = 48
+
+
+@dataclass(frozen=True)
+class ViscoElasticJoint:
+    """Physical parameters of the visco-elastic joint of seed 000 (SI units).
+
+    The defaults are case A of Sect. V of seed 000.
+    """
+
+    m: float = 0.5
+    """Link mass :math:`m` in kg, ``> 0``."""
+    b: float = 0.5
+    """Motor mass :math:`b` in kg, ``> 0``."""
+    k: float = 0.5
+    """Joint stiffness :math:`k` in N/m, ``> 0``."""
+    d: float = 1.0
+    """Joint viscous damping :math:`d` in N s/m, ``>= 0`` (``0`` is the purely elastic joint)."""
+    u_max: float = 1.0
+    """Bound on the motor force in N, ``> 0``; the control input is the fraction ``u = F/u_max``."""
+
+    def __post_init__(self) -> None:
+        """Validate the parameters and store them as floats."""
+        object.__setattr__(self, "m", validation.positive("m", self.m))
+        object.__setattr__(self, "b", validation.positive("b", self.b))
+        object.__setattr__(self, "k", validation.positive("k", self.k))
+        object.__setattr__(self, "d", validation.non_negative("d", self.d))
+        object.__setattr__(self, "u_max", validation.positive("u_max", self.u_max))
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def total_mass(self) -> float:
+        """Total mass :math:`M = m + b` in kg."""
+        return self.m + self.b
+
+    @property
+    def reduced_mass(self) -> float:
+        r"""Reduced mass :math:`\mu = m b / M` in kg."""
+        return self.m * self.b / (self.m + self.b)
+
+    @property
+    def mass_ratio(self) -> float:
+        r"""Input gain of eq. (4), :math:`\nu = m / M`."""
+        return self.m / (self.m + self.b)
+
+    @property
+    def natural_frequency(self) -> float:
+        r"""Natural angular frequency :math:`\omega = \sqrt{k/\mu}` in rad/s (eq. (5))."""
+        return math.sqrt(self.k / self.reduced_mass)
+
+    @property
+    def damping_rate(self) -> float:
+        r"""Damping rate :math:`\zeta = d / (2\mu)` in 1/s (the :math:`\zeta` of eq. (5))."""
+        return self.d / (2.0 * self.reduced_mass)
+
+    @property
+    def deflection_gain(self) -> float:
+        r"""Gain of the normalised input on the deflection, :math:`g = u_{max}/b` in m/s^2."""
+        return self.u_max / self.b
+
+    @property
+    def eigenvalue_case(self) -> EigenvalueCase:
+        r"""Which of the three cases of Sect. IV the eigenvalues (9) fall in.
+
+        ``"coincident"`` is reported when :math:`|\zeta - \omega| \le 10^{-12}\,\omega`, so that the
+        paper's case B (``zeta == omega`` in exact arithmetic) is recognised in floating point.
+        """
+        zeta, omega = self.damping_rate, self.natural_frequency
+        if abs(zeta - omega) <= 1e-12 * omega:
+            return "coincident"
+        return "real-distinct" if zeta > omega else "complex"
+
+    @property
+    def eigenvalues(self) -> npt.NDArray[np.complex128]:
+        r"""The spectrum (9) of :math:`A`: :math:`0, 0, -\zeta \pm \sqrt{\zeta^2 - \omega^2}`."""
+        zeta, omega = self.damping_rate, self.natural_frequency
+        root = np.sqrt(complex((zeta - omega) * (zeta + omega)))
+        return np.array([0.0, 0.0, -zeta + root, -zeta - root], dtype=np.complex128)
+
+    @property
+    def static_deflection(self) -> float:
+        r"""Deflection held by the full force :math:`u_{max}` at constant acceleration, in m.
+
+        :math:`\phi_s = u_{max} m / (M k) = u_{max} / (b\,\omega^2)`: the natural scale of the
+        deflection.
+        """
+        return self.u_max * self.m / (self.total_mass * self.k)
+
+    @property
+    def state_matrix(self) -> FloatArray:
+        """The matrix :math:`A` of eq. (6) in the decoupled state ``(r, phi, r', phi')``."""
+        omega, zeta = self.natural_frequency, self.damping_rate
+        return np.array(
+            [
+                [0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                [0.0, 0.0, 0.0, 0.0],
+                [0.0, -(omega**2), 0.0, -2.0 * zeta],
+            ]
+        )
+
+    @property
+    def input_matrix(self) -> FloatArray:
+        r"""The vector :math:`B = u_{max}(0, 0, 1/M, 1/b)` of eq. (6) for the normalised input."""
+        return self.u_max * np.array([0.0, 0.0, 1.0 / self.total_mass, 1.0 / self.b])
+
+    def rigid_body_time(self, distance: float) -> float:
+        r"""Minimum time of the rigid double integrator over ``distance``: :math:`2\sqrt{M|r_f|/u_{max}}`.
+
+        This is the optimum of Sect. III with one switching at half time, the time-optimal motion
+        of a joint that ignores its spring, and a lower bound on the time of the elastic joint.
+        """
+        distance = validation.real_number("distance", distance)
+        return 2.0 * math.sqrt(self.total_mass * abs(distance) / self.u_max)
+
+    # ------------------------------------------------------------------ coordinates (eq. (2))
+    @property
+    def physical_to_decoupled(self) -> FloatArray:
+        r"""Matrix :math:`T` with ``decoupled = T @ physical``; physical is ``(q, theta, q', theta')``."""
+        nu = self.mass_ratio
+        position = np.array([[nu, 1.0 - nu], [-1.0, 1.0]])
+        transform = np.zeros((4, 4))
+        transform[:2, :2] = position
+        transform[2:, 2:] = position
+        return transform
+
+    @property
+    def decoupled_to_physical(self) -> FloatArray:
+        r"""Inverse of :attr:`physical_to_decoupled`: :math:`q = r - (b/M)\phi`, :math:`\theta = r + (m/M)\phi`."""
+        nu = self.mass_ratio
+        position = np.array([[1.0, -(1.0 - nu)], [1.0, nu]])
+        transform = np.zeros((4, 4))
+        transform[:2, :2] = position
+        transform[2:, 2:] = position
+        return transform
+
+    def to_decoupled(self, physical_state: npt.ArrayLike) -> FloatArray:
+        """Map physical states ``(..., 4)`` = ``(q, theta, q', theta')`` to ``(r, phi, r', phi')``."""
+        return np.asarray(physical_state, dtype=np.float64) @ self.physical_to_decoupled.T
+
+    def to_physical(self, decoupled_state: npt.ArrayLike) -> FloatArray:
+        """Map decoupled states ``(..., 4)`` = ``(r, phi, r', phi')`` to ``(q, theta, q', theta')``."""
+        return np.asarray(decoupled_state, dtype=np.float64) @ self.decoupled_to_physical.T
+
+    # ------------------------------------------------------------------ exact propagation
+    def transition(self, times: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        r"""Exact transition over ``times`` (any shape, ``>= 0``) under a constant input.
+
+        Returns ``(Phi, Gamma)`` with shapes ``times.shape + (4, 4)`` and ``times.shape + (4,)`` such
+        that :math:`x(t) = \Phi(t) x(0) + \Gamma(t) u` for constant ``u``:
+        :math:`\Phi(t) = e^{At}` and :math:`\Gamma(t) = \int_0^t e^{As} B\,ds`.
+        """
+        t = np.asarray(times, dtype=np.float64)
+        if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+            raise ValueError("times must be finite and >= 0")
+        osc11, osc12, osc21, osc22, impulse_integral = self._oscillator_transition(t)
+        phi = np.zeros((*t.shape, 4, 4))
+        phi[..., 0, 0] = 1.0
+        phi[..., 0, 2] = t
+        phi[..., 2, 2] = 1.0
+        phi[..., 1, 1] = osc11
+        phi[..., 1, 3] = osc12
+        phi[..., 3, 1] = osc21
+        phi[..., 3, 3] = osc22
+        rigid_gain = self.u_max / self.total_mass
+        gain = self.deflection_gain
+        gamma = np.empty((*t.shape, 4))
+        gamma[..., 0] = 0.5 * rigid_gain * t * t
+        gamma[..., 1] = gain * impulse_integral
+        gamma[..., 2] = rigid_gain * t
+        gamma[..., 3] = gain * osc12
+        return phi, gamma
+
+    def input_response(self, times: npt.ArrayLike) -> FloatArray:
+        r"""The columns :math:`e^{At} B` for ``times`` (shape ``times.shape + (4,)``).
+
+        The switching function of Pontryagin's principle is
+        :math:`\lambda(t)^T B = \lambda(t_f)^T e^{A(t_f - t)} B`, so this is what a certificate
+        samples on a fine grid.
+        """
+        t = np.asarray(times, dtype=np.float64)
+        _, osc12, _, osc22, _ = self._oscillator_transition(t)
+        rigid_gain = self.u_max / self.total_mass
+        response = np.empty((*t.shape, 4))
+        response[..., 0] = rigid_gain * t
+        response[..., 1] = self.deflection_gain * osc12
+        response[..., 2] = rigid_gain
+        response[..., 3] = self.deflection_gain * osc22
+        return response
+
+    def zoh(self, dt: float) -> tuple[FloatArray, FloatArray]:
+        """Zero-order-hold matrices ``(Phi, Gamma)`` for a time step ``dt``, computed once and cached.
+
+        The arrays are read-only: they are shared by every environment with this joint and step.
+        """
+        return _cached_zoh(self, validation.positive("dt", dt))
+
+    def step(self, state: npt.ArrayLike, u: npt.ArrayLike, dt: float) -> FloatArray:
+        """Advance decoupled states ``(..., 4)`` by ``dt`` under constant inputs ``u`` ``(...)``."""
+        phi, gamma = self.zoh(dt)
+        return apply_zoh(np.asarray(state, dtype=np.float64), np.asarray(u, dtype=np.float64), phi, gamma)
+
+    def propagate(self, state: npt.ArrayLike, controls: npt.ArrayLike, durations: npt.ArrayLike) -> FloatArray:
+        """Propagate a decoupled state through consecutive arcs of constant input, exactly.
+
+        ``controls[i]`` is held for ``durations[i]``; returns the states at the end of every arc,
+        shape ``(len(durations), 4)``.
+        """
+        controls = np.asarray(controls, dtype=np.float64).reshape(-1)
+        durations = np.asarray(durations, dtype=np.float64).reshape(-1)
+        if controls.shape != durations.shape:
+            raise ValueError("controls and durations must have the same length")
+        phi, gamma = self.transition(durations)
+        out = np.empty((durations.size, 4))
+        x = np.asarray(state, dtype=np.float64).reshape(4)
+        for i in range(durations.size):
+            x = phi[i] @ x + gamma[i] * controls[i]
+            out[i] = x
+        return out
+
+    def sample_piecewise_constant(
+        self,
+        state: npt.ArrayLike,
+        breakpoints: npt.ArrayLike,
+        controls: npt.ArrayLike,
+        times: npt.ArrayLike,
+    ) -> FloatArray:
+        """Exact states at ``times`` under a piecewise-constant input.
+
+        ``controls[i]`` acts on ``[breakpoints[i], breakpoints[i+1])`` with ``breakpoints[0] = 0``;
+        the last control is held beyond the last breakpoint. ``times`` must be ``>= 0``.
+        """
+        breakpoints = np.asarray(breakpoints, dtype=np.float64).reshape(-1)
+        controls = np.asarray(controls, dtype=np.float64).reshape(-1)
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        if breakpoints.size != controls.size or breakpoints[0] != 0.0 or np.any(np.diff(breakpoints) < 0):
+            raise ValueError("breakpoints must start at 0, be non-decreasing and match controls")
+        arc_states = np.vstack(
+            [np.asarray(state, dtype=np.float64).reshape(1, 4), self.propagate(state, controls[:-1], np.diff(breakpoints))]
+        )
+        arc = np.clip(np.searchsorted(breakpoints, times, side="right") - 1, 0, breakpoints.size - 1)
+        phi, gamma = self.transition(times - breakpoints[arc])
+        return np.einsum("nij,nj->ni", phi, arc_states[arc]) + gamma * controls[arc, None]
+
+    # ------------------------------------------------------------------ the damped oscillator
+    def _oscillator_transition(self, t: FloatArray) -> tuple[FloatArray, ...]:
+        r"""Closed-form :math:`e^{A_\phi t}` of the deflection and :math:`\int_0^t h`, vectorised.
+
+        For :math:`\ddot\phi + 2\zeta\dot\phi + \omega^2\phi = 0`, with :math:`\kappa^2 = \zeta^2 -
+        \omega^2`, :math:`C = \cosh\kappa t`, :math:`S = \sinh(\kappa t)/\kappa` and
+        :math:`E = e^{-\zeta t}`:
+        :math:`\Phi_{11} = E(C + \zeta S)`, :math:`\Phi_{12} = E S = h(t)` (the impulse response),
+        :math:`\Phi_{21} = -\omega^2 E S`, :math:`\Phi_{22} = E(C - \zeta S)`, and
+        :math:`\int_0^t h = (1 - \Phi_{11})/\omega^2`. Three regimes keep every entry accurate:
+        two decaying exponentials when :math:`\kappa t \ge 1` (overdamped; no overflow, no
+        cancellation), sines and cosines when :math:`i\kappa t \ge 1` (underdamped), and the power
+        series in :math:`z = \kappa^2 t^2` in between (near-critical and short times). The integral
+        of :math:`h` comes from its Taylor series where :math:`\omega t` is small.
+        """
+        shape = t.shape
+        t = t.reshape(-1)
+        zeta, omega = self.damping_rate, self.natural_frequency
+        omega2 = omega * omega
+        kappa2 = (zeta - omega) * (zeta + omega)
+        z = kappa2 * t * t
+        p11 = np.empty_like(t)
+        p12 = np.empty_like(t)
+        p22 = np.empty_like(t)
+        integral = np.empty_like(t)
+
+        over = z >= 1.0
+        if np.any(over):
+            kappa = math.sqrt(kappa2)
+            fast = zeta + kappa
+            slow = omega2 / fast  # = zeta - kappa without cancellation
+            tt = t[over]
+            e_slow, e_fast = np.exp(-slow * tt), np.exp(-fast * tt)
+            width = fast - slow
+            p11[over] = (fast * e_slow - slow * e_fast) / width
+            p12[over] = (e_slow - e_fast) / width
+            p22[over] = (fast * e_fast - slow * e_slow) / width
+            integral[over] = (-np.expm1(-slow * tt) / slow + np.expm1(-fast * tt) / fast) / width
+
+        under = z <= -1.0
+        if np.any(under):
+            beta = math.sqrt(-kappa2)
+            tt = t[under]
+            decay = np.exp(-zeta * tt)
+            cosine, sine = np.cos(beta * tt), np.sin(beta * tt) / beta
+            p11[under] = decay * (cosine + zeta * sine)
+            p12[under] = decay * sine
+            p22[under] = decay * (cosine - zeta * sine)
+            integral[under] = (1.0 - p11[under]) / omega2
+
+        near = ~(over | under)
+        if np.any(near):
+            tt = t[near]
+            zz = z[near]
+            # C = sum z^n / (2n)!, S / t = sum z^n / (2n+1)!, by Horner from the highest term.
+            cosh_series = np.ones_like(zz)
+            sinh_series = np.ones_like(zz)
+            for n in range(_SERIES_TERMS, 0, -1):
+                cosh_series = 1.0 + zz * cosh_series / ((2 * n) * (2 * n - 1))
+                sinh_series = 1.0 + zz * sinh_series / ((2 * n + 1) * (2 * n))
+            decay = np.exp(-zeta * tt)
+            s_term = decay * tt * sinh_series
+            c_term = decay * cosh_series
+            p11[near] = c_term + zeta * s_term
+            p12[near] = s_term
+            p22[near] = c_term - zeta * s_term
+            integral[near] = (1.0 - p11[near]) / omega2
+
+        # Only in the near-critical regime can omega*t be small with zeta*t bounded (zeta*t < 1.01
+        # there), which is where the Taylor series converges without cancellation.
+        small = near & (omega * t < _SMALL_OMEGA_T)
+        if np.any(small):
+            integral[small] = _impulse_integral_taylor(t[small], zeta, omega2)
+        return tuple(a.reshape(shape) for a in (p11, p12, -omega2 * p12, p22, integral))
+
+
+def _impulse_integral_taylor(t: FloatArray, zeta: float, omega2: float) -> FloatArray:
+    r"""Taylor series of :math:`\int_0^t h` with :math:`h'' + 2\zeta h' + \omega^2 h = 0`, :math:`h(0)=0`, :math:`h'(0)=1`.
+
+    Used only where :math:`\omega t` is small. The coefficients :math:`c_n` of
+    :math:`h(s) = \sum c_n s^n` follow :math:`c_{n+2} = -(2\zeta(n+1)c_{n+1} + \omega^2 c_n)/((n+2)(n+1))`;
+    the terms are scaled by powers of ``t`` as they are generated, so nothing overflows.
+    """
+    # a_n = c_n t^n; then int_0^t h = sum a_n t / (n + 1).
+    previous = np.zeros_like(t)  # a_0
+    current = t.copy()  # a_1
+    total = current * t / 2.0
+    for n in range(0, _TAYLOR_TERMS):
+        following = -(2.0 * zeta * (n + 1) * current * t + omega2 * previous * t * t) / ((n + 2) * (n + 1))
+        total += following * t / (n + 3)
+        previous, current = current, following
+    return total
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_zoh(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
+    phi, gamma = joint.transition(dt)
+    phi.setflags(write=False)
+    gamma.setflags(write=False)
+    return phi, gamma
+
+
+def apply_zoh(state: FloatArray, u: FloatArray, phi: FloatArray, gamma: FloatArray) -> FloatArray:
+    """One zero-order-hold step ``Phi @ x + Gamma * u`` for states ``(..., 4)``.
+
+    ``phi`` is ``(4, 4)`` (shared) or ``(..., 4, 4)`` (one matrix per state, for randomised
+    parameters); ``gamma`` is ``(4,)`` or ``(..., 4)`` accordingly.
+    """
+    if phi.ndim == 2:
+        return state @ phi.T + u[..., None] * gamma
+    return np.einsum("...ij,...j->...i", phi, state) + u[..., None] * gamma

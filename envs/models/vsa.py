@@ -1,0 +1,389 @@
+r"""The variable-stiffness joint of seed 001, written once for the environment and the solvers.
+
+A link of inertia :math:`M` is joined to a fixed motor (:math:`\theta = 0`) by a spring whose
+torque is blended between a soft profile :math:`\tau_1` and a stiff one :math:`\tau_2` by the control
+:math:`u \in [-1, 1]` (eq. (1)-(3) of seed 001):
+
+.. math::
+
+    \tau_J(\phi, u) = \tfrac12(\tau_2(\phi) + \tau_1(\phi)) + \tfrac{u}{2}(\tau_2(\phi) - \tau_1(\phi)),
+    \qquad M \ddot q = \tau_J(\phi, u), \qquad \phi = \theta - q = -q .
+
+The state used here is ``(phi, phi_dot)`` (deflection and its rate; the link velocity is
+:math:`\dot q = -\dot\phi`), so :math:`M\ddot\phi = -\tau_J(\phi, u)` (eq. (14)). At constant
+``u`` the motion conserves the energy of eq. (15),
+:math:`E = \tfrac12 M\dot\phi^2 + V_u(\phi)` with :math:`V_u(\phi) = \int_0^\phi \tau_J(\xi, u)d\xi`.
+
+Stepping at constant ``u`` is exact for two linear springs (a harmonic oscillator) and for two pure
+cubic springs (the quartic oscillator, solved by the Jacobi function
+:math:`\phi = A\,\mathrm{cn}(A\sqrt{a}\,t + s_0 \mid m = 1/2)` with :math:`a = c_u / M`); any other
+pair of profiles is integrated with ``scipy.integrate.solve_ivp`` (DOP853) at a tolerance that is an
+argument of the joint.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy import integrate, optimize, special
+
+from envs.models import validation
+
+FloatArray = npt.NDArray[np.float64]
+
+# The parameter m of the Jacobi functions that solve the quartic oscillator.
+_QUARTIC_PARAMETER = 0.5
+
+
+class SpringProfile(ABC):
+    """A deflection-torque profile :math:`\\tau(\\phi)`: odd, strictly increasing, continuously differentiable."""
+
+    name: str = "profile"
+
+    @abstractmethod
+    def torque(self, deflection: npt.ArrayLike) -> FloatArray:
+        """Spring torque :math:`\\tau(\\phi)` in N m."""
+
+    @abstractmethod
+    def potential(self, deflection: npt.ArrayLike) -> FloatArray:
+        """Stored energy :math:`\\int_0^\\phi \\tau(\\xi)d\\xi` in J."""
+
+    @abstractmethod
+    def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
+        """Instantaneous stiffness :math:`d\\tau/d\\phi` in N m/rad."""
+
+    def amplitude(self, energy: npt.ArrayLike) -> FloatArray:
+        """Deflection :math:`\\phi_{max} \\ge 0` at which the profile stores ``energy`` (eq. (17))."""
+        energies = np.asarray(energy, dtype=np.float64)
+        flat = energies.reshape(-1)
+        out = np.empty_like(flat)
+        for i, target in enumerate(flat):
+            if target <= 0.0:
+                out[i] = 0.0
+                continue
+            upper = 1.0
+            while float(self.potential(upper)) < target:
+                upper *= 2.0
+                if upper > 1e12:
+                    raise ValueError(f"{self.name}: no deflection stores an energy of {target!r} J")
+            out[i] = optimize.brentq(lambda x, e=target: float(self.potential(x)) - e, 0.0, upper, xtol=1e-15, rtol=1e-15)
+        return out.reshape(energies.shape)
+
+
+@dataclass(frozen=True)
+class PowerSpring(SpringProfile):
+    r"""The profile :math:`\tau(\phi) = c\,\phi^n` for an odd exponent :math:`n` (linear, cubic, quintic...)."""
+
+    coefficient: float
+    """Spring constant :math:`c` in N m/rad^n, ``> 0``."""
+    exponent: int = 1
+    """Odd positive exponent :math:`n`: 1 linear, 3 cubic, 5 quintic."""
+
+    def __post_init__(self) -> None:
+        """Validate the constant and the exponent."""
+        object.__setattr__(self, "coefficient", validation.positive("coefficient", self.coefficient))
+        if isinstance(self.exponent, bool) or not isinstance(self.exponent, int | np.integer) or self.exponent < 1 or self.exponent % 2 == 0:
+            raise ValueError(f"exponent must be an odd positive integer (1, 3, 5, ...), got {self.exponent!r}")
+        object.__setattr__(self, "exponent", int(self.exponent))
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        """A readable description, e.g. ``'8 phi^3'``."""
+        return f"{self.coefficient:g} phi" if self.exponent == 1 else f"{self.coefficient:g} phi^{self.exponent}"
+
+    def torque(self, deflection: npt.ArrayLike) -> FloatArray:
+        """:math:`c\\phi^n`."""
+        return self.coefficient * np.asarray(deflection, dtype=np.float64) ** self.exponent
+
+    def potential(self, deflection: npt.ArrayLike) -> FloatArray:
+        """:math:`c\\phi^{n+1}/(n+1)`."""
+        n = self.exponent
+        return self.coefficient * np.asarray(deflection, dtype=np.float64) ** (n + 1) / (n + 1)
+
+    def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
+        """:math:`n c\\phi^{n-1}`."""
+        n = self.exponent
+        phi = np.asarray(deflection, dtype=np.float64)
+        return n * self.coefficient * phi ** (n - 1) if n > 1 else np.full_like(phi, self.coefficient)
+
+    def amplitude(self, energy: npt.ArrayLike) -> FloatArray:
+        """Closed form :math:`((n+1)E/c)^{1/(n+1)}`."""
+        n = self.exponent
+        energies = np.maximum(np.asarray(energy, dtype=np.float64), 0.0)
+        return ((n + 1) * energies / self.coefficient) ** (1.0 / (n + 1))
+
+
+def linear_spring(k: float) -> PowerSpring:
+    """The linear profile :math:`k\\phi` (N m/rad)."""
+    return PowerSpring(k, 1)
+
+
+def cubic_spring(c: float) -> PowerSpring:
+    """The pure cubic profile :math:`c\\phi^3` (N m/rad^3), as in Sect. 4.4 of seed 001."""
+    return PowerSpring(c, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class CallableSpring(SpringProfile):
+    """A user-supplied profile given by a vectorised function ``torque(phi)``.
+
+    ``potential`` and ``stiffness`` may be supplied too; otherwise the potential is integrated by
+    adaptive quadrature and the stiffness by a central difference. The profile must be odd,
+    strictly increasing and continuously differentiable; :func:`validate_spring_pair` checks this
+    on a grid.
+    """
+
+    torque_function: Callable[[FloatArray], npt.ArrayLike]
+    """``phi -> tau(phi)``, accepting and returning NumPy arrays."""
+    potential_function: Callable[[FloatArray], npt.ArrayLike] | None = None
+    """Optional ``phi -> int_0^phi tau``."""
+    stiffness_function: Callable[[FloatArray], npt.ArrayLike] | None = None
+    """Optional ``phi -> dtau/dphi``."""
+    label: str = "callable"
+    """Name used in messages and reports."""
+
+    def __post_init__(self) -> None:
+        """Check that the torque function is callable."""
+        if not callable(self.torque_function):
+            raise ValueError(f"torque_function must be callable, got {self.torque_function!r}")
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        """The label given at construction."""
+        return self.label
+
+    def torque(self, deflection: npt.ArrayLike) -> FloatArray:
+        """The user's torque function."""
+        phi = np.asarray(deflection, dtype=np.float64)
+        return np.asarray(self.torque_function(phi), dtype=np.float64).reshape(phi.shape)
+
+    def potential(self, deflection: npt.ArrayLike) -> FloatArray:
+        """The user's potential, or adaptive quadrature of the torque."""
+        phi = np.asarray(deflection, dtype=np.float64)
+        if self.potential_function is not None:
+            return np.asarray(self.potential_function(phi), dtype=np.float64).reshape(phi.shape)
+        flat = phi.reshape(-1)
+        values = np.array(
+            [integrate.quad(lambda x: float(self.torque(x)), 0.0, x1, epsabs=0.0, epsrel=1e-13, limit=200)[0] for x1 in flat]
+        )
+        return values.reshape(phi.shape)
+
+    def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
+        """The user's stiffness, or a central difference of the torque."""
+        phi = np.asarray(deflection, dtype=np.float64)
+        if self.stiffness_function is not None:
+            return np.asarray(self.stiffness_function(phi), dtype=np.float64).reshape(phi.shape)
+        step = 6e-6 * np.maximum(1.0, np.abs(phi))
+        return (self.torque(phi + step) - self.torque(phi - step)) / (2.0 * step)
+
+
+def as_spring(profile: SpringProfile | Callable[[FloatArray], npt.ArrayLike], label: str) -> SpringProfile:
+    """Accept a :class:`SpringProfile` or a bare torque function."""
+    if isinstance(profile, SpringProfile):
+        return profile
+    if callable(profile):
+        return CallableSpring(profile, label=label)
+    raise ValueError(f"{label} must be a SpringProfile or a callable phi -> torque, got {profile!r}")
+
+
+def validate_spring_pair(soft: SpringProfile, stiff: SpringProfile, check_range: float = 10.0, points: int = 2001) -> None:
+    r"""Raise ``ValueError`` unless the pair satisfies the assumptions of seed 001, Sect. 2.
+
+    Both profiles odd and strictly increasing, and :math:`\tau_1(\phi) < \tau_2(\phi)` for
+    :math:`\phi > 0`. Two power springs with the same exponent are checked exactly
+    (:math:`c_1 < c_2`); any other pair on a grid of ``points`` deflections in
+    ``(0, check_range]`` rad (a check, not a proof, for general functions).
+    """
+    if isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring) and soft.exponent == stiff.exponent:
+        if not soft.coefficient < stiff.coefficient:
+            raise ValueError(
+                "the soft profile must be softer than the stiff one (tau_1(phi) < tau_2(phi) for phi > 0): "
+                f"need soft constant < stiff constant, got {soft.coefficient:g} >= {stiff.coefficient:g}"
+            )
+        return
+    check_range = validation.positive("check_range", check_range)
+    grid = np.linspace(0.0, check_range, points)[1:]
+    both = np.concatenate([-grid[::-1], [0.0], grid])
+    for role, profile in (("soft", soft), ("stiff", stiff)):
+        try:
+            values = profile.torque(both)
+        except Exception as error:  # a user function that fails on arrays
+            raise ValueError(f"the {role} profile {profile.name!r} could not be evaluated on an array of deflections: {error}") from error
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"the {role} profile {profile.name!r} is not finite on [-{check_range:g}, {check_range:g}] rad")
+        positive_side = values[points:]
+        negative_side = values[: points - 1][::-1]
+        scale = np.maximum(np.abs(positive_side), 1e-300)
+        if abs(values[points - 1]) > 0.0 or np.any(np.abs(positive_side + negative_side) > 1e-9 * scale):
+            raise ValueError(f"the {role} profile {profile.name!r} must be odd: tau(-phi) = -tau(phi)")
+        if np.any(np.diff(values) <= 0.0):
+            raise ValueError(f"the {role} profile {profile.name!r} must be strictly increasing in phi")
+    if np.any(soft.torque(grid) >= stiff.torque(grid)):
+        raise ValueError("the soft profile must be softer than the stiff one: tau_1(phi) < tau_2(phi) for every phi > 0")
+
+
+ExactKind = Literal["linear", "cubic"] | None
+
+
+@dataclass(frozen=True, eq=False)
+class VariableStiffnessJoint:
+    """Physical parameters of the VSA joint of seed 001 (SI units); defaults are its linear springs."""
+
+    inertia: float = 1.0
+    """Link inertia :math:`M` in kg m^2, ``> 0``."""
+    soft: SpringProfile = field(default_factory=lambda: linear_spring(2.0))
+    """Soft profile :math:`\\tau_1`, selected by ``u = -1``."""
+    stiff: SpringProfile = field(default_factory=lambda: linear_spring(8.0))
+    """Stiff profile :math:`\\tau_2`, selected by ``u = +1``."""
+    rtol: float = 1e-10
+    """Relative tolerance of the integrator used for profiles without an exact solution."""
+
+    def __post_init__(self) -> None:
+        """Validate the inertia, the profiles and the tolerance."""
+        object.__setattr__(self, "inertia", validation.positive("inertia", self.inertia))
+        object.__setattr__(self, "soft", as_spring(self.soft, "soft"))
+        object.__setattr__(self, "stiff", as_spring(self.stiff, "stiff"))
+        rtol = validation.positive("rtol", self.rtol)
+        if not 1e-14 <= rtol <= 1e-2:
+            raise ValueError(f"rtol must lie in [1e-14, 1e-2], got {rtol!r}")
+        object.__setattr__(self, "rtol", rtol)
+        validate_spring_pair(self.soft, self.stiff)
+
+    @property
+    def exact_kind(self) -> ExactKind:
+        """``'linear'`` or ``'cubic'`` when constant-``u`` motion has a closed form, else ``None``."""
+        soft, stiff = self.soft, self.stiff
+        if isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring) and soft.exponent == stiff.exponent:
+            return {1: "linear", 3: "cubic"}.get(soft.exponent)  # type: ignore[return-value]
+        return None
+
+    # ------------------------------------------------------------------ torque and energy (eq. (1), (15))
+    def torque(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
+        """Joint torque :math:`\\tau_J(\\phi, u)` of eq. (1)."""
+        u = np.asarray(u, dtype=np.float64)
+        return 0.5 * (1.0 + u) * self.stiff.torque(deflection) + 0.5 * (1.0 - u) * self.soft.torque(deflection)
+
+    def potential(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
+        """Energy stored in the blended spring, :math:`\\int_0^\\phi \\tau_J(\\xi, u)d\\xi`."""
+        u = np.asarray(u, dtype=np.float64)
+        return 0.5 * (1.0 + u) * self.stiff.potential(deflection) + 0.5 * (1.0 - u) * self.soft.potential(deflection)
+
+    def stiffness(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
+        """Instantaneous stiffness :math:`\\partial\\tau_J/\\partial\\phi` (the spring of the costate, eq. (10))."""
+        u = np.asarray(u, dtype=np.float64)
+        return 0.5 * (1.0 + u) * self.stiff.stiffness(deflection) + 0.5 * (1.0 - u) * self.soft.stiffness(deflection)
+
+    def energy(self, state: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
+        """Total energy of eq. (15) for states ``(..., 2)`` under the profile selected by ``u``."""
+        state = np.asarray(state, dtype=np.float64)
+        return 0.5 * self.inertia * state[..., 1] ** 2 + self.potential(state[..., 0], u)
+
+    def blended_constant(self, u):  # type: ignore[no-untyped-def]
+        """Constant of the blended power spring ``((1+u) c_2 + (1-u) c_1) / 2`` (exact kinds only)."""
+        if self.exact_kind is None:
+            raise ValueError("blended_constant is defined only for two power springs of the same exponent")
+        return 0.5 * (1.0 + u) * self.stiff.coefficient + 0.5 * (1.0 - u) * self.soft.coefficient  # type: ignore[attr-defined,operator]
+
+    # ------------------------------------------------------------------ propagation at constant u
+    def propagate(self, state: npt.ArrayLike, u: npt.ArrayLike, duration: npt.ArrayLike) -> FloatArray:
+        """Advance states ``(..., 2)`` by ``duration`` (``>= 0``) under constant inputs ``u``.
+
+        Exact for linear and pure cubic pairs (``duration`` may then be an array broadcast against
+        the states); otherwise integrated with DOP853 at :attr:`rtol` (``duration`` a scalar).
+        """
+        state = np.asarray(state, dtype=np.float64)
+        duration_array = np.asarray(duration, dtype=np.float64)
+        if np.any(duration_array < 0.0) or not np.all(np.isfinite(duration_array)):
+            raise ValueError("duration must be finite and >= 0")
+        if self.exact_kind is None:
+            if duration_array.ndim != 0:
+                raise ValueError("general profiles are integrated over one scalar duration at a time")
+            return self._integrate(state, np.asarray(u, dtype=np.float64), float(duration_array))
+        phi, rate = self.propagate_components(state[..., 0], state[..., 1], np.asarray(u, dtype=np.float64), duration_array)
+        return np.stack(np.broadcast_arrays(phi, rate), axis=-1)
+
+    def propagate_components(self, deflection, rate, u, duration):  # type: ignore[no-untyped-def]
+        """:meth:`propagate` on separate deflections and rates, for the exact kinds.
+
+        Written with arithmetic only, so it runs on Python floats (the single environment, at
+        scalar speed) as well as on NumPy arrays (the vector environment and the solvers).
+        """
+        kind = self.exact_kind
+        if kind == "linear":
+            return _harmonic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
+        if kind == "cubic":
+            return _quartic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
+        result = self._integrate(np.stack([deflection, rate], axis=-1), np.asarray(u, dtype=np.float64), float(duration))
+        return result[..., 0], result[..., 1]
+
+    def step(self, state: npt.ArrayLike, u: npt.ArrayLike, dt: float) -> FloatArray:
+        """One environment step: :meth:`propagate` over ``dt``."""
+        return self.propagate(state, u, dt)
+
+    def _integrate(self, state: FloatArray, u: FloatArray, duration: float) -> FloatArray:
+        if duration == 0.0:
+            return state.copy()
+        flat_state = state.reshape(-1, 2)
+        flat_u = np.broadcast_to(u, state.shape[:-1]).reshape(-1)
+        count = flat_state.shape[0]
+
+        def rhs(_t: float, y: FloatArray) -> FloatArray:
+            y = y.reshape(count, 2)
+            return np.stack([y[:, 1], -self.torque(y[:, 0], flat_u) / self.inertia], axis=1).reshape(-1)
+
+        scale = max(float(np.max(np.abs(flat_state))), 1e-3)
+        solution = integrate.solve_ivp(
+            rhs, (0.0, duration), flat_state.reshape(-1), method="DOP853", rtol=self.rtol, atol=self.rtol * scale
+        )
+        if not solution.success:
+            raise RuntimeError(f"the integrator failed: {solution.message}")
+        return solution.y[:, -1].reshape(state.shape)
+
+
+def _harmonic_step(phi, rate, omega_squared, duration):  # type: ignore[no-untyped-def]
+    """Exact motion of :math:`\\ddot\\phi = -\\omega^2\\phi` over ``duration`` (floats or arrays)."""
+    omega = omega_squared**0.5
+    angle = omega * duration
+    cosine, sine = np.cos(angle), np.sin(angle)
+    return phi * cosine + rate * sine / omega, rate * cosine - phi * omega * sine
+
+
+def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
+    r"""Exact motion of :math:`\ddot\phi = -a\phi^3` over ``duration`` (floats or arrays).
+
+    With :math:`e = \dot\phi^2/2 + a\phi^4/4`, amplitude :math:`A = (4e/a)^{1/4}` and
+    :math:`w = A\sqrt a`, the solution is :math:`\phi = A\,\mathrm{cn}(s_0 + w t)` with
+    :math:`\dot\phi = -A w\,\mathrm{sn}\,\mathrm{dn}` (parameter :math:`m = 1/2`). The phase
+    :math:`s_0` is never computed: :math:`\mathrm{cn}\,s_0 = \phi/A`,
+    :math:`\mathrm{dn}\,s_0 = \sqrt{(1 + \mathrm{cn}^2 s_0)/2}` and
+    :math:`\mathrm{sn}\,s_0 = -\dot\phi/(A w\,\mathrm{dn}\,s_0)` come from the state directly
+    (no square root of a difference, so no loss of accuracy at the turning points), and the addition
+    theorems of the Jacobi functions advance them by :math:`w t`: a step costs one call of
+    ``scipy.special.ellipj`` and no inverse elliptic function. The state at rest stays at rest.
+    """
+    m = _QUARTIC_PARAMETER
+    amplitude = (2.0 * rate * rate / a + phi**4) ** 0.25
+    at_rest = amplitude == 0.0
+    amplitude = amplitude + at_rest  # avoids 0/0 at rest; the result is masked below
+    frequency = amplitude * a**0.5
+    cn0 = phi / amplitude
+    dn0 = (0.5 * (1.0 + cn0 * cn0)) ** 0.5
+    sn0 = -rate / (amplitude * frequency * dn0)
+    sn_t, cn_t, dn_t, _ = special.ellipj(frequency * duration, m)
+    denominator = 1.0 - m * sn0 * sn0 * sn_t * sn_t
+    cn1 = (cn0 * cn_t - sn0 * dn0 * sn_t * dn_t) / denominator
+    sn1 = (sn0 * cn_t * dn_t + sn_t * cn0 * dn0) / denominator
+    dn1 = (dn0 * dn_t - m * sn0 * cn0 * sn_t * cn_t) / denominator
+    moving = 1.0 - at_rest
+    return moving * amplitude * cn1, -moving * amplitude * frequency * sn1 * dn1
+
+
+def quartic_period(a: float, amplitude: float) -> float:
+    """Period of :math:`\\ddot\\phi = -a\\phi^3` at ``amplitude``: :math:`4K(1/2)/(A\\sqrt a)`."""
+    return 4.0 * float(special.ellipk(_QUARTIC_PARAMETER)) / (amplitude * math.sqrt(a))

@@ -1,0 +1,259 @@
+"""The time-optimal rest-to-rest task of seed 000 as a Gymnasium environment."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from envs.actions import scalar_action
+from envs.rest_to_rest_task import DEFAULT_DT, DEFAULT_TOLERANCE, RestToRestTask, Shaping, make_rest_to_rest_task
+
+
+class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
+    r"""Move a two-mass visco-elastic joint from rest to rest over a distance in minimum time.
+
+    ## Description
+
+    The task of seed 000 (Cioffi, Capotondi, De Luca, *Time-optimal control of a visco-elastic
+    joint*): a motor of mass ``b`` and a link of mass ``m``, joined by a spring ``k`` and a damper
+    ``d``, start at rest; a bounded force on the motor must bring the joint to rest, undeformed, at
+    the displacement ``r_f`` of its centre of mass, as fast as possible. The optimum is bang-bang
+    (three switchings in the paper's cases); :mod:`optimal` computes and certifies it.
+
+    ## Dynamics
+
+    In the decoupled state :math:`x = (r, \phi, \dot r, \dot\phi)` of eq. (2), with the centre of
+    mass :math:`r = (mq + b\theta)/M` and the deflection :math:`\phi = \theta - q`:
+
+    .. math::
+
+        M\ddot r = u_{max} u, \qquad \ddot\phi + 2\zeta\dot\phi + \omega^2\phi = u_{max} u / b,
+
+    :math:`M = m + b`, :math:`\omega^2 = k M/(m b)`, :math:`\zeta = d M/(2 m b)`. The force is held
+    constant over each step of ``dt`` seconds and the state is advanced by the exact zero-order-hold
+    discretisation (:class:`envs.models.ViscoElasticJoint`), not by a numerical integrator.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``:
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | motor force as a fraction of ``u_max`` | -1 | 1 | 1 |
+
+    Out-of-range actions are clipped to ``[-1, 1]``; a NaN or infinite action, or one whose shape
+    is not ``(1,)``, raises ``ValueError``.
+
+    ## Observation Space
+
+    ``Box(-bound, bound, (4 + extras,), float32)``, errors to the goal in the natural scales of the
+    joint (:class:`envs.rest_to_rest_task.Scales`):
+
+    | Num | Observation | Scale |
+    |-----|-------------|-------|
+    | 0 | :math:`(r - r_f)` | :math:`|r_f|` (m) |
+    | 1 | deflection :math:`\phi` | static deflection :math:`u_{max} m/(M k)` (m) |
+    | 2 | centre-of-mass speed :math:`\dot r` | :math:`\sqrt{u_{max}|r_f|/M}` (m/s) |
+    | 3 | deflection rate :math:`\dot\phi` | :math:`\omega` times the static deflection (m/s) |
+    | 4... | randomised quantities (only with randomisation): ``r_f`` and/or ``m, b, k, d`` | their nominal values |
+
+    The scales are those of the nominal joint and target. The bounds hold for any policy from rest
+    within the time limit (see :meth:`RestToRestTask.observation_bound`); the observation is clipped
+    to them, which only matters for an initial state set far away through ``reset(options=...)``.
+
+    ## Rewards
+
+    ``-dt`` per step, so the undiscounted return is minus the time to the goal: it ranks policies
+    exactly as the objective (7) of seed 000 does. With ``shaping="distance"`` a potential-based
+    term :math:`\gamma\Phi(s') - \Phi(s)` (Ng, Harada and Russell, 1999) is added, with
+    :math:`\Phi = -w\lVert e\rVert_2` on the normalised errors (observation entries 0-3) and
+    :math:`\Phi = 0` at the goal; with ``shaping_gamma`` equal to the agent's discount the optimal
+    policy is unchanged, while the learning signal is dense.
+
+    ## Starting State
+
+    At rest at the origin, ``x = 0``, unless ``reset(options=...)`` sets ``initial_state``
+    (physical ``(q, theta, q', theta')``) or ``initial_decoupled_state``; ``target`` and
+    ``parameters`` (``m, b, k, d, u_max``) can be set the same way. With ``target_range`` or
+    ``parameter_spread``, each episode draws its own target and parameters from ``self.np_random``.
+
+    ## Episode End
+
+    1. Termination: the state enters the goal box ``|x - (r_f, 0, 0, 0)| <= tolerance * scales``
+       (:meth:`RestToRestTask.goal_box`, shared with the discrete-time optimum of
+       :mod:`optimal`). The default of 1 % of each scale is a trade-off: the looser the box, the
+       earlier a policy can arrive (at ``dt = 0.01 s`` the best policy already arrives about 2 %
+       before the continuous optimum of case A with 1 % boxes); the tighter, the closer the task
+       is to the paper's exact rest-to-rest motion and the harder it is to learn.
+    2. Truncation: the time limit ``time_limit`` (default five rigid-body minimum times,
+       :math:`5 \cdot 2\sqrt{M|r_f|/u_{max}}` = 31.6 s for the presets) is reached, after
+       ``ceil(time_limit / dt)`` steps. This is the only time limit: the environment is registered
+       without ``max_episode_steps``, so ``gym.make(..., dt=...)`` cannot end an episode elsewhere.
+
+    ## Info
+
+    ``time`` (s), ``state`` (decoupled), ``physical_state`` (``q, theta, q', theta'``),
+    ``is_success`` (in the goal box), ``target`` (m) and ``parameters`` (dict), so that a solver
+    can compute the optimum of the very episode.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import envs
+
+    gym.register_envs(envs)
+    env = gym.make("ViscoElasticRestToRest-v0", case="C", dt=0.02)
+    env = gym.make("ViscoElasticRestToRest-v0", m=1.0, b=0.3, k=4.0, d=0.0, target=-2.0)
+    ```
+
+    ``case`` (``"A"``, ``"B"``, ``"C"``: Sect. V of seed 000; default A), ``m``, ``b``, ``k``,
+    ``d``, ``u_max``, ``target`` (explicit values override the case), ``dt`` (default 0.05 s),
+    ``time_limit`` (s), ``tolerance`` (a fraction, or four: distance, deflection, speed, rate),
+    ``shaping``, ``shaping_weight``, ``shaping_gamma``, ``target_range``, ``parameter_spread``,
+    ``render_mode`` (``"human"`` or ``"rgb_array"``; needs the ``render`` extra).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        case: str | None = None,
+        *,
+        m: float | None = None,
+        b: float | None = None,
+        k: float | None = None,
+        d: float | None = None,
+        u_max: float = 1.0,
+        target: float | None = None,
+        dt: float = DEFAULT_DT,
+        time_limit: float | None = None,
+        tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
+        shaping: Shaping = "none",
+        shaping_weight: float = 1.0,
+        shaping_gamma: float = 1.0,
+        target_range: tuple[float, float] | None = None,
+        parameter_spread: float = 0.0,
+        render_mode: str | None = None,
+    ) -> None:
+        """Build the task (see the class docstring for the arguments)."""
+        self.task: RestToRestTask = make_rest_to_rest_task(
+            case,
+            m=m,
+            b=b,
+            k=k,
+            d=d,
+            u_max=u_max,
+            target=target,
+            dt=dt,
+            time_limit=time_limit,
+            tolerance=tolerance,
+            shaping=shaping,
+            shaping_weight=shaping_weight,
+            shaping_gamma=shaping_gamma,
+            target_range=target_range,
+            parameter_spread=parameter_spread,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        bound = self.task.observation_bound().astype(np.float32)
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._renderer: Any = None
+        self._set_episode(self.task.target, self.task.joint, np.zeros(4))
+
+    def _set_episode(self, target: float, joint: Any, state: npt.NDArray[np.float64]) -> None:
+        self.episode_target = target
+        self.episode_joint = joint
+        self._phi_transposed = joint.zoh(self.task.dt)[0].T
+        self._gamma = joint.zoh(self.task.dt)[1]
+        self._box = self.task.goal_box(target)
+        self._extras = self.task.episode_extras(target, joint)
+        self._state = np.array(state, dtype=np.float64)
+        self._steps = 0
+        self._error = self.task.normalized_error(self._state, target)
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Start an episode at rest (or as ``options`` say); see the class docstring."""
+        super().reset(seed=seed)
+        target, joint, state = self.task.episode_options(options, self.np_random)
+        self._set_episode(target, joint, state)
+        info = self._info(bool(self._box.contains(self._state)))
+        joint = self.episode_joint
+        info["parameters"] = {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+        if self.render_mode == "human":
+            self.render()
+        return self.task.observe(self._error, self._extras), info
+
+    def step(
+        self, action: npt.NDArray[np.float32]
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Hold the force ``u_max * action`` for ``dt`` seconds."""
+        u = scalar_action(action)
+        task = self.task
+        self._state = self._state @ self._phi_transposed + u * self._gamma
+        self._steps += 1
+        terminated = bool(self._box.contains(self._state))
+        truncated = not terminated and self._steps >= task.max_steps
+        error = task.normalized_error(self._state, self.episode_target)
+        reward = -task.dt
+        if task.shaping == "distance":
+            after = 0.0 if terminated else float(task.shaping_potential(error))
+            reward += task.shaping_gamma * after - float(task.shaping_potential(self._error))
+        self._error = error
+        if self.render_mode == "human":
+            self.render()
+        return task.observe(error, self._extras), reward, terminated, truncated, self._info(terminated)
+
+    def _info(self, success: bool) -> dict[str, Any]:
+        return {
+            "time": self._steps * self.task.dt,
+            "state": self._state.copy(),
+            "physical_state": self.episode_joint.to_physical(self._state),
+            "is_success": success,
+            "target": self.episode_target,
+        }
+
+    @property
+    def state(self) -> npt.NDArray[np.float64]:
+        """The decoupled state ``(r, phi, r', phi')`` (a copy)."""
+        return self._state.copy()
+
+    @property
+    def elapsed_time(self) -> float:
+        """Time since the start of the episode, in s."""
+        return self._steps * self.task.dt
+
+    def goal_box(self) -> Any:
+        """The goal set of the current episode (:class:`envs.rest_to_rest_task.GoalBox`)."""
+        return self._box
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """Draw the two masses, the spring and the damper (pygame, imported on first use)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
+            return None
+        if self._renderer is None:
+            from envs.rendering import RestToRestRenderer
+
+            self._renderer = RestToRestRenderer(self.render_mode, self.metadata["render_fps"], self.task)
+        return self._renderer.render(self.episode_joint.to_physical(self._state), self.episode_target, self.elapsed_time)
+
+    def close(self) -> None:
+        """Close the rendering window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

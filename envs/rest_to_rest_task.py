@@ -1,0 +1,368 @@
+r"""The rest-to-rest task of seed 000 as data: scales, goal set, observation and reward.
+
+Everything here is shared by :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`, its vector
+version and the solvers of :mod:`optimal` (the discrete-time optimum reaches the goal set defined by
+:meth:`RestToRestTask.goal_box`), so that an agent and its yardstick are scored on the same task.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models import validation
+from envs.models.visco_elastic import ViscoElasticJoint
+
+FloatArray = npt.NDArray[np.float64]
+
+PRESETS: dict[str, dict[str, float]] = {
+    # Sect. V of seed 000: m = b = 0.5 kg, d = 1 N s/m, r_f = 10 m.
+    "A": {"m": 0.5, "b": 0.5, "k": 0.5, "d": 1.0, "target": 10.0},  # real distinct eigenvalues
+    "B": {"m": 0.5, "b": 0.5, "k": 1.0, "d": 1.0, "target": 10.0},  # coincident eigenvalues
+    "C": {"m": 0.5, "b": 0.5, "k": 2.0, "d": 1.0, "target": 10.0},  # complex eigenvalues
+}
+"""The three cases of Sect. V of seed 000 (``case="A"``, ``"B"``, ``"C"``)."""
+
+DEFAULT_DT = 0.05
+"""Default control period in s: 1/185 of the optimal time of case A and 1/44 of the natural period
+of case C, short enough for the bang-bang optimum to be approached closely (the discrete-time
+optimum of the environment is within a few per cent of the continuous one) and long enough to keep
+episodes at a few hundred steps for learning."""
+
+DEFAULT_TOLERANCE = 0.01
+"""Default half-width of the goal box, as a fraction of each natural scale (see :class:`Scales`)."""
+
+DEFAULT_TIME_LIMIT_FACTOR = 5.0
+"""Default time limit in units of the rigid-body minimum time :math:`2\\sqrt{M|r_f|/u_{max}}`
+(31.6 s for the presets, 3.4 times the optimum of case A): room for a poor policy to still arrive."""
+
+Shaping = Literal["none", "distance"]
+
+
+@dataclass(frozen=True)
+class Scales:
+    r"""Natural scales of the joint and task, used to normalise observations and the goal box.
+
+    ``distance`` is :math:`|r_f|`; ``deflection`` the static deflection
+    :math:`u_{max} m/(M k)`; ``speed`` the peak speed of the rigid bang-bang motion,
+    :math:`\sqrt{u_{max}|r_f|/M}`; ``deflection_rate`` is :math:`\omega` times the static deflection.
+    """
+
+    distance: float
+    deflection: float
+    speed: float
+    deflection_rate: float
+
+    @classmethod
+    def of(cls, joint: ViscoElasticJoint, target: float) -> Scales:
+        """Scales of ``joint`` moving over ``target``."""
+        return cls(
+            distance=abs(target),
+            deflection=joint.static_deflection,
+            speed=math.sqrt(joint.u_max * abs(target) / joint.total_mass),
+            deflection_rate=joint.natural_frequency * joint.static_deflection,
+        )
+
+    def as_array(self) -> FloatArray:
+        """``(distance, deflection, speed, deflection_rate)``, in the order of the decoupled state."""
+        return np.array([self.distance, self.deflection, self.speed, self.deflection_rate])
+
+
+@dataclass(frozen=True)
+class GoalBox:
+    """The goal set: the box ``|x - center| <= half_widths`` in the decoupled state ``(r, phi, r', phi')``."""
+
+    center: FloatArray
+    half_widths: FloatArray
+
+    def contains(self, state: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+        """Whether states ``(..., 4)`` lie in the box (boundary included)."""
+        return np.all(np.abs(np.asarray(state) - self.center) <= self.half_widths, axis=-1)
+
+    @property
+    def lower(self) -> FloatArray:
+        """Lower corner of the box."""
+        return self.center - self.half_widths
+
+    @property
+    def upper(self) -> FloatArray:
+        """Upper corner of the box."""
+        return self.center + self.half_widths
+
+
+def _tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
+    values = np.atleast_1d(np.asarray(tolerance, dtype=np.float64)) if not isinstance(tolerance, str) else None
+    if values is None or values.shape not in ((1,), (4,)) or not np.all(np.isfinite(values)):
+        raise ValueError(f"tolerance must be a number or 4 numbers in (0, 1), got {tolerance!r}")
+    values = np.broadcast_to(values, (4,)).copy()
+    if np.any(values <= 0.0) or np.any(values >= 1.0):
+        raise ValueError(f"tolerance must lie in the open interval (0, 1) (fractions of the natural scales), got {tolerance!r}")
+    return values
+
+
+@dataclass(frozen=True)
+class RestToRestTask:
+    """Every setting of the rest-to-rest task; built by :func:`make_rest_to_rest_task`."""
+
+    joint: ViscoElasticJoint
+    """Nominal joint (the one of every episode unless parameters are randomised)."""
+    target: float
+    """Nominal displacement :math:`r_f` in m (nonzero; negative mirrors the motion)."""
+    dt: float
+    """Control period in s."""
+    time_limit: float
+    """Truncation time in s; an episode lasts at most :attr:`max_steps` steps."""
+    tolerance: FloatArray
+    """Goal-box half-widths as fractions of the scales ``(distance, deflection, speed, deflection_rate)``."""
+    shaping: Shaping = "none"
+    """``'none'`` or ``'distance'`` (potential-based shaping on the normalised distance to the goal)."""
+    shaping_weight: float = 1.0
+    """Weight of the shaping potential, in seconds per unit of normalised distance."""
+    shaping_gamma: float = 1.0
+    """Discount of the shaping term; set it to the agent's ``gamma`` to keep its optimal policy."""
+    target_range: tuple[float, float] | None = None
+    """If set, each episode draws :math:`r_f` uniformly from this range (domain randomisation)."""
+    parameter_spread: float = 0.0
+    """If positive, each episode draws ``m, b, k, d`` uniformly within ``(1 +- spread)`` of nominal."""
+    scales: Scales = field(init=False)
+    """Natural scales of the nominal joint and target (fixed for the whole environment)."""
+
+    def __post_init__(self) -> None:
+        """Derive the scales and the constants of :meth:`normalized_error` and :meth:`observe`."""
+        object.__setattr__(self, "scales", Scales.of(self.joint, self.target))
+        object.__setattr__(self, "_inverse_scales", 1.0 / self.scales.as_array())
+        bound = self.observation_bound()
+        object.__setattr__(self, "_bound", bound)
+        object.__setattr__(self, "_core_bound", bound[:4])
+
+    # ------------------------------------------------------------------ derived settings
+    @property
+    def max_steps(self) -> int:
+        """Steps until truncation: ``time_limit / dt`` rounded up (so no episode is cut short)."""
+        return max(1, math.ceil(self.time_limit / self.dt - 1e-9))
+
+    @property
+    def randomized(self) -> bool:
+        """Whether episodes draw their own target or parameters."""
+        return self.target_range is not None or self.parameter_spread > 0.0
+
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """Names of the randomised quantities appended to the observation."""
+        names: list[str] = []
+        if self.target_range is not None:
+            names.append("target")
+        if self.parameter_spread > 0.0:
+            names += ["m", "b", "k", "d"]
+        return tuple(names)
+
+    @property
+    def observation_size(self) -> int:
+        """Length of the observation vector."""
+        return 4 + len(self.extra_names)
+
+    def goal_box(self, target: float | None = None) -> GoalBox:
+        """The goal set for ``target`` (the nominal one by default): rest at ``r_f``, joint undeformed."""
+        r_f = self.target if target is None else float(target)
+        return GoalBox(center=np.array([r_f, 0.0, 0.0, 0.0]), half_widths=self.tolerance * self.scales.as_array())
+
+    def observation_bound(self) -> FloatArray:
+        r"""Bounds on the observation, guaranteed from rest within the time limit.
+
+        For :math:`|u| \le 1`: :math:`|\dot r| \le u_{max} t / M`, :math:`|r - r_f| \le |r_f| +
+        u_{max} t^2/(2M)`, and the deflection energy
+        :math:`e = (\dot\phi^2 + \omega^2\phi^2)/2` grows at most as :math:`\sqrt{e} \le g t/\sqrt2`
+        (:math:`g = u_{max}/b`, damping only helps), so :math:`|\dot\phi| \le g t` and
+        :math:`|\phi| \le g t/\omega`. The worst case over the randomisation box is taken; the
+        environments clip to these bounds, which matters only for an initial state set far away
+        through ``reset(options=...)``.
+        """
+        horizon = self.max_steps * self.dt
+        scales = self.scales.as_array()
+        worst = np.zeros(4)
+        for joint, target in self._corners():
+            gain = joint.u_max / joint.b
+            worst = np.maximum(
+                worst,
+                [
+                    abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass),
+                    gain * horizon / joint.natural_frequency,
+                    joint.u_max * horizon / joint.total_mass,
+                    gain * horizon,
+                ],
+            )
+        bound = np.ceil(1.05 * worst / scales + 1.0)
+        extras = []
+        if self.target_range is not None:
+            extras.append(max(abs(self.target_range[0]), abs(self.target_range[1])) / abs(self.target))
+        extras += [1.0 + self.parameter_spread] * (4 if self.parameter_spread > 0.0 else 0)
+        return np.concatenate([bound, np.ceil(np.asarray(extras, dtype=np.float64) * 100.0) / 100.0])
+
+    def _corners(self) -> list[tuple[ViscoElasticJoint, float]]:
+        targets = [self.target] if self.target_range is None else list(self.target_range)
+        spread = self.parameter_spread
+        if spread == 0.0:
+            return [(self.joint, t) for t in targets]
+        corners = []
+        for factors in itertools.product((1.0 - spread, 1.0 + spread), repeat=3):
+            joint = replace(self.joint, m=self.joint.m * factors[0], b=self.joint.b * factors[1], k=self.joint.k * factors[2])
+            corners += [(joint, t) for t in targets]
+        return corners
+
+    # ------------------------------------------------------------------ episodes
+    def sample_episode(self, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
+        """Draw an episode's target and joint (the nominal ones when nothing is randomised)."""
+        target = self.target
+        if self.target_range is not None:
+            target = float(rng.uniform(*self.target_range))
+        joint = self.joint
+        if self.parameter_spread > 0.0:
+            low, high = 1.0 - self.parameter_spread, 1.0 + self.parameter_spread
+            factors = rng.uniform(low, high, size=4)
+            joint = replace(
+                joint, m=joint.m * factors[0], b=joint.b * factors[1], k=joint.k * factors[2], d=joint.d * factors[3]
+            )
+        return target, joint
+
+    def episode_extras(self, target: float, joint: ViscoElasticJoint) -> FloatArray:
+        """The randomised quantities of an episode, normalised by their nominal values."""
+        extras: list[float] = []
+        if self.target_range is not None:
+            extras.append(target / abs(self.target))
+        if self.parameter_spread > 0.0:
+            nominal = self.joint
+            extras += [joint.m / nominal.m, joint.b / nominal.b, joint.k / nominal.k, joint.d / nominal.d if nominal.d > 0 else joint.d]
+        return np.asarray(extras, dtype=np.float64)
+
+    def episode_options(
+        self, options: Mapping[str, Any] | None, rng: np.random.Generator
+    ) -> tuple[float, ViscoElasticJoint, FloatArray]:
+        """Resolve ``reset(options=...)`` into ``(target, joint, initial decoupled state)``.
+
+        Recognised keys: ``target`` (m), ``parameters`` (a mapping of ``m, b, k, d, u_max``
+        overriding the episode's joint), ``initial_state`` (physical ``(q, theta, q', theta')``) or
+        ``initial_decoupled_state`` (``(r, phi, r', phi')``). Anything not given is drawn as in
+        :meth:`sample_episode` (or nominal).
+        """
+        options = dict(options or {})
+        unknown = set(options) - {"target", "parameters", "initial_state", "initial_decoupled_state"}
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}; expected target, parameters, initial_state, initial_decoupled_state"
+            )
+        target, joint = self.sample_episode(rng)
+        if "target" in options:
+            target = validation.nonzero("target", options["target"])
+        if "parameters" in options:
+            parameters = dict(options["parameters"])
+            bad = set(parameters) - {"m", "b", "k", "d", "u_max"}
+            if bad:
+                raise ValueError(f"unknown parameter(s) {sorted(bad)} in reset options; expected m, b, k, d, u_max")
+            joint = replace(joint, **parameters)
+        if "initial_state" in options and "initial_decoupled_state" in options:
+            raise ValueError("give initial_state or initial_decoupled_state, not both")
+        state = np.zeros(4)
+        if "initial_state" in options:
+            state = joint.to_decoupled(validation.finite_vector("initial_state", options["initial_state"], 4))
+        elif "initial_decoupled_state" in options:
+            state = validation.finite_vector("initial_decoupled_state", options["initial_decoupled_state"], 4)
+        return target, joint, state
+
+    # ------------------------------------------------------------------ observation and reward
+    def normalized_error(self, state: FloatArray, target: float | FloatArray) -> FloatArray:
+        """Errors to the goal ``(r - r_f, phi, r', phi')`` divided by the scales, for states ``(..., 4)``."""
+        error = state * self._inverse_scales  # type: ignore[attr-defined]
+        error[..., 0] -= np.asarray(target) * self._inverse_scales[0]  # type: ignore[attr-defined]
+        return error
+
+    def observe(self, error: FloatArray, extras: FloatArray | None) -> npt.NDArray[np.float32]:
+        """The observation: the normalised errors, then the randomised quantities, clipped to the bounds."""
+        core = np.clip(error, -self._core_bound, self._core_bound)  # type: ignore[attr-defined]
+        if extras is None or extras.shape[-1] == 0:
+            return core.astype(np.float32)
+        return np.concatenate([core, extras], axis=-1).astype(np.float32)
+
+    def shaping_potential(self, normalized_error: FloatArray) -> FloatArray:
+        r"""Shaping potential :math:`\Phi = -w\,\lVert e\rVert_2` of the normalised errors ``(..., 4)``."""
+        return -self.shaping_weight * np.sqrt(np.sum(normalized_error * normalized_error, axis=-1))
+
+
+def make_rest_to_rest_task(
+    case: str | None = None,
+    *,
+    m: float | None = None,
+    b: float | None = None,
+    k: float | None = None,
+    d: float | None = None,
+    u_max: float = 1.0,
+    target: float | None = None,
+    dt: float = DEFAULT_DT,
+    time_limit: float | None = None,
+    tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
+    shaping: Shaping = "none",
+    shaping_weight: float = 1.0,
+    shaping_gamma: float = 1.0,
+    target_range: tuple[float, float] | None = None,
+    parameter_spread: float = 0.0,
+) -> RestToRestTask:
+    """Build and validate a :class:`RestToRestTask`; explicit parameters override the ``case`` preset.
+
+    Without a case, the parameters default to case A.
+    """
+    if case is None:
+        preset = PRESETS["A"]
+    elif isinstance(case, str) and case.upper() in PRESETS:
+        preset = PRESETS[case.upper()]
+    else:
+        raise ValueError(f"case must be one of {sorted(PRESETS)} or None, got {case!r}")
+    joint = ViscoElasticJoint(
+        m=preset["m"] if m is None else m,
+        b=preset["b"] if b is None else b,
+        k=preset["k"] if k is None else k,
+        d=preset["d"] if d is None else d,
+        u_max=u_max,
+    )
+    r_f = validation.nonzero("target", preset["target"] if target is None else target)
+    dt = validation.positive("dt", dt)
+    if target_range is not None:
+        if len(target_range) != 2:
+            raise ValueError(f"target_range must be a pair (low, high), got {target_range!r}")
+        low = validation.nonzero("target_range[0]", target_range[0])
+        high = validation.nonzero("target_range[1]", target_range[1])
+        if not low < high or low * high <= 0.0:
+            raise ValueError(f"target_range must satisfy low < high on one side of 0 (0 is excluded), got {target_range!r}")
+        target_range = (low, high)
+    spread = validation.non_negative("parameter_spread", parameter_spread)
+    if spread >= 1.0:
+        raise ValueError(f"parameter_spread must lie in [0, 1), got {spread!r}")
+    if time_limit is None:
+        farthest = max(abs(r_f), *(abs(t) for t in target_range)) if target_range else abs(r_f)
+        slowest = joint if spread == 0.0 else replace(joint, m=joint.m * (1 + spread), b=joint.b * (1 + spread))
+        time_limit = DEFAULT_TIME_LIMIT_FACTOR * slowest.rigid_body_time(farthest)
+    time_limit = validation.positive("time_limit", time_limit)
+    if dt > time_limit:
+        raise ValueError(f"dt must be <= time_limit ({time_limit:g} s), got {dt!r}")
+    if shaping not in ("none", "distance"):
+        raise ValueError(f"shaping must be 'none' or 'distance', got {shaping!r}")
+    shaping_weight = validation.non_negative("shaping_weight", shaping_weight)
+    shaping_gamma = validation.real_number("shaping_gamma", shaping_gamma)
+    if not 0.0 < shaping_gamma <= 1.0:
+        raise ValueError(f"shaping_gamma must lie in (0, 1], got {shaping_gamma!r}")
+    return RestToRestTask(
+        joint=joint,
+        target=r_f,
+        dt=dt,
+        time_limit=time_limit,
+        tolerance=_tolerance_vector(tolerance),
+        shaping=shaping,
+        shaping_weight=shaping_weight,
+        shaping_gamma=shaping_gamma,
+        target_range=target_range,
+        parameter_spread=spread,
+    )
