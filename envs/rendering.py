@@ -151,7 +151,7 @@ class RestToRestRenderer(_PygameRenderer):
     :math:`\phi = \theta - q` is a few per cent of ``r_f`` (1 m in case A, 0.25 m in case C, against
     10 m), so it is magnified by :attr:`deflection_gain`, chosen so that the static deflection
     changes the spring's length by at least 35 % of its rest length whatever the joint (the gain is
-    never below 1: a deflection already that visible is drawn in scale; it is 1 in case A and 3.5
+    never below 1: a deflection already that visible is drawn in scale; it is 1 in case A and 3.4
     in case C at the default 10 m target, and printed on the frame); the
     blocks are placed about the centre of mass as the physics places them,
     :math:`\theta = r + (m/M)\phi` and :math:`q = r - (b/M)\phi`, with :math:`\phi` multiplied by the
