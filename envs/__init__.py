@@ -1,0 +1,57 @@
+"""Gymnasium environments of compliant robot joints, and the physical models they share with the solvers.
+
+Importing this package registers the environments (Gymnasium 1.x has no plugin entry points)::
+
+    import gymnasium as gym
+    import envs
+
+    gym.register_envs(envs)
+    env = gym.make("ViscoElasticRestToRest-v0", case="B")
+    vec = gym.make_vec("VSAEnergyPumping-v0", num_envs=64, vectorization_mode="vector_entry_point")
+
+or, without importing it first, ``gym.make("envs:ViscoElasticRestToRest-v0")``.
+
+No id is registered with ``max_episode_steps``: each environment ends its episodes itself, at its
+own time limit or final time in seconds, so that ``dt`` can be changed without changing when an
+episode ends.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from envs.models import ViscoElasticJoint
+from envs.models.vsa import VariableStiffnessJoint
+from envs.rest_to_rest import ViscoElasticRestToRestEnv
+from envs.rest_to_rest_vector import ViscoElasticRestToRestVectorEnv
+from envs.vsa_energy_pumping import VSAEnergyPumpingEnv
+from envs.vsa_vector import VSAEnergyPumpingVectorEnv
+
+__all__ = [
+    "ENV_IDS",
+    "VSAEnergyPumpingEnv",
+    "VSAEnergyPumpingVectorEnv",
+    "VariableStiffnessJoint",
+    "ViscoElasticJoint",
+    "ViscoElasticRestToRestEnv",
+    "ViscoElasticRestToRestVectorEnv",
+]
+
+ENV_IDS: dict[str, tuple[str, str, dict[str, object]]] = {
+    # id: (entry point, vector entry point, default kwargs)
+    "ViscoElasticRestToRest-v0": (
+        "envs.rest_to_rest:ViscoElasticRestToRestEnv",
+        "envs.rest_to_rest_vector:ViscoElasticRestToRestVectorEnv",
+        {},
+    ),
+    "VSAEnergyPumping-v0": (
+        "envs.vsa_energy_pumping:VSAEnergyPumpingEnv",
+        "envs.vsa_vector:VSAEnergyPumpingVectorEnv",
+        {},
+    ),
+}
+"""Every registered id with its entry points and the keyword arguments it fixes."""
+
+for _env_id, (_entry_point, _vector_entry_point, _kwargs) in ENV_IDS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_entry_point, vector_entry_point=_vector_entry_point, kwargs=dict(_kwargs))

@@ -29,11 +29,15 @@ def scalar_action(action: object) -> float:
 def batch_actions(actions: object, num_envs: int) -> npt.NDArray[np.float64]:
     """Return the actions of a vector environment (shape ``(num_envs, 1)``) clipped to ``[-1, 1]``."""
     try:
-        array = np.asarray(actions, dtype=np.float64)
+        array = np.asarray(actions)
+        values = array.reshape(-1).astype(np.float64)
     except (TypeError, ValueError) as error:
         raise ValueError(f"actions must be a float array of shape ({num_envs}, 1), got {actions!r}") from error
     if array.shape != (num_envs, 1):
         raise ValueError(f"actions must have shape ({num_envs}, 1), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    # One reduction detects NaN and infinity (a huge finite sum falls through to the exact check).
+    if not math.isfinite(float(values.sum())) and not np.all(np.isfinite(values)):
         raise ValueError("actions must be finite (got NaN or infinity)")
-    return np.clip(array[:, 0], -1.0, 1.0)
+    np.minimum(values, 1.0, out=values)
+    np.maximum(values, -1.0, out=values)
+    return values

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -11,6 +11,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from envs.actions import scalar_action
+from envs.models.visco_elastic import zoh_step
 from envs.rest_to_rest_task import DEFAULT_DT, DEFAULT_TOLERANCE, RestToRestTask, Shaping, make_rest_to_rest_task
 
 
@@ -123,7 +124,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(
         self,
@@ -175,13 +176,13 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     def _set_episode(self, target: float, joint: Any, state: npt.NDArray[np.float64]) -> None:
         self.episode_target = target
         self.episode_joint = joint
-        self._phi_transposed = joint.zoh(self.task.dt)[0].T
-        self._gamma = joint.zoh(self.task.dt)[1]
+        self._zoh = joint.zoh(self.task.dt)
         self._box = self.task.goal_box(target)
         self._extras = self.task.episode_extras(target, joint)
-        self._state = np.array(state, dtype=np.float64)
+        # The state is kept as four Python floats: a step is then a few dozen float operations.
+        self._r, self._phi, self._v, self._w = (float(value) for value in state)
         self._steps = 0
-        self._error = self.task.normalized_error(self._state, target)
+        self._errors = self.task.errors(self._r, self._phi, self._v, self._w, target)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
@@ -191,46 +192,47 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         super().reset(seed=seed)
         target, joint, state = self.task.episode_options(options, self.np_random)
         self._set_episode(target, joint, state)
-        info = self._info(bool(self._box.contains(self._state)))
-        joint = self.episode_joint
+        info = self._info(bool(self.task.in_goal(self._r, self._phi, self._v, self._w, target)))
         info["parameters"] = {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
         if self.render_mode == "human":
             self.render()
-        return self.task.observe(self._error, self._extras), info
+        return self.task.observe(self._errors, self._extras), info
 
-    def step(
-        self, action: npt.NDArray[np.float32]
-    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+    def step(self, action: npt.NDArray[np.float32]) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Hold the force ``u_max * action`` for ``dt`` seconds."""
         u = scalar_action(action)
         task = self.task
-        self._state = self._state @ self._phi_transposed + u * self._gamma
+        target = self.episode_target
+        self._r, self._phi, self._v, self._w = zoh_step(self._r, self._phi, self._v, self._w, u, self._zoh)
         self._steps += 1
-        terminated = bool(self._box.contains(self._state))
+        terminated = bool(task.in_goal(self._r, self._phi, self._v, self._w, target))
         truncated = not terminated and self._steps >= task.max_steps
-        error = task.normalized_error(self._state, self.episode_target)
+        errors = task.errors(self._r, self._phi, self._v, self._w, target)
         reward = -task.dt
         if task.shaping == "distance":
-            after = 0.0 if terminated else float(task.shaping_potential(error))
-            reward += task.shaping_gamma * after - float(task.shaping_potential(self._error))
-        self._error = error
+            after = 0.0 if terminated else task.shaping_potential(errors)
+            reward += task.shaping_gamma * after - task.shaping_potential(self._errors)
+        self._errors = errors
         if self.render_mode == "human":
             self.render()
-        return task.observe(error, self._extras), reward, terminated, truncated, self._info(terminated)
+        return task.observe(errors, self._extras), reward, terminated, truncated, self._info(terminated)
 
     def _info(self, success: bool) -> dict[str, Any]:
+        r, phi, v, w = self._r, self._phi, self._v, self._w
+        nu = self.episode_joint.mass_ratio
+        # Eq. (2) inverted: q = r - (b/M) phi, theta = r + (m/M) phi (and the same for the rates).
         return {
             "time": self._steps * self.task.dt,
-            "state": self._state.copy(),
-            "physical_state": self.episode_joint.to_physical(self._state),
+            "state": np.array([r, phi, v, w]),
+            "physical_state": np.array([r - (1.0 - nu) * phi, r + nu * phi, v - (1.0 - nu) * w, v + nu * w]),
             "is_success": success,
             "target": self.episode_target,
         }
 
     @property
     def state(self) -> npt.NDArray[np.float64]:
-        """The decoupled state ``(r, phi, r', phi')`` (a copy)."""
-        return self._state.copy()
+        """The decoupled state ``(r, phi, r', phi')``."""
+        return np.array([self._r, self._phi, self._v, self._w])
 
     @property
     def elapsed_time(self) -> float:
@@ -250,7 +252,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             from envs.rendering import RestToRestRenderer
 
             self._renderer = RestToRestRenderer(self.render_mode, self.metadata["render_fps"], self.task)
-        return self._renderer.render(self.episode_joint.to_physical(self._state), self.episode_target, self.elapsed_time)
+        return self._renderer.render(self.episode_joint.to_physical(self.state), self.episode_target, self.elapsed_time)
 
     def close(self) -> None:
         """Close the rendering window, if any."""

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
+from envs.models.numerics import sqrt
 from envs.models.visco_elastic import ViscoElasticJoint
 
 FloatArray = npt.NDArray[np.float64]
@@ -102,7 +103,9 @@ def _tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
         raise ValueError(f"tolerance must be a number or 4 numbers in (0, 1), got {tolerance!r}")
     values = np.broadcast_to(values, (4,)).copy()
     if np.any(values <= 0.0) or np.any(values >= 1.0):
-        raise ValueError(f"tolerance must lie in the open interval (0, 1) (fractions of the natural scales), got {tolerance!r}")
+        raise ValueError(
+            f"tolerance must lie in the open interval (0, 1) (fractions of the natural scales), got {tolerance!r}"
+        )
     return values
 
 
@@ -134,12 +137,14 @@ class RestToRestTask:
     """Natural scales of the nominal joint and target (fixed for the whole environment)."""
 
     def __post_init__(self) -> None:
-        """Derive the scales and the constants of :meth:`normalized_error` and :meth:`observe`."""
+        """Derive the scales and the constants of :meth:`errors`, :meth:`in_goal` and :meth:`observe`."""
         object.__setattr__(self, "scales", Scales.of(self.joint, self.target))
-        object.__setattr__(self, "_inverse_scales", 1.0 / self.scales.as_array())
+        object.__setattr__(self, "_inverse_scales", tuple(float(v) for v in 1.0 / self.scales.as_array()))
+        object.__setattr__(self, "_half_widths", tuple(float(v) for v in self.tolerance * self.scales.as_array()))
         bound = self.observation_bound()
         object.__setattr__(self, "_bound", bound)
-        object.__setattr__(self, "_core_bound", bound[:4])
+        object.__setattr__(self, "_core_bound", tuple(float(v) for v in bound[:4]))
+        object.__setattr__(self, "_core_bound_column", bound[:4, None].copy())
 
     # ------------------------------------------------------------------ derived settings
     @property
@@ -237,7 +242,12 @@ class RestToRestTask:
             extras.append(target / abs(self.target))
         if self.parameter_spread > 0.0:
             nominal = self.joint
-            extras += [joint.m / nominal.m, joint.b / nominal.b, joint.k / nominal.k, joint.d / nominal.d if nominal.d > 0 else joint.d]
+            extras += [
+                joint.m / nominal.m,
+                joint.b / nominal.b,
+                joint.k / nominal.k,
+                joint.d / nominal.d if nominal.d > 0 else joint.d,
+            ]
         return np.asarray(extras, dtype=np.float64)
 
     def episode_options(
@@ -254,7 +264,8 @@ class RestToRestTask:
         unknown = set(options) - {"target", "parameters", "initial_state", "initial_decoupled_state"}
         if unknown:
             raise ValueError(
-                f"unknown reset option(s) {sorted(unknown)}; expected target, parameters, initial_state, initial_decoupled_state"
+                f"unknown reset option(s) {sorted(unknown)}; "
+                "expected target, parameters, initial_state, initial_decoupled_state"
             )
         target, joint = self.sample_episode(rng)
         if "target" in options:
@@ -275,22 +286,43 @@ class RestToRestTask:
         return target, joint, state
 
     # ------------------------------------------------------------------ observation and reward
-    def normalized_error(self, state: FloatArray, target: float | FloatArray) -> FloatArray:
-        """Errors to the goal ``(r - r_f, phi, r', phi')`` divided by the scales, for states ``(..., 4)``."""
-        error = state * self._inverse_scales  # type: ignore[attr-defined]
-        error[..., 0] -= np.asarray(target) * self._inverse_scales[0]  # type: ignore[attr-defined]
-        return error
+    # The three methods below are written with arithmetic only, on the components of the
+    # decoupled state, so that the single environment runs them on Python floats and the vector
+    # environment on arrays with identical results.
+    def errors(self, r: Any, phi: Any, v: Any, w: Any, target: Any) -> tuple[Any, Any, Any, Any]:
+        """Errors to the goal ``(r - r_f, phi, r', phi')`` divided by the scales (floats or arrays)."""
+        s_r, s_phi, s_v, s_w = self._inverse_scales  # type: ignore[attr-defined]
+        return (r - target) * s_r, phi * s_phi, v * s_v, w * s_w
 
-    def observe(self, error: FloatArray, extras: FloatArray | None) -> npt.NDArray[np.float32]:
-        """The observation: the normalised errors, then the randomised quantities, clipped to the bounds."""
-        core = np.clip(error, -self._core_bound, self._core_bound)  # type: ignore[attr-defined]
-        if extras is None or extras.shape[-1] == 0:
-            return core.astype(np.float32)
-        return np.concatenate([core, extras], axis=-1).astype(np.float32)
+    def in_goal(self, r: Any, phi: Any, v: Any, w: Any, target: Any) -> Any:
+        """Whether the state lies in the goal box of :meth:`goal_box` (floats or arrays)."""
+        h_r, h_phi, h_v, h_w = self._half_widths  # type: ignore[attr-defined]
+        return (abs(r - target) <= h_r) & (abs(phi) <= h_phi) & (abs(v) <= h_v) & (abs(w) <= h_w)
 
-    def shaping_potential(self, normalized_error: FloatArray) -> FloatArray:
-        r"""Shaping potential :math:`\Phi = -w\,\lVert e\rVert_2` of the normalised errors ``(..., 4)``."""
-        return -self.shaping_weight * np.sqrt(np.sum(normalized_error * normalized_error, axis=-1))
+    def observe(self, errors: tuple[Any, Any, Any, Any], extras: FloatArray) -> npt.NDArray[np.float32]:
+        """The observation: normalised errors, then the randomised quantities, clipped to the bounds.
+
+        ``errors`` as returned by :meth:`errors`; floats give one observation ``(n_obs,)``, arrays
+        of shape ``(n,)`` a batch ``(n, n_obs)``.
+        """
+        bounds = self._core_bound  # type: ignore[attr-defined]
+        if isinstance(errors[0], float):
+            core = [-b if e < -b else b if e > b else e for e, b in zip(errors, bounds, strict=True)]
+            if extras.shape[-1]:
+                core += extras.tolist()
+            return np.array(core, dtype=np.float32)
+        stacked = np.array(errors)  # (4, n)
+        np.minimum(stacked, self._core_bound_column, out=stacked)  # type: ignore[attr-defined]
+        np.maximum(stacked, -self._core_bound_column, out=stacked)  # type: ignore[attr-defined]
+        observation = stacked.T.astype(np.float32)
+        if extras.shape[-1]:
+            observation = np.concatenate([observation, extras.astype(np.float32)], axis=-1)
+        return observation
+
+    def shaping_potential(self, errors: tuple[Any, Any, Any, Any]) -> Any:
+        r"""Shaping potential :math:`\Phi = -w\,\lVert e\rVert_2` of the normalised errors (floats or arrays)."""
+        e_r, e_phi, e_v, e_w = errors
+        return -self.shaping_weight * sqrt(e_r * e_r + e_phi * e_phi + e_v * e_v + e_w * e_w)
 
 
 def make_rest_to_rest_task(

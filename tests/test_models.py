@@ -85,7 +85,12 @@ def test_closed_form_transition_matches_the_matrix_exponential():
             phi_scale = np.maximum(np.abs(reference[:4, :4]), 1.0)
             rigid = joint.u_max / joint.total_mass
             gamma_scale = np.array(
-                [rigid * t * t / 2, gain / omega**2 * min(1.0, (omega * t) ** 2), rigid * t, gain / omega * min(1.0, omega * t)]
+                [
+                    rigid * t * t / 2,
+                    gain / omega**2 * min(1.0, (omega * t) ** 2),
+                    rigid * t,
+                    gain / omega * min(1.0, omega * t),
+                ]
             )
             assert np.all(np.abs(phi[i] - reference[:4, :4]) <= 1e-11 * phi_scale * max(1.0, omega * t)), (joint, t)
             assert np.all(np.abs(gamma[i] - reference[:4, 4]) <= 1e-11 * gamma_scale * max(1.0, omega * t)), (joint, t)
@@ -118,12 +123,32 @@ def test_piecewise_propagation_matches_repeated_steps():
     assert_allclose(samples[4], state, rtol=1e-12, atol=1e-12)
 
 
-def test_zoh_is_cached_and_read_only():
+def test_zoh_is_cached_and_equals_the_transition():
     joint = ViscoElasticJoint()
-    first, second = joint.zoh(0.05), joint.zoh(0.05)
-    assert first[0] is second[0]
-    with pytest.raises(ValueError):
-        first[0][0, 0] = 2.0
+    assert joint.zoh(0.05) is joint.zoh(0.05)
+    phi, gamma = joint.transition(0.05)
+    c = joint.zoh(0.05)
+    assert_allclose(phi[[1, 1, 3, 3], [1, 3, 1, 3]], [c.p11, c.p12, c.p21, c.p22], rtol=0, atol=0)
+    assert_allclose(gamma, [c.gamma_r, c.gamma_phi, c.gamma_v, c.gamma_w], rtol=0, atol=0)
+    assert phi[0, 2] == c.dt and phi[0, 0] == phi[2, 2] == 1.0
+    # Phi is block diagonal: the zoh_step form drops only exact zeros.
+    structural = np.zeros((4, 4), dtype=bool)
+    structural[[0, 0, 2, 1, 1, 3, 3], [0, 2, 2, 1, 3, 1, 3]] = True
+    assert np.all(phi[~structural] == 0.0)
+
+
+def test_zoh_step_on_floats_equals_on_arrays_bit_for_bit():
+    from envs.models.visco_elastic import zoh_step
+
+    joint = ViscoElasticJoint(k=2.0)
+    c = joint.zoh(0.05)
+    rng = np.random.default_rng(7)
+    states = rng.normal(size=(16, 4))
+    controls = rng.uniform(-1, 1, 16)
+    batch = zoh_step(*states.T, controls, c)
+    for i in range(16):
+        single = zoh_step(*(float(v) for v in states[i]), float(controls[i]), c)
+        assert [float(b[i]) for b in batch] == list(single)
 
 
 def test_static_deflection_is_the_steady_state_under_full_force():
@@ -134,7 +159,14 @@ def test_static_deflection_is_the_steady_state_under_full_force():
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
-    [({"m": 0.0}, "m"), ({"b": -1.0}, "b"), ({"k": 0.0}, "k"), ({"d": -0.1}, "d"), ({"u_max": 0.0}, "u_max"), ({"k": float("nan")}, "k")],
+    [
+        ({"m": 0.0}, "m"),
+        ({"b": -1.0}, "b"),
+        ({"k": 0.0}, "k"),
+        ({"d": -0.1}, "d"),
+        ({"u_max": 0.0}, "u_max"),
+        ({"k": float("nan")}, "k"),
+    ],
 )
 def test_invalid_joint_parameters_are_named(kwargs, name):
     with pytest.raises(ValueError, match=rf"^{name} must"):
@@ -226,11 +258,11 @@ def test_invalid_profiles_are_rejected(soft, stiff, message):
 
 
 def test_invalid_vsa_parameters_are_named():
-    with pytest.raises(ValueError, match="^inertia must"):
+    with pytest.raises(ValueError, match=r"^inertia must"):
         VariableStiffnessJoint(0.0)
-    with pytest.raises(ValueError, match="^coefficient must"):
+    with pytest.raises(ValueError, match=r"^coefficient must"):
         linear_spring(-1.0)
-    with pytest.raises(ValueError, match="^exponent must"):
+    with pytest.raises(ValueError, match=r"^exponent must"):
         PowerSpring(1.0, 2)
-    with pytest.raises(ValueError, match="^rtol must"):
+    with pytest.raises(ValueError, match=r"^rtol must"):
         VariableStiffnessJoint(rtol=0.5)

@@ -22,15 +22,17 @@ Propagation is exact: for a constant input over a duration :math:`t`,
 :math:`x(t) = \Phi(t) x(0) + \Gamma(t) u` with :math:`\Phi = e^{A t}` and
 :math:`\Gamma = \int_0^t e^{A s} B\,ds`, evaluated in closed form (vectorised over ``t``) with
 formulas that stay accurate from the undamped to the strongly overdamped joint. The environment's
-zero-order hold uses :meth:`ViscoElasticJoint.zoh`, computed once per time step and cached.
+zero-order hold uses :meth:`ViscoElasticJoint.zoh`, computed once per time step and cached, and
+:func:`zoh_step`.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -237,17 +239,18 @@ class ViscoElasticJoint:
         response[..., 3] = self.deflection_gain * osc22
         return response
 
-    def zoh(self, dt: float) -> tuple[FloatArray, FloatArray]:
-        """Zero-order-hold matrices ``(Phi, Gamma)`` for a time step ``dt``, computed once and cached.
+    def zoh(self, dt: float) -> ZohCoefficients:
+        """Zero-order-hold coefficients for a time step ``dt``, computed once and cached.
 
-        The arrays are read-only: they are shared by every environment with this joint and step.
+        See :class:`ZohCoefficients`; :func:`zoh_step` applies them.
         """
         return _cached_zoh(self, validation.positive("dt", dt))
 
     def step(self, state: npt.ArrayLike, u: npt.ArrayLike, dt: float) -> FloatArray:
         """Advance decoupled states ``(..., 4)`` by ``dt`` under constant inputs ``u`` ``(...)``."""
-        phi, gamma = self.zoh(dt)
-        return apply_zoh(np.asarray(state, dtype=np.float64), np.asarray(u, dtype=np.float64), phi, gamma)
+        x = np.asarray(state, dtype=np.float64)
+        r, phi, v, w = zoh_step(x[..., 0], x[..., 1], x[..., 2], x[..., 3], np.asarray(u, dtype=np.float64), self.zoh(dt))
+        return np.stack(np.broadcast_arrays(r, phi, v, w), axis=-1)
 
     def propagate(self, state: npt.ArrayLike, controls: npt.ArrayLike, durations: npt.ArrayLike) -> FloatArray:
         """Propagate a decoupled state through consecutive arcs of constant input, exactly.
@@ -385,20 +388,56 @@ def _impulse_integral_taylor(t: FloatArray, zeta: float, omega2: float) -> Float
     return total
 
 
-@functools.lru_cache(maxsize=256)
-def _cached_zoh(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
-    phi, gamma = joint.transition(dt)
-    phi.setflags(write=False)
-    gamma.setflags(write=False)
-    return phi, gamma
+class ZohCoefficients(NamedTuple):
+    r"""The nonzero entries of the zero-order hold :math:`x^+ = \Phi(dt)x + \Gamma(dt)u`.
 
-
-def apply_zoh(state: FloatArray, u: FloatArray, phi: FloatArray, gamma: FloatArray) -> FloatArray:
-    """One zero-order-hold step ``Phi @ x + Gamma * u`` for states ``(..., 4)``.
-
-    ``phi`` is ``(4, 4)`` (shared) or ``(..., 4, 4)`` (one matrix per state, for randomised
-    parameters); ``gamma`` is ``(4,)`` or ``(..., 4)`` accordingly.
+    :math:`\Phi` is block diagonal in ``(r, r')`` and ``(phi, phi')``: the rigid block is
+    ``[[1, dt], [0, 1]]`` and the deflection block ``[[p11, p12], [p21, p22]]``. Fields may be
+    floats (one joint) or arrays (one joint per copy of a vector environment).
     """
-    if phi.ndim == 2:
-        return state @ phi.T + u[..., None] * gamma
-    return np.einsum("...ij,...j->...i", phi, state) + u[..., None] * gamma
+
+    dt: Any
+    p11: Any
+    p12: Any
+    p21: Any
+    p22: Any
+    gamma_r: Any
+    gamma_phi: Any
+    gamma_v: Any
+    gamma_w: Any
+
+    @classmethod
+    def stack(cls, coefficients: Sequence[ZohCoefficients]) -> ZohCoefficients:
+        """One array per field from the coefficients of several joints."""
+        return cls(*(np.array(values) for values in zip(*coefficients, strict=True)))
+
+
+def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tuple[Any, Any, Any, Any]:
+    """One exact zero-order-hold step of the decoupled state ``(r, phi, r', phi')``.
+
+    Written with arithmetic only, so the single environment runs it on Python floats (at scalar
+    speed) and the vector environment on arrays, with the same operations in the same order: the
+    two produce bit-for-bit the same trajectories.
+    """
+    return (
+        r + c.dt * v + c.gamma_r * u,
+        c.p11 * phi + c.p12 * w + c.gamma_phi * u,
+        v + c.gamma_v * u,
+        c.p21 * phi + c.p22 * w + c.gamma_w * u,
+    )
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_zoh(joint: ViscoElasticJoint, dt: float) -> ZohCoefficients:
+    phi, gamma = joint.transition(dt)
+    return ZohCoefficients(
+        dt,
+        float(phi[1, 1]),
+        float(phi[1, 3]),
+        float(phi[3, 1]),
+        float(phi[3, 3]),
+        float(gamma[0]),
+        float(gamma[1]),
+        float(gamma[2]),
+        float(gamma[3]),
+    )

@@ -34,6 +34,7 @@ import numpy.typing as npt
 from scipy import integrate, optimize, special
 
 from envs.models import validation
+from envs.models.numerics import sqrt
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -42,24 +43,24 @@ _QUARTIC_PARAMETER = 0.5
 
 
 class SpringProfile(ABC):
-    """A deflection-torque profile :math:`\\tau(\\phi)`: odd, strictly increasing, continuously differentiable."""
+    r"""A deflection-torque profile :math:`\tau(\phi)`: odd, strictly increasing, continuously differentiable."""
 
     name: str = "profile"
 
     @abstractmethod
     def torque(self, deflection: npt.ArrayLike) -> FloatArray:
-        """Spring torque :math:`\\tau(\\phi)` in N m."""
+        r"""Spring torque :math:`\tau(\phi)` in N m."""
 
     @abstractmethod
     def potential(self, deflection: npt.ArrayLike) -> FloatArray:
-        """Stored energy :math:`\\int_0^\\phi \\tau(\\xi)d\\xi` in J."""
+        r"""Stored energy :math:`\int_0^\phi \tau(\xi)d\xi` in J."""
 
     @abstractmethod
     def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
-        """Instantaneous stiffness :math:`d\\tau/d\\phi` in N m/rad."""
+        r"""Instantaneous stiffness :math:`d\tau/d\phi` in N m/rad."""
 
     def amplitude(self, energy: npt.ArrayLike) -> FloatArray:
-        """Deflection :math:`\\phi_{max} \\ge 0` at which the profile stores ``energy`` (eq. (17))."""
+        r"""Deflection :math:`\phi_{max} \ge 0` at which the profile stores ``energy`` (eq. (17))."""
         energies = np.asarray(energy, dtype=np.float64)
         flat = energies.reshape(-1)
         out = np.empty_like(flat)
@@ -88,7 +89,12 @@ class PowerSpring(SpringProfile):
     def __post_init__(self) -> None:
         """Validate the constant and the exponent."""
         object.__setattr__(self, "coefficient", validation.positive("coefficient", self.coefficient))
-        if isinstance(self.exponent, bool) or not isinstance(self.exponent, int | np.integer) or self.exponent < 1 or self.exponent % 2 == 0:
+        if (
+            isinstance(self.exponent, bool)
+            or not isinstance(self.exponent, int | np.integer)
+            or self.exponent < 1
+            or self.exponent % 2 == 0
+        ):
             raise ValueError(f"exponent must be an odd positive integer (1, 3, 5, ...), got {self.exponent!r}")
         object.__setattr__(self, "exponent", int(self.exponent))
 
@@ -98,16 +104,16 @@ class PowerSpring(SpringProfile):
         return f"{self.coefficient:g} phi" if self.exponent == 1 else f"{self.coefficient:g} phi^{self.exponent}"
 
     def torque(self, deflection: npt.ArrayLike) -> FloatArray:
-        """:math:`c\\phi^n`."""
+        r""":math:`c\phi^n`."""
         return self.coefficient * np.asarray(deflection, dtype=np.float64) ** self.exponent
 
     def potential(self, deflection: npt.ArrayLike) -> FloatArray:
-        """:math:`c\\phi^{n+1}/(n+1)`."""
+        r""":math:`c\phi^{n+1}/(n+1)`."""
         n = self.exponent
         return self.coefficient * np.asarray(deflection, dtype=np.float64) ** (n + 1) / (n + 1)
 
     def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
-        """:math:`n c\\phi^{n-1}`."""
+        r""":math:`n c\phi^{n-1}`."""
         n = self.exponent
         phi = np.asarray(deflection, dtype=np.float64)
         return n * self.coefficient * phi ** (n - 1) if n > 1 else np.full_like(phi, self.coefficient)
@@ -120,12 +126,12 @@ class PowerSpring(SpringProfile):
 
 
 def linear_spring(k: float) -> PowerSpring:
-    """The linear profile :math:`k\\phi` (N m/rad)."""
+    r"""The linear profile :math:`k\phi` (N m/rad)."""
     return PowerSpring(k, 1)
 
 
 def cubic_spring(c: float) -> PowerSpring:
-    """The pure cubic profile :math:`c\\phi^3` (N m/rad^3), as in Sect. 4.4 of seed 001."""
+    r"""The pure cubic profile :math:`c\phi^3` (N m/rad^3), as in Sect. 4.4 of seed 001."""
     return PowerSpring(c, 3)
 
 
@@ -214,7 +220,9 @@ def validate_spring_pair(soft: SpringProfile, stiff: SpringProfile, check_range:
         try:
             values = profile.torque(both)
         except Exception as error:  # a user function that fails on arrays
-            raise ValueError(f"the {role} profile {profile.name!r} could not be evaluated on an array of deflections: {error}") from error
+            raise ValueError(
+                f"the {role} profile {profile.name!r} could not be evaluated on an array of deflections: {error}"
+            ) from error
         if not np.all(np.isfinite(values)):
             raise ValueError(f"the {role} profile {profile.name!r} is not finite on [-{check_range:g}, {check_range:g}] rad")
         positive_side = values[points:]
@@ -265,17 +273,17 @@ class VariableStiffnessJoint:
 
     # ------------------------------------------------------------------ torque and energy (eq. (1), (15))
     def torque(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
-        """Joint torque :math:`\\tau_J(\\phi, u)` of eq. (1)."""
+        r"""Joint torque :math:`\tau_J(\phi, u)` of eq. (1)."""
         u = np.asarray(u, dtype=np.float64)
         return 0.5 * (1.0 + u) * self.stiff.torque(deflection) + 0.5 * (1.0 - u) * self.soft.torque(deflection)
 
     def potential(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
-        """Energy stored in the blended spring, :math:`\\int_0^\\phi \\tau_J(\\xi, u)d\\xi`."""
+        r"""Energy stored in the blended spring, :math:`\int_0^\phi \tau_J(\xi, u)d\xi`."""
         u = np.asarray(u, dtype=np.float64)
         return 0.5 * (1.0 + u) * self.stiff.potential(deflection) + 0.5 * (1.0 - u) * self.soft.potential(deflection)
 
     def stiffness(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
-        """Instantaneous stiffness :math:`\\partial\\tau_J/\\partial\\phi` (the spring of the costate, eq. (10))."""
+        r"""Instantaneous stiffness :math:`\partial\tau_J/\partial\phi` (the spring of the costate, eq. (10))."""
         u = np.asarray(u, dtype=np.float64)
         return 0.5 * (1.0 + u) * self.stiff.stiffness(deflection) + 0.5 * (1.0 - u) * self.soft.stiffness(deflection)
 
@@ -347,8 +355,8 @@ class VariableStiffnessJoint:
 
 
 def _harmonic_step(phi, rate, omega_squared, duration):  # type: ignore[no-untyped-def]
-    """Exact motion of :math:`\\ddot\\phi = -\\omega^2\\phi` over ``duration`` (floats or arrays)."""
-    omega = omega_squared**0.5
+    r"""Exact motion of :math:`\ddot\phi = -\omega^2\phi` over ``duration`` (floats or arrays)."""
+    omega = sqrt(omega_squared)
     angle = omega * duration
     cosine, sine = np.cos(angle), np.sin(angle)
     return phi * cosine + rate * sine / omega, rate * cosine - phi * omega * sine
@@ -368,12 +376,13 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
     ``scipy.special.ellipj`` and no inverse elliptic function. The state at rest stays at rest.
     """
     m = _QUARTIC_PARAMETER
-    amplitude = (2.0 * rate * rate / a + phi**4) ** 0.25
+    phi2 = phi * phi
+    amplitude = sqrt(sqrt(2.0 * rate * rate / a + phi2 * phi2))
     at_rest = amplitude == 0.0
     amplitude = amplitude + at_rest  # avoids 0/0 at rest; the result is masked below
-    frequency = amplitude * a**0.5
+    frequency = amplitude * sqrt(a)
     cn0 = phi / amplitude
-    dn0 = (0.5 * (1.0 + cn0 * cn0)) ** 0.5
+    dn0 = sqrt(0.5 * (1.0 + cn0 * cn0))
     sn0 = -rate / (amplitude * frequency * dn0)
     sn_t, cn_t, dn_t, _ = special.ellipj(frequency * duration, m)
     denominator = 1.0 - m * sn0 * sn0 * sn_t * sn_t
@@ -385,5 +394,5 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
 
 
 def quartic_period(a: float, amplitude: float) -> float:
-    """Period of :math:`\\ddot\\phi = -a\\phi^3` at ``amplitude``: :math:`4K(1/2)/(A\\sqrt a)`."""
+    r"""Period of :math:`\ddot\phi = -a\phi^3` at ``amplitude``: :math:`4K(1/2)/(A\sqrt a)`."""
     return 4.0 * float(special.ellipk(_QUARTIC_PARAMETER)) / (amplitude * math.sqrt(a))

@@ -1,0 +1,1 @@
+"""The RL layer on stable-baselines3: configurations, training, evaluation and reference policies."""

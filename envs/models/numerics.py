@@ -1,0 +1,20 @@
+"""Arithmetic that gives identical results on Python floats and on NumPy arrays.
+
+The single environments run their step on Python floats (scalar speed), the vector environments on
+arrays; both call the same functions, and these helpers keep the results bit-for-bit equal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+def sqrt(x: Any) -> Any:
+    """Square root, correctly rounded (IEEE 754) for floats and arrays alike.
+
+    ``x ** 0.5`` would not do: NumPy's vectorised power and C's ``pow`` differ in the last bit.
+    """
+    return math.sqrt(x) if isinstance(x, float) else np.sqrt(x)

@@ -1,0 +1,258 @@
+"""Energy pumping in a variable-stiffness actuator (seed 001, Sect. 4.4) as a Gymnasium environment."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from envs.actions import scalar_action
+from envs.models import validation
+from envs.models.vsa import SpringProfile
+from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, VSATask, make_vsa_task
+
+
+class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
+    r"""Pump energy into a link through a spring whose stiffness is switched, to a fixed final time.
+
+    ## Description
+
+    The task of seed 001 (Özparpucu, Haddadin, Albu-Schäffer, *Optimal Control of Variable
+    Stiffness Actuators with Nonlinear Springs*, Sect. 4.4): a link of inertia ``M`` hangs on a
+    fixed motor through a variable-stiffness spring. Starting from zero deflection with a link
+    velocity of 1 rad/s, choose the stiffness at every instant so that the deflection -- the
+    energy stored in the spring -- is as large as possible at the final time ``T``. The optimum is
+    bang-bang in the stiffness; :mod:`optimal` computes it.
+
+    ## Dynamics
+
+    With the deflection :math:`\phi = \theta - q = -q` (motor fixed at :math:`\theta = 0`) and the
+    blended torque of eq. (1),
+
+    .. math::
+
+        M\ddot\phi = -\tau_J(\phi, u), \qquad
+        \tau_J = \tfrac{1+u}{2}\tau_2(\phi) + \tfrac{1-u}{2}\tau_1(\phi).
+
+    ``u`` is held over each step of ``dt`` and the motion is advanced exactly for the linear and
+    cubic presets (harmonic oscillator; Jacobi elliptic functions), and with DOP853 at
+    ``integrator_rtol`` for other profiles (:class:`envs.models.vsa.VariableStiffnessJoint`).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``:
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | stiffness command ``u`` of eq. (1): -1 soft profile, +1 stiff, between a blend | -1 | 1 | 1 |
+
+    Out-of-range actions are clipped; NaN, infinite or wrongly shaped actions raise ``ValueError``.
+
+    ## Observation Space
+
+    ``Box([-100, -100, 0], [100, 100, 1], (3,), float32)``:
+
+    | Num | Observation | Scale |
+    |-----|-------------|-------|
+    | 0 | deflection :math:`\phi` | soft-spring amplitude at the initial energy (rad) |
+    | 1 | deflection rate :math:`\dot\phi` | peak rate at the initial energy, :math:`\sqrt{2E_0/M}` (rad/s) |
+    | 2 | time remaining :math:`(T - t)/T` | 1 |
+
+    For the presets the deflection scale is 0.707 rad (linear) or 0.841 rad (cubic) and the rate
+    scale 1 rad/s. Entries 0 and 1 are clipped to +-100
+    (the optimum at ``T = 4 s`` stays below 20).
+
+    ## Rewards
+
+    ``reward="dense"`` (default): the change of the normalised objective
+    :math:`f = |\phi|/\phi_s` each step, so the undiscounted return is :math:`f(T) - f(0)`, the
+    terminal objective up to a constant (potential-based shaping of a terminal reward, which keeps
+    the optimal policy). ``reward="terminal"``: :math:`f(T)` at the last step, 0 before. With
+    ``objective="link_velocity"`` (the throwing task of seed 001's introduction),
+    :math:`f = |\dot\phi|/\dot\phi_s = |\dot q|/\dot\phi_s`.
+
+    ## Starting State
+
+    :math:`\phi(0) = 0`, :math:`\dot\phi(0) = 1` rad/s (``initial_deflection``, ``initial_rate``,
+    or ``reset(options={"initial_state": (phi, phi_dot)})``). A start at rest at zero deflection
+    is rejected: no stiffness can move it.
+
+    ## Episode End
+
+    1. Termination: the final time ``T`` is reached, after ``T / dt`` steps. Time is part of the
+       state (observation entry 2), so this is termination, not truncation.
+    2. Truncation: none.
+
+    ## Info
+
+    ``time`` (s), ``state`` (``phi, phi_dot``), ``deflection``, ``deflection_rate``,
+    ``link_velocity`` (:math:`\dot q = -\dot\phi`), ``potential_energy_soft`` and
+    ``potential_energy_stiff`` (J, the energy the spring stores at the current deflection under
+    each profile), ``objective`` (the normalised objective now).
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import envs
+
+    gym.register_envs(envs)
+    env = gym.make("VSAEnergyPumping-v0", spring="cubic", final_time=4.0)
+    env = gym.make("VSAEnergyPumping-v0", soft=lambda p: np.sinh(p), stiff=lambda p: 4 * np.sinh(p))
+    ```
+
+    ``spring`` (``"linear"``: k = 2, 8 Nm/rad; ``"cubic"``: c = 4, 16 Nm/rad^3), ``k_soft``,
+    ``k_stiff`` (the preset's constants), ``soft``/``stiff`` (any profiles), ``inertia``
+    (kg m^2, default 1), ``final_time`` (s, default 2, a whole number of steps), ``dt`` (s,
+    default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
+    (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``),
+    ``integrator_rtol`` (general profiles), ``render_mode``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        spring: str = "linear",
+        *,
+        k_soft: float | None = None,
+        k_stiff: float | None = None,
+        soft: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
+        stiff: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
+        inertia: float = 1.0,
+        final_time: float = DEFAULT_FINAL_TIME,
+        dt: float = DEFAULT_DT,
+        initial_deflection: float = 0.0,
+        initial_rate: float = 1.0,
+        objective: Objective = "deflection",
+        reward: Reward = "dense",
+        integrator_rtol: float = 1e-10,
+        render_mode: str | None = None,
+    ) -> None:
+        """Build the task (see the class docstring for the arguments)."""
+        self.task: VSATask = make_vsa_task(
+            spring,
+            k_soft=k_soft,
+            k_stiff=k_stiff,
+            soft=soft,
+            stiff=stiff,
+            inertia=inertia,
+            final_time=final_time,
+            dt=dt,
+            initial_deflection=initial_deflection,
+            initial_rate=initial_rate,
+            objective=objective,
+            reward=reward,
+            integrator_rtol=integrator_rtol,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.joint = self.task.joint
+        self.observation_space = spaces.Box(
+            self.task.observation_low.astype(np.float32), self.task.observation_high.astype(np.float32), dtype=np.float32
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._exact = self.joint.exact_kind is not None
+        self._renderer: Any = None
+        self._last_u = 0.0
+        self._set_state(self.task.initial_state)
+
+    def _set_state(self, state: npt.ArrayLike) -> None:
+        self._deflection, self._rate = (float(v) for v in np.asarray(state, dtype=np.float64))
+        self._steps = 0
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Start at the initial state (or ``options["initial_state"]``)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"initial_state"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected initial_state")
+        state = self.task.initial_state
+        if "initial_state" in options:
+            state = validation.finite_vector("initial_state", options["initial_state"], 2)
+            if np.all(state == 0.0):
+                raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
+        self._set_state(state)
+        self._last_u = 0.0
+        if self.render_mode == "human":
+            self.render()
+        return self._observe(), self._info()
+
+    def step(self, action: npt.NDArray[np.float32]) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Hold the stiffness command ``u`` for ``dt`` seconds."""
+        u = scalar_action(action)
+        task = self.task
+        if self._steps >= task.steps:
+            raise RuntimeError("the episode has ended (final time reached); call reset()")
+        before = task.objective_value(self._deflection, self._rate)
+        if self._exact:
+            self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)
+        else:
+            self._deflection, self._rate = (float(v) for v in self.joint.propagate((self._deflection, self._rate), u, task.dt))
+        self._steps += 1
+        self._last_u = u
+        terminated = self._steps >= task.steps
+        after = task.objective_value(self._deflection, self._rate)
+        if task.reward == "dense":
+            reward = after - before
+        else:
+            reward = after if terminated else 0.0
+        if self.render_mode == "human":
+            self.render()
+        return self._observe(), float(reward), terminated, False, self._info()
+
+    def _observe(self) -> npt.NDArray[np.float32]:
+        return self.task.observe(self._deflection, self._rate, self._steps)
+
+    def _info(self) -> dict[str, Any]:
+        task = self.task
+        return {
+            "time": self._steps * task.dt,
+            "state": np.array([self._deflection, self._rate]),
+            "deflection": self._deflection,
+            "deflection_rate": self._rate,
+            "link_velocity": -self._rate,
+            "potential_energy_soft": float(task.joint.soft.potential(self._deflection)),
+            "potential_energy_stiff": float(task.joint.stiff.potential(self._deflection)),
+            "objective": float(task.objective_value(self._deflection, self._rate)),
+        }
+
+    @property
+    def state(self) -> npt.NDArray[np.float64]:
+        """``(phi, phi_dot)`` (a copy)."""
+        return np.array([self._deflection, self._rate])
+
+    @property
+    def elapsed_time(self) -> float:
+        """Time since the start of the episode, in s."""
+        return self._steps * self.task.dt
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """Draw the link, the fixed motor and the spring (pygame, imported on first use)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
+            return None
+        if self._renderer is None:
+            from envs.rendering import VSARenderer
+
+            self._renderer = VSARenderer(self.render_mode, self.metadata["render_fps"], self.task)
+        return self._renderer.render(self.state, self._last_u, self.elapsed_time)
+
+    def close(self) -> None:
+        """Close the rendering window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

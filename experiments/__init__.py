@@ -1,0 +1,1 @@
+"""Runnable benchmarks, reports and the ``ejgym`` command line: the top of the house, imported by nothing."""

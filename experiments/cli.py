@@ -1,0 +1,82 @@
+"""The ``ejgym`` command line.
+
+Each subcommand lives in its own module under :mod:`experiments.commands` and adds itself with
+``register(subparsers)``; ``solve`` and ``bench`` group one module per task. A ``ValueError`` raised
+by the library (a bad parameter) is printed as one line and the command exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# (parent command or None for a top-level one, module under experiments.commands)
+_COMMANDS: tuple[tuple[str | None, str], ...] = (
+    ("solve", "solve_rest_to_rest"),
+    ("solve", "solve_energy_pumping"),
+    ("bench", "bench_envs"),
+    ("bench", "bench_rest_to_rest"),
+    ("bench", "bench_energy_pumping"),
+    (None, "train"),
+    (None, "evaluate"),
+    (None, "benchmark"),
+    (None, "report"),
+    (None, "demo"),
+)
+
+_GROUPS = {
+    "solve": "compute the optimal solution of a task (certified), print it as text or JSON",
+    "bench": "measure speed side by side (environments, solvers) and print JSON",
+}
+
+
+def _load(module: str):  # type: ignore[no-untyped-def]
+    try:
+        return importlib.import_module(f"experiments.commands.{module}")
+    except ModuleNotFoundError as error:
+        if error.name == f"experiments.commands.{module}":
+            return None  # that subcommand is not built yet
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ejgym`` with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="ejgym",
+        description=(
+            "elastic-joint-gym: Gymnasium environments of compliant robot joints (seed 000: time-optimal "
+            "rest-to-rest of a visco-elastic joint; seed 001: energy pumping in a variable-stiffness "
+            "actuator), their certified optimal solutions, and RL agents scored against them."
+        ),
+    )
+    top = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    groups: dict[str, argparse._SubParsersAction] = {}
+    for parent, name in _COMMANDS:
+        module = _load(name)
+        if module is None:
+            continue
+        if parent is None:
+            module.register(top)
+            continue
+        if parent not in groups:
+            group = top.add_parser(parent, help=_GROUPS[parent], description=_GROUPS[parent])
+            groups[parent] = group.add_subparsers(dest=f"{parent}_target", metavar="TARGET", required=True)
+        module.register(groups[parent])
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``ejgym``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except ValueError as error:
+        print(f"ejgym: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``ejgym`` subcommand; each exposes ``register(subparsers)``."""
