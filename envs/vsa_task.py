@@ -80,6 +80,18 @@ class VSATask:
 
     def observe(self, deflection: Any, rate: Any, steps: Any) -> npt.NDArray[np.float32]:
         """Observation ``(phi/phi_s, phi_dot/rate_s, time remaining / T)``, clipped to the bounds."""
+        if isinstance(deflection, float):  # the single environment: plain float arithmetic
+            bound = OBSERVATION_BOUND
+            phi = deflection / self.deflection_scale
+            rate = rate / self.rate_scale
+            return np.array(
+                [
+                    -bound if phi < -bound else bound if phi > bound else phi,
+                    -bound if rate < -bound else bound if rate > bound else rate,
+                    1.0 - steps / self.steps,
+                ],
+                dtype=np.float32,
+            )
         observation = np.stack(
             np.broadcast_arrays(
                 np.asarray(deflection) / self.deflection_scale,

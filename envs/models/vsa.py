@@ -110,6 +110,8 @@ class PowerSpring(SpringProfile):
     def potential(self, deflection: npt.ArrayLike) -> FloatArray:
         r""":math:`c\phi^{n+1}/(n+1)`."""
         n = self.exponent
+        if isinstance(deflection, float):
+            return self.coefficient * deflection ** (n + 1) / (n + 1)  # type: ignore[return-value]
         return self.coefficient * np.asarray(deflection, dtype=np.float64) ** (n + 1) / (n + 1)
 
     def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:

@@ -1,0 +1,140 @@
+"""Policies that are not learned, with stable-baselines3's ``predict`` interface.
+
+They can be passed wherever an SB3 model is expected (``evaluate_policy``, our ``evaluate``):
+``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``.
+
+Open-loop policies need the time since the episode began, which the rest-to-rest observation does
+not contain: like a recurrent SB3 policy, they keep it in ``state`` (one step counter per copy),
+reset where ``episode_start`` is true. ``evaluate_policy`` passes both back in; a hand-written loop
+must do the same::
+
+    state, start = None, np.ones(1, dtype=bool)
+    action, state = policy.predict(obs, state=state, episode_start=start)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models.visco_elastic import ViscoElasticJoint
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def _batch(observation: npt.ArrayLike, single_size: int) -> tuple[np.ndarray, bool]:
+    obs = np.asarray(observation)
+    batched = obs.ndim == 2
+    if not batched and obs.shape != (single_size,):
+        raise ValueError(f"observation must have shape ({single_size},) or (n, {single_size}), got {obs.shape}")
+    return (obs if batched else obs[None, :]), batched
+
+
+class OpenLoopPolicy:
+    """Play a fixed sequence of per-step actions, then ``after`` for the rest of the episode."""
+
+    def __init__(self, actions: npt.ArrayLike, after: float = 0.0, observation_size: int | None = None) -> None:
+        """``actions``: one action in ``[-1, 1]`` per step."""
+        sequence = np.asarray(actions, dtype=np.float64).reshape(-1)
+        if sequence.size == 0 or not np.all(np.isfinite(sequence)) or np.any(np.abs(sequence) > 1.0 + 1e-12):
+            raise ValueError("actions must be a non-empty sequence of finite values in [-1, 1]")
+        if not math.isfinite(after) or abs(after) > 1.0:
+            raise ValueError(f"after must lie in [-1, 1], got {after!r}")
+        self.actions = np.clip(sequence, -1.0, 1.0)
+        self.after = float(after)
+        self.observation_size = observation_size
+
+    def __len__(self) -> int:
+        return int(self.actions.size)
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]:
+        """The action of the current step of each copy; ``state`` is the per-copy step counter."""
+        obs = np.asarray(observation)
+        count = obs.shape[0] if obs.ndim == 2 else 1
+        steps = np.zeros(count, dtype=np.int64) if state is None else np.array(state, dtype=np.int64).reshape(count)
+        if episode_start is not None:
+            steps[np.asarray(episode_start, dtype=bool).reshape(count)] = 0
+        index = np.minimum(steps, self.actions.size - 1)
+        actions = np.where(steps < self.actions.size, self.actions[index], self.after).astype(np.float32)
+        actions = actions.reshape(count, 1) if obs.ndim == 2 else actions.reshape(1)
+        return actions, steps + 1
+
+
+class FeedbackPolicy:
+    """A state-feedback law ``observation -> action`` applied to each copy."""
+
+    def __init__(self, law: Callable[[np.ndarray], np.ndarray], observation_size: int, name: str = "feedback") -> None:
+        """``law`` maps observations ``(n, observation_size)`` to actions ``(n,)`` in ``[-1, 1]``."""
+        self.law = law
+        self.observation_size = observation_size
+        self.name = name
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], Any]:
+        """Apply the law."""
+        obs, batched = _batch(observation, self.observation_size)
+        actions = np.clip(np.asarray(self.law(obs), dtype=np.float64).reshape(-1, 1), -1.0, 1.0).astype(np.float32)
+        return (actions if batched else actions[0]), state
+
+
+def per_step_mean(switching_times: npt.ArrayLike, signs: npt.ArrayLike, final_time: float, dt: float) -> FloatArray:
+    r"""Per-step averages of a bang-bang signal: the env action that holds its mean over each step.
+
+    ``signs[i]`` holds on ``[t_i, t_{i+1})`` with ``t_0 = 0`` and the switching times in between; the
+    signal is 0 after ``final_time``. Averaging is exact for the rigid body's velocity and the
+    closest constant to the signal in :math:`L^2` over each step.
+    """
+    edges = np.concatenate([[0.0], np.asarray(switching_times, dtype=np.float64), [float(final_time)]])
+    values = np.asarray(signs, dtype=np.float64)
+    if values.size != edges.size - 1:
+        raise ValueError("need one sign per arc (len(switching_times) + 1)")
+    steps = math.ceil(final_time / dt - 1e-9)
+    grid = np.arange(steps + 1) * dt
+    # The integral of the signal from 0 to each grid time, from its piecewise-linear primitive.
+    primitive_at_edges = np.concatenate([[0.0], np.cumsum(values * np.diff(edges))])
+    primitive = np.interp(np.minimum(grid, edges[-1]), edges, primitive_at_edges)
+    return np.diff(primitive) / dt
+
+
+def rigid_body_policy(joint: ViscoElasticJoint, target: float, dt: float) -> OpenLoopPolicy:
+    r"""The rigid-body time-optimal bang-bang, blind to the spring: one switch at :math:`t_r/2`.
+
+    :math:`t_r = 2\sqrt{M|r_f|/u_{max}}` (Sect. III of seed 000); full force towards the target,
+    then full force back, then zero force. Executed at the env's ``dt`` with the per-step mean of
+    the bang-bang. A baseline for scale: it leaves the joint oscillating unless the motion matches
+    its natural period.
+    """
+    final_time = joint.rigid_body_time(target)
+    sign = 1.0 if target > 0 else -1.0
+    return OpenLoopPolicy(per_step_mean([final_time / 2.0], [sign, -sign], final_time, dt), after=0.0, observation_size=None)
+
+
+def constant_policy(value: float, observation_size: int) -> FeedbackPolicy:
+    """Always the same action (e.g. ``u = +1``: never switch the VSA, stay stiff)."""
+    if not -1.0 <= value <= 1.0:
+        raise ValueError(f"value must lie in [-1, 1], got {value!r}")
+    return FeedbackPolicy(lambda obs: np.full(obs.shape[0], value), observation_size, name=f"constant {value:+g}")
+
+
+def stiff_when_moving_outward_policy() -> FeedbackPolicy:
+    r"""A naive VSA rule: stiff (``u = +1``) while :math:`|\phi|` grows, soft while it shrinks.
+
+    The observation of ``VSAEnergyPumping-v0`` starts with :math:`\phi` and :math:`\dot\phi`
+    (normalised, same signs), so the deflection grows in magnitude when their product is positive.
+    """
+    return FeedbackPolicy(lambda obs: np.where(obs[:, 0] * obs[:, 1] > 0.0, 1.0, -1.0), 3, name="stiff when moving outward")

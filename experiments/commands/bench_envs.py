@@ -1,0 +1,156 @@
+"""``ejgym bench envs``: steps per second of our environments beside Gymnasium's, measured in one run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+
+VECTOR_COPIES = 1024
+
+# name -> (gym id, kwargs, action kind); action kind "box" = Box(-1, 1, (1,)), "discrete" = Discrete(2)
+SINGLE: dict[str, tuple[str, dict[str, Any], str]] = {
+    "ViscoElasticRestToRest-v0": ("ViscoElasticRestToRest-v0", {}, "box"),
+    "VSAEnergyPumping-v0 (linear)": ("VSAEnergyPumping-v0", {"spring": "linear"}, "box"),
+    "VSAEnergyPumping-v0 (cubic)": ("VSAEnergyPumping-v0", {"spring": "cubic"}, "box"),
+    "CartPole-v1": ("CartPole-v1", {}, "discrete"),
+    "Pendulum-v1": ("Pendulum-v1", {}, "box"),
+}
+VECTOR = ("ViscoElasticRestToRest-v0", "VSAEnergyPumping-v0 (linear)", "VSAEnergyPumping-v0 (cubic)", "CartPole-v1")
+
+
+def _single_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> float:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = (
+        [np.array([a], dtype=np.float32) for a in rng.uniform(-1, 1, size=steps)]
+        if kind == "box"
+        else [int(a) for a in rng.integers(0, 2, size=steps)]
+    )
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps / elapsed
+
+
+def _vector_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> float:
+    env = gym.make_vec(env_id, num_envs=VECTOR_COPIES, vectorization_mode="vector_entry_point", **kwargs)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    if kind == "box":
+        batches = [rng.uniform(-1, 1, size=(VECTOR_COPIES, 1)).astype(np.float32) for _ in range(8)]
+    else:
+        batches = [rng.integers(0, 2, size=VECTOR_COPIES) for _ in range(8)]
+    start = time.perf_counter()
+    for i in range(steps):
+        env.step(batches[i % 8])
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps * VECTOR_COPIES / elapsed
+
+
+def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5) -> dict[str, Any]:
+    """Median steps per second over ``rounds`` interleaved rounds (so machine noise hits all alike)."""
+    samples: dict[str, dict[str, list[float]]] = {name: {"single": [], "vector": []} for name in SINGLE}
+    jobs: list[tuple[str, str, Callable[[], float]]] = []
+    for name, (env_id, kwargs, kind) in SINGLE.items():
+        jobs.append((name, "single", lambda e=env_id, k=kwargs, a=kind: _single_rate(e, k, a, single_steps)))
+        if name in VECTOR:
+            jobs.append((name, "vector", lambda e=env_id, k=kwargs, a=kind: _vector_rate(e, k, a, vector_steps)))
+    for job in jobs:  # warm-up: imports, caches
+        job[2]()
+    for _ in range(rounds):
+        for name, mode, run in jobs:
+            samples[name][mode].append(run())
+    result: dict[str, Any] = {}
+    for name, modes in samples.items():
+        entry = {"single_steps_per_s": round(statistics.median(modes["single"]))}
+        if modes["vector"]:
+            entry["vector_steps_per_s"] = round(statistics.median(modes["vector"]))
+            entry["vector_copies"] = VECTOR_COPIES
+        result[name] = entry
+
+    def ratio(a: str, mode_a: str, b: str, mode_b: str) -> float:
+        return round(result[a][f"{mode_a}_steps_per_s"] / result[b][f"{mode_b}_steps_per_s"], 3)
+
+    result["ratios"] = {
+        "rest_to_rest_single / CartPole-v1 single (goal >= 1.0)": ratio(
+            "ViscoElasticRestToRest-v0", "single", "CartPole-v1", "single"
+        ),
+        "vsa_cubic_single / Pendulum-v1 single (goal >= 0.8)": ratio(
+            "VSAEnergyPumping-v0 (cubic)", "single", "Pendulum-v1", "single"
+        ),
+        "rest_to_rest_vector / CartPole-v1 vector (goal >= 2.0)": ratio(
+            "ViscoElasticRestToRest-v0", "vector", "CartPole-v1", "vector"
+        ),
+        "vsa_cubic_vector / CartPole-v1 vector (goal >= 0.3)": ratio(
+            "VSAEnergyPumping-v0 (cubic)", "vector", "CartPole-v1", "vector"
+        ),
+        "vsa_linear_single / Pendulum-v1 single": ratio("VSAEnergyPumping-v0 (linear)", "single", "Pendulum-v1", "single"),
+    }
+    result["machine"] = {
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "platform": platform.platform(),
+        "processor": platform.machine(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "rounds": rounds,
+        "single_steps_per_round": single_steps,
+        "vector_steps_per_round": vector_steps,
+    }
+    return result
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure and print."""
+    result = measure(single_steps=args.single_steps, vector_steps=args.vector_steps, rounds=args.rounds)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for name, entry in result.items():
+            if name in ("ratios", "machine"):
+                continue
+            vector = (
+                f", vector ({VECTOR_COPIES} copies) {entry['vector_steps_per_s']:,} steps/s"
+                if "vector_steps_per_s" in entry
+                else ""
+            )
+            print(f"{name:32s} single {entry['single_steps_per_s']:,} steps/s{vector}")
+        for name, value in result["ratios"].items():
+            print(f"{value:6.2f}  {name}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``ejgym bench envs``."""
+    parser = subparsers.add_parser(
+        "envs",
+        help="steps per second of both environments (gym.make and the 1024-copy vector env) beside CartPole and Pendulum",
+        description=(
+            "Measure steps per second of ViscoElasticRestToRest-v0 and VSAEnergyPumping-v0 (linear and cubic) "
+            f"through gym.make and through their native vector env with {VECTOR_COPIES} copies, side by side "
+            "with Gymnasium's CartPole-v1 and Pendulum-v1 (and CartPole's vector env), in interleaved rounds, "
+            "and print the medians and their ratios."
+        ),
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved measurement rounds (median reported)")
+    parser.add_argument("--single-steps", type=int, default=20000, help="steps per round through gym.make")
+    parser.add_argument("--vector-steps", type=int, default=300, help="batched steps per round of the vector envs")
+    parser.set_defaults(handler=run)
