@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.special import expit
 
 from envs.models import validation
 from envs.models.visco_elastic import ViscoElasticJoint
@@ -267,7 +268,7 @@ class _Candidate:
 
 
 def _sigmoid(y: FloatArray) -> FloatArray:
-    return 1.0 / (1.0 + np.exp(-y))
+    return expit(y)  # accurate for both tails, no overflow
 
 
 def _alternating(first: float, count: int) -> FloatArray:
@@ -377,6 +378,25 @@ class _Solver:
                 return y, norm < 1e-11
         return y, norm < 1e-11
 
+    def levenberg_marquardt_three(self, y0: FloatArray) -> FloatArray | None:
+        """Levenberg-Marquardt on (22) from ``y0``; returns the end point if it solves (22) to 1e-12."""
+        from scipy.optimize import least_squares
+
+        def residual(y: FloatArray) -> FloatArray:
+            value = self._three_residual(y, jacobian=False)[0]
+            return value if np.all(np.isfinite(value)) else np.full(2, 1e3)
+
+        def jacobian(y: FloatArray) -> FloatArray:
+            jac = self._three_residual(y)[1]
+            return jac if jac is not None and np.all(np.isfinite(jac)) else np.eye(2)
+
+        try:
+            fit = least_squares(residual, y0, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=300)
+        except (ValueError, FloatingPointError):
+            return None
+        self.nit += int(fit.nfev)
+        return fit.x if np.max(np.abs(fit.fun)) < 1e-12 and np.all(np.abs(fit.x) < 60.0) else None
+
     def three_candidate(self, y: FloatArray) -> _Candidate:
         p, w, c1, c2, final_time = self._three_arcs(y)
         times = final_time - np.array([0.5 + c1, c1 + c2, c2]) * final_time
@@ -413,8 +433,17 @@ class _Solver:
         rhs[-1] = -1.0
         column = np.max(np.abs(rows), axis=0)
         column[column == 0.0] = 1.0
-        solution = np.linalg.lstsq(rows / column, rhs, rcond=None)[0]
-        return solution / column
+        solution = np.linalg.lstsq(rows / column, rhs, rcond=None)[0] / column
+        return self.normalise_costate(solution, candidate.signs[-1])
+
+    def normalise_costate(self, costate: FloatArray, last_sign: float) -> FloatArray:
+        r"""Scale :math:`\lambda_f` so that :math:`H(t_f) = 1 + u_n\lambda_f^T B = 0` exactly.
+
+        Scaling by a positive factor changes neither the zeros nor the signs of :math:`\sigma`; a
+        costate with the wrong sign of :math:`\sigma(t_f)` is left as it is (and fails the certificate).
+        """
+        value = -last_sign * float(costate @ self.B)
+        return costate / value if value > 0.0 and math.isfinite(value) else costate
 
     def certify(self, candidate: _Candidate, costate: FloatArray) -> tuple[bool, float, float, FloatArray, str]:
         """Check the Pontryagin conditions; returns ``(ok, margin, H(t_f), sigma(t_i), reason)``."""
@@ -752,6 +781,76 @@ class _Solver:
         final_time = 2.0 * self.T
         return _Candidate(np.array([1.0, -1.0]), np.array([0.5 * final_time]), final_time, 0, "single-switching")
 
+    # ------------------------------------------------------------------ two switchings (extremely overdamped joints)
+    def two_switching(self, guess: _Candidate) -> _Candidate | None:
+        r"""The two-switching control that best reaches :math:`x_f` (Gauss-Newton on the times).
+
+        Two switchings cannot reach an arbitrary :math:`x_f` (three unknowns, four conditions), but
+        when the slow eigenvalue :math:`\omega^2/(\zeta + \sqrt{\zeta^2 - \omega^2})` is tiny against
+        :math:`1/T` the deflection left by the spring's creep is far below the residual tolerance
+        (it scales like :math:`(\lambda_{slow} T)^2` static deflections), and the exact optimum would be a
+        much slower motion that cancels that creep. Accepted only with residual <= 1e-9 and a certificate
+        for the endpoint it reaches.
+        """
+        from scipy.optimize import least_squares
+
+        signs = guess.signs
+        jump = np.diff(signs)
+
+        def residual(z: FloatArray) -> FloatArray:
+            times, final_time = z[:2] * self.T, z[2] * self.T
+            if not 0.0 < times[0] < times[1] < final_time:
+                return np.full(4, 1e3)
+            return (self.final_state(signs, times, final_time) - self.x_f) / self.scales
+
+        def jacobian(z: FloatArray) -> FloatArray:
+            times, final_time = z[:2] * self.T, z[2] * self.T
+            back = final_time - np.concatenate([[0.0], times])
+            response = self.joint.input_response(np.maximum(back, 0.0))
+            coefficients = np.concatenate([[signs[0]], jump])
+            jac = np.empty((4, 3))
+            jac[:, :2] = (-(jump[:, None] * response[1:])).T
+            jac[:, 2] = coefficients @ response
+            return jac * self.T / self.scales[:, None]
+
+        z0 = np.concatenate([guess.times, [guess.final_time]]) / self.T
+        fit = least_squares(residual, z0, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=400)
+        self.nit += int(fit.nfev)
+        times, final_time = fit.x[:2] * self.T, float(fit.x[2] * self.T)
+        if not 0.0 < times[0] < times[1] < final_time:
+            return None
+        return _Candidate(signs.copy(), times, final_time, 0, "two-switching")
+
+    def two_switching_costates(self, candidate: _Candidate) -> list[FloatArray]:
+        r"""Costates with :math:`\sigma(t_1) = \sigma(t_2) = 0`, :math:`H = 0` and one more condition.
+
+        First the costate without the slow mode (for real eigenvalues :math:`-\eta_s, -\eta_f`,
+        :math:`\lambda_\phi = \eta_s\lambda_{\dot\phi}` leaves :math:`\sigma = c_0 + c_1 s + c_2 e^{-\eta_f s}`,
+        an extended Chebyshev system with at most two zeros), then ones with a third zero before :math:`t = 0`.
+        """
+        joint = self.joint
+        zeta, omega = joint.damping_rate, joint.natural_frequency
+        extra_rows = []
+        if zeta > omega:
+            slow = omega * omega / (zeta + math.sqrt((zeta - omega) * (zeta + omega)))
+            extra_rows.append(np.array([0.0, 1.0, 0.0, -slow]))
+        for virtual in (0.01, 0.1, 1.0, 10.0):
+            extra_rows.append(joint.input_response(candidate.final_time * (1.0 + virtual)))
+        out = []
+        for extra in extra_rows:
+            rows = np.vstack(
+                [joint.input_response(candidate.final_time - candidate.times), extra, candidate.signs[-1] * self.B]
+            )
+            column = np.max(np.abs(rows), axis=0)
+            column[column == 0.0] = 1.0
+            try:
+                costate = np.linalg.solve(rows / column, np.array([0.0, 0.0, 0.0, -1.0])) / column
+            except np.linalg.LinAlgError:
+                continue
+            if np.all(np.isfinite(costate)):
+                out.append(self.normalise_costate(costate, candidate.signs[-1]))
+        return out
+
     # ------------------------------------------------------------------ driver
     def accept(self, candidate: _Candidate) -> RestToRestSolution | None:
         residual = self.normalised_residual(candidate)
@@ -760,13 +859,19 @@ class _Solver:
             return None
         if candidate.structure == "single-switching":
             # The rigid part of the costate alone: sigma linear in t, zero at t_f / 2.
-            costate = np.array([-2.0 / candidate.final_time, 0.0, 1.0, 0.0]) * self.joint.total_mass / self.joint.u_max
+            costates = [np.array([-2.0 / candidate.final_time, 0.0, 1.0, 0.0]) * self.joint.total_mass / self.joint.u_max]
+        elif candidate.structure == "two-switching":
+            costates = self.two_switching_costates(candidate)
         else:
             costate = self.costate(candidate) if candidate.costate is None else candidate.costate
             # Refine against the final switching times (the Newton costate is consistent to 1e-13).
-            costate = self.costate(candidate) if candidate.times.size == 3 else costate
-        ok, margin, hamiltonian, sigma_switch, reason = self.certify(candidate, costate)
-        if not ok:
+            costates = [self.costate(candidate) if candidate.times.size == 3 else costate]
+        reason = "no costate"
+        for costate in costates:
+            ok, margin, hamiltonian, sigma_switch, reason = self.certify(candidate, costate)
+            if ok:
+                break
+        else:
             self.failures.append(f"{candidate.structure} ({candidate.times.size} switchings): {reason}")
             return None
         return self.result(candidate, costate, residual, True, margin, hamiltonian, sigma_switch, "certified: " + reason)
@@ -851,12 +956,26 @@ class _Solver:
                 if solution is not None:
                     return solution
                 failed.append((refined, refined.costate))  # type: ignore[arg-type]
-        # 4. Finer scans.
+            if guess.times.size == 2:
+                reduced = self.two_switching(guess)
+                if reduced is not None:
+                    solution = self.accept(reduced)
+                    if solution is not None:
+                        return solution
+        # 4. Finer scans, then Levenberg-Marquardt on (22) where Newton's steps are too poorly conditioned
+        #    (strongly overdamped joints whose slow eigenvalue sets a long motion).
         for points in (64, 160):
             for y0 in self.scan_three(points)[:6]:
                 solution = attempt_three(y0)
                 if solution is not None:
                     return solution
+        for points in (24, 64):
+            for y0 in self.scan_three(points)[:6]:
+                y = self.levenberg_marquardt_three(y0)
+                if y is not None:
+                    solution = attempt_three(y)
+                    if solution is not None:
+                        return solution
         # 5. More switchings, seeded where the sign condition of a failed extremal is violated.
         for candidate, costate in failed[:4]:
             current, lam = candidate, costate

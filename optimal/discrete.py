@@ -1,0 +1,254 @@
+r"""The discrete-time optimum of the rest-to-rest environment: the least number of steps to its goal box.
+
+The environment :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` holds the force constant over
+each step of ``dt`` (the exact zero-order hold of the shared model, :meth:`ViscoElasticJoint.zoh`)
+and terminates when the state enters the goal box of :meth:`envs.rest_to_rest_task.RestToRestTask.goal_box`.
+After :math:`N` steps from :math:`x_0`,
+
+.. math::
+
+    x_N = \Phi^N x_0 + \sum_{k=0}^{N-1} \Phi^{N-1-k}\Gamma\,u_k, \qquad |u_k| \le 1,
+
+is linear in the controls, so "can the box be reached in :math:`N` steps" is a linear program. We
+solve the one that *inflates* the box least: minimise :math:`s` subject to
+:math:`|x_N - c| \le s\,h` componentwise (:math:`c, h` the centre and half-widths of the box). The
+box is reachable in :math:`N` steps iff :math:`s^*(N) \le 1`; at the optimal :math:`N^*` the same
+solution is the control sequence that lands deepest inside the box (its slack to every face is at
+least :math:`(1 - s^*) h`), which keeps the open-loop replay inside the box after the environment
+rounds the actions to float32; and :math:`s^*(N^* - 1) > 1` is the evidence that no policy can do
+it in fewer steps (nor enter the box earlier: any earlier entry would be a shorter feasible sequence).
+
+From a state at rest, :math:`s^*` is non-increasing in :math:`N` (a zero-force step can be put
+first), so :math:`N^*` is found by bisection; from any other initial state feasibility need not be
+monotone and :math:`N` is searched upward from one. ``scipy.optimize.linprog`` with HiGHS solves each LP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linprog
+
+from envs.models import validation
+from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
+from envs.rest_to_rest_task import GoalBox, RestToRestTask
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DiscreteOptimum:
+    """The least number of environment steps to the goal box, and a control sequence that achieves it."""
+
+    steps: int
+    """:math:`N^*`, the least number of steps after which the state can be in the goal box (0 if none found)."""
+    dt: float
+    """The environment's step in s."""
+    final_time: float
+    """:math:`N^* dt` in s."""
+    controls: FloatArray
+    """The ``N*`` controls in ``[-1, 1]`` (the LP solution that lands deepest inside the box)."""
+    inflation: float
+    r""":math:`s^*(N^*) \le 1`: the final state lies in the box shrunk by this factor (slack ``1 - inflation``)."""
+    inflation_below: float
+    r""":math:`s^*(N^* - 1) > 1`: the least inflation of the box reachable in one step fewer (``inf`` if
+    :math:`N^* = 1`); the evidence that :math:`N^* - 1` steps are infeasible."""
+    final_state: FloatArray
+    """The state after replaying the float32-rounded controls step by step, as the environment does."""
+    replay_steps: int
+    """Step at which that replay first enters the box (equals ``steps`` when the float32 rounding is harmless)."""
+    success: bool
+    """Whether ``N*`` was found and the float32 replay enters the box exactly at step ``N*``."""
+    message: str
+    """What was found, or why it failed."""
+    nit: int
+    """Number of linear programs solved."""
+    monotone: bool
+    """Whether bisection was valid (the initial state is at rest, so feasibility is monotone in ``N``)."""
+    solve_time: float = field(default=0.0, compare=False)
+    """Wall-clock time in s."""
+
+    def env_actions(self) -> npt.NDArray[np.float32]:
+        """The controls as environment actions, float32 of shape ``(N*, 1)``."""
+        return self.controls.astype(np.float32).reshape(-1, 1)
+
+
+def zoh_matrices(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
+    """The environment's zero-order hold as ``(Phi, Gamma)`` (4x4 and 4) from :meth:`ViscoElasticJoint.zoh`."""
+    c = joint.zoh(dt)
+    phi = np.array(
+        [[1.0, 0.0, c.dt, 0.0], [0.0, c.p11, 0.0, c.p12], [0.0, 0.0, 1.0, 0.0], [0.0, c.p21, 0.0, c.p22]], dtype=np.float64
+    )
+    gamma = np.array([c.gamma_r, c.gamma_phi, c.gamma_v, c.gamma_w], dtype=np.float64)
+    return phi, gamma
+
+
+def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[FloatArray, FloatArray]:
+    r"""``(columns, free)`` with :math:`x_N = \text{free}\,x_0 + \text{columns}\,u` for ``steps`` ZOH steps.
+
+    ``columns[:, k]`` is :math:`\Phi^{N-1-k}\Gamma` and ``free`` is :math:`\Phi^N`, built by repeated
+    multiplication with the environment's own cached :meth:`ViscoElasticJoint.zoh` coefficients.
+    """
+    phi, gamma = zoh_matrices(joint, dt)
+    columns = np.empty((4, steps))
+    vector = np.array(gamma, dtype=np.float64)
+    power = np.eye(4)
+    for k in range(steps):
+        columns[:, steps - 1 - k] = vector
+        vector = phi @ vector
+        power = phi @ power
+    return columns, power
+
+
+def least_inflation(
+    joint: ViscoElasticJoint, dt: float, steps: int, initial_state: FloatArray, box: GoalBox
+) -> tuple[float, FloatArray | None]:
+    r"""Solve :math:`\min s` s.t. :math:`|x_N - c| \le s h`, :math:`|u_k| \le 1`; returns ``(s*, u)``."""
+    columns, free = reachable_columns(joint, dt, steps)
+    scale = 1.0 / box.half_widths
+    a = columns * scale[:, None]
+    offset = (free @ initial_state - box.center) * scale  # x_N - c = columns u + free x0 - c
+    ones = -np.ones((4, 1))
+    a_ub = np.vstack([np.hstack([a, ones]), np.hstack([-a, ones])])
+    b_ub = np.concatenate([-offset, offset])
+    cost = np.zeros(steps + 1)
+    cost[-1] = 1.0
+    bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
+    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if result.status != 0:
+        return math.inf, None
+    return float(result.x[-1]), np.clip(result.x[:-1], -1.0, 1.0)
+
+
+def replay(
+    task: RestToRestTask,
+    joint: ViscoElasticJoint,
+    initial_state: FloatArray,
+    controls: npt.ArrayLike,
+    target: float,
+) -> tuple[int, FloatArray]:
+    """Step the float32-rounded controls exactly as the environment does (:func:`zoh_step` on floats, its goal test).
+
+    Returns ``(first step in the goal box or 0, final state)``.
+    """
+    coefficients = joint.zoh(task.dt)
+    r, phi, v, w = (float(value) for value in initial_state)
+    first = 0
+    for k, u in enumerate(np.asarray(controls, dtype=np.float32).reshape(-1)):
+        u = min(1.0, max(-1.0, float(u)))
+        r, phi, v, w = zoh_step(r, phi, v, w, u, coefficients)
+        if first == 0 and bool(task.in_goal(r, phi, v, w, target)):
+            first = k + 1
+    return first, np.array([r, phi, v, w])
+
+
+def solve_discrete_rest_to_rest(
+    task: RestToRestTask,
+    *,
+    initial_state: npt.ArrayLike | None = None,
+    target: float | None = None,
+    joint: ViscoElasticJoint | None = None,
+    max_steps: int | None = None,
+) -> DiscreteOptimum:
+    r"""The least number of steps :math:`N^*` of ``task``'s environment to its goal box, by LP feasibility.
+
+    Parameters
+    ----------
+    task
+        The rest-to-rest task (``make_rest_to_rest_task(...)`` or ``env.unwrapped.task``): its joint,
+        ``dt`` and goal box.
+    initial_state
+        Decoupled initial state ``(r, phi, r', phi')``; default at rest at the origin (the env's reset).
+    target, joint
+        Override the task's nominal target and joint (e.g. those of a randomised episode).
+    max_steps
+        Largest ``N`` tried (default: the task's time limit in steps).
+
+    Returns
+    -------
+    DiscreteOptimum
+        ``success`` is false if the box cannot be reached within ``max_steps`` or if the float32 replay
+        does not land in it at step ``N*``.
+    """
+    start = time.perf_counter()
+    if not isinstance(task, RestToRestTask):
+        raise ValueError(f"task must be a RestToRestTask (make_rest_to_rest_task), got {type(task).__name__}")
+    joint = task.joint if joint is None else joint
+    if not isinstance(joint, ViscoElasticJoint):
+        raise ValueError(f"joint must be a ViscoElasticJoint, got {type(joint).__name__}")
+    box = task.goal_box(None if target is None else validation.nonzero("target", target))
+    x0 = np.zeros(4) if initial_state is None else validation.finite_vector("initial_state", initial_state, 4)
+    limit = task.max_steps if max_steps is None else int(max_steps)
+    if limit < 1:
+        raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+    dt = task.dt
+    monotone = bool(np.all(x0[1:] == 0.0))  # at rest with the joint undeformed: A x0 = 0
+    nit = 0
+    cache: dict[int, tuple[float, FloatArray | None]] = {}
+
+    def inflation(steps: int) -> float:
+        nonlocal nit
+        if steps not in cache:
+            nit += 1
+            cache[steps] = least_inflation(joint, dt, steps, x0, box)
+        return cache[steps][0]
+
+    def failure(message: str) -> DiscreteOptimum:
+        return DiscreteOptimum(
+            0, dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False, message, nit, monotone, time.perf_counter() - start
+        )
+
+    best: int | None = None
+    if monotone:
+        high = max(
+            1, min(limit, math.ceil(joint.rigid_body_time(box.center[0] - x0[0]) / dt) if box.center[0] != x0[0] else 1)
+        )
+        while inflation(high) > 1.0:
+            if high >= limit:
+                return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
+            high = min(limit, 2 * high)
+        low = 0  # zero steps never count (the environment terminates only after a step)
+        while high - low > 1:
+            middle = (low + high) // 2
+            if inflation(middle) <= 1.0:
+                high = middle
+            else:
+                low = middle
+        best = high
+    else:
+        for steps in range(1, limit + 1):
+            if inflation(steps) <= 1.0:
+                best = steps
+                break
+        if best is None:
+            return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
+    below = inflation(best - 1) if best > 1 else math.inf
+    value, controls = cache[best]
+    assert controls is not None
+    first, final_state = replay(task, joint, x0, controls, float(box.center[0]))
+    ok = first == best
+    message = (
+        f"N* = {best} steps ({best * dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
+        f"{best - 1} steps need inflation {below:.4f} > 1"
+    )
+    if not ok:
+        message += f"; but the float32 replay enters the box at step {first} (0 = never)"
+    return DiscreteOptimum(
+        steps=best,
+        dt=dt,
+        final_time=best * dt,
+        controls=controls,
+        inflation=value,
+        inflation_below=below,
+        final_state=final_state,
+        replay_steps=first,
+        success=ok,
+        message=message,
+        nit=nit,
+        monotone=monotone,
+        solve_time=time.perf_counter() - start,
+    )
