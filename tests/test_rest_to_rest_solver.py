@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -37,7 +38,7 @@ def expm_final_state(joint: ViscoElasticJoint, breakpoints, signs, final_time) -
     augmented[:4, 4] = B
     x = np.zeros(4)
     edges = [*list(breakpoints), final_time]
-    for sign, (a, b) in zip(signs, zip(edges[:-1], edges[1:], strict=True), strict=True):
+    for sign, (a, b) in zip(signs, itertools.pairwise(edges), strict=True):
         step = scipy.linalg.expm(augmented * (b - a))
         x = step[:4, :4] @ x + step[:4, 4] * sign
     return x
@@ -226,7 +227,7 @@ def test_bad_joint_parameters_raise_value_error():
 # ---------------------------------------------------------------------- the result object
 def test_sample_starts_and_ends_at_rest_and_control_is_bang_bang():
     solution = solve_rest_to_rest(ViscoElasticJoint(k=1.0), 10.0)
-    t, x, u = solution.sample(1001)
+    _, x, u = solution.sample(1001)
     assert_allclose(x[0], 0.0, atol=0)
     assert_allclose(x[-1], [10.0, 0, 0, 0], atol=1e-9)
     assert set(np.unique(u[:-1])) == {-1.0, 1.0}
