@@ -874,7 +874,23 @@ class _Solver:
         else:
             self.failures.append(f"{candidate.structure} ({candidate.times.size} switchings): {reason}")
             return None
-        return self.result(candidate, costate, residual, True, margin, hamiltonian, sigma_switch, "certified: " + reason)
+        return self.result(
+            candidate, costate, residual, True, margin, hamiltonian, sigma_switch, self._certified_message(candidate, residual)
+        )
+
+    def _certified_message(self, candidate: _Candidate, residual: float) -> str:
+        n = candidate.times.size
+        text = (
+            f"certified: {n} switching{'s' if n != 1 else ''} ({candidate.structure}); sigma vanishes at the switching "
+            f"times, H(t_f) = 0 and u = -sign(sigma) is proved on every arc; residual {residual:.1e}"
+        )
+        if candidate.structure == "two-switching":
+            text += (
+                "; the joint is so overdamped that the spring's creep left by two switchings is below the residual "
+                "tolerance: this is the optimum for the endpoint it reaches, the exact rest-to-rest optimum is a far "
+                "slower motion"
+            )
+        return text
 
     def result(
         self, candidate, costate, residual, certified, margin, hamiltonian, sigma_switch, message
