@@ -1,0 +1,152 @@
+"""``ejgym bench rest-to-rest``: the certified semi-analytic solver beside the direct method (LP), in one run."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import platform
+import statistics
+import time
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+import scipy
+
+from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
+from optimal.discrete import solve_discrete_rest_to_rest
+from optimal.rest_to_rest import solve_rest_to_rest
+
+DESCRIPTION = (
+    "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
+    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box; CasADi if "
+    "installed), their ratio and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
+    "the env's goal box as dt and the tolerance shrink."
+)
+CONVERGENCE_DTS = (0.05, 0.02, 0.01, 0.005)
+CONVERGENCE_TOLERANCES = (0.01, 0.001)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``rest-to-rest`` under ``ejgym bench``."""
+    parser = subparsers.add_parser(
+        "rest-to-rest", help="speed and accuracy of the rest-to-rest solvers", description=DESCRIPTION
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=50, help="timed solves per case for the semi-analytic solver (default 50)"
+    )
+    parser.add_argument("--lp-repeats", type=int, default=3, help="timed solves per case for the LP (default 3)")
+    parser.add_argument("--lp-dt", type=float, default=0.01, help="step of the LP direct method in s (default 0.01)")
+    parser.add_argument("--lp-tolerance", type=float, default=1e-4, help="goal-box tolerance of the LP (default 1e-4)")
+    parser.add_argument("--convergence", action="store_true", help="also print the N* dt -> t_f* table")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(handler=run)
+
+
+def _timed(function, repeats: int) -> tuple[Any, list[float]]:  # type: ignore[no-untyped-def]
+    times = []
+    result = None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return result, times
+
+
+def _casadi_available() -> bool:
+    return importlib.util.find_spec("casadi") is not None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print it."""
+    if args.repeats < 1 or args.lp_repeats < 1:
+        raise ValueError("repeats and lp-repeats must be >= 1")
+    cases: dict[str, Any] = {}
+    for case in sorted(PRESETS):
+        task = make_rest_to_rest_task(case)
+        solve_rest_to_rest(task.joint, task.target)  # warm-up (imports, caches)
+        solution, times = _timed(lambda task=task: solve_rest_to_rest(task.joint, task.target), args.repeats)
+        lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
+        discrete, lp_times = _timed(lambda lp_task=lp_task: solve_discrete_rest_to_rest(lp_task), args.lp_repeats)
+        solver_median, lp_median = statistics.median(times), statistics.median(lp_times)
+        cases[case] = {
+            "semi_analytic": {
+                "median_s": solver_median,
+                "min_s": min(times),
+                "final_time": solution.final_time,
+                "alpha": solution.alpha,
+                "beta": solution.beta,
+                "certified": solution.certified,
+                "residual": solution.residual,
+                "certificate_margin": solution.certificate_margin,
+            },
+            "lp": {
+                "median_s": lp_median,
+                "dt": args.lp_dt,
+                "tolerance": args.lp_tolerance,
+                "steps": discrete.steps,
+                "final_time": discrete.final_time,
+                "error_vs_certified_s": discrete.final_time - solution.final_time,
+                "error_in_steps": (discrete.final_time - solution.final_time) / args.lp_dt,
+                "linear_programs": discrete.nit,
+            },
+            "lp_over_semi_analytic": lp_median / solver_median,
+        }
+    out: dict[str, Any] = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+        },
+        "cases": cases,
+        "casadi": "installed but not benchmarked" if _casadi_available() else "not installed",
+    }
+    if args.convergence:
+        table = []
+        for case in sorted(PRESETS):
+            task = make_rest_to_rest_task(case)
+            continuous = solve_rest_to_rest(task.joint, task.target).final_time
+            for tolerance in CONVERGENCE_TOLERANCES:
+                for dt in CONVERGENCE_DTS:
+                    discrete = solve_discrete_rest_to_rest(make_rest_to_rest_task(case, dt=dt, tolerance=tolerance))
+                    table.append(
+                        {
+                            "case": case,
+                            "tolerance": tolerance,
+                            "dt": dt,
+                            "steps": discrete.steps,
+                            "discrete_final_time": discrete.final_time,
+                            "continuous_final_time": continuous,
+                            "difference_s": discrete.final_time - continuous,
+                            "difference_in_steps": (discrete.final_time - continuous) / dt,
+                            "success": discrete.success,
+                        }
+                    )
+        out["convergence"] = table
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"ejgym bench rest-to-rest  {out['date']}  {out['machine']['platform']}  load {out['machine']['load_average']}")
+    print(f"{'case':<5}{'t_f* [s]':>14}{'solve [ms]':>12}{'LP [ms]':>10}{'ratio':>8}{'LP N* dt - t_f*':>18}")
+    for case, row in cases.items():
+        semi, lp = row["semi_analytic"], row["lp"]
+        print(
+            f"{case:<5}{semi['final_time']:>14.9f}{semi['median_s'] * 1e3:>12.2f}{lp['median_s'] * 1e3:>10.1f}"
+            f"{row['lp_over_semi_analytic']:>8.0f}{lp['error_vs_certified_s']:>+13.4f} s ({lp['error_in_steps']:+.2f} dt)"
+        )
+    print(f"CasADi: {out['casadi']}")
+    if args.convergence:
+        print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")
+        for row in out["convergence"]:
+            print(
+                f"{row['case']:<5}{row['tolerance']:>7g}{row['dt']:>7g}{row['steps']:>6}{row['discrete_final_time']:>9.3f}"
+                f"{row['difference_s']:>+14.4f}{row['difference_in_steps']:>+8.2f}"
+            )
+    return 0
