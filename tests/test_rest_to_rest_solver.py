@@ -355,3 +355,77 @@ wide_joints = st.builds(
 @given(wide_joints)
 def test_every_answer_is_certified_large_sweep(case):
     check_answer(*case)
+
+
+# ---------------------------------------------------------------------- the command line
+def test_cli_solve_prints_one_json_object(capsys):
+    import json
+
+    from experiments.cli import main
+
+    status = main(["solve", "rest-to-rest", "--m", "0.5", "--b", "0.5", "--k", "0.5", "--d", "1", "--rf", "10", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert status == 0
+    for key in ("final_time", "switching_times", "control_signs", "certified", "residual", "success", "message"):
+        assert key in out
+    assert round(out["final_time"], 4) == 9.2474 and out["certified"] and out["success"]
+    assert out["control_signs"] == [1.0, -1.0, 1.0, -1.0] and len(out["switching_times"]) == 3
+
+
+def test_cli_solve_with_dt_adds_the_discrete_optimum(capsys):
+    import json
+
+    from experiments.cli import main
+
+    assert main(["solve", "rest-to-rest", "--case", "C", "--dt", "0.05", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    task = make_rest_to_rest_task("C", dt=0.05)
+    assert out["discrete_steps"] == solve_discrete_rest_to_rest(task).steps
+    assert out["discrete_final_time"] == pytest.approx(out["discrete_steps"] * 0.05)
+    # Explicit parameters override the preset; --u-max scales time by 1/sqrt(u_max).
+    assert main(["solve", "rest-to-rest", "--case", "C", "--k", "0.5", "--u-max", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["parameters"]["k"] == 0.5 and out["parameters"]["u_max"] == 4.0
+    assert out["final_time"] == pytest.approx(solve_rest_to_rest(ViscoElasticJoint(k=0.5, u_max=4.0), 10.0).final_time)
+
+
+def test_cli_solve_text_summary(capsys):
+    from experiments.cli import main
+
+    assert main(["solve", "rest-to-rest", "--case", "B", "--rf", "-3"]) == 0
+    text = capsys.readouterr().out
+    assert "t_f* =" in text and "certified: True" in text and "-1 +1 -1 +1" in text
+
+
+@pytest.mark.parametrize(
+    ("arguments", "name"),
+    [
+        (["--m", "-1"], "m"),
+        (["--rf", "0"], "target"),
+        (["--d", "-0.1"], "d"),
+        (["--dt", "0"], "dt"),
+        (["--tolerance", "2"], "tolerance"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(capsys, arguments, name):
+    from experiments.cli import main
+
+    assert main(["solve", "rest-to-rest", *arguments, "--json"]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ejgym: error:") and name in lines[0]
+    assert captured.out == ""
+
+
+def test_cli_bench_reports_both_methods(capsys):
+    import json
+
+    from experiments.cli import main
+
+    assert main(["bench", "rest-to-rest", "--repeats", "2", "--lp-repeats", "1", "--lp-dt", "0.05", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["cases"]) == {"A", "B", "C"}
+    for row in out["cases"].values():
+        assert row["semi_analytic"]["certified"] and row["lp_over_semi_analytic"] > 0
+        assert abs(row["lp"]["error_in_steps"]) <= 2
+    assert out["casadi"] in ("not installed", "installed but not benchmarked")
