@@ -135,6 +135,7 @@ def stiff_when_moving_outward_policy() -> FeedbackPolicy:
     r"""A naive VSA rule: stiff (``u = +1``) while :math:`|\phi|` grows, soft while it shrinks.
 
     The observation of ``VSAEnergyPumping-v0`` starts with :math:`\phi` and :math:`\dot\phi`
-    (normalised, same signs), so the deflection grows in magnitude when their product is positive.
+    (normalised, same signs); :math:`d|\phi|/dt = \operatorname{sign}(\phi)\dot\phi`, so the rule is
+    ``u = +1`` where :math:`\phi\dot\phi \ge 0` (including the start at :math:`\phi = 0`), else ``-1``.
     """
-    return FeedbackPolicy(lambda obs: np.where(obs[:, 0] * obs[:, 1] > 0.0, 1.0, -1.0), 3, name="stiff when moving outward")
+    return FeedbackPolicy(lambda obs: np.where(obs[:, 0] * obs[:, 1] >= 0.0, 1.0, -1.0), 3, name="stiff when moving outward")

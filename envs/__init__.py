@@ -52,6 +52,18 @@ ENV_IDS: dict[str, tuple[str, str, dict[str, object]]] = {
 }
 """Every registered id with its entry points and the keyword arguments it fixes."""
 
+# One id per preset of the benchmark: rl-baselines3-zoo keys its hyperparameters by env id alone,
+# so presets that need their own settings need their own ids. They are the generic ids with
+# default keyword arguments (which gym.make can still override).
+for _case in ("A", "B", "C"):
+    ENV_IDS[f"ViscoElasticRestToRest{_case}-v0"] = (*ENV_IDS["ViscoElasticRestToRest-v0"][:2], {"case": _case})
+for _spring in ("linear", "cubic"):
+    for _final_time in (2, 4):
+        ENV_IDS[f"VSAEnergyPumping{_spring.capitalize()}T{_final_time}-v0"] = (
+            *ENV_IDS["VSAEnergyPumping-v0"][:2],
+            {"spring": _spring, "final_time": float(_final_time)},
+        )
+
 for _env_id, (_entry_point, _vector_entry_point, _kwargs) in ENV_IDS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, vector_entry_point=_vector_entry_point, kwargs=dict(_kwargs))

@@ -73,8 +73,9 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     exactly as the objective (7) of seed 000 does. With ``shaping="distance"`` a potential-based
     term :math:`\gamma\Phi(s') - \Phi(s)` (Ng, Harada and Russell, 1999) is added, with
     :math:`\Phi = -w\lVert e\rVert_2` on the normalised errors (observation entries 0-3) and
-    :math:`\Phi = 0` at the goal; with ``shaping_gamma`` equal to the agent's discount the optimal
-    policy is unchanged, while the learning signal is dense.
+    :math:`\Phi = 0` at the goal; ``shaping="time"`` uses minus a lower estimate of the time to go
+    instead (:meth:`RestToRestTask.shaping_potential`). With ``shaping_gamma`` equal to the agent's
+    discount the optimal policy is unchanged, while the learning signal is dense.
 
     ## Starting State
 
@@ -209,7 +210,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         truncated = not terminated and self._steps >= task.max_steps
         errors = task.errors(self._r, self._phi, self._v, self._w, target)
         reward = -task.dt
-        if task.shaping == "distance":
+        if task.shaping != "none":
             after = 0.0 if terminated else task.shaping_potential(errors)
             reward += task.shaping_gamma * after - task.shaping_potential(self._errors)
         self._errors = errors

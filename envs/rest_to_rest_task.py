@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
-from envs.models.numerics import sqrt
+from envs.models.numerics import maximum, sqrt
 from envs.models.visco_elastic import ViscoElasticJoint
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,7 +43,7 @@ DEFAULT_TIME_LIMIT_FACTOR = 5.0
 """Default time limit in units of the rigid-body minimum time :math:`2\\sqrt{M|r_f|/u_{max}}`
 (31.6 s for the presets, 3.4 times the optimum of case A): room for a poor policy to still arrive."""
 
-Shaping = Literal["none", "distance"]
+Shaping = Literal["none", "distance", "time"]
 
 
 @dataclass(frozen=True)
@@ -124,9 +124,10 @@ class RestToRestTask:
     tolerance: FloatArray
     """Goal-box half-widths as fractions of the scales ``(distance, deflection, speed, deflection_rate)``."""
     shaping: Shaping = "none"
-    """``'none'`` or ``'distance'`` (potential-based shaping on the normalised distance to the goal)."""
+    """Potential-based shaping: ``'none'``, ``'distance'`` (minus the normalised distance to the goal) or
+    ``'time'`` (minus a lower estimate of the time to go, see :meth:`shaping_potential`)."""
     shaping_weight: float = 1.0
-    """Weight of the shaping potential, in seconds per unit of normalised distance."""
+    """Weight of the shaping potential (seconds per unit of normalised distance, or per second)."""
     shaping_gamma: float = 1.0
     """Discount of the shaping term; set it to the agent's ``gamma`` to keep its optimal policy."""
     target_range: tuple[float, float] | None = None
@@ -145,6 +146,8 @@ class RestToRestTask:
         object.__setattr__(self, "_bound", bound)
         object.__setattr__(self, "_core_bound", tuple(float(v) for v in bound[:4]))
         object.__setattr__(self, "_core_bound_column", bound[:4, None].copy())
+        object.__setattr__(self, "_time_scale", math.sqrt(self.joint.total_mass * abs(self.target) / self.joint.u_max))
+        object.__setattr__(self, "_inverse_frequency", 1.0 / self.joint.natural_frequency)
 
     # ------------------------------------------------------------------ derived settings
     @property
@@ -320,9 +323,25 @@ class RestToRestTask:
         return observation
 
     def shaping_potential(self, errors: tuple[Any, Any, Any, Any]) -> Any:
-        r"""Shaping potential :math:`\Phi = -w\,\lVert e\rVert_2` of the normalised errors (floats or arrays)."""
+        r"""Shaping potential :math:`\Phi` of the normalised errors (floats or arrays).
+
+        ``'distance'``: :math:`\Phi = -w\lVert e\rVert_2`. ``'time'``: :math:`\Phi = -w\max(T_r, T_\phi)`
+        with :math:`T_r` the minimum time of the rigid double integrator from :math:`(r - r_f, \dot r)`
+        to rest at the goal (bang-bang with one switch on the curve :math:`e = -v|v|/2a`),
+        :math:`T_r = \tau(\sigma e_v + 2\sqrt{\sigma e_r + e_v^2/2})` in the normalised errors,
+        :math:`\tau = \sqrt{M|r_f|/u_{max}}`, :math:`\sigma = \operatorname{sign}(e_r + e_v|e_v|/2)`;
+        and :math:`T_\phi = \sqrt{\dot\phi^2 + \omega^2\phi^2}/g = \sqrt{e_\phi^2 + e_w^2}/\omega`, the
+        time the force needs to remove the deflection energy undamped. Both are lower estimates of the
+        time still needed, so :math:`-\Phi` approximates the optimal cost to go and the shaped reward
+        is near zero along near-optimal motions.
+        """
         e_r, e_phi, e_v, e_w = errors
-        return -self.shaping_weight * sqrt(e_r * e_r + e_phi * e_phi + e_v * e_v + e_w * e_w)
+        if self.shaping == "distance":
+            return -self.shaping_weight * sqrt(e_r * e_r + e_phi * e_phi + e_v * e_v + e_w * e_w)
+        side = 2.0 * (e_r + 0.5 * e_v * abs(e_v) >= 0.0) - 1.0
+        rigid = self._time_scale * (side * e_v + 2.0 * sqrt(side * e_r + 0.5 * e_v * e_v))  # type: ignore[attr-defined]
+        deflection = sqrt(e_phi * e_phi + e_w * e_w) * self._inverse_frequency  # type: ignore[attr-defined]
+        return -self.shaping_weight * maximum(rigid, deflection)
 
 
 def make_rest_to_rest_task(
@@ -380,8 +399,8 @@ def make_rest_to_rest_task(
     time_limit = validation.positive("time_limit", time_limit)
     if dt > time_limit:
         raise ValueError(f"dt must be <= time_limit ({time_limit:g} s), got {dt!r}")
-    if shaping not in ("none", "distance"):
-        raise ValueError(f"shaping must be 'none' or 'distance', got {shaping!r}")
+    if shaping not in ("none", "distance", "time"):
+        raise ValueError(f"shaping must be 'none', 'distance' or 'time', got {shaping!r}")
     shaping_weight = validation.non_negative("shaping_weight", shaping_weight)
     shaping_gamma = validation.real_number("shaping_gamma", shaping_gamma)
     if not 0.0 < shaping_gamma <= 1.0:

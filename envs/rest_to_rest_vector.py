@@ -160,7 +160,7 @@ class ViscoElasticRestToRestVectorEnv(VectorEnv):
         truncated = ~terminated & (self._steps >= task.max_steps)
         errors = task.errors(*self._state, self._targets)
         rewards = np.full(self.num_envs, -task.dt)
-        if task.shaping == "distance":
+        if task.shaping != "none":
             after = np.where(terminated, 0.0, task.shaping_potential(errors))
             rewards += task.shaping_gamma * after - task.shaping_potential(self._errors)
         self._errors = errors

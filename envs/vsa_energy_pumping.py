@@ -71,7 +71,9 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ``reward="dense"`` (default): the change of the normalised objective
     :math:`f = |\phi|/\phi_s` each step, so the undiscounted return is :math:`f(T) - f(0)`, the
     terminal objective up to a constant (potential-based shaping of a terminal reward, which keeps
-    the optimal policy). ``reward="terminal"``: :math:`f(T)` at the last step, 0 before. With
+    the optimal policy). ``reward_gamma`` (default 1) makes it :math:`\gamma f(s') - f(s)`: with the
+    agent's discount the discounted return is :math:`\gamma^N f(T) - f(0)`, still maximised by the
+    optimal policy. ``reward="terminal"``: :math:`f(T)` at the last step, 0 before. With
     ``objective="link_velocity"`` (the throwing task of seed 001's introduction),
     :math:`f = |\dot\phi|/\dot\phi_s = |\dot q|/\dot\phi_s`.
 
@@ -109,7 +111,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ``k_stiff`` (the preset's constants), ``soft``/``stiff`` (any profiles), ``inertia``
     (kg m^2, default 1), ``final_time`` (s, default 2, a whole number of steps), ``dt`` (s,
     default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
-    (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``),
+    (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``), ``reward_gamma``,
     ``integrator_rtol`` (general profiles), ``render_mode``.
 
     ## Version History
@@ -134,6 +136,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         initial_rate: float = 1.0,
         objective: Objective = "deflection",
         reward: Reward = "dense",
+        reward_gamma: float = 1.0,
         integrator_rtol: float = 1e-10,
         render_mode: str | None = None,
     ) -> None:
@@ -151,6 +154,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             initial_rate=initial_rate,
             objective=objective,
             reward=reward,
+            reward_gamma=reward_gamma,
             integrator_rtol=integrator_rtol,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -207,7 +211,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         terminated = self._steps >= task.steps
         after = task.objective_value(self._deflection, self._rate)
         if task.reward == "dense":
-            reward = after - before
+            reward = task.reward_gamma * after - before
         else:
             reward = after if terminated else 0.0
         if self.render_mode == "human":

@@ -58,6 +58,10 @@ class VSATask:
     reward: Reward = "dense"
     """``'dense'``: the change of the normalised objective each step (the return telescopes to the
     terminal objective minus its initial value); ``'terminal'``: the objective at the last step only."""
+    reward_gamma: float = 1.0
+    r"""Discount of the dense reward, :math:`r = \gamma f(s') - f(s)`: with the agent's own discount the
+    discounted return is :math:`\gamma^{N} f(s_N) - f(s_0)`, so maximising it maximises the
+    objective at the (fixed) final time whatever :math:`\gamma`."""
     steps: int = field(init=False)
     """Number of steps of an episode, ``T / dt``."""
     deflection_scale: float = field(init=False)
@@ -134,6 +138,7 @@ def make_vsa_task(
     initial_rate: float = 1.0,
     objective: Objective = "deflection",
     reward: Reward = "dense",
+    reward_gamma: float = 1.0,
     integrator_rtol: float = 1e-10,
 ) -> VSATask:
     r"""Build and validate a :class:`VSATask`.
@@ -179,6 +184,16 @@ def make_vsa_task(
         raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {objective!r}")
     if reward not in ("dense", "terminal"):
         raise ValueError(f"reward must be 'dense' or 'terminal', got {reward!r}")
+    reward_gamma = validation.real_number("reward_gamma", reward_gamma)
+    if not 0.0 < reward_gamma <= 1.0:
+        raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
     return VSATask(
-        joint=joint, spring=kind, final_time=final_time, dt=dt, initial_state=initial, objective=objective, reward=reward
+        joint=joint,
+        spring=kind,
+        final_time=final_time,
+        dt=dt,
+        initial_state=initial,
+        objective=objective,
+        reward=reward,
+        reward_gamma=reward_gamma,
     )

@@ -45,6 +45,7 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
         initial_rate: float = 1.0,
         objective: Objective = "deflection",
         reward: Reward = "dense",
+        reward_gamma: float = 1.0,
         integrator_rtol: float = 1e-10,
         autoreset_mode: str | AutoresetMode = "next_step",
         render_mode: str | None = None,
@@ -67,6 +68,7 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
             initial_rate=initial_rate,
             objective=objective,
             reward=reward,
+            reward_gamma=reward_gamma,
             integrator_rtol=integrator_rtol,
         )
         self.joint = self.task.joint
@@ -128,7 +130,7 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
         terminated = self._steps >= task.steps
         truncated = np.zeros(self.num_envs, dtype=bool)
         after = task.objective_value(self._deflection, self._rate)
-        rewards = after - before if task.reward == "dense" else np.where(terminated, after, 0.0)
+        rewards = task.reward_gamma * after - before if task.reward == "dense" else np.where(terminated, after, 0.0)
         if restarting is not None and restarting.any():
             indices = np.flatnonzero(restarting)
             self._start(indices)

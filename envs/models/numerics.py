@@ -18,3 +18,10 @@ def sqrt(x: Any) -> Any:
     ``x ** 0.5`` would not do: NumPy's vectorised power and C's ``pow`` differ in the last bit.
     """
     return math.sqrt(x) if isinstance(x, float) else np.sqrt(x)
+
+
+def maximum(a: Any, b: Any) -> Any:
+    """Elementwise maximum of floats or arrays (the same value either way)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a if a >= b else b
+    return np.maximum(a, b)

@@ -1,0 +1,371 @@
+"""Train PPO or SAC on our environments: one typed config, checkpoints, resume, evaluation against the optimum.
+
+A run lives in ``<out>/<env>__<algo>__<seed>__<time>/``:
+
+- ``config.json``: every setting (:class:`TrainConfig`, the resolved hyperparameters, the package
+  version and git commit);
+- ``tb/``: TensorBoard logs, including ``eval/score`` (1.0 = optimal) and raw outcomes;
+- ``checkpoint/``: the latest checkpoint (model with its optimiser, replay buffer, normalisation
+  statistics, step count), rewritten every ``checkpoint_freq`` steps and on Ctrl-C;
+- ``best_model.zip`` with ``best_vecnormalize.pkl`` beside it, ``final_model.zip`` and
+  ``final_vecnormalize.pkl``; ``evaluations.json``: the learning curve.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
+from agents.rollout import EpisodeRecord, run_episodes
+
+
+@dataclass
+class TrainConfig:
+    """Every setting of one training run; saved as ``config.json`` beside the run."""
+
+    algo: str
+    """``'ppo'`` or ``'sac'``."""
+    env_id: str
+    """A registered id, e.g. ``'ViscoElasticRestToRest-v0'`` or a preset id such as ``'ViscoElasticRestToRestA-v0'``."""
+    seed: int = 0
+    """Seed of the algorithm, the environments and the evaluation episodes."""
+    timesteps: int | None = None
+    """Training budget in environment steps; ``None`` takes ``n_timesteps`` of the YAML block."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments of the environment, on top of the YAML block's ``env_kwargs``."""
+    hyperparams_file: str | None = None
+    """A zoo-format YAML file; default ``agents/hyperparams/<algo>.yml``."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """Hyperparameters replacing those of the YAML block (same keys and syntax)."""
+    out: str = "runs"
+    """Folder that receives the run folder."""
+    run_name: str | None = None
+    """Name of the run folder; default ``<env>__<algo>__<seed>__<UTC time>``."""
+    eval_freq: int = 20_000
+    """Evaluate every this many environment steps (0: never during training)."""
+    eval_episodes: int = 3
+    """Deterministic episodes per evaluation."""
+    checkpoint_freq: int = 50_000
+    """Rewrite the latest checkpoint every this many environment steps."""
+    torch_threads: int = 1
+    """``torch.set_num_threads``: 1 lets two runs share two cores without oversubscription."""
+    device: str = "cpu"
+    """Torch device."""
+    progress_bar: bool = True
+    """Show stable-baselines3's progress bar (needs tqdm and rich)."""
+    verbose: int = 0
+    """Verbosity of stable-baselines3."""
+
+    def __post_init__(self) -> None:
+        """Validate the settings."""
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.env_id not in gym.registry:
+            raise ValueError(f"env_id must be a registered id, got {self.env_id!r}")
+        for name in ("eval_freq", "checkpoint_freq"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.eval_episodes < 1:
+            raise ValueError(f"eval_episodes must be >= 1, got {self.eval_episodes!r}")
+        if self.timesteps is not None and self.timesteps < 1:
+            raise ValueError(f"timesteps must be >= 1, got {self.timesteps!r}")
+        if self.torch_threads < 1:
+            raise ValueError(f"torch_threads must be >= 1, got {self.torch_threads!r}")
+
+    def resolved_hyperparams(self) -> tuple[dict[str, Any], Hyperparams]:
+        """The YAML block with the overrides, raw and preprocessed."""
+        block = load_hyperparams(self.algo, self.env_id, self.hyperparams_file)
+        block.update(self.overrides)
+        return block, Hyperparams.from_block(block)
+
+    def default_run_name(self) -> str:
+        """``env__algo__seed__time``, as CleanRL names its runs."""
+        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        return f"{self.env_id}__{self.algo}__{self.seed}__{stamp}"
+
+
+def _require_training_extras(progress_bar: bool) -> None:
+    missing = []
+    for module in ("tensorboard", "yaml") + (("tqdm", "rich") if progress_bar else ()):
+        try:
+            __import__(module)
+        except ImportError:
+            missing.append(module)
+    if missing:
+        raise ImportError(
+            f'ejgym train needs {", ".join(missing)}: pip install "elastic-joint-gym[experiments]" '
+            "(or pass progress_bar=False / --no-progress-bar to do without tqdm and rich)"
+        )
+
+
+def git_commit() -> str | None:
+    """The commit of the checkout this package runs from, if it is one."""
+    try:
+        here = Path(__file__).resolve().parent
+        result = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        if result.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10)
+        return result.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def package_version() -> str:
+    """The installed version of elastic-joint-gym."""
+    try:
+        return metadata.version("elastic-joint-gym")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _algorithm(algo: str) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def make_training_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any], seed: int) -> Any:
+    """The training ``VecEnv``: our batched env (no wrappers) or SB3's DummyVecEnv (with wrappers), monitored."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from envs.sb3 import make_sb3_vec_env
+
+    if hyperparams.env_wrappers:
+
+        def wrap(env: gym.Env) -> gym.Env:
+            for wrapper, kwargs in hyperparams.env_wrappers:
+                env = wrapper(env, **kwargs)
+            return env
+
+        vec_env = make_vec_env(env_id, n_envs=hyperparams.n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrap)
+    else:
+        vec_env = VecMonitor(make_sb3_vec_env(env_id, hyperparams.n_envs, **env_kwargs))
+        vec_env.seed(seed)
+    return vec_env
+
+
+def make_evaluation_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any]) -> gym.Env:
+    """One environment with the training wrappers, for deterministic evaluation episodes."""
+    env = gym.make(env_id, **env_kwargs)
+    for wrapper, kwargs in hyperparams.env_wrappers:
+        env = wrapper(env, **kwargs)
+    return env
+
+
+Scorer = Callable[[list[EpisodeRecord]], list[dict[str, Any]]]
+
+
+def default_scorer(env_id: str, env_kwargs: dict[str, Any]) -> Scorer | None:
+    """The scorer against the optimum of :mod:`agents.scoring` (``None`` if it cannot be built)."""
+    from agents.scoring import make_scorer
+
+    return make_scorer(env_id, env_kwargs)
+
+
+class Trainer:
+    """One training run, from scratch or resumed from its last checkpoint."""
+
+    def __init__(self, config: TrainConfig, run_dir: Path | None = None, scorer: Scorer | None = None) -> None:
+        """Prepare the run folder and resolve the hyperparameters."""
+        self.config = config
+        self.raw_hyperparams, self.hyperparams = config.resolved_hyperparams()
+        self.env_kwargs = {**self.hyperparams.env_kwargs, **config.env_kwargs}
+        self.timesteps = int(config.timesteps if config.timesteps is not None else self.hyperparams.n_timesteps)
+        if run_dir is None:
+            run_dir = Path(config.out) / (config.run_name or config.default_run_name())
+        self.run_dir = Path(run_dir)
+        self.scorer = scorer if scorer is not None else default_scorer(config.env_id, self.env_kwargs)
+        self.evaluations: list[dict[str, Any]] = []
+        self.best_score = -np.inf
+
+    # ------------------------------------------------------------------ files
+    @property
+    def checkpoint_dir(self) -> Path:
+        """Where the latest checkpoint lives."""
+        return self.run_dir / "checkpoint"
+
+    def write_config(self) -> None:
+        """``config.json``: the typed config, the resolved hyperparameters, version and commit."""
+        record = {
+            "config": dataclasses.asdict(self.config),
+            "hyperparams": {key: repr(value) if callable(value) else value for key, value in self.raw_hyperparams.items()},
+            "env_kwargs": self.env_kwargs,
+            "timesteps": self.timesteps,
+            "package_version": package_version(),
+            "git_commit": git_commit(),
+            "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.json").write_text(json.dumps(record, indent=2, default=str))
+
+    def save_checkpoint(self, model: Any) -> None:
+        """Model (with optimiser), replay buffer, normalisation statistics and the learning curve so far."""
+        directory = self.checkpoint_dir
+        directory.mkdir(parents=True, exist_ok=True)
+        partial = directory / "model.partial.zip"
+        model.save(partial)
+        os.replace(partial, directory / "model.zip")
+        if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
+            model.save_replay_buffer(directory / "replay_buffer.pkl")
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(directory / "vecnormalize.pkl"))
+        state = {"num_timesteps": int(model.num_timesteps), "evaluations": self.evaluations, "best_score": self.best_score}
+        (directory / "state.json").write_text(json.dumps(state, indent=2, default=float))
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, model: Any) -> dict[str, Any]:
+        """Deterministic episodes of the current policy, scored against the optimum when possible."""
+        env = make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs)
+        normalizer = model.get_vec_normalize_env()
+        normalize = normalizer.normalize_obs if normalizer is not None else None
+        records = run_episodes(
+            model, env, self.config.eval_episodes, seed=10_000 + self.config.seed, normalize_observation=normalize
+        )
+        entry: dict[str, Any] = {
+            "timesteps": int(model.num_timesteps),
+            "wall_time": time.time(),
+            "success_rate": float(np.mean([r.success for r in records])),
+            "time": float(np.mean([r.time for r in records])),
+            "return": float(np.mean([r.episode_return for r in records])),
+        }
+        if records[0].task == "vsa":
+            entry["abs_deflection"] = float(np.mean([abs(r.deflection or 0.0) for r in records]))
+            entry["abs_link_velocity"] = float(np.mean([abs(r.link_velocity or 0.0) for r in records]))
+        if self.scorer is not None:
+            scores = self.scorer(records)
+            entry["score"] = float(np.median([s["score"] for s in scores]))
+        return entry
+
+    # ------------------------------------------------------------------ the run
+    def run(self, resume: bool = False) -> Path:
+        """Train (or continue) to the budget; returns the run folder."""
+        import torch
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.utils import set_random_seed
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        config = self.config
+        _require_training_extras(config.progress_bar)
+        torch.set_num_threads(config.torch_threads)
+        set_random_seed(config.seed)
+        algorithm = _algorithm(config.algo)
+        vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
+        checkpoint = self.checkpoint_dir / "model.zip"
+        if resume:
+            if not checkpoint.exists():
+                raise ValueError(f"nothing to resume: no checkpoint at {checkpoint}")
+            if (self.checkpoint_dir / "vecnormalize.pkl").exists():
+                vec_env = VecNormalize.load(str(self.checkpoint_dir / "vecnormalize.pkl"), vec_env)
+            model = algorithm.load(checkpoint, env=vec_env, device=config.device)
+            if (self.checkpoint_dir / "replay_buffer.pkl").exists():
+                model.load_replay_buffer(self.checkpoint_dir / "replay_buffer.pkl")
+            state = json.loads((self.checkpoint_dir / "state.json").read_text())
+            self.evaluations = state["evaluations"]
+            self.best_score = state["best_score"]
+        else:
+            self.write_config()
+            if self.hyperparams.normalize is not None:
+                vec_env = VecNormalize(vec_env, **self.hyperparams.normalize)
+            model = algorithm(
+                env=vec_env,
+                seed=config.seed,
+                device=config.device,
+                verbose=config.verbose,
+                tensorboard_log=str(self.run_dir / "tb"),
+                **self.hyperparams.model_kwargs,
+            )
+        trainer = self
+
+        class Periodic(BaseCallback):
+            def __init__(self) -> None:
+                super().__init__()
+                self.next_eval = (model.num_timesteps // config.eval_freq + 1) * config.eval_freq if config.eval_freq else None
+                self.next_checkpoint = (
+                    (model.num_timesteps // config.checkpoint_freq + 1) * config.checkpoint_freq
+                    if config.checkpoint_freq
+                    else None
+                )
+
+            def _on_step(self) -> bool:
+                if self.next_eval is not None and self.num_timesteps >= self.next_eval:
+                    self.next_eval += config.eval_freq
+                    trainer.record_evaluation(self.model, self.logger)
+                if self.next_checkpoint is not None and self.num_timesteps >= self.next_checkpoint:
+                    self.next_checkpoint += config.checkpoint_freq
+                    trainer.save_checkpoint(self.model)
+                return True
+
+        remaining = self.timesteps - int(model.num_timesteps)
+        started = time.time()
+        try:
+            if remaining > 0:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=Periodic(),
+                    progress_bar=config.progress_bar,
+                    reset_num_timesteps=not resume,
+                    tb_log_name="run",
+                )
+        except KeyboardInterrupt:
+            self.save_checkpoint(model)
+            print(f"\ninterrupted: checkpoint saved at {self.checkpoint_dir} (resume with --resume)")
+            raise
+        self.record_evaluation(model, model.logger, final=True)
+        self.save_checkpoint(model)
+        model.save(self.run_dir / "final_model.zip")
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(self.run_dir / "final_vecnormalize.pkl"))
+        summary = {
+            "timesteps": int(model.num_timesteps),
+            "train_seconds": time.time() - started,
+            "evaluations": self.evaluations,
+        }
+        (self.run_dir / "evaluations.json").write_text(json.dumps(summary, indent=2, default=float))
+        vec_env.close()
+        return self.run_dir
+
+    def record_evaluation(self, model: Any, logger: Any, final: bool = False) -> None:
+        """Evaluate, log to TensorBoard, keep the best model with its normalisation statistics."""
+        if self.evaluations and self.evaluations[-1]["timesteps"] == int(model.num_timesteps):
+            return  # already evaluated at this step (the last periodic evaluation)
+        entry = self.evaluate(model)
+        entry["final"] = final
+        self.evaluations.append(entry)
+        for key, value in entry.items():
+            if key not in ("timesteps", "wall_time", "final"):
+                logger.record(f"eval/{key}", value)
+        logger.dump(int(model.num_timesteps))
+        quality = entry.get("score", entry.get("abs_deflection", entry["return"]))
+        if quality > self.best_score:
+            self.best_score = float(quality)
+            model.save(self.run_dir / "best_model.zip")
+            normalizer = model.get_vec_normalize_env()
+            if normalizer is not None:
+                normalizer.save(str(self.run_dir / "best_vecnormalize.pkl"))
+
+
+def train(config: TrainConfig, resume_dir: str | Path | None = None, scorer: Scorer | None = None) -> Path:
+    """Train one agent (or resume the run in ``resume_dir``); returns the run folder."""
+    if resume_dir is not None:
+        recorded = json.loads((Path(resume_dir) / "config.json").read_text())["config"]
+        config = TrainConfig(**{**recorded, "timesteps": config.timesteps or recorded["timesteps"]})
+        return Trainer(config, run_dir=Path(resume_dir), scorer=scorer).run(resume=True)
+    return Trainer(config, scorer=scorer).run()
