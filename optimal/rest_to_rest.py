@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -402,10 +402,13 @@ class _Solver:
         times = final_time - np.array([0.5 + c1, c1 + c2, c2]) * final_time
         return _Candidate(self._THREE.copy(), times, final_time, 0, "three-switching", 1.0 / p, 1.0 / (p + w))
 
-    def scan_three(self, points: int) -> list[FloatArray]:
+    def scan_three(self, points: int, tails: bool = True) -> list[FloatArray]:
         """Starting points: local minima of the residual of (22) on a grid of the logit square."""
-        tail = np.arange(10.0, 31.0, 2.0)
-        nodes = np.concatenate([-tail[::-1], np.linspace(-9.0, 9.0, points), tail])
+        if tails:
+            tail = np.arange(10.0, 31.0, 2.0)
+            nodes = np.concatenate([-tail[::-1], np.linspace(-9.0, 9.0, points), tail])
+        else:
+            nodes = np.linspace(-4.0, 4.0, points)
         points = nodes.size
         y1, y2 = np.meshgrid(nodes, nodes, indexing="ij")
         w, c1, c2 = 0.5 * _sigmoid(y2), 0.5 * _sigmoid(-y1), 0.5 * _sigmoid(-y2)
@@ -569,7 +572,7 @@ class _Solver:
         count = 4001
         if math.isfinite(self.chebyshev_length):
             count = min(200_001, max(count, int(16 * final_time / self.chebyshev_length)))
-        grid = np.linspace(0.0, final_time, count)
+        grid = np.linspace(0.0, final_time, count, endpoint=False)  # sigma(t_f) = -u_n exactly (H = 0)
         if times.size:
             distance = np.min(np.abs(grid[:, None] - times[None, :]), axis=1)
             grid = grid[distance >= final_time / 200.0]
@@ -781,6 +784,56 @@ class _Solver:
         final_time = 2.0 * self.T
         return _Candidate(np.array([1.0, -1.0]), np.array([0.5 * final_time]), final_time, 0, "single-switching")
 
+    # ------------------------------------------------------------------ continuation in the damping
+    def quick_three(self) -> FloatArray | None:
+        """Logit coordinates of a certified three-switching answer from the small scans alone, or ``None``."""
+        for y0 in [*self.scan_three(8, tails=False)[:2], *self.scan_three(24)[:4]]:
+            y, converged = self.newton_three(y0)
+            if converged and self.accept(self.three_candidate(y)) is not None:
+                return y
+        return None
+
+    def continuation_in_damping(self, anchor_ratio: float = 2.0, max_halvings: int = 8) -> FloatArray | None:
+        r"""Follow the root of (22) from the joint with damping ratio :math:`\zeta/\omega` = ``anchor_ratio``.
+
+        For strongly overdamped joints the slow eigenvalue :math:`\approx\omega^2/(2\zeta)` makes the
+        optimum a long motion (the spring's creep has to be cancelled) whose basin is tiny in the
+        :math:`(\alpha, \beta)` plane; the optimum depends continuously on :math:`d`, so it is followed
+        in :math:`\log d` from a moderately damped joint, with Newton (Levenberg-Marquardt if needed) at
+        each step and the step halved where a step fails. Only the end point is certified.
+        """
+        joint = self.joint
+        ratio = joint.damping_rate / joint.natural_frequency
+        if ratio <= 1.25 * anchor_ratio:
+            return None
+        distance = self.problem.distance
+        d_anchor = joint.d * anchor_ratio / ratio
+        anchor = _Solver(RestToRestProblem(replace(joint, d=d_anchor), distance), 3)
+        y = anchor.quick_three()
+        self.nit += anchor.nit
+        if y is None:
+            return None
+        position, end = math.log(d_anchor), math.log(joint.d)
+        step = (end - position) / 24.0
+        halvings = 0
+        while position < end:
+            trial = min(end, position + step)
+            solver = _Solver(RestToRestProblem(replace(joint, d=math.exp(trial) if trial < end else joint.d), distance), 3)
+            y_new, converged = solver.newton_three(y)
+            if not converged:
+                refined = solver.levenberg_marquardt_three(y)
+                converged, y_new = refined is not None, refined if refined is not None else y_new
+            self.nit += solver.nit
+            if converged:
+                position, y = trial, y_new
+                step *= 1.5 if halvings == 0 else 1.0
+            else:
+                halvings += 1
+                if halvings > max_halvings:
+                    return None
+                step *= 0.5
+        return y
+
     # ------------------------------------------------------------------ two switchings (extremely overdamped joints)
     def two_switching(self, guess: _Candidate) -> _Candidate | None:
         r"""The two-switching control that best reaches :math:`x_f` (Gauss-Newton on the times).
@@ -863,9 +916,9 @@ class _Solver:
         elif candidate.structure == "two-switching":
             costates = self.two_switching_costates(candidate)
         else:
-            costate = self.costate(candidate) if candidate.costate is None else candidate.costate
-            # Refine against the final switching times (the Newton costate is consistent to 1e-13).
-            costates = [self.costate(candidate) if candidate.times.size == 3 else costate]
+            # For three switchings the costate solves its 4x4 system at the final switching times.
+            use_newton = candidate.costate is not None and candidate.times.size != 3
+            costates = [candidate.costate if use_newton else self.costate(candidate)]
         reason = "no costate"
         for costate in costates:
             ok, margin, hamiltonian, sigma_switch, reason = self.certify(candidate, costate)
@@ -950,12 +1003,19 @@ class _Solver:
                 solution = attempt_three(guess)
                 if solution is not None:
                     return solution
-        # 2. Three switchings from the best local minima of a coarse scan of (22).
-        for y0 in self.scan_three(24)[:4]:
+        # 2. Three switchings from the best local minima of a coarse scan of (22): first a small one of
+        #    the interior of (24)-(27), enough for moderate parameters (the paper's cases), then a wider one.
+        for y0 in [*self.scan_three(8, tails=False)[:2], *self.scan_three(24)[:4]]:
             solution = attempt_three(y0)
             if solution is not None:
                 return solution
-        # 3. A guess from the dual of a discretised problem: three switchings, or any number.
+        # 3. Strongly overdamped joints: follow the solution in the damping from a ratio of 2.
+        y = self.continuation_in_damping()
+        if y is not None:
+            solution = attempt_three(y)
+            if solution is not None:
+                return solution
+        # 4. A guess from the dual of a discretised problem: three switchings, or any number.
         guess = self.lp_guess()
         if guess is not None:
             if guess.times.size == 3 and guess.signs[0] > 0:
@@ -972,13 +1032,7 @@ class _Solver:
                 if solution is not None:
                     return solution
                 failed.append((refined, refined.costate))  # type: ignore[arg-type]
-            if guess.times.size == 2:
-                reduced = self.two_switching(guess)
-                if reduced is not None:
-                    solution = self.accept(reduced)
-                    if solution is not None:
-                        return solution
-        # 4. Finer scans, then Levenberg-Marquardt on (22) where Newton's steps are too poorly conditioned
+        # 5. Finer scans, then Levenberg-Marquardt on (22) where Newton's steps are too poorly conditioned
         #    (strongly overdamped joints whose slow eigenvalue sets a long motion).
         for points in (64, 160):
             for y0 in self.scan_three(points)[:6]:
@@ -992,7 +1046,7 @@ class _Solver:
                     solution = attempt_three(y)
                     if solution is not None:
                         return solution
-        # 5. More switchings, seeded where the sign condition of a failed extremal is violated.
+        # 6. More switchings, seeded where the sign condition of a failed extremal is violated.
         for candidate, costate in failed[:4]:
             current, lam = candidate, costate
             while current.times.size + 2 <= self.max_switchings:
@@ -1006,6 +1060,13 @@ class _Solver:
                 if solution is not None:
                     return solution
                 current, lam = refined, refined.costate  # type: ignore[assignment]
+        # 7. The reduced two-switching answer of an extremely overdamped joint (see two_switching).
+        if guess is not None and guess.times.size == 2:
+            reduced = self.two_switching(guess)
+            if reduced is not None:
+                solution = self.accept(reduced)
+                if solution is not None:
+                    return solution
         detail = "; ".join(self.failures[-4:]) or "no candidate converged"
         fallback = self.single_candidate()
         return self.result(
