@@ -481,44 +481,58 @@ class _Solver:
         # Neighbourhoods of the switching times proved by the Chebyshev property (three zeros
         # within one Chebyshev interval) or by a Taylor bound (a simple zero, nothing else nearby).
         covered: list[tuple[float, float]] = []
-        i = 0
-        while i < n:
-            group = 1
-            if i + 2 < n and times[i + 2] - times[i] < 0.9 * self.chebyshev_length:
-                group = 3
-            if group == 3:
-                pad = min(0.45 * self.chebyshev_length - 0.5 * (times[i + 2] - times[i]), final_time)
-                others = np.concatenate([times[:i], times[i + 3 :]])
-                if others.size:
-                    pad = min(pad, 0.45 * float(np.min(np.abs(others[:, None] - times[None, i : i + 3]))))
-                covered.append((times[i] - pad, times[i + 2] + pad))
-                i += 3
-                continue
+        chebyshev = self.chebyshev_length
+
+        def window(first: int, last: int) -> tuple[float, float]:
+            """An interval around times[first..last] shorter than the Chebyshev length, clear of other switches."""
+            pad = min(0.45 * chebyshev - 0.5 * (times[last] - times[first]), final_time)
+            others = np.concatenate([times[:first], times[last + 1 :]])
+            if others.size:
+                pad = min(pad, 0.45 * float(np.min(np.abs(others[:, None] - times[None, first : last + 1]))))
+            return times[first] - pad, times[last] + pad
+
+        def isolated(i: int) -> tuple[float, float] | None:
+            """A neighbourhood of times[i] with no other zero (a simple zero, by a Taylor bound), or None."""
             # sigma' must have the sign that makes -sign(sigma) go from signs[i] to signs[i + 1].
             if slope_switch[i] * signs[i] <= 0.0:
-                return (
-                    False,
-                    -math.inf,
-                    hamiltonian,
-                    sigma_switch,
-                    f"switching time {i + 1} is not a simple zero of the right sign",
-                )
-            radius = min(final_time / 50.0, 0.45 * self.chebyshev_length)
+                return None
+            radius = min(final_time / 50.0, 0.45 * chebyshev)
             neighbours = [abs(times[i] - times[j]) for j in (i - 1, i + 1) if 0 <= j < n]
             if neighbours:
                 radius = min(radius, 0.45 * min(neighbours))
             for _ in range(60):
-                # |sigma(t) - sigma'(t_i)(t - t_i)| <= K (t - t_i)^2 / 2 + |sigma(t_i)| on |t - t_i| <= radius.
-                # The bound at the latest time (smallest s = t_f - t) holds on the whole neighbourhood.
+                # |sigma(t) - sigma'(t_i)(t - t_i)| <= K (t - t_i)^2 / 2 + |sigma(t_i)| on |t - t_i| <= radius;
+                # the bound at the latest time (smallest s = t_f - t) holds on the whole neighbourhood.
                 _, _, bound_right = evaluate(np.array([min(times[i] + radius, final_time)]))
-                bound = float(bound_right[0])
-                if abs(slope_switch[i]) * radius > bound * radius * radius + 2.0 * abs(sigma_switch[i]) + _SIGN_NOISE:
-                    break
+                if (
+                    abs(slope_switch[i]) * radius
+                    > float(bound_right[0]) * radius * radius + 2.0 * abs(sigma_switch[i]) + _SIGN_NOISE
+                ):
+                    return times[i] - radius, times[i] + radius
                 radius *= 0.5
-            else:
-                return False, -math.inf, hamiltonian, sigma_switch, f"switching time {i + 1} could not be isolated"
-            covered.append((times[i] - radius, times[i] + radius))
-            i += 1
+            return None
+
+        # Each switching time is (a) one of three zeros within a Chebyshev interval: a nonzero sigma has
+        # at most three zeros there, so these are all, and simple; (b) a simple zero isolated by a Taylor
+        # bound; or (c) one of two zeros within a Chebyshev interval with the same sign of sigma checked
+        # on both sides: an even number of sign changes, at most three zeros, so exactly these two.
+        i = 0
+        while i < n:
+            if i + 2 < n and times[i + 2] - times[i] < 0.9 * chebyshev:
+                covered.append(window(i, i + 2))
+                i += 3
+                continue
+            neighbourhood = isolated(i)
+            if neighbourhood is not None:
+                covered.append(neighbourhood)
+                i += 1
+                continue
+            if i + 1 < n and times[i + 1] - times[i] < 0.9 * chebyshev:
+                covered.append(window(i, i + 1))
+                i += 2
+                continue
+            reason = f"switching time {i + 1} is not a simple zero of the right sign or could not be isolated"
+            return False, -math.inf, hamiltonian, sigma_switch, reason
         ok, reason = self._check_sign_outside(covered, candidate, evaluate)
         margin = self._margin(candidate, costate)
         if ok and margin <= 0.0:
@@ -706,7 +720,7 @@ class _Solver:
         return np.array([math.log((1.0 - 2.0 * e) / (2.0 * e)), math.log(2.0 * e / (1.0 - 2.0 * e))])
 
     # ------------------------------------------------------------------ a direct guess: the dual of a discretised LP
-    def lp_guess(self, max_steps: int = 6000) -> _Candidate | None:
+    def lp_guess(self, per_horizon: int = 300, max_steps: int = 6000) -> _Candidate | None:
         r"""Structure and switching times from the dual of a coarse discretised problem (Neustadt's view).
 
         For :math:`N` zero-order-hold steps of ``dt`` the least box inflation :math:`s` with
@@ -736,12 +750,12 @@ class _Solver:
             return linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
 
         for _ in range(3):
-            dt = min(horizon / 300.0, resolution)
+            dt = min(horizon / per_horizon, resolution)
             steps_hi = max(2, math.ceil(horizon / dt))
             result = lp(steps_hi, dt)
             while result.status == 0 and result.fun > 1e-7:
                 steps_hi *= 2
-                if steps_hi > max_steps:
+                if steps_hi > max(max_steps, 8 * per_horizon):
                     return None
                 result = lp(steps_hi, dt)
             if result.status != 0:
@@ -756,7 +770,7 @@ class _Solver:
                     steps_lo = middle
             if steps_hi * dt < 0.5 * horizon or steps_hi < 200:
                 break
-            if steps_hi <= 1200 or dt <= resolution:
+            if steps_hi <= 4 * per_horizon or dt <= resolution:
                 break
             horizon = steps_hi * dt  # too coarse a guess of t_f: redo at ~300 steps over it
         infeasible = lp(steps_lo, dt)
@@ -992,12 +1006,12 @@ class _Solver:
                 failed.append((candidate, self.costate(candidate)))
             return solution
 
-        # 1. The undamped joint: the single switching at t_f/2 (motion matched to the period), else
-        #    the antisymmetric three-switching extremal.
+        # 1. The single switching at t_f/2 (the undamped joint whose motion matches its period, or one so
+        #    close to it that the residual is below tolerance), else, undamped, the antisymmetric extremal.
+        solution = self.accept(self.single_candidate())
+        if solution is not None:
+            return solution
         if self.joint.d == 0.0:
-            solution = self.accept(self.single_candidate())
-            if solution is not None:
-                return solution
             guess = self.undamped_guess()
             if guess is not None:
                 solution = attempt_three(guess)
@@ -1015,18 +1029,23 @@ class _Solver:
             solution = attempt_three(y)
             if solution is not None:
                 return solution
-        # 4. A guess from the dual of a discretised problem: three switchings, or any number.
-        guess = self.lp_guess()
-        if guess is not None:
-            if guess.times.size == 3 and guess.signs[0] > 0:
-                c1 = 0.5 - guess.times[0] / guess.final_time
-                w = (guess.times[1] - guess.times[0]) / guess.final_time
-                c2 = 1.0 - guess.times[2] / guess.final_time
+        # 4. A guess from the dual of a discretised problem: three switchings, or any number; a finer
+        #    grid if the coarse one does not resolve the structure (pairs of close switchings).
+        guess = None
+        for per_horizon in (300, 1500):
+            lp = self.lp_guess(per_horizon)
+            guess = lp if guess is None else guess
+            if lp is None:
+                continue
+            if lp.times.size == 3 and lp.signs[0] > 0:
+                c1 = 0.5 - lp.times[0] / lp.final_time
+                w = (lp.times[1] - lp.times[0]) / lp.final_time
+                c2 = 1.0 - lp.times[2] / lp.final_time
                 if 0.0 < c1 < 0.5 and 0.0 < c2 < 0.5 and 0.0 < w < 0.5:
                     solution = attempt_three(np.array([math.log((0.5 - c1) / c1), math.log(w / c2)]))
                     if solution is not None:
                         return solution
-            refined = self.newton_general(guess)
+            refined = self.newton_general(lp)
             if refined is not None:
                 solution = self.accept(refined)
                 if solution is not None:

@@ -429,3 +429,25 @@ def test_cli_bench_reports_both_methods(capsys):
         assert row["semi_analytic"]["certified"] and row["lp_over_semi_analytic"] > 0
         assert abs(row["lp"]["error_in_steps"]) <= 2
     assert out["casadi"] in ("not installed", "installed but not benchmarked")
+
+
+def test_lightly_damped_joint_near_the_matched_motion_has_five_switchings():
+    """Two ultra-short pulse pairs around t_f/7 and 6 t_f/7 correct the single switching for a little damping."""
+    joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + 1e-7), d=1e-3)
+    solution = solve_rest_to_rest(joint, 1.0)
+    assert solution.success and solution.certified, solution.message
+    assert solution.switching_times.size == 5
+    assert_allclose(solution.switching_times[2], solution.final_time / 2, rtol=1e-6)
+    # The single switching misses the target by far more than the tolerance here.
+    x = expm_final_state(joint, [0.0, math.sqrt(2)], [1.0, -1.0], 2 * math.sqrt(2))
+    assert np.max(np.abs(x - [1, 0, 0, 0]) / scales(joint, 1.0)) > 1e-7
+    check_certificate_independently(solution, grid_points=200001)
+
+
+def test_strongly_overdamped_joint_is_followed_by_continuation():
+    """Damping ratio ~1000: the exact optimum is a long motion (t_f ~ 35 T) that cancels the spring's creep."""
+    joint = ViscoElasticJoint(m=1.0, b=1.0, k=1.0, d=1401.4856403117374)
+    solution = solve_rest_to_rest(joint, -0.5)
+    assert solution.success and solution.certified, solution.message
+    assert solution.switching_times.size == 3 and solution.final_time > 20 * math.sqrt(2 * 0.5)
+    check_certificate_independently(solution)
