@@ -103,9 +103,11 @@ class RestToRestSolution:
     certified: bool
     """Whether the Pontryagin certificate holds (see the module docstring)."""
     certificate_margin: float
-    r"""Smallest :math:`-u(t)\sigma(t)` on a grid of :math:`[0, t_f]` outside the neighbourhoods
-    :math:`|t - t_i| < t_f/200` of the switching times (positive when the sign condition holds
-    strictly there); near the switching times the certificate is the simple-zero / Chebyshev proof."""
+    r"""Smallest :math:`-u(t)\sigma(t)` on a grid of :math:`[0, t_f]` (4001 points or more) outside the
+    neighbourhoods :math:`|t - t_i| < t_f/200` of the switching times and of :math:`t_f`, with
+    :math:`\sigma` normalised by :math:`H(t_f) = 0` (so :math:`|\sigma(t_f)| = 1`): positive when the
+    sign condition holds strictly there, it is how far :math:`\sigma` stays from changing sign
+    between the switchings; near the switching times the proof is the simple-zero / Chebyshev one."""
     hamiltonian: float
     """:math:`H(t_f)` of the certificate (zero to round-off)."""
     switching_function_at_switches: FloatArray
@@ -586,10 +588,10 @@ class _Solver:
         count = 4001
         if math.isfinite(self.chebyshev_length):
             count = min(200_001, max(count, int(16 * final_time / self.chebyshev_length)))
-        grid = np.linspace(0.0, final_time, count, endpoint=False)  # sigma(t_f) = -u_n exactly (H = 0)
-        if times.size:
-            distance = np.min(np.abs(grid[:, None] - times[None, :]), axis=1)
-            grid = grid[distance >= final_time / 200.0]
+        # Also away from t_f, where sigma(t_f) = -u_n exactly (H = 0) and the proof covers the rest.
+        grid = np.linspace(0.0, final_time, count)
+        distance = np.min(np.abs(grid[:, None] - np.append(times, final_time)[None, :]), axis=1)
+        grid = grid[distance >= final_time / 200.0]
         if grid.size == 0:
             return math.inf
         arc = np.searchsorted(times, grid, side="right")
