@@ -38,17 +38,35 @@ every arc. (iii) is proved, not sampled: on intervals away from the switching ti
 :math:`|\sigma''| \le (u_{max}/b)(2\zeta + \omega)\sqrt{o'^2 + \omega^2 o^2}` (the oscillator part
 :math:`o` of :math:`\sigma` has a non-increasing energy in :math:`s = t_f - t`), refining the grid
 where needed; each switching time is shown to be a simple zero with no other zero nearby by a Taylor
-bound, or, for three zeros within half a damped period, by the extended-Chebyshev property of
+bound, or, for three (two) zeros within half a damped period, by the extended-Chebyshev property of
 :math:`\{1, s, e^{-\zeta s}\cos\omega_d s, e^{-\zeta s}\sin\omega_d s\}` (at most three zeros counting
-multiplicity; on the whole line for real eigenvalues, which is Theorem 1). The system is normal and
-:math:`A x_f = 0`, so a certified extremal is the unique time-optimal control.
+multiplicity on such an interval; on the whole line for real eigenvalues, which is Theorem 1): three
+known zeros are then all of them, and two known zeros with the same sign of :math:`\sigma` checked on
+both sides are all of them (an even number of sign changes, at most three zeros). The zero conditions
+themselves hold to round-off. The system is normal and :math:`A x_f = 0`, so a certified extremal is
+the unique time-optimal control (for the end point it reaches, within the residual tolerance of
+:math:`x_f`).
 
-**Other structures.** Three switchings is a hypothesis that the certificate tests. The solver
-also tries the single switching at :math:`t_f/2` (optimal when :math:`d = 0` and the motion matches
-the natural period), and a general Newton solver of the square system (state, switching and
-Hamiltonian conditions in the switching times, :math:`t_f` and :math:`\lambda_f`) for any odd number
-of switchings, seeded by inserting pairs of switchings where the sign condition of a failed
-candidate is violated. If nothing certifies, the answer says so (``success=False``).
+**Other structures.** Three switchings is a hypothesis that the certificate tests, and it fails:
+lightly damped stiff joints over long distances need 5, 7, 9 switchings (complex eigenvalues, where
+Theorem 1 bounds nothing), and so do lightly damped joints whose motion nearly matches the natural
+period (two ultra-short pulse pairs). The strategies, in order, stopping at the first certified answer:
+
+1. the single switching at :math:`t_f/2` (optimal for :math:`d = 0` and a motion matching the period,
+   where the :math:`(\alpha, \beta)` form degenerates to :math:`\alpha = 2`, and accepted for any joint
+   whose residual it meets); for :math:`d = 0` the antisymmetric three-switching extremal, from one
+   scalar equation (:meth:`_Solver.undamped_guess`);
+2. Newton on (22) from the local minima of coarse scans of the :math:`(\alpha, \beta)` region;
+3. for strongly overdamped joints, continuation in :math:`d` from a damping ratio of 2;
+4. a guess of the structure from the dual of a discretised LP (coarse, then finer), solved by Newton
+   on the square system of any number of switchings;
+5. finer scans, Levenberg-Marquardt on (22);
+6. two more switchings inserted where the sign condition of a failed extremal is violated, up to
+   ``max_switchings``;
+7. for extremely overdamped joints, a two-switching control whose residual (the spring's creep) is
+   below tolerance.
+
+If nothing certifies, the answer says so (``success=False``).
 """
 
 from __future__ import annotations
@@ -795,6 +813,21 @@ class _Solver:
         signs = _alternating(float(first), times.size + 1)
         return _Candidate(signs, times, final_time, 0, "n-switching")
 
+    @staticmethod
+    def without_close_pairs(guess: _Candidate, pairs: int = 3) -> list[_Candidate]:
+        """The guess, then the guess without each of its ``pairs`` closest pairs of adjacent switchings.
+
+        A coarse grid turns a near-tangency of the switching function into a spurious pulse pair.
+        """
+        out = [guess]
+        if guess.times.size < 3:
+            return out
+        gaps = np.diff(guess.times)
+        for i in np.argsort(gaps)[:pairs]:
+            times = np.delete(guess.times, [i, i + 1])
+            out.append(_Candidate(_alternating(guess.signs[0], times.size + 1), times, guess.final_time, 0, guess.structure))
+        return out
+
     # ------------------------------------------------------------------ single switching (d = 0, matched period)
     def single_candidate(self) -> _Candidate:
         final_time = 2.0 * self.T
@@ -809,27 +842,36 @@ class _Solver:
                 return y
         return None
 
-    def continuation_in_damping(self, anchor_ratio: float = 2.0, max_halvings: int = 8) -> FloatArray | None:
-        r"""Follow the root of (22) from the joint with damping ratio :math:`\zeta/\omega` = ``anchor_ratio``.
+    def continuation_in_damping(
+        self, anchor_ratios: tuple[float, ...] = (2.0, 0.5), max_halvings: int = 8
+    ) -> FloatArray | None:
+        r"""Follow the root of (22) in :math:`\log d` from a joint with a moderate damping ratio :math:`\zeta/\omega`.
 
         For strongly overdamped joints the slow eigenvalue :math:`\approx\omega^2/(2\zeta)` makes the
         optimum a long motion (the spring's creep has to be cancelled) whose basin is tiny in the
         :math:`(\alpha, \beta)` plane; the optimum depends continuously on :math:`d`, so it is followed
-        in :math:`\log d` from a moderately damped joint, with Newton (Levenberg-Marquardt if needed) at
-        each step and the step halved where a step fails. Only the end point is certified.
+        from the first anchor ratio whose joint the small scans solve, with Newton (Levenberg-Marquardt
+        if needed) at each step and the step halved where a step fails. Only the end point is certified.
         """
         joint = self.joint
         ratio = joint.damping_rate / joint.natural_frequency
-        if ratio <= 1.25 * anchor_ratio:
-            return None
         distance = self.problem.distance
-        d_anchor = joint.d * anchor_ratio / ratio
-        anchor = _Solver(RestToRestProblem(replace(joint, d=d_anchor), distance), 3)
-        y = anchor.quick_three()
-        self.nit += anchor.nit
-        if y is None:
-            return None
-        position, end = math.log(d_anchor), math.log(joint.d)
+        for anchor_ratio in anchor_ratios:
+            if ratio <= 1.25 * anchor_ratio:
+                continue
+            d_anchor = joint.d * anchor_ratio / ratio
+            anchor = _Solver(RestToRestProblem(replace(joint, d=d_anchor), distance), 3)
+            y = anchor.quick_three()
+            self.nit += anchor.nit
+            if y is None:
+                continue
+            y = self._march_damping(y, math.log(d_anchor), math.log(joint.d), max_halvings)
+            if y is not None:
+                return y
+        return None
+
+    def _march_damping(self, y: FloatArray, position: float, end: float, max_halvings: int) -> FloatArray | None:
+        joint, distance = self.joint, self.problem.distance
         step = (end - position) / 24.0
         halvings = 0
         while position < end:
@@ -1047,12 +1089,13 @@ class _Solver:
                     solution = attempt_three(np.array([math.log((0.5 - c1) / c1), math.log(w / c2)]))
                     if solution is not None:
                         return solution
-            refined = self.newton_general(lp)
-            if refined is not None:
-                solution = self.accept(refined)
-                if solution is not None:
-                    return solution
-                failed.append((refined, refined.costate))  # type: ignore[arg-type]
+            for variant in self.without_close_pairs(lp):
+                refined = self.newton_general(variant)
+                if refined is not None:
+                    solution = self.accept(refined)
+                    if solution is not None:
+                        return solution
+                    failed.append((refined, refined.costate))  # type: ignore[arg-type]
         # 5. Finer scans, then Levenberg-Marquardt on (22) where Newton's steps are too poorly conditioned
         #    (strongly overdamped joints whose slow eigenvalue sets a long motion).
         for points in (64, 160):
