@@ -1,0 +1,146 @@
+"""Evaluate a trained agent or a reference/baseline policy: episodes scored against their own optimum."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+from agents.hyperparams import Hyperparams
+from agents.metrics import summarize
+from agents.reference import make_policy
+from agents.rollout import EpisodeRecord, run_episodes
+from agents.scoring import make_scorer
+
+
+@dataclass
+class Evaluation:
+    """Scored episodes of one policy on one environment, and their summary."""
+
+    policy: str
+    env_id: str
+    env_kwargs: dict[str, Any]
+    episodes: list[dict[str, Any]]
+    summary: dict[str, float]
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dict for JSON."""
+        return {
+            "policy": self.policy,
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "summary": self.summary,
+            "episodes": self.episodes,
+            **self.extra,
+        }
+
+
+def _scored(
+    env_id: str, env_kwargs: dict[str, Any], records: list[EpisodeRecord]
+) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    scores = make_scorer(env_id, env_kwargs)(records)
+    episodes = [{**record.as_dict(), **score} for record, score in zip(records, scores, strict=True)]
+    summary = summarize([s["score"] for s in scores], [r.success for r in records]).as_dict()
+    if records[0].task == "rest-to-rest":
+        summary["median_score_continuous"] = float(np.median([s["score_continuous"] for s in scores]))
+        reached = [r.time for r in records if r.success]
+        summary["median_time"] = float(np.median(reached)) if reached else float("nan")
+        # medians over the episodes: with randomisation each episode has its own optimum
+        summary["lp_time"] = float(np.median([s["lp_time"] for s in scores]))
+        summary["continuous_time"] = float(np.median([s["continuous_time"] for s in scores]))
+    else:
+        summary["median_achieved"] = float(np.median([s["achieved"] for s in scores]))
+        summary["optimum"] = float(np.median([s["optimum"] for s in scores]))
+        summary["median_potential_energy_stiff"] = float(np.median([r.potential_energy_stiff for r in records]))
+        summary["median_potential_energy_soft"] = float(np.median([r.potential_energy_soft for r in records]))
+    return episodes, summary
+
+
+def evaluate_named_policy(
+    name: str,
+    env_id: str,
+    env_kwargs: dict[str, Any] | None = None,
+    episodes: int = 1,
+    seed: int = 0,
+    record_actions: bool = False,
+) -> Evaluation:
+    """Evaluate a reference or baseline policy (see :mod:`agents.reference`)."""
+    env_kwargs = dict(env_kwargs or {})
+    env = gym.make(env_id, **env_kwargs)
+    records = run_episodes(make_policy(name, env), env, episodes, seed=seed, record_actions=record_actions)
+    scored, summary = _scored(env_id, env_kwargs, records)
+    return Evaluation(name, env_id, env_kwargs, scored, summary)
+
+
+def _normalizer_beside(model_path: Path) -> Path | None:
+    names = {
+        "best_model.zip": "best_vecnormalize.pkl",
+        "final_model.zip": "final_vecnormalize.pkl",
+        "model.zip": "vecnormalize.pkl",
+    }
+    candidate = model_path.parent / names.get(model_path.name, model_path.stem + "_vecnormalize.pkl")
+    return candidate if candidate.exists() else None
+
+
+def load_run(model_path: str | Path) -> dict[str, Any]:
+    """The model, its normalisation statistics and the run's config, from a model file in a run folder."""
+    model_path = Path(model_path)
+    if not model_path.exists():
+        raise ValueError(f"--model: no such file {model_path}")
+    run_dir = model_path.parent.parent if model_path.parent.name == "checkpoint" else model_path.parent
+    config_file = run_dir / "config.json"
+    if not config_file.exists():
+        raise ValueError(f"--model: {model_path} is not in a run folder (no config.json in {run_dir})")
+    record = json.loads(config_file.read_text())
+    algo = record["config"]["algo"]
+    from stable_baselines3 import PPO, SAC
+
+    model = {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu")
+    return {"model": model, "run_dir": run_dir, "record": record, "normalizer": _normalizer_beside(model_path)}
+
+
+def evaluate_model(
+    model_path: str | Path,
+    episodes: int = 10,
+    seed: int = 0,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    record_actions: bool = False,
+) -> Evaluation:
+    """Evaluate a saved agent (deterministic actions) on its training env, or on ``env_id``/``env_kwargs``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    run = load_run(model_path)
+    record = run["record"]
+    env_id = env_id or record["config"]["env_id"]
+    kwargs = dict(record["env_kwargs"]) if env_kwargs is None else dict(env_kwargs)
+    hyperparams = Hyperparams.from_block({k: v for k, v in _raw_block(record).items()})
+    env = gym.make(env_id, **kwargs)
+    for wrapper, wrapper_kwargs in hyperparams.env_wrappers:
+        env = wrapper(env, **wrapper_kwargs)
+    normalize = None
+    if run["normalizer"] is not None:
+        normalizer = VecNormalize.load(str(run["normalizer"]), DummyVecEnv([lambda: gym.make(env_id, **kwargs)]))
+        normalizer.training = False
+        normalize = normalizer.normalize_obs
+    records = run_episodes(
+        run["model"], env, episodes, seed=seed, normalize_observation=normalize, record_actions=record_actions
+    )
+    scored, summary = _scored(env_id, kwargs, records)
+    extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}
+    return Evaluation(f"{record['config']['algo']} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
+
+
+def _raw_block(record: dict[str, Any]) -> dict[str, Any]:
+    """The hyperparameter block as recorded in config.json (only what builds the env matters here)."""
+    block = dict(record["hyperparams"])
+    block.setdefault("n_timesteps", record.get("timesteps", 1))
+    # Only the env wrappers are needed to rebuild the evaluation env; model settings may be reprs.
+    keep = {"n_timesteps", "env_wrapper"}
+    return {key: value for key, value in block.items() if key in keep}

@@ -1,0 +1,67 @@
+"""``ejgym evaluate``: score a trained agent, a reference or a baseline policy against the optimum."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from agents.reference import BASELINE_POLICIES, POLICY_HELP, REFERENCE_POLICIES
+from experiments.commands.train import parse_kwargs
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate and print the summary (and, with --json, every episode)."""
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    if (args.model is None) == (args.policy is None):
+        raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
+    if args.model is not None:
+        evaluation = evaluate_model(args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=env_kwargs)
+    else:
+        if args.env is None:
+            raise ValueError("--policy needs --env")
+        evaluation = evaluate_named_policy(args.policy, args.env, env_kwargs, episodes=args.episodes, seed=args.seed)
+    result = evaluation.as_dict()
+    if args.json:
+        print(json.dumps(result, indent=2, default=float))
+        return 0
+    summary = result["summary"]
+    print(f"{evaluation.policy} on {evaluation.env_id} {evaluation.env_kwargs or ''}: {summary['count']} episodes")
+    print(
+        f"  score median {summary['median']:.4f}, IQM {summary['iqm']:.4f}, "
+        f"95% CI [{summary['ci95_low']:.4f}, {summary['ci95_high']:.4f}], success {summary['success_rate']:.0%}"
+    )
+    if "lp_time" in summary:
+        print(
+            f"  median time {summary['median_time']:.3f} s; LP bound {summary['lp_time']:.3f} s; "
+            f"continuous optimum {summary['continuous_time']:.4f} s (score vs it {summary['median_score_continuous']:.4f})"
+        )
+    else:
+        print(f"  median |objective(T)| {summary['median_achieved']:.4f}; optimum {summary['optimum']:.4f}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``ejgym evaluate``."""
+    names = ", ".join(f"{name} ({POLICY_HELP[name]})" for name in REFERENCE_POLICIES + BASELINE_POLICIES)
+    parser = subparsers.add_parser(
+        "evaluate",
+        help="score an agent or a reference/baseline policy against the optimum",
+        description=(
+            "Run deterministic episodes and score each against the optimum of its own episode: rest-to-rest "
+            "t_lp / t (1.0 = the best possible in the env, 0 for an episode that never arrives) and t_f* / t; "
+            "VSA |phi(T)| / max |phi(T)|. Prints median, IQM, a 95% bootstrap interval and the success rate. "
+            f"Policies: {names}."
+        ),
+    )
+    parser.add_argument("--model", help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip)")
+    parser.add_argument("--policy", choices=REFERENCE_POLICIES + BASELINE_POLICIES, help="a reference or baseline policy")
+    parser.add_argument("--env", help="env id (default for --model: the one it was trained on)")
+    parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default for --model: its training ones)")
+    parser.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode's reset (default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object with every episode")
+    parser.set_defaults(handler=run)
