@@ -40,7 +40,7 @@ from envs.rest_to_rest_task import GoalBox, RestToRestTask
 FloatArray = npt.NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
 class DiscreteOptimum:
     """The least number of environment steps to the goal box, and a control sequence that achieves it."""
 

@@ -93,7 +93,7 @@ _SIGN_NOISE = 1e-12
 
 
 # ---------------------------------------------------------------------------------------------- result
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
 class RestToRestSolution:
     r"""A bang-bang answer of the rest-to-rest problem and its Pontryagin certificate.
 
