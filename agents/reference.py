@@ -84,7 +84,10 @@ class EpisodeOptimumPolicy:
         obs = np.asarray(observation)
         if obs.ndim == 2 and obs.shape[0] != 1:
             raise ValueError("a reference policy is bound to one environment; give it one observation at a time")
-        starting = episode_start is None and state is None or (episode_start is not None and bool(np.any(episode_start)))
+        if episode_start is None:
+            starting = state is None  # a hand-written loop that passes no state starts each call anew
+        else:
+            starting = bool(np.any(episode_start))
         if starting or self._open_loop is None:
             self._open_loop = OpenLoopPolicy(np.clip(self.episode_actions(), -1.0, 1.0), after=0.0)
             state = None
@@ -92,7 +95,7 @@ class EpisodeOptimumPolicy:
 
 
 def make_policy(name: str, env: gym.Env) -> Any:
-    """A reference (``optimal``, ``lp``, ``vsa-optimal``) or baseline (``rigid``, ``stiff``, ``outward``) policy for ``env``."""
+    """A reference (``optimal``, ``lp``, ``vsa-optimal``) or baseline (``rigid``, ``stiff``, ``outward``) policy."""
     kind = task_kind(env)
     if name in _EPISODE_POLICIES:
         return EpisodeOptimumPolicy(env, name)

@@ -107,7 +107,9 @@ def test_vsa_baselines_by_their_definition():
     energy = 0.5 * joint.inertia * stiff.final_state[1] ** 2 + float(joint.stiff.potential(stiff.final_state[0]))
     assert energy == pytest.approx(0.5, rel=1e-12)
     outward = stiff_when_moving_outward_policy()
-    observations = np.array([[0.0, 1.0, 1.0], [0.5, 0.3, 0.5], [0.5, -0.3, 0.5], [-0.5, -0.3, 0.5], [-0.5, 0.3, 0.5]], np.float32)
+    observations = np.array(
+        [[0.0, 1.0, 1.0], [0.5, 0.3, 0.5], [0.5, -0.3, 0.5], [-0.5, -0.3, 0.5], [-0.5, 0.3, 0.5]], dtype=np.float32
+    )
     actions, _ = outward.predict(observations)
     assert_allclose(actions[:, 0], [1.0, 1.0, -1.0, 1.0, -1.0])
     (record,) = run_episodes(outward, env, episodes=1, record_actions=True)
