@@ -68,12 +68,13 @@ def evaluate_named_policy(
     env_kwargs: dict[str, Any] | None = None,
     episodes: int = 1,
     seed: int = 0,
-    record_actions: bool = False,
+    record_trajectory: bool = False,
 ) -> Evaluation:
     """Evaluate a reference or baseline policy (see :mod:`agents.reference`)."""
     env_kwargs = dict(env_kwargs or {})
     env = gym.make(env_id, **env_kwargs)
-    records = run_episodes(make_policy(name, env), env, episodes, seed=seed, record_actions=record_actions)
+    policy = make_policy(name, env)
+    records = run_episodes(policy, env, episodes, seed=seed, record_actions=record_trajectory, record_states=record_trajectory)
     scored, summary = _scored(env_id, env_kwargs, records)
     return Evaluation(name, env_id, env_kwargs, scored, summary)
 
@@ -111,7 +112,7 @@ def evaluate_model(
     seed: int = 0,
     env_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
-    record_actions: bool = False,
+    record_trajectory: bool = False,
 ) -> Evaluation:
     """Evaluate a saved agent (deterministic actions) on its training env, or on ``env_id``/``env_kwargs``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -130,7 +131,13 @@ def evaluate_model(
         normalizer.training = False
         normalize = normalizer.normalize_obs
     records = run_episodes(
-        run["model"], env, episodes, seed=seed, normalize_observation=normalize, record_actions=record_actions
+        run["model"],
+        env,
+        episodes,
+        seed=seed,
+        normalize_observation=normalize,
+        record_actions=record_trajectory,
+        record_states=record_trajectory,
     )
     scored, summary = _scored(env_id, kwargs, records)
     extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}

@@ -37,6 +37,8 @@ class EpisodeRecord:
     potential_energy_stiff: float | None = None
     actions: list[float] = field(default_factory=list)
     """The actions taken, when recorded."""
+    states: list[list[float]] = field(default_factory=list)
+    """The states (``info["state"]``) from the reset to the end, when recorded."""
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict for JSON."""
@@ -61,6 +63,7 @@ def run_episodes(
     normalize_observation: Callable[[np.ndarray], np.ndarray] | None = None,
     deterministic: bool = True,
     record_actions: bool = False,
+    record_states: bool = False,
 ) -> list[EpisodeRecord]:
     """Run ``episodes`` episodes of ``policy`` in ``env`` (reset with seeds ``seed, seed+1, ...``).
 
@@ -76,6 +79,7 @@ def run_episodes(
         observation, reset_info = env.reset(seed=seed + episode)
         state, start = None, np.ones(1, dtype=bool)
         total, steps, actions = 0.0, 0, []
+        states = [[float(v) for v in reset_info["state"]]] if record_states else []
         while True:
             network_input = normalize_observation(observation) if normalize_observation is not None else observation
             action, state = policy.predict(network_input, state=state, episode_start=start, deterministic=deterministic)
@@ -86,6 +90,8 @@ def run_episodes(
             observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1
+            if record_states:
+                states.append([float(v) for v in info["state"]])
             if terminated or truncated:
                 break
         record = EpisodeRecord(
@@ -98,6 +104,7 @@ def run_episodes(
             success=bool(info["is_success"]) if kind == "rest-to-rest" else bool(terminated),
             final_state=[float(v) for v in info["state"]],
             actions=actions,
+            states=states,
         )
         if kind == "rest-to-rest":
             record.target = float(reset_info["target"])
