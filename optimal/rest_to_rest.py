@@ -87,7 +87,8 @@ FloatArray = npt.NDArray[np.float64]
 RESIDUAL_TOLERANCE = 1e-9
 """Largest normalised boundary-condition residual of a certified answer."""
 ZERO_TOLERANCE = 1e-9
-"""Largest :math:`|\\sigma(t_i)|` and :math:`|H(t_f)|` (with :math:`|\\sigma(t_f)| = 1`) of a certified answer."""
+"""Largest :math:`|\\sigma(t_i)|` and :math:`|H(t_f)|` (with :math:`|\\sigma(t_f)| = 1`) of a certified answer
+(or 64 ulps of the sum of the magnitudes of the terms of :math:`\\sigma(t_i)`, if larger: round-off)."""
 _SIGN_NOISE = 1e-12
 """Values of :math:`|\\sigma|` below this are round-off: a wrong sign there is not evidence."""
 
@@ -495,7 +496,10 @@ class _Solver:
             return False, -math.inf, hamiltonian, sigma_switch, "the costate is not finite"
         if abs(hamiltonian) > ZERO_TOLERANCE:
             return False, -math.inf, hamiltonian, sigma_switch, f"H(t_f) = {hamiltonian:.3g} is not zero"
-        if np.any(np.abs(sigma_switch) > ZERO_TOLERANCE):
+        # Zero to round-off: sigma is a sum of terms that can be far larger than sigma (strongly
+        # overdamped joints, where {1, s, h, h'} is nearly dependent), so allow 64 ulps of that sum.
+        terms = np.abs(joint.input_response(final_time - times) * costate).sum(axis=-1)
+        if np.any(np.abs(sigma_switch) > np.maximum(ZERO_TOLERANCE, 64.0 * np.finfo(float).eps * terms)):
             return False, -math.inf, hamiltonian, sigma_switch, "the switching function does not vanish at a switching time"
         n = times.size
         # Neighbourhoods of the switching times proved by the Chebyshev property (three zeros
