@@ -41,6 +41,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--lp-dt", type=float, default=0.01, help="step of the LP direct method in s (default 0.01)")
     parser.add_argument("--lp-tolerance", type=float, default=1e-4, help="goal-box tolerance of the LP (default 1e-4)")
     parser.add_argument("--convergence", action="store_true", help="also print the N* dt -> t_f* table")
+    parser.add_argument(
+        "--sweep",
+        type=int,
+        default=0,
+        help="also solve this many random joints (m, b, k over three decades, d from 0 to 1e3, |r_f| from 1e-3 to 1e3) "
+        "and count failures and structures",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random sweep (default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
 
@@ -59,10 +67,39 @@ def _casadi_available() -> bool:
     return importlib.util.find_spec("casadi") is not None
 
 
+def _sweep(count: int, seed: int) -> dict[str, Any]:
+    """Solve ``count`` random joints; every answer must be certified with residual <= 1e-9."""
+    from envs.models.visco_elastic import ViscoElasticJoint
+
+    rng = np.random.default_rng(seed)
+    times, structures, failures = [], {}, []
+    for _ in range(count):
+        m, b, k = 10 ** rng.uniform(-1.5, 1.5, 3)
+        d = 0.0 if rng.random() < 0.2 else float(10 ** rng.uniform(-3, 3))
+        u_max = float(10 ** rng.uniform(-1, 1))
+        target = float(10 ** rng.uniform(-3, 3) * (1 if rng.random() < 0.7 else -1))
+        joint = ViscoElasticJoint(m=float(m), b=float(b), k=float(k), d=d, u_max=u_max)
+        solution = solve_rest_to_rest(joint, target)
+        times.append(solution.solve_time)
+        if solution.success and solution.certified and solution.residual <= 1e-9:
+            key = f"{solution.switching_times.size} ({solution.structure})"
+            structures[key] = structures.get(key, 0) + 1
+        else:
+            failures.append({"joint": repr(joint), "target": target, "message": solution.message})
+    return {
+        "examples": count,
+        "failures": len(failures),
+        "failed": failures,
+        "structures": structures,
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print it."""
-    if args.repeats < 1 or args.lp_repeats < 1:
-        raise ValueError("repeats and lp-repeats must be >= 1")
+    if args.repeats < 1 or args.lp_repeats < 1 or args.sweep < 0:
+        raise ValueError("repeats and lp-repeats must be >= 1, sweep >= 0")
     cases: dict[str, Any] = {}
     for case in sorted(PRESETS):
         task = make_rest_to_rest_task(case)
@@ -108,6 +145,8 @@ def run(args: argparse.Namespace) -> int:
         "cases": cases,
         "casadi": "installed but not benchmarked" if _casadi_available() else "not installed",
     }
+    if args.sweep > 0:
+        out["sweep"] = _sweep(args.sweep, args.seed)
     if args.convergence:
         table = []
         for case in sorted(PRESETS):
@@ -142,6 +181,12 @@ def run(args: argparse.Namespace) -> int:
             f"{row['lp_over_semi_analytic']:>8.0f}{lp['error_vs_certified_s']:>+13.4f} s ({lp['error_in_steps']:+.2f} dt)"
         )
     print(f"CasADi: {out['casadi']}")
+    if "sweep" in out:
+        sweep = out["sweep"]
+        print(
+            f"random sweep (seed {args.seed}): {sweep['examples']} joints, {sweep['failures']} failures, median "
+            f"{sweep['median_s'] * 1e3:.1f} ms, max {sweep['max_s']:.2f} s; structures {sweep['structures']}"
+        )
     if args.convergence:
         print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")
         for row in out["convergence"]:
