@@ -490,6 +490,8 @@ class _Solver:
             bound = gain * (2.0 * zeta + omega) * np.sqrt(d_oscillation**2 + (omega * oscillation) ** 2)
             return sigma, -d_sigma_ds, bound
 
+        evaluate.costate = costate  # type: ignore[attr-defined]
+
         sigma_switch, slope_switch, _ = evaluate(times)
         hamiltonian = 1.0 + signs[-1] * float(costate @ self.B)
         if not np.all(np.isfinite(costate)) or not math.isfinite(hamiltonian):
@@ -573,6 +575,7 @@ class _Solver:
         zeta, omega = self.joint.damping_rate, self.joint.natural_frequency
         fast = zeta + math.sqrt(max(zeta * zeta - omega * omega, 0.0))
         spacing = min(spacing, 0.5 / max(fast, 1e-300)) if fast > 0.0 else spacing
+        covered = [*covered, self._end_interval(candidate, evaluate.costate)]
         for arc in range(signs.size):
             lo, hi = edges[arc], edges[arc + 1]
             pieces = [(lo, hi)]
@@ -588,6 +591,26 @@ class _Solver:
                 if not self._prove_sign(grid, -signs[arc], evaluate, depth=0):
                     return False, f"the sign condition fails on arc {arc + 1}"
         return True, "certified"
+
+    def _end_interval(self, candidate: _Candidate, costate: FloatArray) -> tuple[float, float]:
+        r"""An interval :math:`[t_f - \delta, t_f]` on which :math:`\sigma` keeps the sign of :math:`\sigma(t_f)`.
+
+        :math:`\sigma(t_f) = \lambda_f^T B = -u_n` (:math:`H = 0`), :math:`\dot\sigma(t_f) = -\lambda_f^T A B`
+        and the bound on :math:`|\sigma''|` at :math:`s = 0` (it holds for all :math:`s \ge 0`) need no
+        model evaluation near :math:`s = 0`; returns an empty interval if the Taylor bound is not conclusive.
+        """
+        joint, final_time = self.joint, candidate.final_time
+        zeta, omega = joint.damping_rate, joint.natural_frequency
+        value = -candidate.signs[-1] * float(costate @ self.B)  # -u_n sigma(t_f) = 1 after normalisation
+        slope = abs(float(costate @ joint.state_matrix @ self.B))
+        oscillation, d_oscillation = costate[3], costate[1] - 2.0 * zeta * costate[3]  # o(0), o'(0)
+        bound = joint.deflection_gain * (2.0 * zeta + omega) * math.hypot(d_oscillation, omega * oscillation)
+        delta = min(final_time - (candidate.times[-1] if candidate.times.size else 0.0), 0.05 / omega)
+        for _ in range(40):
+            if value - slope * delta - 0.5 * bound * delta * delta > _SIGN_NOISE:
+                return final_time - delta, final_time
+            delta *= 0.5
+        return final_time, final_time
 
     def _prove_sign(self, grid: FloatArray, sign: float, evaluate, depth: int) -> bool:  # type: ignore[no-untyped-def]
         sigma, _, bound = evaluate(grid)
