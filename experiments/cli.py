@@ -23,7 +23,6 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
     (None, "evaluate"),
     (None, "benchmark"),
     (None, "report"),
-    (None, "demo"),
 )
 
 _GROUPS = {

@@ -1,81 +1,67 @@
-"""``ejgym benchmark``: the project's main job (grows with the solver, agent and report issues).
-
-At this stage it rolls out the non-learned baseline policies on every preset of both environments
-and writes a short report; the optimum, the agents and the figures join as they are built.
-"""
+"""``ejgym benchmark``: the project's main job -- solve, train, evaluate and write the report."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import platform
+import shlex
+import sys
 import time
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
-
-import gymnasium as gym
-import numpy as np
-
-import envs  # noqa: F401  (registers the ids)
-from agents.policies import constant_policy, rigid_body_policy, stiff_when_moving_outward_policy
 
 
-def _rollout(env: gym.Env, policy: Any) -> dict[str, Any]:
-    observation, _ = env.reset(seed=0)
-    state, start, total = None, np.ones(1, dtype=bool), 0.0
-    while True:
-        action, state = policy.predict(observation, state=state, episode_start=start)
-        start = np.zeros(1, dtype=bool)
-        observation, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
-        if terminated or truncated:
-            return {"return": total, "terminated": bool(terminated), **info}
+def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
+    from agents.train import git_commit, package_version
 
-
-def quick_baselines() -> list[dict[str, Any]]:
-    """One episode of each baseline on each preset."""
-    rows: list[dict[str, Any]] = []
-    for case in ("A", "B", "C"):
-        env = gym.make("ViscoElasticRestToRest-v0", case=case)
-        task = env.unwrapped.task
-        outcome = _rollout(env, rigid_body_policy(task.joint, task.target, task.dt))
-        rows.append(
-            {
-                "task": f"rest-to-rest {case}",
-                "policy": "rigid-body bang-bang",
-                "result": f"{'reached' if outcome['is_success'] else 'missed'} the goal at t = {outcome['time']:.2f} s",
-            }
-        )
-    for spring in ("linear", "cubic"):
-        for final_time in (2.0, 4.0):
-            env = gym.make("VSAEnergyPumping-v0", spring=spring, final_time=final_time)
-            for name, policy in (
-                ("u = +1", constant_policy(1.0, 3)),
-                ("stiff when moving outward", stiff_when_moving_outward_policy()),
-            ):
-                outcome = _rollout(env, policy)
-                rows.append(
-                    {
-                        "task": f"VSA {spring}, T = {final_time:g} s",
-                        "policy": name,
-                        "result": f"|phi(T)| = {abs(outcome['deflection']):.4f} rad",
-                    }
-                )
-    return rows
+    return {
+        "protocol": protocol,
+        "command": "ejgym " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "ejgym benchmark",
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python {platform.python_version()}",
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "package_version": package_version(),
+        "git_commit": git_commit(),
+        "jobs": args.jobs,
+    }
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the benchmark and write its report."""
-    if not args.quick:
-        raise ValueError("only --quick is available at this stage")
-    start = time.perf_counter()
-    rows = quick_baselines()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = ["# Quick benchmark", "", "| task | policy | result |", "|---|---|---|"]
-    lines += [f"| {row['task']} | {row['policy']} | {row['result']} |" for row in rows]
-    lines += ["", f"Wall-clock time: {time.perf_counter() - start:.1f} s."]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    print(f"\nreport written to {out / 'report.md'}")
+    """Run a protocol, then build its report."""
+    from experiments.benchmark import PROTOCOLS, BenchmarkRun, write_json
+    from experiments.report import build_report
+
+    if args.quick == args.full:
+        raise ValueError("choose one protocol: --quick (a few minutes) or --full (hours)")
+    if args.jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+    name = "quick" if args.quick else "full"
+    protocol = PROTOCOLS[name]()
+    results_dir = Path(args.results)
+    out = Path(args.out or f"reports/{name}")
+    started = time.time()
+    runner = BenchmarkRun(
+        protocol,
+        results_dir=results_dir,
+        runs_dir=Path(args.runs),
+        jobs=args.jobs,
+        ray_address=args.ray_address,
+        commit=args.commit,
+        log=lambda message: print(f"[{time.time() - started:7.1f} s] {message}", flush=True),
+    )
+    runner.log(f"benchmark '{name}': {len(protocol.presets)} presets to solve, {len(protocol.training)} agents to train")
+    meta_path = runner.folder / "meta.json"
+    if not meta_path.exists() or not args.commit:
+        write_json(meta_path, _meta(name, args))
+    runner.log("solving every preset and scoring the reference and baseline policies ...")
+    runner.run_references()
+    runner.log("training and evaluating the agents ...")
+    runner.run_training()
+    report = build_report(runner.folder, out)
+    runner.log(f"report written to {report}")
+    if not args.quiet:
+        print()
+        print(report.read_text().split("## Rest-to-rest")[0].rstrip())
     return 0
 
 
@@ -83,9 +69,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym benchmark``."""
     parser = subparsers.add_parser(
         "benchmark",
-        help="the main job: solve, train, evaluate and write the report (--quick: a few minutes)",
-        description="Run the benchmark protocol and write its report (report.md) under --out.",
+        help="the main job: solve every preset, train PPO and SAC, evaluate against the optimum, write the report",
+        description=(
+            "Run a benchmark protocol. --quick (the README's main job, a few minutes): solve every preset, train a "
+            "small PPO and SAC on rest-to-rest case A and on the VSA with linear springs at T = 2 s, evaluate "
+            "everything and write the report. --full: every preset x {PPO, SAC} x 3 seeds at the budgets of "
+            "agents/hyperparams/*.yml (about four hours on two cores with --jobs 2). Each unit writes one JSON file "
+            "under --results/<protocol>/; finished units are not redone, so an interrupted run resumes. The report "
+            "(report.md and PNG figures) is built from those files (ejgym report rebuilds it)."
+        ),
     )
     parser.add_argument("--quick", action="store_true", help="the short protocol (the README's main job)")
-    parser.add_argument("--out", default="reports/quick", help="folder of the report (default reports/quick)")
+    parser.add_argument("--full", action="store_true", help="the whole protocol")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="trainings at once on this machine, one torch thread each (default: 2, or 1 on a single core)",
+    )
+    parser.add_argument("--ray-address", help="run the trainings on a Ray cluster at ADDRESS ('local' starts one here)")
+    parser.add_argument("--results", default="results", help="folder of the result files (default results/)")
+    parser.add_argument("--runs", default="runs", help="folder of the training runs (default runs/)")
+    parser.add_argument("--out", help="folder of the report (default reports/<protocol>/)")
+    parser.add_argument("--commit", action="store_true", help="git-commit each result file as it is written")
+    parser.add_argument("--quiet", action="store_true", help="do not print the report's summary at the end")
     parser.set_defaults(handler=run)

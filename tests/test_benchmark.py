@@ -1,0 +1,126 @@
+"""The benchmark and its report on a tiny budget: numbers in the tables, rebuilds, resumption, Ray."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from experiments import benchmark as bench
+from experiments.benchmark import BenchmarkRun, Protocol, TrainingJob
+from experiments.cli import main
+from experiments.report import build_report
+
+
+def tiny_protocol(name: str = "tiny") -> Protocol:
+    jobs = (
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 64, 32),
+    )
+    return Protocol(name, jobs, fig6_points=4, presets=("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"))
+
+
+def shrink(resolved_hyperparams):
+    """Wrap TrainConfig.resolved_hyperparams so that every training uses tiny networks and batches."""
+
+    def small(self):
+        raw, hyperparams = resolved_hyperparams(self)
+        if self.algo == "ppo":
+            hyperparams.n_envs = 2
+            hyperparams.model_kwargs.update(n_steps=16, batch_size=16, policy_kwargs={"net_arch": [8]})
+        else:
+            hyperparams.model_kwargs.update(learning_starts=16, batch_size=16, policy_kwargs={"net_arch": [8]})
+        return raw, hyperparams
+
+    return small
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A whole tiny benchmark, run once for the tests of this module."""
+    root = tmp_path_factory.mktemp("bench")
+    from agents import train as train_module
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(train_module.TrainConfig, "resolved_hyperparams", shrink(train_module.TrainConfig.resolved_hyperparams))
+    runner = BenchmarkRun(tiny_protocol(), results_dir=root / "results", runs_dir=root / "runs", log=lambda _: None)
+    runner.run_references()
+    runner.run_training()
+    mp.undo()
+    report = build_report(runner.folder, root / "report")
+    return {"root": root, "runner": runner, "report": report}
+
+
+def test_report_tables_hold_the_numbers_of_the_run_files(finished):
+    text = finished["report"].read_text()
+    folder = finished["runner"].folder
+    for path in sorted((folder / "agents").glob("*.json")):
+        result = json.loads(path.read_text())
+        score = result["evaluation"]["summary"]["median"]
+        algo = result["algo"].upper()
+        rows = [line for line in text.splitlines() if f"| {algo} (1 seeds) |" in line]
+        assert rows, f"no row for {algo}"
+        assert any(f"| {score:.4f} |" in row for row in rows), (score, rows)
+        assert any(f"{result['timesteps']:,}" in row for row in rows)
+    reference = json.loads((folder / "references" / "ViscoElasticRestToRestA-v0.json").read_text())
+    assert f"{reference['optimum']['final_time']:.4f}" in text
+    assert f"| {reference['discrete']['final_time']:.2f} |" in text
+    for figure in re.findall(r"\(figures/([^)]+)\)", text):
+        assert (finished["report"].parent / "figures" / figure).exists(), figure
+
+
+def test_report_rebuilds_identically_from_the_files(finished, tmp_path, capsys):
+    folder = finished["runner"].folder
+    assert main(["report", str(folder), "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "report.md").read_text() == finished["report"].read_text()
+
+
+def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
+    def forbidden(*args, **kwargs):
+        raise AssertionError("a finished unit was redone")
+
+    monkeypatch.setattr(bench, "training_result", forbidden)
+    monkeypatch.setattr(bench, "reference_result", forbidden)
+    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    runner = finished["runner"]
+    rerun = BenchmarkRun(runner.protocol, runner.results_dir, runner.runs_dir, log=lambda _: None)
+    assert rerun.pending_training() == []
+    rerun.run_references()
+    rerun.run_training()
+    assert rerun.done == []
+
+
+def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
+    protocol = bench.full_protocol()
+    assert {(job.env_id, job.algo, job.seed) for job in protocol.training} == {
+        (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac") for seed in (0, 1, 2)
+    }
+    assert all(job.timesteps is None for job in protocol.training)  # the budgets of the hyperparameter files
+    quick = bench.quick_protocol()
+    assert {job.env_id for job in quick.training} == {"ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"}
+    assert {job.algo for job in quick.training} == {"ppo", "sac"}
+
+
+def test_parallel_jobs_and_ray_give_result_files(tmp_path):
+    # Worker processes read the real hyperparameter files: one PPO rollout (8 x 256 steps) each.
+    ray = pytest.importorskip("ray", reason="Ray is in the 'cluster' extra")
+    protocol = Protocol("parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32),), 2, presets=())
+    pooled = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lambda _: None)
+    pooled.run_training()
+    assert len(pooled.done) == 1
+    # The same sweep on a local Ray instance (a cluster of one machine).
+    protocol = Protocol("ray", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 1, 32, 32),), 2, presets=())
+    on_ray = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=1, ray_address="local", log=lambda _: None)
+    try:
+        on_ray.run_training()
+    finally:
+        ray.shutdown()
+    result = json.loads(on_ray.agent_path(protocol.training[0]).read_text())
+    assert result["seed"] == 1 and result["evaluation"]["summary"]["count"] == 1
+
+
+def test_benchmark_command_rejects_bad_arguments(capsys):
+    assert main(["benchmark"]) == 2
+    assert "--quick" in capsys.readouterr().err
+    assert main(["benchmark", "--quick", "--jobs", "0"]) == 2
