@@ -536,7 +536,7 @@ class _ExtremalWalk:
                 x == 0.0, -side * np.inf, self._k("rate_function", u, np.where(x == 0.0, side, x), amplitude)
             )
             end_rate = np.where(
-                kind == _CROSS, side * np.inf, self._k("rate_function", u, np.where(kind == _CROSS, side, target), amplitude)
+                kind == _CROSS, -side * np.inf, self._k("rate_function", u, np.where(kind == _CROSS, side, target), amplitude)
             )
             start_sign = np.sign(np.where(np.isinf(start_rate), np.sign(start_rate) * slope, offset + slope * start_rate))
             end_sign = np.sign(np.where(np.isinf(end_rate), np.sign(end_rate) * slope, offset + slope * end_rate))
@@ -622,7 +622,8 @@ class PumpingSolution:
     candidate_label: int
     r"""Which zero of :math:`\lambda_2` (or :math:`\dot\lambda_2`) ends the trajectory (its Sturm index)."""
     candidates: int
-    """Number of candidate trajectories (all labels) that end at :math:`T`, found by the bracketing."""
+    """Number of candidate trajectories (all labels) ending at :math:`T` found by the bracketing (direct method:
+    the number of polished starts)."""
     resimulation_residual: float
     r""":math:`\|x_{walk}(T) - x_{model}(T)\|_\infty / \|x_{walk}(T)\|_\infty`: the extremal walked with eq. (18) and
     (26)-(40) against its switching schedule re-simulated with ``VariableStiffnessJoint.propagate``."""
@@ -675,20 +676,30 @@ class PumpingSolution:
                 states[mask] = [self.joint.propagate(starts[segment], sign, float(d)) for d in times[mask] - edges[segment]]
         return times, states, self.control(times)
 
-    def env_actions(self, dt: float, steps: int | None = None) -> npt.NDArray[np.float32]:
+    def env_actions(self, dt: float, steps: int | None = None, mode: str = "nearest") -> npt.NDArray[np.float32]:
         r"""Open-loop actions for an environment stepping every ``dt``: shape ``(steps, 1)``, float32.
 
-        Each step's action is the mean of the bang-bang control over the step,
-        :math:`\bar u_k = \frac1{dt}\int_{k\,dt}^{(k+1)dt} u^*(t)\,dt`. The env's action blends the two
-        torques linearly (eq. (1)), so a fractional ``u`` is admissible, and the mean matches the
-        torque impulse of the step to first order in ``dt`` when a switching falls inside it
-        (rounding to the nearest sign would move the switching by up to ``dt/2``).
+        ``mode="nearest"`` (default): each step takes the sign that holds for most of the step, i.e.
+        every switching moves to the nearest step boundary. ``mode="mean"``: the mean of the
+        bang-bang control over the step (admissible: the env's ``u`` blends the torques linearly).
+
+        Why nearest: near a switching at :math:`t_s` the switching function
+        :math:`\sigma = \lambda_2(\tau_2 - \tau_1)/(2M)` of eq. (7) is :math:`\sigma'(t - t_s)`, and to
+        first order a constant action :math:`\bar u` over a step that spends :math:`a` before and
+        :math:`b` after the switching costs
+        :math:`\delta J = \sigma'\,[\bar u(b^2 - a^2)/2 - (a^2 + b^2)/2]` (:math:`\delta J = \int
+        \sigma(\bar u - u^*)dt`), linear in :math:`\bar u`: the best constant is a sign, the one of
+        the longer part, losing :math:`\sigma'\min(a, b)^2`, while the mean loses
+        :math:`\sigma' ab \ge \sigma'\min(a,b)^2`. (Measured at ``dt = 0.01``: nearest keeps
+        >= 0.9997 of the optimum at T = 4 s for both springs and both tasks, the mean 0.9966.)
         """
         dt = validation.positive("dt", dt)
+        if mode not in ("nearest", "mean"):
+            raise ValueError(f"mode must be 'nearest' or 'mean', got {mode!r}")
         if steps is None:
             steps = round(self.final_time / dt)
-        if steps < 1:
-            raise ValueError(f"steps must be >= 1, got {steps!r}")
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
         starts = np.arange(steps) * dt
         edges = np.array((0.0, *self.switching_times, math.inf))
         signs = np.asarray(self.control_signs, dtype=np.float64)
@@ -696,7 +707,11 @@ class PumpingSolution:
         for sign, low, high in zip(signs, edges[:-1], edges[1:], strict=True):
             overlap = np.clip(np.minimum(starts + dt, high) - np.maximum(starts, low), 0.0, None)
             means += sign * overlap
-        return np.clip(means / dt, -1.0, 1.0).astype(np.float32).reshape(steps, 1)
+        means /= dt
+        if mode == "nearest":
+            # ties (a switching exactly mid-step) keep the control of the step's start
+            means = np.where(means == 0.0, self.control(starts), np.sign(means))
+        return np.clip(means, -1.0, 1.0).astype(np.float32).reshape(steps, 1)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary (no joint, no arcs)."""
@@ -908,7 +923,7 @@ class IndirectSolver:
             todo = ~converged
             g = np.zeros(low.size)
             g[todo] = self._label_time(psi[todo], labels[todo], horizon)[0] - target[todo]
-            g = np.where(np.isfinite(g), g, np.sign(g_high) * np.inf)
+            g = np.where(np.isfinite(g), g, np.inf)  # the label lies beyond the horizon walked: t_L > T
             same_as_low = np.sign(g) == np.sign(g_low)
             # Illinois: halve the retained end's value when the same end is kept twice
             new_low = np.where(same_as_low, psi, low)
@@ -931,13 +946,14 @@ class IndirectSolver:
         """The optimum for one final time."""
         final_time = validation.positive("final_time", final_time)
         table = self._ensure_table(max(final_time, self._horizon))
-        brackets = self._select(self._brackets(table, final_time))
+        found = self._brackets(table, final_time)
+        brackets = self._select(found)
         if not brackets:
             return self._failure(final_time, "no candidate trajectory ends at the final time (no bracket found)")
         psi, labels, time, deflection, rate, valid, converged = self._roots(
             brackets, np.full(len(brackets), final_time), final_time
         )
-        return self._best(final_time, psi, labels, time, deflection, rate, valid, converged, len(brackets))
+        return self._best(final_time, psi, labels, time, deflection, rate, valid, converged, len(found))
 
     def _select(self, brackets: list[tuple[float, float, int, float, float]]) -> list[tuple[float, float, int, float, float]]:
         """Keep the brackets whose objective can reach the best lower bound (monotone within a fine bracket)."""
@@ -972,9 +988,7 @@ class IndirectSolver:
         success = np.zeros(n, dtype=bool)
         if all_brackets:
             owners_array = np.array(owners)
-            psi, labels, _, deflection, rate, valid, converged = self._roots(
-                all_brackets, final_times[owners_array], horizon
-            )
+            psi, labels, _, deflection, rate, valid, converged = self._roots(all_brackets, final_times[owners_array], horizon)
             objective = np.where(valid & converged, self._objective_of(deflection, rate), -np.inf)
             for index in range(n):
                 mine = np.nonzero(owners_array == index)[0]
