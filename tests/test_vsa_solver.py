@@ -8,6 +8,7 @@ uses neither the costate nor eq. (18)) and against the environment.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -51,7 +52,7 @@ def reference_integral(q, x):
         edges.append(min(x, 1.0 - 0.5 * (1.0 - edges[-1])) if edges[-1] >= 0.5 else min(x, 0.5))
     total = sum(
         integrate.quad(lambda xi: q(xi) ** -1.5, low, high, epsabs=0.0, epsrel=1e-13)[0]
-        for low, high in zip(edges[:-1], edges[1:], strict=True)
+        for low, high in itertools.pairwise(edges)
     )
     return sign * total
 
