@@ -83,7 +83,6 @@ PRESETS: dict[str, tuple[float, float]] = {"linear": (2.0, 8.0), "cubic": (4.0, 
 """Sect. 4.4 of seed 001: soft and stiff constants, k_l in Nm/rad and k_c in Nm/rad^3."""
 
 _ZERO, _CROSS, _TURN = 0, 1, 2
-_SNAP = 1e13  # |lambda_20 / lambda'_20| beyond which lambda'_20 is taken as 0 (zero and turning point coincide)
 
 
 def preset_joint(
@@ -309,7 +308,7 @@ class _ExtremalWalk:
         record: bool = False,
         max_steps: int = 100_000,
     ) -> tuple[_Candidates, list[_Event]]:
-        """Walk every extremal until ``horizon`` (or past candidate ``stop_label``); return the candidates met."""
+        """Walk every extremal past ``horizon`` (see below), or until candidate ``stop_label``; return the candidates met."""
         psi0 = np.atleast_1d(np.asarray(psi0, dtype=np.float64))
         horizon = np.broadcast_to(np.asarray(horizon, dtype=np.float64), psi0.shape)
         s = self.start(psi0)
@@ -319,16 +318,24 @@ class _ExtremalWalk:
         throwing = self.objective == "link_velocity"
         rows: dict[str, list[FloatArray]] = {"label": [], "time": [], "deflection": [], "rate": [], "valid": []}
         events: list[_Event] = []
-        active = np.ones(psi0.shape, dtype=bool)
+        # Without stop_label, every sample walks past the horizon until it has met every label that any sample
+        # meets before the horizon: a root of t_L = T between two samples needs t_L on both sides, one beyond T.
+        needed = -np.inf
+        cap = 4.0 * horizon + 40.0 * self.time_scale
         for _ in range(max_steps):
+            label = label1 if throwing else label2
             if stop_label is not None:
-                active &= (label1 if throwing else label2) <= stop_label
-            active &= time < horizon
+                active = (label <= stop_label) & (time < horizon)
+            else:
+                if rows["label"]:
+                    early = np.array(rows["time"][-1]) <= horizon
+                    if np.any(early & np.isfinite(rows["label"][-1])):
+                        needed = max(needed, float(np.nanmax(np.where(early, rows["label"][-1], np.nan))))
+                active = ((time < horizon) | (label <= needed)) & (time < cap)
             if not np.any(active):
                 break
-            # lambda'_20 = 0 when the zero of lambda_2 sits at the turning point within rounding
-            slope = np.where(np.abs(offset) > _SNAP * np.abs(slope), 0.0, slope)
             scale = np.maximum(np.abs(offset), np.abs(slope))
+            scale = np.where(scale > 0.0, scale, 1.0)
             offset, slope = offset / scale, slope / scale
             has_slope = slope != 0.0
             # eq. (30): the zero of lambda_2 on this half-swing, I(x*) = -r
@@ -339,6 +346,8 @@ class _ExtremalWalk:
                 zero[look] = self._k("integral_inverse", u[look], -ratio[look], amplitude[look])
             with np.errstate(invalid="ignore"):
                 ahead = look & (direction * (zero - x) > 0.0) & (np.abs(zero) < 1.0)
+                # the zero ahead rounds onto the turning point (|r| > ~1e8): switch there, as for lambda'_20 = 0
+                at_turning = look & (zero == direction)
             distance_zero = np.where(ahead, direction * (np.where(ahead, zero, 0.0) - x), np.inf)
             distance_cross = np.where(direction * x < 0.0, -direction * x, np.inf)
             distance_turn = 1.0 - direction * x
@@ -384,9 +393,15 @@ class _ExtremalWalk:
             is_zero = active & (kind == _ZERO)
             is_cross = active & (kind == _CROSS)
             is_turn = active & (kind == _TURN)
-            turn_switch = is_turn & ~has_slope
-            turn_plain = is_turn & has_slope
+            # a zero of lambda_2 at the turning point, unless this half-swing's zero was met just before it
+            turn_switch = is_turn & ~zero_done & (~has_slope | at_turning)
+            turn_plain = is_turn & ~turn_switch
             lambda2_zero = is_zero | turn_switch
+            if np.any(turn_switch & has_slope):
+                # the zero lies before the turning point by (phi_max/phi_dot_max) 4/(p'(1)^2 |r|): I ~ 2/(p'(1) s) there
+                m = turn_switch & has_slope
+                turning_slope = np.abs(self._k("slope", u[m], direction[m], amplitude[m]))
+                event_time[m] -= arc_time[m] * 4.0 / (turning_slope**2 * np.abs(ratio[m]))
             if not throwing and np.any(lambda2_zero):
                 deflection = target * amplitude
                 self._append(
@@ -410,7 +425,20 @@ class _ExtremalWalk:
                 amplitude_after = self.profiles.amplitude(flipped, energy_after)
                 x_after = np.clip(deflection / amplitude_after, -1.0, 1.0)
                 slope_after = amplitude_after / amplitude[m] * energy[m] / energy_after * slope[m]  # (38)
-                offset_after = -slope_after * self._k("integral", flipped, x_after, amplitude_after)  # (37): r = -I
+                with np.errstate(invalid="ignore"):
+                    offset_after = -slope_after * self._k("integral", flipped, x_after, amplitude_after)  # (37): r = -I
+                at_end = np.abs(x_after) >= 1.0
+                if np.any(at_end):
+                    # the new arc starts at its turning point within rounding, where I = inf in (37): take the limit
+                    # from the continuity of lambda_2 = 0 and of its rate (eq. (26), (28)), which gives lambda'_20 = 0
+                    old_speed = np.sqrt(self._k("kinetic_fraction", u[m][at_end], target[m][at_end], amplitude[m][at_end]))
+                    rate = direction[m][at_end] * slope[m][at_end] / old_speed * speed[m][at_end] / amplitude[m][at_end]
+                    new_speed = np.sqrt(2.0 * energy_after[at_end] / self.inertia)
+                    mu = amplitude_after[at_end] / new_speed * rate
+                    offset_limit, slope_limit = self._arc_costate(
+                        flipped[at_end], x_after[at_end], direction[m][at_end], np.zeros(mu.shape), mu, amplitude_after[at_end]
+                    )
+                    offset_after[at_end], slope_after[at_end] = offset_limit, slope_limit
                 u_after[m], new_energy[m], new_amplitude[m], new_x[m] = flipped, energy_after, amplitude_after, x_after
                 new_slope[m], new_offset[m] = slope_after, offset_after
                 new_phase[m] = self._k("phase", flipped, x_after, amplitude_after)
@@ -423,18 +451,19 @@ class _ExtremalWalk:
                 new_slope[m] = amplitude_after / amplitude[m] * slope[m]
                 u_after[m], new_amplitude[m] = flipped, amplitude_after
             if np.any(turn_plain):
-                # turning point without switching, eq. (29)
+                # turning point without switching, eq. (29) (with lambda'_20 = 0 it is lambda_20 -> -lambda_20)
                 m = turn_plain
                 delta = self._k("turning_jump", u[m], amplitude[m])
                 new_offset[m] = -offset[m] - direction[m] * delta * slope[m]
             if np.any(turn_switch):
-                # switching at the turning point when lambda'_20 = 0, eq. (39)-(40)
+                # switching at the turning point when lambda'_20 = 0, eq. (39)-(40) (or its limit |r| -> inf)
                 m = turn_switch
                 flipped = -u[m]
                 energy_after = self.profiles.potential(flipped, amplitude[m])
                 torque_before = self.profiles.torque(u[m], amplitude[m])
                 torque_after = self.profiles.torque(flipped, amplitude[m])
                 new_offset[m] = -np.sqrt(energy_after / energy[m]) * torque_before / torque_after * offset[m]
+                new_slope[m] = energy[m] / energy_after * slope[m]  # (38) with the same amplitude; 0 stays 0 (39)
                 u_after[m], new_energy[m] = flipped, energy_after
                 new_phase[m] = direction[m] * self._k("quarter", flipped, amplitude[m])
             new_direction = np.where(is_turn, -direction, direction)
@@ -859,6 +888,12 @@ class IndirectSolver:
     def _ensure_table(self, horizon: float) -> dict[str, Any]:
         if self._table is None or horizon > self._horizon:
             psi = (np.arange(self.grid_points) + 0.5) * (2.0 * math.pi / self.grid_points)
+            # Just below each label boundary (psi_0 = m pi for lambda_2, (m + 1/2) pi for its rate) a zero sits
+            # just after t = 0; nodes approaching it geometrically bracket the very short final times.
+            shift = 0.5 * math.pi if self.objective == "link_velocity" else math.pi
+            boundaries = shift + math.pi * np.arange(2.0)
+            gaps = np.array([1e-15, 1e-12, 1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 4e-3]) * math.pi
+            psi = np.unique(np.concatenate([psi, (boundaries[:, None] - gaps[None, :]).ravel()]))
             table = self._tabulate(psi, horizon)
             self._table = self._refine_folds(table, horizon)
             self._horizon = horizon
@@ -894,14 +929,16 @@ class IndirectSolver:
         r""":math:`t_L(\psi_0)`, :math:`\phi_L`, :math:`\dot\phi_L` and validity for each pair (``psi``, ``label``)."""
         candidates, _ = self.walk.run(psi, horizon * 2.0 + 1.0, stop_label=labels)
         self.evaluations += psi.size
+        if candidates.label.shape[0] == 0:
+            return np.full(psi.size, np.inf), np.full(psi.size, np.nan), np.full(psi.size, np.nan), np.zeros(psi.size, bool)
         hit = candidates.label == labels[None, :]
         found = np.any(hit, axis=0)
         row = np.argmax(hit, axis=0)
         columns = np.arange(psi.size)
-        time = np.where(found, candidates.time[row, columns], np.inf) if hit.size else np.full(psi.size, np.inf)
-        deflection = np.where(found, candidates.deflection[row, columns], np.nan) if hit.size else np.full(psi.size, np.nan)
-        rate = np.where(found, candidates.rate[row, columns], np.nan) if hit.size else np.full(psi.size, np.nan)
-        valid = np.where(found, candidates.valid[row, columns], False) if hit.size else np.zeros(psi.size, dtype=bool)
+        time = np.where(found, candidates.time[row, columns], np.inf)
+        deflection = np.where(found, candidates.deflection[row, columns], np.nan)
+        rate = np.where(found, candidates.rate[row, columns], np.nan)
+        valid = np.where(found, candidates.valid[row, columns], False)
         return time, deflection, rate, valid
 
     def _roots(self, brackets: list[tuple[float, float, int, float, float]], final_times: FloatArray, horizon: float):  # type: ignore[no-untyped-def]

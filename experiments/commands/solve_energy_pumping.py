@@ -1,0 +1,136 @@
+"""``ejgym solve energy-pumping``: the optimal stiffness switching of seed 001 (indirect method, re-simulated)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from optimal.vsa import PRESETS, IndirectSolver, PumpingProblem, preset_joint
+
+DESCRIPTION = (
+    "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "
+    "velocity |q'(T)| (throwing) of the variable-stiffness joint at a fixed final time, by the indirect method of "
+    "seed 001 (costate along the deflection, eq. (23)-(40)); the answer is re-simulated with the shared model. "
+    "Presets: --spring linear (k = 2, 8 Nm/rad) or cubic (c = 4, 16 Nm/rad^3), M = 1 kg m^2, phi(0) = 0, "
+    "phi'(0) = 1 rad/s. --curve FIRST:LAST:COUNT prints the optimum over a grid of final times (Fig. 6)."
+)
+
+_TASKS = {"deflection": "deflection", "link-velocity": "link_velocity"}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``energy-pumping`` under ``ejgym solve``."""
+    parser = subparsers.add_parser(
+        "energy-pumping", help="optimal stiffness switching of the VSA joint (seed 001)", description=DESCRIPTION
+    )
+    parser.add_argument("--spring", choices=sorted(PRESETS), default="linear", help="spring preset (default linear)")
+    parser.add_argument("--k-soft", dest="k_soft", type=float, help="soft constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
+    parser.add_argument("--k-stiff", dest="k_stiff", type=float, help="stiff constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
+    parser.add_argument("--inertia", type=float, default=1.0, help="link inertia M in kg m^2 (> 0, default 1)")
+    parser.add_argument("--phi0", type=float, default=0.0, help="initial deflection phi(0) in rad (default 0)")
+    parser.add_argument("--dphi0", type=float, default=1.0, help="initial deflection rate phi'(0) in rad/s (default 1)")
+    parser.add_argument("--final-time", dest="final_time", type=float, default=2.0, help="final time T in s (> 0, default 2)")
+    parser.add_argument(
+        "--task",
+        choices=sorted(_TASKS),
+        default="deflection",
+        help="deflection: max |phi(T)| (stored energy); link-velocity: max |q'(T)| (throwing)",
+    )
+    parser.add_argument("--curve", metavar="FIRST:LAST:COUNT", help="solve on COUNT final times from FIRST to LAST s instead")
+    parser.add_argument(
+        "--grid-points", dest="grid_points", type=int, default=256, help="samples of the costate angle (>= 16)"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(handler=run)
+
+
+def parse_curve(text: str) -> np.ndarray:
+    """``FIRST:LAST:COUNT`` -> the final times (``0 < FIRST <= LAST``, ``COUNT >= 1``)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"--curve must be FIRST:LAST:COUNT (e.g. 0.02:4:200), got {text!r}")
+    try:
+        first, last, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError as error:
+        raise ValueError(f"--curve must be FIRST:LAST:COUNT with numbers (e.g. 0.02:4:200), got {text!r}") from error
+    if not (math.isfinite(first) and math.isfinite(last)) or not 0.0 < first <= last or count < 1:
+        raise ValueError(f"--curve needs 0 < FIRST <= LAST and COUNT >= 1, got {text!r}")
+    if count == 1 and first != last:
+        raise ValueError(f"--curve with COUNT = 1 needs FIRST = LAST, got {text!r}")
+    return np.linspace(first, last, count)
+
+
+def _number(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Solve, print the answer; exit status 0 on success, 1 if the solver says it failed."""
+    joint = preset_joint(args.spring, args.k_soft, args.k_stiff, args.inertia)
+    objective = _TASKS[args.task]
+    initial_state = (args.phi0, args.dphi0)
+    parameters = {
+        "spring": args.spring,
+        "k_soft": joint.soft.coefficient,  # type: ignore[attr-defined]
+        "k_stiff": joint.stiff.coefficient,  # type: ignore[attr-defined]
+        "inertia": joint.inertia,
+        "phi0": args.phi0,
+        "dphi0": args.dphi0,
+        "task": args.task,
+    }
+    if args.curve is not None:
+        final_times = parse_curve(args.curve)
+        start = time.perf_counter()
+        curve = IndirectSolver(joint, initial_state, objective, grid_points=args.grid_points).curve(final_times)
+        elapsed = time.perf_counter() - start
+        key = "max_deflection" if objective == "deflection" else "max_link_velocity"
+        out: dict[str, Any] = {
+            "parameters": parameters,
+            "final_times": curve.final_times.tolist(),
+            key: [_number(v) for v in curve.objective_values],
+            "final_deflection": [_number(v) for v in curve.final_deflections],
+            "final_rate": [_number(v) for v in curve.final_rates],
+            "potential_energy_soft": [_number(v) for v in curve.potential_energy_soft],
+            "potential_energy_stiff": [_number(v) for v in curve.potential_energy_stiff],
+            "success": curve.success.tolist(),
+            "solve_time_s": elapsed,
+        }
+        if args.json:
+            print(json.dumps(out))
+        else:
+            unit = "rad" if objective == "deflection" else "rad/s"
+            print(f"VSA {args.spring} joint, {args.task}: optimum over {final_times.size} final times ({elapsed:.2f} s)")
+            print(f"  {'T [s]':>8}  {key + ' [' + unit + ']':>24}  {'V_soft [J]':>11}  {'V_stiff [J]':>11}")
+            for row in zip(
+                final_times, curve.objective_values, curve.potential_energy_soft, curve.potential_energy_stiff, strict=True
+            ):
+                print(f"  {row[0]:8.4f}  {row[1]:24.12f}  {row[2]:11.6f}  {row[3]:11.6f}")
+        return 0 if bool(np.all(curve.success)) else 1
+    problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
+    start = time.perf_counter()
+    solution = IndirectSolver(joint, initial_state, objective, grid_points=args.grid_points).solve(problem.final_time)
+    elapsed = time.perf_counter() - start
+    out = {"parameters": parameters, **solution.to_dict(), "solve_time_s": elapsed}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(
+            f"VSA {args.spring} joint (soft {joint.soft.name}, stiff {joint.stiff.name}, M = {joint.inertia:g}), {args.task}"
+        )
+        print(
+            f"  T = {solution.final_time:g} s: |phi(T)| = {solution.max_deflection:.12f} rad, "
+            f"phi'(T) = {solution.final_rate:.9f} rad/s"
+        )
+        print(
+            f"  stored at phi(T): {solution.potential_energy_soft:.6f} J (soft profile), "
+            f"{solution.potential_energy_stiff:.6f} J (stiff profile)"
+        )
+        print(f"  controls {' '.join(f'{u:+d}' for u in solution.control_signs)}")
+        print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times) or '(none)'}")
+        print(f"  {solution.message} ({elapsed * 1e3:.0f} ms)")
+    return 0 if solution.success else 1
