@@ -393,15 +393,27 @@ class _ExtremalWalk:
             is_zero = active & (kind == _ZERO)
             is_cross = active & (kind == _CROSS)
             is_turn = active & (kind == _TURN)
-            # a zero of lambda_2 at the turning point, unless this half-swing's zero was met just before it
-            turn_switch = is_turn & ~zero_done & (~has_slope | at_turning)
+            # Zeros of lambda_2 at a turning point within rounding (the limit lambda'_20 -> 0, where the zero of the
+            # half-swing sits next to a turning point): (A) the zero ahead rounds onto the turning point ahead;
+            # (C) after the jump (29) the next half-swing's zero rounds onto the turning point just reached; (B) an
+            # interior switching whose new arc starts at its turning point (below). All switch at the turning point
+            # with (40) for lambda_20 and (38) for the small lambda'_20.
+            just_after = np.zeros_like(active)
+            plain = is_turn & has_slope & ~at_turning
+            next_ratio = np.zeros_like(x)
+            if np.any(plain):
+                next_ratio[plain] = ratio[plain] + direction[plain] * self._k("turning_jump", u[plain], amplitude[plain])
+                following = self._k("integral_inverse", u[plain], next_ratio[plain], amplitude[plain])
+                just_after[plain] = following == direction[plain]
+            turn_switch = is_turn & (~has_slope | at_turning | just_after)
             turn_plain = is_turn & ~turn_switch
             lambda2_zero = is_zero | turn_switch
-            if np.any(turn_switch & has_slope):
-                # the zero lies before the turning point by (phi_max/phi_dot_max) 4/(p'(1)^2 |r|): I ~ 2/(p'(1) s) there
-                m = turn_switch & has_slope
-                turning_slope = np.abs(self._k("slope", u[m], direction[m], amplitude[m]))
-                event_time[m] -= arc_time[m] * 4.0 / (turning_slope**2 * np.abs(ratio[m]))
+            for mask, distance, sign in ((turn_switch & has_slope & at_turning, ratio, -1.0), (just_after, next_ratio, 1.0)):
+                if np.any(mask):
+                    # the zero is (phi_max/phi_dot_max) 4/(p'(1)^2 |r|) from the turning point: I ~ 2/(p'(1) s) there
+                    turning_slope = np.abs(self._k("slope", u[mask], direction[mask], amplitude[mask]))
+                    event_time[mask] += sign * arc_time[mask] * 4.0 / (turning_slope**2 * np.abs(distance[mask]))
+            flip = is_turn.copy()
             if not throwing and np.any(lambda2_zero):
                 deflection = target * amplitude
                 self._append(
@@ -429,20 +441,17 @@ class _ExtremalWalk:
                     offset_after = -slope_after * self._k("integral", flipped, x_after, amplitude_after)  # (37): r = -I
                 at_end = np.abs(x_after) >= 1.0
                 if np.any(at_end):
-                    # the new arc starts at its turning point within rounding, where I = inf in (37): take the limit
-                    # from the continuity of lambda_2 = 0 and of its rate (eq. (26), (28)), which gives lambda'_20 = 0
-                    old_speed = np.sqrt(self._k("kinetic_fraction", u[m][at_end], target[m][at_end], amplitude[m][at_end]))
-                    rate = direction[m][at_end] * slope[m][at_end] / old_speed * speed[m][at_end] / amplitude[m][at_end]
-                    new_speed = np.sqrt(2.0 * energy_after[at_end] / self.inertia)
-                    mu = amplitude_after[at_end] / new_speed * rate
-                    offset_limit, slope_limit = self._arc_costate(
-                        flipped[at_end], x_after[at_end], direction[m][at_end], np.zeros(mu.shape), mu, amplitude_after[at_end]
-                    )
-                    offset_after[at_end], slope_after[at_end] = offset_limit, slope_limit
+                    # (B): the new arc starts at its turning point within rounding (I = inf in (37)): the limit is a
+                    # switching at the turning point, eq. (40) with (38)
+                    torque_before = self.profiles.torque(u[m][at_end], deflection[at_end])
+                    torque_after = self.profiles.torque(flipped[at_end], deflection[at_end])
+                    ratio_energy = energy_after[at_end] / energy[m][at_end]
+                    offset_after[at_end] = -np.sqrt(ratio_energy) * torque_before / torque_after * offset[m][at_end]
+                    flip[np.flatnonzero(m)[at_end]] = True
                 u_after[m], new_energy[m], new_amplitude[m], new_x[m] = flipped, energy_after, amplitude_after, x_after
                 new_slope[m], new_offset[m] = slope_after, offset_after
                 new_phase[m] = self._k("phase", flipped, x_after, amplitude_after)
-                new_zero_done[m] = True
+                new_zero_done[m] = ~at_end
             if np.any(is_cross):
                 # switching at the zero crossing, eq. (33)-(35): lambda_20 unchanged, lambda'_20 scaled
                 m = is_cross
@@ -466,7 +475,7 @@ class _ExtremalWalk:
                 new_slope[m] = energy[m] / energy_after * slope[m]  # (38) with the same amplitude; 0 stays 0 (39)
                 u_after[m], new_energy[m] = flipped, energy_after
                 new_phase[m] = direction[m] * self._k("quarter", flipped, amplitude[m])
-            new_direction = np.where(is_turn, -direction, direction)
+            new_direction = np.where(flip, -direction, direction)
             new_zero_done = np.where(is_turn, False, new_zero_done)
             label2 = np.where(lambda2_zero, label2 + 1.0, label2)
             if record:

@@ -375,6 +375,30 @@ def test_throwing_task_indirect_equals_direct(spring, final_time):
     assert_allclose(direct.max_link_velocity, indirect.max_link_velocity, rtol=1e-6)
 
 
+REGRESSIONS = [
+    # (spring, objective, inertia, soft constant, stiff / soft, T): cases a randomised campaign once failed on.
+    # T just below the soft quarter period: the root lies next to a candidate just after T.
+    ("linear", "deflection", 4.0342084584337785, 2.3679971639843425, 5.0960615237714215, 2.0363716489797032),
+    ("linear", "deflection", 2.489715728335564, 0.7051583129441106, 3.3712104718269615, 2.943854585108706),
+    # very short horizons: the candidate sits next to a label boundary of psi_0
+    ("cubic", "link_velocity", 1.9552523328386577, 1.3287049759036673, 5.257196610559129, 0.05636544562947628),
+    ("cubic", "link_velocity", 1.1712622301727988, 4.0541875348635354, 4.51636799417023, 0.0704937503745212),
+    # zeros of lambda_2 next to a turning point, within rounding (lambda'_20 -> 0)
+    ("cubic", "link_velocity", 0.2080627525012238, 1.1409319288570714, 7.7886733139613185, 2.266739866777484),
+    ("cubic", "link_velocity", 4.239068989629945, 2.933688078338161, 7.747514404692987, 2.667613470903729),
+    ("cubic", "link_velocity", 2.8080977288234474, 2.0418047015544287, 2.66911653888718, 2.598038957590448),
+]
+
+
+@pytest.mark.parametrize(("spring", "objective", "inertia", "k_soft", "ratio", "final_time"), REGRESSIONS)
+def test_regressions_agree_with_the_direct_method(spring, objective, inertia, k_soft, ratio, final_time):
+    problem = PumpingProblem(preset_joint(spring, k_soft, k_soft * ratio, inertia), final_time, objective=objective)
+    indirect = solve_indirect(problem)
+    direct = solve_direct(problem, random_starts=100, polish=2, seed=3)
+    assert indirect.success, indirect.message
+    assert_allclose(direct.objective_value, indirect.objective_value, rtol=1e-6)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("objective", ["deflection", "link_velocity"])
 @pytest.mark.parametrize("spring", ["linear", "cubic"])
