@@ -69,6 +69,11 @@ class TrainConfig:
     """Show stable-baselines3's progress bar (needs tqdm and rich)."""
     verbose: int = 0
     """Verbosity of stable-baselines3."""
+    curriculum: dict[str, float] | None = None
+    """Rest-to-rest only: tighten the goal box during training, e.g. ``{"tolerance_start": 0.1,
+    "fraction": 0.5}``: the training envs' tolerance goes geometrically from ``tolerance_start`` to
+    the task's own (``tolerance_end``, default the env's tolerance) over the first ``fraction`` of
+    the budget. Evaluation always uses the task's own goal box."""
 
     def __post_init__(self) -> None:
         """Validate the settings."""
@@ -85,6 +90,14 @@ class TrainConfig:
             raise ValueError(f"timesteps must be >= 1, got {self.timesteps!r}")
         if self.torch_threads < 1:
             raise ValueError(f"torch_threads must be >= 1, got {self.torch_threads!r}")
+        if self.curriculum is not None:
+            unknown = set(self.curriculum) - {"tolerance_start", "tolerance_end", "fraction"}
+            if unknown or "tolerance_start" not in self.curriculum:
+                raise ValueError(
+                    f"curriculum needs tolerance_start (and optionally tolerance_end, fraction), got {self.curriculum!r}"
+                )
+            if not 0.0 < float(self.curriculum.get("fraction", 0.5)) <= 1.0:
+                raise ValueError(f"curriculum fraction must lie in (0, 1], got {self.curriculum.get('fraction')!r}")
 
     def resolved_hyperparams(self) -> tuple[dict[str, Any], Hyperparams]:
         """The YAML block with the overrides, raw and preprocessed."""
@@ -292,6 +305,7 @@ class Trainer:
                 **self.hyperparams.model_kwargs,
             )
         trainer = self
+        tolerance_schedule = self._tolerance_schedule()
 
         class Periodic(BaseCallback):
             def __init__(self) -> None:
@@ -304,6 +318,8 @@ class Trainer:
                 )
 
             def _on_step(self) -> bool:
+                if tolerance_schedule is not None and self.n_calls % 64 == 1:
+                    self.training_env.env_method("set_tolerance", tolerance_schedule(self.num_timesteps))
                 if self.next_eval is not None and self.num_timesteps >= self.next_eval:
                     self.next_eval += config.eval_freq
                     trainer.record_evaluation(self.model, self.logger)
@@ -341,6 +357,24 @@ class Trainer:
         (self.run_dir / "evaluations.json").write_text(json.dumps(summary, indent=2, default=float))
         vec_env.close()
         return self.run_dir
+
+    def _tolerance_schedule(self) -> Callable[[int], float] | None:
+        """Training tolerance as a function of the step count (``None``: no curriculum)."""
+        curriculum = self.config.curriculum
+        if curriculum is None:
+            return None
+        env = gym.make(self.config.env_id, **self.env_kwargs)
+        if not hasattr(env.unwrapped, "set_tolerance"):
+            raise ValueError(f"a tolerance curriculum needs the rest-to-rest task, not {self.config.env_id}")
+        start = float(curriculum["tolerance_start"])
+        end = float(curriculum.get("tolerance_end", float(np.max(env.unwrapped.task.tolerance))))
+        span = float(curriculum.get("fraction", 0.5)) * self.timesteps
+
+        def tolerance(step: int) -> float:
+            progress = min(1.0, step / span)
+            return start * (end / start) ** progress
+
+        return tolerance
 
     def record_evaluation(self, model: Any, logger: Any, final: bool = False) -> None:
         """Evaluate, log to TensorBoard, keep the best model with its normalisation statistics."""

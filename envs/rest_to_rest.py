@@ -185,6 +185,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         self._steps = 0
         self._errors = self.task.errors(self._r, self._phi, self._v, self._w, target)
 
+    def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
+        """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
+        self.task = self.task.with_tolerance(tolerance)
+        self._box = self.task.goal_box(self.episode_target)
+
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -97,7 +97,8 @@ class GoalBox:
         return self.center + self.half_widths
 
 
-def _tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
+def tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
+    """Four goal-box tolerances (fractions of the scales) from one number or four, validated."""
     values = np.atleast_1d(np.asarray(tolerance, dtype=np.float64)) if not isinstance(tolerance, str) else None
     if values is None or values.shape not in ((1,), (4,)) or not np.all(np.isfinite(values)):
         raise ValueError(f"tolerance must be a number or 4 numbers in (0, 1), got {tolerance!r}")
@@ -174,6 +175,10 @@ class RestToRestTask:
     def observation_size(self) -> int:
         """Length of the observation vector."""
         return 4 + len(self.extra_names)
+
+    def with_tolerance(self, tolerance: float | Sequence[float]) -> RestToRestTask:
+        """The same task with another goal-box tolerance (e.g. for a curriculum)."""
+        return replace(self, tolerance=tolerance_vector(tolerance))
 
     def goal_box(self, target: float | None = None) -> GoalBox:
         """The goal set for ``target`` (the nominal one by default): rest at ``r_f``, joint undeformed."""
@@ -410,7 +415,7 @@ def make_rest_to_rest_task(
         target=r_f,
         dt=dt,
         time_limit=time_limit,
-        tolerance=_tolerance_vector(tolerance),
+        tolerance=tolerance_vector(tolerance),
         shaping=shaping,
         shaping_weight=shaping_weight,
         shaping_gamma=shaping_gamma,

@@ -111,6 +111,10 @@ class ViscoElasticRestToRestVectorEnv(VectorEnv):
         self._all = np.ones(n, dtype=bool)
         self._all.setflags(write=False)  # shared by every "_key" mask of the infos
 
+    def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
+        """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
+        self.task = self.task.with_tolerance(tolerance)
+
     # ------------------------------------------------------------------ episodes
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
         """Start new episodes in the copies ``indices`` (drawing from ``self.np_random``)."""

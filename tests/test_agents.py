@@ -247,3 +247,34 @@ def test_bad_training_settings_are_named():
         TrainConfig(algo="ppo", env_id="Nope-v0")
     with pytest.raises(ValueError, match="timesteps"):
         TrainConfig(algo="ppo", env_id="VSAEnergyPumping-v0", timesteps=0)
+
+
+def test_tolerance_curriculum_tightens_the_training_goal_box(tmp_path):
+    config = tiny("ppo", "ViscoElasticRestToRestA-v0", tmp_path, curriculum={"tolerance_start": 0.2, "fraction": 0.5})
+    trainer = Trainer(config, scorer=constant_scorer)
+    schedule = trainer._tolerance_schedule()
+    assert schedule(0) == pytest.approx(0.2)
+    assert schedule(16) == pytest.approx(0.2 * (0.01 / 0.2) ** 0.5)
+    assert schedule(32) == pytest.approx(0.01) and schedule(64) == pytest.approx(0.01)
+    # The schedule reaches the batched env through VecNormalize, VecMonitor and the adapter.
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from envs.sb3 import make_sb3_vec_env
+
+    vec_env = VecNormalize(make_sb3_vec_env("ViscoElasticRestToRestA-v0", 2))
+    vec_env.env_method("set_tolerance", 0.3)
+    assert vec_env.venv.vector_env.task.tolerance.tolist() == [0.3] * 4
+    trainer.run()  # and a training with the curriculum runs through
+    with pytest.raises(ValueError, match="curriculum"):
+        tiny("ppo", "ViscoElasticRestToRestA-v0", tmp_path, curriculum={"fraction": 0.5})
+    with pytest.raises(ValueError, match="rest-to-rest"):
+        Trainer(tiny("ppo", "VSAEnergyPumpingLinearT2-v0", tmp_path, curriculum={"tolerance_start": 0.2})).run()
+
+
+def test_set_tolerance_changes_the_goal_of_the_running_episode():
+    env = envs.ViscoElasticRestToRestEnv(case="A")
+    box = env.task.goal_box()
+    env.reset(options={"initial_decoupled_state": box.center + 2.0 * box.half_widths * np.array([1, 0, 0, 0])})
+    assert not env.step(np.zeros(1, dtype=np.float32))[2]
+    env.set_tolerance(0.05)
+    assert env.step(np.zeros(1, dtype=np.float32))[2]
