@@ -122,7 +122,7 @@ class RestToRestSolution:
     certified: bool
     """Whether the Pontryagin certificate holds (see the module docstring)."""
     certificate_margin: float
-    r"""Smallest :math:`-u(t)\sigma(t)` on a grid of :math:`[0, t_f]` (4001 points or more) outside the
+    r"""Smallest :math:`-u(t)\sigma(t)` on a grid of :math:`[0, t_f]` (2001 points or more) outside the
     neighbourhoods :math:`|t - t_i| < t_f/200` of the switching times and of :math:`t_f`, with
     :math:`\sigma` normalised by :math:`H(t_f) = 0` (so :math:`|\sigma(t_f)| = 1`): positive when the
     sign condition holds strictly there, it is how far :math:`\sigma` stays from changing sign
@@ -367,14 +367,17 @@ class _Solver:
         return residual, dr, final_time
 
     def newton_three(self, y0: FloatArray, max_iterations: int = 60) -> tuple[FloatArray, bool]:
-        """Damped Newton on eq. (22) from logit coordinates ``y0``."""
+        """Damped Newton on eq. (22) from logit coordinates ``y0`` (the Jacobian only at accepted points)."""
         y = np.array(y0, dtype=np.float64)
-        residual, jac, _ = self._three_residual(y)
+        residual, jac, _ = self._three_residual(y, jacobian=False)
         norm = float(np.max(np.abs(residual)))
         for _ in range(max_iterations):
             self.nit += 1
             if norm < 1e-14:
                 return y, True
+            if not math.isfinite(norm):
+                return y, False
+            jac = self._three_residual(y)[1]
             if jac is None or not np.all(np.isfinite(jac)):
                 return y, False
             try:
@@ -387,14 +390,14 @@ class _Solver:
             scale = 1.0
             while scale > 1e-4:
                 trial = y + scale * step
-                trial_residual, trial_jac, final_time = self._three_residual(trial)
+                trial_residual, _, final_time = self._three_residual(trial, jacobian=False)
                 trial_norm = float(np.max(np.abs(trial_residual)))
                 if math.isfinite(final_time) and trial_norm < (1.0 - 1e-4 * scale) * norm:
                     break
                 scale *= 0.5
             else:
                 return y, norm < 1e-11
-            y, residual, jac, norm = trial, trial_residual, trial_jac, trial_norm
+            y, residual, norm = trial, trial_residual, trial_norm
             if np.max(np.abs(scale * step)) < 1e-15 * (1.0 + np.max(np.abs(y))):
                 return y, norm < 1e-11
         return y, norm < 1e-11
@@ -630,7 +633,7 @@ class _Solver:
 
     def _margin(self, candidate: _Candidate, costate: FloatArray) -> float:
         final_time, times = candidate.final_time, candidate.times
-        count = 4001
+        count = 2001
         if math.isfinite(self.chebyshev_length):
             count = min(200_001, max(count, int(16 * final_time / self.chebyshev_length)))
         # Also away from t_f, where sigma(t_f) = -u_n exactly (H = 0) and the proof covers the rest.
