@@ -48,7 +48,7 @@ the unique time-optimal control (for the end point it reaches, within the residu
 :math:`x_f`).
 
 **Other structures.** Three switchings is a hypothesis that the certificate tests, and it fails:
-lightly damped stiff joints over long distances need 5, 7, 9 switchings (complex eigenvalues, where
+lightly damped stiff joints over long distances need 5 to 13 switchings (complex eigenvalues, where
 Theorem 1 bounds nothing), and so do lightly damped joints whose motion nearly matches the natural
 period (two ultra-short pulse pairs). The strategies, in order, stopping at the first certified answer:
 
