@@ -142,7 +142,9 @@ class RestToRestSolution:
     nit: int
     """Newton iterations over all attempts."""
     structure: str
-    """Which structure certified: ``"three-switching"``, ``"single-switching"`` or ``"n-switching"``."""
+    """Which structure certified: ``"three-switching"`` (eq. (17)-(19)), ``"single-switching"``,
+    ``"two-switching"`` (extremely overdamped, see the message) or ``"n-switching"`` (any number); on
+    failure ``"failed (rigid-body lower bound)"`` and the times are the rigid body's, a lower bound."""
     solve_time: float = field(default=0.0, compare=False)
     """Wall-clock time of the solve in s."""
 
@@ -1162,7 +1164,9 @@ class _Solver:
                 if solution is not None:
                     return solution
         detail = "; ".join(self.failures[-4:]) or "no candidate converged"
+        # The rigid-body bang-bang, labelled as what it is: a lower bound on t_f, not an answer.
         fallback = self.single_candidate()
+        fallback.structure = "failed (rigid-body lower bound)"
         return self.result(
             fallback,
             np.zeros(4),
