@@ -451,3 +451,20 @@ def test_strongly_overdamped_joint_is_followed_by_continuation():
     assert solution.success and solution.certified, solution.message
     assert solution.switching_times.size == 3 and solution.final_time > 20 * math.sqrt(2 * 0.5)
     check_certificate_independently(solution)
+
+
+def test_a_solver_whose_certificates_all_fail_says_so(monkeypatch):
+    """If no candidate certifies, the answer is success=False, never an uncertified 'certified' one."""
+    from optimal import rest_to_rest
+
+    def never(self, candidate, costate):
+        return False, -math.inf, 0.0, np.zeros(candidate.times.size), "forced failure"
+
+    monkeypatch.setattr(rest_to_rest._Solver, "certify", never)
+    monkeypatch.setattr(rest_to_rest._Solver, "lp_guess", lambda self, per_horizon=300: None)
+    solution = solve_rest_to_rest(ViscoElasticJoint(k=2.0), 10.0)
+    assert not solution.success and not solution.certified
+    assert solution.message.startswith("no certified solution found") and "forced failure" in solution.message
+    assert solution.structure.startswith("failed")
+    # What it returns is the rigid-body bang-bang: a lower bound on t_f, labelled as such.
+    assert solution.final_time == pytest.approx(ViscoElasticJoint(k=2.0).rigid_body_time(10.0))
