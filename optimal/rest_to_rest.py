@@ -346,32 +346,37 @@ class _Solver:
 
     def _three_residual(self, y: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray | None, float]:
         r"""Eq. (22) normalised, :math:`(\phi(t_f)/\phi_s, \dot\phi(t_f)/(\omega\phi_s))`, in logit coordinates."""
-        p, w, c1, c2, final_time = self._three_arcs(y)
+        _, _, c1, c2, final_time = self._three_arcs(y)
         if not math.isfinite(final_time):
             return np.full(2, np.inf), None, final_time
         # Times to go t_f - t_i for t_0 = 0, t_1, t_2, t_3, as fractions of t_f.
-        fraction = np.array([1.0, 0.5 + c1, c1 + c2, c2])
-        back = fraction * final_time
+        back = np.array([1.0, 0.5 + c1, c1 + c2, c2]) * final_time
         _, gamma = self.joint.transition(back)
-        coefficients = np.array([1.0, -2.0, 2.0, -2.0])
-        x = coefficients @ gamma
+        x = self._THREE_JUMPS @ gamma
         residual = np.array([x[1] / self.scales[1], x[3] / self.scales[3]])
-        if not jacobian:
-            return residual, None, final_time
-        response = self.joint.input_response(back)  # d Gamma / d t
+        return residual, self._three_jacobian(y) if jacobian else None, final_time
+
+    _THREE_JUMPS = np.array([1.0, -2.0, 2.0, -2.0])  # u_0, then u_i - u_{i-1} at t_1, t_2, t_3
+
+    def _three_jacobian(self, y: FloatArray) -> FloatArray | None:
+        r"""Jacobian of (22) in logit coordinates; needs only :math:`d\Gamma/dt = e^{At}B` (``input_response``)."""
+        p, w, c1, c2, final_time = self._three_arcs(y)
+        if not math.isfinite(final_time):
+            return None
+        fraction = np.array([1.0, 0.5 + c1, c1 + c2, c2])
+        response = self.joint.input_response(fraction * final_time)
         g = 0.5 - 4.0 * w * c1
         dp, dw = 2.0 * p * c1, 2.0 * w * c2  # d p / d y_1, d w / d y_2
         d_fraction = np.array([[0.0, 0.0], [-dp, 0.0], [-dp, -dw], [0.0, -dw]])
         d_final = -final_time / (2.0 * g) * np.array([4.0 * w * dp, -4.0 * c1 * dw])
         d_back = d_fraction * final_time + np.outer(fraction, d_final)
-        dx = (coefficients[:, None] * response).T @ d_back  # (4, 2)
-        dr = np.array([dx[1] / self.scales[1], dx[3] / self.scales[3]])
-        return residual, dr, final_time
+        dx = (self._THREE_JUMPS[:, None] * response).T @ d_back  # (4, 2)
+        return np.array([dx[1] / self.scales[1], dx[3] / self.scales[3]])
 
     def newton_three(self, y0: FloatArray, max_iterations: int = 60) -> tuple[FloatArray, bool]:
         """Damped Newton on eq. (22) from logit coordinates ``y0`` (the Jacobian only at accepted points)."""
         y = np.array(y0, dtype=np.float64)
-        residual, jac, _ = self._three_residual(y, jacobian=False)
+        residual, _, _ = self._three_residual(y, jacobian=False)
         norm = float(np.max(np.abs(residual)))
         for _ in range(max_iterations):
             self.nit += 1
@@ -379,7 +384,7 @@ class _Solver:
                 return y, True
             if not math.isfinite(norm):
                 return y, False
-            jac = self._three_residual(y)[1]
+            jac = self._three_jacobian(y)
             if jac is None or not np.all(np.isfinite(jac)):
                 return y, False
             try:
