@@ -871,9 +871,14 @@ class _Solver:
         return _Candidate(np.array([1.0, -1.0]), np.array([0.5 * final_time]), final_time, 0, "single-switching")
 
     # ------------------------------------------------------------------ continuation in the damping
+    def quick_starts(self):  # type: ignore[no-untyped-def]
+        """Starting points of the small scans, lazily: the wider scan only if the first starts fail."""
+        yield from self.scan_three(8, tails=False)[:2]
+        yield from self.scan_three(24)[:4]
+
     def quick_three(self) -> FloatArray | None:
         """Logit coordinates of a certified three-switching answer from the small scans alone, or ``None``."""
-        for y0 in [*self.scan_three(8, tails=False)[:2], *self.scan_three(24)[:4]]:
+        for y0 in self.quick_starts():
             y, converged = self.newton_three(y0)
             if converged and self.accept(self.three_candidate(y)) is not None:
                 return y
@@ -1100,7 +1105,7 @@ class _Solver:
                     return solution
         # 2. Three switchings from the best local minima of a coarse scan of (22): first a small one of
         #    the interior of (24)-(27), enough for moderate parameters (the paper's cases), then a wider one.
-        for y0 in [*self.scan_three(8, tails=False)[:2], *self.scan_three(24)[:4]]:
+        for y0 in self.quick_starts():
             solution = attempt_three(y0)
             if solution is not None:
                 return solution
