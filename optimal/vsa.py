@@ -146,11 +146,18 @@ class _Profiles:
             return getattr(self.kernels[0], name)(*args)
         shape = np.broadcast_shapes(u.shape, *(np.shape(a) for a in args))
         u = np.broadcast_to(u, shape)
-        out = np.empty(shape)
+        outputs: list[FloatArray] | None = None
         for index, mask in ((0, u < 0.0), (1, u > 0.0)):
             if np.any(mask):
-                out[mask] = getattr(self.kernels[index], name)(*(np.broadcast_to(a, shape)[mask] for a in args))
-        return out
+                result = getattr(self.kernels[index], name)(*(np.broadcast_to(a, shape)[mask] for a in args))
+                parts = result if isinstance(result, tuple) else (result,)
+                if outputs is None:
+                    outputs = [np.full(shape, np.nan) for _ in parts]
+                for output, part in zip(outputs, parts, strict=True):
+                    output[mask] = part
+        if outputs is None:
+            return np.full(shape, np.nan)
+        return tuple(outputs) if len(outputs) > 1 else outputs[0]  # type: ignore[return-value]
 
     def _each(self, method: str, u: FloatArray, values: FloatArray) -> FloatArray:
         u, values = np.broadcast_arrays(u, values)
@@ -272,6 +279,7 @@ class _ExtremalWalk:
         direction = np.full_like(psi0, math.copysign(1.0, rate0) if rate0 != 0.0 else -math.copysign(1.0, phi0))
         mu = amplitude / speed * scaled_rate0
         offset, slope = self._arc_costate(u, x, direction, costate, mu, amplitude)
+        fraction = np.full_like(psi0, abs(rate0)) / speed  # s = |phi_dot| / phi_dot_max
         return {
             "u": u,
             "energy": energy,
@@ -281,7 +289,8 @@ class _ExtremalWalk:
             "direction": direction,
             "offset": offset,
             "slope": slope,
-            "phase": self._k("phase", u, x, amplitude),
+            "fraction": fraction,
+            "phase": self._k("phase_at", u, x, fraction, amplitude),
             "time": np.zeros_like(psi0),
             "zero_done": np.zeros(psi0.shape, dtype=bool),
             "label2": np.floor(psi0 / math.pi) + 1.0,
@@ -302,18 +311,31 @@ class _ExtremalWalk:
     def run(
         self,
         psi0: npt.ArrayLike,
-        horizon: float | FloatArray,
+        horizon: float,
         *,
         stop_label: FloatArray | None = None,
         record: bool = False,
         max_steps: int = 100_000,
     ) -> tuple[_Candidates, list[_Event]]:
-        """Walk every extremal past ``horizon`` (see below), or until candidate ``stop_label``; return the candidates met."""
+        r"""Walk every extremal past ``horizon`` (see below), or until candidate ``stop_label``; return the candidates met.
+
+        The position on an arc is carried as the pair :math:`(\bar x, s)` with
+        :math:`s = |\dot\phi|/\dot\phi_{max}`, and events are ordered by the phase :math:`\Theta` of
+        eq. (18), so that a zero of :math:`\lambda_2` next to a turning point (the limit
+        :math:`\lambda'_{20} \to 0`, on either side of it) is placed as accurately as elsewhere.
+        """
         psi0 = np.atleast_1d(np.asarray(psi0, dtype=np.float64))
-        horizon = np.broadcast_to(np.asarray(horizon, dtype=np.float64), psi0.shape)
+        horizon = float(horizon)
         s = self.start(psi0)
-        u, energy, amplitude, speed = s["u"], s["energy"], s["amplitude"], s["speed"]
-        x, direction, offset, slope, phase = s["x"], s["direction"], s["offset"], s["slope"], s["phase"]
+        u, energy, amplitude, peak = s["u"], s["energy"], s["amplitude"], s["speed"]
+        x, fraction, direction, offset, slope, phase = (
+            s["x"],
+            s["fraction"],
+            s["direction"],
+            s["offset"],
+            s["slope"],
+            s["phase"],
+        )
         time, zero_done, label2, label1 = s["time"], s["zero_done"], s["label2"], s["label1"]
         throwing = self.objective == "link_velocity"
         rows: dict[str, list[FloatArray]] = {"label": [], "time": [], "deflection": [], "rate": [], "valid": []}
@@ -341,117 +363,65 @@ class _ExtremalWalk:
             # eq. (30): the zero of lambda_2 on this half-swing, I(x*) = -r
             ratio = np.where(has_slope, offset / np.where(has_slope, slope, 1.0), np.inf)
             look = active & has_slope & ~zero_done
-            zero = np.full_like(x, np.nan)
+            zero, zero_speed, zero_phase = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
             if np.any(look):
-                zero[look] = self._k("integral_inverse", u[look], -ratio[look], amplitude[look])
-            with np.errstate(invalid="ignore"):
-                ahead = look & (direction * (zero - x) > 0.0) & (np.abs(zero) < 1.0)
-                # the zero ahead rounds onto the turning point (|r| > ~1e8): switch there, as for lambda'_20 = 0
-                at_turning = look & (zero == direction)
-            distance_zero = np.where(ahead, direction * (np.where(ahead, zero, 0.0) - x), np.inf)
-            distance_cross = np.where(direction * x < 0.0, -direction * x, np.inf)
-            distance_turn = 1.0 - direction * x
+                zero[look], zero_speed[look] = self._k("integral_inverse_at", u[look], -ratio[look], amplitude[look])
+                zero_phase[look] = self._k("phase_at", u[look], zero[look], zero_speed[look], amplitude[look])
+            quarter = self._k("quarter", u, amplitude)
+            # distances along the motion in units of phase (eq. (18)): precise next to the turning points too
+            ahead = look & (direction * (zero_phase - phase) > 0.0)
+            distance_zero = np.where(ahead, direction * (zero_phase - phase), np.inf)
+            distance_cross = np.where(direction * x < 0.0, -direction * phase, np.inf)
+            distance_turn = quarter - direction * phase
             kind = np.where(
                 (distance_zero <= distance_cross) & (distance_zero <= distance_turn),
                 _ZERO,
                 np.where(distance_cross <= distance_turn, _CROSS, _TURN),
             )
-            target = np.where(kind == _ZERO, np.where(ahead, zero, 0.0), np.where(kind == _CROSS, 0.0, direction))
-            quarter = self._k("quarter", u, amplitude)
-            target_phase = np.where(
-                kind == _TURN, direction * quarter, np.where(kind == _CROSS, 0.0, self._k("phase", u, target, amplitude))
-            )
-            arc_time = amplitude / speed
+            target = np.where(kind == _ZERO, zero, np.where(kind == _CROSS, 0.0, direction))
+            target_speed = np.where(kind == _ZERO, zero_speed, np.where(kind == _CROSS, 1.0, 0.0))
+            target_phase = np.where(kind == _ZERO, zero_phase, np.where(kind == _CROSS, 0.0, direction * quarter))
+            arc_time = amplitude / peak
             event_time = time + arc_time * direction * (target_phase - phase)
             if throwing:
                 self._link_velocity_candidates(
-                    rows,
-                    active,
-                    u,
-                    x,
-                    target,
-                    kind,
-                    direction,
-                    offset,
-                    slope,
-                    ratio,
-                    has_slope,
-                    amplitude,
-                    speed,
-                    phase,
-                    time,
-                    arc_time,
-                    label1,
-                )
+                    rows, active, u, x, fraction, target, target_speed, kind, direction, offset, slope, ratio, has_slope,
+                    amplitude, peak, phase, time, arc_time, label1,
+                )  # fmt: skip
             # ---------------------------------------------------- the events
             u_after = u.copy()
             new_energy, new_amplitude = energy.copy(), amplitude.copy()
-            new_x, new_direction = target.copy(), direction.copy()
+            new_x, new_fraction, new_direction = target.copy(), target_speed.copy(), direction.copy()
             new_offset, new_slope = offset.copy(), slope.copy()
             new_phase = target_phase.copy()
             new_zero_done = zero_done.copy()
             is_zero = active & (kind == _ZERO)
             is_cross = active & (kind == _CROSS)
             is_turn = active & (kind == _TURN)
-            # Zeros of lambda_2 at a turning point within rounding (the limit lambda'_20 -> 0, where the zero of the
-            # half-swing sits next to a turning point): (A) the zero ahead rounds onto the turning point ahead;
-            # (C) after the jump (29) the next half-swing's zero rounds onto the turning point just reached; (B) an
-            # interior switching whose new arc starts at its turning point (below). All switch at the turning point
-            # with (40) for lambda_20 and (38) for the small lambda'_20.
-            just_after = np.zeros_like(active)
-            plain = is_turn & has_slope & ~at_turning
-            next_ratio = np.zeros_like(x)
-            if np.any(plain):
-                next_ratio[plain] = ratio[plain] + direction[plain] * self._k("turning_jump", u[plain], amplitude[plain])
-                following = self._k("integral_inverse", u[plain], next_ratio[plain], amplitude[plain])
-                just_after[plain] = following == direction[plain]
-            turn_switch = is_turn & (~has_slope | at_turning | just_after)
-            turn_plain = is_turn & ~turn_switch
+            turn_switch = is_turn & ~has_slope  # lambda'_20 = 0: lambda_2 = s lambda_20 vanishes at the turning points
+            turn_plain = is_turn & has_slope
             lambda2_zero = is_zero | turn_switch
-            for mask, distance, sign in ((turn_switch & has_slope & at_turning, ratio, -1.0), (just_after, next_ratio, 1.0)):
-                if np.any(mask):
-                    # the zero is (phi_max/phi_dot_max) 4/(p'(1)^2 |r|) from the turning point: I ~ 2/(p'(1) s) there
-                    turning_slope = np.abs(self._k("slope", u[mask], direction[mask], amplitude[mask]))
-                    event_time[mask] += sign * arc_time[mask] * 4.0 / (turning_slope**2 * np.abs(distance[mask]))
-            flip = is_turn.copy()
             if not throwing and np.any(lambda2_zero):
-                deflection = target * amplitude
                 self._append(
-                    rows,
-                    lambda2_zero,
-                    label2,
-                    event_time,
-                    deflection,
-                    np.where(
-                        is_zero, direction * speed * np.sqrt(np.abs(self._k("kinetic_fraction", u, target, amplitude))), 0.0
-                    ),
-                    u < 0.0,
+                    rows, lambda2_zero, label2, event_time, target * amplitude, direction * peak * target_speed, u < 0.0
                 )
             if np.any(is_zero):
-                # interior switching, eq. (32), (37), (38)
+                # interior switching, eq. (32), (37), (38); the kinetic energy E s^2 is continuous
                 m = is_zero
                 deflection = target[m] * amplitude[m]
-                kinetic = energy[m] * self._k("kinetic_fraction", u[m], target[m], amplitude[m])
                 flipped = -u[m]
-                energy_after = kinetic + self.profiles.potential(flipped, deflection)
+                energy_after = energy[m] * zero_speed[m] ** 2 + self.profiles.potential(flipped, deflection)
                 amplitude_after = self.profiles.amplitude(flipped, energy_after)
                 x_after = np.clip(deflection / amplitude_after, -1.0, 1.0)
+                speed_after = zero_speed[m] * np.sqrt(energy[m] / energy_after)
                 slope_after = amplitude_after / amplitude[m] * energy[m] / energy_after * slope[m]  # (38)
-                with np.errstate(invalid="ignore"):
-                    offset_after = -slope_after * self._k("integral", flipped, x_after, amplitude_after)  # (37): r = -I
-                at_end = np.abs(x_after) >= 1.0
-                if np.any(at_end):
-                    # (B): the new arc starts at its turning point within rounding (I = inf in (37)): the limit is a
-                    # switching at the turning point, eq. (40) with (38)
-                    torque_before = self.profiles.torque(u[m][at_end], deflection[at_end])
-                    torque_after = self.profiles.torque(flipped[at_end], deflection[at_end])
-                    ratio_energy = energy_after[at_end] / energy[m][at_end]
-                    offset_after[at_end] = -np.sqrt(ratio_energy) * torque_before / torque_after * offset[m][at_end]
-                    flip[np.flatnonzero(m)[at_end]] = True
-                u_after[m], new_energy[m], new_amplitude[m], new_x[m] = flipped, energy_after, amplitude_after, x_after
+                integral_after = self._k("integral_at", flipped, x_after, speed_after, amplitude_after)
+                offset_after = -slope_after * integral_after  # (37): r = -I
+                u_after[m], new_energy[m], new_amplitude[m] = flipped, energy_after, amplitude_after
+                new_x[m], new_fraction[m] = x_after, speed_after
                 new_slope[m], new_offset[m] = slope_after, offset_after
-                new_phase[m] = self._k("phase", flipped, x_after, amplitude_after)
-                new_zero_done[m] = ~at_end
+                new_phase[m] = self._k("phase_at", flipped, x_after, speed_after, amplitude_after)
+                new_zero_done[m] = True
             if np.any(is_cross):
                 # switching at the zero crossing, eq. (33)-(35): lambda_20 unchanged, lambda'_20 scaled
                 m = is_cross
@@ -460,67 +430,52 @@ class _ExtremalWalk:
                 new_slope[m] = amplitude_after / amplitude[m] * slope[m]
                 u_after[m], new_amplitude[m] = flipped, amplitude_after
             if np.any(turn_plain):
-                # turning point without switching, eq. (29) (with lambda'_20 = 0 it is lambda_20 -> -lambda_20)
+                # turning point without switching, eq. (29)
                 m = turn_plain
                 delta = self._k("turning_jump", u[m], amplitude[m])
                 new_offset[m] = -offset[m] - direction[m] * delta * slope[m]
             if np.any(turn_switch):
-                # switching at the turning point when lambda'_20 = 0, eq. (39)-(40) (or its limit |r| -> inf)
+                # switching at the turning point when lambda'_20 = 0, eq. (39)-(40)
                 m = turn_switch
                 flipped = -u[m]
                 energy_after = self.profiles.potential(flipped, amplitude[m])
                 torque_before = self.profiles.torque(u[m], amplitude[m])
                 torque_after = self.profiles.torque(flipped, amplitude[m])
                 new_offset[m] = -np.sqrt(energy_after / energy[m]) * torque_before / torque_after * offset[m]
-                new_slope[m] = energy[m] / energy_after * slope[m]  # (38) with the same amplitude; 0 stays 0 (39)
                 u_after[m], new_energy[m] = flipped, energy_after
                 new_phase[m] = direction[m] * self._k("quarter", flipped, amplitude[m])
-            new_direction = np.where(flip, -direction, direction)
+            new_direction = np.where(is_turn, -direction, direction)
             new_zero_done = np.where(is_turn, False, new_zero_done)
             label2 = np.where(lambda2_zero, label2 + 1.0, label2)
-            if record:
-                i = 0
-                if active[i]:
-                    events.append(
-                        _Event(
-                            kind=int(kind[i]) if not turn_switch[i] else _TURN,
-                            time=float(event_time[i]),
-                            control_before=float(u[i]),
-                            control_after=float(u_after[i]),
-                            deflection=float(target[i] * amplitude[i]),
-                            rate=float(
-                                direction[i]
-                                * speed[i]
-                                * math.sqrt(
-                                    max(
-                                        float(
-                                            self._k("kinetic_fraction", u[i : i + 1], target[i : i + 1], amplitude[i : i + 1])[
-                                                0
-                                            ]
-                                        ),
-                                        0.0,
-                                    )
-                                )
-                            ),
-                            normalised_before=float(target[i]),
-                            normalised_after=float(new_x[i]),
-                            ratio_before=float(offset[i] / slope[i])
-                            if slope[i] != 0.0
-                            else math.copysign(math.inf, offset[i]),
-                            ratio_after=float(new_offset[i] / new_slope[i])
-                            if new_slope[i] != 0.0
-                            else math.copysign(math.inf, new_offset[i]),
-                            slope_sign=float(np.sign(slope[i])),
-                            energy_after=float(new_energy[i]),
-                            amplitude_after=float(new_amplitude[i]),
-                        )
+            if record and active[0]:
+                events.append(
+                    _Event(
+                        kind=int(kind[0]),
+                        time=float(event_time[0]),
+                        control_before=float(u[0]),
+                        control_after=float(u_after[0]),
+                        deflection=float(target[0] * amplitude[0]),
+                        rate=float(direction[0] * peak[0] * target_speed[0]),
+                        normalised_before=float(target[0]),
+                        normalised_after=float(new_x[0]),
+                        ratio_before=float(offset[0] / slope[0]) if slope[0] != 0.0 else math.copysign(math.inf, offset[0]),
+                        ratio_after=(
+                            float(new_offset[0] / new_slope[0])
+                            if new_slope[0] != 0.0
+                            else math.copysign(math.inf, new_offset[0])
+                        ),
+                        slope_sign=float(np.sign(slope[0])),
+                        energy_after=float(new_energy[0]),
+                        amplitude_after=float(new_amplitude[0]),
                     )
+                )
             # advance the active samples
             u = np.where(active, u_after, u)
             energy = np.where(active, new_energy, energy)
             amplitude = np.where(active, new_amplitude, amplitude)
-            speed = np.sqrt(2.0 * energy / self.inertia)
+            peak = np.sqrt(2.0 * energy / self.inertia)
             x = np.where(active, new_x, x)
+            fraction = np.where(active, new_fraction, fraction)
             direction = np.where(active, new_direction, direction)
             offset = np.where(active, new_offset, offset)
             slope = np.where(active, new_slope, slope)
@@ -544,25 +499,9 @@ class _ExtremalWalk:
         rows["valid"].append(mask & valid)
 
     def _link_velocity_candidates(  # type: ignore[no-untyped-def]
-        self,
-        rows,
-        active,
-        u,
-        x,
-        target,
-        kind,
-        direction,
-        offset,
-        slope,
-        ratio,
-        has_slope,
-        amplitude,
-        speed,
-        phase,
-        time,
-        arc_time,
-        label1,
-    ):
+        self, rows, active, u, x, fraction, target, target_speed, kind, direction, offset, slope, ratio, has_slope,
+        amplitude, peak, phase, time, arc_time, label1,
+    ):  # fmt: skip
         r"""Zeros of :math:`\dot\lambda_2` between ``x`` and ``target``: :math:`\lambda_{20} + C\lambda'_{20} = 0` (28).
 
         :math:`C` is monotone on each side of the origin and the segment never crosses it, so there
@@ -571,27 +510,31 @@ class _ExtremalWalk:
         side = np.where(x != 0.0, np.sign(x), direction)
         with np.errstate(invalid="ignore"):
             start_rate = np.where(
-                x == 0.0, -side * np.inf, self._k("rate_function", u, np.where(x == 0.0, side, x), amplitude)
+                x == 0.0, -side * np.inf, self._k("rate_at", u, np.where(x == 0.0, side, x), fraction, amplitude)
             )
             end_rate = np.where(
-                kind == _CROSS, -side * np.inf, self._k("rate_function", u, np.where(kind == _CROSS, side, target), amplitude)
+                kind == _CROSS,
+                -side * np.inf,
+                self._k("rate_at", u, np.where(kind == _CROSS, side, target), target_speed, amplitude),
             )
             start_sign = np.sign(np.where(np.isinf(start_rate), np.sign(start_rate) * slope, offset + slope * start_rate))
             end_sign = np.sign(np.where(np.isinf(end_rate), np.sign(end_rate) * slope, offset + slope * end_rate))
         inside = active & has_slope & (start_sign * end_sign < 0.0)
         at_cross = active & ~has_slope & (kind == _CROSS)
-        point = np.full_like(x, np.nan)
+        point, speed = np.full_like(x, np.nan), np.full_like(x, np.nan)
         if np.any(inside):
-            point[inside] = self._k("rate_function_inverse", u[inside], -ratio[inside], side[inside], amplitude[inside])
+            point[inside], speed[inside] = self._k(
+                "rate_inverse_at", u[inside], -ratio[inside], side[inside], amplitude[inside]
+            )
         point = np.where(at_cross, 0.0, point)
+        speed = np.where(at_cross, 1.0, speed)
         found = (inside | at_cross) & np.isfinite(point)
         if not np.any(found):
             return
-        safe = np.where(found, point, 0.0)
-        point_time = time + arc_time * direction * (self._k("phase", u, safe, amplitude) - phase)
-        fraction = self._k("kinetic_fraction", u, safe, amplitude)
-        rate = direction * speed * np.sqrt(fraction)
-        costate = np.sqrt(fraction) * offset + self._k("scaled_integral", u, safe, amplitude) * slope
+        safe, safe_speed = np.where(found, point, 0.0), np.where(found, speed, 1.0)
+        point_time = time + arc_time * direction * (self._k("phase_at", u, safe, safe_speed, amplitude) - phase)
+        rate = direction * peak * safe_speed
+        costate = safe_speed * offset + safe_speed * self._k("integral_at", u, safe, safe_speed, amplitude) * slope
         self._append(rows, found, label1, point_time, safe * amplitude, rate, np.sign(costate) == direction)
         label1[:] = np.where(found, label1 + 1.0, label1)
 

@@ -182,7 +182,7 @@ class ArcKernel(ABC):
         with np.errstate(invalid="ignore", over="ignore"):
             target = np.where(np.isinf(y), np.sign(y), y / np.sqrt(1.0 + y * y))
             target = np.where(np.abs(y) > 1e150, np.sign(y), target)
-        x = target.copy()
+        x = self._inverse_guess(target)
         low, high = -np.ones_like(x), np.ones_like(x)
         done = np.abs(target) >= 1.0
         for _ in range(60):
@@ -200,6 +200,46 @@ class ArcKernel(ABC):
             if np.all(done):
                 break
         return np.where(np.abs(target) >= 1.0, target, x)
+
+    # ------------------------------------------------------------------ (x, s) pairs: precise near the turning points
+    # Near a turning point a position is poorly given by x alone (1 - x is known to one ulp while Theta, I and C
+    # vary like sqrt(1 - x)); the extremal walk therefore carries the normalised speed s = |phi_dot|/phi_dot_max
+    # as well. These defaults use x only; the power profiles override them with forms in s.
+    def phase_at(self, x: npt.ArrayLike, speed: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0) -> FloatArray:
+        r""":math:`\Theta(\bar x)` given :math:`\bar x` and :math:`s(\bar x)`."""
+        return self.phase(x, amplitude)
+
+    def integral_at(self, x: npt.ArrayLike, speed: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0) -> FloatArray:
+        r""":math:`I(\bar x)` given :math:`\bar x` and :math:`s(\bar x)`."""
+        return self.integral(x, amplitude)
+
+    def rate_at(self, x: npt.ArrayLike, speed: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0) -> FloatArray:
+        r""":math:`C(\bar x)` given :math:`\bar x` and :math:`s(\bar x)`."""
+        return self.rate_function(x, amplitude)
+
+    def integral_inverse_at(self, y: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0) -> tuple[FloatArray, FloatArray]:
+        r""":math:`(\bar x^*, s(\bar x^*))` with :math:`I(\bar x^*) = y`."""
+        x = self.integral_inverse(y, amplitude)
+        return x, self.speed_fraction(x, amplitude)
+
+    def rate_inverse_at(
+        self, y: npt.ArrayLike, side: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0
+    ) -> tuple[FloatArray, FloatArray]:
+        r""":math:`(\bar x, s(\bar x))` of sign ``side`` with :math:`C(\bar x) = y` (NaN where none exists)."""
+        x = self.rate_function_inverse(y, side, amplitude)
+        return x, self.speed_fraction(np.nan_to_num(x), amplitude)
+
+    def _inverse_guess(self, target: FloatArray) -> FloatArray:
+        """Start of Newton's method for :meth:`integral_inverse`: interpolated from a table of :math:`G` if it is universal."""
+        if not self.amplitude_free:
+            return target.copy()
+        table = getattr(self, "_compressed_table", None)
+        if table is None:
+            grid = np.sin(np.linspace(0.0, 0.5 * math.pi, 1025))  # dense near the turning point, where G is steep
+            table = (np.asarray(self.compressed_integral(grid)), grid)
+            self._compressed_table = table
+        values, grid = table
+        return np.sign(target) * np.interp(np.abs(target), values, grid)
 
     def rate_function_inverse(self, y: npt.ArrayLike, side: npt.ArrayLike, amplitude: npt.ArrayLike = 1.0) -> FloatArray:
         r"""The :math:`\bar x` of sign ``side`` with :math:`C(\bar x) = y` (NaN where none exists).
@@ -331,6 +371,113 @@ class PowerKernel(ArcKernel):
         r""":math:`B(\beta, 1/2)/(n+1)`."""
         return np.full_like(_as_array(amplitude), self._quarter)
 
+    # ---- near the turning point, in terms of s (z = x^(n+1) = 1 - s^2): no cancellation
+    _NEAR = math.sqrt(0.5)
+    """Below this normalised speed the forms in s are used."""
+
+    def _position(self, speed: FloatArray) -> FloatArray:
+        r""":math:`|\bar x| = (1 - s^2)^\beta`."""
+        with np.errstate(divide="ignore"):
+            return np.exp(self.beta * np.log1p(-np.minimum(speed * speed, 1.0)))
+
+    def _complement(self, speed: FloatArray) -> FloatArray:
+        r""":math:`\Theta(1) - \Theta(|\bar x|) = 2\beta s\,{}_2F_1(1-\beta, \tfrac12; \tfrac32; s^2)`."""
+        return 2.0 * self.beta * speed * special.hyp2f1(1.0 - self.beta, 0.5, 1.5, speed * speed)
+
+    def _rate_near(self, speed: FloatArray) -> FloatArray:
+        r""":math:`C(|\bar x|) = \Delta/2 - \tfrac{4n}{(n+1)^2}s\,{}_2F_1(2-\beta, \tfrac12; \tfrac32; s^2)`."""
+        n = self.exponent
+        return 0.5 * self._delta - 4.0 * n / (n + 1) ** 2 * speed * special.hyp2f1(2.0 - self.beta, 0.5, 1.5, speed * speed)
+
+    def _integral_near(self, speed: FloatArray) -> FloatArray:
+        r""":math:`I(|\bar x|) = C + 2/(p's)`."""
+        slope = (self.exponent + 1) * self._position(speed) ** self.exponent
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._rate_near(speed) + 2.0 / (slope * speed)
+
+    def phase_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`\Theta`, near the turning points as the quarter period minus the complement in :math:`s`."""
+        x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
+        near = speed < self._NEAR
+        far = self.phase(np.where(near, 0.0, x))
+        return np.where(near, np.sign(x) * (self._quarter - self._complement(np.where(near, speed, 0.0))), far)
+
+    def integral_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`I`, near the turning points from :math:`s`."""
+        x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
+        near = speed < self._NEAR
+        far = self.integral(np.where(near, 0.0, x))
+        return np.where(near, np.sign(x) * self._integral_near(np.where(near, speed, 1.0)), far)
+
+    def rate_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`C`, near the turning points from :math:`s`."""
+        x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
+        near = speed < self._NEAR
+        far = self.rate_function(np.where(near, 0.5, x))
+        return np.where(near, np.sign(x) * self._rate_near(np.where(near, speed, 0.0)), far)
+
+    def integral_inverse_at(self, y, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`(\bar x^*, s)` with :math:`I(\bar x^*) = y`; near the turning points by Newton's method in :math:`s`.
+
+        With :math:`dI/ds = -2/(p's^2)`, from :math:`s_0 = 2/((n+1)|y|)` (the asymptote
+        :math:`I \approx 2/(p'(1)s)`), safeguarded by bisection on :math:`(0, 1/\sqrt2]`.
+        """
+        y, _ = np.broadcast_arrays(_as_array(y), _as_array(amplitude))
+        shape = y.shape
+        y = y.reshape(-1)
+        x = np.array(self.integral_inverse(y), dtype=np.float64).reshape(-1)
+        speed = np.sqrt(self.kinetic_fraction(x))
+        magnitude = np.abs(y)
+        near = (speed < self._NEAR) & np.isfinite(magnitude)
+        if np.any(near):
+            target = magnitude[near]
+            low = np.zeros_like(target)
+            high = np.full_like(target, self._NEAR)
+            s = np.clip(2.0 / ((self.exponent + 1) * target), 1e-300, self._NEAR)
+            for _ in range(60):
+                value = self._integral_near(s) - target  # I decreases with s
+                low = np.where(value > 0.0, s, low)
+                high = np.where(value < 0.0, s, high)
+                slope = (self.exponent + 1) * self._position(s) ** self.exponent
+                candidate = s + value * slope * s * s / 2.0
+                outside = (candidate <= low) | (candidate >= high)
+                candidate = np.where(outside, 0.5 * (low + high), candidate)
+                converged = np.abs(candidate - s) <= 4e-16 * s
+                s = candidate
+                if np.all(converged):
+                    break
+            speed = speed.copy()
+            speed[near] = s
+            x = x.copy()
+            x[near] = np.sign(y[near]) * self._position(s)
+        speed = np.where(np.isinf(magnitude), 0.0, speed)
+        return x.reshape(shape), speed.reshape(shape)
+
+    def rate_inverse_at(self, y, side, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`(\bar x, s)` with :math:`C(\bar x) = y` on the side ``side``; near a turning point by bisection in s."""
+        y, side, _ = np.broadcast_arrays(_as_array(y), _as_array(side), _as_array(amplitude))
+        shape = y.shape
+        y, side = y.reshape(-1), side.reshape(-1)
+        x = np.array(self.rate_function_inverse(y, side), dtype=np.float64).reshape(-1)
+        speed = np.sqrt(self.kinetic_fraction(np.nan_to_num(x)))
+        mirrored = np.where(side < 0.0, -y, y)
+        near = np.isfinite(x) & (speed < self._NEAR)
+        if np.any(near):
+            target = mirrored[near]
+            low = np.zeros_like(target)
+            high = np.full_like(target, self._NEAR)
+            for _ in range(64):  # C(s) decreases from Delta/2 at s = 0
+                middle = 0.5 * (low + high)
+                above = self._rate_near(middle) > target
+                low = np.where(above, middle, low)
+                high = np.where(above, high, middle)
+            s = 0.5 * (low + high)
+            speed = speed.copy()
+            speed[near] = s
+            x = x.copy()
+            x[near] = np.sign(side[near]) * self._position(s)
+        return x.reshape(shape), speed.reshape(shape)
+
 
 class LinearKernel(PowerKernel):
     r"""Table 1, linear column: :math:`I = \bar x/\sqrt{1-\bar x^2}`, :math:`C = -s/\bar x`, :math:`\Delta = 0`.
@@ -370,6 +517,25 @@ class LinearKernel(PowerKernel):
         with np.errstate(invalid="ignore", over="ignore"):
             values = y / np.sqrt(1.0 + y * y)
         return np.where(np.abs(y) > 1e150, np.sign(y), values)
+
+    def integral_inverse_at(self, y, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`(y, 1)/\sqrt{1+y^2}`."""
+        y, _ = np.broadcast_arrays(_as_array(y), _as_array(amplitude))
+        magnitude = np.abs(y)
+        huge = magnitude > 1e150
+        safe = np.where(huge, 1.0, y)
+        norm = np.sqrt(1.0 + safe * safe)
+        x = np.where(huge, np.sign(y), safe / norm)
+        with np.errstate(divide="ignore"):
+            speed = np.where(huge, 1.0 / magnitude, 1.0 / norm)
+        return x, speed
+
+    def rate_inverse_at(self, y, side, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`(\pm1, |y|)/\sqrt{1+y^2}` where the sign of ``side`` allows it."""
+        y, side, _ = np.broadcast_arrays(_as_array(y), _as_array(side), _as_array(amplitude))
+        exists = np.where(side < 0.0, y > 0.0, y < 0.0)
+        norm = np.sqrt(1.0 + y * y)
+        return np.where(exists, np.sign(side) / norm, np.nan), np.where(exists, np.abs(y) / norm, np.nan)
 
     def rate_function_inverse(self, y, side, amplitude=1.0):  # type: ignore[no-untyped-def]
         r""":math:`\pm 1/\sqrt{1+y^2}` where the sign of ``side`` allows it."""

@@ -174,6 +174,36 @@ def test_quadrature_kernel_for_a_general_profile(method):
     assert_allclose(kernel_for(cubic_spring(3.0)).turning_jump(), special.ellipk(-1.0), rtol=1e-14)
 
 
+@pytest.mark.parametrize("kernel", [LinearKernel(), CubicKernel(), PowerKernel(5)])
+@pytest.mark.parametrize("speed", [0.5, 1e-2, 1e-5, 1e-9])
+def test_forms_in_the_speed_are_precise_next_to_the_turning_point(kernel, speed):
+    """Theta, I, C and the inverses from (x, s), s = |phi_dot|/phi_dot_max, against 50-digit quadrature.
+
+    Next to a turning point 1 - x is known to one ulp while Theta, I and C vary like sqrt(1 - x):
+    the walk depends on these forms there (the limit lambda'_20 -> 0).
+    """
+    mp = pytest.importorskip("mpmath")
+    mp.mp.dps = 50
+    n = kernel.exponent
+    s = mp.mpf(speed)
+    x = (1 - s**2) ** (mp.mpf(1) / (n + 1))
+    points = [mp.mpf(0)] + [1 - (1 - x) * 2**k for k in range(80, 0, -1) if 1 - (1 - x) * 2**k > 0] + [x]
+    phase = mp.quad(lambda xi: (1 - xi ** (n + 1)) ** -0.5, points)
+    integral = mp.quad(lambda xi: (1 - xi ** (n + 1)) ** -1.5, points)
+    rate = integral - 2 / ((n + 1) * x**n * s)
+    x_float = np.array(float(x))
+    assert_allclose(kernel.phase_at(x_float, speed), float(phase), rtol=1e-14)
+    assert_allclose(kernel.integral_at(x_float, speed), float(integral), rtol=1e-14)
+    assert_allclose(kernel.rate_at(x_float, speed), float(rate), rtol=0, atol=1e-14)
+    x_back, speed_back = kernel.integral_inverse_at(np.array(float(integral)))
+    assert_allclose(speed_back, speed, rtol=1e-14)
+    assert_allclose(x_back, float(x), rtol=1e-15)
+    # near the turning point C = Delta/2 - c s + ... with c = 4n/(n+1)^2 <= 1 (0 for linear: C = -s/x): s follows
+    # from C to about delta C / c, with C itself good to ~1e-15 absolute (hypergeometric series)
+    x_back, speed_back = kernel.rate_inverse_at(np.array(float(rate)), 1.0)
+    assert_allclose(speed_back, speed, rtol=1e-14, atol=2e-15)
+
+
 @pytest.mark.parametrize("kernel", [LinearKernel(), CubicKernel(), PowerKernel(5), QuadratureKernel(PowerSpring(1.0, 7))])
 def test_inverse_functions(kernel):
     x = np.array([-0.995, -0.4, 0.02, 0.3, 0.8, 0.9999])
