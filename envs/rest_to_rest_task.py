@@ -77,14 +77,24 @@ class Scales:
 
 @dataclass(frozen=True)
 class GoalBox:
-    """The goal set: the box ``|x - center| <= half_widths`` in the decoupled state ``(r, phi, r', phi')``."""
+    """The goal set: the box ``|x - center| <= half_widths`` in the decoupled state ``(r, phi, r', phi')``.
+
+    The centre is rest at the target, ``(r_f, 0, 0, 0)``; the test itself is :func:`in_box`, the one
+    definition of the goal set that the environments, the LP and the scoring all use.
+    """
 
     center: FloatArray
     half_widths: FloatArray
 
+    def __post_init__(self) -> None:
+        """Check that the centre is a rest state."""
+        if np.any(np.asarray(self.center)[1:] != 0.0):
+            raise ValueError(f"the goal box is centred on a rest state (r_f, 0, 0, 0), got {self.center!r}")
+
     def contains(self, state: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """Whether states ``(..., 4)`` lie in the box (boundary included)."""
-        return np.all(np.abs(np.asarray(state) - self.center) <= self.half_widths, axis=-1)
+        x = np.asarray(state)
+        return in_box(x[..., 0], x[..., 1], x[..., 2], x[..., 3], self.center[0], tuple(self.half_widths))
 
     @property
     def lower(self) -> FloatArray:
@@ -95,6 +105,12 @@ class GoalBox:
     def upper(self) -> FloatArray:
         """Upper corner of the box."""
         return self.center + self.half_widths
+
+
+def in_box(r: Any, phi: Any, v: Any, w: Any, target: Any, half_widths: tuple[float, float, float, float]) -> Any:
+    """The goal test ``|r - r_f| <= h_r, |phi| <= h_phi, |r'| <= h_v, |phi'| <= h_w`` on floats or arrays."""
+    h_r, h_phi, h_v, h_w = half_widths
+    return (abs(r - target) <= h_r) & (abs(phi) <= h_phi) & (abs(v) <= h_v) & (abs(w) <= h_w)
 
 
 def tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
@@ -304,8 +320,7 @@ class RestToRestTask:
 
     def in_goal(self, r: Any, phi: Any, v: Any, w: Any, target: Any) -> Any:
         """Whether the state lies in the goal box of :meth:`goal_box` (floats or arrays)."""
-        h_r, h_phi, h_v, h_w = self._half_widths  # type: ignore[attr-defined]
-        return (abs(r - target) <= h_r) & (abs(phi) <= h_phi) & (abs(v) <= h_v) & (abs(w) <= h_w)
+        return in_box(r, phi, v, w, target, self._half_widths)  # type: ignore[attr-defined]
 
     def observe(self, errors: tuple[Any, Any, Any, Any], extras: FloatArray) -> npt.NDArray[np.float32]:
         """The observation: normalised errors, then the randomised quantities, clipped to the bounds.

@@ -266,3 +266,10 @@ def test_invalid_vsa_parameters_are_named():
         PowerSpring(1.0, 2)
     with pytest.raises(ValueError, match=r"^rtol must"):
         VariableStiffnessJoint(rtol=0.5)
+
+
+def test_input_response_is_the_transition_times_b():
+    for joint in random_joints(30, seed=9):
+        times = np.array([0.0, 1e-4, 0.01, 0.3, 2.0, 15.0])
+        phi, _ = joint.transition(times)
+        assert_allclose(joint.input_response(times), phi @ joint.input_matrix, rtol=1e-14, atol=1e-300)

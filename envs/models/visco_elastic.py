@@ -230,7 +230,7 @@ class ViscoElasticJoint:
         samples on a fine grid.
         """
         t = np.asarray(times, dtype=np.float64)
-        _, osc12, _, osc22, _ = self._oscillator_transition(t)
+        _, osc12, _, osc22, _ = self._oscillator_transition(t, with_integral=False)
         rigid_gain = self.u_max / self.total_mass
         response = np.empty((*t.shape, 4))
         response[..., 0] = rigid_gain * t
@@ -295,7 +295,7 @@ class ViscoElasticJoint:
         return np.einsum("nij,nj->ni", phi, arc_states[arc]) + gamma * controls[arc, None]
 
     # ------------------------------------------------------------------ the damped oscillator
-    def _oscillator_transition(self, t: FloatArray) -> tuple[FloatArray, ...]:
+    def _oscillator_transition(self, t: FloatArray, with_integral: bool = True) -> tuple[FloatArray, ...]:
         r"""Closed-form :math:`e^{A_\phi t}` of the deflection and :math:`\int_0^t h`, vectorised.
 
         For :math:`\ddot\phi + 2\zeta\dot\phi + \omega^2\phi = 0`, with :math:`\kappa^2 = \zeta^2 -
@@ -307,7 +307,8 @@ class ViscoElasticJoint:
         two decaying exponentials when :math:`\kappa t \ge 1` (overdamped; no overflow, no
         cancellation), sines and cosines when :math:`i\kappa t \ge 1` (underdamped), and the power
         series in :math:`z = \kappa^2 t^2` in between (near-critical and short times). The integral
-        of :math:`h` comes from its Taylor series where :math:`\omega t` is small.
+        of :math:`h` comes from its Taylor series where :math:`\omega t` is small; ``with_integral=False``
+        skips it (the switching function needs only :math:`e^{At}B`) and returns zeros in its place.
         """
         shape = t.shape
         t = t.reshape(-1)
@@ -365,6 +366,9 @@ class ViscoElasticJoint:
         # Only in the near-critical regime can omega*t be small with zeta*t bounded (zeta*t < 1.01
         # there), which is where the Taylor series converges without cancellation.
         small = near & (omega * t < _SMALL_OMEGA_T)
+        if not with_integral:
+            integral_values = np.zeros_like(t)
+            return tuple(a.reshape(shape) for a in (p11, p12, -omega2 * p12, p22, integral_values))
         if np.any(small):
             integral[small] = _impulse_integral_taylor(t[small], zeta, omega2)
         return tuple(a.reshape(shape) for a in (p11, p12, -omega2 * p12, p22, integral))
