@@ -84,6 +84,15 @@ PRESETS: dict[str, tuple[float, float]] = {"linear": (2.0, 8.0), "cubic": (4.0, 
 
 _ZERO, _CROSS, _TURN = 0, 1, 2
 
+_PHASE_RESOLUTION = 1e-13
+"""A zero of lambda_2 closer than this fraction of a quarter period to a turning point is taken at the turning point."""
+
+ENERGY_LIMIT = 1e30
+"""An extremal whose energy passes this multiple of the initial energy is stopped. For power springs with an
+exponent above 1 pumping blows up in finite time (each cycle multiplies the energy by c_2/c_1 while the period
+shrinks like E^(-(n-1)/(2(n+1)))): for the cubic preset at about 5.6 s. Reaching the limit before T means the
+stored energy is unbounded at T, and the solver says so."""
+
 
 def preset_joint(
     spring: str = "linear", k_soft: float | None = None, k_stiff: float | None = None, inertia: float = 1.0
@@ -225,6 +234,8 @@ class _Candidates:
     deflection: FloatArray
     rate: FloatArray
     valid: npt.NDArray[np.bool_]
+    blow_up: FloatArray = field(default_factory=lambda: np.empty(0))
+    """Per sample: the time at which the energy passed ``ENERGY_LIMIT`` times the initial energy (inf if never)."""
 
 
 @dataclass
@@ -263,6 +274,31 @@ class _ExtremalWalk:
 
     def _k(self, name: str, u: FloatArray, *args: FloatArray) -> FloatArray:
         return self.profiles.kernel_call(name, u, *args)
+
+    def free_slope_directions(self) -> FloatArray:
+        r"""The :math:`\psi_0` at which :math:`\lambda'_{20} = 0` on the first arc, for either first profile.
+
+        From :meth:`start`, :math:`\lambda'_{20} = s\,\mathrm{sgn}(\dot\phi)\mu + p'\lambda_2/2` with
+        :math:`\lambda_2 = \sin\psi_0` and :math:`\mu = (\phi_{max}/\dot\phi_{max})\cos\psi_0/t_s`; kept
+        where the first profile it assumes is the one selected at that :math:`\psi_0`.
+        """
+        phi0, rate0 = self.initial_state
+        lead = phi0 if phi0 != 0.0 else rate0
+        out = []
+        for u in (-1.0, 1.0):
+            first = np.array([u])
+            energy = 0.5 * self.inertia * rate0**2 + self.profiles.potential(first, np.array([phi0]))
+            amplitude = self.profiles.amplitude(first, energy)
+            peak = np.sqrt(2.0 * energy / self.inertia)
+            x = np.clip(phi0 / amplitude, -1.0, 1.0)
+            direction = math.copysign(1.0, rate0) if rate0 != 0.0 else -math.copysign(1.0, phi0)
+            alpha = float((abs(rate0) / peak * direction * amplitude / peak / self.time_scale)[0])
+            beta = float(0.5 * self._k("slope", first, x, amplitude)[0])
+            for angle in (math.atan2(-alpha, beta), math.atan2(alpha, -beta)):
+                angle %= 2.0 * math.pi
+                if -math.copysign(1.0, math.sin(angle) * lead) == u:
+                    out.append(angle)
+        return np.array(out)
 
     def start(self, psi0: FloatArray) -> dict[str, Any]:
         r"""Initial arc and its boundary values :math:`(\lambda_{20}, \lambda'_{20})` for each ``psi0``."""
@@ -316,6 +352,7 @@ class _ExtremalWalk:
         stop_label: FloatArray | None = None,
         record: bool = False,
         max_steps: int = 100_000,
+        extra_labels: FloatArray | None = None,
     ) -> tuple[_Candidates, list[_Event]]:
         r"""Walk every extremal past ``horizon`` (see below), or until candidate ``stop_label``; return the candidates met.
 
@@ -344,16 +381,27 @@ class _ExtremalWalk:
         # meets before the horizon: a root of t_L = T between two samples needs t_L on both sides, one beyond T.
         needed = -np.inf
         cap = 4.0 * horizon + 40.0 * self.time_scale
+        limit = ENERGY_LIMIT * energy
+        blow_up = np.full(psi0.shape, np.inf)
+        label_at_horizon = np.full(psi0.shape, np.inf)
         for _ in range(max_steps):
+            exploded = ~(energy < limit)
+            blow_up = np.where(exploded & np.isinf(blow_up), time, blow_up)
             label = label1 if throwing else label2
             if stop_label is not None:
-                active = (label <= stop_label) & (time < horizon)
+                active = (label <= stop_label) & (time < horizon) & ~exploded
             else:
                 if rows["label"]:
                     early = np.array(rows["time"][-1]) <= horizon
                     if np.any(early & np.isfinite(rows["label"][-1])):
                         needed = max(needed, float(np.nanmax(np.where(early, rows["label"][-1], np.nan))))
-                active = ((time < horizon) | (label <= needed)) & (time < cap)
+                # ... but at most three labels past a sample's own last one before the horizon: neighbouring samples
+                # differ by a few labels at T, while a sample close to blowing up meets hundreds
+                label_at_horizon = np.where((time >= horizon) & np.isinf(label_at_horizon), label, label_at_horizon)
+                wanted = np.minimum(needed, label_at_horizon + 2.0)
+                if extra_labels is not None:
+                    wanted = wanted + extra_labels
+                active = ((time < horizon) | (label <= wanted)) & (time < cap) & ~exploded
             if not np.any(active):
                 break
             scale = np.maximum(np.abs(offset), np.abs(slope))
@@ -370,6 +418,10 @@ class _ExtremalWalk:
             quarter = self._k("quarter", u, amplitude)
             # distances along the motion in units of phase (eq. (18)): precise next to the turning points too
             ahead = look & (direction * (zero_phase - phase) > 0.0)
+            # a zero closer to the turning point ahead than the phase can resolve is a switching at the turning point
+            resolution = _PHASE_RESOLUTION * quarter
+            near_end = ahead & (direction * zero_phase >= quarter - resolution)
+            ahead &= ~near_end
             distance_zero = np.where(ahead, direction * (zero_phase - phase), np.inf)
             distance_cross = np.where(direction * x < 0.0, -direction * phase, np.inf)
             distance_turn = quarter - direction * phase
@@ -395,11 +447,22 @@ class _ExtremalWalk:
             new_offset, new_slope = offset.copy(), slope.copy()
             new_phase = target_phase.copy()
             new_zero_done = zero_done.copy()
+            flip_now = kind == _TURN
             is_zero = active & (kind == _ZERO)
             is_cross = active & (kind == _CROSS)
             is_turn = active & (kind == _TURN)
-            turn_switch = is_turn & ~has_slope  # lambda'_20 = 0: lambda_2 = s lambda_20 vanishes at the turning points
-            turn_plain = is_turn & has_slope
+            # after the jump (29) the next half-swing's zero may sit just after this turning point, unresolved too
+            just_after = np.zeros_like(active)
+            candidates_after = is_turn & has_slope & ~near_end
+            if np.any(candidates_after):
+                m = candidates_after
+                next_ratio = ratio[m] + direction[m] * self._k("turning_jump", u[m], amplitude[m])
+                following, following_speed = self._k("integral_inverse_at", u[m], next_ratio, amplitude[m])
+                following_phase = self._k("phase_at", u[m], following, following_speed, amplitude[m])
+                just_after[m] = direction[m] * following_phase >= quarter[m] - resolution[m]
+            # lambda'_20 = 0: lambda_2 = s lambda_20 vanishes at the turning points; or a zero unresolved from one
+            turn_switch = is_turn & (~has_slope | near_end | just_after)
+            turn_plain = is_turn & ~turn_switch
             lambda2_zero = is_zero | turn_switch
             if not throwing and np.any(lambda2_zero):
                 self._append(
@@ -415,13 +478,22 @@ class _ExtremalWalk:
                 x_after = np.clip(deflection / amplitude_after, -1.0, 1.0)
                 speed_after = zero_speed[m] * np.sqrt(energy[m] / energy_after)
                 slope_after = amplitude_after / amplitude[m] * energy[m] / energy_after * slope[m]  # (38)
-                integral_after = self._k("integral_at", flipped, x_after, speed_after, amplitude_after)
+                at_end = speed_after == 0.0
+                integral_after = self._k("integral_at", flipped, x_after, np.where(at_end, 1.0, speed_after), amplitude_after)
                 offset_after = -slope_after * integral_after  # (37): r = -I
+                if np.any(at_end):
+                    # within rounding of the turning point (only with the x-based inverses of a general profile): the
+                    # limit is a switching at the turning point, eq. (40) for lambda_20 with (38) for lambda'_20
+                    ratio_energy = energy_after[at_end] / energy[m][at_end]
+                    torque_before = self.profiles.torque(u[m][at_end], deflection[at_end])
+                    torque_after = self.profiles.torque(flipped[at_end], deflection[at_end])
+                    offset_after[at_end] = -np.sqrt(ratio_energy) * torque_before / torque_after * offset[m][at_end]
+                    flip_now[np.flatnonzero(m)[at_end]] = True
                 u_after[m], new_energy[m], new_amplitude[m] = flipped, energy_after, amplitude_after
                 new_x[m], new_fraction[m] = x_after, speed_after
                 new_slope[m], new_offset[m] = slope_after, offset_after
                 new_phase[m] = self._k("phase_at", flipped, x_after, speed_after, amplitude_after)
-                new_zero_done[m] = True
+                new_zero_done[m] = ~at_end
             if np.any(is_cross):
                 # switching at the zero crossing, eq. (33)-(35): lambda_20 unchanged, lambda'_20 scaled
                 m = is_cross
@@ -442,10 +514,12 @@ class _ExtremalWalk:
                 torque_before = self.profiles.torque(u[m], amplitude[m])
                 torque_after = self.profiles.torque(flipped, amplitude[m])
                 new_offset[m] = -np.sqrt(energy_after / energy[m]) * torque_before / torque_after * offset[m]
+                new_slope[m] = energy[m] / energy_after * slope[m]  # (38) at the same amplitude; 0 stays 0 (39)
                 u_after[m], new_energy[m] = flipped, energy_after
                 new_phase[m] = direction[m] * self._k("quarter", flipped, amplitude[m])
-            new_direction = np.where(is_turn, -direction, direction)
-            new_zero_done = np.where(is_turn, False, new_zero_done)
+            new_direction = np.where(flip_now, -direction, direction)
+            # a new half-swing starts with its zero to come, unless the switching just taken was that zero (C)
+            new_zero_done = np.where(is_turn, just_after, new_zero_done)
             label2 = np.where(lambda2_zero, label2 + 1.0, label2)
             if record and active[0]:
                 events.append(
@@ -482,12 +556,13 @@ class _ExtremalWalk:
             phase = np.where(active, new_phase, phase)
             zero_done = np.where(active, new_zero_done, zero_done)
             time = np.where(active, event_time, time)
-        else:  # pragma: no cover - a safeguard, never reached in practice
-            raise RuntimeError("the extremal walk did not reach the horizon")
+        else:  # a safeguard: the walk stops, the samples still active are marked as not complete
+            blow_up = np.where(active & np.isinf(blow_up), time, blow_up)
         candidates = _Candidates(
             **{key: (np.array(value) if value else np.empty((0, psi0.size))) for key, value in rows.items()}  # type: ignore[arg-type]
         )
         candidates.valid = candidates.valid.astype(bool)
+        candidates.blow_up = blow_up
         return candidates, events
 
     @staticmethod
@@ -767,7 +842,9 @@ class IndirectSolver:
 
     # ---- the candidate table on the grid of psi0
     def _tabulate(self, psi: FloatArray, horizon: float) -> dict[str, Any]:
-        candidates, _ = self.walk.run(psi, horizon * (1.0 + 1e-9) + 1e-12)
+        # the nodes next to psi_0 = 2 pi pair with those next to 0 two labels lower (the wrap in _brackets)
+        extra = np.where(psi > 2.0 * math.pi * (1.0 - 2.0 / self.grid_points), 2.0, 0.0)
+        candidates, _ = self.walk.run(psi, horizon * (1.0 + 1e-9) + 1e-12, extra_labels=extra)
         self.evaluations += psi.size
         return self._to_table(psi, candidates)
 
@@ -790,7 +867,10 @@ class IndirectSolver:
         deflection[index, columns] = candidates.deflection[rows, columns]
         rate[index, columns] = candidates.rate[rows, columns]
         valid[index, columns] = candidates.valid[rows, columns]
-        return {"psi": psi, "low": low, "time": time, "deflection": deflection, "rate": rate, "valid": valid}
+        blow_up = float(np.min(candidates.blow_up)) if candidates.blow_up.size else math.inf
+        return {
+            "psi": psi, "low": low, "time": time, "deflection": deflection, "rate": rate, "valid": valid, "blow_up": blow_up,
+        }  # fmt: skip
 
     @staticmethod
     def _merge(first: dict[str, Any], second: dict[str, Any]) -> dict[str, Any]:
@@ -798,7 +878,7 @@ class IndirectSolver:
         high = max(first["low"] + first["time"].shape[0], second["low"] + second["time"].shape[0])
         psi = np.concatenate([first["psi"], second["psi"]])
         order = np.argsort(psi, kind="stable")
-        merged: dict[str, Any] = {"psi": psi[order], "low": low}
+        merged: dict[str, Any] = {"psi": psi[order], "low": low, "blow_up": min(first["blow_up"], second["blow_up"])}
         for key, fill in (("time", np.nan), ("deflection", np.nan), ("rate", np.nan), ("valid", False)):
             parts = []
             for table in (first, second):
@@ -840,14 +920,17 @@ class IndirectSolver:
     def _ensure_table(self, horizon: float) -> dict[str, Any]:
         if self._table is None or horizon > self._horizon:
             psi = (np.arange(self.grid_points) + 0.5) * (2.0 * math.pi / self.grid_points)
-            # Just below each label boundary (psi_0 = m pi for lambda_2, (m + 1/2) pi for its rate) a zero sits
-            # just after t = 0; nodes approaching it geometrically bracket the very short final times.
-            shift = 0.5 * math.pi if self.objective == "link_velocity" else math.pi
-            boundaries = shift + math.pi * np.arange(2.0)
+            # Candidate curves follow power laws near special directions of psi_0, which a uniform grid does
+            # not resolve: at the label boundaries (m pi / 2) a zero enters at t = 0, and where lambda'_20 = 0 on the
+            # first arc the candidates of the throwing task approach the zero crossing like b^(1/n). Nodes
+            # approach each special direction geometrically from both sides.
             gaps = np.array([1e-15, 1e-12, 1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 4e-3]) * math.pi
-            psi = np.unique(np.concatenate([psi, (boundaries[:, None] - gaps[None, :]).ravel()]))
+            special_directions = np.concatenate([0.5 * math.pi * np.arange(5.0), self.walk.free_slope_directions()])
+            clustered = (special_directions[:, None] + np.concatenate([-gaps, gaps])[None, :]).ravel()
+            clustered = clustered[(clustered > 0.0) & (clustered < 2.0 * math.pi)]
+            psi = np.unique(np.concatenate([psi, clustered]))
             table = self._tabulate(psi, horizon)
-            self._table = self._refine_folds(table, horizon)
+            self._table = table if table["blow_up"] < horizon else self._refine_folds(table, horizon)
             self._horizon = horizon
         return self._table
 
@@ -935,6 +1018,8 @@ class IndirectSolver:
         """The optimum for one final time."""
         final_time = validation.positive("final_time", final_time)
         table = self._ensure_table(max(final_time, self._horizon))
+        if table["blow_up"] < final_time:
+            return self._failure(final_time, self._unbounded_message(table["blow_up"]))
         found = self._brackets(table, final_time)
         brackets = self._select(found)
         if not brackets:
@@ -984,7 +1069,7 @@ class IndirectSolver:
                 if mine.size == 0:
                     continue
                 best = mine[int(np.argmax(objective[mine]))]
-                if np.isfinite(objective[best]):
+                if np.isfinite(objective[best]) and final_times[index] <= table["blow_up"]:
                     values[index], deflections[index], rates[index] = objective[best], deflection[best], rate[best]
                     labels_out[index], angles[index], success[index] = labels[best], psi[best], True
         return PumpingCurve(
@@ -1001,6 +1086,13 @@ class IndirectSolver:
         )
 
     # ---- building the result
+    @staticmethod
+    def _unbounded_message(blow_up: float) -> str:
+        return (
+            f"unbounded: an extremal's energy passes {ENERGY_LIMIT:.0e} times the initial energy at t = {blow_up:.6g} s "
+            "< T (pumping a hardening spring blows up in finite time), so the stored energy has no maximum at T"
+        )
+
     def _failure(self, final_time: float, message: str) -> PumpingSolution:
         nan = math.nan
         return PumpingSolution(

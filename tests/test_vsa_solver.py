@@ -459,8 +459,8 @@ def test_every_answer_agrees_with_the_direct_method_or_says_it_failed(spring, ob
     joint = preset_joint(spring, k_soft, k_soft * ratio, inertia)
     problem = PumpingProblem(joint, final_time, objective=objective)
     solution = solve_indirect(problem)
-    if not solution.success:
-        assert solution.message.startswith("FAILED") or "no " in solution.message
+    if not solution.success:  # it says so: a failed certificate, no candidate, or an unbounded problem
+        assert solution.message.startswith(("FAILED", "no candidate", "unbounded"))
         return
     state = final_states(joint, (0.0, 1.0), [solution.control_signs[0]], [solution.switching_times], final_time)[0]
     assert_allclose(state, [solution.final_deflection, solution.final_rate], rtol=1e-9, atol=1e-12)
@@ -468,6 +468,40 @@ def test_every_answer_agrees_with_the_direct_method_or_says_it_failed(spring, ob
     direct = solve_direct(problem, random_starts=60, polish=1, seed=3, initial_guesses=guess)
     assert direct.objective_value <= solution.objective_value * (1 + 1e-6)
     assert direct.objective_value >= solution.objective_value * (1 - 1e-6)
+
+
+@pytest.mark.parametrize(
+    ("spring", "objective", "initial_state", "final_time"),
+    [
+        ("linear", "deflection", (0.3, -0.8), 2.3),
+        ("linear", "link_velocity", (-0.5, 0.0), 2.3),
+        ("cubic", "link_velocity", (-0.5, 0.0), 0.8),  # from a turning point: lambda'_20 is proportional to lambda_2(0)
+        ("cubic", "deflection", (0.7, 0.2), 2.3),
+    ],
+)
+def test_any_initial_state_agrees_with_the_direct_method(spring, objective, initial_state, final_time):
+    problem = PumpingProblem(preset_joint(spring), final_time, initial_state, objective)
+    indirect = solve_indirect(problem)
+    direct = solve_direct(problem, random_starts=150, polish=2, seed=4)
+    assert indirect.success, indirect.message
+    assert_allclose(direct.objective_value, indirect.objective_value, rtol=1e-6)
+
+
+def test_pumping_a_hardening_spring_blows_up_and_the_solver_says_so():
+    """Cubic springs: each pumping cycle multiplies the energy by c_2/c_1 = 4 while the period shrinks like E^(-1/4),
+    so the energy blows up in finite time (about 5.6 s for the preset) and max |phi(T)| does not exist beyond it."""
+    joint = preset_joint("cubic")
+    solution = solve_indirect(PumpingProblem(joint, 6.0))
+    assert not solution.success and "unbounded" in solution.message
+    # independent evidence with the model: soft while |phi| grows, stiff while it falls (u = -sgn(phi phi_dot))
+    state, time, dt = np.array([0.0, 1.0]), 0.0, 2e-4
+    while time < 5.8 and joint.energy(state, -1.0) < 1e8:
+        u = -1.0 if state[0] * state[1] >= 0.0 else 1.0
+        state, time = joint.propagate(state, u, dt), time + dt
+    assert joint.energy(state, -1.0) >= 1e8 and time < 5.8
+    # below the blow-up the optimum exists, and the curve says which final times have one
+    curve = optimal_curve(joint, [4.0, 5.0, 6.0])
+    assert curve.success.tolist() == [True, True, False]
 
 
 # ---------------------------------------------------------------------- general profiles
