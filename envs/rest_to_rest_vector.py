@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from envs.actions import batch_actions
 from envs.models.visco_elastic import ZohCoefficients, zoh_step
-from envs.rest_to_rest_task import DEFAULT_DT, DEFAULT_TOLERANCE, Shaping, make_rest_to_rest_task
+from envs.rest_to_rest_task import make_rest_to_rest_task
 
 
 def autoreset_mode_of(value: str | AutoresetMode) -> AutoresetMode:
@@ -47,47 +47,17 @@ class ViscoElasticRestToRestVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        case: str | None = None,
         *,
-        m: float | None = None,
-        b: float | None = None,
-        k: float | None = None,
-        d: float | None = None,
-        u_max: float = 1.0,
-        target: float | None = None,
-        dt: float = DEFAULT_DT,
-        time_limit: float | None = None,
-        tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
-        shaping: Shaping = "none",
-        shaping_weight: float = 1.0,
-        shaping_gamma: float = 1.0,
-        target_range: tuple[float, float] | None = None,
-        parameter_spread: float = 0.0,
         autoreset_mode: str | AutoresetMode = "next_step",
         render_mode: str | None = None,
+        **task_kwargs: Any,
     ) -> None:
-        """Build ``num_envs`` copies of the task."""
+        """Build ``num_envs`` copies of the task; ``task_kwargs`` are the single env's arguments."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError("the vector environment does not render; use the single environment for rendering")
-        self.task = make_rest_to_rest_task(
-            case,
-            m=m,
-            b=b,
-            k=k,
-            d=d,
-            u_max=u_max,
-            target=target,
-            dt=dt,
-            time_limit=time_limit,
-            tolerance=tolerance,
-            shaping=shaping,
-            shaping_weight=shaping_weight,
-            shaping_gamma=shaping_gamma,
-            target_range=target_range,
-            parameter_spread=parameter_spread,
-        )
+        self.task = make_rest_to_rest_task(**task_kwargs)
         self.num_envs = int(num_envs)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -12,9 +11,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from envs.actions import batch_actions
-from envs.models.vsa import SpringProfile
 from envs.rest_to_rest_vector import autoreset_mode_of
-from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, make_vsa_task
+from envs.vsa_task import make_vsa_task
 
 
 class VSAEnergyPumpingVectorEnv(VectorEnv):
@@ -32,45 +30,17 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        spring: str = "linear",
         *,
-        k_soft: float | None = None,
-        k_stiff: float | None = None,
-        soft: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
-        stiff: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
-        inertia: float = 1.0,
-        final_time: float = DEFAULT_FINAL_TIME,
-        dt: float = DEFAULT_DT,
-        initial_deflection: float = 0.0,
-        initial_rate: float = 1.0,
-        objective: Objective = "deflection",
-        reward: Reward = "dense",
-        reward_gamma: float = 1.0,
-        integrator_rtol: float = 1e-10,
         autoreset_mode: str | AutoresetMode = "next_step",
         render_mode: str | None = None,
+        **task_kwargs: Any,
     ) -> None:
-        """Build ``num_envs`` copies of the task."""
+        """Build ``num_envs`` copies of the task; ``task_kwargs`` are the single env's arguments."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError("the vector environment does not render; use the single environment for rendering")
-        self.task = make_vsa_task(
-            spring,
-            k_soft=k_soft,
-            k_stiff=k_stiff,
-            soft=soft,
-            stiff=stiff,
-            inertia=inertia,
-            final_time=final_time,
-            dt=dt,
-            initial_deflection=initial_deflection,
-            initial_rate=initial_rate,
-            objective=objective,
-            reward=reward,
-            reward_gamma=reward_gamma,
-            integrator_rtol=integrator_rtol,
-        )
+        self.task = make_vsa_task(**task_kwargs)
         self.joint = self.task.joint
         self.num_envs = int(num_envs)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
