@@ -1,0 +1,104 @@
+r"""A state feedback for the VSA energy pumping of seed 001: eq. (31) on the extremal through the measured state.
+
+Eq. (31) writes the optimal control in terms of the state,
+
+.. math::
+
+    u^* = -\mathrm{sgn}\bigl(\bar x_1\,\lambda'_{20}\,[I(\bar x_1) + r]\bigr), \qquad
+    u^* = -\mathrm{sgn}(\bar x_1\lambda_{20}) \ \text{ if } \lambda'_{20} = 0,
+
+but the costate ratio :math:`r` and :math:`\mathrm{sgn}\,\lambda'_{20}` are those of the optimal extremal,
+which depend on the state and on the time left. :class:`FeedbackPolicy` closes the loop the honest way:
+at every decision it solves the problem from the measured state over the remaining time with the indirect
+method (:class:`optimal.vsa.IndirectSolver`), reads :math:`r(0)` and :math:`\mathrm{sgn}\,\lambda'_{20}`
+of the first arc of that optimum, and evaluates (31) at the measured :math:`\bar x_1` (the normalised
+deflection of that arc). Between decisions (an environment step) the control may switch; the step's
+action is that of the re-solved optimum rounded to the nearest step boundary
+(:meth:`optimal.vsa.PumpingSolution.env_actions`). Without disturbances it reproduces the open-loop
+optimum; after a disturbance it follows the optimum from the disturbed state. One decision costs one
+solve (tens of milliseconds), so it is a reference, not a fast controller.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models import validation
+from envs.models.vsa import VariableStiffnessJoint
+from optimal.vsa import IndirectSolver, Objective, PumpingSolution
+from optimal.vsa_costate import kernel_for
+
+__all__ = ["Decision", "FeedbackPolicy"]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of :class:`FeedbackPolicy`."""
+
+    control: int
+    """:math:`u^*` of eq. (31) at the measured state (-1 soft, +1 stiff)."""
+    action: float
+    """The action for the coming step (``control`` unless the optimum switches in the first half of the step)."""
+    normalised_deflection: float
+    r""":math:`\bar x_1 = \phi/\phi_{max}` on the first arc of the re-solved optimum."""
+    ratio: float
+    """:math:`r = \\lambda_{20}/\\lambda'_{20}` of that arc (:math:`\\pm\\infty` when :math:`\\lambda'_{20} = 0`)."""
+    slope_sign: int
+    r""":math:`\mathrm{sgn}\,\lambda'_{20}`."""
+    solution: PumpingSolution
+    """The optimum from the measured state over the remaining time."""
+
+
+class FeedbackPolicy:
+    """Eq. (31) with the costate of the optimum re-solved from the measured state (see the module docstring)."""
+
+    def __init__(
+        self, joint: VariableStiffnessJoint, final_time: float, objective: Objective = "deflection", *, grid_points: int = 128
+    ) -> None:
+        """A policy for the joint, the final time :math:`T` and the objective of the task."""
+        if not isinstance(joint, VariableStiffnessJoint):
+            raise ValueError(f"joint must be a VariableStiffnessJoint, got {joint!r}")
+        self.joint = joint
+        self.final_time = validation.positive("final_time", final_time)
+        if objective not in ("deflection", "link_velocity"):
+            raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {objective!r}")
+        self.objective: Objective = objective
+        self.grid_points = grid_points
+        self.solves = 0
+
+    def decide(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> Decision:
+        """The control of eq. (31) at ``state`` and ``time`` and the action for a step of ``dt``."""
+        state = validation.finite_vector("state", state, 2)
+        dt = validation.positive("dt", dt)
+        remaining = self.final_time - validation.real_number("time", time)
+        if remaining <= 0.0:
+            raise ValueError(f"time must be before the final time {self.final_time:g} s, got {time!r}")
+        solver = IndirectSolver(self.joint, (float(state[0]), float(state[1])), self.objective, grid_points=self.grid_points)
+        solution = solver.solve(remaining)
+        self.solves += 1
+        if not solution.success:
+            raise RuntimeError(f"the re-solved optimum failed at t = {time:g} s: {solution.message}")
+        first = solution.control_signs[0]
+        profile = self.joint.stiff if first > 0 else self.joint.soft
+        energy = float(self.joint.energy(state, float(first)))
+        amplitude = float(profile.amplitude(energy))
+        normalised = float(np.clip(state[0] / amplitude, -1.0, 1.0))
+        # sign of x_1 just after now: the deflection, or its rate at the zero crossing
+        lead = normalised if normalised != 0.0 else math.copysign(1.0, state[1])
+        ratio, slope_sign = solution.initial_ratio, solution.slope_sign
+        if slope_sign != 0 and math.isfinite(ratio):
+            integral = float(kernel_for(profile).integral(normalised, amplitude))
+            control = -int(np.sign(lead * slope_sign * (integral + ratio)))  # eq. (31)
+        else:
+            control = -int(np.sign(lead * ratio))  # lambda'_20 = 0: the sign of lambda_20 is that of r = +-inf
+        action = float(solution.env_actions(dt, 1)[0, 0])
+        return Decision(control, action, normalised, ratio, slope_sign, solution)
+
+    def __call__(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> npt.NDArray[np.float32]:
+        """The action (shape ``(1,)``, float32) for an environment step of ``dt`` from ``state`` at ``time``."""
+        return np.array([self.decide(state, time, dt).action], dtype=np.float32)
