@@ -52,6 +52,7 @@ candidate with the largest objective. Every answer is re-simulated with the shar
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -924,7 +925,9 @@ class IndirectSolver:
             # not resolve: at the label boundaries (m pi / 2) a zero enters at t = 0, and where lambda'_20 = 0 on the
             # first arc the candidates of the throwing task approach the zero crossing like b^(1/n). Nodes
             # approach each special direction geometrically from both sides.
-            gaps = np.array([1e-15, 1e-12, 1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 4e-3]) * math.pi
+            # (no closer than 1e-11 pi: nearer, the zero entering at t = 0 lies within rounding of the start, and the
+            # walk and the Pruefer label could disagree on which side of t = 0 it is)
+            gaps = np.array([1e-11, 1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 4e-3]) * math.pi
             special_directions = np.concatenate([0.5 * math.pi * np.arange(5.0), self.walk.free_slope_directions()])
             clustered = (special_directions[:, None] + np.concatenate([-gaps, gaps])[None, :]).ravel()
             clustered = clustered[(clustered > 0.0) & (clustered < 2.0 * math.pi)]
@@ -1041,8 +1044,21 @@ class IndirectSolver:
         value = np.where(valid & converged, self._objective_of(deflection, rate), -np.inf)
         if not np.any(np.isfinite(value)):
             return self._failure(final_time, "no bracketed candidate converged to a valid end point")
-        best = int(np.argmax(value))
-        return self._solution(final_time, float(psi[best]), int(labels[best]), float(time[best]), count)
+        # the best candidate whose certificate holds (a root found at a discontinuity of t_L would not re-simulate)
+        first_failure, skipped = None, 0
+        for best in np.argsort(-value):
+            if not np.isfinite(value[best]):
+                break
+            solution = self._solution(final_time, float(psi[best]), int(labels[best]), float(time[best]), count)
+            if solution.success:
+                if skipped:
+                    note = f"; {skipped} better-looking candidate(s) failed their certificate and were skipped"
+                    solution = dataclasses.replace(solution, message=solution.message + note)
+                return solution
+            first_failure = first_failure or solution
+            skipped += 1
+        assert first_failure is not None
+        return first_failure
 
     def curve(self, final_times: npt.ArrayLike) -> PumpingCurve:
         """The optimal objective at every final time (Fig. 6), from one table of candidates."""
