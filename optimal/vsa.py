@@ -132,6 +132,12 @@ class PumpingProblem:
                 "initial_state must not be (0, 0): at rest at zero deflection the spring exerts no torque "
                 "whatever its stiffness, so no energy can be pumped"
             )
+        energy = float(self.joint.energy(state, -1.0))
+        if not (math.isfinite(energy) and energy > 0.0):
+            raise ValueError(
+                f"initial_state {tuple(state.tolist())} carries no usable energy (E = {energy!r} J under the soft profile): "
+                "at rest at zero deflection, or so close to it that the energy underflows"
+            )
         object.__setattr__(self, "initial_state", (float(state[0]), float(state[1])))
         if self.objective not in ("deflection", "link_velocity"):
             raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {self.objective!r}")
@@ -942,13 +948,18 @@ class IndirectSolver:
         return np.abs(deflection) if self.objective == "deflection" else np.abs(rate)
 
     def _brackets(self, table: dict[str, Any], final_time: float) -> list[tuple[float, float, int, float, float]]:
-        r"""Every sign change of :math:`t_L(\psi_0) - T` between neighbouring nodes, with bounds of the objective there."""
+        r"""Every sign change of :math:`t_L(\psi_0) - T` between neighbouring nodes, with bounds of the objective there.
+
+        One valid end suffices: a candidate turns invalid (a stiff arc before the zero, or the wrong sign of
+        :math:`\lambda_2`) only where its objective passes through 0, so between a valid and an invalid node the
+        valid roots have objectives between 0 and the valid node's; validity is checked again at the root.
+        """
         psi, time, valid, low = table["psi"], table["time"], table["valid"], table["low"]
-        value = self._objective_of(table["deflection"], table["rate"])
+        value = np.where(valid, self._objective_of(table["deflection"], table["rate"]), 0.0)
         out = []
         g = time - final_time
         with np.errstate(invalid="ignore"):
-            change = valid[:, :-1] & valid[:, 1:] & (g[:, :-1] * g[:, 1:] <= 0.0)
+            change = (valid[:, :-1] | valid[:, 1:]) & (g[:, :-1] * g[:, 1:] <= 0.0)
         rows, columns = np.nonzero(change)
         for row, column in zip(rows, columns, strict=True):
             out.append((psi[column], psi[column + 1], row + low, value[row, column], value[row, column + 1]))
@@ -956,7 +967,7 @@ class IndirectSolver:
         last, first = psi.size - 1, 0
         for row in range(time.shape[0]):
             partner = row - 2
-            if 0 <= partner < time.shape[0] and valid[row, last] and valid[partner, first]:
+            if 0 <= partner < time.shape[0] and (valid[row, last] or valid[partner, first]):
                 if g[row, last] * g[partner, first] <= 0.0:
                     out.append((psi[last], psi[first] + 2.0 * math.pi, row + low, value[row, last], value[partner, first]))
         return out

@@ -581,7 +581,9 @@ class CubicKernel(PowerKernel):
         x, _ = np.broadcast_arrays(_as_array(x), _as_array(amplitude))
         x = np.clip(x, -1.0, 1.0)
         safe = np.where(x == 0.0, 1.0, x)
-        return np.where(x == 0.0, -np.inf, 0.5 * self.elliptic(x) - np.sqrt(self.kinetic_fraction(x)) / (2.0 * safe**3))
+        with np.errstate(divide="ignore", over="ignore"):  # C -> -inf at 0+ (x^3 may underflow first)
+            values = 0.5 * self.elliptic(x) - np.sqrt(self.kinetic_fraction(x)) / (2.0 * safe**3)
+        return np.where(x == 0.0, -np.inf, values)
 
     def phase(self, x, amplitude=1.0):  # type: ignore[no-untyped-def]
         """:math:`F(x; j)`."""
@@ -763,6 +765,7 @@ def arc_costate(kernel: ArcKernel, x, direction, costate, scaled_rate, amplitude
     speed = np.sqrt(kernel.kinetic_fraction(x, amplitude))
     slope = kernel.slope(x, amplitude)
     slope_value = speed * direction * scaled_rate + 0.5 * slope * costate
+    slope = np.where(slope == 0.0, 1.0, slope)  # only the inner form is used where p' vanishes (|x| <= 0.5)
     near = np.abs(x) <= 0.5
     with np.errstate(divide="ignore", invalid="ignore"):
         inner = costate / speed - slope_value * kernel.integral(np.where(near, x, 0.0), amplitude)

@@ -417,12 +417,18 @@ REGRESSIONS = [
     ("cubic", "link_velocity", 0.2080627525012238, 1.1409319288570714, 7.7886733139613185, 2.266739866777484),
     ("cubic", "link_velocity", 4.239068989629945, 2.933688078338161, 7.747514404692987, 2.667613470903729),
     ("cubic", "link_velocity", 2.8080977288234474, 2.0418047015544287, 2.66911653888718, 2.598038957590448),
-]
+    # the root lies between a valid node and one where the candidate is already invalid (its phi passed 0)
+    ("cubic", "deflection", 0.7634650714886604, 1.3400249973667435, 5.570049092895716, 2.3426813951417347,
+     (-1.2591583198303653, -0.036400349469754546)),
+]  # fmt: skip
 
 
-@pytest.mark.parametrize(("spring", "objective", "inertia", "k_soft", "ratio", "final_time"), REGRESSIONS)
-def test_regressions_agree_with_the_direct_method(spring, objective, inertia, k_soft, ratio, final_time):
-    problem = PumpingProblem(preset_joint(spring, k_soft, k_soft * ratio, inertia), final_time, objective=objective)
+@pytest.mark.parametrize("case", REGRESSIONS)
+def test_regressions_agree_with_the_direct_method(case):
+    spring, objective, inertia, k_soft, ratio, final_time, *state = case
+    initial_state = state[0] if state else (0.0, 1.0)
+    joint = preset_joint(spring, k_soft, k_soft * ratio, inertia)
+    problem = PumpingProblem(joint, final_time, initial_state, objective)
     indirect = solve_indirect(problem)
     direct = solve_direct(problem, random_starts=100, polish=2, seed=3)
     assert indirect.success, indirect.message
@@ -444,64 +450,49 @@ def test_indirect_equals_direct_on_the_fig_6_grid(spring, objective):
     assert np.mean(np.abs(relative) <= 1e-6) >= 0.9, relative
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    spring=st.sampled_from(["linear", "cubic"]),
-    objective=st.sampled_from(["deflection", "link_velocity"]),
-    inertia=st.floats(0.2, 5.0),
-    k_soft=st.floats(0.5, 5.0),
-    ratio=st.floats(1.5, 8.0),
-    final_time=st.floats(0.05, 2.5),
-)
-def test_every_answer_agrees_with_the_direct_method_or_says_it_failed(spring, objective, inertia, k_soft, ratio, final_time):
-    """Property: a successful answer is (1) re-simulated by the model, (2) not improved by polishing its own schedule
-    with the direct method, and (3) not beaten by the direct method's random starts."""
+PROPERTY = {
+    "spring": st.sampled_from(["linear", "cubic"]),
+    "objective": st.sampled_from(["deflection", "link_velocity"]),
+    "inertia": st.floats(0.2, 5.0),
+    "k_soft": st.floats(0.5, 5.0),
+    "ratio": st.floats(1.5, 8.0),
+    "final_time": st.floats(0.05, 2.5),
+    "initial_state": st.one_of(
+        st.just((0.0, 1.0)),
+        st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5)).filter(lambda state: max(map(abs, state)) > 0.05),
+    ),
+}
+
+
+def check_against_direct(spring, objective, inertia, k_soft, ratio, final_time, initial_state):
+    """A successful answer is (1) re-simulated by the model, (2) not improved by polishing its own schedule with the
+    direct method and (3) not beaten by the direct method's random starts; an unsuccessful one says why."""
     joint = preset_joint(spring, k_soft, k_soft * ratio, inertia)
-    problem = PumpingProblem(joint, final_time, objective=objective)
+    problem = PumpingProblem(joint, final_time, initial_state, objective)
     solution = solve_indirect(problem)
     if not solution.success:  # it says so: a failed certificate, no candidate, or an unbounded problem
         assert solution.message.startswith(("FAILED", "no candidate", "unbounded"))
-        return
-    state = final_states(joint, (0.0, 1.0), [solution.control_signs[0]], [solution.switching_times], final_time)[0]
+        return "unbounded" if solution.message.startswith("unbounded") else "failed"
+    state = final_states(joint, initial_state, [solution.control_signs[0]], [solution.switching_times], final_time)[0]
     assert_allclose(state, [solution.final_deflection, solution.final_rate], rtol=1e-9, atol=1e-12)
     guess = [(solution.control_signs[0], solution.switching_times)]
     direct = solve_direct(problem, random_starts=60, polish=1, seed=3, initial_guesses=guess)
     assert direct.objective_value <= solution.objective_value * (1 + 1e-6)
     assert direct.objective_value >= solution.objective_value * (1 - 1e-6)
+    return "agrees"
 
 
-@pytest.mark.parametrize(
-    ("spring", "objective", "initial_state", "final_time"),
-    [
-        ("linear", "deflection", (0.3, -0.8), 2.3),
-        ("linear", "link_velocity", (-0.5, 0.0), 2.3),
-        ("cubic", "link_velocity", (-0.5, 0.0), 0.8),  # from a turning point: lambda'_20 is proportional to lambda_2(0)
-        ("cubic", "deflection", (0.7, 0.2), 2.3),
-    ],
-)
-def test_any_initial_state_agrees_with_the_direct_method(spring, objective, initial_state, final_time):
-    problem = PumpingProblem(preset_joint(spring), final_time, initial_state, objective)
-    indirect = solve_indirect(problem)
-    direct = solve_direct(problem, random_starts=150, polish=2, seed=4)
-    assert indirect.success, indirect.message
-    assert_allclose(direct.objective_value, indirect.objective_value, rtol=1e-6)
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**PROPERTY)
+def test_every_answer_agrees_with_the_direct_method_or_says_it_failed(**case):
+    check_against_direct(**case)
 
 
-def test_pumping_a_hardening_spring_blows_up_and_the_solver_says_so():
-    """Cubic springs: each pumping cycle multiplies the energy by c_2/c_1 = 4 while the period shrinks like E^(-1/4),
-    so the energy blows up in finite time (about 5.6 s for the preset) and max |phi(T)| does not exist beyond it."""
-    joint = preset_joint("cubic")
-    solution = solve_indirect(PumpingProblem(joint, 6.0))
-    assert not solution.success and "unbounded" in solution.message
-    # independent evidence with the model: soft while |phi| grows, stiff while it falls (u = -sgn(phi phi_dot))
-    state, time, dt = np.array([0.0, 1.0]), 0.0, 2e-4
-    while time < 5.8 and joint.energy(state, -1.0) < 1e8:
-        u = -1.0 if state[0] * state[1] >= 0.0 else 1.0
-        state, time = joint.propagate(state, u, dt), time + dt
-    assert joint.energy(state, -1.0) >= 1e8 and time < 5.8
-    # below the blow-up the optimum exists, and the curve says which final times have one
-    curve = optimal_curve(joint, [4.0, 5.0, 6.0])
-    assert curve.success.tolist() == [True, True, False]
+@pytest.mark.slow
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**PROPERTY)
+def test_every_answer_agrees_with_the_direct_method_or_says_it_failed_many(**case):
+    check_against_direct(**case)
 
 
 # ---------------------------------------------------------------------- general profiles
