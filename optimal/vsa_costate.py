@@ -416,24 +416,44 @@ class PowerKernel(ArcKernel):
         far = self.rate_function(np.where(near, 0.5, x))
         return np.where(near, np.sign(x) * self._rate_near(np.where(near, speed, 0.0)), far)
 
+    def _near_start(self, magnitude: FloatArray) -> FloatArray:
+        r"""Start of Newton's method in s for :math:`|y| \ge I(s = 1/\sqrt2)`: a table of :math:`s|y|` in :math:`1/|y|`."""
+        table = getattr(self, "_near_table", None)
+        if table is None:
+            speeds = np.linspace(1e-6, self._NEAR, 1025)
+            values = self._integral_near(speeds)  # decreasing in s
+            table = (1.0 / values[::-1], (speeds * values)[::-1])
+            self._near_table = table
+        inverse, product = table
+        w = 1.0 / magnitude
+        guess = w * np.interp(w, inverse, product, left=2.0 / (self.exponent + 1))
+        return np.clip(guess, 1e-300, self._NEAR)
+
     def integral_inverse_at(self, y, amplitude=1.0):  # type: ignore[no-untyped-def]
         r""":math:`(\bar x^*, s)` with :math:`I(\bar x^*) = y`; near the turning points by Newton's method in :math:`s`.
 
-        With :math:`dI/ds = -2/(p's^2)`, from :math:`s_0 = 2/((n+1)|y|)` (the asymptote
-        :math:`I \approx 2/(p'(1)s)`), safeguarded by bisection on :math:`(0, 1/\sqrt2]`.
+        Near means :math:`|y| \ge I(s = 1/\sqrt2)`. With :math:`dI/ds = -2/(p's^2)`, from a tabulated
+        start (:math:`s \approx 2/((n+1)|y|)` asymptotically), safeguarded by bisection on :math:`(0, 1/\sqrt2]`.
         """
         y, _ = np.broadcast_arrays(_as_array(y), _as_array(amplitude))
         shape = y.shape
         y = y.reshape(-1)
-        x = np.array(self.integral_inverse(y), dtype=np.float64).reshape(-1)
-        speed = np.sqrt(self.kinetic_fraction(x))
         magnitude = np.abs(y)
-        near = (speed < self._NEAR) & np.isfinite(magnitude)
+        split = getattr(self, "_split", None)
+        if split is None:
+            split = self._split = float(self._integral_near(np.array(self._NEAR)))
+        near = (magnitude >= split) & np.isfinite(magnitude)
+        x = np.empty_like(y)
+        speed = np.empty_like(y)
+        far = ~near
+        if np.any(far):
+            x[far] = np.asarray(self.integral_inverse(y[far]), dtype=np.float64).reshape(-1)
+            speed[far] = np.sqrt(self.kinetic_fraction(x[far]))
         if np.any(near):
             target = magnitude[near]
             low = np.zeros_like(target)
             high = np.full_like(target, self._NEAR)
-            s = np.clip(2.0 / ((self.exponent + 1) * target), 1e-300, self._NEAR)
+            s = self._near_start(target)
             for _ in range(60):
                 value = self._integral_near(s) - target  # I decreases with s
                 low = np.where(value > 0.0, s, low)
@@ -442,15 +462,15 @@ class PowerKernel(ArcKernel):
                 candidate = s + value * slope * s * s / 2.0
                 outside = (candidate <= low) | (candidate >= high)
                 candidate = np.where(outside, 0.5 * (low + high), candidate)
-                converged = np.abs(candidate - s) <= 4e-16 * s
+                converged = (np.abs(candidate - s) <= 4e-16 * s) | (value == 0.0)
                 s = candidate
                 if np.all(converged):
                     break
-            speed = speed.copy()
             speed[near] = s
-            x = x.copy()
             x[near] = np.sign(y[near]) * self._position(s)
-        speed = np.where(np.isinf(magnitude), 0.0, speed)
+        infinite = np.isinf(magnitude)
+        x = np.where(infinite, np.sign(y), x)
+        speed = np.where(infinite, 0.0, speed)
         return x.reshape(shape), speed.reshape(shape)
 
     def rate_inverse_at(self, y, side, amplitude=1.0):  # type: ignore[no-untyped-def]
