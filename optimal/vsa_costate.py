@@ -474,14 +474,50 @@ class PowerKernel(ArcKernel):
         return x.reshape(shape), speed.reshape(shape)
 
     def rate_inverse_at(self, y, side, amplitude=1.0):  # type: ignore[no-untyped-def]
-        r""":math:`(\bar x, s)` with :math:`C(\bar x) = y` on the side ``side``; near a turning point by bisection in s."""
+        r""":math:`(\bar x, s)` with :math:`C(\bar x) = y` on the side ``side`` (NaN where none exists).
+
+        On :math:`(0, 1]` (the negative side mirrors it) :math:`C` increases to :math:`\Delta/2`. Beyond
+        :math:`s = 1/\sqrt2` (:math:`y \ge C(s = 1/\sqrt2)`): bisection in :math:`s`, where
+        :math:`C = \Delta/2 - c\,s + \dots`; before it, Newton's method in :math:`\bar x` with
+        :math:`dC/d\bar x = 2n/((n+1)\bar x^{n+1}s)`, from the asymptote
+        :math:`\bar x \approx (2/((n+1)|y|))^{1/n}` of :math:`C \approx -2/p'`, safeguarded by bisection.
+        """
         y, side, _ = np.broadcast_arrays(_as_array(y), _as_array(side), _as_array(amplitude))
         shape = y.shape
         y, side = y.reshape(-1), side.reshape(-1)
-        x = np.array(self.rate_function_inverse(y, side), dtype=np.float64).reshape(-1)
-        speed = np.sqrt(self.kinetic_fraction(np.nan_to_num(x)))
         mirrored = np.where(side < 0.0, -y, y)
-        near = np.isfinite(x) & (speed < self._NEAR)
+        n = self.exponent
+        split = getattr(self, "_rate_split", None)
+        if split is None:
+            split = self._rate_split = float(self._rate_near(np.array(self._NEAR)))
+        exists = mirrored < 0.5 * self._delta
+        near = exists & (mirrored >= split)
+        far = exists & ~near
+        x = np.full_like(mirrored, np.nan)
+        speed = np.full_like(mirrored, np.nan)
+        if np.any(far):
+            target = mirrored[far]
+            edge = float(self._position(np.array(self._NEAR)))
+            low, high = np.zeros_like(target), np.full_like(target, edge)
+            with np.errstate(divide="ignore", over="ignore"):
+                guess = (2.0 / ((n + 1) * np.maximum(-target, 1e-300))) ** (1.0 / n)
+            value = np.clip(guess, 1e-300, edge)
+            for _ in range(80):
+                rate = self.rate_function(value)
+                residual = rate - target
+                low = np.where(residual < 0.0, value, low)
+                high = np.where(residual > 0.0, value, high)
+                slope = 2.0 * n / ((n + 1) * value ** (n + 1) * np.sqrt(self.kinetic_fraction(value)))
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    candidate = value - residual / slope
+                outside = ~np.isfinite(candidate) | (candidate <= low) | (candidate >= high)
+                candidate = np.where(outside, 0.5 * (low + high), candidate)
+                converged = (np.abs(candidate - value) <= 2e-16 * value) | (residual == 0.0)
+                value = candidate
+                if np.all(converged):
+                    break
+            x[far] = value
+            speed[far] = np.sqrt(self.kinetic_fraction(value))
         if np.any(near):
             target = mirrored[near]
             low = np.zeros_like(target)
@@ -492,10 +528,9 @@ class PowerKernel(ArcKernel):
                 low = np.where(above, middle, low)
                 high = np.where(above, high, middle)
             s = 0.5 * (low + high)
-            speed = speed.copy()
             speed[near] = s
-            x = x.copy()
-            x[near] = np.sign(side[near]) * self._position(s)
+            x[near] = self._position(s)
+        x = np.where(side < 0.0, -x, x)
         return x.reshape(shape), speed.reshape(shape)
 
 
