@@ -112,6 +112,17 @@ def test_closed_forms_match_quadrature_of_their_definitions(kernel, n):
     assert_allclose(kernel.turning_jump(), reference_delta(q, dp), rtol=0, atol=DELTA_ACCURACY)
 
 
+@pytest.mark.parametrize(("kernel", "n"), [(LinearKernel(), 1), (CubicKernel(), 3), (PowerKernel(5), 5), (PowerKernel(7), 7)])
+def test_closed_forms_match_the_solvers_adaptive_quadrature(kernel, n):
+    """The closed forms against QuadratureKernel(method="adaptive") of the same profile (any amplitude)."""
+    quadrature = QuadratureKernel(PowerSpring(3.0, n), method="adaptive")
+    x = np.array([-0.99, -0.4, 0.02, 0.5, 0.8, 0.999])
+    for name in ("kinetic_fraction", "scaled_integral", "rate_function", "phase"):
+        assert_allclose(getattr(kernel, name)(x), getattr(quadrature, name)(x, 1.7), rtol=1e-12, atol=1e-13)
+    assert_allclose(kernel.turning_jump(), quadrature.turning_jump(1.7), rtol=1e-12, atol=1e-13)
+    assert_allclose(kernel.quarter(), quadrature.quarter(1.7), rtol=1e-13)
+
+
 def test_table_1_entries_written_out_independently():
     x = np.array([0.2, 0.55, 0.8, 0.97])
     # linear: I = x / sqrt(1 - x^2), C = -sqrt(1 - x^2) / x
