@@ -86,7 +86,10 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ## Episode End
 
     1. Termination: the final time ``T`` is reached, after ``T / dt`` steps. Time is part of the
-       state (observation entry 2), so this is termination, not truncation.
+       state (observation entry 2), so this is termination, not truncation. Any ``T`` is
+       accepted; note that a hardening spring can be pumped without bound in finite time (for
+       the cubic preset the optimum diverges beyond T = 5.55 s, see ``docs/vsa_solver.md``), where
+       the deflection observation saturates at its clipping bound.
     2. Truncation: none.
 
     ## Info

@@ -48,6 +48,8 @@ class TrainingJob:
     """``None``: the budget of the YAML block (the agents issue's budgets)."""
     eval_freq: int
     eval_episodes: int = 1
+    overrides: tuple[tuple[str, Any], ...] = ()
+    """Hyperparameters replacing those of the YAML block, as ``(key, value)`` pairs."""
 
     @property
     def name(self) -> str:
@@ -68,11 +70,12 @@ class Protocol:
 
 def quick_protocol() -> Protocol:
     """The README's main job: every preset solved, a small PPO and SAC on case A and on VSA linear T = 2 s."""
+    # Budgets in agent decisions (4 env steps each), about 3 minutes per agent, two at a time.
     jobs = (
-        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 100_000, 25_000),
-        TrainingJob("ViscoElasticRestToRestA-v0", "sac", 0, 6_000, 2_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 100_000, 25_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 6_000, 2_000),
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 300_000, 50_000),
+        TrainingJob("ViscoElasticRestToRestA-v0", "sac", 0, 12_000, 2_000),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 300_000, 50_000),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 12_000, 2_000),
     )
     return Protocol("quick", jobs, fig6_points=100)
 
@@ -80,7 +83,7 @@ def quick_protocol() -> Protocol:
 def full_protocol() -> Protocol:
     """Every preset x {PPO, SAC} x 3 seeds at the budgets of the hyperparameter files."""
     jobs = tuple(
-        TrainingJob(env_id, algo, seed, None, 20_000 if algo == "sac" else 100_000)
+        TrainingJob(env_id, algo, seed, None, 2_000 if algo == "sac" else 50_000)
         for env_id in ALL_PRESETS
         for algo in ("ppo", "sac")
         for seed in (0, 1, 2)
@@ -217,6 +220,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         run_name=job.name,
         eval_freq=job.eval_freq,
         eval_episodes=job.eval_episodes,
+        overrides=dict(job.overrides),
         progress_bar=False,
         torch_threads=1,
     )

@@ -102,15 +102,19 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
 
 
+TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
+
+
 def test_parallel_jobs_and_ray_give_result_files(tmp_path):
-    # Worker processes read the real hyperparameter files: one PPO rollout (8 x 256 steps) each.
     ray = pytest.importorskip("ray", reason="Ray is in the 'cluster' extra")
-    protocol = Protocol("parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32),), 2, presets=())
+    protocol = Protocol(
+        "parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32, overrides=TINY),), 2, presets=()
+    )
     pooled = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lambda _: None)
     pooled.run_training()
     assert len(pooled.done) == 1
     # The same sweep on a local Ray instance (a cluster of one machine).
-    protocol = Protocol("ray", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 1, 32, 32),), 2, presets=())
+    protocol = Protocol("ray", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 1, 32, 32, overrides=TINY),), 2, presets=())
     on_ray = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=1, ray_address="local", log=lambda _: None)
     try:
         on_ray.run_training()

@@ -3,37 +3,48 @@
 # trains with these settings too; `ejgym train --algo ppo --env <id>` reads the same file.
 # Presets have their own ids (ViscoElasticRestToRestA-v0, VSAEnergyPumpingLinearT2-v0, ...) because the
 # zoo keys hyperparameters by env id alone; YAML anchors share the common settings.
-# Tuning record: docs/tuning.md (work in progress).
+#
+# Tuning record (what was tried, with numbers): docs/tuning.md. In short: a 256x256 network, 16 envs,
+# batch 1024 and a decision every 4 env steps (ActionRepeat, free in the bound) took PPO from a
+# local optimum (VSA 0.69 of the optimum; rest-to-rest case A 13 s against an LP bound of 9.1 s)
+# to about 0.99 (VSA) and 0.95 (case A). Budgets are in decisions (env steps / 4), sized to about
+# 8-10 minutes per agent on this project's 2-core machine with two agents training at once.
 
 ViscoElasticRestToRest-v0: &rest_to_rest
-  n_envs: 8
+  n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
-  env_kwargs: {shaping: time, shaping_gamma: 0.99}
+  # potential-based shaping on a lower estimate of the time to go (optimal policy unchanged);
+  # its discount is 0.995 per decision = 0.99875 per env step
+  env_kwargs: {shaping: time, shaping_gamma: 0.99875}
+  env_wrapper:
+    - envs.wrappers.ActionRepeat: {repeat: 4}
   n_steps: 256
-  batch_size: 256
-  gamma: 0.99
+  batch_size: 1024
+  gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: lin_5e-4
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  policy_kwargs: "dict(net_arch=[256, 256])"
 
 ViscoElasticRestToRestA-v0: *rest_to_rest
 ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
-  n_envs: 8
+  n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
+  env_wrapper:
+    - envs.wrappers.ActionRepeat: {repeat: 4}
   n_steps: 256
-  batch_size: 256
+  batch_size: 1024
   gamma: 1.0
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  learning_rate: lin_5e-4
+  policy_kwargs: "dict(net_arch=[256, 256])"
 
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa

@@ -1,13 +1,20 @@
 # SAC hyperparameters in rl-baselines3-zoo's format, one block per env id (see ppo.yml).
+#
+# Tuning record: docs/tuning.md. SAC needs its rewards scaled (VecNormalize norm_reward: its entropy
+# bonus otherwise swamps rewards of -0.05 per step) and lr 3e-4 to be stable; action repeat 4
+# divides the cost per simulated second by four. A 256x256 network was three times slower and no
+# better on the VSA. Budgets in decisions, about 6-8 minutes per agent here.
 
 ViscoElasticRestToRest-v0: &rest_to_rest
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 4e4
   policy: 'MlpPolicy'
-  normalize: "dict(norm_obs=True, norm_reward=False)"
-  env_kwargs: {shaping: time, shaping_gamma: 0.99}
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  env_kwargs: {shaping: time, shaping_gamma: 0.9975}
+  env_wrapper:
+    - envs.wrappers.ActionRepeat: {repeat: 4}
   learning_starts: 1000
   gamma: 0.99
-  learning_rate: !!float 1e-3
+  learning_rate: !!float 3e-4
   batch_size: 256
   buffer_size: 300000
   policy_kwargs: "dict(net_arch=[64, 64])"
@@ -17,13 +24,16 @@ ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 4e4
   policy: 'MlpPolicy'
-  normalize: "dict(norm_obs=True, norm_reward=False)"
-  env_kwargs: {reward_gamma: 0.99}
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  # dense reward discounted like the agent: 0.99 per decision = 0.9975 per env step
+  env_kwargs: {reward_gamma: 0.9975}
+  env_wrapper:
+    - envs.wrappers.ActionRepeat: {repeat: 4}
   learning_starts: 1000
   gamma: 0.99
-  learning_rate: !!float 1e-3
+  learning_rate: !!float 3e-4
   batch_size: 256
   buffer_size: 300000
   policy_kwargs: "dict(net_arch=[64, 64])"
