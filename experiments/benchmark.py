@@ -72,10 +72,10 @@ def quick_protocol() -> Protocol:
     """The README's main job: every preset solved, a small PPO and SAC on case A and on VSA linear T = 2 s."""
     # Budgets in agent decisions (4 env steps each), about 3 minutes per agent, two at a time.
     jobs = (
-        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 300_000, 50_000),
-        TrainingJob("ViscoElasticRestToRestA-v0", "sac", 0, 12_000, 2_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 300_000, 50_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 12_000, 2_000),
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 500_000, 50_000),
+        TrainingJob("ViscoElasticRestToRestA-v0", "sac", 0, 20_000, 2_000),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 500_000, 50_000),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 20_000, 2_000),
     )
     return Protocol("quick", jobs, fig6_points=100)
 

@@ -12,7 +12,7 @@
 
 ViscoElasticRestToRest-v0: &rest_to_rest
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 1.5e6
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
   # potential-based shaping on a lower estimate of the time to go (optimal policy unchanged);
