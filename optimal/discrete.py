@@ -79,12 +79,7 @@ class DiscreteOptimum:
 
 def zoh_matrices(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
     """The environment's zero-order hold as ``(Phi, Gamma)`` (4x4 and 4) from :meth:`ViscoElasticJoint.zoh`."""
-    c = joint.zoh(dt)
-    phi = np.array(
-        [[1.0, 0.0, c.dt, 0.0], [0.0, c.p11, 0.0, c.p12], [0.0, 0.0, 1.0, 0.0], [0.0, c.p21, 0.0, c.p22]], dtype=np.float64
-    )
-    gamma = np.array([c.gamma_r, c.gamma_phi, c.gamma_v, c.gamma_w], dtype=np.float64)
-    return phi, gamma
+    return joint.zoh(dt).matrices()
 
 
 def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[FloatArray, FloatArray]:

@@ -131,6 +131,7 @@ def test_zoh_is_cached_and_equals_the_transition():
     assert_allclose(phi[[1, 1, 3, 3], [1, 3, 1, 3]], [c.p11, c.p12, c.p21, c.p22], rtol=0, atol=0)
     assert_allclose(gamma, [c.gamma_r, c.gamma_phi, c.gamma_v, c.gamma_w], rtol=0, atol=0)
     assert phi[0, 2] == c.dt and phi[0, 0] == phi[2, 2] == 1.0
+    assert np.array_equal(c.matrices()[0], phi) and np.array_equal(c.matrices()[1], gamma)
     # Phi is block diagonal: the zoh_step form drops only exact zeros.
     structural = np.zeros((4, 4), dtype=bool)
     structural[[0, 0, 2, 1, 1, 3, 3], [0, 2, 2, 1, 3, 1, 3]] = True

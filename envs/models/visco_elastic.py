@@ -410,6 +410,13 @@ class ZohCoefficients(NamedTuple):
     gamma_v: Any
     gamma_w: Any
 
+    def matrices(self) -> tuple[FloatArray, FloatArray]:
+        """The full ``(Phi, Gamma)``, 4x4 and 4, of one joint (for linear programs over many steps)."""
+        phi = np.array(
+            [[1.0, 0.0, self.dt, 0.0], [0.0, self.p11, 0.0, self.p12], [0.0, 0.0, 1.0, 0.0], [0.0, self.p21, 0.0, self.p22]]
+        )
+        return phi, np.array([self.gamma_r, self.gamma_phi, self.gamma_v, self.gamma_w])
+
     @classmethod
     def stack(cls, coefficients: Sequence[ZohCoefficients]) -> ZohCoefficients:
         """One array per field from the coefficients of several joints."""
