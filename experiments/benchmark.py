@@ -284,7 +284,8 @@ class BenchmarkRun:
     def _finished(self, path: Path, data: Any, label: str) -> None:
         write_json(path, data)
         self.done.append(str(path))
-        self.log(f"done: {label} -> {path}")
+        finished = len(self.protocol.training) - len(self.pending_training())
+        self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
         if self.commit:
             subprocess.run(["git", "add", str(path)], check=True)
             subprocess.run(
@@ -314,7 +315,7 @@ class BenchmarkRun:
             return
         if self.jobs <= 1:
             for job in pending:
-                self.log(f"training {job.name} ...")
+                self.log(f"training {job.name} (budget {job.timesteps or 'of the YAML'}) ...")
                 self._finished(self.agent_path(job), training_result(job, runs_dir), job.name)
             return
         with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn"), initializer=_one_thread) as pool:

@@ -295,7 +295,9 @@ def vsa_control_figure(env_id: str, reference: dict[str, Any], best: dict[str, A
 
 
 def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> bool:
-    """Score against the optimum vs training steps, median and range over seeds, PPO and SAC."""
+    """Score against the optimum vs training steps: median over seeds and its 95 % bootstrap band."""
+    from agents.metrics import bootstrap_interval
+
     plt = _pyplot()
     fig, axis = plt.subplots(figsize=(7, 4))
     drawn = False
@@ -308,17 +310,21 @@ def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> b
         grid = sorted({step for curve in curves for step, _ in curve})
         values = np.array([np.interp(grid, [s for s, _ in c], [v for _, v in c]) for c in curves])
         median = np.median(values, axis=0)
-        axis.plot(grid, median, color=color, label=f"{algo.upper()} median over {len(curves)} seed(s)")
+        axis.plot(grid, median, color=color, label=f"{algo.upper()}: median of {len(curves)} seed(s)")
         if len(curves) > 1:
-            axis.fill_between(
-                grid, values.min(axis=0), values.max(axis=0), color=color, alpha=0.2, label=f"{algo.upper()} range"
-            )
+            band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
+            axis.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{algo.upper()}: 95 % bootstrap CI")
         drawn = True
     if not drawn:
         plt.close(fig)
         return False
     axis.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
-    axis.set(xlabel="environment steps", ylabel="score (1.0 = optimal)", title=TASK_TITLES.get(env_id, env_id), ylim=(0, 1.05))
+    axis.set(
+        xlabel="agent decisions (env steps / action repeat)",
+        ylabel="score (1.0 = optimal)",
+        title=TASK_TITLES.get(env_id, env_id),
+        ylim=(0, 1.05),
+    )
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
     fig.tight_layout()
@@ -380,15 +386,16 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
     rows = agent_rows(results)
     meta = results["meta"]
     lines = [f"# elastic-joint-gym benchmark: `{meta.get('protocol', Path(results_folder).name)}` protocol", ""]
-    if meta:
+    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    for invocation in invocations:
         lines += [
-            f"- command: `{meta.get('command', 'n/a')}`",
-            f"- machine: {meta.get('machine', 'n/a')}",
-            f"- date: {meta.get('date', 'n/a')}; package version {meta.get('package_version', 'n/a')}, "
-            f"git commit `{meta.get('git_commit', 'n/a')}`",
-            f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`",
-            "",
+            f"- command: `{invocation.get('command', 'n/a')}`",
+            f"  - machine: {invocation.get('machine', 'n/a')}",
+            f"  - date: {invocation.get('date', 'n/a')}; package version {invocation.get('package_version', 'n/a')}, "
+            f"git commit `{invocation.get('git_commit', 'n/a')}`",
         ]
+    if invocations:
+        lines += [f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`", ""]
     lines += [
         "Scores: rest-to-rest `t_lp / t`, the discrete-time optimum of the very environment (LP) over the policy's",
         "arrival time (1.0 is the best any policy can do in the env, 0 for an episode that never arrives);",

@@ -91,6 +91,23 @@ def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
     assert rerun.done == []
 
 
+def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished, monkeypatch, tmp_path, capsys):
+    def forbidden(*args, **kwargs):
+        raise AssertionError("a finished unit was redone")
+
+    runner = finished["runner"]
+    monkeypatch.setitem(
+        bench.PROTOCOLS, "full", lambda: Protocol("tiny", runner.protocol.training, 4, runner.protocol.presets)
+    )
+    monkeypatch.setattr(bench, "training_result", forbidden)
+    monkeypatch.setattr(bench, "reference_result", forbidden)
+    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    arguments = ["benchmark", "--full", "--results", str(runner.results_dir), "--runs", str(runner.runs_dir)]
+    assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet"]) == 0
+    assert "2 of 2 training runs already finished; 0 to go" in capsys.readouterr().out
+    assert (tmp_path / "report" / "report.md").exists()
+
+
 def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
     assert {(job.env_id, job.algo, job.seed) for job in protocol.training} == {

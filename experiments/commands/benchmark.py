@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import shlex
@@ -50,9 +51,13 @@ def run(args: argparse.Namespace) -> int:
         log=lambda message: print(f"[{time.time() - started:7.1f} s] {message}", flush=True),
     )
     runner.log(f"benchmark '{name}': {len(protocol.presets)} presets to solve, {len(protocol.training)} agents to train")
+    # meta.json lists every invocation that worked on these results (a sweep may be resumed elsewhere).
     meta_path = runner.folder / "meta.json"
-    if not meta_path.exists() or not args.commit:
-        write_json(meta_path, _meta(name, args))
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"protocol": name}
+    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    write_json(meta_path, {"protocol": name, "invocations": [*invocations, _meta(name, args)]})
+    if args.commit:
+        runner._commit(meta_path, f"benchmark {name}: started by {' '.join(sys.argv[1:]) or 'ejgym benchmark'}")
     runner.log("solving every preset and scoring the reference and baseline policies ...")
     runner.run_references()
     runner.log("training and evaluating the agents ...")
