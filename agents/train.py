@@ -206,6 +206,8 @@ class Trainer:
         self.scorer = scorer if scorer is not None else default_scorer(config.env_id, self.env_kwargs)
         self.evaluations: list[dict[str, Any]] = []
         self.best_score = -np.inf
+        self.train_seconds_before = 0.0  # wall-clock of the earlier parts of a resumed run
+        self._segment_started = time.time()
 
     # ------------------------------------------------------------------ files
     @property
@@ -239,7 +241,12 @@ class Trainer:
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:
             normalizer.save(str(directory / "vecnormalize.pkl"))
-        state = {"num_timesteps": int(model.num_timesteps), "evaluations": self.evaluations, "best_score": self.best_score}
+        state = {
+            "num_timesteps": int(model.num_timesteps),
+            "evaluations": self.evaluations,
+            "best_score": self.best_score,
+            "train_seconds": self.train_seconds(),
+        }
         (directory / "state.json").write_text(json.dumps(state, indent=2, default=float))
 
     # ------------------------------------------------------------------ evaluation
@@ -292,6 +299,7 @@ class Trainer:
             state = json.loads((self.checkpoint_dir / "state.json").read_text())
             self.evaluations = state["evaluations"]
             self.best_score = state["best_score"]
+            self.train_seconds_before = self._recorded_train_seconds(state)
         else:
             self.write_config()
             if self.hyperparams.normalize is not None:
@@ -329,7 +337,7 @@ class Trainer:
                 return True
 
         remaining = self.timesteps - int(model.num_timesteps)
-        started = time.time()
+        self._segment_started = time.time()
         try:
             if remaining > 0:
                 model.learn(
@@ -351,12 +359,23 @@ class Trainer:
             normalizer.save(str(self.run_dir / "final_vecnormalize.pkl"))
         summary = {
             "timesteps": int(model.num_timesteps),
-            "train_seconds": time.time() - started,
+            "train_seconds": self.train_seconds(),
             "evaluations": self.evaluations,
         }
         (self.run_dir / "evaluations.json").write_text(json.dumps(summary, indent=2, default=float))
         vec_env.close()
         return self.run_dir
+
+    def train_seconds(self) -> float:
+        """Wall-clock time of the run so far, over all its resumed parts."""
+        return self.train_seconds_before + (time.time() - self._segment_started)
+
+    def _recorded_train_seconds(self, state: dict[str, Any]) -> float:
+        if "train_seconds" in state:
+            return float(state["train_seconds"])
+        # A checkpoint from before the wall-clock was recorded: from the run's creation to the checkpoint.
+        created = datetime.fromisoformat(json.loads((self.run_dir / "config.json").read_text())["created"])
+        return max(0.0, (self.checkpoint_dir / "state.json").stat().st_mtime - created.timestamp())
 
     def _tolerance_schedule(self) -> Callable[[int], float] | None:
         """Training tolerance as a function of the step count (``None``: no curriculum)."""

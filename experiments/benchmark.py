@@ -226,9 +226,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     )
     run_dir = Path(runs_dir) / job.name
     trainer = Trainer(config, run_dir=run_dir)
-    started = time.time()
     trainer.run(resume=(run_dir / "checkpoint" / "model.zip").exists())
-    train_seconds = time.time() - started
     summary = json.loads((run_dir / "evaluations.json").read_text())
     evaluation = evaluate_model(run_dir / "best_model.zip", episodes=job.eval_episodes, seed=0, record_trajectory=True)
     record = json.loads((run_dir / "config.json").read_text())
@@ -238,7 +236,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "algo": job.algo,
         "seed": job.seed,
         "timesteps": summary["timesteps"],
-        "train_seconds": summary["train_seconds"] if summary.get("train_seconds") else train_seconds,
+        "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
         "learning_curve": summary["evaluations"],
         "evaluation": evaluation.as_dict(),
         "config": record,
@@ -287,10 +285,27 @@ class BenchmarkRun:
         finished = len(self.protocol.training) - len(self.pending_training())
         self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
         if self.commit:
-            subprocess.run(["git", "add", str(path)], check=True)
-            subprocess.run(
-                ["git", "commit", "-q", "-m", f"benchmark {self.protocol.name}: {label}", "--", str(path)], check=True
-            )
+            self._commit(path, f"benchmark {self.protocol.name}: {label}")
+
+    def _commit(self, path: Path, message: str) -> None:
+        """Commit one file and only it; a busy index (another git command) is retried, a failure only logged.
+
+        A sweep runs for hours beside other work in the same checkout, so a commit that cannot be
+        made must not stop it: the file stays in the work tree and the next run commits it.
+        """
+        for attempt in range(10):
+            added = subprocess.run(["git", "add", "--", str(path)], capture_output=True, text=True)
+            if added.returncode == 0:
+                staged = subprocess.run(["git", "diff", "--cached", "--quiet", "--", str(path)], capture_output=True)
+                if staged.returncode == 0:
+                    return  # nothing to commit: the file is already committed as it is
+                committed = subprocess.run(
+                    ["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True, text=True
+                )
+                if committed.returncode == 0:
+                    return
+            time.sleep(1.0 + attempt)
+        self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
         """Solve and evaluate every preset (cheap, in this process)."""

@@ -70,6 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ejgym``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the command line, for the records of a run
     try:
         return int(args.handler(args) or 0)
     except ValueError as error:

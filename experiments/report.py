@@ -239,7 +239,8 @@ def fig6_figure(
     fig, axis = plt.subplots(figsize=(7, 4.5))
     times = np.asarray(fig6["final_times"])
     for spring, color in (("linear", "C0"), ("cubic", "C2")):
-        axis.plot(times, fig6[spring]["max_deflection"], color=color, label=f"optimum, {spring} springs")
+        if spring in fig6:
+            axis.plot(times, fig6[spring]["max_deflection"], color=color, label=f"optimum, {spring} springs")
     markers = {"ppo": "o", "sac": "s"}
     for (env_id, algo), row in rows.items():
         reference = results["references"].get(env_id)

@@ -212,11 +212,14 @@ def test_resume_continues_from_the_checkpoint(algo, tmp_path):
 
     config = tiny(algo, "VSAEnergyPumpingLinearT2-v0", tmp_path, run_name="run")
     run_dir = Trainer(config, scorer=constant_scorer).run()
-    first = json.loads((run_dir / "checkpoint" / "state.json").read_text())["num_timesteps"]
+    first = json.loads((run_dir / "checkpoint" / "state.json").read_text())
     longer = TrainConfig(**{**config.__dict__, "timesteps": 160})
     Trainer(longer, run_dir=run_dir, scorer=constant_scorer).run(resume=True)
     state = json.loads((run_dir / "checkpoint" / "state.json").read_text())
-    assert state["num_timesteps"] >= 160 > first
+    assert state["num_timesteps"] >= 160 > first["num_timesteps"]
+    # the wall-clock adds up over the two parts
+    summary = json.loads((run_dir / "evaluations.json").read_text())
+    assert summary["train_seconds"] > first["train_seconds"] > 0
     model = {"ppo": PPO, "sac": SAC}[algo].load(run_dir / "checkpoint" / "model.zip")
     assert model.num_timesteps == state["num_timesteps"]
     if algo == "sac":  # the replay buffer came back too: it holds the steps of both parts

@@ -145,3 +145,44 @@ def test_benchmark_command_rejects_bad_arguments(capsys):
     assert main(["benchmark"]) == 2
     assert "--quick" in capsys.readouterr().err
     assert main(["benchmark", "--quick", "--jobs", "0"]) == 2
+
+
+def test_commit_mode_commits_each_result_file_alone_and_waits_for_a_busy_index(tmp_path, monkeypatch):
+    import subprocess
+    import threading
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.email", "test@example.com"], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "unrelated.txt").write_text("staged by someone else")
+    subprocess.run(["git", "add", "unrelated.txt"], check=True)
+    lock = tmp_path / ".git" / "index.lock"
+    lock.write_text("")  # another git command is running ...
+    threading.Timer(1.5, lock.unlink).start()  # ... and finishes a moment later
+    monkeypatch.setattr(bench, "training_result", lambda job, runs_dir: {"env_id": job.env_id, "seed": job.seed})
+    protocol = Protocol("commits", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32),), 2, presets=())
+    runner = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", commit=True, log=lambda _: None)
+    runner.run_training()
+    log = subprocess.run(["git", "log", "--name-only", "--format=%s"], capture_output=True, text=True, check=True).stdout
+    assert "benchmark commits: VSAEnergyPumpingLinearT2-v0__ppo__0" in log
+    assert "results/commits/agents/VSAEnergyPumpingLinearT2-v0__ppo__0.json" in log
+    assert "unrelated.txt" not in log  # only the result file went into the commit
+    runner._commit(runner.agent_path(protocol.training[0]), "again")  # already committed: no error, no commit
+    assert subprocess.run(["git", "log", "--format=%s"], capture_output=True, text=True).stdout.count("\n") == 1
+
+
+def test_the_benchmark_command_commits_its_meta_file(tmp_path, monkeypatch, capsys):
+    import subprocess
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.email", "test@example.com"], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: Protocol("empty", (), 2, presets=()))
+    monkeypatch.setattr(bench, "fig6_result", lambda points: {"final_times": []})
+    assert main(["benchmark", "--full", "--commit", "--quiet", "--out", "report"]) == 0
+    log = subprocess.run(["git", "log", "--name-only", "--format=%s"], capture_output=True, text=True, check=True).stdout
+    assert "results/empty/meta.json" in log and "results/empty/references/fig6.json" in log
+    meta = json.loads((tmp_path / "results" / "empty" / "meta.json").read_text())
+    assert len(meta["invocations"]) == 1 and "--full --commit" in meta["invocations"][0]["command"]

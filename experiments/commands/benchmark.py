@@ -7,7 +7,6 @@ import json
 import os
 import platform
 import shlex
-import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -18,7 +17,7 @@ def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
 
     return {
         "protocol": protocol,
-        "command": "ejgym " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "ejgym benchmark",
+        "command": "ejgym " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["benchmark"])),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python {platform.python_version()}",
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "package_version": package_version(),
@@ -57,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     invocations = meta.get("invocations", [meta] if "command" in meta else [])
     write_json(meta_path, {"protocol": name, "invocations": [*invocations, _meta(name, args)]})
     if args.commit:
-        runner._commit(meta_path, f"benchmark {name}: started by {' '.join(sys.argv[1:]) or 'ejgym benchmark'}")
+        runner._commit(meta_path, f"benchmark {name}: started by ejgym {' '.join(getattr(args, 'argv', ['benchmark']))}")
     runner.log("solving every preset and scoring the reference and baseline policies ...")
     runner.run_references()
     runner.log("training and evaluating the agents ...")
