@@ -338,6 +338,11 @@ class Trainer:
 
         remaining = self.timesteps - int(model.num_timesteps)
         self._segment_started = time.time()
+        if remaining <= 0:
+            # Nothing left to train (a finished run resumed): learn() would set up the logger.
+            from stable_baselines3.common.logger import configure
+
+            model.set_logger(configure(None, []))
         try:
             if remaining > 0:
                 model.learn(
@@ -373,7 +378,13 @@ class Trainer:
     def _recorded_train_seconds(self, state: dict[str, Any]) -> float:
         if "train_seconds" in state:
             return float(state["train_seconds"])
-        # A checkpoint from before the wall-clock was recorded: from the run's creation to the checkpoint.
+        # A checkpoint from before the wall-clock was recorded: the finished run's own record, else the
+        # span from the run's creation to the checkpoint.
+        record = self.run_dir / "evaluations.json"
+        if record.exists():
+            summary = json.loads(record.read_text())
+            if summary.get("timesteps") == state["num_timesteps"] and "train_seconds" in summary:
+                return float(summary["train_seconds"])
         created = datetime.fromisoformat(json.loads((self.run_dir / "config.json").read_text())["created"])
         return max(0.0, (self.checkpoint_dir / "state.json").stat().st_mtime - created.timestamp())
 

@@ -220,6 +220,11 @@ def test_resume_continues_from_the_checkpoint(algo, tmp_path):
     # the wall-clock adds up over the two parts
     summary = json.loads((run_dir / "evaluations.json").read_text())
     assert summary["train_seconds"] > first["train_seconds"] > 0
+    # resuming a finished run trains nothing and keeps its record
+    Trainer(longer, run_dir=run_dir, scorer=constant_scorer).run(resume=True)
+    again = json.loads((run_dir / "evaluations.json").read_text())
+    assert again["timesteps"] == summary["timesteps"] and again["evaluations"] == summary["evaluations"]
+    assert again["train_seconds"] >= summary["train_seconds"]
     model = {"ppo": PPO, "sac": SAC}[algo].load(run_dir / "checkpoint" / "model.zip")
     assert model.num_timesteps == state["num_timesteps"]
     if algo == "sac":  # the replay buffer came back too: it holds the steps of both parts
