@@ -65,6 +65,15 @@ def _format(value: float, digits: int = 3) -> str:
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
 
+def action_repeat(run: dict[str, Any]) -> int:
+    """The action repeat of a trained agent (1 without the ActionRepeat wrapper), from its config record."""
+    wrappers = run["config"]["hyperparams"].get("env_wrapper") or []
+    for item in wrappers if isinstance(wrappers, list) else [wrappers]:
+        if isinstance(item, dict) and "envs.wrappers.ActionRepeat" in item:
+            return int(item["envs.wrappers.ActionRepeat"].get("repeat", 2))
+    return 1
+
+
 def agent_rows(results: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]:
     """Aggregate the agents over seeds: one row per (env id, algo)."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
@@ -83,6 +92,7 @@ def agent_rows(results: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]
             "scores": scores,
             "seeds": [run["seed"] for run in runs],
             "timesteps": int(np.median([run["timesteps"] for run in runs])),
+            "env_steps": int(np.median([run["timesteps"] * action_repeat(run) for run in runs])),
             "minutes": float(np.median([run["train_seconds"] for run in runs])) / 60.0,
             "success_rate": float(np.mean([run["evaluation"]["summary"]["success_rate"] for run in runs])),
             "best": best,
@@ -98,7 +108,7 @@ def rest_to_rest_table(results: dict[str, Any], rows: dict[tuple[str, str], dict
     """Markdown table of the rest-to-rest presets."""
     lines = [
         "| preset | policy | score t_lp/t: median | IQM | 95 % CI | success | time t (s) | t_f*/t | "
-        "training steps | wall-clock (min) |",
+        "env steps (decisions) | wall-clock per agent (min) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for env_id, reference in sorted(results["references"].items()):
@@ -131,7 +141,7 @@ def rest_to_rest_table(results: dict[str, Any], rows: dict[tuple[str, str], dict
             lines.append(
                 f"| {title} | {algo.upper()} ({len(row['seeds'])} seeds) | {s.median:.4f} | {s.iqm:.4f} | "
                 f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {row['success_rate']:.0%} | {times} | {continuous:.4f} | "
-                f"{row['timesteps']:,} | {row['minutes']:.1f} |"
+                f"{row['env_steps']:,} ({row['timesteps']:,}) | {row['minutes']:.1f} |"
             )
     return lines
 
@@ -144,7 +154,7 @@ def vsa_table(results: dict[str, Any], rows: dict[tuple[str, str], dict[str, Any
     """Markdown table of the VSA presets."""
     lines = [
         "| preset | policy | score abs(phi(T))/max: median | IQM | 95 % CI | abs(phi(T)) (rad) | stiff energy at T (J) | "
-        "training steps | wall-clock (min) |",
+        "env steps (decisions) | wall-clock per agent (min) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for env_id, reference in sorted(results["references"].items()):
@@ -175,7 +185,7 @@ def vsa_table(results: dict[str, Any], rows: dict[tuple[str, str], dict[str, Any
             lines.append(
                 f"| {title} | {algo.upper()} ({len(row['seeds'])} seeds) | {s.median:.4f} | {s.iqm:.4f} | "
                 f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {achieved} | {np.median(energies):.3f} | "
-                f"{row['timesteps']:,} | {row['minutes']:.1f} |"
+                f"{row['env_steps']:,} ({row['timesteps']:,}) | {row['minutes']:.1f} |"
             )
     return lines
 
@@ -213,7 +223,7 @@ def rest_to_rest_figure(env_id: str, reference: dict[str, Any], best: dict[str, 
     if best is not None:
         episode = best["best_episode"]
         states = np.asarray(episode["states"])
-        dt = reference["dt"]
+        dt = reference["dt"] * action_repeat(best["best"])  # one recorded action and state per decision
         label = f"{best['best']['algo'].upper()} (best seed, t = {episode['time']:.2f} s)"
         axes[0].plot(states[:, 0], states[:, 2], color="C1", ls="--", label=label)
         axes[1].plot(states[:, 1], states[:, 3], color="C1", ls="--", label=label)
@@ -278,7 +288,7 @@ def vsa_control_figure(env_id: str, reference: dict[str, Any], best: dict[str, A
     axes[1].plot(t, x[:, 0], color="C0", label="optimal phi(t)")
     if best is not None:
         episode = best["best_episode"]
-        dt = reference["dt"]
+        dt = reference["dt"] * action_repeat(best["best"])  # one recorded action and state per decision
         actions = np.asarray(episode["actions"])
         states = np.asarray(episode["states"])
         label = f"{best['best']['algo'].upper()} (best seed)"
@@ -365,12 +375,13 @@ def summary_text(results: dict[str, Any], rows: dict[tuple[str, str], dict[str, 
             ]
             episode = best["best_episode"]
             saturated = float(np.mean(np.abs(episode["actions"]) > 0.95)) if episode["actions"] else float("nan")
+            repeat = action_repeat(best["best"])
             sentence = (
                 f"- {title}, {TASK_TITLES.get(env_id, env_id)}: {best_algo.upper()} is closest, median score "
                 f"{best['summary'].median:.3f} over {len(best['seeds'])} seed(s) ({gap:.1%} from the optimum"
                 f"{'; ' + others if others else ''}), success {best['success_rate']:.0%}. Its best run saturates "
-                f"the control (|u| > 0.95) on {saturated:.0%} of the steps and changes sign {_switches(episode['actions'])} "
-                f"times, against {_switches(optimal_actions)} for the optimum"
+                f"the control (|u| > 0.95) on {saturated:.0%} of its decisions (one per {repeat} env steps) and changes "
+                f"sign {_switches(episode['actions'])} times, against {_switches(optimal_actions)} for the optimum"
                 + (" executed in the env (LP)." if kind == "rest-to-rest" else ".")
             )
             lines.append(sentence)
