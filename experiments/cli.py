@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -76,6 +77,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:
         print(f"ejgym: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`ejgym ... --json | head`): not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the interpreter's final flush does not fail again
+        return 141
 
 
 if __name__ == "__main__":

@@ -47,3 +47,19 @@ def test_bench_envs_prints_one_json_object(capsys):
     assert result["ViscoElasticRestToRest-v0"]["vector_steps_per_s"] > 0
     assert "vector_steps_per_s" not in result["Pendulum-v1"]
     assert len(result["ratios"]) >= 4 and all(value > 0 for value in result["ratios"].values())
+
+
+def test_a_closed_pipe_ends_the_command_without_a_traceback():
+    """``ejgym ... --json | head -c 10``: the reader leaves early; no BrokenPipeError traceback."""
+    executable = shutil.which("ejgym")
+    if executable is None:
+        pytest.skip("the console script is not installed")
+    process = subprocess.Popen(
+        [executable, "solve", "rest-to-rest", "--case", "A", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    process.stdout.close()  # the reader is gone before anything is written
+    _, stderr = process.communicate(timeout=120)
+    assert b"Traceback" not in stderr, stderr.decode()
+    assert process.returncode in (0, 141)
