@@ -74,6 +74,51 @@ def action_repeat(run: dict[str, Any]) -> int:
     return 1
 
 
+def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[np.ndarray, float] | None:
+    """The learned episode's states at every env step: its recorded actions, each held for the action repeat.
+
+    The result file records one state per agent decision; the figures draw the trajectory between them by
+    replaying the recorded actions in the same (deterministic) env, built from the run's env id and keyword
+    arguments. The replay must pass through every recorded state; if it does not (a randomised env, a
+    changed model), None, and the figures fall back to the recorded decision points.
+    """
+    import gymnasium as gym
+
+    import envs
+
+    gym.register_envs(envs)
+    repeat = action_repeat(run)
+    actions = episode.get("actions") or []
+    recorded = np.asarray(episode.get("states") or [], dtype=float)
+    if not actions or recorded.shape[0] != len(actions) + 1:
+        return None
+    env = gym.make(run["env_id"], **(run["evaluation"].get("env_kwargs") or {})).unwrapped
+    try:
+        _, info = env.reset(seed=0)
+        dt = float(env.task.dt) if hasattr(env, "task") else float(env.dt)
+        states = [np.asarray(info["state"], dtype=float)]
+        done = False
+        for action in actions:
+            for _ in range(repeat):
+                _, _, terminated, truncated, info = env.step(np.asarray([action], dtype=np.float32))
+                states.append(np.asarray(info["state"], dtype=float))
+                done = terminated or truncated
+                if done:
+                    break
+            if done:
+                break
+    finally:
+        env.close()
+    states = np.asarray(states)
+    indices = list(range(0, states.shape[0], repeat))  # the reset and the end of every whole decision
+    if indices[-1] != states.shape[0] - 1:
+        indices.append(states.shape[0] - 1)  # the episode ended inside the last decision's repeat
+    at_decisions = states[indices]
+    if at_decisions.shape != recorded.shape or not np.allclose(at_decisions, recorded, rtol=1e-6, atol=1e-9):
+        return None
+    return states, dt
+
+
 def agent_rows(results: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]:
     """Aggregate the agents over seeds: one row per (env id, algo)."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
@@ -224,6 +269,9 @@ def rest_to_rest_figure(env_id: str, reference: dict[str, Any], best: dict[str, 
         episode = best["best_episode"]
         states = np.asarray(episode["states"])
         dt = reference["dt"] * action_repeat(best["best"])  # one recorded action and state per decision
+        replayed = replay_at_env_steps(best["best"], episode)
+        if replayed is not None:
+            states = replayed[0]  # the same trajectory at every env step, not only at the decisions
         label = f"{best['best']['algo'].upper()} (best seed, t = {episode['time']:.2f} s)"
         axes[0].plot(states[:, 0], states[:, 2], color="C1", ls="--", label=label)
         axes[1].plot(states[:, 1], states[:, 3], color="C1", ls="--", label=label)
@@ -291,9 +339,13 @@ def vsa_control_figure(env_id: str, reference: dict[str, Any], best: dict[str, A
         dt = reference["dt"] * action_repeat(best["best"])  # one recorded action and state per decision
         actions = np.asarray(episode["actions"])
         states = np.asarray(episode["states"])
+        state_dt = dt
+        replayed = replay_at_env_steps(best["best"], episode)
+        if replayed is not None:
+            states, state_dt = replayed  # the same trajectory at every env step, not only at the decisions
         label = f"{best['best']['algo'].upper()} (best seed)"
         axes[0].step(np.arange(actions.size) * dt, actions, where="post", color="C1", alpha=0.8, label=label)
-        axes[1].plot(np.arange(states.shape[0]) * dt, states[:, 0], color="C1", ls="--", label=label)
+        axes[1].plot(np.arange(states.shape[0]) * state_dt, states[:, 0], color="C1", ls="--", label=label)
     axes[0].set(ylabel="u (-1 soft, +1 stiff)")
     axes[1].set(xlabel="t (s)", ylabel="phi (rad)")
     for axis in axes:

@@ -76,6 +76,27 @@ def test_report_rebuilds_identically_from_the_files(finished, tmp_path, capsys):
     assert (tmp_path / "again" / "report.md").read_text() == finished["report"].read_text()
 
 
+def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
+    """The recorded decisions, replayed in the env, pass through every recorded state; a changed record does not."""
+    import copy
+
+    from experiments.report import action_repeat, replay_at_env_steps
+
+    for path in sorted((finished["runner"].folder / "agents").glob("*.json")):
+        run = json.loads(path.read_text())
+        episode = run["evaluation"]["episodes"][0]
+        replayed = replay_at_env_steps(run, episode)
+        assert replayed is not None, path.name
+        states, _ = replayed
+        repeat = action_repeat(run)
+        assert states.shape[0] > len(episode["actions"]) * (repeat - 1)
+        assert states[0].tolist() == pytest.approx(episode["states"][0])
+        assert states[-1].tolist() == pytest.approx(episode["states"][-1])
+        tampered = copy.deepcopy(episode)
+        tampered["actions"][0] = -tampered["actions"][0] if tampered["actions"][0] != 0 else 1.0
+        assert replay_at_env_steps(run, tampered) is None
+
+
 def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("a finished unit was redone")
