@@ -75,7 +75,10 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     agent's discount the discounted return is :math:`\gamma^N f(T) - f(0)`, still maximised by the
     optimal policy. ``reward="terminal"``: :math:`f(T)` at the last step, 0 before. With
     ``objective="link_velocity"`` (the throwing task of seed 001's introduction),
-    :math:`f = |\dot\phi|/\dot\phi_s = |\dot q|/\dot\phi_s`.
+    :math:`f = |\dot\phi|/\dot\phi_s = |\dot q|/\dot\phi_s`. ``reward_measure="energy"`` puts the
+    energy that goes with :math:`f` in its place -- :math:`V_2(\phi)/E_0`, the energy the stiff profile
+    stores at :math:`\phi`, over the initial energy (or :math:`M\dot\phi^2/(2E_0)`) -- which increases
+    strictly with :math:`f`, so it ranks policies alike and weighs the late pumps more.
 
     ## Starting State
 
@@ -115,7 +118,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     (kg m^2, default 1), ``final_time`` (s, default 2, a whole number of steps), ``dt`` (s,
     default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
     (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``), ``reward_gamma``,
-    ``integrator_rtol`` (general profiles), ``render_mode``.
+    ``reward_measure`` (``"objective"`` or ``"energy"``), ``integrator_rtol`` (general profiles), ``render_mode``.
 
     ## Version History
 
@@ -140,6 +143,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         objective: Objective = "deflection",
         reward: Reward = "dense",
         reward_gamma: float = 1.0,
+        reward_measure: str = "objective",
         integrator_rtol: float = 1e-10,
         render_mode: str | None = None,
     ) -> None:
@@ -158,6 +162,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             objective=objective,
             reward=reward,
             reward_gamma=reward_gamma,
+            reward_measure=reward_measure,  # type: ignore[arg-type]
             integrator_rtol=integrator_rtol,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -204,7 +209,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         task = self.task
         if self._steps >= task.steps:
             raise RuntimeError("the episode has ended (final time reached); call reset()")
-        before = task.objective_value(self._deflection, self._rate)
+        before = task.reward_value(self._deflection, self._rate)
         if self._exact:
             self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)
         else:
@@ -212,7 +217,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._steps += 1
         self._last_u = u
         terminated = self._steps >= task.steps
-        after = task.objective_value(self._deflection, self._rate)
+        after = task.reward_value(self._deflection, self._rate)
         if task.reward == "dense":
             reward = task.reward_gamma * after - before
         else:

@@ -36,6 +36,7 @@ OBSERVATION_BOUND = 100.0
 
 Objective = Literal["deflection", "link_velocity"]
 Reward = Literal["dense", "terminal"]
+RewardMeasure = Literal["objective", "energy"]
 
 
 @dataclass(frozen=True)
@@ -62,10 +63,19 @@ class VSATask:
     r"""Discount of the dense reward, :math:`r = \gamma f(s') - f(s)`: with the agent's own discount the
     discounted return is :math:`\gamma^{N} f(s_N) - f(s_0)`, so maximising it maximises the
     objective at the (fixed) final time whatever :math:`\gamma`."""
+    reward_measure: RewardMeasure = "objective"
+    r"""What the reward measures: ``'objective'``, the normalised objective :math:`f` itself;
+    ``'energy'``, the energy that goes with it over the initial energy :math:`E_0` -- the stiff
+    potential :math:`V_2(\phi)/E_0` for the deflection, :math:`M\dot\phi^2/(2E_0)` for the link
+    velocity. Both increase strictly with :math:`f`, so (at ``reward_gamma = 1``) they rank final
+    states, and hence policies, alike; the energy weighs the late pumps more (a pump multiplies the
+    energy by a roughly constant factor, the deflection of a cubic spring only by its fourth root)."""
     steps: int = field(init=False)
     """Number of steps of an episode, ``T / dt``."""
     deflection_scale: float = field(init=False)
     """Amplitude of the soft spring at the initial energy, in rad."""
+    initial_energy: float = field(init=False)
+    """:math:`E_0`, the total energy at the start under the soft profile, in J."""
     rate_scale: float = field(init=False)
     """Peak rate at the initial energy, :math:`\\sqrt{2E_0/M}` in rad/s."""
 
@@ -75,12 +85,21 @@ class VSATask:
         energy = float(self.joint.energy(self.initial_state, -1.0))
         object.__setattr__(self, "deflection_scale", float(self.joint.soft.amplitude(energy)))
         object.__setattr__(self, "rate_scale", math.sqrt(2.0 * energy / self.joint.inertia))
+        object.__setattr__(self, "initial_energy", energy)
 
     def objective_value(self, deflection: Any, rate: Any) -> Any:
         r"""The normalised objective: :math:`|\phi|/\phi_s` or :math:`|\dot\phi|/\dot\phi_s` (floats or arrays)."""
         if self.objective == "deflection":
             return abs(deflection) / self.deflection_scale
         return abs(rate) / self.rate_scale
+
+    def reward_value(self, deflection: Any, rate: Any) -> Any:
+        """What the dense reward is the change of, and the terminal reward (see ``reward_measure``)."""
+        if self.reward_measure == "objective":
+            return self.objective_value(deflection, rate)
+        if self.objective == "deflection":
+            return self.joint.stiff.potential(abs(deflection)) / self.initial_energy
+        return 0.5 * self.joint.inertia * rate * rate / self.initial_energy
 
     def observe(self, deflection: Any, rate: Any, steps: Any) -> npt.NDArray[np.float32]:
         """Observation ``(phi/phi_s, phi_dot/rate_s, time remaining / T)``, clipped to the bounds."""
@@ -139,6 +158,7 @@ def make_vsa_task(
     objective: Objective = "deflection",
     reward: Reward = "dense",
     reward_gamma: float = 1.0,
+    reward_measure: RewardMeasure = "objective",
     integrator_rtol: float = 1e-10,
 ) -> VSATask:
     r"""Build and validate a :class:`VSATask`.
@@ -187,6 +207,8 @@ def make_vsa_task(
     reward_gamma = validation.real_number("reward_gamma", reward_gamma)
     if not 0.0 < reward_gamma <= 1.0:
         raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
+    if reward_measure not in ("objective", "energy"):
+        raise ValueError(f"reward_measure must be 'objective' or 'energy', got {reward_measure!r}")
     return VSATask(
         joint=joint,
         spring=kind,
@@ -196,4 +218,5 @@ def make_vsa_task(
         objective=objective,
         reward=reward,
         reward_gamma=reward_gamma,
+        reward_measure=reward_measure,
     )

@@ -90,7 +90,7 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
         task = self.task
         u = batch_actions(actions, self.num_envs)
         restarting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        before = task.objective_value(self._deflection, self._rate)
+        before = task.reward_value(self._deflection, self._rate)
         if self.joint.exact_kind is not None:
             self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)
         else:
@@ -99,7 +99,7 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
         self._steps += 1
         terminated = self._steps >= task.steps
         truncated = np.zeros(self.num_envs, dtype=bool)
-        after = task.objective_value(self._deflection, self._rate)
+        after = task.reward_value(self._deflection, self._rate)
         rewards = task.reward_gamma * after - before if task.reward == "dense" else np.where(terminated, after, 0.0)
         if restarting is not None and restarting.any():
             indices = np.flatnonzero(restarting)

@@ -317,6 +317,27 @@ def test_vsa_terminal_reward_and_link_velocity_objective():
         env.step(np.array([1.0], dtype=np.float32))
 
 
+@pytest.mark.parametrize("spring", ["linear", "cubic"])
+@pytest.mark.parametrize("objective", ["deflection", "link_velocity"])
+def test_vsa_energy_reward_telescopes_to_the_final_energy(spring, objective):
+    """reward_measure="energy": the return is the final energy over E0 (hand formulas), minus its initial value."""
+    env = VSAEnergyPumpingEnv(spring=spring, final_time=1.0, objective=objective, reward_measure="energy")
+    env.reset(seed=0)
+    rng = np.random.default_rng(3)
+    total = sum(env.step(rng.uniform(-1, 1, size=1).astype(np.float32))[1] for _ in range(100))
+    phi, rate = env.state
+    c = env.joint.stiff.coefficient  # stiff profile c phi^n: V_2 = c |phi|^(n+1) / (n+1)
+    n = 1 if spring == "linear" else 3
+    initial_energy = 0.5  # J: phi(0) = 0, phi'(0) = 1 rad/s, M = 1 kg m^2
+    if objective == "deflection":
+        expected = c * abs(phi) ** (n + 1) / (n + 1) / initial_energy
+    else:
+        expected = (0.5 * rate**2 - 0.5) / initial_energy
+    assert total == pytest.approx(expected, rel=1e-10)
+    with pytest.raises(ValueError, match="^reward_measure must"):
+        VSAEnergyPumpingEnv(reward_measure="joules")
+
+
 def test_vsa_constant_stiffness_conserves_energy_in_the_env():
     env = VSAEnergyPumpingEnv(spring="cubic", final_time=4.0)
     env.reset(seed=0)

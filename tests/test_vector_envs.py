@@ -25,6 +25,7 @@ CASES = [
     ),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "linear", "final_time": 0.5}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward": "terminal"}),
+    (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward_measure": "energy"}),
 ]
 
 

@@ -25,3 +25,16 @@ def maximum(a: Any, b: Any) -> Any:
     if isinstance(a, float) and isinstance(b, float):
         return a if a >= b else b
     return np.maximum(a, b)
+
+
+def integer_power(x: Any, exponent: int) -> Any:
+    """``x ** exponent`` for a positive integer exponent, by repeated multiplication.
+
+    The same operations in the same order on floats and on arrays, so the results are bit-for-bit
+    equal (NumPy's vectorised ``**`` and C's ``pow`` differ in the last bit for about one value in
+    fifteen).
+    """
+    result = x
+    for _ in range(exponent - 1):
+        result = result * x
+    return result

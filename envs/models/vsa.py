@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import integrate, optimize, special
 
-from envs.models import validation
+from envs.models import numerics, validation
 from envs.models.numerics import sqrt
 
 FloatArray = npt.NDArray[np.float64]
@@ -110,9 +110,8 @@ class PowerSpring(SpringProfile):
     def potential(self, deflection: npt.ArrayLike) -> FloatArray:
         r""":math:`c\phi^{n+1}/(n+1)`."""
         n = self.exponent
-        if isinstance(deflection, float):
-            return self.coefficient * deflection ** (n + 1) / (n + 1)  # type: ignore[return-value]
-        return self.coefficient * np.asarray(deflection, dtype=np.float64) ** (n + 1) / (n + 1)
+        phi = deflection if isinstance(deflection, float) else np.asarray(deflection, dtype=np.float64)
+        return self.coefficient * numerics.integer_power(phi, n + 1) / (n + 1)  # same bits for floats and arrays
 
     def stiffness(self, deflection: npt.ArrayLike) -> FloatArray:
         r""":math:`n c\phi^{n-1}`."""
