@@ -49,4 +49,9 @@ VSAEnergyPumping-v0: &vsa
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
-VSAEnergyPumpingCubicT4-v0: *vsa
+# Cubic springs at T = 4 s: both algorithms stop after one pump (1.2 rad of the optimum's 2.37) with
+# gae_lambda 0.95; 0.99 (or 1.0) lifts PPO to a second plateau, 1.47 rad (score 0.618, seeds 0 and
+# 1 alike, against 0.46-0.51); docs/tuning.md V9-V12.
+VSAEnergyPumpingCubicT4-v0:
+  <<: *vsa
+  gae_lambda: 0.99
