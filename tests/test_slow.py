@@ -21,7 +21,8 @@ pytestmark = pytest.mark.slow
     [
         ("ppo", "ViscoElasticRestToRestA-v0", []),
         ("sac", "VSAEnergyPumpingLinearT2-v0", []),
-        ("ppo", "ViscoElasticRestToRest-v0", ["--env-kwargs", "case:\"'C'\""]),
+        # The shell turns the zoo's documented `--env-kwargs case:"'C'"` into the argument case:'C'.
+        ("ppo", "ViscoElasticRestToRest-v0", ["--env-kwargs", "case:'C'"]),
     ],
 )
 def test_rl_zoo3_trains_with_our_hyperparameter_files(algo, env_id, extra, tmp_path):
