@@ -13,7 +13,7 @@ from gymnasium import spaces
 from envs.actions import scalar_action
 from envs.models import validation
 from envs.models.vsa import SpringProfile
-from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, VSATask, make_vsa_task
+from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSATask, make_vsa_task
 
 
 class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -143,7 +143,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         objective: Objective = "deflection",
         reward: Reward = "dense",
         reward_gamma: float = 1.0,
-        reward_measure: str = "objective",
+        reward_measure: RewardMeasure = "objective",
         integrator_rtol: float = 1e-10,
         render_mode: str | None = None,
     ) -> None:
@@ -162,7 +162,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             objective=objective,
             reward=reward,
             reward_gamma=reward_gamma,
-            reward_measure=reward_measure,  # type: ignore[arg-type]
+            reward_measure=reward_measure,
             integrator_rtol=integrator_rtol,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

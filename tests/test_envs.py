@@ -334,7 +334,7 @@ def test_vsa_energy_reward_telescopes_to_the_final_energy(spring, objective):
     else:
         expected = (0.5 * rate**2 - 0.5) / initial_energy
     assert total == pytest.approx(expected, rel=1e-10)
-    with pytest.raises(ValueError, match="^reward_measure must"):
+    with pytest.raises(ValueError, match=r"^reward_measure must"):
         VSAEnergyPumpingEnv(reward_measure="joules")
 
 
