@@ -35,6 +35,11 @@ POLICY_TITLES = {
 }
 
 
+
+def _seeds(count: int) -> str:
+    """``'1 seed'``, ``'3 seeds'``."""
+    return f"{count} seed" if count == 1 else f"{count} seeds"
+
 def load_results(folder: str | Path) -> dict[str, Any]:
     """Every result file of one protocol folder."""
     folder = Path(folder)
@@ -184,7 +189,7 @@ def rest_to_rest_table(results: dict[str, Any], rows: dict[tuple[str, str], dict
                 [run["evaluation"]["summary"]["median_score_continuous"] for run in _runs(results, env_id, algo)]
             )
             lines.append(
-                f"| {title} | {algo.upper()} ({len(row['seeds'])} seeds) | {s.median:.4f} | {s.iqm:.4f} | "
+                f"| {title} | {algo.upper()} ({_seeds(len(row['seeds']))}) | {s.median:.4f} | {s.iqm:.4f} | "
                 f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {row['success_rate']:.0%} | {times} | {continuous:.4f} | "
                 f"{row['env_steps']:,} ({row['timesteps']:,}) | {row['minutes']:.1f} |"
             )
@@ -228,7 +233,7 @@ def vsa_table(results: dict[str, Any], rows: dict[tuple[str, str], dict[str, Any
             achieved = ", ".join(f"{a:.3f}" for a in row["achieved"])
             energies = [run["evaluation"]["episodes"][0]["potential_energy_stiff"] for run in _runs(results, env_id, algo)]
             lines.append(
-                f"| {title} | {algo.upper()} ({len(row['seeds'])} seeds) | {s.median:.4f} | {s.iqm:.4f} | "
+                f"| {title} | {algo.upper()} ({_seeds(len(row['seeds']))}) | {s.median:.4f} | {s.iqm:.4f} | "
                 f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {achieved} | {np.median(energies):.3f} | "
                 f"{row['env_steps']:,} ({row['timesteps']:,}) | {row['minutes']:.1f} |"
             )
@@ -373,7 +378,7 @@ def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> b
         grid = sorted({step for curve in curves for step, _ in curve})
         values = np.array([np.interp(grid, [s for s, _ in c], [v for _, v in c]) for c in curves])
         median = np.median(values, axis=0)
-        axis.plot(grid, median, color=color, label=f"{algo.upper()}: median of {len(curves)} seed(s)")
+        axis.plot(grid, median, color=color, label=f"{algo.upper()}: median of {_seeds(len(curves))}")
         if len(curves) > 1:
             band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
             axis.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{algo.upper()}: 95 % bootstrap CI")
@@ -430,7 +435,7 @@ def summary_text(results: dict[str, Any], rows: dict[tuple[str, str], dict[str, 
             repeat = action_repeat(best["best"])
             sentence = (
                 f"- {title}, {TASK_TITLES.get(env_id, env_id)}: {best_algo.upper()} is closest, median score "
-                f"{best['summary'].median:.3f} over {len(best['seeds'])} seed(s) ({gap:.1%} from the optimum"
+                f"{best['summary'].median:.3f} over {_seeds(len(best['seeds']))} ({gap:.1%} from the optimum"
                 f"{'; ' + others if others else ''}), success {best['success_rate']:.0%}. Its best run saturates "
                 f"the control (|u| > 0.95) on {saturated:.0%} of its decisions (one per {repeat} env steps) and changes "
                 f"sign {_switches(episode['actions'])} times, against {_switches(optimal_actions)} for the optimum"

@@ -59,7 +59,7 @@ def test_report_tables_hold_the_numbers_of_the_run_files(finished):
         result = json.loads(path.read_text())
         score = result["evaluation"]["summary"]["median"]
         algo = result["algo"].upper()
-        rows = [line for line in text.splitlines() if f"| {algo} (1 seeds) |" in line]
+        rows = [line for line in text.splitlines() if f"| {algo} (1 seed) |" in line]
         assert rows, f"no row for {algo}"
         assert any(f"| {score:.4f} |" in row for row in rows), (score, rows)
         assert any(f"{result['timesteps']:,}" in row for row in rows)
