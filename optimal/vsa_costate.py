@@ -395,26 +395,27 @@ class PowerKernel(ArcKernel):
         with np.errstate(divide="ignore", invalid="ignore"):
             return self._rate_near(speed) + 2.0 / (slope * speed)
 
-    def phase_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
-        r""":math:`\Theta`, near the turning points as the quarter period minus the complement in :math:`s`."""
+    def _near_or_far(self, x, speed, amplitude, near_value, far_value, near_fill, far_fill):  # type: ignore[no-untyped-def]
+        """``sign(x) * near_value(s)`` where the speed ``s`` is below the switch-over, ``far_value(x)`` elsewhere.
+
+        Each branch is evaluated on harmless fill values where it is not used, so neither warns.
+        """
         x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
         near = speed < self._NEAR
-        far = self.phase(np.where(near, 0.0, x))
-        return np.where(near, np.sign(x) * (self._quarter - self._complement(np.where(near, speed, 0.0))), far)
+        far = far_value(np.where(near, far_fill, x))
+        return np.where(near, np.sign(x) * near_value(np.where(near, speed, near_fill)), far)
+
+    def phase_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
+        r""":math:`\Theta`, near the turning points as the quarter period minus the complement in :math:`s`."""
+        return self._near_or_far(x, speed, amplitude, lambda s: self._quarter - self._complement(s), self.phase, 0.0, 0.0)
 
     def integral_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
         r""":math:`I`, near the turning points from :math:`s`."""
-        x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
-        near = speed < self._NEAR
-        far = self.integral(np.where(near, 0.0, x))
-        return np.where(near, np.sign(x) * self._integral_near(np.where(near, speed, 1.0)), far)
+        return self._near_or_far(x, speed, amplitude, self._integral_near, self.integral, 1.0, 0.0)
 
     def rate_at(self, x, speed, amplitude=1.0):  # type: ignore[no-untyped-def]
         r""":math:`C`, near the turning points from :math:`s`."""
-        x, speed, _ = np.broadcast_arrays(_as_array(x), _as_array(speed), _as_array(amplitude))
-        near = speed < self._NEAR
-        far = self.rate_function(np.where(near, 0.5, x))
-        return np.where(near, np.sign(x) * self._rate_near(np.where(near, speed, 0.0)), far)
+        return self._near_or_far(x, speed, amplitude, self._rate_near, self.rate_function, 0.0, 0.5)
 
     def _near_start(self, magnitude: FloatArray) -> FloatArray:
         r"""Start of Newton's method in s for :math:`|y| \ge I(s = 1/\sqrt2)`: a table of :math:`s|y|` in :math:`1/|y|`."""
