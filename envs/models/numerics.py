@@ -38,3 +38,20 @@ def integer_power(x: Any, exponent: int) -> Any:
     for _ in range(exponent - 1):
         result = result * x
     return result
+
+
+def steps_covering(duration: float, dt: float) -> int:
+    """The least number of steps of ``dt`` whose total is at least ``duration`` (at least 1).
+
+    ``ceil(duration / dt)`` with a relative allowance of 1e-9 for the rounding of the quotient, so
+    that a duration of exactly ``N dt`` gives ``N`` and not ``N + 1``.
+    """
+    return max(1, math.ceil(duration / dt - 1e-9))
+
+
+def whole_steps(duration: float, dt: float, name: str = "final_time") -> int:
+    """``duration / dt`` when it is a whole number (>= 1) of steps; a ``ValueError`` naming ``name`` otherwise."""
+    steps = round(duration / dt)
+    if steps < 1 or abs(steps * dt - duration) > 1e-9 * duration:
+        raise ValueError(f"{name} must be a whole number (>= 1) of steps dt = {dt:g} s, got {name} = {duration!r}")
+    return steps

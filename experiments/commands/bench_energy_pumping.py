@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
 
+from experiments.machine import machine_info
 from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect
 from optimal.vsa_direct import solve_direct
 
@@ -36,12 +35,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--direct-solves", dest="direct_solves", type=int, default=3, help="direct solves per spring")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output is JSON too, indented)")
     parser.set_defaults(handler=run)
-
-
-def _machine() -> dict[str, Any]:
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(), "load_average_1min": load, "python": platform.python_version()}  # fmt: skip
 
 
 def bench_spring(spring: str, objective: str, solves: int, curve_points: int, direct_solves: int) -> dict[str, Any]:
@@ -92,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     objective = "deflection" if args.task == "deflection" else "link_velocity"
     out: dict[str, Any] = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": _machine(),
+        "machine": machine_info(),
         "task": args.task,
         "targets": {"solve_median_s": SOLVE_TARGET_S, "curve_s": CURVE_TARGET_S},
     }

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import time
 from collections.abc import Callable
-from datetime import UTC, datetime
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from experiments.machine import machine_info
 
 VECTOR_COPIES = 1024
 
@@ -103,17 +102,7 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5)
         ),
         "vsa_linear_single / Pendulum-v1 single": ratio("VSAEnergyPumping-v0 (linear)", "single", "Pendulum-v1", "single"),
     }
-    result["machine"] = {
-        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "platform": platform.platform(),
-        "processor": platform.machine(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "gymnasium": gym.__version__,
-        "rounds": rounds,
-        "single_steps_per_round": single_steps,
-        "vector_steps_per_round": vector_steps,
-    }
+    result["machine"] = machine_info(rounds=rounds, single_steps_per_round=single_steps, vector_steps_per_round=vector_steps)
     return result
 
 

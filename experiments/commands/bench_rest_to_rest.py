@@ -5,17 +5,15 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import os
-import platform
 import statistics
 import time
 from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
-import scipy
 
 from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
+from experiments.machine import machine_info
 from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
 
@@ -133,15 +131,7 @@ def run(args: argparse.Namespace) -> int:
         }
     out: dict[str, Any] = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": {
-            "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "scipy": scipy.__version__,
-        },
+        "machine": machine_info(),
         "cases": cases,
         "casadi": "installed but not benchmarked" if _casadi_available() else "not installed",
     }

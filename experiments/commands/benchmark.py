@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shlex
 import time
 from datetime import UTC, datetime
@@ -14,11 +13,12 @@ from pathlib import Path
 
 def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
     from agents.train import git_commit, package_version
+    from experiments.machine import machine_line
 
     return {
         "protocol": protocol,
         "command": "ejgym " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["benchmark"])),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python {platform.python_version()}",
+        "machine": machine_line(),
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "package_version": package_version(),
         "git_commit": git_commit(),
