@@ -8,14 +8,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.algorithms import algorithm
 from agents.hyperparams import Hyperparams
-from agents.metrics import summarize
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
-from agents.scoring import make_scorer
+from agents.scoring import score_episodes, summarize_episodes
 
 
 @dataclass
@@ -41,25 +40,10 @@ class Evaluation:
         }
 
 
-def _scored(
-    env_id: str, env_kwargs: dict[str, Any], records: list[EpisodeRecord]
-) -> tuple[list[dict[str, Any]], dict[str, float]]:
-    scores = make_scorer(env_id, env_kwargs)(records)
+def _scored(records: list[EpisodeRecord]) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    scores = score_episodes(records)
     episodes = [{**record.as_dict(), **score} for record, score in zip(records, scores, strict=True)]
-    summary = summarize([s["score"] for s in scores], [r.success for r in records]).as_dict()
-    if records[0].task == "rest-to-rest":
-        summary["median_score_continuous"] = float(np.median([s["score_continuous"] for s in scores]))
-        reached = [r.time for r in records if r.success]
-        summary["median_time"] = float(np.median(reached)) if reached else float("nan")
-        # medians over the episodes: with randomisation each episode has its own optimum
-        summary["lp_time"] = float(np.median([s["lp_time"] for s in scores]))
-        summary["continuous_time"] = float(np.median([s["continuous_time"] for s in scores]))
-    else:
-        summary["median_achieved"] = float(np.median([s["achieved"] for s in scores]))
-        summary["optimum"] = float(np.median([s["optimum"] for s in scores]))
-        summary["median_potential_energy_stiff"] = float(np.median([r.potential_energy_stiff for r in records]))
-        summary["median_potential_energy_soft"] = float(np.median([r.potential_energy_soft for r in records]))
-    return episodes, summary
+    return episodes, summarize_episodes(records, scores)
 
 
 def evaluate_named_policy(
@@ -75,7 +59,7 @@ def evaluate_named_policy(
     env = gym.make(env_id, **env_kwargs)
     policy = make_policy(name, env)
     records = run_episodes(policy, env, episodes, seed=seed, record_actions=record_trajectory, record_states=record_trajectory)
-    scored, summary = _scored(env_id, env_kwargs, records)
+    scored, summary = _scored(records)
     return Evaluation(name, env_id, env_kwargs, scored, summary)
 
 
@@ -99,10 +83,7 @@ def load_run(model_path: str | Path) -> dict[str, Any]:
     if not config_file.exists():
         raise ValueError(f"--model: {model_path} is not in a run folder (no config.json in {run_dir})")
     record = json.loads(config_file.read_text())
-    algo = record["config"]["algo"]
-    from stable_baselines3 import PPO, SAC
-
-    model = {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu")
+    model = algorithm(record["config"]["algo"]).load_class().load(model_path, device="cpu")
     return {"model": model, "run_dir": run_dir, "record": record, "normalizer": _normalizer_beside(model_path)}
 
 
@@ -139,7 +120,7 @@ def evaluate_model(
         record_actions=record_trajectory,
         record_states=record_trajectory,
     )
-    scored, summary = _scored(env_id, kwargs, records)
+    scored, summary = _scored(records)
     extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}
     return Evaluation(f"{record['config']['algo']} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
 

@@ -24,8 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.algorithms import ALGORITHMS
+
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
-ALGOS = ("ppo", "sac")
+ALGOS = ALGORITHMS
+"""The algorithms with a hyperparameter file (:data:`agents.algorithms.ALGORITHMS`)."""
 
 
 def _yaml() -> Any:
@@ -39,7 +42,7 @@ def _yaml() -> Any:
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The raw YAML block of ``env_id`` in ``agents/hyperparams/<algo>.yml`` (or ``path``)."""
     if algo not in ALGOS:
-        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+        raise ValueError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     with open(file) as stream:
         blocks = _yaml().load(stream, Loader=_yaml().UnsafeLoader)  # the zoo's loader: !!float tags, python dicts

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
-from envs.rest_to_rest import ViscoElasticRestToRestEnv
-from envs.vsa_energy_pumping import VSAEnergyPumpingEnv
 
 
 @dataclass
@@ -21,38 +19,39 @@ class EpisodeRecord:
     episode: int
     seed: int
     task: str
-    """``'rest-to-rest'`` or ``'vsa'``."""
+    """The name of the episode's problem (:mod:`agents.problems`), e.g. ``'rest-to-rest'``."""
     steps: int
     time: float
     """Time at the end of the episode in s (arrival time when ``success``)."""
     episode_return: float
     success: bool
-    """Rest-to-rest: the goal box was reached; VSA: the episode ran to its final time (always)."""
+    """Whether the episode did what its task asks (reached the goal box, ran to its final time)."""
     final_state: list[float]
-    target: float | None = None
-    parameters: dict[str, float] | None = None
-    deflection: float | None = None
-    link_velocity: float | None = None
-    potential_energy_soft: float | None = None
-    potential_energy_stiff: float | None = None
+    outcome: dict[str, Any] = field(default_factory=dict)
+    """The problem's own fields (e.g. ``target`` and ``parameters``, or ``deflection``), JSON-ready."""
     actions: list[float] = field(default_factory=list)
     """The actions taken, when recorded."""
     states: list[list[float]] = field(default_factory=list)
     """The states (``info["state"]``) from the reset to the end, when recorded."""
+    episode_spec: Hashable = field(default=None, repr=False)
+    """The episode as its problem sees it (:meth:`Problem.episode`): what its optimum is computed from.
+    Not written to the result files."""
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain dict for JSON."""
-        return asdict(self)
-
-
-def task_kind(env: gym.Env) -> str:
-    """``'rest-to-rest'`` or ``'vsa'`` for an environment (wrapped or not)."""
-    base = env.unwrapped
-    if isinstance(base, ViscoElasticRestToRestEnv):
-        return "rest-to-rest"
-    if isinstance(base, VSAEnergyPumpingEnv):
-        return "vsa"
-    raise ValueError(f"not an elastic-joint-gym environment: {type(base).__name__}")
+        """Plain dict for JSON: the generic fields with the problem's own fields beside them."""
+        return {
+            "episode": self.episode,
+            "seed": self.seed,
+            "task": self.task,
+            "steps": self.steps,
+            "time": self.time,
+            "episode_return": self.episode_return,
+            "success": self.success,
+            "final_state": self.final_state,
+            **self.outcome,
+            "actions": self.actions,
+            "states": self.states,
+        }
 
 
 def run_episodes(
@@ -71,12 +70,15 @@ def run_episodes(
     e.g. ``VecNormalize.normalize_obs``), the recurrent ``state`` it returned last and the
     ``episode_start`` flag, as in ``evaluate_policy``.
     """
+    from agents.problems import problem_of
+
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
-    kind = task_kind(env)
+    problem = problem_of(env)
     records = []
     for episode in range(episodes):
         observation, reset_info = env.reset(seed=seed + episode)
+        spec = problem.episode(env)
         state, start = None, np.ones(1, dtype=bool)
         total, steps, actions = 0.0, 0, []
         states = [[float(v) for v in reset_info["state"]]] if record_states else []
@@ -94,25 +96,30 @@ def run_episodes(
                 states.append([float(v) for v in info["state"]])
             if terminated or truncated:
                 break
-        record = EpisodeRecord(
-            episode=episode,
-            seed=seed + episode,
-            task=kind,
-            steps=steps,
-            time=float(info["time"]),
-            episode_return=total,
-            success=bool(info["is_success"]) if kind == "rest-to-rest" else bool(terminated),
-            final_state=[float(v) for v in info["state"]],
-            actions=actions,
-            states=states,
+        outcome = problem.outcome(spec, bool(terminated), bool(truncated), info)
+        records.append(
+            EpisodeRecord(
+                episode=episode,
+                seed=seed + episode,
+                task=problem.name,
+                steps=steps,
+                time=float(info["time"]),
+                episode_return=total,
+                success=outcome.success,
+                final_state=[float(v) for v in info["state"]],
+                outcome=outcome.fields,
+                actions=actions,
+                states=states,
+                episode_spec=spec,
+            )
         )
-        if kind == "rest-to-rest":
-            record.target = float(reset_info["target"])
-            record.parameters = {key: float(value) for key, value in reset_info["parameters"].items()}
-        else:
-            record.deflection = float(info["deflection"])
-            record.link_velocity = float(info["link_velocity"])
-            record.potential_energy_soft = float(info["potential_energy_soft"])
-            record.potential_energy_stiff = float(info["potential_energy_stiff"])
-        records.append(record)
     return records
+
+
+def decision_period(env: gym.Env) -> int:
+    """Env steps per agent decision: the product of the ``repeat`` of the wrappers around ``env`` (1 without)."""
+    period = 1
+    while isinstance(env, gym.Wrapper):
+        period *= int(vars(env).get("repeat", 1))
+        env = env.env
+    return period

@@ -29,8 +29,10 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.algorithms import algorithm as algorithm_spec
 from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
-from agents.rollout import EpisodeRecord, run_episodes
+from agents.rollout import EpisodeRecord, decision_period, run_episodes
+from agents.scoring import score_episodes
 
 
 @dataclass
@@ -38,7 +40,7 @@ class TrainConfig:
     """Every setting of one training run; saved as ``config.json`` beside the run."""
 
     algo: str
-    """``'ppo'`` or ``'sac'``."""
+    """A name of :data:`agents.algorithms.ALGORITHMS` (``'ppo'``, ``'sac'``, ``'tqc'``, ``'crossq'``)."""
     env_id: str
     """A registered id, e.g. ``'ViscoElasticRestToRest-v0'`` or a preset id such as ``'ViscoElasticRestToRestA-v0'``."""
     seed: int = 0
@@ -78,7 +80,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Validate the settings."""
         if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+            raise ValueError(f"algo must be one of {', '.join(ALGOS)}, got {self.algo!r}")
         if self.env_id not in gym.registry:
             raise ValueError(f"env_id must be a registered id, got {self.env_id!r}")
         for name in ("eval_freq", "checkpoint_freq"):
@@ -146,12 +148,6 @@ def package_version() -> str:
         return "unknown"
 
 
-def _algorithm(algo: str) -> Any:
-    from stable_baselines3 import PPO, SAC
-
-    return {"ppo": PPO, "sac": SAC}[algo]
-
-
 def make_training_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any], seed: int) -> Any:
     """The training ``VecEnv``: our batched env (no wrappers) or SB3's DummyVecEnv (with wrappers), monitored."""
     from stable_baselines3.common.env_util import make_vec_env
@@ -182,13 +178,7 @@ def make_evaluation_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[
 
 
 Scorer = Callable[[list[EpisodeRecord]], list[dict[str, Any]]]
-
-
-def default_scorer(env_id: str, env_kwargs: dict[str, Any]) -> Scorer | None:
-    """The scorer against the optimum of :mod:`agents.scoring` (``None`` if it cannot be built)."""
-    from agents.scoring import make_scorer
-
-    return make_scorer(env_id, env_kwargs)
+"""Scores a list of episodes (default: :func:`agents.scoring.score_episodes`, each against its own optimum)."""
 
 
 class Trainer:
@@ -203,7 +193,7 @@ class Trainer:
         if run_dir is None:
             run_dir = Path(config.out) / (config.run_name or config.default_run_name())
         self.run_dir = Path(run_dir)
-        self.scorer = scorer if scorer is not None else default_scorer(config.env_id, self.env_kwargs)
+        self.scorer = scorer if scorer is not None else score_episodes
         self.evaluations: list[dict[str, Any]] = []
         self.best_score = -np.inf
         self.train_seconds_before = 0.0  # wall-clock of the earlier parts of a resumed run
@@ -222,12 +212,21 @@ class Trainer:
             "hyperparams": {key: repr(value) if callable(value) else value for key, value in self.raw_hyperparams.items()},
             "env_kwargs": self.env_kwargs,
             "timesteps": self.timesteps,
+            "decision_period": self.decision_period(),
             "package_version": package_version(),
             "git_commit": git_commit(),
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
         }
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.json").write_text(json.dumps(record, indent=2, default=str))
+
+    def decision_period(self) -> int:
+        """Env steps per agent decision (the action repeat of the training wrappers; 1 without)."""
+        env = make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs)
+        try:
+            return decision_period(env)
+        finally:
+            env.close()
 
     def save_checkpoint(self, model: Any) -> None:
         """Model (with optimiser), replay buffer, normalisation statistics and the learning curve so far."""
@@ -265,12 +264,8 @@ class Trainer:
             "time": float(np.mean([r.time for r in records])),
             "return": float(np.mean([r.episode_return for r in records])),
         }
-        if records[0].task == "vsa":
-            entry["abs_deflection"] = float(np.mean([abs(r.deflection or 0.0) for r in records]))
-            entry["abs_link_velocity"] = float(np.mean([abs(r.link_velocity or 0.0) for r in records]))
-        if self.scorer is not None:
-            scores = self.scorer(records)
-            entry["score"] = float(np.median([s["score"] for s in scores]))
+        scores = self.scorer(records)
+        entry["score"] = float(np.median([s["score"] for s in scores]))
         return entry
 
     # ------------------------------------------------------------------ the run
@@ -285,7 +280,7 @@ class Trainer:
         _require_training_extras(config.progress_bar)
         torch.set_num_threads(config.torch_threads)
         set_random_seed(config.seed)
-        algorithm = _algorithm(config.algo)
+        algorithm = algorithm_spec(config.algo).load_class()
         vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
         checkpoint = self.checkpoint_dir / "model.zip"
         if resume:
@@ -417,7 +412,7 @@ class Trainer:
             if key not in ("timesteps", "wall_time", "final"):
                 logger.record(f"eval/{key}", value)
         logger.dump(int(model.num_timesteps))
-        quality = entry.get("score", entry.get("abs_deflection", entry["return"]))
+        quality = entry["score"]
         if quality > self.best_score:
             self.best_score = float(quality)
             model.save(self.run_dir / "best_model.zip")

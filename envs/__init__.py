@@ -63,6 +63,11 @@ for _spring in ("linear", "cubic"):
             *ENV_IDS["VSAEnergyPumping-v0"][:2],
             {"spring": _spring, "final_time": float(_final_time)},
         )
+        # The throwing task of seed 001: the same env maximising the link velocity |q'(T)|.
+        ENV_IDS[f"VSAThrowing{_spring.capitalize()}T{_final_time}-v0"] = (
+            *ENV_IDS["VSAEnergyPumping-v0"][:2],
+            {"spring": _spring, "final_time": float(_final_time), "objective": "link_velocity"},
+        )
 
 for _env_id, (_entry_point, _vector_entry_point, _kwargs) in ENV_IDS.items():
     if _env_id not in registry:

@@ -6,10 +6,11 @@ so an interrupted sweep resumes where it stopped (a training run with a checkpoi
 resumes from its checkpoint), and the files can be committed as they finish so that another machine
 picks up the rest.
 
-- ``references/<env id>.json``: the optimum of a preset (continuous and LP for rest-to-rest, the
-  indirect method for the VSA), sampled for the figures, and the evaluation of the reference and
-  baseline policies;
-- ``references/fig6.json``: ``max |phi(T)|`` against ``T`` for both springs (seed 001, Fig. 6);
+- ``references/<env id>.json``: the optimum of a preset as its problem describes it
+  (:meth:`agents.problems.Problem.reference`), sampled for the figures, and the evaluation of the
+  problem's reference and baseline policies;
+- ``references/<curve>.json``: a problem's optimal curve, e.g. ``fig6.json``, ``max |phi(T)|`` against
+  ``T`` for both springs (seed 001, Fig. 6);
 - ``agents/<env id>__<algo>__<seed>.json``: one trained agent: its config, budget, wall-clock time,
   learning curve (score against the optimum) and final evaluation with its trajectory.
 """
@@ -27,14 +28,12 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-REST_TO_REST_PRESETS = ("ViscoElasticRestToRestA-v0", "ViscoElasticRestToRestB-v0", "ViscoElasticRestToRestC-v0")
-VSA_PRESETS = (
-    "VSAEnergyPumpingLinearT2-v0",
-    "VSAEnergyPumpingLinearT4-v0",
-    "VSAEnergyPumpingCubicT2-v0",
-    "VSAEnergyPumpingCubicT4-v0",
-)
-ALL_PRESETS = REST_TO_REST_PRESETS + VSA_PRESETS
+from agents.algorithms import benchmarked
+from agents.problems import PROBLEMS, problem_of
+from agents.problems.base import cached_optima
+
+ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
+"""Every registered problem's presets, in the registry's order."""
 
 
 @dataclass(frozen=True)
@@ -63,32 +62,34 @@ class Protocol:
 
     name: str
     training: tuple[TrainingJob, ...]
-    fig6_points: int
-    """Final times of the Fig. 6 curve per spring."""
+    curve_points: int
+    """Final times of each problem's optimal curve (Fig. 6 of seed 001)."""
     presets: tuple[str, ...] = ALL_PRESETS
+    curves: tuple[str, ...] = tuple(name for name, problem in PROBLEMS.items() if problem.curve_name is not None)
+    """The problems whose optimal curve the protocol computes (default: every problem that has one)."""
 
 
 def quick_protocol() -> Protocol:
-    """The README's main job: every preset solved, a small PPO and SAC on case A and on VSA linear T = 2 s."""
-    # Budgets in agent decisions (4 env steps each), about 3 minutes per agent, two at a time.
-    jobs = (
-        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 500_000, 50_000),
-        TrainingJob("ViscoElasticRestToRestA-v0", "sac", 0, 20_000, 2_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 500_000, 50_000),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 20_000, 2_000),
+    """The README's main job: every preset solved; each problem's quick presets x the benchmarked algorithms, small."""
+    # Budgets in agent decisions, about 3 minutes per agent, two at a time.
+    jobs = tuple(
+        TrainingJob(env_id, spec.name, 0, spec.quick_timesteps, spec.eval_freq)
+        for problem in PROBLEMS.values()
+        for env_id in problem.quick_presets
+        for spec in benchmarked()
     )
-    return Protocol("quick", jobs, fig6_points=100)
+    return Protocol("quick", jobs, curve_points=100)
 
 
 def full_protocol() -> Protocol:
-    """Every preset x {PPO, SAC} x 3 seeds at the budgets of the hyperparameter files."""
+    """Every preset x the benchmarked algorithms x 3 seeds at the budgets of the hyperparameter files."""
     jobs = tuple(
-        TrainingJob(env_id, algo, seed, None, 2_000 if algo == "sac" else 50_000)
+        TrainingJob(env_id, spec.name, seed, None, spec.eval_freq)
         for env_id in ALL_PRESETS
-        for algo in ("ppo", "sac")
+        for spec in benchmarked()
         for seed in (0, 1, 2)
     )
-    return Protocol("full", jobs, fig6_points=200)
+    return Protocol("full", jobs, curve_points=200)
 
 
 PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol}
@@ -116,92 +117,28 @@ def _json_default(value: Any) -> Any:
 
 # ---------------------------------------------------------------------- references
 def reference_result(env_id: str) -> dict[str, Any]:
-    """The optimum of one preset, sampled for the figures, and the reference and baseline policies scored."""
+    """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored."""
     import gymnasium as gym
-    import numpy as np
 
     import envs  # noqa: F401
     from agents.evaluate import evaluate_named_policy
 
     started = time.perf_counter()
     env = gym.make(env_id)
-    task = env.unwrapped.task
-    result: dict[str, Any] = {"env_id": env_id, "kind": "rest-to-rest" if env_id in REST_TO_REST_PRESETS else "vsa"}
-    if result["kind"] == "rest-to-rest":
-        from optimal.discrete import solve_discrete_rest_to_rest
-        from optimal.rest_to_rest import solve_rest_to_rest
-
-        solution = solve_rest_to_rest(task.joint, task.target)
-        t, x, u = solution.sample(400)
-        result["optimum"] = {
-            "final_time": solution.final_time,
-            "switching_times": solution.switching_times,
-            "control_signs": solution.control_signs,
-            "alpha": solution.alpha,
-            "beta": solution.beta,
-            "certified": solution.certified,
-            "certificate_margin": solution.certificate_margin,
-            "residual": solution.residual,
-            "message": solution.message,
-            "structure": solution.structure,
-            "samples": {"t": t, "state": x, "u": u, "switching_function": solution.switching_function(t)},
-        }
-        discrete = solve_discrete_rest_to_rest(task)
-        result["discrete"] = {
-            "steps": discrete.steps,
-            "dt": discrete.dt,
-            "final_time": discrete.final_time,
-            "controls": discrete.controls,
-            "success": discrete.success,
-            "inflation": discrete.inflation,
-            "inflation_below": discrete.inflation_below,
-        }
-        policies = ("lp", "optimal", "rigid")
-    else:
-        from agents.scoring import vsa_reference
-
-        solution = vsa_reference(task)
-        t, x, u = solution.sample(np.linspace(0.0, task.final_time, 401))
-        result["optimum"] = {
-            "final_time": solution.final_time,
-            "max_deflection": solution.max_deflection,
-            "final_deflection": solution.final_deflection,
-            "switching_times": solution.switching_times,
-            "control_signs": solution.control_signs,
-            "potential_energy_soft": solution.potential_energy_soft,
-            "potential_energy_stiff": solution.potential_energy_stiff,
-            "success": solution.success,
-            "message": solution.message,
-            "samples": {"t": t, "state": x, "u": u},
-        }
-        policies = ("vsa-optimal", "stiff", "outward")
-    result["policies"] = {}
-    for name in policies:
-        evaluation = evaluate_named_policy(name, env_id, record_trajectory=True)
-        result["policies"][name] = evaluation.as_dict()
-    result["dt"] = task.dt
+    problem = problem_of(env)
+    result: dict[str, Any] = {"env_id": env_id, "kind": problem.name, **problem.reference(env)}
+    env.close()
+    # The policies' episodes are the preset's nominal one: they reuse the optimum solved above (cached).
+    result["policies"] = {
+        name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict() for name in problem.policies
+    }
     result["seconds"] = time.perf_counter() - started
     return result
 
 
-def fig6_result(points: int) -> dict[str, Any]:
-    """``max |phi(T)|`` on ``T`` in ``(0, 4]`` for the paper's linear and cubic springs (Fig. 6 of seed 001)."""
-    import numpy as np
-
-    from optimal.vsa import PumpingProblem, preset_joint, solve_indirect
-
-    times = np.linspace(4.0 / points, 4.0, points)
-    curves: dict[str, Any] = {"final_times": times}
-    for spring in ("linear", "cubic"):
-        joint = preset_joint(spring)
-        values, stiff_energy, success = [], [], []
-        for final_time in times:
-            solution = solve_indirect(PumpingProblem(joint, float(final_time)))
-            values.append(solution.max_deflection)
-            stiff_energy.append(solution.potential_energy_stiff)
-            success.append(solution.success)
-        curves[spring] = {"max_deflection": values, "potential_energy_stiff": stiff_energy, "success": success}
-    return curves
+def curve_result(problem_name: str, points: int) -> dict[str, Any]:
+    """The optimal curve of one problem (e.g. Fig. 6 of seed 001) on ``points`` final times."""
+    return PROBLEMS[problem_name].curve(points)
 
 
 # ---------------------------------------------------------------------- agents
@@ -308,14 +245,15 @@ class BenchmarkRun:
         self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
-        """Solve and evaluate every preset (cheap, in this process)."""
+        """Solve and evaluate every preset, and the curves of their problems (cheap, in this process)."""
         for env_id in self.protocol.presets:
             path = self.reference_path(env_id)
             if not path.exists():
                 self._finished(path, reference_result(env_id), f"optimum of {env_id}")
-        fig6 = self.folder / "references" / "fig6.json"
-        if not fig6.exists():
-            self._finished(fig6, fig6_result(self.protocol.fig6_points), "Fig. 6 curve")
+        for name in self.protocol.curves:
+            path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
+            if not path.exists():
+                self._finished(path, curve_result(name, self.protocol.curve_points), f"{path.stem} curve of {name}")
 
     def run_training(self) -> None:
         """Train every pending agent, ``jobs`` at a time (processes, or Ray tasks with ``ray_address``)."""
@@ -333,7 +271,10 @@ class BenchmarkRun:
                 self.log(f"training {job.name} (budget {job.timesteps or 'of the YAML'}) ...")
                 self._finished(self.agent_path(job), training_result(job, runs_dir), job.name)
             return
-        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn"), initializer=_one_thread) as pool:
+        pool = ProcessPoolExecutor(
+            max_workers=self.jobs, mp_context=get_context("spawn"), initializer=_worker_start, initargs=(cached_optima(),)
+        )
+        with pool:
             futures = {pool.submit(training_result, job, runs_dir): job for job in pending}
             for future in as_completed(futures):
                 job = futures[future]
@@ -355,6 +296,14 @@ class BenchmarkRun:
             ready, remaining = ray.wait(remaining, num_returns=1)
             job = futures[ready[0]]
             self._finished(self.agent_path(job), ray.get(ready[0]), job.name)
+
+
+def _worker_start(optima: dict[Any, Any]) -> None:
+    """A worker: one thread, and the optima the main process solved (one solve per preset per benchmark)."""
+    from agents.problems.base import seed_optima
+
+    _one_thread()
+    seed_optima(optima)
 
 
 def _one_thread() -> None:

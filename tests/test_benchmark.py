@@ -18,7 +18,8 @@ def tiny_protocol(name: str = "tiny") -> Protocol:
         TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
         TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 64, 32),
     )
-    return Protocol(name, jobs, fig6_points=4, presets=("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"))
+    presets = ("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0", "VSAThrowingLinearT2-v0")
+    return Protocol(name, jobs, curve_points=4, presets=presets)
 
 
 def shrink(resolved_hyperparams):
@@ -103,7 +104,7 @@ def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
 
     monkeypatch.setattr(bench, "training_result", forbidden)
     monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    monkeypatch.setattr(bench, "curve_result", forbidden)
     runner = finished["runner"]
     rerun = BenchmarkRun(runner.protocol, runner.results_dir, runner.runs_dir, log=lambda _: None)
     assert rerun.pending_training() == []
@@ -122,7 +123,7 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
     )
     monkeypatch.setattr(bench, "training_result", forbidden)
     monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    monkeypatch.setattr(bench, "curve_result", forbidden)
     arguments = ["benchmark", "--full", "--results", str(runner.results_dir), "--runs", str(runner.runs_dir)]
     assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet"]) == 0
     assert "2 of 2 training runs already finished; 0 to go" in capsys.readouterr().out
@@ -136,7 +137,11 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     }
     assert all(job.timesteps is None for job in protocol.training)  # the budgets of the hyperparameter files
     quick = bench.quick_protocol()
-    assert {job.env_id for job in quick.training} == {"ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"}
+    assert {job.env_id for job in quick.training} == {
+        "ViscoElasticRestToRestA-v0",
+        "VSAEnergyPumpingLinearT2-v0",
+        "VSAThrowingLinearT2-v0",
+    }
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
 
 
@@ -201,7 +206,7 @@ def test_the_benchmark_command_commits_its_meta_file(tmp_path, monkeypatch, caps
     subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: Protocol("empty", (), 2, presets=()))
-    monkeypatch.setattr(bench, "fig6_result", lambda points: {"final_times": []})
+    monkeypatch.setattr(bench, "curve_result", lambda problem, points: {"final_times": []})
     assert main(["benchmark", "--full", "--commit", "--quiet", "--out", "report"]) == 0
     log = subprocess.run(["git", "log", "--name-only", "--format=%s"], capture_output=True, text=True, check=True).stdout
     assert "results/empty/meta.json" in log and "results/empty/references/fig6.json" in log

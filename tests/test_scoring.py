@@ -12,7 +12,7 @@ import envs  # noqa: F401
 from agents.evaluate import evaluate_model, evaluate_named_policy
 from agents.policies import FeedbackPolicy
 from agents.rollout import run_episodes
-from agents.scoring import make_scorer
+from agents.scoring import score_episodes
 from agents.train import TrainConfig, Trainer
 from experiments.cli import main
 
@@ -38,7 +38,7 @@ def test_reference_policies_track_randomised_episodes():
 
 @pytest.mark.parametrize("env_id", ["VSAEnergyPumpingLinearT2-v0", "VSAEnergyPumpingCubicT4-v0"])
 def test_vsa_optimum_policy_reaches_its_own_optimum(env_id):
-    (episode,) = evaluate_named_policy("vsa-optimal", env_id).episodes
+    (episode,) = evaluate_named_policy("optimal", env_id).episodes
     assert 0.999 <= episode["score"] <= 1.0 + 1e-9
 
 
@@ -58,7 +58,7 @@ def test_a_failed_episode_scores_zero():
     env = gym.make("ViscoElasticRestToRestA-v0", time_limit=2.0)
     idle = FeedbackPolicy(lambda obs: np.zeros(obs.shape[0]), 4)
     records = run_episodes(idle, env, episodes=2)
-    scores = make_scorer("ViscoElasticRestToRestA-v0", {"time_limit": 2.0})(records)
+    scores = score_episodes(records)
     assert [r.success for r in records] == [False, False]
     assert [s["score"] for s in scores] == [0.0, 0.0] and [s["score_continuous"] for s in scores] == [0.0, 0.0]
 

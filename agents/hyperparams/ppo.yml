@@ -55,3 +55,9 @@ VSAEnergyPumpingCubicT2-v0: *vsa
 VSAEnergyPumpingCubicT4-v0:
   <<: *vsa
   gae_lambda: 0.99
+
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own.
+VSAThrowingLinearT2-v0: *vsa
+VSAThrowingLinearT4-v0: *vsa
+VSAThrowingCubicT2-v0: *vsa
+VSAThrowingCubicT4-v0: *vsa

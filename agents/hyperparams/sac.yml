@@ -42,3 +42,9 @@ VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
 VSAEnergyPumpingCubicT4-v0: *vsa
+
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own.
+VSAThrowingLinearT2-v0: *vsa
+VSAThrowingLinearT4-v0: *vsa
+VSAThrowingCubicT2-v0: *vsa
+VSAThrowingCubicT4-v0: *vsa

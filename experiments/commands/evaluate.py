@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 
-from agents.reference import BASELINE_POLICIES, POLICY_HELP, REFERENCE_POLICIES
+from agents.reference import all_policy_names, policy_help
 from experiments.commands.train import parse_kwargs
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the summary (and, with --json, every episode)."""
     from agents.evaluate import evaluate_model, evaluate_named_policy
+    from agents.problems import problem
 
     if (args.model is None) == (args.policy is None):
         raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
@@ -34,31 +35,28 @@ def run(args: argparse.Namespace) -> int:
         f"  score median {summary['median']:.4f}, IQM {summary['iqm']:.4f}, "
         f"95% CI [{summary['ci95_low']:.4f}, {summary['ci95_high']:.4f}], success {summary['success_rate']:.0%}"
     )
-    if "lp_time" in summary:
-        print(
-            f"  median time {summary['median_time']:.3f} s; LP bound {summary['lp_time']:.3f} s; "
-            f"continuous optimum {summary['continuous_time']:.4f} s (score vs it {summary['median_score_continuous']:.4f})"
-        )
-    else:
-        print(f"  median |objective(T)| {summary['median_achieved']:.4f}; optimum {summary['optimum']:.4f}")
+    print(problem(evaluation.episodes[0]["task"]).summary_line(summary))
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym evaluate``."""
-    names = ", ".join(f"{name} ({POLICY_HELP[name]})" for name in REFERENCE_POLICIES + BASELINE_POLICIES)
+    from agents.problems import PROBLEMS
+
+    names = "; ".join(f"{name} ({text})" for name, text in policy_help().items())
     parser = subparsers.add_parser(
         "evaluate",
         help="score an agent or a reference/baseline policy against the optimum",
         description=(
-            "Run deterministic episodes and score each against the optimum of its own episode: rest-to-rest "
-            "t_lp / t (1.0 = the best possible in the env, 0 for an episode that never arrives) and t_f* / t; "
-            "VSA |phi(T)| / max |phi(T)|. Prints median, IQM, a 95% bootstrap interval and the success rate. "
+            "Run deterministic episodes and score each against the optimum of its own episode (1.0 = optimal): "
+            + " ".join(p.score_definition.replace("`", "") for p in PROBLEMS.values())
+            + " Prints median, IQM, a 95% bootstrap interval and the success rate. "
             f"Policies: {names}."
         ),
     )
     parser.add_argument("--model", help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip)")
-    parser.add_argument("--policy", choices=REFERENCE_POLICIES + BASELINE_POLICIES, help="a reference or baseline policy")
+    names_help = "a reference or baseline policy (optimal: any env's optimum)"
+    parser.add_argument("--policy", choices=all_policy_names(), help=names_help)
     parser.add_argument("--env", help="env id (default for --model: the one it was trained on)")
     parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default for --model: its training ones)")
     parser.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")

@@ -1,4 +1,4 @@
-"""``ejgym train``: train one PPO or SAC agent on one environment."""
+"""``ejgym train``: train one agent (PPO, SAC, TQC, CrossQ: :data:`agents.algorithms.ALGORITHMS`) on one environment."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym train``."""
     parser = subparsers.add_parser(
         "train",
-        help="train one PPO or SAC agent (hyperparameters from agents/hyperparams/<algo>.yml)",
+        help="train one agent (hyperparameters from agents/hyperparams/<algo>.yml)",
         description=(
             "Train one stable-baselines3 agent on one environment. Hyperparameters come from the zoo-format "
             "block of the env id in agents/hyperparams/<algo>.yml; the run folder holds config.json, TensorBoard "
@@ -72,7 +72,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "statistics, and evaluations.json. Ctrl-C saves a checkpoint; --resume continues it."
         ),
     )
-    parser.add_argument("--algo", required=True, choices=("ppo", "sac"), help="the algorithm")
+    from agents.algorithms import ALGORITHMS
+
+    parser.add_argument("--algo", required=True, choices=tuple(ALGORITHMS), help="the algorithm (agents/algorithms.py)")
     parser.add_argument("--env", required=True, help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0")
     parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. case=A,dt=0.02)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

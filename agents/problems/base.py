@@ -1,0 +1,149 @@
+"""What the generic layers need to know of a problem, as one typed object per problem.
+
+A :class:`Problem` says which environments are its own, what the optimum of one episode is
+(computed from the episode as the environment reports it, and cached by value), how an episode is
+scored against it, and which reference and baseline policies it offers. Rollout, scoring,
+evaluation, the benchmark and the report look problems up in :mod:`agents.problems` and never
+compare a problem's name or import an environment class.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
+
+import gymnasium as gym
+import numpy as np
+
+if TYPE_CHECKING:
+    from agents.rollout import EpisodeRecord
+
+PolicyKind = Literal["reference", "baseline"]
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy that is not learned, offered by a problem (``ejgym evaluate --policy NAME``)."""
+
+    name: str
+    """The name on the command line; ``'optimal'`` is the optimum of every problem."""
+    kind: PolicyKind
+    """``'reference'`` (an optimum, privileged: it reads the episode's parameters) or ``'baseline'``."""
+    help: str
+    """One line for ``--help`` and the report."""
+    make: Callable[[gym.Env], Any]
+    """Builds the policy (with SB3's ``predict``) bound to the environment it will act in."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one episode ended, in physical units: the problem's own fields go to the result files."""
+
+    success: bool
+    """Whether the episode did what the task asks (reached the goal, ran to its final time)."""
+    fields: dict[str, Any]
+    """Problem-specific values (e.g. ``target`` and ``parameters``, or ``deflection``), JSON-ready."""
+
+
+class Problem(ABC):
+    """One optimal-control problem: its environments, its optimum per episode, its score, its policies."""
+
+    name: ClassVar[str]
+    """Registry key and the ``task`` field of the result files (``'rest-to-rest'``)."""
+    title: ClassVar[str]
+    """Heading of its part of the report."""
+    presets: ClassVar[tuple[str, ...]]
+    """The env ids of its fixed presets, in the benchmark's order."""
+    quick_presets: ClassVar[tuple[str, ...]]
+    """The presets on which the quick benchmark trains agents (every preset gets its references)."""
+    score_definition: ClassVar[str]
+    """One sentence: what the score of an episode is."""
+    policies: dict[str, PolicySpec]
+    """The reference and baseline policies, by name (set by each problem's ``__init__``)."""
+    curve_name: ClassVar[str | None] = None
+    """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
+
+    # ------------------------------------------------------------------ environments
+    @abstractmethod
+    def handles(self, env: gym.Env) -> bool:
+        """Whether ``env`` (wrapped or not) is one of this problem's environments."""
+
+    @abstractmethod
+    def episode(self, env: gym.Env) -> Hashable:
+        """The episode ``env`` has just been reset to, as a hashable value: all its optimum depends on.
+
+        Read from what the environment reports of its episode (its own target, parameters, initial
+        state and settings), so that randomised episodes are each scored against their own optimum.
+        """
+
+    @abstractmethod
+    def outcome(self, episode: Hashable, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
+        """The outcome of an episode from the ``info`` of its last step."""
+
+    # ------------------------------------------------------------------ the optimum
+    @abstractmethod
+    def solve(self, episode: Hashable) -> Any:
+        """The optimum of one episode (not cached: use :meth:`optimum`)."""
+
+    def optimum(self, episode: Hashable) -> Any:
+        """The optimum of one episode, solved once per distinct episode (a cache keyed by value)."""
+        key = (self.name, episode)
+        if key not in _OPTIMA:
+            _OPTIMA[key] = self.solve(episode)
+        return _OPTIMA[key]
+
+    # ------------------------------------------------------------------ scoring
+    @abstractmethod
+    def score(self, record: EpisodeRecord) -> dict[str, Any]:
+        """``{"score": ..., ...}``: one episode against its own optimum (1.0 = optimal)."""
+
+    @abstractmethod
+    def summary(self, records: Sequence[EpisodeRecord], scores: Sequence[dict[str, Any]]) -> dict[str, float]:
+        """Problem-specific medians over scored episodes, added to the generic summary."""
+
+    @abstractmethod
+    def summary_line(self, summary: dict[str, float]) -> str:
+        """One line of ``ejgym evaluate``'s text output with those medians."""
+
+    # ------------------------------------------------------------------ the benchmark's reference unit
+    @abstractmethod
+    def reference(self, env: gym.Env) -> dict[str, Any]:
+        """The optimum of ``env``'s nominal episode, sampled for the report's tables and figures (JSON-ready)."""
+
+    def curve(self, points: int) -> dict[str, Any]:
+        """The optimum on ``points`` values of a parameter (e.g. Fig. 6 of seed 001), JSON-ready."""
+        raise NotImplementedError(f"the {self.title} problem has no optimal curve")
+
+    def policy(self, name: str, env: gym.Env) -> Any:
+        """Policy ``name`` bound to ``env``; a ``ValueError`` naming this problem's policies otherwise."""
+        if name not in self.policies:
+            raise ValueError(
+                f"policy {name!r} is not defined for the {self.title} problem; its policies: {', '.join(self.policies)}"
+            )
+        return self.policies[name].make(env)
+
+
+_OPTIMA: dict[tuple[str, Hashable], Any] = {}
+"""The optima solved in this process, by (problem, episode)."""
+
+
+def cached_optima() -> dict[tuple[str, Hashable], Any]:
+    """A copy of the optima solved so far (to hand them to worker processes)."""
+    return dict(_OPTIMA)
+
+
+def seed_optima(optima: dict[tuple[str, Hashable], Any]) -> None:
+    """Add optima solved elsewhere (e.g. by the benchmark's main process) to this process's cache."""
+    _OPTIMA.update(optima)
+
+
+def clear_optima() -> None:
+    """Forget every cached optimum (tests)."""
+    _OPTIMA.clear()
+
+
+def as_float_tuple(values: Any) -> tuple[float, ...]:
+    """A hashable tuple of floats from an array or sequence."""
+    return tuple(float(v) for v in np.asarray(values, dtype=np.float64).reshape(-1))

@@ -1,0 +1,212 @@
+r"""VSA energy pumping of seed 001 (Sect. 4.4) as the generic layers see it.
+
+Score of an episode: :math:`|\phi(T)| / \max|\phi(T)|` with the optimum of seed 001's indirect
+method (:mod:`optimal.vsa`) for the episode's own joint, horizon and start. Every episode runs to
+its final time, so every episode "arrives".
+
+The throwing task of the same paper (:mod:`agents.problems.throwing`) is this class with another
+objective.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from agents.problems.base import Outcome, PolicySpec, Problem, as_float_tuple
+from envs.models.vsa import VariableStiffnessJoint
+from envs.vsa_task import VSATask
+
+if TYPE_CHECKING:
+    from agents.rollout import EpisodeRecord
+
+
+@dataclass(frozen=True)
+class PumpingEpisode:
+    """All the optimum of one VSA episode depends on (hashable: the cache key)."""
+
+    joint: VariableStiffnessJoint
+    """Inertia and the soft and stiff profiles."""
+    final_time: float
+    """:math:`T` in s."""
+    initial_state: tuple[float, float]
+    r""":math:`(\phi, \dot\phi)` at the reset."""
+    objective: str
+    """``'deflection'`` or ``'link_velocity'``."""
+    dt: float
+    """The env's step in s."""
+    steps: int
+    """Steps of an episode."""
+
+
+def _open_loop(env: gym.Env, problem: VSAProblem) -> Any:
+    from agents.reference import EpisodeOptimumPolicy
+
+    def actions(_: gym.Env, episode: PumpingEpisode) -> np.ndarray:
+        return problem.optimum(episode).env_actions(episode.dt, episode.steps).reshape(-1).astype(np.float64)
+
+    return EpisodeOptimumPolicy(env, problem, actions)
+
+
+def _stiff(env: gym.Env) -> Any:
+    from agents.policies import constant_policy
+
+    return constant_policy(1.0, 3)
+
+
+def _outward(env: gym.Env) -> Any:
+    from agents.policies import stiff_when_moving_outward_policy
+
+    return stiff_when_moving_outward_policy()
+
+
+class VSAProblem(Problem):
+    """Seed 001: switch a VSA between a soft and a stiff spring to maximise an objective at a fixed final time."""
+
+    name = "energy-pumping"
+    title = "VSA energy pumping (seed 001)"
+    objective: ClassVar[str] = "deflection"
+    """The env's ``objective`` that makes an env this problem's."""
+    achieved_label: ClassVar[str] = "abs(phi(T)) (rad)"
+    """What the report's tables call the achieved objective."""
+    presets = (
+        "VSAEnergyPumpingLinearT2-v0",
+        "VSAEnergyPumpingLinearT4-v0",
+        "VSAEnergyPumpingCubicT2-v0",
+        "VSAEnergyPumpingCubicT4-v0",
+    )
+    quick_presets = ("VSAEnergyPumpingLinearT2-v0",)
+    score_definition = "VSA energy pumping: `|phi(T)| / max |phi(T)|` against the optimum of seed 001's indirect method."
+    curve_name: ClassVar[str | None] = "fig6"
+    curve_horizon: ClassVar[float] = 4.0
+    """The curve spans final times in ``(0, 4]`` s, as Fig. 6 of seed 001."""
+
+    def __init__(self) -> None:
+        """Bind the policies to this instance (subclasses share them)."""
+        self.policies = {
+            "optimal": PolicySpec(
+                "optimal",
+                "reference",
+                "the optimum of seed 001's indirect method, each step holding the sign that holds for most of it",
+                lambda env: _open_loop(env, self),
+            ),
+            "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", _stiff),
+            "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", _outward),
+        }
+
+    def handles(self, env: gym.Env) -> bool:
+        """VSA environments whose objective is this problem's."""
+        task = getattr(env.unwrapped, "task", None)
+        return isinstance(task, VSATask) and task.objective == self.objective
+
+    def episode(self, env: gym.Env) -> PumpingEpisode:
+        """The env's joint, horizon and current (reset) state."""
+        base = env.unwrapped
+        task: VSATask = base.task
+        return PumpingEpisode(
+            joint=task.joint,
+            final_time=float(task.final_time),
+            initial_state=as_float_tuple(base.state),  # type: ignore[arg-type]
+            objective=task.objective,
+            dt=float(task.dt),
+            steps=int(task.steps),
+        )
+
+    def outcome(self, episode: Any, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
+        """Every episode that ran to its final time counts as arrived; the final deflection and energies are kept."""
+        fields = {
+            "deflection": float(info["deflection"]),
+            "link_velocity": float(info["link_velocity"]),
+            "potential_energy_soft": float(info["potential_energy_soft"]),
+            "potential_energy_stiff": float(info["potential_energy_stiff"]),
+        }
+        return Outcome(bool(terminated), fields)
+
+    def solve(self, episode: Any) -> Any:
+        """The indirect method of seed 001 (a :class:`optimal.vsa.PumpingSolution`)."""
+        from optimal.vsa import PumpingProblem, solve_indirect
+
+        problem = PumpingProblem(episode.joint, episode.final_time, episode.initial_state, episode.objective)
+        solution = solve_indirect(problem)
+        if not solution.success:
+            raise RuntimeError(f"no optimum for this VSA episode: {solution.message}")
+        return solution
+
+    def achieved(self, record: EpisodeRecord) -> float:
+        r"""The objective the episode reached, :math:`|\phi(T)|` here."""
+        return abs(float(record.outcome["deflection"]))
+
+    def score(self, record: EpisodeRecord) -> dict[str, Any]:
+        """``score = achieved / optimum`` and the optimum's stored energies."""
+        optimum = self.optimum(record.episode_spec)
+        achieved = self.achieved(record)
+        return {
+            "score": achieved / optimum.objective_value,
+            "optimum": optimum.objective_value,
+            "achieved": achieved,
+            "optimal_potential_energy_soft": optimum.potential_energy_soft,
+            "optimal_potential_energy_stiff": optimum.potential_energy_stiff,
+        }
+
+    def summary(self, records: Sequence[EpisodeRecord], scores: Sequence[dict[str, Any]]) -> dict[str, float]:
+        """Medians of the achieved objective, the optimum and the stored energies."""
+        return {
+            "median_achieved": float(np.median([s["achieved"] for s in scores])),
+            "optimum": float(np.median([s["optimum"] for s in scores])),
+            "median_potential_energy_stiff": float(np.median([r.outcome["potential_energy_stiff"] for r in records])),
+            "median_potential_energy_soft": float(np.median([r.outcome["potential_energy_soft"] for r in records])),
+        }
+
+    def summary_line(self, summary: dict[str, float]) -> str:
+        """The achieved objective against the optimum."""
+        return f"  median |objective(T)| {summary['median_achieved']:.4f}; optimum {summary['optimum']:.4f}"
+
+    def curve(self, points: int) -> dict[str, Any]:
+        """The optimum on ``points`` final times in ``(0, 4]`` s for the paper's linear and cubic springs (Fig. 6)."""
+        from optimal.vsa import PumpingProblem, preset_joint, solve_indirect
+
+        times = np.linspace(self.curve_horizon / points, self.curve_horizon, points)
+        curves: dict[str, Any] = {"final_times": times, "objective": self.objective}
+        for spring in ("linear", "cubic"):
+            joint = preset_joint(spring)
+            values, stiff_energy, success = [], [], []
+            for final_time in times:
+                solution = solve_indirect(PumpingProblem(joint, float(final_time), objective=self.objective))
+                values.append(solution.objective_value)
+                stiff_energy.append(solution.potential_energy_stiff)
+                success.append(solution.success)
+            curves[spring] = {"max_deflection": values, "potential_energy_stiff": stiff_energy, "success": success}
+        return curves
+
+    def reference(self, env: gym.Env) -> dict[str, Any]:
+        """The optimum sampled on 401 points of ``[0, T]``, from one solve."""
+        task: VSATask = env.unwrapped.task
+        solution = self.optimum(self.episode(env))
+        t, x, u = solution.sample(np.linspace(0.0, task.final_time, 401))
+        return {
+            "title": f"{task.spring} springs, T = {task.final_time:g} s",
+            "dt": task.dt,
+            "spring": task.spring,
+            "objective": task.objective,
+            "optimum": {
+                "final_time": solution.final_time,
+                "objective_value": solution.objective_value,
+                "max_deflection": solution.max_deflection,
+                "final_deflection": solution.final_deflection,
+                "max_link_velocity": solution.max_link_velocity,
+                "switching_times": solution.switching_times,
+                "control_signs": solution.control_signs,
+                "potential_energy_soft": solution.potential_energy_soft,
+                "potential_energy_stiff": solution.potential_energy_stiff,
+                "success": solution.success,
+                "message": solution.message,
+                "samples": {"t": t, "state": x, "u": u},
+            },
+        }
+
+
+PROBLEM = VSAProblem()

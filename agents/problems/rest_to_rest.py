@@ -1,0 +1,243 @@
+r"""The time-optimal rest-to-rest problem of seed 000 as the generic layers see it.
+
+Score of an episode: ``t_lp / t`` with ``t_lp = N* dt`` the discrete-time optimum of the very
+environment from the episode's own start, target and joint (LP, :mod:`optimal.discrete`; 1.0 is
+the best any policy can do there), and ``score_continuous = t_f* / t`` against the certified
+continuous optimum of seed 000 (:mod:`optimal.rest_to_rest`; a goal box lets a policy beat it, so it
+can exceed 1). An episode that never reaches the goal box scores 0 on both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.problems.base import Outcome, PolicySpec, Problem, as_float_tuple
+from envs.models.visco_elastic import ViscoElasticJoint
+from envs.rest_to_rest_task import RestToRestTask
+
+if TYPE_CHECKING:
+    from agents.rollout import EpisodeRecord
+
+
+@dataclass(frozen=True)
+class RestToRestEpisode:
+    """All the optimum of one rest-to-rest episode depends on (hashable: the cache key)."""
+
+    joint: ViscoElasticJoint
+    """The episode's own joint (randomised or nominal)."""
+    target: float
+    """The episode's own displacement :math:`r_f` in m."""
+    initial_state: tuple[float, float, float, float]
+    """Decoupled state ``(r, phi, r', phi')`` at the reset."""
+    settings: tuple[Any, ...]
+    """What of the task defines the goal box and the clock: nominal joint and target (the box's
+    scales), ``dt``, the time limit in steps and the tolerance."""
+    task: RestToRestTask = field(compare=False, repr=False)
+    """The environment's task, for the solvers (compared through ``settings``)."""
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """The joint as plain numbers, for the result files."""
+        joint = self.joint
+        return {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+
+
+@dataclass(frozen=True)
+class RestToRestOptimum:
+    """The two yardsticks of one episode."""
+
+    lp_steps: int
+    """:math:`N^*`, least env steps to the goal box."""
+    lp_time: float
+    """:math:`N^* dt` in s."""
+    lp_controls: np.ndarray = field(compare=False, repr=False)
+    """The LP's optimal control sequence (one action per step)."""
+    continuous_time: float = math.nan
+    """Certified :math:`t_f^*` of seed 000 in s (NaN when the solver could not certify)."""
+    certified: bool = False
+    """Whether the continuous optimum carries its certificate."""
+    continuous: Any = field(default=None, compare=False, repr=False)
+    """The :class:`optimal.rest_to_rest.RestToRestSolution` itself."""
+    discrete: Any = field(default=None, compare=False, repr=False)
+    """The :class:`optimal.discrete.DiscreteOptimum` itself."""
+
+
+def _open_loop(env: gym.Env, actions_of: Any) -> Any:
+    from agents.reference import EpisodeOptimumPolicy
+
+    return EpisodeOptimumPolicy(env, PROBLEM, actions_of)
+
+
+def _continuous_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
+    optimum = PROBLEM.optimum(episode)
+    if not optimum.certified:
+        raise RuntimeError(f"no certified optimum for this episode: {optimum.continuous.message}")
+    return optimum.continuous.env_actions(episode.task.dt).reshape(-1).astype(np.float64)
+
+
+def _rigid_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
+    from agents.policies import rigid_body_policy
+
+    return rigid_body_policy(episode.joint, episode.target, episode.task.dt).actions
+
+
+class RestToRestProblem(Problem):
+    """Seed 000: move a visco-elastic two-mass joint from rest to rest in minimum time."""
+
+    name = "rest-to-rest"
+    title = "Rest-to-rest (seed 000)"
+    presets = ("ViscoElasticRestToRestA-v0", "ViscoElasticRestToRestB-v0", "ViscoElasticRestToRestC-v0")
+    quick_presets = ("ViscoElasticRestToRestA-v0",)
+    score_definition = (
+        "rest-to-rest `t_lp / t`, the discrete-time optimum of the very environment (LP) over the policy's arrival "
+        "time (1.0 is the best any policy can do in the env, 0 for an episode that never arrives); `t_f* / t` against "
+        "the certified continuous optimum of seed 000, which a goal box lets a policy beat."
+    )
+
+    def __init__(self) -> None:
+        """The policies: the two optima and the rigid-body baseline."""
+        self.policies = {
+            "optimal": PolicySpec(
+                "optimal",
+                "reference",
+                "the certified continuous optimum of seed 000, the mean of u* over each step",
+                lambda env: _open_loop(env, _continuous_actions),
+            ),
+            "lp": PolicySpec(
+                "lp",
+                "reference",
+                "the discrete-time LP optimum, the exact best in the env",
+                lambda env: _open_loop(env, lambda _, episode: PROBLEM.optimum(episode).lp_controls),
+            ),
+            "rigid": PolicySpec(
+                "rigid",
+                "baseline",
+                "rigid-body bang-bang, one switch at half time, blind to the spring",
+                lambda env: _open_loop(env, _rigid_actions),
+            ),
+        }
+
+    def handles(self, env: gym.Env) -> bool:
+        """Environments whose task is a :class:`RestToRestTask`."""
+        return isinstance(getattr(env.unwrapped, "task", None), RestToRestTask)
+
+    def episode(self, env: gym.Env) -> RestToRestEpisode:
+        """The episode the env reports: its own joint, target and start, and the task's goal box and clock."""
+        base = env.unwrapped
+        task: RestToRestTask = base.task
+        settings = (task.joint, task.target, task.dt, task.max_steps, as_float_tuple(task.tolerance))
+        return RestToRestEpisode(
+            joint=base.episode_joint,
+            target=float(base.episode_target),
+            initial_state=as_float_tuple(base.state),  # type: ignore[arg-type]
+            settings=settings,
+            task=task,
+        )
+
+    def outcome(self, episode: Any, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
+        """Arrived when the goal box was reached; the target and joint go to the result file."""
+        return Outcome(bool(info["is_success"]), {"target": episode.target, "parameters": episode.parameters})
+
+    def solve(self, episode: Any) -> RestToRestOptimum:
+        """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
+        from optimal.discrete import solve_discrete_rest_to_rest
+        from optimal.rest_to_rest import solve_rest_to_rest
+
+        task, joint = episode.task, episode.joint
+        # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,
+        # but the bound is still reported): search up to 20 rigid-body times too.
+        horizon = max(task.max_steps, math.ceil(20.0 * joint.rigid_body_time(episode.target) / task.dt))
+        discrete = solve_discrete_rest_to_rest(
+            task, initial_state=np.asarray(episode.initial_state), target=episode.target, joint=joint, max_steps=horizon
+        )
+        if not discrete.success:
+            raise RuntimeError(f"no discrete-time optimum for this episode: {discrete.message}")
+        continuous = solve_rest_to_rest(joint, episode.target)
+        return RestToRestOptimum(
+            lp_steps=discrete.steps,
+            lp_time=discrete.final_time,
+            lp_controls=discrete.controls,
+            continuous_time=continuous.final_time if continuous.certified else math.nan,
+            certified=bool(continuous.certified),
+            continuous=continuous,
+            discrete=discrete,
+        )
+
+    def score(self, record: EpisodeRecord) -> dict[str, Any]:
+        """``score = t_lp / t`` and ``score_continuous = t_f* / t`` (0 for an episode that never arrives)."""
+        optimum = self.optimum(record.episode_spec)
+        return {
+            "score": optimum.lp_time / record.time if record.success else 0.0,
+            "score_continuous": optimum.continuous_time / record.time if record.success else 0.0,
+            "lp_time": optimum.lp_time,
+            "lp_steps": optimum.lp_steps,
+            "continuous_time": optimum.continuous_time,
+        }
+
+    def summary(self, records: Sequence[EpisodeRecord], scores: Sequence[dict[str, Any]]) -> dict[str, float]:
+        """Medians of the arrival time and of both yardsticks (each episode has its own)."""
+        reached = [r.time for r in records if r.success]
+        return {
+            "median_score_continuous": float(np.median([s["score_continuous"] for s in scores])),
+            "median_time": float(np.median(reached)) if reached else math.nan,
+            "lp_time": float(np.median([s["lp_time"] for s in scores])),
+            "continuous_time": float(np.median([s["continuous_time"] for s in scores])),
+        }
+
+    def summary_line(self, summary: dict[str, float]) -> str:
+        """Arrival time against both yardsticks."""
+        arrived = "no episode arrived" if math.isnan(summary["median_time"]) else f"median time {summary['median_time']:.3f} s"
+        return (
+            f"  {arrived}; LP bound {summary['lp_time']:.3f} s; continuous optimum {summary['continuous_time']:.4f} s "
+            f"(score vs it {summary['median_score_continuous']:.4f})"
+        )
+
+    def reference(self, env: gym.Env) -> dict[str, Any]:
+        """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each."""
+        optimum = self.optimum(self.episode(env))
+        solution, discrete = optimum.continuous, optimum.discrete
+        task = env.unwrapped.task
+        t, x, u = solution.sample(400)
+        return {
+            "title": _case_title(task.joint),
+            "dt": task.dt,
+            "optimum": {
+                "final_time": solution.final_time,
+                "switching_times": solution.switching_times,
+                "control_signs": solution.control_signs,
+                "alpha": solution.alpha,
+                "beta": solution.beta,
+                "certified": solution.certified,
+                "certificate_margin": solution.certificate_margin,
+                "residual": solution.residual,
+                "message": solution.message,
+                "structure": solution.structure,
+                "samples": {"t": t, "state": x, "u": u, "switching_function": solution.switching_function(t)},
+            },
+            "discrete": {
+                "steps": discrete.steps,
+                "dt": discrete.dt,
+                "final_time": discrete.final_time,
+                "controls": discrete.controls,
+                "success": discrete.success,
+                "inflation": discrete.inflation,
+                "inflation_below": discrete.inflation_below,
+            },
+        }
+
+
+_EIGENVALUES = {"real-distinct": "real eigenvalues", "coincident": "coincident eigenvalues", "complex": "complex eigenvalues"}
+
+
+def _case_title(joint: ViscoElasticJoint) -> str:
+    """``'k = 0.5 N/m, d = 1 N s/m, real eigenvalues'`` from the joint itself."""
+    return f"k = {joint.k:g} N/m, d = {joint.d:g} N s/m, {_EIGENVALUES[joint.eigenvalue_case]}"
+
+
+PROBLEM = RestToRestProblem()

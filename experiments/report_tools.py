@@ -1,0 +1,194 @@
+"""What every part of the report shares: agent rows over seeds, the decision period, replays, plotting.
+
+Nothing here knows a problem: the problem-specific parts live in :mod:`experiments.sections`.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from agents.algorithms import ALGORITHMS
+from agents.metrics import summarize
+
+Rows = dict[tuple[str, str], dict[str, Any]]
+"""Agent rows by ``(env id, algorithm)``."""
+
+
+def seeds_text(count: int) -> str:
+    """``'1 seed'``, ``'3 seeds'``."""
+    return f"{count} seed" if count == 1 else f"{count} seeds"
+
+
+def algorithm_order(names: Any) -> list[str]:
+    """Algorithm names in the order of :data:`agents.algorithms.ALGORITHMS` (unknown ones last, sorted)."""
+    names = set(names)
+    return [name for name in ALGORITHMS if name in names] + sorted(names - set(ALGORITHMS))
+
+
+def algorithm_title(name: str) -> str:
+    """How the report names an algorithm (``'PPO'``)."""
+    return ALGORITHMS[name].title if name in ALGORITHMS else name.upper()
+
+
+def decision_period(run: dict[str, Any]) -> int:
+    """Env steps per agent decision of a trained agent, from its training config.
+
+    Recorded by the trainer as ``decision_period``; for a run recorded before that, the training
+    wrappers of its recorded hyperparameters are built around its env and asked (nothing is parsed
+    or assumed).
+    """
+    config = run["config"]
+    if "decision_period" in config:
+        return int(config["decision_period"])
+    import gymnasium as gym
+
+    import envs
+    from agents.hyperparams import Hyperparams
+    from agents.rollout import decision_period as wrapped_period
+
+    gym.register_envs(envs)
+    wrapper_spec = config["hyperparams"].get("env_wrapper")
+    hyperparams = Hyperparams.from_block(
+        {"n_timesteps": 1, "env_wrapper": wrapper_spec} if wrapper_spec else {"n_timesteps": 1}
+    )
+    env = gym.make(run["env_id"], **(run["evaluation"].get("env_kwargs") or {}))
+    for wrapper, kwargs in hyperparams.env_wrappers:
+        env = wrapper(env, **kwargs)
+    try:
+        return wrapped_period(env)
+    finally:
+        env.close()
+
+
+action_repeat = decision_period
+
+
+def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[np.ndarray, float] | None:
+    """The learned episode's states at every env step: its recorded actions, each held for the decision period.
+
+    The result file records one state per agent decision; the figures draw the trajectory between them by
+    replaying the recorded actions in the same (deterministic) env, built from the run's env id and keyword
+    arguments. The replay must pass through every recorded state; if it does not (a randomised env, a
+    changed model), None, and the figures fall back to the recorded decision points.
+    """
+    import gymnasium as gym
+
+    import envs
+
+    gym.register_envs(envs)
+    repeat = decision_period(run)
+    actions = episode.get("actions") or []
+    recorded = np.asarray(episode.get("states") or [], dtype=float)
+    if not actions or recorded.shape[0] != len(actions) + 1:
+        return None
+    env = gym.make(run["env_id"], **(run["evaluation"].get("env_kwargs") or {})).unwrapped
+    try:
+        _, info = env.reset(seed=0)
+        states = [np.asarray(info["state"], dtype=float)]
+        dt = None
+        done = False
+        for action in actions:
+            for _ in range(repeat):
+                _, _, terminated, truncated, info = env.step(np.asarray([action], dtype=np.float32))
+                states.append(np.asarray(info["state"], dtype=float))
+                dt = dt if dt is not None else float(info["time"])  # the time after one step is dt
+                done = terminated or truncated
+                if done:
+                    break
+            if done:
+                break
+    finally:
+        env.close()
+    states = np.asarray(states)
+    indices = list(range(0, states.shape[0], repeat))  # the reset and the end of every whole decision
+    if indices[-1] != states.shape[0] - 1:
+        indices.append(states.shape[0] - 1)  # the episode ended inside the last decision's repeat
+    at_decisions = states[indices]
+    if at_decisions.shape != recorded.shape or not np.allclose(at_decisions, recorded, rtol=1e-6, atol=1e-9):
+        return None
+    return states, float(dt if dt is not None else 0.0)
+
+
+def runs_of(results: dict[str, Any], env_id: str, algo: str) -> list[dict[str, Any]]:
+    """The agents of one (env id, algorithm), every seed."""
+    return [run for run in results["agents"] if run["env_id"] == env_id and run["algo"] == algo]
+
+
+def agent_rows(results: dict[str, Any]) -> Rows:
+    """Aggregate the agents over seeds: one row per (env id, algo)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for agent in results["agents"]:
+        groups[(agent["env_id"], agent["algo"])].append(agent)
+    rows = {}
+    for key, runs in groups.items():
+        runs = sorted(runs, key=lambda run: run["seed"])
+        scores = [run["evaluation"]["summary"]["median"] for run in runs]
+        successes = [run["evaluation"]["summary"]["success_rate"] == 1.0 for run in runs]
+        summary = summarize(scores, successes, statistic="median")
+        best = max(runs, key=lambda run: run["evaluation"]["summary"]["median"])
+        episode = best["evaluation"]["episodes"][0]
+        rows[key] = {
+            "summary": summary,
+            "scores": scores,
+            "seeds": [run["seed"] for run in runs],
+            "timesteps": int(np.median([run["timesteps"] for run in runs])),
+            "env_steps": int(np.median([run["timesteps"] * decision_period(run) for run in runs])),
+            "minutes": float(np.median([run["train_seconds"] for run in runs])) / 60.0,
+            "success_rate": float(np.mean([run["evaluation"]["summary"]["success_rate"] for run in runs])),
+            "best": best,
+            "best_episode": episode,
+            "times": [run["evaluation"]["episodes"][0]["time"] for run in runs],
+            "achieved": [run["evaluation"]["episodes"][0].get("achieved") for run in runs],
+        }
+    return rows
+
+
+def best_agent(rows: Rows, env_id: str) -> dict[str, Any] | None:
+    """The row whose best seed scores highest on ``env_id`` (None without agents)."""
+    candidates = [row for (eid, _), row in rows.items() if eid == env_id]
+    if not candidates:
+        return None
+    return max(candidates, key=lambda row: row["best"]["evaluation"]["summary"]["median"])
+
+
+def algorithms_on(rows: Rows, env_id: str) -> list[str]:
+    """The algorithms trained on ``env_id``, in table order."""
+    return algorithm_order(algo for (eid, algo) in rows if eid == env_id)
+
+
+def pyplot() -> Any:
+    """Matplotlib's pyplot on the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def sign_changes(actions: list[float]) -> int:
+    """How often a control sequence changes sign (zeros skipped)."""
+    signs = np.sign([a for a in actions if abs(a) > 1e-9])
+    return int(np.count_nonzero(np.diff(signs))) if signs.size else 0
+
+
+def reference_policy_row(title: str, label: str, evaluation: dict[str, Any], extra: str) -> str:
+    """A table row of a reference or baseline policy: score statistics then ``extra`` cells."""
+    s = evaluation["summary"]
+    return (
+        f"| {title} | {label} | {s['median']:.4f} | {s['iqm']:.4f} | [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | "
+        f"{extra} | | |"
+    )
+
+
+def agent_row(title: str, algo: str, row: dict[str, Any], extra: str) -> str:
+    """A table row of an algorithm over seeds: score statistics, ``extra`` cells, budget and wall-clock."""
+    s = row["summary"]
+    return (
+        f"| {title} | {algorithm_title(algo)} ({seeds_text(len(row['seeds']))}) | {s.median:.4f} | {s.iqm:.4f} | "
+        f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {extra} | {row['env_steps']:,} ({row['timesteps']:,}) | "
+        f"{row['minutes']:.1f} |"
+    )

@@ -1,0 +1,62 @@
+"""A problem's part of the report: its table, its figures and its sentences of the summary."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any, ClassVar
+
+from experiments.report_tools import Rows, algorithm_title, algorithms_on, decision_period, seeds_text, sign_changes
+
+
+class ReportSection(ABC):
+    """The report's part of one problem, built from the result files alone."""
+
+    problem: ClassVar[str]
+    """The name of the problem (:data:`agents.problems.PROBLEMS`) whose presets this section shows."""
+    optimum_policy: ClassVar[str] = "optimal"
+    """The reference policy whose control the summary compares the agents' with (the optimum executed in the env)."""
+
+    @abstractmethod
+    def table(self, results: dict[str, Any], rows: Rows, presets: list[str]) -> list[str]:
+        """Markdown table of the presets: the optimum, the reference and baseline policies, the agents."""
+
+    @abstractmethod
+    def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
+        """Draw the section's figures into ``folder``; the Markdown lines that show them."""
+
+    def summary(self, results: dict[str, Any], rows: Rows, presets: list[str], title: str) -> list[str]:
+        """A sentence per preset with agents: the closest algorithm, its gap to the optimum, its control."""
+        lines = []
+        trained = [env_id for env_id in presets if algorithms_on(rows, env_id)]
+        if not trained:
+            return [f"- {title}: no agent was trained in this protocol."]
+        for env_id in trained:
+            candidates = {algo: rows[(env_id, algo)] for algo in algorithms_on(rows, env_id)}
+            best_algo = max(candidates, key=lambda algo: candidates[algo]["summary"].median)
+            best = candidates[best_algo]
+            gap = 1.0 - best["summary"].median
+            others = ", ".join(
+                f"{algorithm_title(algo)} {row['summary'].median:.3f}" for algo, row in candidates.items() if algo != best_algo
+            )
+            reference = results["references"][env_id]
+            optimal_actions = reference["policies"][self.optimum_policy]["episodes"][0]["actions"]
+            episode = best["best_episode"]
+            saturated = (
+                float(sum(abs(a) > 0.95 for a in episode["actions"]) / len(episode["actions"]))
+                if episode["actions"]
+                else float("nan")
+            )
+
+            lines.append(
+                f"- {title}, {reference['title']}: {algorithm_title(best_algo)} is closest, median score "
+                f"{best['summary'].median:.3f} over {seeds_text(len(best['seeds']))} ({gap:.1%} from the optimum"
+                f"{'; ' + others if others else ''}), success {best['success_rate']:.0%}. Its best run saturates "
+                f"the control (|u| > 0.95) on {saturated:.0%} of its decisions (one per {decision_period(best['best'])} "
+                f"env steps) and changes sign {sign_changes(episode['actions'])} times, against "
+                f"{sign_changes(optimal_actions)} for {self.optimum_label}."
+            )
+        return lines
+
+    optimum_label: ClassVar[str] = "the optimum"
+    """How the summary names the reference policy it compares with."""

@@ -1,0 +1,159 @@
+"""The report's part of VSA energy pumping (seed 001): the table, Fig. 6 with the agents, optimal and learned u(t)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from experiments.report_tools import (
+    Rows,
+    agent_row,
+    algorithm_title,
+    algorithms_on,
+    best_agent,
+    decision_period,
+    pyplot,
+    reference_policy_row,
+    replay_at_env_steps,
+    runs_of,
+)
+from experiments.sections.base import ReportSection
+
+_SPRING_COLORS = {"linear": "C0", "cubic": "C2"}
+_MARKERS = ("o", "s", "^", "D", "v")
+
+
+class PumpingSection(ReportSection):
+    """Table of the objective reached and the energy stored; Fig. 6; the control of the best agent."""
+
+    problem = "energy-pumping"
+    quantity: ClassVar[str] = "abs(phi(T))"
+    """What the score is the ratio of, in the table's header."""
+    achieved_header: ClassVar[str] = "abs(phi(T)) (rad)"
+    """The column of the objective reached."""
+    achieved_field: ClassVar[str] = "deflection"
+    """The episode field of the objective reached (its absolute value)."""
+    figure_prefix: ClassVar[str] = "vsa"
+    """File name prefix of the control figures."""
+    heading: ClassVar[str] = "VSA"
+    """The task's name in figure titles."""
+    plotted_state: ClassVar[tuple[int, str]] = (0, "phi (rad)")
+    """Which state component the control figure draws beside u(t), and its label."""
+
+    def table(self, results: dict[str, Any], rows: Rows, presets: list[str]) -> list[str]:
+        """Markdown table of the presets."""
+        lines = [
+            f"| preset | policy | score {self.quantity}/max: median | IQM | 95 % CI | {self.achieved_header} | "
+            "stiff energy at T (J) | env steps (decisions) | wall-clock per agent (min) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for env_id in presets:
+            reference = results["references"][env_id]
+            title = reference["title"]
+            optimum = reference["optimum"]
+            lines.append(
+                f"| {title} | optimum max {self.quantity} (indirect method, continuous) | 1 | | | "
+                f"{optimum['objective_value']:.4f} | {optimum['potential_energy_stiff']:.3f} | | |"
+            )
+            for name, evaluation in reference["policies"].items():
+                episode = evaluation["episodes"][0]
+                extra = f"{abs(episode[self.achieved_field]):.4f} | {episode['potential_energy_stiff']:.3f}"
+                lines.append(reference_policy_row(title, _POLICY_TITLES.get(name, name), evaluation, extra))
+            for algo in algorithms_on(rows, env_id):
+                row = rows[(env_id, algo)]
+                achieved = ", ".join(f"{a:.3f}" for a in row["achieved"])
+                energies = [
+                    run["evaluation"]["episodes"][0]["potential_energy_stiff"] for run in runs_of(results, env_id, algo)
+                ]
+                lines.append(agent_row(title, algo, row, f"{achieved} | {np.median(energies):.3f}"))
+        return lines
+
+    def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
+        """The optimal curve with the agents' points (if the benchmark computed it), and each preset's control."""
+        lines: list[str] = []
+        curve = results["curves"].get(self.problem)
+        if curve is not None:
+            name = f"{curve['name']}.png"
+            self.curve_figure(curve["data"], results, rows, presets, folder / name)
+            lines += [f"![{curve['name']}](figures/{name})", ""]
+        for env_id in presets:
+            name = f"{self.figure_prefix}_{env_id}.png"
+            self.control_figure(results["references"][env_id], best_agent(rows, env_id), folder / name)
+            lines += [f"![{env_id}](figures/{name})", ""]
+        return lines
+
+    def curve_figure(self, curve: dict[str, Any], results: dict[str, Any], rows: Rows, presets: list[str], path: Path) -> None:
+        """Fig. 6 of seed 001 with the agents' results as points."""
+        plt = pyplot()
+        fig, axis = plt.subplots(figsize=(7, 4.5))
+        times = np.asarray(curve["final_times"])
+        for spring, color in _SPRING_COLORS.items():
+            if spring in curve:
+                axis.plot(times, curve[spring]["max_deflection"], color=color, label=f"optimum, {spring} springs")
+        algos: list[str] = []
+        for env_id in presets:
+            reference = results["references"][env_id]
+            for algo in algorithms_on(rows, env_id):
+                algos += [algo] if algo not in algos else []
+                row = rows[(env_id, algo)]
+                axis.scatter(
+                    [reference["optimum"]["final_time"]] * len(row["achieved"]),
+                    row["achieved"],
+                    marker=_MARKERS[algos.index(algo) % len(_MARKERS)],
+                    color=_SPRING_COLORS.get(reference["spring"], "C7"),
+                    edgecolor="k",
+                    zorder=3,
+                    label=f"{algorithm_title(algo)}, {reference['spring']}",
+                )
+        handles, labels = axis.get_legend_handles_labels()
+        unique = dict(zip(labels, handles, strict=True))
+        axis.legend(unique.values(), unique.keys(), fontsize=8)
+        axis.set(xlabel="final time T (s)", ylabel="max |phi(T)| (rad)", title="Maximum deflection at T (seed 001, Fig. 6)")
+        axis.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+
+    def control_figure(self, reference: dict[str, Any], best: dict[str, Any] | None, path: Path) -> None:
+        """Optimal and learned u(t) and deflection for one preset."""
+        plt = pyplot()
+        samples = reference["optimum"]["samples"]
+        t = np.asarray(samples["t"])
+        x = np.asarray(samples["state"])
+        fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+        axes[0].step(t, samples["u"], where="post", color="C0", label="optimal u*(t)")
+        index, ylabel = self.plotted_state
+        axes[1].plot(t, x[:, index], color="C0", label=f"optimal {ylabel.split()[0]}(t)")
+        if best is not None:
+            episode = best["best_episode"]
+            dt = reference["dt"] * decision_period(best["best"])  # one recorded action and state per decision
+            actions = np.asarray(episode["actions"])
+            states = np.asarray(episode["states"])
+            state_dt = dt
+            replayed = replay_at_env_steps(best["best"], episode)
+            if replayed is not None:
+                states, state_dt = replayed  # the same trajectory at every env step, not only at the decisions
+            label = f"{algorithm_title(best['best']['algo'])} (best seed)"
+            axes[0].step(np.arange(actions.size) * dt, actions, where="post", color="C1", alpha=0.8, label=label)
+            axes[1].plot(np.arange(states.shape[0]) * state_dt, states[:, index], color="C1", ls="--", label=label)
+        axes[0].set(ylabel="u (-1 soft, +1 stiff)")
+        axes[1].set(xlabel="t (s)", ylabel=ylabel)
+        for axis in axes:
+            axis.grid(alpha=0.3)
+            axis.legend(fontsize=8)
+        fig.suptitle(f"{self.heading}, {reference['title']}: optimal and learned control")
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+
+
+_POLICY_TITLES = {
+    "optimal": "optimum (indirect method), executed at dt",
+    "stiff": "never switch, u = +1 (baseline)",
+    "outward": "stiff when moving outward (baseline)",
+}
+
+
+SECTION = PumpingSection()
