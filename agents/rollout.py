@@ -86,9 +86,10 @@ def run_episodes(
             network_input = normalize_observation(observation) if normalize_observation is not None else observation
             action, state = policy.predict(network_input, state=state, episode_start=start, deterministic=deterministic)
             start = np.zeros(1, dtype=bool)
-            action = np.asarray(action, dtype=np.float32).reshape(env.action_space.shape)
+            action = np.asarray(action).reshape(env.action_space.shape).astype(env.action_space.dtype)
             if record_actions:
-                actions.append(float(np.clip(action[0], -1.0, 1.0)))
+                first = float(action.reshape(-1)[0])
+                actions.append(float(np.clip(first, -1.0, 1.0)) if isinstance(env.action_space, gym.spaces.Box) else first)
             observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1

@@ -192,3 +192,33 @@ def agent_row(title: str, algo: str, row: dict[str, Any], extra: str) -> str:
         f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {extra} | {row['env_steps']:,} ({row['timesteps']:,}) | "
         f"{row['minutes']:.1f} |"
     )
+
+
+def learned_episode(reference: dict[str, Any], best: dict[str, Any]) -> dict[str, Any]:
+    """The best agent's episode for a figure: actions per decision, states at every env step where the replay allows."""
+    episode = best["best_episode"]
+    decision_dt = reference["dt"] * decision_period(best["best"])  # one recorded action and state per decision
+    states, state_dt = np.asarray(episode["states"]), decision_dt
+    replayed = replay_at_env_steps(best["best"], episode)
+    if replayed is not None:
+        states, state_dt = replayed  # the same trajectory at every env step, not only at the decisions
+    actions = np.asarray(episode["actions"])
+    return {
+        "episode": episode,
+        "algo": algorithm_title(best["best"]["algo"]),
+        "actions": actions,
+        "action_times": np.arange(actions.size) * decision_dt,
+        "states": states,
+        "state_times": np.arange(states.shape[0]) * state_dt,
+    }
+
+
+def save_figure(fig: Any, axes: Any, title: str, path: Any, legend_size: int = 8) -> None:
+    """Grid and legend on every axis, the title, and the PNG written at the report's resolution."""
+    for axis in np.atleast_1d(axes):
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=legend_size)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    pyplot().close(fig)

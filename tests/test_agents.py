@@ -12,6 +12,7 @@ import scipy.stats
 from numpy.testing import assert_allclose
 
 import envs
+from agents.algorithms import ALGORITHMS
 from agents.hyperparams import HYPERPARAMS_DIR, Hyperparams, load_hyperparams
 from agents.metrics import bootstrap_interval, interquartile_mean, summarize
 from agents.policies import OpenLoopPolicy, constant_policy, per_step_mean, rigid_body_policy, stiff_when_moving_outward_policy
@@ -178,7 +179,7 @@ def constant_scorer(records):
     return [{"score": 0.5} for _ in records]
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("algo", list(ALGORITHMS))
 @pytest.mark.parametrize("env_id", ["ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"])
 def test_a_64_step_training_writes_a_complete_run(algo, env_id, tmp_path):
     run_dir = Trainer(tiny(algo, env_id, tmp_path), scorer=constant_scorer).run()

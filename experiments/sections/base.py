@@ -6,7 +6,16 @@ from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any, ClassVar
 
-from experiments.report_tools import Rows, algorithm_title, algorithms_on, decision_period, seeds_text, sign_changes
+from experiments.report_tools import (
+    Rows,
+    agent_row,
+    algorithm_title,
+    algorithms_on,
+    decision_period,
+    reference_policy_row,
+    seeds_text,
+    sign_changes,
+)
 
 
 class ReportSection(ABC):
@@ -17,9 +26,39 @@ class ReportSection(ABC):
     optimum_policy: ClassVar[str] = "optimal"
     """The reference policy whose control the summary compares the agents' with (the optimum executed in the env)."""
 
+    policy_titles: ClassVar[dict[str, str]] = {}
+    """How the table names the problem's reference and baseline policies."""
+
     @abstractmethod
+    def header(self) -> list[str]:
+        """The table's header and rule lines."""
+
+    @abstractmethod
+    def optimum_row(self, title: str, reference: dict[str, Any]) -> str:
+        """The table row of the optimum itself."""
+
+    @abstractmethod
+    def policy_cells(self, evaluation: dict[str, Any]) -> str:
+        """The problem's own cells of a reference or baseline policy's row."""
+
+    @abstractmethod
+    def agent_cells(self, results: dict[str, Any], env_id: str, algo: str, row: dict[str, Any]) -> str:
+        """The problem's own cells of an algorithm's row."""
+
     def table(self, results: dict[str, Any], rows: Rows, presets: list[str]) -> list[str]:
         """Markdown table of the presets: the optimum, the reference and baseline policies, the agents."""
+        lines = self.header()
+        for env_id in presets:
+            reference = results["references"][env_id]
+            title = reference["title"]
+            lines.append(self.optimum_row(title, reference))
+            for name, evaluation in reference["policies"].items():
+                label = self.policy_titles.get(name, name)
+                lines.append(reference_policy_row(title, label, evaluation, self.policy_cells(evaluation)))
+            for algo in algorithms_on(rows, env_id):
+                row = rows[(env_id, algo)]
+                lines.append(agent_row(title, algo, row, self.agent_cells(results, env_id, algo, row)))
+        return lines
 
     @abstractmethod
     def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:

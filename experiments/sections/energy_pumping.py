@@ -9,15 +9,13 @@ import numpy as np
 
 from experiments.report_tools import (
     Rows,
-    agent_row,
     algorithm_title,
     algorithms_on,
     best_agent,
-    decision_period,
+    learned_episode,
     pyplot,
-    reference_policy_row,
-    replay_at_env_steps,
     runs_of,
+    save_figure,
 )
 from experiments.sections.base import ReportSection
 
@@ -42,33 +40,38 @@ class PumpingSection(ReportSection):
     plotted_state: ClassVar[tuple[int, str]] = (0, "phi (rad)")
     """Which state component the control figure draws beside u(t), and its label."""
 
-    def table(self, results: dict[str, Any], rows: Rows, presets: list[str]) -> list[str]:
-        """Markdown table of the presets."""
-        lines = [
+    policy_titles: ClassVar[dict[str, str]] = {
+        "optimal": "optimum (indirect method), executed at dt",
+        "stiff": "never switch, u = +1 (baseline)",
+        "outward": "stiff when moving outward (baseline)",
+    }
+
+    def header(self) -> list[str]:
+        """Score, the objective reached and the energy stored at T."""
+        return [
             f"| preset | policy | score {self.quantity}/max: median | IQM | 95 % CI | {self.achieved_header} | "
             "stiff energy at T (J) | env steps (decisions) | wall-clock per agent (min) |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
-        for env_id in presets:
-            reference = results["references"][env_id]
-            title = reference["title"]
-            optimum = reference["optimum"]
-            lines.append(
-                f"| {title} | optimum max {self.quantity} (indirect method, continuous) | 1 | | | "
-                f"{optimum['objective_value']:.4f} | {optimum['potential_energy_stiff']:.3f} | | |"
-            )
-            for name, evaluation in reference["policies"].items():
-                episode = evaluation["episodes"][0]
-                extra = f"{abs(episode[self.achieved_field]):.4f} | {episode['potential_energy_stiff']:.3f}"
-                lines.append(reference_policy_row(title, _POLICY_TITLES.get(name, name), evaluation, extra))
-            for algo in algorithms_on(rows, env_id):
-                row = rows[(env_id, algo)]
-                achieved = ", ".join(f"{a:.3f}" for a in row["achieved"])
-                energies = [
-                    run["evaluation"]["episodes"][0]["potential_energy_stiff"] for run in runs_of(results, env_id, algo)
-                ]
-                lines.append(agent_row(title, algo, row, f"{achieved} | {np.median(energies):.3f}"))
-        return lines
+
+    def optimum_row(self, title: str, reference: dict[str, Any]) -> str:
+        """The optimum's objective and stored energy."""
+        optimum = reference["optimum"]
+        return (
+            f"| {title} | optimum max {self.quantity} (indirect method, continuous) | 1 | | | "
+            f"{optimum['objective_value']:.4f} | {optimum['potential_energy_stiff']:.3f} | | |"
+        )
+
+    def policy_cells(self, evaluation: dict[str, Any]) -> str:
+        """The objective reached and the stiff energy of the policy's episode."""
+        episode = evaluation["episodes"][0]
+        return f"{abs(episode[self.achieved_field]):.4f} | {episode['potential_energy_stiff']:.3f}"
+
+    def agent_cells(self, results: dict[str, Any], env_id: str, algo: str, row: dict[str, Any]) -> str:
+        """Each seed's objective, the median stiff energy."""
+        achieved = ", ".join(f"{a:.3f}" for a in row["achieved"])
+        energies = [run["evaluation"]["episodes"][0]["potential_energy_stiff"] for run in runs_of(results, env_id, algo)]
+        return f"{achieved} | {np.median(energies):.3f}"
 
     def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
         """The optimal curve with the agents' points (if the benchmark computed it), and each preset's control."""
@@ -127,33 +130,13 @@ class PumpingSection(ReportSection):
         index, ylabel = self.plotted_state
         axes[1].plot(t, x[:, index], color="C0", label=f"optimal {ylabel.split()[0]}(t)")
         if best is not None:
-            episode = best["best_episode"]
-            dt = reference["dt"] * decision_period(best["best"])  # one recorded action and state per decision
-            actions = np.asarray(episode["actions"])
-            states = np.asarray(episode["states"])
-            state_dt = dt
-            replayed = replay_at_env_steps(best["best"], episode)
-            if replayed is not None:
-                states, state_dt = replayed  # the same trajectory at every env step, not only at the decisions
-            label = f"{algorithm_title(best['best']['algo'])} (best seed)"
-            axes[0].step(np.arange(actions.size) * dt, actions, where="post", color="C1", alpha=0.8, label=label)
-            axes[1].plot(np.arange(states.shape[0]) * state_dt, states[:, index], color="C1", ls="--", label=label)
+            learned = learned_episode(reference, best)
+            label = f"{learned['algo']} (best seed)"
+            axes[0].step(learned["action_times"], learned["actions"], where="post", color="C1", alpha=0.8, label=label)
+            axes[1].plot(learned["state_times"], learned["states"][:, index], color="C1", ls="--", label=label)
         axes[0].set(ylabel="u (-1 soft, +1 stiff)")
         axes[1].set(xlabel="t (s)", ylabel=ylabel)
-        for axis in axes:
-            axis.grid(alpha=0.3)
-            axis.legend(fontsize=8)
-        fig.suptitle(f"{self.heading}, {reference['title']}: optimal and learned control")
-        fig.tight_layout()
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-
-
-_POLICY_TITLES = {
-    "optimal": "optimum (indirect method), executed at dt",
-    "stiff": "never switch, u = +1 (baseline)",
-    "outward": "stiff when moving outward (baseline)",
-}
+        save_figure(fig, axes, f"{self.heading}, {reference['title']}: optimal and learned control", path)
 
 
 SECTION = PumpingSection()
