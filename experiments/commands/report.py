@@ -3,15 +3,30 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 
 def run(args: argparse.Namespace) -> int:
-    """Build the report."""
-    from experiments.report import build_report
+    """Build the report, print the results as JSON, or rewrite the README's results table."""
+    from experiments.report import build_report, load_results
 
-    report = build_report(Path(args.results), Path(args.out))
-    print(f"report written to {report}")
+    if args.out is None and not args.json and args.readme is None:
+        raise ValueError("give --out FOLDER (the report), --json (the results as JSON) or --readme README.md")
+    if args.json or args.readme is not None:
+        from experiments.summary import results_summary, rewrite_readme
+
+        results = load_results(Path(args.results))
+        if args.readme is not None:
+            changed = rewrite_readme(args.readme, results)
+            if not args.json:
+                print(f"{args.readme}: results table {'rewritten' if changed else 'already up to date'}")
+        if args.json:
+            print(json.dumps(results_summary(results), indent=1))
+    if args.out is not None:
+        report = build_report(Path(args.results), Path(args.out))
+        if not args.json:
+            print(f"report written to {report}")
     return 0
 
 
@@ -26,5 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("results", help="the protocol's result folder, e.g. results/quick or results/full")
-    parser.add_argument("--out", required=True, help="folder of the report, e.g. reports/full")
+    parser.add_argument("--out", help="folder of the report, e.g. reports/full")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"presets": {ENV_ID: {POLICY: {"kind", "median", "iqm", "ci95", "success_rate", "seeds", '
+        '"decisions", "wall_clock_min"}}}} (kind: agent, reference or baseline)',
+    )
+    parser.add_argument("--readme", metavar="README.md", help="rewrite the results table between its markers in this file")
     parser.set_defaults(handler=run)

@@ -30,6 +30,10 @@ class ReportSection(ABC):
     """How the table names the problem's reference and baseline policies."""
 
     @abstractmethod
+    def optimum_text(self, reference: dict[str, Any]) -> str:
+        """The optimum of a preset in a few words, for the README's table."""
+
+    @abstractmethod
     def header(self) -> list[str]:
         """The table's header and rule lines."""
 

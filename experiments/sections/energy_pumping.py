@@ -31,6 +31,8 @@ class PumpingSection(ReportSection):
     """What the score is the ratio of, in the table's header."""
     achieved_header: ClassVar[str] = "abs(phi(T)) (rad)"
     """The column of the objective reached."""
+    unit: ClassVar[str] = "rad"
+    """The unit of the objective."""
     achieved_field: ClassVar[str] = "deflection"
     """The episode field of the objective reached (its absolute value)."""
     figure_prefix: ClassVar[str] = "vsa"
@@ -45,6 +47,10 @@ class PumpingSection(ReportSection):
         "stiff": "never switch, u = +1 (baseline)",
         "outward": "stiff when moving outward (baseline)",
     }
+
+    def optimum_text(self, reference: dict[str, Any]) -> str:
+        """The optimal objective with its unit."""
+        return f"{reference['optimum']['objective_value']:.4f} {self.unit}"
 
     def header(self) -> list[str]:
         """Score, the objective reached and the energy stored at T."""

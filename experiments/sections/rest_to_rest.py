@@ -31,6 +31,10 @@ class RestToRestSection(ReportSection):
         "rigid": "rigid-body bang-bang (baseline)",
     }
 
+    def optimum_text(self, reference: dict[str, Any]) -> str:
+        """The certified continuous time and the env's LP time."""
+        return f"t_f* {reference['optimum']['final_time']:.3f} s, LP {reference['discrete']['final_time']:.2f} s"
+
     def header(self) -> list[str]:
         """Score, success, arrival time and score against the continuous optimum."""
         return [

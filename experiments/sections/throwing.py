@@ -12,6 +12,7 @@ class ThrowingSection(PumpingSection):
     quantity = "abs(q'(T))"
     achieved_header = "abs(q'(T)) (rad/s)"
     achieved_field = "link_velocity"
+    unit = "rad/s"
     figure_prefix = "throwing"
     heading = "VSA throwing"
     plotted_state = (1, "phi' (rad/s)")
