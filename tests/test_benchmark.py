@@ -77,6 +77,43 @@ def test_report_rebuilds_identically_from_the_files(finished, tmp_path, capsys):
     assert (tmp_path / "again" / "report.md").read_text() == finished["report"].read_text()
 
 
+def test_report_json_holds_the_numbers_of_the_run_files(finished, capsys):
+    folder = finished["runner"].folder
+    assert main(["report", str(folder), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["presets"]
+    assert set(summary) == set(finished["runner"].protocol.presets)
+    for path in sorted((folder / "agents").glob("*.json")):
+        result = json.loads(path.read_text())
+        entry = summary[result["env_id"]][result["algo"]]
+        assert entry["kind"] == "agent" and entry["seeds"] == 1
+        assert entry["median"] == result["evaluation"]["summary"]["median"]
+        assert entry["decisions"] == result["timesteps"]
+        assert entry["wall_clock_min"] == pytest.approx(result["train_seconds"] / 60.0)
+    reference = json.loads((folder / "references" / "VSAThrowingLinearT2-v0.json").read_text())
+    throwing = summary["VSAThrowingLinearT2-v0"]
+    assert throwing["optimal"]["kind"] == "reference" and throwing["stiff"]["kind"] == "baseline"
+    assert throwing["optimal"]["median"] == reference["policies"]["optimal"]["summary"]["median"]
+
+
+def test_report_rewrites_the_readme_table_from_the_json(finished, tmp_path, capsys):
+    from experiments.summary import END, START
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{START}\nstale\n{END}\n\nafter\n")
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert "stale" not in text and text.startswith("# title") and text.endswith("after\n")
+    result = json.loads((finished["runner"].folder / "agents" / "VSAEnergyPumpingLinearT2-v0__sac__0.json").read_text())
+    row = next(line for line in text.splitlines() if "`VSAEnergyPumpingLinearT2-v0`" in line)
+    assert f"{result['evaluation']['summary']['median']:.3f} (1 seed)" in row
+    assert "rewritten" in capsys.readouterr().out
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
+    assert "already up to date" in capsys.readouterr().out
+    readme.write_text("no markers\n")
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 2
+    assert "no results block" in capsys.readouterr().err
+
+
 def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
     """The recorded decisions, replayed in the env, pass through every recorded state; a changed record does not."""
     import copy
