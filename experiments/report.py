@@ -105,6 +105,24 @@ def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> b
     return True
 
 
+def invocation_lines(invocations: list[dict[str, Any]]) -> list[str]:
+    """One line per distinct command and machine: how often it ran, from when to when, at which commits."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for invocation in invocations:
+        groups.setdefault((invocation.get("command", "n/a"), invocation.get("machine", "n/a")), []).append(invocation)
+    lines = []
+    for (command, machine), runs in groups.items():
+        dates = [run.get("date", "n/a") for run in runs]
+        when = dates[0] if len(runs) == 1 else f"{len(runs)} invocations (the sweep resumed), {dates[0]} to {dates[-1]}"
+        commits = list(dict.fromkeys(str(run.get("git_commit", "n/a"))[:12] for run in runs))
+        versions = sorted({str(run.get("package_version", "n/a")) for run in runs})
+        lines.append(
+            f"- `{command}`: {when}; {machine}; package version {', '.join(versions)}, "
+            f"git commit{'s' if len(commits) > 1 else ''} {', '.join(f'`{c}`' for c in commits)}"
+        )
+    return lines
+
+
 def presets_by_problem(results: dict[str, Any]) -> dict[str, list[str]]:
     """The presets with a reference file, grouped by problem in the registry's order."""
     grouped: dict[str, list[str]] = {name: [] for name in PROBLEMS}
@@ -128,13 +146,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
     meta = results["meta"]
     lines = [f"# elastic-joint-gym benchmark: `{meta.get('protocol', Path(results_folder).name)}` protocol", ""]
     invocations = meta.get("invocations", [meta] if "command" in meta else [])
-    for invocation in invocations:
-        lines += [
-            f"- command: `{invocation.get('command', 'n/a')}`",
-            f"  - machine: {invocation.get('machine', 'n/a')}",
-            f"  - date: {invocation.get('date', 'n/a')}; package version {invocation.get('package_version', 'n/a')}, "
-            f"git commit `{invocation.get('git_commit', 'n/a')}`",
-        ]
+    lines += invocation_lines(invocations)
     if invocations:
         lines += [f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`", ""]
     lines += ["Scores (1.0 = optimal):", ""]
