@@ -69,6 +69,8 @@ FloatArray = npt.NDArray[np.float64]
 Objective = Literal["deflection", "link_velocity"]
 
 __all__ = [
+    "ENERGY_LIMIT",
+    "MAX_GRID_POINTS",
     "PRESETS",
     "ArcRecord",
     "IndirectSolver",
@@ -87,6 +89,10 @@ _ZERO, _CROSS, _TURN = 0, 1, 2
 
 _PHASE_RESOLUTION = 1e-13
 """A zero of lambda_2 closer than this fraction of a quarter period to a turning point is taken at the turning point."""
+
+MAX_GRID_POINTS = 65536
+"""Upper bound of ``grid_points``: the candidate table holds (labels x nodes) entries, and 2^16 nodes are already
+256 times the default (the answers agree with the default to 1e-13 long before)."""
 
 ENERGY_LIMIT = 1e30
 """An extremal whose energy passes this multiple of the initial energy is stopped. For power springs with an
@@ -387,7 +393,7 @@ class _ExtremalWalk:
         # Without stop_label, every sample walks past the horizon until it has met every label that any sample
         # meets before the horizon: a root of t_L = T between two samples needs t_L on both sides, one beyond T.
         needed = -np.inf
-        cap = 4.0 * horizon + 40.0 * self.time_scale
+        extra_time = 40.0 * self.time_scale
         limit = ENERGY_LIMIT * energy
         blow_up = np.full(psi0.shape, np.inf)
         label_at_horizon = np.full(psi0.shape, np.inf)
@@ -398,17 +404,20 @@ class _ExtremalWalk:
             if stop_label is not None:
                 active = (label <= stop_label) & (time < horizon) & ~exploded
             else:
+                # once an extremal's energy has passed the limit at t_b < horizon, every final time after t_b is
+                # refused (solve, curve): walk the others only as far as t_b
+                reach = min(horizon, float(np.min(blow_up)))
                 if rows["label"]:
-                    early = np.array(rows["time"][-1]) <= horizon
+                    early = np.array(rows["time"][-1]) <= reach
                     if np.any(early & np.isfinite(rows["label"][-1])):
                         needed = max(needed, float(np.nanmax(np.where(early, rows["label"][-1], np.nan))))
                 # ... but at most three labels past a sample's own last one before the horizon: neighbouring samples
                 # differ by a few labels at T, while a sample close to blowing up meets hundreds
-                label_at_horizon = np.where((time >= horizon) & np.isinf(label_at_horizon), label, label_at_horizon)
+                label_at_horizon = np.where((time >= reach) & np.isinf(label_at_horizon), label, label_at_horizon)
                 wanted = np.minimum(needed, label_at_horizon + 2.0)
                 if extra_labels is not None:
                     wanted = wanted + extra_labels
-                active = ((time < horizon) | (label <= wanted)) & (time < cap) & ~exploded
+                active = ((time < reach) | (label <= wanted)) & (time < 4.0 * reach + extra_time) & ~exploded
             if not np.any(active):
                 break
             scale = np.maximum(np.abs(offset), np.abs(slope))
@@ -837,8 +846,8 @@ class IndirectSolver:
         self.joint = joint
         self.initial_state = problem.initial_state
         self.objective: Objective = problem.objective
-        if isinstance(grid_points, bool) or not isinstance(grid_points, int) or grid_points < 16:
-            raise ValueError(f"grid_points must be an integer >= 16, got {grid_points!r}")
+        if isinstance(grid_points, bool) or not isinstance(grid_points, int) or not 16 <= grid_points <= MAX_GRID_POINTS:
+            raise ValueError(f"grid_points must be an integer in [16, {MAX_GRID_POINTS}], got {grid_points!r}")
         self.grid_points = grid_points
         self.fold_refinements = int(fold_refinements)
         self.profiles = _Profiles(joint)
@@ -1113,12 +1122,22 @@ class IndirectSolver:
         )
 
     # ---- building the result
-    @staticmethod
-    def _unbounded_message(blow_up: float) -> str:
-        return (
-            f"unbounded: an extremal's energy passes {ENERGY_LIMIT:.0e} times the initial energy at t = {blow_up:.6g} s "
-            "< T (pumping a hardening spring blows up in finite time), so the stored energy has no maximum at T"
-        )
+    def _unbounded_message(self, blow_up: float) -> str:
+        passed = f"an extremal's energy passes {ENERGY_LIMIT:.0e} times the initial energy at t = {blow_up:.6g} s < T"
+        soft, stiff = self.joint.soft, self.joint.stiff
+        exponents = {getattr(soft, "exponent", None), getattr(stiff, "exponent", None)}
+        if None not in exponents and min(exponents) > 1:  # type: ignore[type-var]
+            return (
+                f"unbounded: {passed} (pumping a hardening spring blows up in finite time), "
+                "so the stored energy has no maximum at T"
+            )
+        if exponents == {1}:
+            return (
+                f"out of range: {passed}. With linear springs the optimum exists at every T, but its energy grows "
+                "geometrically (no finite-time blow-up); the solver does not follow extremals past that energy, "
+                f"so it answers only for T <= {blow_up:.6g} s"
+            )
+        return f"out of range: {passed}; the solver does not follow extremals past that energy"
 
     def _failure(self, final_time: float, message: str) -> PumpingSolution:
         nan = math.nan

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from optimal.vsa import PRESETS, IndirectSolver, PumpingProblem, preset_joint
+from optimal.vsa import MAX_GRID_POINTS, PRESETS, IndirectSolver, PumpingProblem, preset_joint
 
 DESCRIPTION = (
     "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "
@@ -19,6 +19,9 @@ DESCRIPTION = (
     "Presets: --spring linear (k = 2, 8 Nm/rad) or cubic (c = 4, 16 Nm/rad^3), M = 1 kg m^2, phi(0) = 0, "
     "phi'(0) = 1 rad/s. --curve FIRST:LAST:COUNT prints the optimum over a grid of final times (Fig. 6)."
 )
+
+MAX_CURVE_POINTS = 100_000
+"""Upper bound of COUNT in ``--curve`` (each final time adds its brackets to one batch of root finding)."""
 
 _TASKS = {"deflection": "deflection", "link-velocity": "link_velocity"}
 
@@ -43,7 +46,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--curve", metavar="FIRST:LAST:COUNT", help="solve on COUNT final times from FIRST to LAST s instead")
     parser.add_argument(
-        "--grid-points", dest="grid_points", type=int, default=256, help="samples of the costate angle (>= 16)"
+        "--grid-points",
+        dest="grid_points",
+        type=int,
+        default=256,
+        help=f"samples of the costate angle, in [16, {MAX_GRID_POINTS}] (default 256)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
@@ -58,8 +65,8 @@ def parse_curve(text: str) -> np.ndarray:
         first, last, count = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError as error:
         raise ValueError(f"--curve must be FIRST:LAST:COUNT with numbers (e.g. 0.02:4:200), got {text!r}") from error
-    if not (math.isfinite(first) and math.isfinite(last)) or not 0.0 < first <= last or count < 1:
-        raise ValueError(f"--curve needs 0 < FIRST <= LAST and COUNT >= 1, got {text!r}")
+    if not (math.isfinite(first) and math.isfinite(last)) or not 0.0 < first <= last or not 1 <= count <= MAX_CURVE_POINTS:
+        raise ValueError(f"--curve needs 0 < FIRST <= LAST and COUNT in [1, {MAX_CURVE_POINTS}], got {text!r}")
     if count == 1 and first != last:
         raise ValueError(f"--curve with COUNT = 1 needs FIRST = LAST, got {text!r}")
     return np.linspace(first, last, count)
@@ -122,6 +129,9 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"VSA {args.spring} joint (soft {joint.soft.name}, stiff {joint.stiff.name}, M = {joint.inertia:g}), {args.task}"
         )
+        if not solution.success:
+            print(f"  T = {solution.final_time:g} s: no answer: {solution.message} ({elapsed * 1e3:.0f} ms)")
+            return 1
         print(
             f"  T = {solution.final_time:g} s: |phi(T)| = {solution.max_deflection:.12f} rad, "
             f"phi'(T) = {solution.final_rate:.9f} rad/s"
