@@ -11,17 +11,16 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
-from envs.models.vsa import SpringProfile, VariableStiffnessJoint, cubic_spring, linear_spring
+from envs.models.numerics import whole_steps
+from envs.models.vsa import (
+    DEFAULT_INITIAL_STATE,
+    SPRING_PRESETS,
+    SpringProfile,
+    VariableStiffnessJoint,
+    preset_joint,
+)
 
 FloatArray = npt.NDArray[np.float64]
-
-SPRING_PRESETS: dict[str, tuple[float, float]] = {
-    # Sect. 4.4 of seed 001: k_l = (2, 8) Nm/rad, k_c = (4, 16) Nm/rad^3, matched so that the
-    # storable energies at |phi| = 1 rad are equal (k_l / 2 = k_c / 4).
-    "linear": (2.0, 8.0),
-    "cubic": (4.0, 16.0),
-}
-"""Soft and stiff constants of the presets ``spring="linear"`` and ``spring="cubic"``."""
 
 DEFAULT_DT = 0.01
 """Default control period in s: 200 steps over the default horizon, 1/44 of the soft linear
@@ -81,7 +80,7 @@ class VSATask:
 
     def __post_init__(self) -> None:
         """Derive the number of steps and the scales."""
-        object.__setattr__(self, "steps", round(self.final_time / self.dt))
+        object.__setattr__(self, "steps", whole_steps(self.final_time, self.dt))
         energy = float(self.joint.energy(self.initial_state, -1.0))
         object.__setattr__(self, "deflection_scale", float(self.joint.soft.amplitude(energy)))
         object.__setattr__(self, "rate_scale", math.sqrt(2.0 * energy / self.joint.inertia))
@@ -135,13 +134,6 @@ class VSATask:
         """Upper bounds of the observation."""
         return np.array([OBSERVATION_BOUND, OBSERVATION_BOUND, 1.0])
 
-    def energy_info(self, deflection: Any) -> dict[str, Any]:
-        """The potential energy stored at ``deflection`` under the soft and under the stiff profile (J)."""
-        return {
-            "potential_energy_soft": self.joint.soft.potential(deflection),
-            "potential_energy_stiff": self.joint.stiff.potential(deflection),
-        }
-
 
 def make_vsa_task(
     spring: str = "linear",
@@ -153,8 +145,8 @@ def make_vsa_task(
     inertia: float = 1.0,
     final_time: float = DEFAULT_FINAL_TIME,
     dt: float = DEFAULT_DT,
-    initial_deflection: float = 0.0,
-    initial_rate: float = 1.0,
+    initial_deflection: float = DEFAULT_INITIAL_STATE[0],
+    initial_rate: float = DEFAULT_INITIAL_STATE[1],
     objective: Objective = "deflection",
     reward: Reward = "dense",
     reward_gamma: float = 1.0,
@@ -174,21 +166,15 @@ def make_vsa_task(
         if k_soft is not None or k_stiff is not None:
             raise ValueError("k_soft/k_stiff set the constants of a preset; they cannot be combined with soft/stiff profiles")
         kind = "custom"
-        soft_profile, stiff_profile = soft, stiff
+        joint = VariableStiffnessJoint(inertia=inertia, soft=soft, stiff=stiff, rtol=integrator_rtol)
     elif spring in SPRING_PRESETS:
         kind = spring
-        default_soft, default_stiff = SPRING_PRESETS[spring]
-        make = linear_spring if spring == "linear" else cubic_spring
-        soft_profile = make(validation.positive("k_soft", default_soft if k_soft is None else k_soft))
-        stiff_profile = make(validation.positive("k_stiff", default_stiff if k_stiff is None else k_stiff))
+        joint = preset_joint(spring, k_soft, k_stiff, inertia, rtol=integrator_rtol)
     else:
         raise ValueError(f"spring must be one of {sorted(SPRING_PRESETS)} (or give soft and stiff profiles), got {spring!r}")
-    joint = VariableStiffnessJoint(inertia=inertia, soft=soft_profile, stiff=stiff_profile, rtol=integrator_rtol)
     final_time = validation.positive("final_time", final_time)
     dt = validation.positive("dt", dt)
-    steps = round(final_time / dt)
-    if steps < 1 or abs(steps * dt - final_time) > 1e-9 * final_time:
-        raise ValueError(f"final_time must be a whole number (>= 1) of steps dt = {dt:g} s, got final_time = {final_time!r}")
+    whole_steps(final_time, dt)
     initial = np.array(
         [
             validation.real_number("initial_deflection", initial_deflection),

@@ -62,7 +62,14 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
-from envs.models.vsa import PowerSpring, SpringProfile, VariableStiffnessJoint, cubic_spring, linear_spring
+from envs.models.vsa import (
+    DEFAULT_INITIAL_STATE,
+    SPRING_PRESETS,
+    PowerSpring,
+    SpringProfile,
+    VariableStiffnessJoint,
+    preset_joint,
+)
 from optimal.vsa_costate import ArcKernel, arc_costate, kernel_for
 
 FloatArray = npt.NDArray[np.float64]
@@ -82,8 +89,8 @@ __all__ = [
     "solve_indirect",
 ]
 
-PRESETS: dict[str, tuple[float, float]] = {"linear": (2.0, 8.0), "cubic": (4.0, 16.0)}
-"""Sect. 4.4 of seed 001: soft and stiff constants, k_l in Nm/rad and k_c in Nm/rad^3."""
+PRESETS = SPRING_PRESETS
+"""The presets of Sect. 4.4 (:data:`envs.models.vsa.SPRING_PRESETS`), by their old name."""
 
 _ZERO, _CROSS, _TURN = 0, 1, 2
 
@@ -101,20 +108,7 @@ shrinks like E^(-(n-1)/(2(n+1)))): for the cubic preset at about 5.6 s. Reaching
 stored energy is unbounded at T, and the solver says so."""
 
 
-def preset_joint(
-    spring: str = "linear", k_soft: float | None = None, k_stiff: float | None = None, inertia: float = 1.0
-) -> VariableStiffnessJoint:
-    """The joint of Sect. 4.4: ``'linear'`` (k = 2, 8 Nm/rad) or ``'cubic'`` (c = 4, 16 Nm/rad^3), constants overridable."""
-    if spring not in PRESETS:
-        raise ValueError(f"spring must be one of {sorted(PRESETS)}, got {spring!r}")
-    soft_default, stiff_default = PRESETS[spring]
-    make = linear_spring if spring == "linear" else cubic_spring
-    soft = make(validation.positive("k_soft", soft_default if k_soft is None else k_soft))
-    stiff = make(validation.positive("k_stiff", stiff_default if k_stiff is None else k_stiff))
-    return VariableStiffnessJoint(inertia=validation.positive("inertia", inertia), soft=soft, stiff=stiff)
-
-
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class PumpingProblem:
     r"""Maximise :math:`|\phi(T)|` or :math:`|\dot\phi(T)|` of the VSA joint at a fixed final time."""
 
@@ -122,7 +116,7 @@ class PumpingProblem:
     """Inertia and the two profiles (validated by the model: odd, increasing, soft < stiff)."""
     final_time: float
     """:math:`T` in s, ``> 0``."""
-    initial_state: tuple[float, float] = (0.0, 1.0)
+    initial_state: tuple[float, float] = DEFAULT_INITIAL_STATE
     r""":math:`(\phi(0), \dot\phi(0))` in rad and rad/s, not both zero."""
     objective: Objective = "deflection"
     """``'deflection'`` (stored energy, Sect. 4.4) or ``'link_velocity'`` (throwing)."""
@@ -199,30 +193,7 @@ class _Profiles:
 
     @staticmethod
     def _amplitude(profile: SpringProfile, energy: FloatArray) -> FloatArray:
-        if isinstance(profile, PowerSpring):
-            return profile.amplitude(energy)
-        # Newton's method on V(A) = E (V' = tau > 0), vectorised, from a doubling bracket.
-        energy = np.asarray(energy, dtype=np.float64)
-        high = np.ones_like(energy)
-        for _ in range(200):
-            short = np.asarray(profile.potential(high)) < energy
-            if not np.any(short):
-                break
-            high = np.where(short, 2.0 * high, high)
-        low = np.zeros_like(energy)
-        amplitude = 0.5 * high
-        for _ in range(100):
-            residual = np.asarray(profile.potential(amplitude)) - energy
-            low = np.where(residual < 0.0, amplitude, low)
-            high = np.where(residual > 0.0, amplitude, high)
-            step = residual / np.maximum(np.asarray(profile.torque(amplitude)), 1e-300)
-            candidate = amplitude - step
-            candidate = np.where((candidate <= low) | (candidate >= high), 0.5 * (low + high), candidate)
-            if np.all(np.abs(candidate - amplitude) <= 1e-15 * np.maximum(amplitude, 1e-300)):
-                amplitude = candidate
-                break
-            amplitude = candidate
-        return amplitude
+        return np.asarray(profile.amplitude(energy), dtype=np.float64)
 
     def potential(self, u: FloatArray, deflection: FloatArray) -> FloatArray:
         """Potential of the profile selected by ``u``."""
@@ -278,9 +249,8 @@ class _ExtremalWalk:
         self.initial_state = initial_state
         self.objective = objective
         self.inertia = profiles.inertia
-        phi0, rate0 = initial_state
         soft = -np.ones(1)
-        energy = 0.5 * self.inertia * rate0**2 + float(profiles.potential(soft, np.array([phi0]))[0])
+        energy = float(profiles.joint.energy(np.array(initial_state), soft)[0])  # eq. (15)
         amplitude = float(profiles.amplitude(soft, np.array([energy]))[0])
         self.time_scale = amplitude / math.sqrt(2.0 * energy / self.inertia)
         """:math:`t_s` of the Prüfer angle: a quarter-period-like time of the soft arc at the initial energy."""
@@ -300,7 +270,7 @@ class _ExtremalWalk:
         out = []
         for u in (-1.0, 1.0):
             first = np.array([u])
-            energy = 0.5 * self.inertia * rate0**2 + self.profiles.potential(first, np.array([phi0]))
+            energy = self.profiles.joint.energy(np.array([phi0, rate0]), first)
             amplitude = self.profiles.amplitude(first, energy)
             peak = np.sqrt(2.0 * energy / self.inertia)
             x = np.clip(phi0 / amplitude, -1.0, 1.0)
@@ -321,7 +291,7 @@ class _ExtremalWalk:
         lead = phi0 if phi0 != 0.0 else rate0  # sign of x_1 just after t = 0
         u = -np.sign(costate * lead)
         u = np.where(u == 0.0, -1.0, u)
-        energy = 0.5 * self.inertia * rate0**2 + self.profiles.potential(u, np.full_like(psi0, phi0))
+        energy = self.profiles.joint.energy(np.array([phi0, rate0]), u)
         amplitude = self.profiles.amplitude(u, energy)
         speed = np.sqrt(2.0 * energy / self.inertia)
         x = np.clip(phi0 / amplitude, -1.0, 1.0)
@@ -835,7 +805,7 @@ class IndirectSolver:
     def __init__(
         self,
         joint: VariableStiffnessJoint,
-        initial_state: Sequence[float] = (0.0, 1.0),
+        initial_state: Sequence[float] = DEFAULT_INITIAL_STATE,
         objective: Objective = "deflection",
         *,
         grid_points: int = 256,
@@ -1260,7 +1230,7 @@ def solve_indirect(problem: PumpingProblem, *, grid_points: int = 256) -> Pumpin
 def optimal_curve(
     joint: VariableStiffnessJoint,
     final_times: npt.ArrayLike,
-    initial_state: Sequence[float] = (0.0, 1.0),
+    initial_state: Sequence[float] = DEFAULT_INITIAL_STATE,
     objective: Objective = "deflection",
     *,
     grid_points: int = 256,

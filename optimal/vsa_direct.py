@@ -39,7 +39,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize
 
-from envs.models.vsa import VariableStiffnessJoint
+from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
 from optimal.vsa import PumpingProblem, PumpingSolution
 
 FloatArray = npt.NDArray[np.float64]
@@ -331,7 +331,7 @@ class DirectCurve:
 def direct_curve(
     joint: VariableStiffnessJoint,
     final_times: npt.ArrayLike,
-    initial_state: Sequence[float] = (0.0, 1.0),
+    initial_state: Sequence[float] = DEFAULT_INITIAL_STATE,
     objective: str = "deflection",
     *,
     random_starts: int = 300,

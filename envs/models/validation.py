@@ -47,14 +47,6 @@ def nonzero(name: str, value: object) -> float:
     return number
 
 
-def in_open_unit_interval(name: str, value: object) -> float:
-    """Return ``value`` if ``0 < value < 1``."""
-    number = real_number(name, value)
-    if not 0.0 < number < 1.0:
-        raise ValueError(f"{name} must lie in the open interval (0, 1), got {number!r}")
-    return number
-
-
 def finite_vector(name: str, value: object, size: int) -> np.ndarray:
     """Return ``value`` as a float64 vector of ``size`` finite entries."""
     try:

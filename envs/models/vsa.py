@@ -23,7 +23,6 @@ argument of the joint.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import integrate, optimize, special
+from scipy import integrate, special
 
 from envs.models import numerics, validation
 from envs.models.numerics import sqrt
@@ -40,6 +39,21 @@ FloatArray = npt.NDArray[np.float64]
 
 # The parameter m of the Jacobi functions that solve the quartic oscillator.
 _QUARTIC_PARAMETER = 0.5
+
+# Doublings of the bracket of V(A) = E from A = 1 rad (2^200 rad: beyond any energy a double can hold for a profile
+# that grows at least linearly, as a strictly increasing odd torque does).
+_AMPLITUDE_DOUBLINGS = 200
+
+SPRING_PRESETS: dict[str, tuple[float, float]] = {
+    # Sect. 4.4 of seed 001: k_l = (2, 8) Nm/rad, k_c = (4, 16) Nm/rad^3, matched so that the
+    # storable energies at |phi| = 1 rad are equal (k_l / 2 = k_c / 4).
+    "linear": (2.0, 8.0),
+    "cubic": (4.0, 16.0),
+}
+"""Soft and stiff constants of the presets ``'linear'`` (k in Nm/rad) and ``'cubic'`` (c in Nm/rad^3)."""
+
+DEFAULT_INITIAL_STATE: tuple[float, float] = (0.0, 1.0)
+r"""The start of Sect. 4.4 of seed 001: :math:`(\phi(0), \dot\phi(0)) = (0\ \mathrm{rad}, 1\ \mathrm{rad/s})`."""
 
 
 class SpringProfile(ABC):
@@ -60,21 +74,37 @@ class SpringProfile(ABC):
         r"""Instantaneous stiffness :math:`d\tau/d\phi` in N m/rad."""
 
     def amplitude(self, energy: npt.ArrayLike) -> FloatArray:
-        r"""Deflection :math:`\phi_{max} \ge 0` at which the profile stores ``energy`` (eq. (17))."""
+        r"""Deflection :math:`\phi_{max} \ge 0` at which the profile stores ``energy``: :math:`V(\phi_{max}) = E` (eq. (17)).
+
+        Vectorised Newton's method (:math:`V' = \tau > 0`) inside a bracket found by doubling, with
+        bisection where a Newton step leaves the bracket; converged to a relative step of 1e-15.
+        """
         energies = np.asarray(energy, dtype=np.float64)
-        flat = energies.reshape(-1)
-        out = np.empty_like(flat)
-        for i, target in enumerate(flat):
-            if target <= 0.0:
-                out[i] = 0.0
-                continue
-            upper = 1.0
-            while float(self.potential(upper)) < target:
-                upper *= 2.0
-                if upper > 1e12:
-                    raise ValueError(f"{self.name}: no deflection stores an energy of {target!r} J")
-            out[i] = optimize.brentq(lambda x, e=target: float(self.potential(x)) - e, 0.0, upper, xtol=1e-15, rtol=1e-15)
-        return out.reshape(energies.shape)
+        positive = energies > 0.0
+        target = np.where(positive, energies, 1.0)
+        high = np.ones_like(target)
+        for _ in range(_AMPLITUDE_DOUBLINGS):
+            short = np.asarray(self.potential(high)) < target
+            if not np.any(short):
+                break
+            high = np.where(short, 2.0 * high, high)
+        else:
+            worst = float(np.max(np.where(short, target, -np.inf)))
+            raise ValueError(f"{self.name}: no deflection stores an energy of {worst!r} J")
+        low = np.zeros_like(target)
+        amplitude = 0.5 * high
+        for _ in range(100):
+            residual = np.asarray(self.potential(amplitude)) - target
+            low = np.where(residual < 0.0, amplitude, low)
+            high = np.where(residual > 0.0, amplitude, high)
+            step = residual / np.maximum(np.asarray(self.torque(amplitude)), 1e-300)
+            candidate = amplitude - step
+            candidate = np.where((candidate <= low) | (candidate >= high), 0.5 * (low + high), candidate)
+            if np.all(np.abs(candidate - amplitude) <= 1e-15 * np.maximum(amplitude, 1e-300)):
+                amplitude = candidate
+                break
+            amplitude = candidate
+        return np.where(positive, amplitude, 0.0)
 
 
 @dataclass(frozen=True)
@@ -136,9 +166,12 @@ def cubic_spring(c: float) -> PowerSpring:
     return PowerSpring(c, 3)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class CallableSpring(SpringProfile):
     """A user-supplied profile given by a vectorised function ``torque(phi)``.
+
+    Two profiles are equal (and hash alike) when they hold the same functions (compared by identity,
+    as Python compares functions) and the same label.
 
     ``potential`` and ``stiffness`` may be supplied too; otherwise the potential is integrated by
     adaptive quadrature and the stiffness by a central difference. The profile must be odd,
@@ -240,9 +273,13 @@ def validate_spring_pair(soft: SpringProfile, stiff: SpringProfile, check_range:
 ExactKind = Literal["linear", "cubic"] | None
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class VariableStiffnessJoint:
-    """Physical parameters of the VSA joint of seed 001 (SI units); defaults are its linear springs."""
+    """Physical parameters of the VSA joint of seed 001 (SI units); defaults are its linear springs.
+
+    Joints compare and hash by value (inertia, profiles, tolerance), so a solution cached for one joint
+    is found again for an equal joint built later (another environment, the same preset).
+    """
 
     inertia: float = 1.0
     """Link inertia :math:`M` in kg m^2, ``> 0``."""
@@ -355,6 +392,26 @@ class VariableStiffnessJoint:
         return solution.y[:, -1].reshape(state.shape)
 
 
+def preset_joint(
+    spring: str = "linear",
+    k_soft: float | None = None,
+    k_stiff: float | None = None,
+    inertia: float = 1.0,
+    rtol: float = 1e-10,
+) -> VariableStiffnessJoint:
+    """The joint of Sect. 4.4 of seed 001: ``'linear'`` (k = 2, 8 Nm/rad) or ``'cubic'`` (c = 4, 16 Nm/rad^3).
+
+    ``k_soft`` and ``k_stiff`` override the preset's constants (:data:`SPRING_PRESETS`).
+    """
+    if spring not in SPRING_PRESETS:
+        raise ValueError(f"spring must be one of {sorted(SPRING_PRESETS)}, got {spring!r}")
+    soft_default, stiff_default = SPRING_PRESETS[spring]
+    make = linear_spring if spring == "linear" else cubic_spring
+    soft = make(validation.positive("k_soft", soft_default if k_soft is None else k_soft))
+    stiff = make(validation.positive("k_stiff", stiff_default if k_stiff is None else k_stiff))
+    return VariableStiffnessJoint(inertia=validation.positive("inertia", inertia), soft=soft, stiff=stiff, rtol=rtol)
+
+
 def _harmonic_step(phi, rate, omega_squared, duration):  # type: ignore[no-untyped-def]
     r"""Exact motion of :math:`\ddot\phi = -\omega^2\phi` over ``duration`` (floats or arrays)."""
     omega = sqrt(omega_squared)
@@ -392,8 +449,3 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
     dn1 = (dn0 * dn_t - m * sn0 * cn0 * sn_t * cn_t) / denominator
     moving = 1.0 - at_rest
     return moving * amplitude * cn1, -moving * amplitude * frequency * sn1 * dn1
-
-
-def quartic_period(a: float, amplitude: float) -> float:
-    r"""Period of :math:`\ddot\phi = -a\phi^3` at ``amplitude``: :math:`4K(1/2)/(A\sqrt a)`."""
-    return 4.0 * float(special.ellipk(_QUARTIC_PARAMETER)) / (amplitude * math.sqrt(a))
