@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -40,7 +39,8 @@ import numpy.typing as npt
 from scipy import optimize
 
 from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
-from optimal.vsa import PumpingProblem, PumpingSolution
+from optimal.vsa_problem import PumpingProblem
+from optimal.vsa_result import DirectDiagnostics, PumpingSolution
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -177,12 +177,13 @@ class _Local:
     first: float
     times: FloatArray
     evaluations: int
+    iterations: int = 0
 
 
 def _polish(problem: PumpingProblem, first: float, start: FloatArray) -> _Local:
     objective = _Objective(problem, first, start.size)
     if start.size == 0:
-        return _Local(-objective(start)[0], first, start, objective.evaluations)
+        return _Local(-objective(start)[0], first, start, objective.evaluations, 0)
     result = optimize.minimize(
         objective,
         np.sort(start),
@@ -193,7 +194,7 @@ def _polish(problem: PumpingProblem, first: float, start: FloatArray) -> _Local:
     )
     times = np.sort(result.x)
     value = float(objective.values(times[None, :])[0])
-    return _Local(value, first, times, objective.evaluations)
+    return _Local(value, first, times, objective.evaluations, int(result.nit))
 
 
 def solve_direct(
@@ -228,14 +229,16 @@ def solve_direct(
         (float(first), np.clip(np.asarray(times, dtype=np.float64), 0.0, final_time)) for first, times in initial_guesses
     ]
     with _one_blas_thread():
-        best, evaluations, polished, high = _search(problem, rng, guesses, random_starts, polish, max_switches, switch_cap)
-    return _as_solution(problem, best, evaluations, polished, high)
+        best, evaluations, polished, high, iterations = _search(
+            problem, rng, guesses, random_starts, polish, max_switches, switch_cap
+        )
+    return _as_solution(problem, best, evaluations, polished, high, iterations)
 
 
 def _search(problem, rng, guesses, random_starts, polish, max_switches, switch_cap):  # type: ignore[no-untyped-def]
     """The growing multi-start search of :func:`solve_direct`."""
     final_time = problem.final_time
-    evaluations, polished = 0, 0
+    evaluations, polished, iterations = 0, 0, 0
     best: _Local | None = None
     low, high = 0, (max_switches if max_switches is not None else 4)
     while True:
@@ -250,6 +253,7 @@ def _search(problem, rng, guesses, random_starts, polish, max_switches, switch_c
         for first, times in starts:
             local = _polish(problem, first, times)
             evaluations += local.evaluations
+            iterations += local.iterations
             polished += 1
             if best is None or local.value > best.value:
                 best = local
@@ -258,7 +262,7 @@ def _search(problem, rng, guesses, random_starts, polish, max_switches, switch_c
         if max_switches is not None or used <= high - 3 or high >= switch_cap:
             break
         low, high = high + 1, high + 4
-    return best, evaluations, polished, high
+    return best, evaluations, polished, high, iterations
 
 
 def _screen(problem: PumpingProblem, rng: np.random.Generator, counts, samples: int, keep: int = 1):  # type: ignore[no-untyped-def]
@@ -278,41 +282,33 @@ def _screen(problem: PumpingProblem, rng: np.random.Generator, counts, samples: 
     return out, evaluations
 
 
-def _as_solution(problem: PumpingProblem, best: _Local, evaluations: int, starts: int, max_switches: int) -> PumpingSolution:
+def _as_solution(  # type: ignore[no-untyped-def]
+    problem: PumpingProblem, best: _Local, evaluations: int, starts: int, max_switches: int, iterations: int
+) -> PumpingSolution:
     joint, final_time = problem.joint, problem.final_time
     first, times = _clean(best.first, best.times, final_time, 1e-9 * final_time)
     state = final_states(joint, problem.initial_state, np.array([first]), times[None, :], final_time)[0]
     signs = tuple(int(first * (-1) ** k) for k in range(times.size + 1))
-    deflection, rate = float(state[0]), float(state[1])
-    value = abs(deflection) if problem.objective == "deflection" else abs(rate)
+    value = float(_value(state[None, :], problem.objective)[0])
     residual = abs(value - best.value) / max(best.value, 1e-300)
-    return PumpingSolution(
+    return PumpingSolution.from_final_state(
+        joint=joint,
+        final_state=state,
+        control_signs=signs,
         success=bool(np.isfinite(value) and residual < 1e-9),
         message=(
             f"best of {starts} polished starts (up to {max_switches} switchings, {evaluations} simulated schedules); "
             f"cleaned schedule changes the objective by {residual:.1e}"
         ),
+        nit=iterations,
+        method="direct",
         objective=problem.objective,
         final_time=final_time,
         initial_state=problem.initial_state,
-        max_deflection=abs(deflection),
-        final_deflection=deflection,
-        final_rate=rate,
-        max_link_velocity=abs(rate),
         switching_times=tuple(float(t) for t in times),
-        control_signs=signs,
-        potential_energy_soft=float(joint.soft.potential(deflection)),
-        potential_energy_stiff=float(joint.stiff.potential(deflection)),
-        final_energy=float(joint.energy(state, float(signs[-1]))),
-        costate_angle=math.nan,
-        initial_ratio=math.nan,
-        slope_sign=0,
-        candidate_label=0,
-        candidates=starts,
-        resimulation_residual=residual,
-        time_residual=0.0,
-        method="direct",
-        joint=joint,
+        diagnostics=DirectDiagnostics(
+            polished_starts=starts, max_switches=max_switches, simulated_schedules=evaluations, cleaning_change=residual
+        ),
     )
 
 
@@ -326,6 +322,26 @@ class DirectCurve:
     """Best objective found at each final time."""
     solutions: tuple[PumpingSolution, ...]
     """The direct solution at each final time."""
+
+    @property
+    def success(self) -> npt.NDArray[np.bool_]:
+        """Per final time."""
+        return np.array([s.success for s in self.solutions], dtype=bool)
+
+    @property
+    def message(self) -> str:
+        """How many final times were solved."""
+        return f"{int(self.success.sum())} of {len(self.solutions)} final times solved by the direct method"
+
+    @property
+    def nit(self) -> int:
+        """L-BFGS-B iterations over all final times."""
+        return sum(s.nit for s in self.solutions)
+
+    @property
+    def fun(self) -> FloatArray:
+        """The objective at each final time."""
+        return self.objective_values
 
 
 def direct_curve(

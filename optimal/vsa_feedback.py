@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from envs.models import validation
 from envs.models.vsa import VariableStiffnessJoint
-from optimal.vsa import IndirectSolver, Objective, PumpingSolution
+from optimal.vsa import IndirectDiagnostics, IndirectSolver, Objective, PumpingSolution
 from optimal.vsa_costate import kernel_for
 
 __all__ = ["Decision", "FeedbackPolicy"]
@@ -90,7 +90,9 @@ class FeedbackPolicy:
         normalised = float(np.clip(state[0] / amplitude, -1.0, 1.0))
         # sign of x_1 just after now: the deflection, or its rate at the zero crossing
         lead = normalised if normalised != 0.0 else math.copysign(1.0, state[1])
-        ratio, slope_sign = solution.initial_ratio, solution.slope_sign
+        diagnostics = solution.diagnostics
+        assert isinstance(diagnostics, IndirectDiagnostics)
+        ratio, slope_sign = diagnostics.initial_ratio, diagnostics.slope_sign
         if slope_sign != 0 and math.isfinite(ratio):
             integral = float(kernel_for(profile).integral(normalised, amplitude))
             control = -int(np.sign(lead * slope_sign * (integral + ratio)))  # eq. (31)

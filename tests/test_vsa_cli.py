@@ -134,3 +134,23 @@ def test_bench_reports_json(capsys):
     assert entry["indirect_solve_median_s"] > 0 and entry["curve_s"] > 0 and entry["direct_solve_median_s"] > 0
     assert abs(entry["direct_minus_indirect_relative"][0]) < 1e-6
     assert data["targets"] == {"solve_median_s": 0.05, "curve_s": 10.0}
+
+
+def test_figures_are_drawn_by_ejgym(capsys, tmp_path):
+    """Fig. 6 (with --curve) and Fig. 7 (one final time) come from ``ejgym solve energy-pumping --figure``."""
+    pytest.importorskip("matplotlib")
+    curve_path, ratio_path = tmp_path / "fig6.png", tmp_path / "fig7.png"
+    assert main(["solve", "energy-pumping", "--curve", "0.1:4:20", "--figure", str(curve_path)]) == 0
+    assert main(["solve", "energy-pumping", "--spring", "cubic", "--final-time", "2", "--figure", str(ratio_path)]) == 0
+    capsys.readouterr()
+    for path in (curve_path, ratio_path):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_direct_method_from_the_command_line(capsys):
+    status, data = run_json(capsys, "--method", "direct", "--final-time", "2")
+    assert status == 0 and data["method"] == "direct" and data["success"]
+    assert_allclose(data["max_deflection"], 0.973191938, atol=5e-10)
+    assert data["diagnostics"]["polished_starts"] >= 1 and data["fun"] == data["max_deflection"]
+    assert main(["solve", "energy-pumping", "--method", "direct", "--curve", "1:2:3"]) == 2
+    assert "--curve" in capsys.readouterr().err

@@ -334,7 +334,7 @@ def test_costate_is_the_variational_solution_of_the_model(spring, objective, fin
     solver = IndirectSolver(joint, (0.0, 1.0), objective)
     solution = solver.solve(final_time)
     assert solution.success
-    psi = solution.costate_angle
+    psi = solution.diagnostics.costate_angle
     direction = np.array([math.sin(psi), math.cos(psi) / solver.walk.time_scale])
     eps = 1e-6
     edges = (0.0, *solution.switching_times, final_time)
@@ -379,10 +379,11 @@ def test_linear_switchings_repeat_at_the_same_normalised_deflection():
     r changes as r' = sqrt(k'/k) r at the switchings and flips sign at the turning points (Delta = 0)."""
     stiffness = {-1: 2.0, 1: 8.0}
     solution = solve_indirect(PumpingProblem(preset_joint("linear"), 4.0))
-    interior = [abs(arc.end_normalised) for arc in solution.arcs if arc.control == -1 and 0 < abs(arc.end_normalised) < 1]
+    arcs = solution.diagnostics.arcs
+    interior = [abs(arc.end_normalised) for arc in arcs if arc.control == -1 and 0 < abs(arc.end_normalised) < 1]
     assert len(interior) == 3  # two switchings and the end point
     assert_allclose(interior, interior[0], rtol=1e-12)
-    for before, after in zip(solution.arcs[:-1], solution.arcs[1:], strict=True):
+    for before, after in itertools.pairwise(arcs):
         if after.control != before.control:
             assert_allclose(
                 after.ratio, math.sqrt(stiffness[after.control] / stiffness[before.control]) * before.ratio, rtol=1e-12

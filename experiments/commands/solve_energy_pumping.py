@@ -10,14 +10,20 @@ from typing import Any
 
 import numpy as np
 
-from optimal.vsa import MAX_GRID_POINTS, PRESETS, IndirectSolver, PumpingProblem, preset_joint
+from envs.models.vsa import DEFAULT_INITIAL_STATE, SPRING_PRESETS, VariableStiffnessJoint, preset_joint
+from optimal.vsa import MAX_GRID_POINTS, METHODS, IndirectDiagnostics, IndirectSolver, PumpingProblem, solve_pumping
+from optimal.vsa_costate import kernel_for
+from optimal.vsa_result import PumpingCurve, PumpingSolution
 
 DESCRIPTION = (
     "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "
     "velocity |q'(T)| (throwing) of the variable-stiffness joint at a fixed final time, by the indirect method of "
     "seed 001 (costate along the deflection, eq. (23)-(40)); the answer is re-simulated with the shared model. "
     "Presets: --spring linear (k = 2, 8 Nm/rad) or cubic (c = 4, 16 Nm/rad^3), M = 1 kg m^2, phi(0) = 0, "
-    "phi'(0) = 1 rad/s. --curve FIRST:LAST:COUNT prints the optimum over a grid of final times (Fig. 6)."
+    "phi'(0) = 1 rad/s. --curve FIRST:LAST:COUNT prints the optimum over a grid of final times (Fig. 6); "
+    "--figure PATH draws that curve (with --curve) or, for one final time, the costate ratio r* along the optimal "
+    "trajectory against the normalised deflection (Fig. 7). --method direct solves one final time by the "
+    "independent direct method instead (switching times, multi-start)."
 )
 
 MAX_CURVE_POINTS = 100_000
@@ -31,12 +37,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "energy-pumping", help="optimal stiffness switching of the VSA joint (seed 001)", description=DESCRIPTION
     )
-    parser.add_argument("--spring", choices=sorted(PRESETS), default="linear", help="spring preset (default linear)")
+    parser.add_argument("--spring", choices=sorted(SPRING_PRESETS), default="linear", help="spring preset (default linear)")
     parser.add_argument("--k-soft", dest="k_soft", type=float, help="soft constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
     parser.add_argument("--k-stiff", dest="k_stiff", type=float, help="stiff constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
     parser.add_argument("--inertia", type=float, default=1.0, help="link inertia M in kg m^2 (> 0, default 1)")
-    parser.add_argument("--phi0", type=float, default=0.0, help="initial deflection phi(0) in rad (default 0)")
-    parser.add_argument("--dphi0", type=float, default=1.0, help="initial deflection rate phi'(0) in rad/s (default 1)")
+    phi0, dphi0 = DEFAULT_INITIAL_STATE
+    parser.add_argument("--phi0", type=float, default=phi0, help=f"initial deflection phi(0) in rad (default {phi0:g})")
+    parser.add_argument(
+        "--dphi0", type=float, default=dphi0, help=f"initial deflection rate phi'(0) in rad/s (default {dphi0:g})"
+    )
     parser.add_argument("--final-time", dest="final_time", type=float, default=2.0, help="final time T in s (> 0, default 2)")
     parser.add_argument(
         "--task",
@@ -51,6 +60,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=int,
         default=256,
         help=f"samples of the costate angle, in [16, {MAX_GRID_POINTS}] (default 256)",
+    )
+    parser.add_argument(
+        "--method", choices=sorted(METHODS), default="indirect", help="solution method for one final time (default indirect)"
+    )
+    parser.add_argument(
+        "--figure", metavar="PATH", help="draw Fig. 6 (with --curve) or Fig. 7 (one final time) to PATH (needs matplotlib)"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
@@ -91,10 +106,14 @@ def run(args: argparse.Namespace) -> int:
         "task": args.task,
     }
     if args.curve is not None:
+        if args.method != "indirect":
+            raise ValueError("--curve is solved by --method indirect only (one table of candidates for all final times)")
         final_times = parse_curve(args.curve)
         start = time.perf_counter()
         curve = IndirectSolver(joint, initial_state, objective, grid_points=args.grid_points).curve(final_times)
         elapsed = time.perf_counter() - start
+        if args.figure is not None:
+            draw_curve_figure(curve, args.figure, f"{args.spring} springs, {args.task}")
         key = "max_deflection" if objective == "deflection" else "max_link_velocity"
         out: dict[str, Any] = {
             "parameters": parameters,
@@ -119,28 +138,91 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  {row[0]:8.4f}  {row[1]:24.12f}  {row[2]:11.6f}  {row[3]:11.6f}")
         return 0 if bool(np.all(curve.success)) else 1
     problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
+    if args.figure is not None and args.method != "indirect":
+        raise ValueError("--figure for one final time draws the costate ratio of Fig. 7: it needs --method indirect")
+    options = {"grid_points": args.grid_points} if args.method == "indirect" else {}
     start = time.perf_counter()
-    solution = IndirectSolver(joint, initial_state, objective, grid_points=args.grid_points).solve(problem.final_time)
+    solution = solve_pumping(problem, args.method, **options)
     elapsed = time.perf_counter() - start
+    if args.figure is not None and solution.success:
+        draw_ratio_figure(solution, joint, args.figure, f"{args.spring}, T = {problem.final_time:g} s")
     out = {"parameters": parameters, **solution.to_dict(), "solve_time_s": elapsed}
     if args.json:
         print(json.dumps(out))
     else:
-        print(
-            f"VSA {args.spring} joint (soft {joint.soft.name}, stiff {joint.stiff.name}, M = {joint.inertia:g}), {args.task}"
-        )
-        if not solution.success:
-            print(f"  T = {solution.final_time:g} s: no answer: {solution.message} ({elapsed * 1e3:.0f} ms)")
-            return 1
-        print(
-            f"  T = {solution.final_time:g} s: |phi(T)| = {solution.max_deflection:.12f} rad, "
-            f"phi'(T) = {solution.final_rate:.9f} rad/s"
-        )
-        print(
-            f"  stored at phi(T): {solution.potential_energy_soft:.6f} J (soft profile), "
-            f"{solution.potential_energy_stiff:.6f} J (stiff profile)"
-        )
-        print(f"  controls {' '.join(f'{u:+d}' for u in solution.control_signs)}")
-        print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times) or '(none)'}")
-        print(f"  {solution.message} ({elapsed * 1e3:.0f} ms)")
+        _print_solution(args, joint, solution, elapsed)
     return 0 if solution.success else 1
+
+
+def _print_solution(
+    args: argparse.Namespace, joint: VariableStiffnessJoint, solution: PumpingSolution, elapsed: float
+) -> None:
+    print(f"VSA {args.spring} joint (soft {joint.soft.name}, stiff {joint.stiff.name}, M = {joint.inertia:g}), {args.task}")
+    if not solution.success:
+        print(f"  T = {solution.final_time:g} s: no answer: {solution.message} ({elapsed * 1e3:.0f} ms)")
+        return
+    print(
+        f"  T = {solution.final_time:g} s: |phi(T)| = {solution.max_deflection:.12f} rad, "
+        f"phi'(T) = {solution.final_rate:.9f} rad/s"
+    )
+    print(
+        f"  stored at phi(T): {solution.potential_energy_soft:.6f} J (soft profile), "
+        f"{solution.potential_energy_stiff:.6f} J (stiff profile)"
+    )
+    print(f"  controls {' '.join(f'{u:+d}' for u in solution.control_signs)}")
+    print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times) or '(none)'}")
+    print(f"  {solution.method}: {solution.message} ({elapsed * 1e3:.0f} ms)")
+
+
+# ---------------------------------------------------------------------- figures (matplotlib imported when drawn)
+def _pyplot():  # type: ignore[no-untyped-def]
+    try:
+        import matplotlib
+    except ImportError as error:
+        raise ValueError("--figure needs matplotlib (pip install elastic-joint-gym[experiments])") from error
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_curve_figure(curve: PumpingCurve, path: str, title: str) -> None:
+    """Fig. 6 of seed 001: the optimal objective against the final time."""
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(5.0, 3.4), constrained_layout=True)
+    axis.plot(curve.final_times, curve.objective_values, "-", lw=1.5)
+    label = r"max $|\phi(T)|$ [rad]" if curve.objective == "deflection" else r"max $|\dot q(T)|$ [rad/s]"
+    axis.set(xlabel="final time T [s]", ylabel=label, title=f"Fig. 6: {title}", xlim=(0.0, float(curve.final_times.max())))
+    axis.grid(alpha=0.3)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def draw_ratio_figure(solution: PumpingSolution, joint: VariableStiffnessJoint, path: str, title: str) -> None:
+    r"""Fig. 7 of seed 001: :math:`r^* = \lambda_{20}/\lambda'_{20}` on each arc against :math:`\bar x`, and :math:`-I`."""
+    diagnostics = solution.diagnostics
+    assert isinstance(diagnostics, IndirectDiagnostics)
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(5.0, 3.6), constrained_layout=True)
+    grid = np.linspace(-0.995, 0.995, 801)
+    axis.plot(grid, -kernel_for(joint.soft).integral(grid), color="0.6", lw=1.0, label=r"$-I(\bar x)$")
+    previous = None
+    for arc in diagnostics.arcs:
+        end = arc.end_normalised if math.isfinite(arc.end_normalised) else arc.start_normalised
+        colour = "tab:blue" if arc.control < 0 else "tab:red"
+        axis.plot([arc.start_normalised, end], [arc.ratio, arc.ratio], color=colour, lw=2.0)
+        if previous is not None:
+            axis.plot([arc.start_normalised] * 2, [previous, arc.ratio], ":", color="k", lw=0.8)
+        previous = arc.ratio
+    axis.plot([], [], color="tab:blue", lw=2, label="soft arc ($u=-1$)")
+    axis.plot([], [], color="tab:red", lw=2, label="stiff arc ($u=+1$)")
+    finite = [abs(a.ratio) for a in diagnostics.arcs if math.isfinite(a.ratio)]
+    bound = 1.3 * max(finite) if finite else 5.0
+    axis.set(
+        xlim=(-1.05, 1.05), ylim=(-bound, bound), xlabel=r"normalised deflection $\bar x$ of the arc",
+        ylabel=r"$r^* = \lambda_{20}/\lambda'_{20}$", title=f"Fig. 7 ({title})",
+    )  # fmt: skip
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7, loc="upper right")
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
