@@ -11,8 +11,7 @@ from typing import Any
 import numpy as np
 
 from experiments.machine import machine_info
-from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect
-from optimal.vsa_direct import solve_direct
+from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect, solve_pumping
 
 DESCRIPTION = (
     "Time the indirect solver of seed 001 (optimal.vsa) for the presets of Sect. 4.4 beside the direct method "
@@ -56,7 +55,7 @@ def bench_spring(spring: str, objective: str, solves: int, curve_points: int, di
     direct_durations, differences = [], []
     for index in picks:
         start = time.perf_counter()
-        direct = solve_direct(PumpingProblem(joint, float(solve_times[index]), objective=objective))
+        direct = solve_pumping(PumpingProblem(joint, float(solve_times[index]), objective=objective), method="direct")
         direct_durations.append(time.perf_counter() - start)
         differences.append((direct.objective_value - values[index]) / values[index])
     median = float(np.median(durations))
