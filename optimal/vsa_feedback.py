@@ -16,14 +16,21 @@ deflection of that arc). Between decisions (an environment step) the control may
 action is that of the re-solved optimum rounded to the nearest step boundary
 (:meth:`optimal.vsa.PumpingSolution.env_actions`). Without disturbances it reproduces the open-loop
 optimum; after a disturbance it follows the optimum from the disturbed state. One decision costs one
-solve (tens of milliseconds), so it is a reference, not a fast controller.
+solve, so it is a reference, not a fast controller: :meth:`FeedbackPolicy.cost_per_decision` reports the
+median and the largest wall time of the decisions made (``ejgym bench energy-pumping --feedback`` measures
+one episode at ``dt = 0.01``).
+
+In an environment, :meth:`FeedbackPolicy.act` takes the ``info`` dictionary the VSA environment returns
+(its ``state`` and ``time``, the unnormalised physical state), so the policy needs no observation scaling.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import time as clock
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +39,7 @@ from envs.models import validation
 from envs.models.vsa import VariableStiffnessJoint
 from optimal.vsa import IndirectDiagnostics, IndirectSolver, Objective, PumpingSolution
 from optimal.vsa_costate import kernel_for
+from optimal.vsa_problem import validate_objective
 
 __all__ = ["Decision", "FeedbackPolicy"]
 
@@ -65,11 +73,11 @@ class FeedbackPolicy:
             raise ValueError(f"joint must be a VariableStiffnessJoint, got {joint!r}")
         self.joint = joint
         self.final_time = validation.positive("final_time", final_time)
-        if objective not in ("deflection", "link_velocity"):
-            raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {objective!r}")
-        self.objective: Objective = objective
+        self.objective: Objective = validate_objective(objective)
         self.grid_points = grid_points
         self.solves = 0
+        self.decision_seconds: list[float] = []
+        """Wall time of each decision made, s."""
 
     def decide(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> Decision:
         """The control of eq. (31) at ``state`` and ``time`` and the action for a step of ``dt``."""
@@ -78,9 +86,11 @@ class FeedbackPolicy:
         remaining = self.final_time - validation.real_number("time", time)
         if remaining <= 0.0:
             raise ValueError(f"time must be before the final time {self.final_time:g} s, got {time!r}")
+        started = clock.perf_counter()
         solver = IndirectSolver(self.joint, (float(state[0]), float(state[1])), self.objective, grid_points=self.grid_points)
         solution = solver.solve(remaining)
         self.solves += 1
+        self.decision_seconds.append(clock.perf_counter() - started)
         if not solution.success:
             raise RuntimeError(f"the re-solved optimum failed at t = {time:g} s: {solution.message}")
         first = solution.control_signs[0]
@@ -104,3 +114,17 @@ class FeedbackPolicy:
     def __call__(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> npt.NDArray[np.float32]:
         """The action (shape ``(1,)``, float32) for an environment step of ``dt`` from ``state`` at ``time``."""
         return np.array([self.decide(state, time, dt).action], dtype=np.float32)
+
+    def act(self, info: Mapping[str, Any], dt: float) -> npt.NDArray[np.float32]:
+        """The action for the VSA environment's next step from its ``info`` (``state`` and ``time``)."""
+        for key in ("state", "time"):
+            if key not in info:
+                raise ValueError(f"info must carry {key!r} (the VSA environment's info does), got keys {sorted(info)}")
+        return self(info["state"], float(info["time"]), dt)
+
+    def cost_per_decision(self) -> tuple[float, float]:
+        """``(median, max)`` wall time of the decisions made so far, s."""
+        if not self.decision_seconds:
+            raise ValueError("no decision has been made yet")
+        seconds = np.asarray(self.decision_seconds)
+        return float(np.median(seconds)), float(np.max(seconds))

@@ -154,3 +154,12 @@ def test_direct_method_from_the_command_line(capsys):
     assert data["diagnostics"]["polished_starts"] >= 1 and data["fun"] == data["max_deflection"]
     assert main(["solve", "energy-pumping", "--method", "direct", "--curve", "1:2:3"]) == 2
     assert "--curve" in capsys.readouterr().err
+
+
+def test_bench_feedback_episode():
+    """The feedback's cost per decision over one (short) episode, and its score against the open-loop optimum."""
+    from experiments.commands.bench_energy_pumping import bench_feedback
+
+    entry = bench_feedback("linear", "deflection", final_time=1.5, dt=0.05)
+    assert entry["decisions"] == 30 and 0 < entry["decision_median_s"] <= entry["decision_max_s"]
+    assert 0.999 <= entry["score_against_open_loop_optimum"] <= 1 + 1e-9

@@ -72,3 +72,38 @@ def test_decisions_after_the_final_time_are_refused():
         policy.decide((0.0, 1.0), 1.0, 0.01)
     with pytest.raises(ValueError, match="state"):
         policy.decide((0.0, np.nan), 0.5, 0.01)
+
+
+@pytest.mark.parametrize("spring", ["linear", "cubic"])
+def test_feedback_in_the_env_reproduces_the_open_loop_optimum(spring):
+    """From the nominal start, re-solving at every step of dt = 0.01 s in the env keeps >= 0.999 of |phi(T)|*.
+
+    The reference is the continuous optimum of the indirect method; no policy that holds a constant
+    action per step can beat it (up to rounding).
+    """
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+
+    final_time, dt = 2.0, 0.01
+    env = gym.make("VSAEnergyPumping-v0", spring=spring, final_time=final_time, dt=dt)
+    optimum = solve_indirect(PumpingProblem(preset_joint(spring), final_time))
+    policy = FeedbackPolicy(preset_joint(spring), final_time)
+    _, info = env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(policy.act(info, dt))
+    env.close()
+    assert terminated and policy.solves == round(final_time / dt)
+    assert abs(info["deflection"]) >= 0.999 * optimum.max_deflection
+    assert abs(info["deflection"]) <= optimum.max_deflection * (1 + 1e-9)
+    median, largest = policy.cost_per_decision()
+    assert 0.0 < median <= largest and len(policy.decision_seconds) == policy.solves
+
+
+def test_act_needs_the_env_info():
+    policy = FeedbackPolicy(preset_joint("linear"), 1.0)
+    with pytest.raises(ValueError, match="state"):
+        policy.act({"time": 0.0}, 0.01)
+    with pytest.raises(ValueError, match="decision"):
+        policy.cost_per_decision()

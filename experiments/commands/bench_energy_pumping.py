@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from envs.models.numerics import whole_steps
 from experiments.machine import machine_info
 from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect, solve_pumping
 
@@ -17,7 +18,8 @@ DESCRIPTION = (
     "Time the indirect solver of seed 001 (optimal.vsa) for the presets of Sect. 4.4 beside the direct method "
     "(optimal.vsa_direct) in one run: the median time of one solve over final times spread on (0, 4] s (target "
     "<= 50 ms), a whole Fig. 6 curve of 200 final times per spring (target <= 10 s), and the direct method's median "
-    "on a few of the same final times with the largest relative difference of the optima. Prints JSON."
+    "on a few of the same final times with the largest relative difference of the optima; with --feedback, the "
+    "cost per decision of the re-solving feedback over one episode. Prints JSON."
 )
 
 SOLVE_TARGET_S = 0.050
@@ -32,6 +34,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--solves", type=int, default=20, help="final times for the single-solve median (default 20)")
     parser.add_argument("--curve-points", dest="curve_points", type=int, default=200, help="final times of the curve")
     parser.add_argument("--direct-solves", dest="direct_solves", type=int, default=3, help="direct solves per spring")
+    parser.add_argument(
+        "--feedback",
+        action="store_true",
+        help="also run one episode (T = 2 s, dt = 0.01 s) of the re-solving feedback of optimal.vsa_feedback per spring: "
+        "its cost per decision (median, max) and |phi(T)| against the open-loop optimum",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON (the default output is JSON too, indented)")
     parser.set_defaults(handler=run)
 
@@ -77,6 +85,30 @@ def bench_spring(spring: str, objective: str, solves: int, curve_points: int, di
     }
 
 
+def bench_feedback(spring: str, objective: str, final_time: float = 2.0, dt: float = 0.01) -> dict[str, Any]:
+    """One episode of :class:`optimal.vsa_feedback.FeedbackPolicy` on the shared model, from the nominal start."""
+    from optimal.vsa_feedback import FeedbackPolicy
+
+    joint = preset_joint(spring)
+    optimum = solve_indirect(PumpingProblem(joint, final_time, objective=objective))
+    policy = FeedbackPolicy(joint, final_time, objective)  # type: ignore[arg-type]
+    steps = whole_steps(final_time, dt)
+    state = np.asarray(optimum.initial_state, dtype=np.float64)
+    for step in range(steps):
+        state = joint.propagate(state, float(policy(state, step * dt, dt)[0]), dt)
+    achieved = abs(float(state[0])) if objective == "deflection" else abs(float(state[1]))
+    median, largest = policy.cost_per_decision()
+    return {
+        "final_time": final_time,
+        "dt": dt,
+        "decisions": policy.solves,
+        "decision_median_s": median,
+        "decision_max_s": largest,
+        "episode_s": float(np.sum(policy.decision_seconds)),
+        "score_against_open_loop_optimum": achieved / optimum.objective_value,
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Measure and print JSON; exit status 0 (a benchmark reports, it does not judge)."""
     if args.solves < 1 or args.curve_points < 1 or args.direct_solves < 0:
@@ -90,5 +122,7 @@ def run(args: argparse.Namespace) -> int:
     }
     for spring in args.springs:
         out[spring] = bench_spring(spring, objective, args.solves, args.curve_points, args.direct_solves)
+        if args.feedback:
+            out[spring]["feedback"] = bench_feedback(spring, objective)
     print(json.dumps(out) if args.json else json.dumps(out, indent=2))
     return 0
