@@ -29,10 +29,10 @@ def indirect_curve(solver: IndirectSolver, final_times: npt.ArrayLike) -> Pumpin
     if final_times.size == 0 or np.any(~np.isfinite(final_times)) or np.any(final_times <= 0.0):
         raise ValueError("final_times must be a non-empty sequence of positive final times (s)")
     horizon = float(final_times.max())
-    table = solver._ensure_table(max(horizon, solver._horizon))
+    table = solver.candidate_table(horizon)
     all_brackets, owners = [], []
     for index, final_time in enumerate(final_times):
-        chosen = solver._select(solver._brackets(table, float(final_time)))
+        chosen = solver.promising(solver.brackets(table, float(final_time)))
         all_brackets.extend(chosen)
         owners.extend([index] * len(chosen))
     n = final_times.size
@@ -42,9 +42,9 @@ def indirect_curve(solver: IndirectSolver, final_times: npt.ArrayLike) -> Pumpin
     iterations = 0
     if all_brackets:
         owners_array = np.array(owners)
-        roots = solver._roots(all_brackets, final_times[owners_array], horizon)
+        roots = solver.roots(all_brackets, final_times[owners_array], horizon)
         iterations = roots.nit
-        objective = np.where(roots.valid & roots.converged, solver._objective_of(roots.deflection, roots.rate), -np.inf)
+        objective = np.where(roots.valid & roots.converged, solver.objective_of(roots.deflection, roots.rate), -np.inf)
         for index in range(n):
             mine = np.nonzero(owners_array == index)[0]
             if mine.size == 0:

@@ -89,7 +89,7 @@ class IndirectSolver:
 
     # ---- the candidate table on the grid of psi0
     def _tabulate(self, psi: FloatArray, horizon: float) -> dict[str, Any]:
-        # the nodes next to psi_0 = 2 pi pair with those next to 0 two labels lower (the wrap in _brackets)
+        # the nodes next to psi_0 = 2 pi pair with those next to 0 two labels lower (the wrap in brackets)
         extra = np.where(psi > 2.0 * math.pi * (1.0 - 2.0 / self.grid_points), 2.0, 0.0)
         candidates, _ = self.walk.run(psi, horizon * (1.0 + 1e-9) + 1e-12, extra_labels=extra)
         self.evaluations += psi.size
@@ -164,7 +164,9 @@ class IndirectSolver:
             table = self._merge(table, self._tabulate(vertex, horizon))
         return table
 
-    def _ensure_table(self, horizon: float) -> dict[str, Any]:
+    def candidate_table(self, horizon: float) -> dict[str, Any]:
+        """The candidate table on the grid of psi_0, walked to at least ``horizon`` (s); reused while it reaches."""
+        horizon = max(horizon, self._horizon)
         if self._table is None or horizon > self._horizon:
             psi = (np.arange(self.grid_points) + 0.5) * (2.0 * math.pi / self.grid_points)
             # Candidate curves follow power laws near special directions of psi_0, which a uniform grid does
@@ -184,10 +186,11 @@ class IndirectSolver:
         return self._table
 
     # ---- brackets and roots
-    def _objective_of(self, deflection: FloatArray, rate: FloatArray) -> FloatArray:
+    def objective_of(self, deflection: FloatArray, rate: FloatArray) -> FloatArray:
+        r""":math:`|\phi|` or :math:`|\dot\phi|`, whichever the task maximises."""
         return np.abs(deflection) if self.objective == "deflection" else np.abs(rate)
 
-    def _brackets(self, table: dict[str, Any], final_time: float) -> list[Bracket]:
+    def brackets(self, table: dict[str, Any], final_time: float) -> list[Bracket]:
         r"""Every sign change of :math:`t_L(\psi_0) - T` between neighbouring nodes, with bounds of the objective there.
 
         One valid end suffices: a candidate turns invalid (a stiff arc before the zero, or the wrong sign of
@@ -195,7 +198,7 @@ class IndirectSolver:
         valid roots have objectives between 0 and the valid node's; validity is checked again at the root.
         """
         psi, time, valid, low = table["psi"], table["time"], table["valid"], table["low"]
-        value = np.where(valid, self._objective_of(table["deflection"], table["rate"]), 0.0)
+        value = np.where(valid, self.objective_of(table["deflection"], table["rate"]), 0.0)
         out = []
         g = time - final_time
         with np.errstate(invalid="ignore"):
@@ -230,7 +233,7 @@ class IndirectSolver:
         valid = np.where(found, candidates.valid[row, columns], False)
         return time, deflection, rate, valid
 
-    def _roots(self, brackets: list[Bracket], final_times: FloatArray, horizon: float):  # type: ignore[no-untyped-def]
+    def roots(self, brackets: list[Bracket], final_times: FloatArray, horizon: float):  # type: ignore[no-untyped-def]
         r"""Regula falsi (Illinois), vectorised over brackets: :math:`t_L(\psi_0) = T`."""
         low = np.array([b[0] for b in brackets])
         high = np.array([b[1] for b in brackets])
@@ -273,17 +276,17 @@ class IndirectSolver:
     def solve(self, final_time: float) -> PumpingSolution:
         """The optimum for one final time."""
         final_time = validation.positive("final_time", final_time)
-        table = self._ensure_table(max(final_time, self._horizon))
+        table = self.candidate_table(final_time)
         if table["blow_up"] < final_time:
             return failed_solution(self.walk, final_time, energy_limit_message(self.joint, table["blow_up"]))
-        found = self._brackets(table, final_time)
-        brackets = self._select(found)
+        found = self.brackets(table, final_time)
+        brackets = self.promising(found)
         if not brackets:
             return failed_solution(self.walk, final_time, "no candidate trajectory ends at the final time (no bracket found)")
-        roots = self._roots(brackets, np.full(len(brackets), final_time), final_time)
+        roots = self.roots(brackets, np.full(len(brackets), final_time), final_time)
         return self._best(final_time, roots, len(found))
 
-    def _select(self, brackets: list[Bracket]) -> list[Bracket]:
+    def promising(self, brackets: list[Bracket]) -> list[Bracket]:
         """Keep the brackets whose objective can reach the best lower bound (monotone within a fine bracket)."""
         if not brackets:
             return []
@@ -293,7 +296,7 @@ class IndirectSolver:
 
     def _best(self, final_time: float, roots: _Roots, count: int) -> PumpingSolution:
         """The best converged, valid candidate whose certificate holds (else the first failure, which says why)."""
-        value = np.where(roots.valid & roots.converged, self._objective_of(roots.deflection, roots.rate), -np.inf)
+        value = np.where(roots.valid & roots.converged, self.objective_of(roots.deflection, roots.rate), -np.inf)
         if not np.any(np.isfinite(value)):
             return failed_solution(self.walk, final_time, "no bracketed candidate converged to a valid end point", roots.nit)
         # a root found at a discontinuity of t_L would not re-simulate: try the next best
