@@ -6,14 +6,15 @@ joint missed whenever the environment was rebuilt.
 
 from __future__ import annotations
 
+import functools
+
 import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the environments)
-from agents import scoring
 from envs.models.vsa import CallableSpring, VariableStiffnessJoint, cubic_spring, linear_spring, preset_joint
 from envs.vsa_task import make_vsa_task
-from optimal.vsa import PumpingProblem
+from optimal.vsa import PumpingProblem, solve_indirect
 
 
 def test_separately_built_equal_joints_are_equal_keys():
@@ -47,20 +48,20 @@ def test_callable_profiles_compare_by_their_functions():
     assert one != VariableStiffnessJoint(1.0, CallableSpring(lambda phi: soft(phi)), CallableSpring(stiff))
 
 
-def test_reference_cache_hits_across_env_rebuilds(monkeypatch):
+def test_a_solution_cache_hits_across_env_rebuilds():
+    """A cache keyed by the problem built from each new env's task solves once (it solved three times before)."""
     solves = []
-    real = scoring._solve_vsa_reference
 
-    def counting(task):
-        solves.append(task)
-        return real(task)
+    @functools.cache
+    def optimum(problem: PumpingProblem):
+        solves.append(problem)
+        return solve_indirect(problem)
 
-    monkeypatch.setattr(scoring, "_VSA_CACHE", {})
-    monkeypatch.setattr(scoring, "_solve_vsa_reference", counting)
     answers = []
     for _ in range(3):
         env = gym.make("VSAEnergyPumping-v0", spring="cubic")
-        answers.append(scoring.vsa_reference(env.unwrapped.task))
+        task = env.unwrapped.task
+        answers.append(optimum(PumpingProblem(task.joint, task.final_time, tuple(task.initial_state), task.objective)))
         env.close()
     assert len(solves) == 1
     assert answers[0] is answers[1] is answers[2]
