@@ -54,6 +54,12 @@ def indirect_curve(solver: IndirectSolver, final_times: npt.ArrayLike) -> Pumpin
                 values[index], deflections[index], rates[index] = objective[best], roots.deflection[best], roots.rate[best]
                 labels_out[index], angles[index], success[index] = roots.labels[best], roots.psi[best], True
     message = f"{int(success.sum())} of {n} final times solved"
+    unsolved = final_times[~success & (final_times <= table["blow_up"])]
+    if unsolved.size:
+        shown = ", ".join(f"{t:.3g}" for t in unsolved[:5]) + (", ..." if unsolved.size > 5 else "")
+        message += f"; no candidate trajectory ends at T = {shown} s"
+        if np.any(unsolved / solver.walk.time_scale < 1e-9):
+            message += f" (final times below about 1e-10 t_s, t_s = {solver.walk.time_scale:.3g} s, are not resolved)"
     if np.any(final_times > table["blow_up"]):
         message += "; after the limit: " + energy_limit_message(solver.joint, table["blow_up"])
     joint = solver.joint

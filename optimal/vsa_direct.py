@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -229,10 +230,17 @@ def solve_direct(
         (float(first), np.clip(np.asarray(times, dtype=np.float64), 0.0, final_time)) for first, times in initial_guesses
     ]
     with _one_blas_thread():
-        best, evaluations, polished, high, iterations = _search(
+        best, evaluations, polished, high, iterations, saturated = _search(
             problem, rng, guesses, random_starts, polish, max_switches, switch_cap
         )
-    return _as_solution(problem, best, evaluations, polished, high, iterations)
+    solution = _as_solution(problem, best, evaluations, polished, high, iterations)
+    if saturated:
+        message = (
+            f"FAILED: the best schedule uses {len(solution.switching_times)} of the {high} switchings allowed "
+            f"(switch_cap = {switch_cap}): the optimum needs more, so this is not it; " + solution.message
+        )
+        solution = dataclasses.replace(solution, success=False, message=message)
+    return solution
 
 
 def _search(problem, rng, guesses, random_starts, polish, max_switches, switch_cap):  # type: ignore[no-untyped-def]
@@ -262,7 +270,9 @@ def _search(problem, rng, guesses, random_starts, polish, max_switches, switch_c
         if max_switches is not None or used <= high - 3 or high >= switch_cap:
             break
         low, high = high + 1, high + 4
-    return best, evaluations, polished, high, iterations
+    # with the count left to grow, an optimum that uses (nearly) every allowed switching may need more
+    saturated = max_switches is None and used > high - 3
+    return best, evaluations, polished, high, iterations, saturated
 
 
 def _screen(problem: PumpingProblem, rng: np.random.Generator, counts, samples: int, keep: int = 1):  # type: ignore[no-untyped-def]

@@ -201,7 +201,7 @@ class IndirectSolver:
         value = np.where(valid, self.objective_of(table["deflection"], table["rate"]), 0.0)
         out = []
         g = time - final_time
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):
             change = (valid[:, :-1] | valid[:, 1:]) & (g[:, :-1] * g[:, 1:] <= 0.0)
         rows, columns = np.nonzero(change)
         for row, column in zip(rows, columns, strict=True):
@@ -211,7 +211,9 @@ class IndirectSolver:
         for row in range(time.shape[0]):
             partner = row - 2
             if 0 <= partner < time.shape[0] and (valid[row, last] or valid[partner, first]):
-                if g[row, last] * g[partner, first] <= 0.0:
+                with np.errstate(over="ignore"):  # a product of two huge gaps of one sign is +inf: no root
+                    crosses = g[row, last] * g[partner, first] <= 0.0
+                if crosses:
                     out.append((psi[last], psi[first] + 2.0 * math.pi, row + low, value[row, last], value[partner, first]))
         return out
 
@@ -282,9 +284,20 @@ class IndirectSolver:
         found = self.brackets(table, final_time)
         brackets = self.promising(found)
         if not brackets:
-            return failed_solution(self.walk, final_time, "no candidate trajectory ends at the final time (no bracket found)")
+            return failed_solution(self.walk, final_time, self._no_bracket_message(final_time))
         roots = self.roots(brackets, np.full(len(brackets), final_time), final_time)
         return self._best(final_time, roots, len(found))
+
+    def _no_bracket_message(self, final_time: float) -> str:
+        message = "no candidate trajectory ends at the final time (no bracket found)"
+        ratio = final_time / self.walk.time_scale
+        if ratio < 1e-9:
+            message += (
+                f": T = {final_time:.3g} s is {ratio:.1e} times the time scale t_s = {self.walk.time_scale:.3g} s of the "
+                "soft arc at the initial energy, and the grid of the costate angle resolves final times down to about "
+                "1e-10 t_s"
+            )
+        return message
 
     def promising(self, brackets: list[Bracket]) -> list[Bracket]:
         """Keep the brackets whose objective can reach the best lower bound (monotone within a fine bracket)."""

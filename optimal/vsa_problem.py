@@ -50,7 +50,8 @@ class PumpingProblem:
                 "initial_state must not be (0, 0): at rest at zero deflection the spring exerts no torque "
                 "whatever its stiffness, so no energy can be pumped"
             )
-        energy = float(self.joint.energy(state, -1.0))
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below, by name
+            energy = float(self.joint.energy(state, -1.0))
         if not (math.isfinite(energy) and energy > 0.0):
             raise ValueError(
                 f"initial_state {tuple(state.tolist())} carries no usable energy (E = {energy!r} J under the soft profile): "

@@ -211,8 +211,14 @@ class ExtremalWalk:
         as accurately as elsewhere.
         """
         psi0 = np.atleast_1d(np.asarray(psi0, dtype=np.float64))
+        # Extremals that have passed the energy limit, or whose arcs underflow at extreme parameters, stay in the
+        # arrays (masked out of every event) and may overflow there; what is kept is checked for finiteness later.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return self._run(psi0, float(horizon), stop_label, record, max_steps, extra_labels)
+
+    def _run(self, psi0, horizon, stop_label, record, max_steps, extra_labels):  # type: ignore[no-untyped-def]
         state = self.start(psi0)
-        progress = _Progress(float(horizon), stop_label, extra_labels, 40.0 * self.time_scale, ENERGY_LIMIT * state.energy)
+        progress = _Progress(horizon, stop_label, extra_labels, 40.0 * self.time_scale, ENERGY_LIMIT * state.energy)
         rows, events = _Rows(), []
         for _ in range(max_steps):
             active = progress.active(state, rows, self.objective == "link_velocity")

@@ -132,10 +132,18 @@ def run(args: argparse.Namespace) -> int:
             unit = "rad" if objective == "deflection" else "rad/s"
             print(f"VSA {args.spring} joint, {args.task}: optimum over {final_times.size} final times ({elapsed:.2f} s)")
             print(f"  {'T [s]':>8}  {key + ' [' + unit + ']':>24}  {'V_soft [J]':>11}  {'V_stiff [J]':>11}")
-            for row in zip(
-                final_times, curve.objective_values, curve.potential_energy_soft, curve.potential_energy_stiff, strict=True
-            ):
-                print(f"  {row[0]:8.4f}  {row[1]:24.12f}  {row[2]:11.6f}  {row[3]:11.6f}")
+            rows = zip(
+                final_times, curve.success, curve.objective_values, curve.potential_energy_soft,
+                curve.potential_energy_stiff, strict=True,
+            )  # fmt: skip
+            for final_time, solved, value, soft, stiff in rows:
+                label = f"{final_time:8.4f}" if 1e-3 <= final_time < 1e4 else f"{final_time:8.3g}"
+                if solved:
+                    print(f"  {label}  {value:24.12f}  {soft:11.6f}  {stiff:11.6f}")
+                else:
+                    print(f"  {label}  {'no answer':>24}")
+            if not np.all(curve.success):
+                print(f"  {curve.message}")
         return 0 if bool(np.all(curve.success)) else 1
     problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
     if args.figure is not None and args.method != "indirect":
