@@ -91,6 +91,18 @@ def test_each_optimum_is_solved_once_per_distinct_episode(monkeypatch):
     assert len(calls) == 2  # another target: another episode
 
 
+def test_the_vsa_optimum_is_solved_once_across_env_rebuilds(monkeypatch):
+    """The VSA joint compares by value, so the cache hits whenever the env is built anew."""
+    clear_optima()
+    calls: list[Any] = []
+    problem = PROBLEMS["throwing"]
+    solve = type(problem).solve
+    monkeypatch.setattr(type(problem), "solve", lambda self, episode: calls.append(episode) or solve(self, episode))
+    for name in ("optimal", "stiff", "optimal"):
+        evaluate_named_policy(name, "VSAThrowingLinearT2-v0")
+    assert len(calls) == 1
+
+
 def test_randomised_episodes_are_scored_from_what_the_env_reports():
     kwargs = {"case": "C", "target_range": (3.0, 12.0), "parameter_spread": 0.3}
     env = gym.make("ViscoElasticRestToRest-v0", **kwargs)
