@@ -8,7 +8,6 @@ version and the solvers of :mod:`optimal` (the discrete-time optimum reaches the
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
@@ -17,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
-from envs.models.numerics import maximum, sqrt
+from envs.models.numerics import maximum, sqrt, steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint
 
 FloatArray = npt.NDArray[np.float64]
@@ -63,12 +62,8 @@ class Scales:
     @classmethod
     def of(cls, joint: ViscoElasticJoint, target: float) -> Scales:
         """Scales of ``joint`` moving over ``target``."""
-        return cls(
-            distance=abs(target),
-            deflection=joint.static_deflection,
-            speed=math.sqrt(joint.u_max * abs(target) / joint.total_mass),
-            deflection_rate=joint.natural_frequency * joint.static_deflection,
-        )
+        distance, deflection, speed, deflection_rate = (float(v) for v in joint.scales(target))
+        return cls(distance=distance, deflection=deflection, speed=speed, deflection_rate=deflection_rate)
 
     def as_array(self) -> FloatArray:
         """``(distance, deflection, speed, deflection_rate)``, in the order of the decoupled state."""
@@ -163,14 +158,14 @@ class RestToRestTask:
         object.__setattr__(self, "_bound", bound)
         object.__setattr__(self, "_core_bound", tuple(float(v) for v in bound[:4]))
         object.__setattr__(self, "_core_bound_column", bound[:4, None].copy())
-        object.__setattr__(self, "_time_scale", math.sqrt(self.joint.total_mass * abs(self.target) / self.joint.u_max))
+        object.__setattr__(self, "_time_scale", self.joint.time_scale(self.target))
         object.__setattr__(self, "_inverse_frequency", 1.0 / self.joint.natural_frequency)
 
     # ------------------------------------------------------------------ derived settings
     @property
     def max_steps(self) -> int:
         """Steps until truncation: ``time_limit / dt`` rounded up (so no episode is cut short)."""
-        return max(1, math.ceil(self.time_limit / self.dt - 1e-9))
+        return steps_covering(self.time_limit, self.dt)
 
     @property
     def randomized(self) -> bool:
@@ -364,6 +359,34 @@ class RestToRestTask:
         return -self.shaping_weight * maximum(rigid, deflection)
 
 
+def check_deflection_box(joint: ViscoElasticJoint, target: float, tolerance: FloatArray, time_limit: float) -> None:
+    r"""Refuse a goal box whose deflection half-widths exceed every deflection reachable within the time limit.
+
+    From rest, with :math:`|u| \le 1`, the deflection energy :math:`e = (\dot\phi^2 + \omega^2\phi^2)/2` obeys
+    :math:`\dot e \le g|\dot\phi| \le g\sqrt{2e}` (:math:`g = u_{max}/b`; damping only removes energy), so
+    within :math:`t \le H` (the time limit) :math:`|\dot\phi| \le gH` and
+    :math:`|\phi| \le \min(gH/\omega,\ gH^2/2)`. A half-width ``tolerance * scale`` above that bound makes that
+    part of the goal test vacuous: for a soft spring (:math:`\omega H \ll 1`) the static deflection
+    :math:`g/\omega^2`, the scale of the box, is far larger than any deflection the motion can build, the
+    task silently becomes the rigid body's, and scores against the elastic optimum become meaningless
+    (e.g. ``k=1e-6``: box 5e3 m for deflections below 1e3 m). Such a task is refused, not warned about:
+    a benchmark whose goal test cannot fail is not the task it claims to be; a smaller ``tolerance``
+    (as the message says) or a stiffer joint makes it one.
+    """
+    g, omega = joint.deflection_gain, joint.natural_frequency
+    reachable = {"deflection": min(g * time_limit / omega, 0.5 * g * time_limit**2), "deflection_rate": g * time_limit}
+    scales = dict(zip(("deflection", "deflection_rate"), joint.scales(target)[1:4:2], strict=True))
+    for index, name in ((1, "deflection"), (3, "deflection_rate")):
+        half_width = tolerance[index] * scales[name]
+        if half_width > reachable[name]:
+            raise ValueError(
+                f"tolerance = {tolerance[index]:g} gives a {name} half-width of {half_width:.3g} (k = {joint.k:g} N/m), "
+                f"larger than any {name} reachable from rest within the time limit {time_limit:.3g} s "
+                f"({reachable[name]:.3g}): the goal test would not bound it; tolerance must be < "
+                f"{reachable[name] / scales[name]:.3g} for this joint (or k larger)"
+            )
+
+
 def make_rest_to_rest_task(
     case: str | None = None,
     *,
@@ -425,12 +448,14 @@ def make_rest_to_rest_task(
     shaping_gamma = validation.real_number("shaping_gamma", shaping_gamma)
     if not 0.0 < shaping_gamma <= 1.0:
         raise ValueError(f"shaping_gamma must lie in (0, 1], got {shaping_gamma!r}")
+    tolerance = tolerance_vector(tolerance)
+    check_deflection_box(joint, r_f, tolerance, time_limit)
     return RestToRestTask(
         joint=joint,
         target=r_f,
         dt=dt,
         time_limit=time_limit,
-        tolerance=tolerance_vector(tolerance),
+        tolerance=tolerance,
         shaping=shaping,
         shaping_weight=shaping_weight,
         shaping_gamma=shaping_gamma,

@@ -31,9 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linprog
+from scipy.optimize import OptimizeResult, linprog
 
 from envs.models import validation
+from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from envs.rest_to_rest_task import GoalBox, RestToRestTask
 
@@ -72,9 +73,54 @@ class DiscreteOptimum:
     solve_time: float = field(default=0.0, compare=False)
     """Wall-clock time in s."""
 
+    @property
+    def fun(self) -> float:
+        """Alias of :attr:`final_time` (scipy's name for the objective; NaN when no ``N*`` was found)."""
+        return self.final_time
+
     def env_actions(self) -> npt.NDArray[np.float32]:
         """The controls as environment actions, float32 of shape ``(N*, 1)``."""
         return self.controls.astype(np.float32).reshape(-1, 1)
+
+
+MAX_LP_STEPS = 10_000
+"""Largest number of steps of one linear program. HiGHS's time grows faster than linearly in the
+number of steps (on the development machine: 4 s at 10 000 steps, 420 s at 100 000) and the dense
+constraint matrix needs ``64 N`` bytes, so a finer grid is refused (a ``ValueError`` naming ``dt``)
+rather than left to run for hours or to exhaust the memory."""
+
+
+def check_lp_steps(steps: int, dt: float, horizon: float | None = None) -> int:
+    """``steps`` if it is within :data:`MAX_LP_STEPS`, else a ``ValueError`` naming ``dt`` and its admissible range.
+
+    ``horizon`` (default ``steps * dt``) is the time the grid must cover.
+    """
+    if steps > MAX_LP_STEPS:
+        horizon = steps * dt if horizon is None else horizon
+        raise ValueError(
+            f"dt = {dt:g} s needs {steps} steps to cover {horizon:.6g} s, but the LP grid is bounded to "
+            f"{MAX_LP_STEPS} steps: dt must be >= {horizon / MAX_LP_STEPS:.3g} s (and <= the time limit) here"
+        )
+    return steps
+
+
+def box_inflation_lp(columns: FloatArray, offset: FloatArray) -> OptimizeResult:
+    r"""The box-inflation LP: :math:`\min s` s.t. :math:`|C u + o| \le s` componentwise, :math:`|u_k| \le 1`, :math:`s \ge 0`.
+
+    ``columns`` :math:`C` (4 x N) and ``offset`` :math:`o` (4) are already divided by the box's
+    half-widths (or the natural scales), so :math:`s` is the factor by which the box must be inflated
+    to contain the final state :math:`x_N - c = C u + o`. Returns scipy's result (HiGHS): ``x`` is
+    ``(u, s)``, ``fun`` is :math:`s^*`, ``ineqlin.marginals`` the dual multipliers of the upper
+    (first four) and lower faces.
+    """
+    steps = columns.shape[1]
+    ones = -np.ones((4, 1))
+    a_ub = np.vstack([np.hstack([columns, ones]), np.hstack([-columns, ones])])
+    b_ub = np.concatenate([-offset, offset])
+    cost = np.zeros(steps + 1)
+    cost[-1] = 1.0
+    bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
+    return linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
 
 
 def zoh_matrices(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
@@ -88,6 +134,7 @@ def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[
     ``columns[:, k]`` is :math:`\Phi^{N-1-k}\Gamma` and ``free`` is :math:`\Phi^N`, built by repeated
     multiplication with the environment's own cached :meth:`ViscoElasticJoint.zoh` coefficients.
     """
+    check_lp_steps(steps, dt)
     phi, gamma = zoh_matrices(joint, dt)
     columns = np.empty((4, steps))
     vector = np.array(gamma, dtype=np.float64)
@@ -105,15 +152,8 @@ def least_inflation(
     r"""Solve :math:`\min s` s.t. :math:`|x_N - c| \le s h`, :math:`|u_k| \le 1`; returns ``(s*, u)``."""
     columns, free = reachable_columns(joint, dt, steps)
     scale = 1.0 / box.half_widths
-    a = columns * scale[:, None]
     offset = (free @ initial_state - box.center) * scale  # x_N - c = columns u + free x0 - c
-    ones = -np.ones((4, 1))
-    a_ub = np.vstack([np.hstack([a, ones]), np.hstack([-a, ones])])
-    b_ub = np.concatenate([-offset, offset])
-    cost = np.zeros(steps + 1)
-    cost[-1] = 1.0
-    bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
-    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    result = box_inflation_lp(columns * scale[:, None], offset)
     if result.status != 0:
         return math.inf, None
     return float(result.x[-1]), np.clip(result.x[:-1], -1.0, 1.0)
@@ -199,9 +239,7 @@ def solve_discrete_rest_to_rest(
 
     best: int | None = None
     if monotone:
-        high = max(
-            1, min(limit, math.ceil(joint.rigid_body_time(box.center[0] - x0[0]) / dt) if box.center[0] != x0[0] else 1)
-        )
+        high = min(limit, steps_covering(joint.rigid_body_time(box.center[0] - x0[0]), dt))
         while inflation(high) > 1.0:
             if high >= limit:
                 return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")

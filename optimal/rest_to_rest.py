@@ -80,7 +80,9 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from envs.models import validation
+from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint
+from optimal.discrete import box_inflation_lp
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -194,7 +196,7 @@ class RestToRestSolution:
         mean force, which is in ``[-1, 1]``.
         """
         dt = validation.positive("dt", dt)
-        steps = math.ceil(self.final_time / dt - 1e-9) if steps is None else int(steps)
+        steps = steps_covering(self.final_time, dt) if steps is None else int(steps)
         if steps < 1:
             raise ValueError(f"steps must be >= 1, got {steps}")
         edges = np.arange(steps + 1) * dt
@@ -204,6 +206,50 @@ class RestToRestSolution:
         integral = np.interp(np.minimum(edges, self.final_time), knots, cumulative)
         means = np.diff(integral) / dt
         return np.clip(means, -1.0, 1.0).astype(np.float32).reshape(-1, 1)
+
+
+# ---------------------------------------------------------------------------------------------- limits
+MAX_PHASE = RESIDUAL_TOLERANCE / np.finfo(float).eps
+r"""Largest :math:`\omega t_R` (rad, :math:`t_R = 2T` the rigid-body time) the solver accepts, about 4.5e6.
+
+Double precision holds a switching time near :math:`t_f` only to :math:`\varepsilon t_f`, which moves
+the phase of the oscillation by :math:`\varepsilon\omega t_f`, and the normalised residual by as much; beyond
+``RESIDUAL_TOLERANCE / eps`` rad not even the exact switching times rounded to doubles meet the tolerance."""
+MAX_DECAY = 1.0 / np.finfo(float).eps
+r"""Largest :math:`\eta_f t_R` (:math:`\eta_f \le 2\zeta` the fast decay rate) the solver accepts, about 4.5e15.
+
+Beyond it the fast mode decays within :math:`\varepsilon t_R`, less than the spacing of the doubles near
+the switching times: its transient cannot be represented (and for much larger :math:`\zeta` the
+eigenvalue formulas overflow)."""
+
+
+def check_solvable(joint: ViscoElasticJoint, target: float) -> None:
+    r"""Refuse, by name and with the admissible range, a joint that double precision cannot solve.
+
+    The problem depends on the parameters only through :math:`\omega T` and :math:`\zeta T`
+    (:class:`RestToRestProblem`); the limits are :data:`MAX_PHASE` on :math:`2\omega T` (a bound on
+    ``k``) and :data:`MAX_DECAY` on :math:`2\zeta_{fast} T` (a bound on ``d``). Inside them every joint is
+    either certified or answered with ``success=False`` and the reason.
+    """
+    rigid_time = 2.0 * joint.time_scale(target)
+    mu = joint.reduced_mass
+    phase = joint.natural_frequency * rigid_time
+    if not phase <= MAX_PHASE:
+        k_max = mu * (MAX_PHASE / rigid_time) ** 2
+        raise ValueError(
+            f"k = {joint.k:g} N/m makes the joint oscillate {phase:.3g} rad over the rigid-body time {rigid_time:.3g} s; "
+            f"double precision resolves switching times only to the phase {MAX_PHASE:.2g} rad at the residual tolerance "
+            f"{RESIDUAL_TOLERANCE:g}: k must lie in (0, {k_max:.3g}] N/m for m = {joint.m:g}, b = {joint.b:g}, "
+            f"u_max = {joint.u_max:g}, r_f = {target:g}"
+        )
+    decay = 2.0 * joint.damping_rate * rigid_time
+    if not (decay <= MAX_DECAY and math.isfinite(joint.damping_rate**2)):
+        d_max = min(MAX_DECAY / rigid_time * mu, math.sqrt(np.finfo(float).max) * mu)
+        raise ValueError(
+            f"d = {joint.d:g} N s/m gives a fast decay rate 2 zeta = {2.0 * joint.damping_rate:.3g} 1/s, whose transient "
+            f"is shorter than the resolution of double precision near the rigid-body time {rigid_time:.3g} s: d must lie "
+            f"in [0, {d_max:.3g}] N s/m for m = {joint.m:g}, b = {joint.b:g}, u_max = {joint.u_max:g}, r_f = {target:g}"
+        )
 
 
 # ---------------------------------------------------------------------------------------------- problem
@@ -225,6 +271,7 @@ class RestToRestProblem:
         if not isinstance(self.joint, ViscoElasticJoint):
             raise ValueError(f"joint must be a ViscoElasticJoint, got {type(self.joint).__name__}")
         object.__setattr__(self, "target", validation.nonzero("target", self.target))
+        check_solvable(self.joint, self.target)
 
     @property
     def distance(self) -> float:
@@ -234,20 +281,12 @@ class RestToRestProblem:
     @property
     def time_scale(self) -> float:
         r""":math:`T = \sqrt{M |r_f| / u_{max}}` (half the rigid-body minimum time)."""
-        return math.sqrt(self.joint.total_mass * self.distance / self.joint.u_max)
+        return self.joint.time_scale(self.target)
 
     @property
     def scales(self) -> FloatArray:
         """Natural scales of ``(r, phi, r', phi')`` (those of the environment's goal box)."""
-        joint = self.joint
-        return np.array(
-            [
-                self.distance,
-                joint.static_deflection,
-                math.sqrt(joint.u_max * self.distance / joint.total_mass),
-                joint.natural_frequency * joint.static_deflection,
-            ]
-        )
+        return self.joint.scales(self.target)
 
     def solve(self, *, max_switchings: int = 7) -> RestToRestSolution:
         """Solve and certify; see :func:`solve_rest_to_rest`."""
@@ -786,8 +825,6 @@ class _Solver:
         :math:`\eta^T e^{A s} B` approximates the switching function. Its zeros seed Newton; the
         certificate alone decides. Used only when the scans of (22) do not certify.
         """
-        from scipy.optimize import linprog
-
         joint = self.joint
         zeta, omega = joint.damping_rate, joint.natural_frequency
         resolution = 2.0 * math.pi / math.sqrt(max(omega * omega - zeta * zeta, 1e-300)) / 16.0 if zeta < omega else math.inf
@@ -797,18 +834,13 @@ class _Solver:
             edges = (steps - np.arange(steps + 1)) * dt
             _, gamma = joint.transition(edges)
             columns = (gamma[:-1] - gamma[1:]).T / self.scales[:, None]  # x_N = sum_k columns_k u_k
-            target = self.x_f / self.scales
-            cost = np.zeros(steps + 1)
-            cost[-1] = 1.0
-            ones = -np.ones((4, 1))
-            a_ub = np.vstack([np.hstack([columns, ones]), np.hstack([-columns, ones])])
-            b_ub = np.concatenate([target, -target])
-            bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
-            return linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+            return box_inflation_lp(columns, -self.x_f / self.scales)
 
         for _ in range(3):
             dt = min(horizon / per_horizon, resolution)
-            steps_hi = max(2, math.ceil(horizon / dt))
+            steps_hi = max(2, steps_covering(horizon, dt))
+            if steps_hi > max(max_steps, 8 * per_horizon):
+                return None  # a period too short for an LP grid of bounded size over the motion
             result = lp(steps_hi, dt)
             while result.status == 0 and result.fun > 1e-7:
                 steps_hi *= 2

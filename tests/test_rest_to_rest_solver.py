@@ -428,7 +428,7 @@ def test_cli_bench_reports_both_methods(capsys):
     for row in out["cases"].values():
         assert row["semi_analytic"]["certified"] and row["lp_over_semi_analytic"] > 0
         assert abs(row["lp"]["error_in_steps"]) <= 2
-    assert out["casadi"] in ("not installed", "installed but not benchmarked")
+    assert "casadi" not in out  # no placeholder for a method that is not benchmarked
 
 
 def test_lightly_damped_joint_near_the_matched_motion_has_five_switchings():

@@ -164,6 +164,31 @@ class ViscoElasticJoint:
         distance = validation.real_number("distance", distance)
         return 2.0 * math.sqrt(self.total_mass * abs(distance) / self.u_max)
 
+    def time_scale(self, target: float) -> float:
+        r"""Time scale :math:`T = \sqrt{M |r_f| / u_{max}}` of a motion over ``target`` m, in s.
+
+        Half the rigid-body minimum time; the rest-to-rest problem depends on the parameters only
+        through :math:`\omega T` and :math:`\zeta T` (time in units of :math:`T`).
+        """
+        return math.sqrt(self.total_mass * abs(validation.real_number("target", target)) / self.u_max)
+
+    def scales(self, target: float) -> FloatArray:
+        r"""Natural scales of the decoupled state ``(r, phi, r', phi')`` for a motion over ``target`` m.
+
+        :math:`|r_f|`, the static deflection :math:`\phi_s`, the peak speed of the rigid bang-bang
+        motion :math:`\sqrt{u_{max}|r_f|/M}` and :math:`\omega\phi_s`: the scales of the
+        rest-to-rest task's observation and goal box, and of the solvers' residuals.
+        """
+        distance = abs(validation.real_number("target", target))
+        return np.array(
+            [
+                distance,
+                self.static_deflection,
+                math.sqrt(self.u_max * distance / self.total_mass),
+                self.natural_frequency * self.static_deflection,
+            ]
+        )
+
     # ------------------------------------------------------------------ coordinates (eq. (2))
     @property
     def physical_to_decoupled(self) -> FloatArray:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import statistics
 import time
@@ -19,8 +18,8 @@ from optimal.rest_to_rest import solve_rest_to_rest
 
 DESCRIPTION = (
     "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
-    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box; CasADi if "
-    "installed), their ratio and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
+    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box), their ratio "
+    "and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
     "the env's goal box as dt and the tolerance shrink."
 )
 CONVERGENCE_DTS = (0.05, 0.02, 0.01, 0.005)
@@ -59,10 +58,6 @@ def _timed(function, repeats: int) -> tuple[Any, list[float]]:  # type: ignore[n
         result = function()
         times.append(time.perf_counter() - start)
     return result, times
-
-
-def _casadi_available() -> bool:
-    return importlib.util.find_spec("casadi") is not None
 
 
 def _sweep(count: int, seed: int) -> dict[str, Any]:
@@ -133,7 +128,6 @@ def run(args: argparse.Namespace) -> int:
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine_info(),
         "cases": cases,
-        "casadi": "installed but not benchmarked" if _casadi_available() else "not installed",
     }
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
@@ -170,7 +164,6 @@ def run(args: argparse.Namespace) -> int:
             f"{case:<5}{semi['final_time']:>14.9f}{semi['median_s'] * 1e3:>12.2f}{lp['median_s'] * 1e3:>10.1f}"
             f"{row['lp_over_semi_analytic']:>8.0f}{lp['error_vs_certified_s']:>+13.4f} s ({lp['error_in_steps']:+.2f} dt)"
         )
-    print(f"CasADi: {out['casadi']}")
     if "sweep" in out:
         sweep = out["sweep"]
         print(

@@ -1,0 +1,97 @@
+"""Bad input to the rest-to-rest solvers and task (issue 12): refused by name with the admissible range."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from envs.models.visco_elastic import ViscoElasticJoint
+from envs.rest_to_rest_task import make_rest_to_rest_task
+from optimal.discrete import MAX_LP_STEPS, replay, solve_discrete_rest_to_rest
+from optimal.rest_to_rest import MAX_DECAY, MAX_PHASE, RestToRestProblem, solve_rest_to_rest
+
+
+def test_a_grid_finer_than_the_lp_bound_is_refused_naming_dt():
+    """dt = 1e-9 s would need 6.3e9 steps (188 GiB of constraints): refused before anything is allocated."""
+    task = make_rest_to_rest_task("A", dt=1e-9)
+    with pytest.raises(ValueError, match=r"dt = 1e-09 s needs \d+ steps.*bounded to 10000 steps: dt must be >= 0.000632"):
+        solve_discrete_rest_to_rest(task)
+    # The bound itself: the least dt the message admits is accepted (case A at 0.001 s: ~9250 steps).
+    assert 9.25 / 0.001 < MAX_LP_STEPS
+
+
+def test_cli_dt_too_fine_is_one_line_exit_2(capsys):
+    from experiments.cli import main
+
+    assert main(["solve", "rest-to-rest", "--dt", "1e-9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ejgym: error: dt = 1e-09 s")
+
+
+@pytest.mark.parametrize(("name", "value"), [("k", 1e300), ("d", 1e300), ("k", 1e12), ("d", 1e16)])
+def test_parameters_beyond_double_precision_are_refused_by_name(name, value):
+    joint = ViscoElasticJoint(m=0.5, b=0.5, **{"k": 1.0, "d": 1.0, name: value})
+    with pytest.raises(ValueError, match=rf"^{name} = .* {name} must lie in [\[(]0, [0-9.e+]+\] N"):
+        solve_rest_to_rest(joint, 10.0)
+
+
+def test_the_precision_limits_follow_from_the_residual_tolerance_and_eps():
+    eps = np.finfo(float).eps
+    assert MAX_PHASE == pytest.approx(1e-9 / eps) and MAX_DECAY == pytest.approx(1 / eps)
+    # For case A's masses and r_f = 10 m: 2 omega T <= MAX_PHASE, i.e. k <= mu (MAX_PHASE / (2 T))^2.
+    time_scale = math.sqrt(10.0)
+    k_max = 0.25 * (MAX_PHASE / (2.0 * time_scale)) ** 2
+    RestToRestProblem(ViscoElasticJoint(k=0.999 * k_max), 10.0)  # accepted
+    with pytest.raises(ValueError, match="k must lie in"):
+        RestToRestProblem(ViscoElasticJoint(k=1.001 * k_max), 10.0)
+    d_max = 0.25 * MAX_DECAY / (2.0 * time_scale)
+    RestToRestProblem(ViscoElasticJoint(d=0.999 * d_max), 10.0)
+    with pytest.raises(ValueError, match="d must lie in"):
+        RestToRestProblem(ViscoElasticJoint(d=1.001 * d_max), 10.0)
+
+
+def test_a_stiff_lightly_damped_joint_in_range_answers_quickly_and_honestly():
+    """k = 1e8, d = 1 (omega T = 6e4) took over 15 minutes in the LP guess (3e5-step LPs); now bounded."""
+    solution = solve_rest_to_rest(ViscoElasticJoint(m=0.5, b=0.5, k=1e8, d=1.0), 10.0)
+    assert solution.solve_time < 60.0
+    assert solution.success == solution.certified
+    if not solution.success:
+        assert solution.message.startswith("no certified solution found")
+
+
+def test_stiff_undamped_joint_is_certified_and_the_env_optimum_exists():
+    """k = 1e6, d = 0 ('median time nan s' under --policy optimal): the solvers both answer.
+
+    The continuous optimum is certified and the LP finds N* = 126 steps; what misses the goal box is
+    the continuous optimum replayed as step means at dt = 0.05 s: omega dt = 100 rad, so a switching
+    inside a step leaves a deflection oscillation far larger than the 1 % box.
+    """
+    task = make_rest_to_rest_task("A", k=1e6, d=0.0)
+    solution = solve_rest_to_rest(task.joint, task.target)
+    assert solution.success and solution.certified, solution.message
+    assert solution.final_time >= task.joint.rigid_body_time(task.target)
+    discrete = solve_discrete_rest_to_rest(task)
+    assert discrete.success and discrete.steps == 126, discrete.message
+    first, _ = replay(task, task.joint, np.zeros(4), solution.env_actions(task.dt), task.target)
+    assert first == 0  # the step-mean replay never enters the box: not a solver failure
+
+
+def test_a_goal_box_larger_than_the_reachable_deflection_is_refused():
+    """k = 1e-6: a 1 % box is 5e3 m of deflection, while at most 1e3 m is reachable within the time limit."""
+    with pytest.raises(
+        ValueError, match=r"tolerance = 0.01 gives a deflection half-width of 5e\+03.*tolerance must be < 0.002"
+    ):
+        make_rest_to_rest_task("A", k=1e-6)
+    make_rest_to_rest_task("A", k=1e-6, tolerance=0.001)  # a box that bounds the motion is accepted
+    for case in "ABC":
+        make_rest_to_rest_task(case)
+
+
+def test_every_result_type_has_scipys_fields():
+    solution = solve_rest_to_rest(ViscoElasticJoint(), 10.0)
+    discrete = solve_discrete_rest_to_rest(make_rest_to_rest_task("A"))
+    for result in (solution, discrete):
+        assert isinstance(result.success, bool) and isinstance(result.message, str) and isinstance(result.nit, int)
+        assert result.fun == result.final_time
