@@ -391,51 +391,80 @@ class _Solver(_Fallbacks):
         return solution
 
     def _run(self) -> RestToRestSolution:
-        tried: list[FloatArray] = []
-        failed: list[tuple[_Candidate, FloatArray]] = []
+        """The strategies of the module docstring in order; the first certified answer, else a failure."""
+        self._tried: list[FloatArray] = []  # roots of (22) already tried
+        self._failed: list[tuple[_Candidate, FloatArray]] = []  # extremals that reach x_f but fail the sign test
+        self._lp_guess: _Candidate | None = None  # the first LP guess (for the two-switching fallback)
+        stages = (
+            self._single_or_undamped,
+            self._quick_scans,
+            self._continuation,
+            self._from_lp_guesses,
+            self._fine_scans,
+            self._more_switchings,
+            self._two_switchings,
+        )
+        for stage in stages:
+            solution = stage()
+            if solution is not None:
+                return solution
+        return self._failure()
 
-        def attempt_three(y0: FloatArray) -> RestToRestSolution | None:
-            y, converged = self.newton_three(y0)
-            if not converged:
-                return None
-            if any(np.max(np.abs(y - other)) < 1e-6 for other in tried):
-                return None
-            tried.append(y)
-            candidate = self.three_candidate(y)
-            solution = self.accept(candidate)
-            if solution is None and self.normalised_residual(candidate) <= RESIDUAL_TOLERANCE:
-                failed.append((candidate, self.costate(candidate)))
-            return solution
+    def _attempt_three(self, y0: FloatArray) -> RestToRestSolution | None:
+        """Newton on (22) from ``y0``, then the certificate; a new root that reaches x_f is kept if it fails."""
+        y, converged = self.newton_three(y0)
+        if not converged:
+            return None
+        if any(np.max(np.abs(y - other)) < 1e-6 for other in self._tried):
+            return None
+        self._tried.append(y)
+        candidate = self.three_candidate(y)
+        solution = self.accept(candidate)
+        if solution is None and self.normalised_residual(candidate) <= RESIDUAL_TOLERANCE:
+            self._failed.append((candidate, self.costate(candidate)))
+        return solution
 
-        # 1. The single switching at t_f/2 (the undamped joint whose motion matches its period, or one so
-        #    close to it that the residual is below tolerance), else, undamped, the antisymmetric extremal.
+    def _first(self, starts) -> RestToRestSolution | None:  # type: ignore[no-untyped-def]
+        """The first certified answer of :meth:`_attempt_three` from ``starts``, or ``None``."""
+        for y0 in starts:
+            solution = self._attempt_three(y0)
+            if solution is not None:
+                return solution
+        return None
+
+    def _single_or_undamped(self) -> RestToRestSolution | None:
+        """1. The single switching at t_f/2, else, undamped, the antisymmetric extremal.
+
+        The single switching is the optimum of the undamped joint whose motion matches its period, and
+        is accepted for one so close to it that the residual is below tolerance.
+        """
         solution = self.accept(self.single_candidate())
-        if solution is not None:
+        if solution is not None or self.joint.d != 0.0:
             return solution
-        if self.joint.d == 0.0:
-            guess = self.undamped_guess()
-            if guess is not None:
-                solution = attempt_three(guess)
-                if solution is not None:
-                    return solution
-        # 2. Three switchings from the best local minima of a coarse scan of (22): first a small one of
-        #    the interior of (24)-(27), enough for moderate parameters (the paper's cases), then a wider one.
-        for y0 in self.quick_starts():
-            solution = attempt_three(y0)
-            if solution is not None:
-                return solution
-        # 3. Strongly overdamped joints: follow the solution in the damping from a ratio of 2.
+        guess = self.undamped_guess()
+        return None if guess is None else self._attempt_three(guess)
+
+    def _quick_scans(self) -> RestToRestSolution | None:
+        """2. Three switchings from the best local minima of a coarse scan of (22).
+
+        First a small scan of the interior of (24)-(27), enough for moderate parameters (the paper's
+        cases), then a wider one.
+        """
+        return self._first(self.quick_starts())
+
+    def _continuation(self) -> RestToRestSolution | None:
+        """3. Strongly overdamped joints: follow the solution in the damping from a ratio of 2."""
         y = self.continuation_in_damping()
-        if y is not None:
-            solution = attempt_three(y)
-            if solution is not None:
-                return solution
-        # 4. A guess from the dual of a discretised problem: three switchings, or any number; a finer
-        #    grid if the coarse one does not resolve the structure (pairs of close switchings).
-        guess = None
+        return None if y is None else self._attempt_three(y)
+
+    def _from_lp_guesses(self) -> RestToRestSolution | None:
+        """4. A guess from the dual of a discretised problem: three switchings, or any number.
+
+        A finer grid follows if the coarse one does not resolve the structure (pairs of close switchings).
+        """
         for per_horizon in (300, 1500):
             lp = self.lp_guess(per_horizon)
-            guess = lp if guess is None else guess
+            self._lp_guess = lp if self._lp_guess is None else self._lp_guess
             if lp is None:
                 continue
             if lp.times.size == 3 and lp.signs[0] > 0:
@@ -443,7 +472,7 @@ class _Solver(_Fallbacks):
                 w = (lp.times[1] - lp.times[0]) / lp.final_time
                 c2 = 1.0 - lp.times[2] / lp.final_time
                 if 0.0 < c1 < 0.5 and 0.0 < c2 < 0.5 and 0.0 < w < 0.5:
-                    solution = attempt_three(np.array([math.log((0.5 - c1) / c1), math.log(w / c2)]))
+                    solution = self._attempt_three(np.array([math.log((0.5 - c1) / c1), math.log(w / c2)]))
                     if solution is not None:
                         return solution
             for variant in self.without_close_pairs(lp):
@@ -452,23 +481,31 @@ class _Solver(_Fallbacks):
                     solution = self.accept(refined)
                     if solution is not None:
                         return solution
-                    failed.append((refined, refined.costate))  # type: ignore[arg-type]
-        # 5. Finer scans, then Levenberg-Marquardt on (22) where Newton's steps are too poorly conditioned
-        #    (strongly overdamped joints whose slow eigenvalue sets a long motion).
+                    self._failed.append((refined, refined.costate))  # type: ignore[arg-type]
+        return None
+
+    def _fine_scans(self) -> RestToRestSolution | None:
+        """5. Finer scans, then Levenberg-Marquardt on (22).
+
+        Levenberg-Marquardt where Newton's steps are too poorly conditioned (strongly overdamped joints
+        whose slow eigenvalue sets a long motion).
+        """
         for points in (64, 160):
-            for y0 in self.scan_three(points)[:6]:
-                solution = attempt_three(y0)
-                if solution is not None:
-                    return solution
+            solution = self._first(self.scan_three(points)[:6])
+            if solution is not None:
+                return solution
         for points in (24, 64):
             for y0 in self.scan_three(points)[:6]:
                 y = self.levenberg_marquardt_three(y0)
                 if y is not None:
-                    solution = attempt_three(y)
+                    solution = self._attempt_three(y)
                     if solution is not None:
                         return solution
-        # 6. More switchings, seeded where the sign condition of a failed extremal is violated.
-        for candidate, costate in failed[:4]:
+        return None
+
+    def _more_switchings(self) -> RestToRestSolution | None:
+        """6. More switchings, seeded where the sign condition of a failed extremal is violated."""
+        for candidate, costate in self._failed[:4]:
             current, lam = candidate, costate
             while current.times.size + 2 <= self.max_switchings:
                 guess = self.insert_switchings(current, lam)
@@ -481,15 +518,19 @@ class _Solver(_Fallbacks):
                 if solution is not None:
                     return solution
                 current, lam = refined, refined.costate  # type: ignore[assignment]
-        # 7. The reduced two-switching answer of an extremely overdamped joint (see two_switching).
-        if guess is not None and guess.times.size == 2:
-            reduced = self.two_switching(guess)
-            if reduced is not None:
-                solution = self.accept(reduced)
-                if solution is not None:
-                    return solution
+        return None
+
+    def _two_switchings(self) -> RestToRestSolution | None:
+        """7. The reduced two-switching answer of an extremely overdamped joint (see two_switching)."""
+        guess = self._lp_guess
+        if guess is None or guess.times.size != 2:
+            return None
+        reduced = self.two_switching(guess)
+        return None if reduced is None else self.accept(reduced)
+
+    def _failure(self) -> RestToRestSolution:
+        """The rigid-body bang-bang, labelled as what it is: a lower bound on t_f, not an answer."""
         detail = "; ".join(self.failures[-4:]) or "no candidate converged"
-        # The rigid-body bang-bang, labelled as what it is: a lower bound on t_f, not an answer.
         fallback = self.single_candidate()
         fallback.structure = "failed (rigid-body lower bound)"
         return self.result(

@@ -15,9 +15,38 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from envs.models.visco_elastic import ViscoElasticJoint
 from optimal.rest_to_rest_structures import _SIGN_NOISE, ZERO_TOLERANCE, _Candidate, _SolverBase
 
 FloatArray = npt.NDArray[np.float64]
+
+
+class _SwitchingFunction:
+    r"""The switching function of a candidate: :math:`\sigma`, :math:`d\sigma/dt` and the bound on :math:`|\sigma''|`.
+
+    :math:`\sigma(t) = \lambda_f^T e^{A(t_f - t)} B`; its oscillator part :math:`o` has a non-increasing
+    energy in :math:`s = t_f - t`, so :math:`|\sigma''| \le g(2\zeta + \omega)\sqrt{o'^2 + \omega^2 o^2}` at
+    :math:`t` holds for every :math:`t' \le t`.
+    """
+
+    def __init__(self, joint: ViscoElasticJoint, final_time: float, costate: FloatArray) -> None:
+        r"""Bind to ``joint``, :math:`t_f` and :math:`\lambda_f`."""
+        self.joint, self.final_time, self.costate = joint, final_time, costate
+
+    def __call__(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """sigma, d sigma / dt and the bound on |sigma''| valid for t' <= t."""
+        joint, costate = self.joint, self.costate
+        zeta, omega, gain = joint.damping_rate, joint.natural_frequency, joint.deflection_gain
+        s = self.final_time - t
+        response = joint.input_response(np.maximum(s, 0.0))
+        h = response[..., 1] / gain
+        dh = response[..., 3] / gain
+        oscillation = costate[1] * h + costate[3] * dh
+        d_oscillation = costate[1] * dh + costate[3] * (-2.0 * zeta * dh - omega * omega * h)
+        sigma = response @ costate
+        d_sigma_ds = joint.u_max / joint.total_mass * costate[0] + gain * d_oscillation
+        bound = gain * (2.0 * zeta + omega) * np.sqrt(d_oscillation**2 + (omega * oscillation) ** 2)
+        return sigma, -d_sigma_ds, bound
 
 
 class _Certificate(_SolverBase):
@@ -44,99 +73,94 @@ class _Certificate(_SolverBase):
 
     def certify(self, candidate: _Candidate, costate: FloatArray) -> tuple[bool, float, float, FloatArray, str]:
         """Check the Pontryagin conditions; returns ``(ok, margin, H(t_f), sigma(t_i), reason)``."""
-        joint = self.joint
-        final_time, times, signs = candidate.final_time, candidate.times, candidate.signs
-        zeta, omega = joint.damping_rate, joint.natural_frequency
-        gain = joint.deflection_gain
-        rigid = joint.u_max / joint.total_mass
-
-        def evaluate(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            """sigma, d sigma / dt and the bound on |sigma''| valid for t' <= t."""
-            s = final_time - t
-            response = joint.input_response(np.maximum(s, 0.0))
-            h = response[..., 1] / gain
-            dh = response[..., 3] / gain
-            oscillation = costate[1] * h + costate[3] * dh
-            d_oscillation = costate[1] * dh + costate[3] * (-2.0 * zeta * dh - omega * omega * h)
-            sigma = response @ costate
-            d_sigma_ds = rigid * costate[0] + gain * d_oscillation
-            bound = gain * (2.0 * zeta + omega) * np.sqrt(d_oscillation**2 + (omega * oscillation) ** 2)
-            return sigma, -d_sigma_ds, bound
-
-        evaluate.costate = costate  # type: ignore[attr-defined]
-
-        sigma_switch, slope_switch, _ = evaluate(times)
-        hamiltonian = 1.0 + signs[-1] * float(costate @ self.B)
+        evaluate = _SwitchingFunction(self.joint, candidate.final_time, costate)
+        sigma_switch, slope_switch, _ = evaluate(candidate.times)
+        hamiltonian = 1.0 + candidate.signs[-1] * float(costate @ self.B)
         if not np.all(np.isfinite(costate)) or not math.isfinite(hamiltonian):
             return False, -math.inf, hamiltonian, sigma_switch, "the costate is not finite"
         if abs(hamiltonian) > ZERO_TOLERANCE:
             return False, -math.inf, hamiltonian, sigma_switch, f"H(t_f) = {hamiltonian:.3g} is not zero"
         # Zero to round-off: sigma is a sum of terms that can be far larger than sigma (strongly
         # overdamped joints, where {1, s, h, h'} is nearly dependent), so allow 64 ulps of that sum.
-        terms = np.abs(joint.input_response(final_time - times) * costate).sum(axis=-1)
+        terms = np.abs(self.joint.input_response(candidate.final_time - candidate.times) * costate).sum(axis=-1)
         if np.any(np.abs(sigma_switch) > np.maximum(ZERO_TOLERANCE, 64.0 * np.finfo(float).eps * terms)):
             return False, -math.inf, hamiltonian, sigma_switch, "the switching function does not vanish at a switching time"
-        n = times.size
-        # Neighbourhoods of the switching times proved by the Chebyshev property (three zeros
-        # within one Chebyshev interval) or by a Taylor bound (a simple zero, nothing else nearby).
-        covered: list[tuple[float, float]] = []
-        chebyshev = self.chebyshev_length
-
-        def window(first: int, last: int) -> tuple[float, float]:
-            """An interval around times[first..last] shorter than the Chebyshev length, clear of other switches."""
-            pad = min(0.45 * chebyshev - 0.5 * (times[last] - times[first]), final_time)
-            others = np.concatenate([times[:first], times[last + 1 :]])
-            if others.size:
-                pad = min(pad, 0.45 * float(np.min(np.abs(others[:, None] - times[None, first : last + 1]))))
-            return times[first] - pad, times[last] + pad
-
-        def isolated(i: int) -> tuple[float, float] | None:
-            """A neighbourhood of times[i] with no other zero (a simple zero, by a Taylor bound), or None."""
-            # sigma' must have the sign that makes -sign(sigma) go from signs[i] to signs[i + 1].
-            if slope_switch[i] * signs[i] <= 0.0:
-                return None
-            radius = min(final_time / 50.0, 0.45 * chebyshev)
-            neighbours = [abs(times[i] - times[j]) for j in (i - 1, i + 1) if 0 <= j < n]
-            if neighbours:
-                radius = min(radius, 0.45 * min(neighbours))
-            for _ in range(60):
-                # |sigma(t) - sigma'(t_i)(t - t_i)| <= K (t - t_i)^2 / 2 + |sigma(t_i)| on |t - t_i| <= radius;
-                # the bound at the latest time (smallest s = t_f - t) holds on the whole neighbourhood.
-                _, _, bound_right = evaluate(np.array([min(times[i] + radius, final_time)]))
-                if (
-                    abs(slope_switch[i]) * radius
-                    > float(bound_right[0]) * radius * radius + 2.0 * abs(sigma_switch[i]) + _SIGN_NOISE
-                ):
-                    return times[i] - radius, times[i] + radius
-                radius *= 0.5
-            return None
-
-        # Each switching time is (a) one of three zeros within a Chebyshev interval: a nonzero sigma has
-        # at most three zeros there, so these are all, and simple; (b) a simple zero isolated by a Taylor
-        # bound; or (c) one of two zeros within a Chebyshev interval with the same sign of sigma checked
-        # on both sides: an even number of sign changes, at most three zeros, so exactly these two.
-        i = 0
-        while i < n:
-            if i + 2 < n and times[i + 2] - times[i] < 0.9 * chebyshev:
-                covered.append(window(i, i + 2))
-                i += 3
-                continue
-            neighbourhood = isolated(i)
-            if neighbourhood is not None:
-                covered.append(neighbourhood)
-                i += 1
-                continue
-            if i + 1 < n and times[i + 1] - times[i] < 0.9 * chebyshev:
-                covered.append(window(i, i + 1))
-                i += 2
-                continue
-            reason = f"switching time {i + 1} is not a simple zero of the right sign or could not be isolated"
-            return False, -math.inf, hamiltonian, sigma_switch, reason
+        covered = self._cover_switching_times(candidate, evaluate, sigma_switch, slope_switch)
+        if isinstance(covered, str):
+            return False, -math.inf, hamiltonian, sigma_switch, covered
         ok, reason = self._check_sign_outside(covered, candidate, evaluate)
         margin = self._margin(candidate, costate)
         if ok and margin <= 0.0:
             ok, reason = False, "the sign condition fails on the grid"
         return ok, margin, hamiltonian, sigma_switch, reason
+
+    def _cover_switching_times(
+        self, candidate: _Candidate, evaluate: _SwitchingFunction, sigma_switch: FloatArray, slope_switch: FloatArray
+    ) -> list[tuple[float, float]] | str:
+        """Neighbourhoods of the switching times in which no other zero of sigma lies, or the reason there are none.
+
+        Each switching time is (a) one of three zeros within a Chebyshev interval: a nonzero sigma has
+        at most three zeros there, so these are all, and simple; (b) a simple zero isolated by a Taylor
+        bound; or (c) one of two zeros within a Chebyshev interval with the same sign of sigma checked
+        on both sides: an even number of sign changes, at most three zeros, so exactly these two.
+        """
+        times, n, chebyshev = candidate.times, candidate.times.size, self.chebyshev_length
+        covered: list[tuple[float, float]] = []
+        i = 0
+        while i < n:
+            if i + 2 < n and times[i + 2] - times[i] < 0.9 * chebyshev:
+                covered.append(self._window(candidate, i, i + 2))
+                i += 3
+                continue
+            neighbourhood = self._isolated(candidate, i, evaluate, sigma_switch, slope_switch)
+            if neighbourhood is not None:
+                covered.append(neighbourhood)
+                i += 1
+                continue
+            if i + 1 < n and times[i + 1] - times[i] < 0.9 * chebyshev:
+                covered.append(self._window(candidate, i, i + 1))
+                i += 2
+                continue
+            return f"switching time {i + 1} is not a simple zero of the right sign or could not be isolated"
+        return covered
+
+    def _window(self, candidate: _Candidate, first: int, last: int) -> tuple[float, float]:
+        """An interval around times[first..last] shorter than the Chebyshev length, clear of other switches."""
+        times, final_time, chebyshev = candidate.times, candidate.final_time, self.chebyshev_length
+        pad = min(0.45 * chebyshev - 0.5 * (times[last] - times[first]), final_time)
+        others = np.concatenate([times[:first], times[last + 1 :]])
+        if others.size:
+            pad = min(pad, 0.45 * float(np.min(np.abs(others[:, None] - times[None, first : last + 1]))))
+        return times[first] - pad, times[last] + pad
+
+    def _isolated(
+        self,
+        candidate: _Candidate,
+        i: int,
+        evaluate: _SwitchingFunction,
+        sigma_switch: FloatArray,
+        slope_switch: FloatArray,
+    ) -> tuple[float, float] | None:
+        """A neighbourhood of times[i] with no other zero (a simple zero, by a Taylor bound), or None."""
+        times, signs, final_time, n = candidate.times, candidate.signs, candidate.final_time, candidate.times.size
+        # sigma' must have the sign that makes -sign(sigma) go from signs[i] to signs[i + 1].
+        if slope_switch[i] * signs[i] <= 0.0:
+            return None
+        radius = min(final_time / 50.0, 0.45 * self.chebyshev_length)
+        neighbours = [abs(times[i] - times[j]) for j in (i - 1, i + 1) if 0 <= j < n]
+        if neighbours:
+            radius = min(radius, 0.45 * min(neighbours))
+        for _ in range(60):
+            # |sigma(t) - sigma'(t_i)(t - t_i)| <= K (t - t_i)^2 / 2 + |sigma(t_i)| on |t - t_i| <= radius;
+            # the bound at the latest time (smallest s = t_f - t) holds on the whole neighbourhood.
+            _, _, bound_right = evaluate(np.array([min(times[i] + radius, final_time)]))
+            if (
+                abs(slope_switch[i]) * radius
+                > float(bound_right[0]) * radius * radius + 2.0 * abs(sigma_switch[i]) + _SIGN_NOISE
+            ):
+                return times[i] - radius, times[i] + radius
+            radius *= 0.5
+        return None
 
     def _check_sign_outside(self, covered, candidate, evaluate) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
         r"""Prove :math:`-u\sigma > 0` on :math:`[0, t_f]` minus ``covered`` with the bound on :math:`\sigma''`."""
