@@ -220,68 +220,73 @@ def solve_discrete_rest_to_rest(
     limit = task.max_steps if max_steps is None else int(max_steps)
     if limit < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
-    dt = task.dt
-    monotone = bool(np.all(x0[1:] == 0.0))  # at rest with the joint undeformed: A x0 = 0
-    nit = 0
-    cache: dict[int, tuple[float, FloatArray | None]] = {}
-
-    def inflation(steps: int) -> float:
-        nonlocal nit
-        if steps not in cache:
-            nit += 1
-            cache[steps] = least_inflation(joint, dt, steps, x0, box)
-        return cache[steps][0]
-
-    def failure(message: str) -> DiscreteOptimum:
+    search = _InflationSearch(joint, task.dt, x0, box)
+    best = search.least_steps(limit)
+    if best is None:
         return DiscreteOptimum(
-            0, dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False, message, nit, monotone, time.perf_counter() - start
-        )
-
-    best: int | None = None
-    if monotone:
-        high = min(limit, steps_covering(joint.rigid_body_time(box.center[0] - x0[0]), dt))
-        while inflation(high) > 1.0:
-            if high >= limit:
-                return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
-            high = min(limit, 2 * high)
-        low = 0  # zero steps never count (the environment terminates only after a step)
-        while high - low > 1:
-            middle = (low + high) // 2
-            if inflation(middle) <= 1.0:
-                high = middle
-            else:
-                low = middle
-        best = high
-    else:
-        for steps in range(1, limit + 1):
-            if inflation(steps) <= 1.0:
-                best = steps
-                break
-        if best is None:
-            return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
-    below = inflation(best - 1) if best > 1 else math.inf
-    value, controls = cache[best]
+            0, task.dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False,
+            f"the goal box is not reachable within {limit} steps ({limit * task.dt:g} s)",
+            search.nit, search.monotone, time.perf_counter() - start,
+        )  # fmt: skip
+    below = search.inflation(best - 1) if best > 1 else math.inf
+    value, controls = search.cache[best]
     assert controls is not None
     first, final_state = replay(task, joint, x0, controls, float(box.center[0]))
-    ok = first == best
     message = (
-        f"N* = {best} steps ({best * dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
+        f"N* = {best} steps ({best * task.dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
         f"{best - 1} steps need inflation {below:.4f} > 1"
     )
-    if not ok:
+    if first != best:
         message += f"; but the float32 replay enters the box at step {first} (0 = never)"
     return DiscreteOptimum(
         steps=best,
-        dt=dt,
-        final_time=best * dt,
+        dt=task.dt,
+        final_time=best * task.dt,
         controls=controls,
         inflation=value,
         inflation_below=below,
         final_state=final_state,
         replay_steps=first,
-        success=ok,
+        success=first == best,
         message=message,
-        nit=nit,
-        monotone=monotone,
+        nit=search.nit,
+        monotone=search.monotone,
         solve_time=time.perf_counter() - start,
     )
+
+
+class _InflationSearch:
+    r"""The least ``N`` with :math:`s^*(N) \le 1`: bisection from rest, an upward search otherwise; LPs cached."""
+
+    def __init__(self, joint: ViscoElasticJoint, dt: float, initial_state: FloatArray, box: GoalBox) -> None:
+        """Bind the LP's data; ``monotone`` when the initial state is at rest with the joint undeformed."""
+        self.joint, self.dt, self.x0, self.box = joint, dt, initial_state, box
+        self.monotone = bool(np.all(initial_state[1:] == 0.0))  # at rest with the joint undeformed: A x0 = 0
+        self.nit = 0
+        self.cache: dict[int, tuple[float, FloatArray | None]] = {}
+
+    def inflation(self, steps: int) -> float:
+        """:math:`s^*(N)` for ``N = steps`` (one LP, cached)."""
+        if steps not in self.cache:
+            self.nit += 1
+            self.cache[steps] = least_inflation(self.joint, self.dt, steps, self.x0, self.box)
+        return self.cache[steps][0]
+
+    def least_steps(self, limit: int) -> int | None:
+        r""":math:`N^* \le` ``limit``, or ``None`` if the box is not reachable within ``limit`` steps."""
+        if not self.monotone:
+            return next((steps for steps in range(1, limit + 1) if self.inflation(steps) <= 1.0), None)
+        distance = self.box.center[0] - self.x0[0]
+        high = min(limit, steps_covering(self.joint.rigid_body_time(distance), self.dt))
+        while self.inflation(high) > 1.0:
+            if high >= limit:
+                return None
+            high = min(limit, 2 * high)
+        low = 0  # zero steps never count (the environment terminates only after a step)
+        while high - low > 1:
+            middle = (low + high) // 2
+            if self.inflation(middle) <= 1.0:
+                high = middle
+            else:
+                low = middle
+        return high
