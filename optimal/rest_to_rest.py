@@ -67,6 +67,12 @@ period (two ultra-short pulse pairs). The strategies, in order, stopping at the 
    below tolerance.
 
 If nothing certifies, the answer says so (``success=False``).
+
+**Where the parts are.** :mod:`optimal.rest_to_rest_structures` (the candidate structures and the
+scans of (22)), :mod:`optimal.rest_to_rest_newton` (Newton on the switching times),
+:mod:`optimal.rest_to_rest_certificate` (the certificate), :mod:`optimal.rest_to_rest_fallbacks`
+(strategies 3, 4, 6 and 7); this module holds the result, the problem, the limits of double precision
+(:func:`check_solvable`) and the driver.
 """
 
 from __future__ import annotations
