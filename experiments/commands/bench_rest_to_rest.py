@@ -46,6 +46,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and count failures and structures",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random sweep (default 0)")
+    parser.add_argument(
+        "--feedback",
+        action="store_true",
+        help="also time the optimal feedback (N*(x) re-solved at every decision) over a nominal episode of case A at dt 0.05",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
 
@@ -131,6 +136,10 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
+    if args.feedback:
+        from optimal.rest_to_rest_feedback import benchmark_nominal_episode
+
+        out["feedback"] = benchmark_nominal_episode("A", 0.05)
     if args.convergence:
         table = []
         for case in sorted(PRESETS):
@@ -169,6 +178,13 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"random sweep (seed {args.seed}): {sweep['examples']} joints, {sweep['failures']} failures, median "
             f"{sweep['median_s'] * 1e3:.1f} ms, max {sweep['max_s']:.2f} s; structures {sweep['structures']}"
+        )
+    if "feedback" in out:
+        fb = out["feedback"]
+        print(
+            f"optimal feedback, case A, dt 0.05: {fb['decisions']} decisions, arrived at step {fb['terminated_at_step']} "
+            f"(N* {fb['steps_from_rest']:.0f}); per decision median {fb['median_s'] * 1e3:.1f} ms, max "
+            f"{fb['max_s'] * 1e3:.1f} ms; episode {fb['total_s']:.2f} s"
         )
     if args.convergence:
         print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")

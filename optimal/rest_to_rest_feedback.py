@@ -1,0 +1,204 @@
+r"""Optimal feedback for the rest-to-rest environment: the exact discrete-time optimum from any state.
+
+At every decision the controller computes :math:`N^*(x)`, the least number of steps of the
+environment's zero-order hold after which the state can be in its goal box, and the first action of
+a control sequence that achieves it (the box-inflation LP of :mod:`optimal.discrete`, which lands
+deepest inside the box). Re-solved at every decision from the measured state (receding horizon),
+this is the Bellman-optimal policy of the environment: on a nominal episode from rest it arrives in
+exactly :math:`N^*` steps, and after a disturbance it re-plans from where the joint is.
+
+**How N is searched.** Feasibility in :math:`N` is monotone from rest (a zero-force step can be put
+first), so the first decision of an episode from rest bisects (:func:`solve_discrete_rest_to_rest`).
+From any other state it need not be monotone (the box is not invariant: with :math:`u = 0` the
+deflection oscillates out of it), so :math:`N` is searched *upward* from a rigorous lower bound
+:math:`n_{lo}(x)` (the rigid body's: the time to bring :math:`|\dot r|` into the box at full force, and to
+cover the distance to the box with the speed and the full acceleration), and the first feasible
+:math:`N` is :math:`N^*`.
+
+**Warm start.** If the measured state is the one the previous decision predicted (its first action,
+rounded to float32 as the environment does, stepped with the environment's own
+:func:`envs.models.visco_elastic.zoh_step`; equal to 1e-12 of the natural scales), the previous
+decision proved that no :math:`n < N_{prev}` steps reach the box from the previous state, so none
+:math:`n < N_{prev} - 1` reach it from this one (else one more step would have reached it sooner): the
+search starts at :math:`N_{prev} - 1`, which is feasible by the tail of the previous plan, and one LP
+usually decides. After a disturbance the bound does not carry over and the search starts from
+:math:`n_{lo}(x)`.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models import validation
+from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
+from envs.rest_to_rest_task import RestToRestTask
+from optimal.discrete import least_inflation, solve_discrete_rest_to_rest
+
+FloatArray = npt.NDArray[np.float64]
+
+PREDICTION_TOLERANCE = 1e-12
+"""Largest difference between the measured and the predicted state, in the natural scales, for which
+the previous decision's lower bound :math:`N^* \\ge N_{prev} - 1` is used."""
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside
+class FeedbackDecision:
+    """One decision of :class:`RestToRestFeedback`."""
+
+    steps: int
+    """:math:`N^*(x)`, the least number of steps to the goal box from this state (0 if none within the limit)."""
+    action: float
+    """The first control of an optimal sequence, in ``[-1, 1]`` (0 if none found)."""
+    controls: FloatArray
+    """The whole optimal sequence of ``steps`` controls (the LP's, deepest inside the box)."""
+    inflation: float
+    r""":math:`s^*(N^*) \le 1` (NaN if none found)."""
+    warm: bool
+    """Whether the previous decision's lower bound was used (the state was the predicted one)."""
+    success: bool
+    """Whether the box is reachable within the limit."""
+    message: str
+    """What was found."""
+    nit: int
+    """Linear programs solved for this decision."""
+    fun: float
+    """The objective, :math:`N^* dt` in s (NaN if none found)."""
+    solve_time: float = field(default=0.0, compare=False)
+    """Wall-clock time of the decision in s."""
+
+
+class RestToRestFeedback:
+    """Receding-horizon optimal feedback for one episode of the rest-to-rest environment.
+
+    Parameters
+    ----------
+    task
+        The environment's task (``env.unwrapped.task``): ``dt``, goal box, time limit.
+    joint, target
+        The episode's joint and target (default: the task's nominal ones).
+    max_steps
+        Largest :math:`N` searched (default: the task's time limit in steps).
+    """
+
+    def __init__(
+        self,
+        task: RestToRestTask,
+        *,
+        joint: ViscoElasticJoint | None = None,
+        target: float | None = None,
+        max_steps: int | None = None,
+    ) -> None:
+        """Bind to the episode; the first decision is a cold one."""
+        if not isinstance(task, RestToRestTask):
+            raise ValueError(f"task must be a RestToRestTask, got {type(task).__name__}")
+        self.task = task
+        self.joint = task.joint if joint is None else joint
+        self.target = task.target if target is None else validation.nonzero("target", target)
+        self.box = task.goal_box(self.target)
+        self.max_steps = task.max_steps if max_steps is None else int(max_steps)
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+        self._zoh = self.joint.zoh(task.dt)
+        self._scales = self.joint.scales(self.target)
+        self._predicted: FloatArray | None = None
+        self._previous_steps = 0
+
+    def reset(self) -> None:
+        """Forget the previous decision (a new episode)."""
+        self._predicted, self._previous_steps = None, 0
+
+    def lower_bound(self, state: FloatArray) -> int:
+        """A rigorous lower bound on :math:`N^*(x)` from the rigid body (the double integrator of eq. (3))."""
+        half = self.box.half_widths
+        accel = self.joint.u_max / self.joint.total_mass
+        speed, gap = abs(state[2]), abs(state[0] - self.box.center[0]) - half[0]
+        bound = max(0.0, (speed - half[2]) / accel)  # bring |r'| into the box at full force
+        if gap > 0.0:  # cover the gap: gap <= |r'| t + a t^2 / 2
+            bound = max(bound, (math.sqrt(speed * speed + 2.0 * accel * gap) - speed) / accel)
+        return max(1, math.floor(bound / self.task.dt * (1.0 - 1e-12)))
+
+    def decide(self, state: npt.ArrayLike) -> FeedbackDecision:
+        """The optimal decision from the decoupled state ``(r, phi, r', phi')``."""
+        start = time.perf_counter()
+        x = validation.finite_vector("state", state, 4)
+        warm = (
+            self._predicted is not None
+            and self._previous_steps > 1
+            and float(np.max(np.abs(x - self._predicted) / self._scales)) <= PREDICTION_TOLERANCE
+        )
+        if not warm and bool(np.all(x[1:] == 0.0)) and x[0] == 0.0:
+            steps, value, controls, nit = self._from_rest()
+        else:
+            low = self._previous_steps - 1 if warm else self.lower_bound(x)
+            steps, value, controls, nit = self._upward(x, low)
+        if steps == 0:
+            self._predicted, self._previous_steps = None, 0
+            message = f"the goal box is not reachable within {self.max_steps} steps from this state"
+            return FeedbackDecision(0, 0.0, np.zeros(0), math.nan, warm, False, message, nit, math.nan,
+                                    time.perf_counter() - start)  # fmt: skip
+        action = float(np.float32(controls[0]))
+        self._predicted = np.array(zoh_step(*(float(v) for v in x), min(1.0, max(-1.0, action)), self._zoh))
+        self._previous_steps = steps
+        message = f"N* = {steps} steps ({steps * self.task.dt:.6g} s), inflation {value:.4f}" + (
+            " (warm: the previous decision bounds N* >= N_prev - 1)" if warm else ""
+        )
+        return FeedbackDecision(steps, action, controls, value, warm, True, message, nit, steps * self.task.dt,
+                                time.perf_counter() - start)  # fmt: skip
+
+    def _from_rest(self) -> tuple[int, float, FloatArray, int]:
+        optimum = solve_discrete_rest_to_rest(self.task, target=self.target, joint=self.joint, max_steps=self.max_steps)
+        if optimum.steps == 0:
+            return 0, math.nan, np.zeros(0), optimum.nit
+        return optimum.steps, optimum.inflation, optimum.controls, optimum.nit
+
+    def _upward(self, x: FloatArray, low: int) -> tuple[int, float, FloatArray, int]:
+        """The first feasible N from ``low`` up (exact when ``low`` is a lower bound on N*)."""
+        nit = 0
+        for steps in range(max(1, low), self.max_steps + 1):
+            nit += 1
+            value, controls = least_inflation(self.joint, self.task.dt, steps, x, self.box)
+            if value <= 1.0 and controls is not None:
+                return steps, value, controls, nit
+        return 0, math.nan, np.zeros(0), nit
+
+
+def benchmark_nominal_episode(case: str = "A", dt: float = 0.05) -> dict[str, float]:
+    """Run the feedback on a nominal episode of ``case`` at ``dt`` in the env; time every decision.
+
+    Returns the number of decisions, the step at which the env terminated, :math:`N^*` from rest, and
+    the median, maximum and total decision times in s.
+    """
+    import gymnasium as gym
+
+    import envs  # noqa: F401 (registers the ids)
+
+    env = gym.make(f"ViscoElasticRestToRest{case.upper()}-v0", dt=dt)
+    env.reset(seed=0)
+    base = env.unwrapped
+    feedback = RestToRestFeedback(base.task, joint=base.episode_joint, target=base.episode_target)
+    state = base.state
+    times, first_steps, terminated, count = [], None, False, 0
+    while not terminated:
+        decision = feedback.decide(state)
+        times.append(decision.solve_time)
+        first_steps = decision.steps if first_steps is None else first_steps
+        _, _, terminated, truncated, info = env.step(np.array([decision.action], dtype=np.float32))
+        count += 1
+        if truncated:
+            break
+        state = info["state"]
+    env.close()
+    return {
+        "decisions": len(times),
+        "terminated_at_step": count if terminated else -1,
+        "steps_from_rest": float(first_steps or 0),
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+        "total_s": sum(times),
+    }
