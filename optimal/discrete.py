@@ -37,6 +37,7 @@ from envs.models import validation
 from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from envs.rest_to_rest_task import GoalBox, RestToRestTask
+from optimal.rest_to_rest_limits import check_solvable
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -220,6 +221,7 @@ def solve_discrete_rest_to_rest(
     limit = task.max_steps if max_steps is None else int(max_steps)
     if limit < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+    check_solvable(joint, float(box.center[0]))
     search = _InflationSearch(joint, task.dt, x0, box)
     best = search.least_steps(limit)
     if best is None:

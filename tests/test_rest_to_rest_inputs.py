@@ -95,3 +95,11 @@ def test_every_result_type_has_scipys_fields():
     for result in (solution, discrete):
         assert isinstance(result.success, bool) and isinstance(result.message, str) and isinstance(result.nit, int)
         assert result.fun == result.final_time
+
+
+@pytest.mark.parametrize(("name", "value"), [("k", 1e300), ("d", 1e300)])
+def test_the_env_optimum_refuses_the_same_parameters_by_name(name, value):
+    """The LP used to fail inside linprog ("A_ub must not contain values inf, nan") for d = 1e300."""
+    task = make_rest_to_rest_task("A", **{name: value})
+    with pytest.raises(ValueError, match=rf"^{name} = .* {name} must lie in"):
+        solve_discrete_rest_to_rest(task)

@@ -1,0 +1,56 @@
+r"""What double precision can solve: the limits on the stiffness and the damping of the rest-to-rest problem.
+
+Used by the certified solver (:class:`optimal.rest_to_rest.RestToRestProblem`) and the env's discrete
+optimum (:func:`optimal.discrete.solve_discrete_rest_to_rest`); see ``docs/rest_to_rest_solver.md``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from envs.models.visco_elastic import ViscoElasticJoint
+from optimal.rest_to_rest_structures import RESIDUAL_TOLERANCE
+
+MAX_PHASE = RESIDUAL_TOLERANCE / np.finfo(float).eps
+r"""Largest :math:`\omega t_R` (rad, :math:`t_R = 2T` the rigid-body time) the solver accepts, about 4.5e6.
+
+Double precision holds a switching time near :math:`t_f` only to :math:`\varepsilon t_f`, which moves
+the phase of the oscillation by :math:`\varepsilon\omega t_f`, and the normalised residual by as much; beyond
+``RESIDUAL_TOLERANCE / eps`` rad not even the exact switching times rounded to doubles meet the tolerance."""
+MAX_DECAY = 1.0 / np.finfo(float).eps
+r"""Largest :math:`\eta_f t_R` (:math:`\eta_f \le 2\zeta` the fast decay rate) the solver accepts, about 4.5e15.
+
+Beyond it the fast mode decays within :math:`\varepsilon t_R`, less than the spacing of the doubles near
+the switching times: its transient cannot be represented (and for much larger :math:`\zeta` the
+eigenvalue formulas overflow)."""
+
+
+def check_solvable(joint: ViscoElasticJoint, target: float) -> None:
+    r"""Refuse, by name and with the admissible range, a joint that double precision cannot solve.
+
+    The problem depends on the parameters only through :math:`\omega T` and :math:`\zeta T`
+    (:class:`RestToRestProblem`); the limits are :data:`MAX_PHASE` on :math:`2\omega T` (a bound on
+    ``k``) and :data:`MAX_DECAY` on :math:`2\zeta_{fast} T` (a bound on ``d``). Inside them every joint is
+    either certified or answered with ``success=False`` and the reason.
+    """
+    rigid_time = 2.0 * joint.time_scale(target)
+    mu = joint.reduced_mass
+    phase = joint.natural_frequency * rigid_time
+    if not phase <= MAX_PHASE:
+        k_max = mu * (MAX_PHASE / rigid_time) ** 2
+        raise ValueError(
+            f"k = {joint.k:g} N/m makes the joint oscillate {phase:.3g} rad over the rigid-body time {rigid_time:.3g} s; "
+            f"double precision resolves switching times only to the phase {MAX_PHASE:.2g} rad at the residual tolerance "
+            f"{RESIDUAL_TOLERANCE:g}: k must lie in (0, {k_max:.3g}] N/m for m = {joint.m:g}, b = {joint.b:g}, "
+            f"u_max = {joint.u_max:g}, r_f = {target:g}"
+        )
+    decay = 2.0 * joint.damping_rate * rigid_time
+    if not (decay <= MAX_DECAY and math.isfinite(joint.damping_rate**2)):
+        d_max = min(MAX_DECAY / rigid_time * mu, math.sqrt(np.finfo(float).max) * mu)
+        raise ValueError(
+            f"d = {joint.d:g} N s/m gives a fast decay rate 2 zeta = {2.0 * joint.damping_rate:.3g} 1/s, whose transient "
+            f"is shorter than the resolution of double precision near the rigid-body time {rigid_time:.3g} s: d must lie "
+            f"in [0, {d_max:.3g}] N s/m for m = {joint.m:g}, b = {joint.b:g}, u_max = {joint.u_max:g}, r_f = {target:g}"
+        )
