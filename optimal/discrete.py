@@ -31,11 +31,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linprog
+from scipy.optimize import OptimizeResult, linprog
 
 from envs.models import validation
+from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from envs.rest_to_rest_task import GoalBox, RestToRestTask
+from optimal.rest_to_rest_limits import check_solvable
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -72,9 +74,54 @@ class DiscreteOptimum:
     solve_time: float = field(default=0.0, compare=False)
     """Wall-clock time in s."""
 
+    @property
+    def fun(self) -> float:
+        """Alias of :attr:`final_time` (scipy's name for the objective; NaN when no ``N*`` was found)."""
+        return self.final_time
+
     def env_actions(self) -> npt.NDArray[np.float32]:
         """The controls as environment actions, float32 of shape ``(N*, 1)``."""
         return self.controls.astype(np.float32).reshape(-1, 1)
+
+
+MAX_LP_STEPS = 10_000
+"""Largest number of steps of one linear program. HiGHS's time grows faster than linearly in the
+number of steps (on the development machine: 4 s at 10 000 steps, 420 s at 100 000) and the dense
+constraint matrix needs ``64 N`` bytes, so a finer grid is refused (a ``ValueError`` naming ``dt``)
+rather than left to run for hours or to exhaust the memory."""
+
+
+def check_lp_steps(steps: int, dt: float, horizon: float | None = None) -> int:
+    """``steps`` if it is within :data:`MAX_LP_STEPS`, else a ``ValueError`` naming ``dt`` and its admissible range.
+
+    ``horizon`` (default ``steps * dt``) is the time the grid must cover.
+    """
+    if steps > MAX_LP_STEPS:
+        horizon = steps * dt if horizon is None else horizon
+        raise ValueError(
+            f"dt = {dt:g} s needs {steps} steps to cover {horizon:.6g} s, but the LP grid is bounded to "
+            f"{MAX_LP_STEPS} steps: dt must be >= {horizon / MAX_LP_STEPS:.3g} s (and <= the time limit) here"
+        )
+    return steps
+
+
+def box_inflation_lp(columns: FloatArray, offset: FloatArray) -> OptimizeResult:
+    r"""The box-inflation LP: :math:`\min s` s.t. :math:`|C u + o| \le s` componentwise, :math:`|u_k| \le 1`, :math:`s \ge 0`.
+
+    ``columns`` :math:`C` (4 x N) and ``offset`` :math:`o` (4) are already divided by the box's
+    half-widths (or the natural scales), so :math:`s` is the factor by which the box must be inflated
+    to contain the final state :math:`x_N - c = C u + o`. Returns scipy's result (HiGHS): ``x`` is
+    ``(u, s)``, ``fun`` is :math:`s^*`, ``ineqlin.marginals`` the dual multipliers of the upper
+    (first four) and lower faces.
+    """
+    steps = columns.shape[1]
+    ones = -np.ones((4, 1))
+    a_ub = np.vstack([np.hstack([columns, ones]), np.hstack([-columns, ones])])
+    b_ub = np.concatenate([-offset, offset])
+    cost = np.zeros(steps + 1)
+    cost[-1] = 1.0
+    bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
+    return linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
 
 
 def zoh_matrices(joint: ViscoElasticJoint, dt: float) -> tuple[FloatArray, FloatArray]:
@@ -88,6 +135,7 @@ def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[
     ``columns[:, k]`` is :math:`\Phi^{N-1-k}\Gamma` and ``free`` is :math:`\Phi^N`, built by repeated
     multiplication with the environment's own cached :meth:`ViscoElasticJoint.zoh` coefficients.
     """
+    check_lp_steps(steps, dt)
     phi, gamma = zoh_matrices(joint, dt)
     columns = np.empty((4, steps))
     vector = np.array(gamma, dtype=np.float64)
@@ -105,15 +153,8 @@ def least_inflation(
     r"""Solve :math:`\min s` s.t. :math:`|x_N - c| \le s h`, :math:`|u_k| \le 1`; returns ``(s*, u)``."""
     columns, free = reachable_columns(joint, dt, steps)
     scale = 1.0 / box.half_widths
-    a = columns * scale[:, None]
     offset = (free @ initial_state - box.center) * scale  # x_N - c = columns u + free x0 - c
-    ones = -np.ones((4, 1))
-    a_ub = np.vstack([np.hstack([a, ones]), np.hstack([-a, ones])])
-    b_ub = np.concatenate([-offset, offset])
-    cost = np.zeros(steps + 1)
-    cost[-1] = 1.0
-    bounds = [(-1.0, 1.0)] * steps + [(0.0, None)]
-    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    result = box_inflation_lp(columns * scale[:, None], offset)
     if result.status != 0:
         return math.inf, None
     return float(result.x[-1]), np.clip(result.x[:-1], -1.0, 1.0)
@@ -180,70 +221,74 @@ def solve_discrete_rest_to_rest(
     limit = task.max_steps if max_steps is None else int(max_steps)
     if limit < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
-    dt = task.dt
-    monotone = bool(np.all(x0[1:] == 0.0))  # at rest with the joint undeformed: A x0 = 0
-    nit = 0
-    cache: dict[int, tuple[float, FloatArray | None]] = {}
-
-    def inflation(steps: int) -> float:
-        nonlocal nit
-        if steps not in cache:
-            nit += 1
-            cache[steps] = least_inflation(joint, dt, steps, x0, box)
-        return cache[steps][0]
-
-    def failure(message: str) -> DiscreteOptimum:
+    check_solvable(joint, float(box.center[0]))
+    search = _InflationSearch(joint, task.dt, x0, box)
+    best = search.least_steps(limit)
+    if best is None:
         return DiscreteOptimum(
-            0, dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False, message, nit, monotone, time.perf_counter() - start
-        )
-
-    best: int | None = None
-    if monotone:
-        high = max(
-            1, min(limit, math.ceil(joint.rigid_body_time(box.center[0] - x0[0]) / dt) if box.center[0] != x0[0] else 1)
-        )
-        while inflation(high) > 1.0:
-            if high >= limit:
-                return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
-            high = min(limit, 2 * high)
-        low = 0  # zero steps never count (the environment terminates only after a step)
-        while high - low > 1:
-            middle = (low + high) // 2
-            if inflation(middle) <= 1.0:
-                high = middle
-            else:
-                low = middle
-        best = high
-    else:
-        for steps in range(1, limit + 1):
-            if inflation(steps) <= 1.0:
-                best = steps
-                break
-        if best is None:
-            return failure(f"the goal box is not reachable within {limit} steps ({limit * dt:g} s)")
-    below = inflation(best - 1) if best > 1 else math.inf
-    value, controls = cache[best]
+            0, task.dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False,
+            f"the goal box is not reachable within {limit} steps ({limit * task.dt:g} s)",
+            search.nit, search.monotone, time.perf_counter() - start,
+        )  # fmt: skip
+    below = search.inflation(best - 1) if best > 1 else math.inf
+    value, controls = search.cache[best]
     assert controls is not None
     first, final_state = replay(task, joint, x0, controls, float(box.center[0]))
-    ok = first == best
     message = (
-        f"N* = {best} steps ({best * dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
+        f"N* = {best} steps ({best * task.dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
         f"{best - 1} steps need inflation {below:.4f} > 1"
     )
-    if not ok:
+    if first != best:
         message += f"; but the float32 replay enters the box at step {first} (0 = never)"
     return DiscreteOptimum(
         steps=best,
-        dt=dt,
-        final_time=best * dt,
+        dt=task.dt,
+        final_time=best * task.dt,
         controls=controls,
         inflation=value,
         inflation_below=below,
         final_state=final_state,
         replay_steps=first,
-        success=ok,
+        success=first == best,
         message=message,
-        nit=nit,
-        monotone=monotone,
+        nit=search.nit,
+        monotone=search.monotone,
         solve_time=time.perf_counter() - start,
     )
+
+
+class _InflationSearch:
+    r"""The least ``N`` with :math:`s^*(N) \le 1`: bisection from rest, an upward search otherwise; LPs cached."""
+
+    def __init__(self, joint: ViscoElasticJoint, dt: float, initial_state: FloatArray, box: GoalBox) -> None:
+        """Bind the LP's data; ``monotone`` when the initial state is at rest with the joint undeformed."""
+        self.joint, self.dt, self.x0, self.box = joint, dt, initial_state, box
+        self.monotone = bool(np.all(initial_state[1:] == 0.0))  # at rest with the joint undeformed: A x0 = 0
+        self.nit = 0
+        self.cache: dict[int, tuple[float, FloatArray | None]] = {}
+
+    def inflation(self, steps: int) -> float:
+        """:math:`s^*(N)` for ``N = steps`` (one LP, cached)."""
+        if steps not in self.cache:
+            self.nit += 1
+            self.cache[steps] = least_inflation(self.joint, self.dt, steps, self.x0, self.box)
+        return self.cache[steps][0]
+
+    def least_steps(self, limit: int) -> int | None:
+        r""":math:`N^* \le` ``limit``, or ``None`` if the box is not reachable within ``limit`` steps."""
+        if not self.monotone:
+            return next((steps for steps in range(1, limit + 1) if self.inflation(steps) <= 1.0), None)
+        distance = self.box.center[0] - self.x0[0]
+        high = min(limit, steps_covering(self.joint.rigid_body_time(distance), self.dt))
+        while self.inflation(high) > 1.0:
+            if high >= limit:
+                return None
+            high = min(limit, 2 * high)
+        low = 0  # zero steps never count (the environment terminates only after a step)
+        while high - low > 1:
+            middle = (low + high) // 2
+            if self.inflation(middle) <= 1.0:
+                high = middle
+            else:
+                low = middle
+        return high

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import statistics
 import time
@@ -19,8 +18,8 @@ from optimal.rest_to_rest import solve_rest_to_rest
 
 DESCRIPTION = (
     "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
-    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box; CasADi if "
-    "installed), their ratio and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
+    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box), their ratio "
+    "and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
     "the env's goal box as dt and the tolerance shrink."
 )
 CONVERGENCE_DTS = (0.05, 0.02, 0.01, 0.005)
@@ -47,6 +46,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and count failures and structures",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random sweep (default 0)")
+    parser.add_argument(
+        "--feedback",
+        action="store_true",
+        help="also time the optimal feedback (N*(x) re-solved at every decision) over a nominal episode of case A at dt 0.05",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
 
@@ -59,10 +63,6 @@ def _timed(function, repeats: int) -> tuple[Any, list[float]]:  # type: ignore[n
         result = function()
         times.append(time.perf_counter() - start)
     return result, times
-
-
-def _casadi_available() -> bool:
-    return importlib.util.find_spec("casadi") is not None
 
 
 def _sweep(count: int, seed: int) -> dict[str, Any]:
@@ -133,10 +133,13 @@ def run(args: argparse.Namespace) -> int:
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine_info(),
         "cases": cases,
-        "casadi": "installed but not benchmarked" if _casadi_available() else "not installed",
     }
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
+    if args.feedback:
+        from optimal.rest_to_rest_feedback import benchmark_nominal_episode
+
+        out["feedback"] = benchmark_nominal_episode("A", 0.05)
     if args.convergence:
         table = []
         for case in sorted(PRESETS):
@@ -170,12 +173,18 @@ def run(args: argparse.Namespace) -> int:
             f"{case:<5}{semi['final_time']:>14.9f}{semi['median_s'] * 1e3:>12.2f}{lp['median_s'] * 1e3:>10.1f}"
             f"{row['lp_over_semi_analytic']:>8.0f}{lp['error_vs_certified_s']:>+13.4f} s ({lp['error_in_steps']:+.2f} dt)"
         )
-    print(f"CasADi: {out['casadi']}")
     if "sweep" in out:
         sweep = out["sweep"]
         print(
             f"random sweep (seed {args.seed}): {sweep['examples']} joints, {sweep['failures']} failures, median "
             f"{sweep['median_s'] * 1e3:.1f} ms, max {sweep['max_s']:.2f} s; structures {sweep['structures']}"
+        )
+    if "feedback" in out:
+        fb = out["feedback"]
+        print(
+            f"optimal feedback, case A, dt 0.05: {fb['decisions']} decisions, arrived at step {fb['terminated_at_step']} "
+            f"(N* {fb['steps_from_rest']:.0f}); per decision median {fb['median_s'] * 1e3:.1f} ms, max "
+            f"{fb['max_s'] * 1e3:.1f} ms; episode {fb['total_s']:.2f} s"
         )
     if args.convergence:
         print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")
