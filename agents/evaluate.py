@@ -11,7 +11,9 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
-from agents.hyperparams import Hyperparams
+from agents.checkpoint import load_part
+from agents.checks import check_env
+from agents.hyperparams import ALGOS, Hyperparams
 from agents.metrics import summarize
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
@@ -72,7 +74,7 @@ def evaluate_named_policy(
 ) -> Evaluation:
     """Evaluate a reference or baseline policy (see :mod:`agents.reference`)."""
     env_kwargs = dict(env_kwargs or {})
-    env = gym.make(env_id, **env_kwargs)
+    env = check_env(env_id, env_kwargs)
     policy = make_policy(name, env)
     records = run_episodes(policy, env, episodes, seed=seed, record_actions=record_trajectory, record_states=record_trajectory)
     scored, summary = _scored(env_id, env_kwargs, records)
@@ -98,11 +100,18 @@ def load_run(model_path: str | Path) -> dict[str, Any]:
     config_file = run_dir / "config.json"
     if not config_file.exists():
         raise ValueError(f"--model: {model_path} is not in a run folder (no config.json in {run_dir})")
-    record = json.loads(config_file.read_text())
-    algo = record["config"]["algo"]
+    try:
+        record = json.loads(config_file.read_text())
+        algo = record["config"]["algo"]
+        _ = (record["config"]["env_id"], record["config"]["seed"], record["env_kwargs"], record["hyperparams"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"--model: {config_file} is damaged or not a run's config ({error!r})") from None
+    if algo not in ALGOS:
+        raise ValueError(f"--model: {config_file} records algo {algo!r}, not one of {tuple(ALGOS)}")
     from stable_baselines3 import PPO, SAC
 
-    model = {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu")
+    # SB3 model files are pickles: loading one runs the code it holds. Load only runs you made or trust.
+    model = load_part(model_path, lambda: {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu"))
     return {"model": model, "run_dir": run_dir, "record": record, "normalizer": _normalizer_beside(model_path)}
 
 
@@ -122,12 +131,14 @@ def evaluate_model(
     env_id = env_id or record["config"]["env_id"]
     kwargs = dict(record["env_kwargs"]) if env_kwargs is None else dict(env_kwargs)
     hyperparams = Hyperparams.from_block({k: v for k, v in _raw_block(record).items()})
-    env = gym.make(env_id, **kwargs)
+    env = check_env(env_id, kwargs)
     for wrapper, wrapper_kwargs in hyperparams.env_wrappers:
         env = wrapper(env, **wrapper_kwargs)
+    _check_spaces(run["model"], env, record["config"]["env_id"], env_id)
     normalize = None
     if run["normalizer"] is not None:
-        normalizer = VecNormalize.load(str(run["normalizer"]), DummyVecEnv([lambda: gym.make(env_id, **kwargs)]))
+        statistics = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])
+        normalizer = load_part(run["normalizer"], lambda: VecNormalize.load(str(run["normalizer"]), statistics))
         normalizer.training = False
         normalize = normalizer.normalize_obs
     records = run_episodes(
@@ -142,6 +153,17 @@ def evaluate_model(
     scored, summary = _scored(env_id, kwargs, records)
     extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}
     return Evaluation(f"{record['config']['algo']} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
+
+
+def _check_spaces(model: Any, env: gym.Env, trained_on: str, env_id: str) -> None:
+    """The model's observation and action spaces are those of ``env`` (else SB3 asserts deep inside)."""
+    for name in ("observation_space", "action_space"):
+        theirs, ours = getattr(model, name), getattr(env, name)
+        if getattr(theirs, "shape", None) != getattr(ours, "shape", None) or type(theirs) is not type(ours):
+            raise ValueError(
+                f"--env: the model was trained on {trained_on}, whose {name.replace('_', ' ')} {theirs} differs from "
+                f"{ours} of {env_id}; evaluate it on an env with the same spaces"
+            )
 
 
 def _raw_block(record: dict[str, Any]) -> dict[str, Any]:

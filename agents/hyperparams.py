@@ -41,10 +41,22 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    with open(file) as stream:
-        blocks = _yaml().load(stream, Loader=_yaml().UnsafeLoader)  # the zoo's loader: !!float tags, python dicts
+    yaml = _yaml()
+    try:
+        with open(file) as stream:
+            blocks = yaml.load(stream, Loader=yaml.UnsafeLoader)  # the zoo's loader: !!float tags, python dicts
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"--hyperparams: cannot read {file} ({getattr(error, 'strerror', None) or error})") from None
+    except yaml.YAMLError as error:
+        where = getattr(error, "problem_mark", None)
+        line = f" (line {where.line + 1})" if where is not None else ""
+        raise ValueError(f"--hyperparams: {file} is not valid YAML{line}") from None
+    if not isinstance(blocks, dict):
+        raise ValueError(f"--hyperparams: {file} must map env ids to blocks of hyperparameters (zoo format)")
     if env_id not in blocks:
-        raise ValueError(f"no hyperparameters for {env_id!r} in {file}; known ids: {sorted(blocks)}")
+        raise ValueError(f"no hyperparameters for {env_id!r} in {file}; known ids: {sorted(map(str, blocks))}")
+    if not isinstance(blocks[env_id], dict) or "n_timesteps" not in blocks[env_id]:
+        raise ValueError(f"--hyperparams: the block of {env_id!r} in {file} must be a mapping with n_timesteps")
     return copy.deepcopy(blocks[env_id])
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import subprocess
 import time
 from collections.abc import Callable
@@ -29,6 +28,17 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.checkpoint import (
+    CheckpointError,
+    TrainingInterrupted,
+    atomic_save,
+    atomic_write_text,
+    checkpoint_ready,
+    load_part,
+    read_state,
+    write_checkpoint,
+)
+from agents.checks import check_counts, check_env, check_model_kwargs, check_out_folder, check_run_name
 from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
 from agents.rollout import EpisodeRecord, run_episodes
 
@@ -78,9 +88,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Validate the settings."""
         if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+            raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {self.algo!r}")
         if self.env_id not in gym.registry:
             raise ValueError(f"env_id must be a registered id, got {self.env_id!r}")
+        check_run_name(self.run_name)
         for name in ("eval_freq", "checkpoint_freq"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -103,7 +114,10 @@ class TrainConfig:
         """The YAML block with the overrides, raw and preprocessed."""
         block = load_hyperparams(self.algo, self.env_id, self.hyperparams_file)
         block.update(self.overrides)
-        return block, Hyperparams.from_block(block)
+        try:
+            return block, Hyperparams.from_block(block)
+        except (SyntaxError, NameError, TypeError, ImportError, AttributeError) as error:  # a zoo string that is no expression
+            raise ValueError(f"hyperparameters (--set/--hyperparams) of {self.env_id}: {error}") from None
 
     def default_run_name(self) -> str:
         """``env__algo__seed__time``, as CleanRL names its runs."""
@@ -200,8 +214,12 @@ class Trainer:
         self.raw_hyperparams, self.hyperparams = config.resolved_hyperparams()
         self.env_kwargs = {**self.hyperparams.env_kwargs, **config.env_kwargs}
         self.timesteps = int(config.timesteps if config.timesteps is not None else self.hyperparams.n_timesteps)
+        # Everything that can be refused is refused before a file is written.
+        check_env(config.env_id, self.env_kwargs).close()
+        check_counts(self.hyperparams.n_envs, self.hyperparams.n_timesteps, "hyperparameters (--set/--hyperparams)")
+        check_model_kwargs(_algorithm(config.algo), self.hyperparams.model_kwargs, "hyperparameters (--set/--hyperparams)")
         if run_dir is None:
-            run_dir = Path(config.out) / (config.run_name or config.default_run_name())
+            run_dir = check_out_folder(config.out) / (config.run_name or config.default_run_name())
         self.run_dir = Path(run_dir)
         self.scorer = scorer if scorer is not None else default_scorer(config.env_id, self.env_kwargs)
         self.evaluations: list[dict[str, Any]] = []
@@ -227,27 +245,28 @@ class Trainer:
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
         }
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.json").write_text(json.dumps(record, indent=2, default=str))
+        atomic_write_text(self.run_dir / "config.json", json.dumps(record, indent=2, default=str))
 
     def save_checkpoint(self, model: Any) -> None:
         """Model (with optimiser), replay buffer, normalisation statistics and the learning curve so far."""
-        directory = self.checkpoint_dir
-        directory.mkdir(parents=True, exist_ok=True)
-        partial = directory / "model.partial.zip"
-        model.save(partial)
-        os.replace(partial, directory / "model.zip")
-        if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
-            model.save_replay_buffer(directory / "replay_buffer.pkl")
-        normalizer = model.get_vec_normalize_env()
-        if normalizer is not None:
-            normalizer.save(str(directory / "vecnormalize.pkl"))
-        state = {
-            "num_timesteps": int(model.num_timesteps),
-            "evaluations": self.evaluations,
-            "best_score": self.best_score,
-            "train_seconds": self.train_seconds(),
-        }
-        (directory / "state.json").write_text(json.dumps(state, indent=2, default=float))
+
+        def write_parts(directory: Path) -> None:
+            model.save(directory / "model.zip")
+            if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
+                model.save_replay_buffer(directory / "replay_buffer.pkl")
+            normalizer = model.get_vec_normalize_env()
+            if normalizer is not None:
+                normalizer.save(str(directory / "vecnormalize.pkl"))
+
+        def state() -> dict[str, Any]:
+            return {
+                "num_timesteps": int(model.num_timesteps),
+                "evaluations": self.evaluations,
+                "best_score": self.best_score,
+                "train_seconds": self.train_seconds(),
+            }
+
+        write_checkpoint(self.checkpoint_dir, write_parts, state)  # all parts from one step, swapped in at once
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, model: Any) -> dict[str, Any]:
@@ -287,31 +306,44 @@ class Trainer:
         set_random_seed(config.seed)
         algorithm = _algorithm(config.algo)
         vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
-        checkpoint = self.checkpoint_dir / "model.zip"
+        directory = self.checkpoint_dir
+        checkpoint = directory / "model.zip"
         if resume:
-            if not checkpoint.exists():
+            if not checkpoint_ready(directory) or not checkpoint.exists():
                 raise ValueError(f"nothing to resume: no checkpoint at {checkpoint}")
-            if (self.checkpoint_dir / "vecnormalize.pkl").exists():
-                vec_env = VecNormalize.load(str(self.checkpoint_dir / "vecnormalize.pkl"), vec_env)
-            model = algorithm.load(checkpoint, env=vec_env, device=config.device)
-            if (self.checkpoint_dir / "replay_buffer.pkl").exists():
-                model.load_replay_buffer(self.checkpoint_dir / "replay_buffer.pkl")
-            state = json.loads((self.checkpoint_dir / "state.json").read_text())
+            state = read_state(directory)
+            # Loading a .pkl or .zip runs the code it holds: resume only runs you made or trust.
+            if (directory / "vecnormalize.pkl").exists():
+                training_env, statistics = vec_env, directory / "vecnormalize.pkl"
+                vec_env = load_part(statistics, lambda: VecNormalize.load(str(statistics), training_env))
+            loaded_env = vec_env
+            model = load_part(checkpoint, lambda: algorithm.load(checkpoint, env=loaded_env, device=config.device))
+            if (directory / "replay_buffer.pkl").exists():
+                load_part(directory / "replay_buffer.pkl", lambda: model.load_replay_buffer(directory / "replay_buffer.pkl"))
+            elif getattr(model, "replay_buffer", None) is not None and state["num_timesteps"] > 0:
+                raise CheckpointError(
+                    f"{directory / 'replay_buffer.pkl'} is missing from the checkpoint of an off-policy run; delete "
+                    f"{directory} to train the run again from the start"
+                )
             self.evaluations = state["evaluations"]
             self.best_score = state["best_score"]
             self.train_seconds_before = self._recorded_train_seconds(state)
         else:
-            self.write_config()
             if self.hyperparams.normalize is not None:
                 vec_env = VecNormalize(vec_env, **self.hyperparams.normalize)
-            model = algorithm(
-                env=vec_env,
-                seed=config.seed,
-                device=config.device,
-                verbose=config.verbose,
-                tensorboard_log=str(self.run_dir / "tb"),
-                **self.hyperparams.model_kwargs,
-            )
+            try:
+                model = algorithm(
+                    env=vec_env,
+                    seed=config.seed,
+                    device=config.device,
+                    verbose=config.verbose,
+                    tensorboard_log=str(self.run_dir / "tb"),
+                    **self.hyperparams.model_kwargs,
+                )
+            except (TypeError, AssertionError) as error:  # SB3's own checks of the hyperparameters
+                vec_env.close()
+                raise ValueError(f"hyperparameters (--set/--hyperparams) rejected by {algorithm.__name__}: {error}") from None
+            self.write_config()  # only now: a refused setting leaves no run folder behind
         trainer = self
         tolerance_schedule = self._tolerance_schedule()
 
@@ -339,10 +371,11 @@ class Trainer:
         remaining = self.timesteps - int(model.num_timesteps)
         self._segment_started = time.time()
         if remaining <= 0:
-            # Nothing left to train (a finished run resumed): learn() would set up the logger.
-            from stable_baselines3.common.logger import configure
+            # Nothing left to train (a finished run resumed): learn() would set up the logger. SB3's
+            # configure(None, []) would create an empty SB3-<date> folder in the system's temp dir.
+            from stable_baselines3.common.logger import Logger
 
-            model.set_logger(configure(None, []))
+            model.set_logger(Logger(folder=None, output_formats=[]))
         try:
             if remaining > 0:
                 model.learn(
@@ -354,20 +387,22 @@ class Trainer:
                 )
         except KeyboardInterrupt:
             self.save_checkpoint(model)
-            print(f"\ninterrupted: checkpoint saved at {self.checkpoint_dir} (resume with --resume)")
-            raise
+            vec_env.close()
+            raise TrainingInterrupted(
+                f"interrupted: checkpoint saved at {self.checkpoint_dir}; continue with ejgym train --resume {self.run_dir}"
+            ) from None
         self.record_evaluation(model, model.logger, final=True)
         self.save_checkpoint(model)
-        model.save(self.run_dir / "final_model.zip")
+        atomic_save(self.run_dir / "final_model.zip", model.save)
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:
-            normalizer.save(str(self.run_dir / "final_vecnormalize.pkl"))
+            atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
         summary = {
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
             "evaluations": self.evaluations,
         }
-        (self.run_dir / "evaluations.json").write_text(json.dumps(summary, indent=2, default=float))
+        atomic_write_text(self.run_dir / "evaluations.json", json.dumps(summary, indent=2, default=float))
         vec_env.close()
         return self.run_dir
 
@@ -420,16 +455,33 @@ class Trainer:
         quality = entry.get("score", entry.get("abs_deflection", entry["return"]))
         if quality > self.best_score:
             self.best_score = float(quality)
-            model.save(self.run_dir / "best_model.zip")
+            atomic_save(self.run_dir / "best_model.zip", model.save)
             normalizer = model.get_vec_normalize_env()
             if normalizer is not None:
-                normalizer.save(str(self.run_dir / "best_vecnormalize.pkl"))
+                atomic_save(self.run_dir / "best_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
 
 
 def train(config: TrainConfig, resume_dir: str | Path | None = None, scorer: Scorer | None = None) -> Path:
     """Train one agent (or resume the run in ``resume_dir``); returns the run folder."""
     if resume_dir is not None:
-        recorded = json.loads((Path(resume_dir) / "config.json").read_text())["config"]
+        recorded = recorded_config(resume_dir)
         config = TrainConfig(**{**recorded, "timesteps": config.timesteps or recorded["timesteps"]})
         return Trainer(config, run_dir=Path(resume_dir), scorer=scorer).run(resume=True)
     return Trainer(config, scorer=scorer).run()
+
+
+def recorded_config(run_dir: str | Path) -> dict[str, Any]:
+    """The :class:`TrainConfig` fields recorded in ``<run_dir>/config.json`` (``ValueError`` naming what is missing)."""
+    path = Path(run_dir) / "config.json"
+    if not Path(run_dir).is_dir():
+        raise ValueError(f"--resume: no run folder at {run_dir}")
+    try:
+        recorded = json.loads(path.read_text())["config"]
+    except FileNotFoundError:
+        raise ValueError(f"--resume: {run_dir} is not a run folder (no config.json)") from None
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"--resume: {path} is damaged ({error}); it cannot be resumed") from None
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    if not isinstance(recorded, dict) or not {"algo", "env_id"} <= set(recorded):
+        raise ValueError(f"--resume: {path} records no algo and env_id; it cannot be resumed")
+    return {key: value for key, value in recorded.items() if key in fields}

@@ -2,7 +2,8 @@
 
 Each subcommand lives in its own module under :mod:`experiments.commands` and adds itself with
 ``register(subparsers)``; ``solve`` and ``bench`` group one module per task. A ``ValueError`` raised
-by the library (a bad parameter) is printed as one line and the command exits with status 2.
+by the library (a bad parameter) is printed as one line and the command exits with status 2; Ctrl-C
+prints one line saying what was saved and exits with status 130 (143 for ``SIGTERM`` of a benchmark).
 """
 
 from __future__ import annotations
@@ -33,12 +34,8 @@ _GROUPS = {
 
 
 def _load(module: str):  # type: ignore[no-untyped-def]
-    try:
-        return importlib.import_module(f"experiments.commands.{module}")
-    except ModuleNotFoundError as error:
-        if error.name == f"experiments.commands.{module}":
-            return None  # that subcommand is not built yet
-        raise
+    # Every listed command exists: a missing module is a packaging error, not a command to hide.
+    return importlib.import_module(f"experiments.commands.{module}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,8 +52,6 @@ def build_parser() -> argparse.ArgumentParser:
     groups: dict[str, argparse._SubParsersAction] = {}
     for parent, name in _COMMANDS:
         module = _load(name)
-        if module is None:
-            continue
         if parent is None:
             module.register(top)
             continue
@@ -77,6 +72,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:
         print(f"ejgym: error: {error}", file=sys.stderr)
         return 2
+    except ImportError as error:  # an optional extra is missing; the message says which to install
+        print(f"ejgym: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as error:  # Ctrl-C (or SIGTERM of a benchmark): what was saved, in one line
+        print(f"\nejgym: {str(error) or 'interrupted'}", file=sys.stderr)
+        return 128 + int(getattr(error, "signum", 2))
     except BrokenPipeError:  # the reader went away (`ejgym ... --json | head`): not an error of ours
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the interpreter's final flush does not fail again

@@ -17,6 +17,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
     env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
     if args.model is not None:
         evaluation = evaluate_model(args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=env_kwargs)
@@ -54,10 +56,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Run deterministic episodes and score each against the optimum of its own episode: rest-to-rest "
             "t_lp / t (1.0 = the best possible in the env, 0 for an episode that never arrives) and t_f* / t; "
             "VSA |phi(T)| / max |phi(T)|. Prints median, IQM, a 95% bootstrap interval and the success rate. "
-            f"Policies: {names}."
+            f"Policies: {names}. "
+            "Security: a model file (.zip) and the .pkl files beside it are pickles, and loading them runs the code "
+            "they hold: evaluate --model only on runs you made or trust."
         ),
     )
-    parser.add_argument("--model", help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip)")
+    parser.add_argument(
+        "--model",
+        help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip); a pickle: "
+        "load only runs you made or trust",
+    )
     parser.add_argument("--policy", choices=REFERENCE_POLICIES + BASELINE_POLICIES, help="a reference or baseline policy")
     parser.add_argument("--env", help="env id (default for --model: the one it was trained on)")
     parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default for --model: its training ones)")

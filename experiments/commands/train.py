@@ -35,11 +35,33 @@ def parse_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, Any]
 
 def run(args: argparse.Namespace) -> int:
     """Train (or resume) and print where the run is."""
-    from agents.train import TrainConfig, train
+    from agents.train import TrainConfig, recorded_config, train
 
+    algo, env_id = args.algo, args.env
+    if args.resume is not None:
+        # The run continues with its own settings: take them from its config.json, refuse others.
+        recorded = recorded_config(args.resume)
+        for flag, given, own in (("--algo", algo, recorded["algo"]), ("--env", env_id, recorded["env_id"])):
+            if given is not None and given != own:
+                raise ValueError(f"{flag} {given} conflicts with the run in {args.resume}, which is {own}; omit {flag}")
+        for flag in ("env_kwargs", "set", "hyperparams", "run_name"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} cannot change a resumed run; --resume takes its own settings")
+        algo, env_id = recorded["algo"], recorded["env_id"]
+    elif algo is None or env_id is None:
+        raise ValueError("train needs --algo and --env (or --resume RUN_DIR)")
+    for flag, value, low in (
+        ("--timesteps", args.timesteps, 1),
+        ("--eval-freq", args.eval_freq, 0),
+        ("--eval-episodes", args.eval_episodes, 1),
+        ("--checkpoint-freq", args.checkpoint_freq, 0),
+        ("--threads", args.threads, 1),
+    ):
+        if value is not None and value < low:
+            raise ValueError(f"{flag} must be an integer >= {low}, got {value}")
     config = TrainConfig(
-        algo=args.algo,
-        env_id=args.env,
+        algo=algo,
+        env_id=env_id,
         seed=args.seed,
         timesteps=args.timesteps,
         env_kwargs=parse_kwargs(args.env_kwargs),
@@ -69,17 +91,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Train one stable-baselines3 agent on one environment. Hyperparameters come from the zoo-format "
             "block of the env id in agents/hyperparams/<algo>.yml; the run folder holds config.json, TensorBoard "
             "logs (with eval/score, 1.0 = optimal), the latest checkpoint, best_model.zip with its normalisation "
-            "statistics, and evaluations.json. Ctrl-C saves a checkpoint; --resume continues it."
+            "statistics, and evaluations.json. Ctrl-C saves a checkpoint; --resume continues it. "
+            "Security: model files (.zip) and the .pkl files beside them are pickles, and loading one runs the code "
+            "it holds; --resume only runs you made or trust."
         ),
     )
-    parser.add_argument("--algo", required=True, choices=("ppo", "sac"), help="the algorithm")
-    parser.add_argument("--env", required=True, help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0")
+    parser.add_argument("--algo", choices=("ppo", "sac"), help="the algorithm (with --resume: the run's own)")
+    parser.add_argument(
+        "--env", help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0 (with --resume: the run's own)"
+    )
     parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. case=A,dt=0.02)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--timesteps", type=int, help="training budget in env steps (default: n_timesteps of the YAML)")
     parser.add_argument("--out", default="runs", help="folder receiving the run folder (default runs/)")
-    parser.add_argument("--run-name", help="name of the run folder (default env__algo__seed__time)")
-    parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
+    parser.add_argument("--run-name", help="one folder name inside --out (default env__algo__seed__time)")
+    parser.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue the run in RUN_DIR from its last checkpoint, with the run's own settings (its checkpoint is a "
+        "pickle: resume only runs you made or trust)",
+    )
     parser.add_argument("--hyperparams", metavar="YAML", help="another zoo-format hyperparameter file")
     parser.add_argument("--set", metavar="KEY=VALUE,...", help="override hyperparameters of the YAML block")
     parser.add_argument("--eval-freq", type=int, default=20_000, help="evaluate every N env steps (default 20000)")

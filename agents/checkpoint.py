@@ -1,0 +1,119 @@
+"""Files of a training run written atomically, and a checkpoint whose parts belong together.
+
+A run can be killed at any instant (``kill -9``, a full disk, a power cut of the worker): every file
+it leaves must be either the old complete one or the new complete one. Single files are written to a
+temporary name beside the target and moved over it with ``os.replace``. A checkpoint has several
+parts (model with optimiser, replay buffer, normalisation statistics, ``state.json``) that must come
+from the same step: they are written into ``checkpoint.partial/`` and that folder is swapped in
+for ``checkpoint/`` (via ``checkpoint.old/``, which :func:`checkpoint_ready` puts back if a crash
+fell between the two renames). ``state.json`` is written last, so a checkpoint folder without it
+is incomplete.
+
+The ``.zip`` and ``.pkl`` files are pickles (stable-baselines3's format): loading one runs whatever
+code it holds. Resume only runs you made or trust.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+STATE = "state.json"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint part that cannot be read: names the file and what to do."""
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Ctrl-C during training, after the checkpoint was saved; the message says where and how to go on."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else "interrupted"
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.partial")
+    partial.write_text(text)
+    os.replace(partial, path)
+
+
+def atomic_save(path: str | Path, save: Callable[[Path], Any]) -> None:
+    """``save(temporary path)`` then move it over ``path`` (the temporary name keeps the suffix SB3 expects)."""
+    path = Path(path)
+    partial = path.with_name(f".partial.{path.name}")
+    save(partial)
+    os.replace(partial, path)
+
+
+def _partial(directory: Path) -> Path:
+    return directory.with_name(directory.name + ".partial")
+
+
+def _old(directory: Path) -> Path:
+    return directory.with_name(directory.name + ".old")
+
+
+def write_checkpoint(directory: str | Path, write_parts: Callable[[Path], None], state: Callable[[], dict[str, Any]]) -> None:
+    """Write a whole checkpoint: ``write_parts(folder)`` then ``state()`` as ``state.json``, swapped in as one."""
+    directory = Path(directory)
+    partial, old = _partial(directory), _old(directory)
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    write_parts(partial)
+    (partial / STATE).write_text(json.dumps(state(), indent=2, default=float))
+    checkpoint_ready(directory)  # a crash may have left checkpoint.old/ alone: put it back first
+    if directory.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(directory, old)
+    os.replace(partial, directory)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def checkpoint_ready(directory: str | Path) -> bool:
+    """Whether a complete checkpoint is at ``directory`` (after putting back one a crash left as ``.old``)."""
+    directory = Path(directory)
+    old = _old(directory)
+    if not directory.exists() and (old / STATE).exists():
+        os.replace(old, directory)
+    return (directory / STATE).exists() or (directory / "model.zip").exists()  # model.zip alone: an older run
+
+
+def read_state(directory: str | Path) -> dict[str, Any]:
+    """``state.json`` of a checkpoint; :class:`CheckpointError` naming it if it is missing or damaged."""
+    path = Path(directory) / STATE
+    try:
+        state = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CheckpointError(f"{path} is missing: the checkpoint is incomplete; {_advice(directory)}") from None
+    except (OSError, ValueError) as error:
+        raise CheckpointError(f"{path} is damaged ({error}); {_advice(directory)}") from None
+    if not isinstance(state, dict) or not isinstance(state.get("num_timesteps"), int):
+        raise CheckpointError(f"{path} is not a checkpoint state (no num_timesteps); {_advice(directory)}")
+    state.setdefault("evaluations", [])
+    state.setdefault("best_score", float("-inf"))
+    return state
+
+
+def load_part(path: str | Path, load: Callable[[], Any]) -> Any:
+    """``load()`` of one checkpoint part; a truncated or damaged file gives :class:`CheckpointError` naming it."""
+    path = Path(path)
+    try:
+        return load()
+    except CheckpointError:
+        raise
+    except (EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError, ValueError, KeyError, AttributeError) as error:
+        detail = str(error) or type(error).__name__
+        raise CheckpointError(f"{path} is damaged ({detail}); {_advice(path.parent)}") from None
+
+
+def _advice(directory: str | Path) -> str:
+    return f"delete {directory} to train the run again from the start, or restore the file from a copy"
