@@ -21,11 +21,12 @@ import os
 import subprocess
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
+
+from experiments.processes import Interrupted, Task, run_in_workers
+from experiments.result_files import is_complete, load_agent, load_fig6, load_reference
 
 REST_TO_REST_PRESETS = ("ViscoElasticRestToRestA-v0", "ViscoElasticRestToRestB-v0", "ViscoElasticRestToRestC-v0")
 VSA_PRESETS = (
@@ -64,7 +65,7 @@ class Protocol:
     name: str
     training: tuple[TrainingJob, ...]
     fig6_points: int
-    """Final times of the Fig. 6 curve per spring."""
+    """Final times of the Fig. 6 curve per spring (0: no curve)."""
     presets: tuple[str, ...] = ALL_PRESETS
 
 
@@ -91,7 +92,14 @@ def full_protocol() -> Protocol:
     return Protocol("full", jobs, fig6_points=200)
 
 
-PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol}
+def smoke_protocol() -> Protocol:
+    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve."""
+    tiny = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
+    jobs = tuple(TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", seed, 64, 32, overrides=tiny) for seed in (0, 1))
+    return Protocol("smoke", jobs, fig6_points=0, presets=("VSAEnergyPumpingLinearT2-v0",))
+
+
+PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol, "smoke": smoke_protocol}
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -208,6 +216,7 @@ def fig6_result(points: int) -> dict[str, Any]:
 def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     """Train (or resume) one agent, evaluate its best model, and return the result record."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from agents.checkpoint import checkpoint_ready
     from agents.evaluate import evaluate_model
     from agents.train import TrainConfig, Trainer
 
@@ -226,7 +235,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     )
     run_dir = Path(runs_dir) / job.name
     trainer = Trainer(config, run_dir=run_dir)
-    trainer.run(resume=(run_dir / "checkpoint" / "model.zip").exists())
+    trainer.run(resume=checkpoint_ready(run_dir / "checkpoint"))
     summary = json.loads((run_dir / "evaluations.json").read_text())
     evaluation = evaluate_model(run_dir / "best_model.zip", episodes=job.eval_episodes, seed=0, record_trajectory=True)
     record = json.loads((run_dir / "config.json").read_text())
@@ -261,6 +270,7 @@ class BenchmarkRun:
     commit: bool = False
     log: Callable[[str], None] = print
     done: list[str] = field(default_factory=list)
+    warned: set[str] = field(default_factory=set)
 
     @property
     def folder(self) -> Path:
@@ -277,7 +287,15 @@ class BenchmarkRun:
 
     def pending_training(self) -> list[TrainingJob]:
         """The training jobs without a result file."""
-        return [job for job in self.protocol.training if not self.agent_path(job).exists()]
+        return [job for job in self.protocol.training if not self._complete(self.agent_path(job), load_agent)]
+
+    def _complete(self, path: Path, loader: Callable[[Path], Any]) -> bool:
+        """Whether ``path`` is a valid result file; a damaged one is redone, with one warning naming it."""
+        complete, problem = is_complete(path, loader)
+        if problem is not None and str(path) not in self.warned:
+            self.warned.add(str(path))
+            self.log(f"warning: {problem}; its unit is redone")
+        return complete
 
     def _finished(self, path: Path, data: Any, label: str) -> None:
         write_json(path, data)
@@ -311,10 +329,10 @@ class BenchmarkRun:
         """Solve and evaluate every preset (cheap, in this process)."""
         for env_id in self.protocol.presets:
             path = self.reference_path(env_id)
-            if not path.exists():
+            if not self._complete(path, load_reference):
                 self._finished(path, reference_result(env_id), f"optimum of {env_id}")
         fig6 = self.folder / "references" / "fig6.json"
-        if not fig6.exists():
+        if self.protocol.fig6_points > 0 and not self._complete(fig6, load_fig6):
             self._finished(fig6, fig6_result(self.protocol.fig6_points), "Fig. 6 curve")
 
     def run_training(self) -> None:
@@ -331,13 +349,23 @@ class BenchmarkRun:
         if self.jobs <= 1:
             for job in pending:
                 self.log(f"training {job.name} (budget {job.timesteps or 'of the YAML'}) ...")
-                self._finished(self.agent_path(job), training_result(job, runs_dir), job.name)
+                try:
+                    result = training_result(job, runs_dir)
+                except KeyboardInterrupt as interrupt:
+                    raise Interrupted(
+                        f"interrupted: {job.name} saved its checkpoint; run the same command again to continue",
+                        getattr(interrupt, "signum", 2),
+                    ) from None
+                self._finished(self.agent_path(job), result, job.name)
             return
-        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn"), initializer=_one_thread) as pool:
-            futures = {pool.submit(training_result, job, runs_dir): job for job in pending}
-            for future in as_completed(futures):
-                job = futures[future]
-                self._finished(self.agent_path(job), future.result(), job.name)
+        # Each unit in a fresh spawned process that dies with this one and stops on Ctrl-C (experiments.processes).
+        jobs = {job.name: job for job in pending}
+        run_in_workers(
+            [Task(job.name, _worker_training, (job, runs_dir)) for job in pending],
+            self.jobs,
+            on_result=lambda name, result: self._finished(self.agent_path(jobs[name]), result, name),
+            on_start=lambda name, pid: self.log(f"training {name} in worker pid {pid} ..."),
+        )
 
     def _run_on_ray(self, pending: Iterable[TrainingJob], runs_dir: str) -> None:
         try:
@@ -355,6 +383,11 @@ class BenchmarkRun:
             ready, remaining = ray.wait(remaining, num_returns=1)
             job = futures[ready[0]]
             self._finished(self.agent_path(job), ray.get(ready[0]), job.name)
+
+
+def _worker_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
+    _one_thread()
+    return training_result(job, runs_dir)
 
 
 def _one_thread() -> None:

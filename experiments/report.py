@@ -6,7 +6,6 @@ every number and curve comes from the JSON files written by :mod:`experiments.be
 
 from __future__ import annotations
 
-import json
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -35,34 +34,32 @@ POLICY_TITLES = {
 }
 
 
-
 def _seeds(count: int) -> str:
     """``'1 seed'``, ``'3 seeds'``."""
     return f"{count} seed" if count == 1 else f"{count} seeds"
+
 
 def load_results(folder: str | Path) -> dict[str, Any]:
     """Every result file of one protocol folder."""
     folder = Path(folder)
     if not (folder / "references").is_dir():
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
+    # Each file is checked against the schema of what the report reads (experiments.result_files): a
+    # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
+    from experiments.result_files import load_agent, load_fig6, load_meta, load_reference
+
     references = {
-        path.stem: json.loads(path.read_text())
-        for path in sorted((folder / "references").glob("*.json"))
-        if path.stem != "fig6"
+        path.stem: load_reference(path) for path in sorted((folder / "references").glob("*.json")) if path.stem != "fig6"
     }
     fig6 = folder / "references" / "fig6.json"
-    agents = (
-        [json.loads(path.read_text()) for path in sorted((folder / "agents").glob("*.json"))]
-        if (folder / "agents").is_dir()
-        else []
-    )
+    agents = [load_agent(path) for path in sorted((folder / "agents").glob("*.json"))] if (folder / "agents").is_dir() else []
     meta_file = folder / "meta.json"
     return {
         "folder": folder,
         "references": references,
-        "fig6": json.loads(fig6.read_text()) if fig6.exists() else None,
+        "fig6": load_fig6(fig6) if fig6.exists() else None,
         "agents": agents,
-        "meta": json.loads(meta_file.read_text()) if meta_file.exists() else {},
+        "meta": load_meta(meta_file) if meta_file.exists() else {},
     }
 
 

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import time
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 
 def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
@@ -28,17 +28,27 @@ def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
 
 def run(args: argparse.Namespace) -> int:
     """Run a protocol, then build its report."""
-    from experiments.benchmark import PROTOCOLS, BenchmarkRun, write_json
-    from experiments.report import build_report
+    from agents.checks import check_out_folder
+    from experiments.benchmark import PROTOCOLS, BenchmarkRun
+    from experiments.processes import FolderLock, sigterm_as_interrupt
 
-    if args.quick == args.full:
+    if args.protocol is not None:  # hidden: the fault tests' tiny protocol
+        if args.quick or args.full:
+            raise ValueError("give one of --quick, --full or --protocol")
+        if args.protocol not in PROTOCOLS:
+            raise ValueError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {args.protocol!r}")
+        name = args.protocol
+    elif args.quick == args.full:
         raise ValueError("choose one protocol: --quick (a few minutes) or --full (hours)")
+    else:
+        name = "quick" if args.quick else "full"
     if args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    name = "quick" if args.quick else "full"
     protocol = PROTOCOLS[name]()
     results_dir = Path(args.results)
     out = Path(args.out or f"reports/{name}")
+    check_out_folder(out, "--out")
+    check_out_folder(args.runs, "--runs")
     started = time.time()
     runner = BenchmarkRun(
         protocol,
@@ -49,10 +59,34 @@ def run(args: argparse.Namespace) -> int:
         commit=args.commit,
         log=lambda message: print(f"[{time.time() - started:7.1f} s] {message}", flush=True),
     )
+    lock = FolderLock(runner.folder)
+    try:
+        lock.acquire()
+    except OSError as error:
+        raise ValueError(f"--results: cannot write to {runner.folder} ({error.strerror or error})") from None
+    try:
+        with sigterm_as_interrupt():
+            return _run_locked(runner, name, out, args)
+    finally:
+        lock.release()
+
+
+def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> int:
+    """The sweep, while this process holds the results folder's lock."""
+    from experiments.benchmark import write_json
+    from experiments.report import build_report
+    from experiments.result_files import ResultFileError, load_meta
+
+    protocol = runner.protocol
     runner.log(f"benchmark '{name}': {len(protocol.presets)} presets to solve, {len(protocol.training)} agents to train")
     # meta.json lists every invocation that worked on these results (a sweep may be resumed elsewhere).
     meta_path = runner.folder / "meta.json"
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"protocol": name}
+    meta = {"protocol": name}
+    if meta_path.exists():
+        try:
+            meta = load_meta(meta_path)
+        except ResultFileError as error:
+            runner.log(f"warning: {error}; its record of earlier invocations is started anew")
     invocations = meta.get("invocations", [meta] if "command" in meta else [])
     write_json(meta_path, {"protocol": name, "invocations": [*invocations, _meta(name, args)]})
     if args.commit:
@@ -97,4 +131,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", help="folder of the report (default reports/<protocol>/)")
     parser.add_argument("--commit", action="store_true", help="git-commit each result file as it is written")
     parser.add_argument("--quiet", action="store_true", help="do not print the report's summary at the end")
+    parser.add_argument("--protocol", help=argparse.SUPPRESS)  # e.g. 'smoke', the fault tests' tiny protocol
     parser.set_defaults(handler=run)

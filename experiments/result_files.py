@@ -1,0 +1,170 @@
+"""Schemas of the benchmark's result files: a file is complete and valid, or its unit is pending.
+
+A result file counts as finished only if it parses as JSON and holds every key the report reads,
+with the right type. A truncated file (a disk that filled up, a copy cut short), a file that is not
+JSON, or valid JSON of the wrong shape (``{}``, ``[1, 2]``) is not a result: ``ejgym benchmark``
+redoes its unit with a warning naming the file, and ``ejgym report`` refuses with one line naming it.
+
+A schema is a type (``str``, ``NUMBER``, ``list``, ``dict``), a dict of key -> schema (the keys
+required, others allowed), or a one-item list ``[schema]``: a non-empty list whose items all match.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+NUMBER = (int, float)
+"""Any JSON number (NaN and infinities included: an unfinished episode has no time)."""
+INTEGER = int
+
+_EPISODE = {"time": NUMBER, "actions": list, "states": list}
+_EVALUATION = {"summary": {"median": NUMBER, "success_rate": NUMBER, "count": NUMBER}, "episodes": [_EPISODE]}
+
+AGENT = {
+    "env_id": str,
+    "algo": str,
+    "seed": INTEGER,
+    "timesteps": INTEGER,
+    "train_seconds": NUMBER,
+    "learning_curve": list,
+    "evaluation": _EVALUATION,
+    "config": {"hyperparams": dict},
+}
+"""``agents/<env>__<algo>__<seed>.json``: one trained agent."""
+
+_REFERENCE = {
+    "env_id": str,
+    "kind": str,
+    "dt": NUMBER,
+    "optimum": {"final_time": NUMBER, "samples": {"t": list, "state": list, "u": list}},
+    "policies": dict,
+}
+REFERENCE_BY_KIND = {
+    "rest-to-rest": {
+        **_REFERENCE,
+        "optimum": {**_REFERENCE["optimum"], "samples": {"t": list, "state": list, "u": list, "switching_function": list}},
+        "discrete": {"final_time": NUMBER},
+    },
+    "vsa": _REFERENCE,
+}
+"""``references/<env>.json``, by its ``kind``."""
+
+FIG6 = {"final_times": list}
+"""``references/fig6.json`` (the curves of each spring are optional)."""
+FIG6_CURVE = {"max_deflection": list}
+
+META = dict
+"""``meta.json``: the invocations that worked on the results."""
+
+
+class ResultFileError(ValueError):
+    """A result file that is missing its content: names the file and what is wrong."""
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(f"{path} is not a complete result file ({reason})")
+        self.path = path
+        self.reason = reason
+
+
+def mismatch(value: Any, schema: Any, where: str = "") -> str | None:
+    """What in ``value`` does not match ``schema`` (``None`` if all does)."""
+    place = where or "the top level"
+    if isinstance(schema, dict):
+        if not isinstance(value, dict):
+            return f"{place} should be an object, is {_kind(value)}"
+        for key, sub in schema.items():
+            if key not in value:
+                return f"{where + '.' if where else ''}{key} is missing"
+            problem = mismatch(value[key], sub, f"{where + '.' if where else ''}{key}")
+            if problem is not None:
+                return problem
+        return None
+    if isinstance(schema, list):
+        if not isinstance(value, list):
+            return f"{place} should be a list, is {_kind(value)}"
+        if not value:
+            return f"{place} is an empty list"
+        for index, item in enumerate(value):
+            problem = mismatch(item, schema[0], f"{where}[{index}]")
+            if problem is not None:
+                return problem
+        return None
+    if isinstance(value, bool) or not isinstance(value, schema):  # JSON true/false is no number
+        expected = "a number" if schema is NUMBER else _kind(schema())
+        return f"{place} should be {expected}, is {_kind(value)}"
+    return None
+
+
+def _kind(value: Any) -> str:
+    names = {dict: "an object", list: "a list", str: "a string", bool: "a boolean", int: "an integer", float: "a number"}
+    return names.get(type(value), "null" if value is None else type(value).__name__)
+
+
+def read_json(path: Path) -> Any:
+    """The parsed content of ``path``; :class:`ResultFileError` if it cannot be read or is not JSON."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ResultFileError(path, f"cannot be read: {error}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        reason = "empty" if not text.strip() else f"not JSON, or cut short: {error}"
+        raise ResultFileError(path, reason) from None
+
+
+def check(path: Path, value: Any, schema: Any) -> Any:
+    """``value`` if it matches ``schema``, else :class:`ResultFileError` naming ``path``."""
+    problem = mismatch(value, schema)
+    if problem is not None:
+        raise ResultFileError(path, problem)
+    return value
+
+
+def load_agent(path: Path) -> dict[str, Any]:
+    """One agent's result file, validated."""
+    return check(path, read_json(path), AGENT)
+
+
+def load_reference(path: Path) -> dict[str, Any]:
+    """One preset's reference file, validated against the schema of its kind."""
+    value = read_json(path)
+    kind = value.get("kind") if isinstance(value, dict) else None
+    if kind not in REFERENCE_BY_KIND:
+        check(path, value, {"kind": str})
+        raise ResultFileError(path, f"kind should be one of {sorted(REFERENCE_BY_KIND)}, is {kind!r}")
+    check(path, value, REFERENCE_BY_KIND[kind])
+    for name, evaluation in value["policies"].items():
+        problem = mismatch(evaluation, _EVALUATION, f"policies.{name}")
+        if problem is not None:
+            raise ResultFileError(path, problem)
+    return value
+
+
+def load_fig6(path: Path) -> dict[str, Any]:
+    """The Fig. 6 curves, validated."""
+    value = check(path, read_json(path), FIG6)
+    for spring in ("linear", "cubic"):
+        if spring in value:
+            problem = mismatch(value[spring], FIG6_CURVE, spring)
+            if problem is not None:
+                raise ResultFileError(path, problem)
+    return value
+
+
+def load_meta(path: Path) -> dict[str, Any]:
+    """``meta.json``, validated."""
+    return check(path, read_json(path), META)
+
+
+def is_complete(path: Path, loader: Any) -> tuple[bool, str | None]:
+    """``(True, None)`` for a valid file, ``(False, None)`` for none, ``(False, message)`` for a damaged one."""
+    if not path.exists():
+        return False, None
+    try:
+        loader(path)
+    except ResultFileError as error:
+        return False, str(error)
+    return True, None
