@@ -94,6 +94,8 @@ def check_model_kwargs(algorithm: Any, model_kwargs: dict[str, Any], where: str)
         number_ok = isinstance(value, int | float) and not isinstance(value, bool)
         if key in _INTEGERS and not (isinstance(value, int) and not isinstance(value, bool)):
             raise ValueError(f"{where}: {key} must be an integer >= {low:g}, got {value!r}")
+        if key in _INTEGERS and not low <= value:
+            raise ValueError(f"{where}: {key} must be an integer >= {low:g}, got {value!r}")
         if not number_ok or not (low <= value if inclusive else low < value) or not value <= high or math.isnan(value):
             interval = f"{'[' if inclusive else '('}{low:g}, {high:g}{']' if high < math.inf else ')'}"
             raise ValueError(f"{where}: {key} must be a number in {interval}, got {value!r}")

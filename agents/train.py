@@ -38,7 +38,14 @@ from agents.checkpoint import (
     read_state,
     write_checkpoint,
 )
-from agents.checks import check_counts, check_env, check_model_kwargs, check_out_folder, check_run_name
+from agents.checks import (
+    check_counts,
+    check_env,
+    check_model_kwargs,
+    check_out_folder,
+    check_run_name,
+    registered_env,
+)
 from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
 from agents.rollout import EpisodeRecord, run_episodes
 
@@ -89,8 +96,7 @@ class TrainConfig:
         """Validate the settings."""
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {self.algo!r}")
-        if self.env_id not in gym.registry:
-            raise ValueError(f"env_id must be a registered id, got {self.env_id!r}")
+        registered_env(self.env_id, "env_id (--env)")
         check_run_name(self.run_name)
         for name in ("eval_freq", "checkpoint_freq"):
             if getattr(self, name) < 0:

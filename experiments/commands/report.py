@@ -8,9 +8,12 @@ from pathlib import Path
 
 def run(args: argparse.Namespace) -> int:
     """Build the report."""
+    from agents.checks import check_out_folder
     from experiments.report import build_report
 
-    report = build_report(Path(args.results), Path(args.out))
+    if not Path(args.results).is_dir():
+        raise ValueError(f"results: no such folder {args.results}")
+    report = build_report(Path(args.results), check_out_folder(args.out, "--out"))
     print(f"report written to {report}")
     return 0
 
