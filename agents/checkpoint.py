@@ -25,6 +25,8 @@ from pathlib import Path
 from typing import Any
 
 STATE = "state.json"
+_DAMAGED = (EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError, ValueError, KeyError, AttributeError)
+_DAMAGED += (AssertionError, RuntimeError)  # SB3 asserts on a zip without data, torch raises on a cut tensor
 
 
 class CheckpointError(ValueError):
@@ -110,7 +112,7 @@ def load_part(path: str | Path, load: Callable[[], Any]) -> Any:
         return load()
     except CheckpointError:
         raise
-    except (EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError, ValueError, KeyError, AttributeError) as error:
+    except _DAMAGED as error:
         detail = str(error) or type(error).__name__
         raise CheckpointError(f"{path} is damaged ({detail}); {_advice(path.parent)}") from None
 

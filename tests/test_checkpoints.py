@@ -1,0 +1,110 @@
+"""Checkpoints: written as one consistent unit, present after a short run, damaged parts named on --resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+import pytest
+
+from agents.checkpoint import CheckpointError, checkpoint_ready, read_state, write_checkpoint
+from agents.train import TrainConfig, Trainer
+from experiments.cli import main
+
+VSA = "VSAEnergyPumpingLinearT2-v0"
+
+
+def constant_scorer(records):
+    return [{"score": 0.5} for _ in records]
+
+
+@pytest.fixture(scope="module")
+def sac_run(tmp_path_factory):
+    """A 64-step SAC run with the default checkpoint interval (50 000 steps, far beyond its budget)."""
+    root = tmp_path_factory.mktemp("sac")
+    config = TrainConfig(
+        algo="sac",
+        env_id=VSA,
+        timesteps=64,
+        out=str(root),
+        run_name="run",
+        eval_freq=32,
+        eval_episodes=1,
+        progress_bar=False,
+        overrides={"policy_kwargs": "dict(net_arch=[8])", "learning_starts": 16, "batch_size": 16, "buffer_size": 1000},
+    )
+    assert config.checkpoint_freq > config.timesteps
+    return Trainer(config, scorer=constant_scorer).run()
+
+
+def test_a_run_shorter_than_the_checkpoint_interval_checkpoints_at_its_end(sac_run):
+    directory = sac_run / "checkpoint"
+    for part in ("model.zip", "replay_buffer.pkl", "vecnormalize.pkl", "state.json"):
+        assert (directory / part).exists(), part
+    assert read_state(directory)["num_timesteps"] == 64
+    leftovers = [p.name for p in sac_run.rglob("*") if "partial" in p.name or p.name.endswith(".old")]
+    assert leftovers == []  # no temporary file or folder stays behind
+
+
+@pytest.mark.parametrize("part", ["replay_buffer.pkl", "state.json", "model.zip", "vecnormalize.pkl"])
+def test_a_damaged_part_on_resume_is_named_in_one_line(sac_run, tmp_path, capsys, part):
+    run = tmp_path / "run"
+    shutil.copytree(sac_run, run)
+    path = run / "checkpoint" / part
+    os.truncate(path, path.stat().st_size // 3)
+    assert main(["train", "--resume", str(run), "--timesteps", "96", "--no-progress-bar"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and str(path) in lines[0] and "delete" in lines[0], err
+
+
+def test_a_missing_replay_buffer_is_refused_rather_than_resumed_empty(sac_run, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(sac_run, run)
+    (run / "checkpoint" / "replay_buffer.pkl").unlink()
+    assert main(["train", "--resume", str(run), "--timesteps", "96", "--no-progress-bar"]) == 2
+    assert "replay_buffer.pkl" in capsys.readouterr().err
+
+
+def write_parts(value):
+    def write(directory):
+        (directory / "model.zip").write_text(value)
+        (directory / "replay_buffer.pkl").write_text(value)
+
+    return write
+
+
+def test_a_checkpoint_interrupted_while_written_leaves_the_previous_one_whole(tmp_path):
+    directory = tmp_path / "checkpoint"
+    write_checkpoint(directory, write_parts("first"), lambda: {"num_timesteps": 1})
+
+    def half(folder):
+        (folder / "model.zip").write_text("second")
+        raise KeyboardInterrupt  # Ctrl-C (or a kill) between two parts
+
+    with pytest.raises(KeyboardInterrupt):
+        write_checkpoint(directory, half, lambda: {"num_timesteps": 2})
+    assert (directory / "model.zip").read_text() == "first"
+    assert (directory / "replay_buffer.pkl").read_text() == "first"
+    assert read_state(directory)["num_timesteps"] == 1
+    write_checkpoint(directory, write_parts("third"), lambda: {"num_timesteps": 3})  # the leftover is cleared
+    assert (directory / "model.zip").read_text() == "third" and read_state(directory)["num_timesteps"] == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint"]
+
+
+def test_a_crash_between_the_two_renames_is_recovered(tmp_path):
+    directory = tmp_path / "checkpoint"
+    write_checkpoint(directory, write_parts("first"), lambda: {"num_timesteps": 1})
+    os.replace(directory, tmp_path / "checkpoint.old")  # the state a kill after the first rename leaves
+    assert checkpoint_ready(directory)
+    assert read_state(directory)["num_timesteps"] == 1 and (directory / "model.zip").read_text() == "first"
+
+
+def test_a_state_file_of_the_wrong_shape_is_named(tmp_path):
+    directory = tmp_path / "checkpoint"
+    directory.mkdir()
+    (directory / "state.json").write_text(json.dumps([1, 2]))
+    with pytest.raises(CheckpointError, match=r"state\.json"):
+        read_state(directory)
