@@ -63,6 +63,14 @@ def pid_alive(pid: int) -> bool:
         return True
 
 
+def _start_time(pid: int) -> str | None:
+    """The kernel's start time of ``pid`` (Linux), which tells a reused pid from its first owner."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
 class FolderLock:
     """``<folder>/.lock`` holding the owner's pid; ``acquire`` refuses while that process lives."""
 
@@ -75,9 +83,19 @@ class FolderLock:
     def owner(self) -> int | None:
         """The pid in the lock file, if there is a readable one."""
         try:
-            return int(self.path.read_text().strip())
-        except (OSError, ValueError):
+            return int(self.path.read_text().split()[0])
+        except (OSError, ValueError, IndexError):
             return None
+
+    def _owner_alive(self, owner: int) -> bool:
+        if not pid_alive(owner):
+            return False
+        try:
+            recorded = self.path.read_text().split()[1]
+        except (OSError, IndexError):
+            return True  # no start time recorded: the pid alone decides
+        current = _start_time(owner)
+        return current is None or current == recorded  # another start time: the pid was reused
 
     def acquire(self) -> None:
         """Take the lock, or raise ``ValueError`` naming the live owner."""
@@ -87,7 +105,7 @@ class FolderLock:
                 descriptor = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
                 owner = self.owner()
-                if owner is not None and owner != os.getpid() and pid_alive(owner):
+                if owner is not None and owner != os.getpid() and self._owner_alive(owner):
                     raise ValueError(
                         f"another benchmark (pid {owner}) is working on {self.folder}; wait for it or stop it "
                         f"(its lock file is {self.path})"
@@ -97,7 +115,7 @@ class FolderLock:
                     self.path.unlink()
                 continue
             with os.fdopen(descriptor, "w") as stream:
-                stream.write(f"{os.getpid()}\n")
+                stream.write(f"{os.getpid()} {_start_time(os.getpid()) or ''}\n")
             self.held = True
             return
         raise ValueError(f"could not take the lock {self.path}; another benchmark keeps taking it")
@@ -188,7 +206,11 @@ def _worker_main(key: str, function: Callable[..., Any], args: tuple[Any, ...], 
         _state["running"] = False
         results.put((key, "interrupted", None))
         return
-    except BaseException as error:  # sent to the main process, which decides what to show
+    except ValueError as error:  # a refusal (bad setting, damaged checkpoint): its one-line message says it all
+        _state["running"] = False
+        results.put((key, "error", str(error)))
+        return
+    except BaseException as error:  # a bug: the main process shows the worker's traceback
         _state["running"] = False
         results.put((key, "error", "".join(traceback.format_exception(error)).rstrip()))
         return
@@ -289,7 +311,7 @@ def _collect(
     if status == "done":
         on_result(key, value)
     elif status == "error":
-        failures.append(f"{key} failed in its worker:\n{value}")
+        failures.append(f"{key} failed in its worker: {value}")
     else:  # interrupted although this process was not (a signal sent to the worker alone)
         raise KeyboardInterrupt
 

@@ -205,3 +205,21 @@ def test_a_damaged_reference_file_is_redone(clean, tmp_path, capsys):
     finish(folder)
     assert str(path) in capsys.readouterr().out
     assert load_reference(path)["optimum"] == load_reference(clean / "results" / "smoke" / "references" / path.name)["optimum"]
+
+
+def test_a_lock_whose_pid_was_reused_by_another_process_is_stale(tmp_path):
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        lock = FolderLock(tmp_path)
+        lock.path.write_text(f"{other.pid} 1\n")  # the owner started at tick 1, this process did not
+        if Path(f"/proc/{other.pid}/stat").exists():
+            lock.acquire()
+            assert lock.owner() == os.getpid()
+            lock.release()
+            assert not lock.path.exists()
+        lock.path.write_text(f"{other.pid}\n")  # no start time recorded: the live pid holds it
+        with pytest.raises(ValueError, match=f"pid {other.pid}"):
+            FolderLock(tmp_path).acquire()
+    finally:
+        other.kill()
+        other.wait()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
+import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     """Run a protocol, then build its report."""
     from agents.checks import check_out_folder
     from experiments.benchmark import PROTOCOLS, BenchmarkRun
-    from experiments.processes import FolderLock, sigterm_as_interrupt
+    from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
 
     if args.protocol is not None:  # hidden: the fault tests' tiny protocol
         if args.quick or args.full:
@@ -59,16 +60,22 @@ def run(args: argparse.Namespace) -> int:
         commit=args.commit,
         log=lambda message: print(f"[{time.time() - started:7.1f} s] {message}", flush=True),
     )
-    lock = FolderLock(runner.folder)
+    # One sweep at a time on these results and on these run folders.
+    locks = [FolderLock(runner.folder), FolderLock(runner.runs_dir / protocol.name)]
     try:
-        lock.acquire()
-    except OSError as error:
-        raise ValueError(f"--results: cannot write to {runner.folder} ({error.strerror or error})") from None
-    try:
+        for flag, lock in zip(("--results", "--runs"), locks, strict=True):
+            try:
+                lock.acquire()
+            except OSError as error:
+                raise ValueError(f"{flag}: cannot write to {lock.folder} ({error.strerror or error})") from None
         with sigterm_as_interrupt():
             return _run_locked(runner, name, out, args)
+    except WorkerError as error:
+        print(f"ejgym: error: {error}", file=sys.stderr)
+        return 1
     finally:
-        lock.release()
+        for lock in locks:
+            lock.release()
 
 
 def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> int:
