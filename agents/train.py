@@ -311,7 +311,10 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         set_random_seed(config.seed)
         algorithm = _algorithm(config.algo)
-        vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
+        try:
+            vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
+        except TypeError as error:  # a wrapper's arguments
+            raise ValueError(f"hyperparameters (--set/--hyperparams): env_wrapper of {config.env_id}: {error}") from None
         directory = self.checkpoint_dir
         checkpoint = directory / "model.zip"
         if resume:
@@ -335,9 +338,9 @@ class Trainer:
             self.best_score = state["best_score"]
             self.train_seconds_before = self._recorded_train_seconds(state)
         else:
-            if self.hyperparams.normalize is not None:
-                vec_env = VecNormalize(vec_env, **self.hyperparams.normalize)
             try:
+                if self.hyperparams.normalize is not None:
+                    vec_env = VecNormalize(vec_env, **self.hyperparams.normalize)
                 model = algorithm(
                     env=vec_env,
                     seed=config.seed,
