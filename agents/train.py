@@ -71,7 +71,7 @@ class TrainConfig:
     out: str = "runs"
     """Folder that receives the run folder."""
     run_name: str | None = None
-    """Name of the run folder; default ``<env>__<algo>__<seed>__<UTC time>``."""
+    """Name of the run folder inside ``out``, a single folder name; default ``<env>__<algo>__<seed>__<UTC time>``."""
     eval_freq: int = 20_000
     """Evaluate every this many environment steps (0: never during training)."""
     eval_episodes: int = 3

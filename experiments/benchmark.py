@@ -1,10 +1,10 @@
 """The benchmark protocols: solve every preset, train the agents, evaluate everything, write result files.
 
 Every unit of work writes one JSON file under ``<results>/<protocol>/``; the report
-(:mod:`experiments.report`) is built from those files alone. A unit whose file exists is not redone,
-so an interrupted sweep resumes where it stopped (a training run with a checkpoint but no result
-resumes from its checkpoint), and the files can be committed as they finish so that another machine
-picks up the rest.
+(:mod:`experiments.report`) is built from those files alone. A unit whose file is complete and valid
+(:mod:`experiments.result_files`) is not redone, so an interrupted sweep resumes where it stopped (a
+training run with a checkpoint but no result resumes from its checkpoint), and the files can be
+committed as they finish so that another machine picks up the rest.
 
 - ``references/<env id>.json``: the optimum of a preset (continuous and LP for rest-to-rest, the
   indirect method for the VSA), sampled for the figures, and the evaluation of the reference and
