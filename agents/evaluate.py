@@ -8,16 +8,15 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.algorithms import algorithm
 from agents.checkpoint import load_part
 from agents.checks import check_env
 from agents.hyperparams import ALGOS, Hyperparams
-from agents.metrics import summarize
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
-from agents.scoring import make_scorer
+from agents.scoring import score_episodes, summarize_episodes
 
 
 @dataclass
@@ -43,25 +42,10 @@ class Evaluation:
         }
 
 
-def _scored(
-    env_id: str, env_kwargs: dict[str, Any], records: list[EpisodeRecord]
-) -> tuple[list[dict[str, Any]], dict[str, float]]:
-    scores = make_scorer(env_id, env_kwargs)(records)
+def _scored(records: list[EpisodeRecord]) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    scores = score_episodes(records)
     episodes = [{**record.as_dict(), **score} for record, score in zip(records, scores, strict=True)]
-    summary = summarize([s["score"] for s in scores], [r.success for r in records]).as_dict()
-    if records[0].task == "rest-to-rest":
-        summary["median_score_continuous"] = float(np.median([s["score_continuous"] for s in scores]))
-        reached = [r.time for r in records if r.success]
-        summary["median_time"] = float(np.median(reached)) if reached else float("nan")
-        # medians over the episodes: with randomisation each episode has its own optimum
-        summary["lp_time"] = float(np.median([s["lp_time"] for s in scores]))
-        summary["continuous_time"] = float(np.median([s["continuous_time"] for s in scores]))
-    else:
-        summary["median_achieved"] = float(np.median([s["achieved"] for s in scores]))
-        summary["optimum"] = float(np.median([s["optimum"] for s in scores]))
-        summary["median_potential_energy_stiff"] = float(np.median([r.potential_energy_stiff for r in records]))
-        summary["median_potential_energy_soft"] = float(np.median([r.potential_energy_soft for r in records]))
-    return episodes, summary
+    return episodes, summarize_episodes(records, scores)
 
 
 def evaluate_named_policy(
@@ -77,7 +61,7 @@ def evaluate_named_policy(
     env = check_env(env_id, env_kwargs)
     policy = make_policy(name, env)
     records = run_episodes(policy, env, episodes, seed=seed, record_actions=record_trajectory, record_states=record_trajectory)
-    scored, summary = _scored(env_id, env_kwargs, records)
+    scored, summary = _scored(records)
     return Evaluation(name, env_id, env_kwargs, scored, summary)
 
 
@@ -107,11 +91,9 @@ def load_run(model_path: str | Path) -> dict[str, Any]:
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise ValueError(f"--model: {config_file} is damaged or not a run's config ({error!r})") from None
     if algo not in ALGOS:
-        raise ValueError(f"--model: {config_file} records algo {algo!r}, not one of {tuple(ALGOS)}")
-    from stable_baselines3 import PPO, SAC
-
+        raise ValueError(f"--model: {config_file} records algo {algo!r}, not one of {', '.join(ALGOS)}")
     # SB3 model files are pickles: loading one runs the code it holds. Load only runs you made or trust.
-    model = load_part(model_path, lambda: {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu"))
+    model = load_part(model_path, lambda: algorithm(algo).load_class().load(model_path, device="cpu"))
     return {"model": model, "run_dir": run_dir, "record": record, "normalizer": _normalizer_beside(model_path)}
 
 
@@ -150,7 +132,7 @@ def evaluate_model(
         record_actions=record_trajectory,
         record_states=record_trajectory,
     )
-    scored, summary = _scored(env_id, kwargs, records)
+    scored, summary = _scored(records)
     extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}
     return Evaluation(f"{record['config']['algo']} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
 

@@ -34,26 +34,18 @@ AGENT = {
 }
 """``agents/<env>__<algo>__<seed>.json``: one trained agent."""
 
-_REFERENCE = {
+REFERENCE = {
     "env_id": str,
     "kind": str,
     "dt": NUMBER,
     "optimum": {"final_time": NUMBER, "samples": {"t": list, "state": list, "u": list}},
     "policies": dict,
 }
-REFERENCE_BY_KIND = {
-    "rest-to-rest": {
-        **_REFERENCE,
-        "optimum": {**_REFERENCE["optimum"], "samples": {"t": list, "state": list, "u": list, "switching_function": list}},
-        "discrete": {"final_time": NUMBER},
-    },
-    "vsa": _REFERENCE,
-}
-"""``references/<env>.json``, by its ``kind``."""
+"""``references/<env>.json``: what every problem's reference holds. ``kind`` names a registered
+problem, whose ``reference_schema`` (a class attribute, if it has one) adds its own keys."""
 
-FIG6 = {"final_times": list}
-"""``references/fig6.json`` (the curves of each spring are optional)."""
-FIG6_CURVE = {"max_deflection": list}
+CURVE: Any = dict
+"""``references/<curve>.json``: a non-empty object; the problem's ``curve_schema`` (if any) adds its keys."""
 
 META = dict
 """``meta.json``: the invocations that worked on the results."""
@@ -128,14 +120,19 @@ def load_agent(path: Path) -> dict[str, Any]:
     return check(path, read_json(path), AGENT)
 
 
+def _problems() -> dict[str, Any]:
+    from agents.problems import PROBLEMS
+
+    return PROBLEMS
+
+
 def load_reference(path: Path) -> dict[str, Any]:
-    """One preset's reference file, validated against the schema of its kind."""
-    value = read_json(path)
-    kind = value.get("kind") if isinstance(value, dict) else None
-    if kind not in REFERENCE_BY_KIND:
-        check(path, value, {"kind": str})
-        raise ResultFileError(path, f"kind should be one of {sorted(REFERENCE_BY_KIND)}, is {kind!r}")
-    check(path, value, REFERENCE_BY_KIND[kind])
+    """One preset's reference file, validated against the common schema and its problem's own."""
+    value = check(path, read_json(path), REFERENCE)
+    problems = _problems()
+    if value["kind"] not in problems:
+        raise ResultFileError(path, f"kind should be one of {', '.join(problems)}, is {value['kind']!r}")
+    check(path, value, getattr(problems[value["kind"]], "reference_schema", None) or {})
     for name, evaluation in value["policies"].items():
         problem = mismatch(evaluation, _EVALUATION, f"policies.{name}")
         if problem is not None:
@@ -143,14 +140,14 @@ def load_reference(path: Path) -> dict[str, Any]:
     return value
 
 
-def load_fig6(path: Path) -> dict[str, Any]:
-    """The Fig. 6 curves, validated."""
-    value = check(path, read_json(path), FIG6)
-    for spring in ("linear", "cubic"):
-        if spring in value:
-            problem = mismatch(value[spring], FIG6_CURVE, spring)
-            if problem is not None:
-                raise ResultFileError(path, problem)
+def load_curve(path: Path) -> dict[str, Any]:
+    """A problem's optimal curve (``references/<curve name>.json``), validated."""
+    value = check(path, read_json(path), CURVE)
+    if not value:
+        raise ResultFileError(path, "the top level is an empty object")
+    for problem in _problems().values():
+        if getattr(problem, "curve_name", None) == path.stem:
+            check(path, value, getattr(problem, "curve_schema", None) or {})
     return value
 
 

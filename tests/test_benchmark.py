@@ -18,7 +18,8 @@ def tiny_protocol(name: str = "tiny") -> Protocol:
         TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
         TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 64, 32),
     )
-    return Protocol(name, jobs, fig6_points=4, presets=("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"))
+    presets = ("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0", "VSAThrowingLinearT2-v0")
+    return Protocol(name, jobs, curve_points=4, presets=presets)
 
 
 def shrink(resolved_hyperparams):
@@ -76,6 +77,43 @@ def test_report_rebuilds_identically_from_the_files(finished, tmp_path, capsys):
     assert (tmp_path / "again" / "report.md").read_text() == finished["report"].read_text()
 
 
+def test_report_json_holds_the_numbers_of_the_run_files(finished, capsys):
+    folder = finished["runner"].folder
+    assert main(["report", str(folder), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["presets"]
+    assert set(summary) == set(finished["runner"].protocol.presets)
+    for path in sorted((folder / "agents").glob("*.json")):
+        result = json.loads(path.read_text())
+        entry = summary[result["env_id"]][result["algo"]]
+        assert entry["kind"] == "agent" and entry["seeds"] == 1
+        assert entry["median"] == result["evaluation"]["summary"]["median"]
+        assert entry["decisions"] == result["timesteps"]
+        assert entry["wall_clock_min"] == pytest.approx(result["train_seconds"] / 60.0)
+    reference = json.loads((folder / "references" / "VSAThrowingLinearT2-v0.json").read_text())
+    throwing = summary["VSAThrowingLinearT2-v0"]
+    assert throwing["optimal"]["kind"] == "reference" and throwing["stiff"]["kind"] == "baseline"
+    assert throwing["optimal"]["median"] == reference["policies"]["optimal"]["summary"]["median"]
+
+
+def test_report_rewrites_the_readme_table_from_the_json(finished, tmp_path, capsys):
+    from experiments.summary import END, START
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{START}\nstale\n{END}\n\nafter\n")
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert "stale" not in text and text.startswith("# title") and text.endswith("after\n")
+    result = json.loads((finished["runner"].folder / "agents" / "VSAEnergyPumpingLinearT2-v0__sac__0.json").read_text())
+    row = next(line for line in text.splitlines() if "`VSAEnergyPumpingLinearT2-v0`" in line)
+    assert f"{result['evaluation']['summary']['median']:.3f} (1 seed)" in row
+    assert "rewritten" in capsys.readouterr().out
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
+    assert "already up to date" in capsys.readouterr().out
+    readme.write_text("no markers\n")
+    assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 2
+    assert "no results block" in capsys.readouterr().err
+
+
 def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
     """The recorded decisions, replayed in the env, pass through every recorded state; a changed record does not."""
     import copy
@@ -103,7 +141,7 @@ def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
 
     monkeypatch.setattr(bench, "training_result", forbidden)
     monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    monkeypatch.setattr(bench, "curve_result", forbidden)
     runner = finished["runner"]
     rerun = BenchmarkRun(runner.protocol, runner.results_dir, runner.runs_dir, log=lambda _: None)
     assert rerun.pending_training() == []
@@ -122,7 +160,7 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
     )
     monkeypatch.setattr(bench, "training_result", forbidden)
     monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "fig6_result", forbidden)
+    monkeypatch.setattr(bench, "curve_result", forbidden)
     arguments = ["benchmark", "--full", "--results", str(runner.results_dir), "--runs", str(runner.runs_dir)]
     assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet"]) == 0
     assert "2 of 2 training runs already finished; 0 to go" in capsys.readouterr().out
@@ -136,7 +174,11 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     }
     assert all(job.timesteps is None for job in protocol.training)  # the budgets of the hyperparameter files
     quick = bench.quick_protocol()
-    assert {job.env_id for job in quick.training} == {"ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0"}
+    assert {job.env_id for job in quick.training} == {
+        "ViscoElasticRestToRestA-v0",
+        "VSAEnergyPumpingLinearT2-v0",
+        "VSAThrowingLinearT2-v0",
+    }
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
 
 
@@ -201,7 +243,7 @@ def test_the_benchmark_command_commits_its_meta_file(tmp_path, monkeypatch, caps
     subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: Protocol("empty", (), 2, presets=()))
-    monkeypatch.setattr(bench, "fig6_result", lambda points: {"final_times": []})
+    monkeypatch.setattr(bench, "curve_result", lambda problem, points: {"final_times": []})
     assert main(["benchmark", "--full", "--commit", "--quiet", "--out", "report"]) == 0
     log = subprocess.run(["git", "log", "--name-only", "--format=%s"], capture_output=True, text=True, check=True).stdout
     assert "results/empty/meta.json" in log and "results/empty/references/fig6.json" in log

@@ -1,4 +1,4 @@
-"""``ejgym train``: train one PPO or SAC agent on one environment."""
+"""``ejgym train``: train one agent (PPO, SAC, TQC, CrossQ: :data:`agents.algorithms.ALGORITHMS`) on one environment."""
 
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym train``."""
     parser = subparsers.add_parser(
         "train",
-        help="train one PPO or SAC agent (hyperparameters from agents/hyperparams/<algo>.yml)",
+        help="train one agent (hyperparameters from agents/hyperparams/<algo>.yml)",
         description=(
             "Train one stable-baselines3 agent on one environment. Hyperparameters come from the zoo-format "
             "block of the env id in agents/hyperparams/<algo>.yml; the run folder holds config.json, TensorBoard "
@@ -96,7 +96,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "it holds; --resume only runs you made or trust."
         ),
     )
-    parser.add_argument("--algo", choices=("ppo", "sac"), help="the algorithm (with --resume: the run's own)")
+    from agents.algorithms import ALGORITHMS
+
+    parser.add_argument(
+        "--algo", choices=tuple(ALGORITHMS), help="the algorithm (agents/algorithms.py; with --resume: the run's own)"
+    )
     parser.add_argument(
         "--env", help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0 (with --resume: the run's own)"
     )

@@ -1,0 +1,101 @@
+"""The report's part of the rest-to-rest problem (seed 000): the table and Figs. 2-4 with the best agent."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from experiments.report_tools import (
+    Rows,
+    best_agent,
+    learned_episode,
+    pyplot,
+    runs_of,
+    save_figure,
+)
+from experiments.sections.base import ReportSection
+
+
+class RestToRestSection(ReportSection):
+    """Table of arrival times and scores; phase portraits and control against the switching function."""
+
+    problem = "rest-to-rest"
+    optimum_policy = "lp"
+    optimum_label = "the optimum executed in the env (LP)"
+
+    policy_titles: ClassVar[dict[str, str]] = {
+        "lp": "discrete-time optimum (LP bound)",
+        "optimal": "certified continuous optimum, executed at dt",
+        "rigid": "rigid-body bang-bang (baseline)",
+    }
+
+    def optimum_text(self, reference: dict[str, Any]) -> str:
+        """The certified continuous time and the env's LP time."""
+        return f"t_f* {reference['optimum']['final_time']:.3f} s, LP {reference['discrete']['final_time']:.2f} s"
+
+    def header(self) -> list[str]:
+        """Score, success, arrival time and score against the continuous optimum."""
+        return [
+            "| preset | policy | score t_lp/t: median | IQM | 95 % CI | success | time t (s) | t_f*/t | "
+            "env steps (decisions) | wall-clock per agent (min) |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+
+    def optimum_row(self, title: str, reference: dict[str, Any]) -> str:
+        """The certified continuous optimum's time."""
+        final_time = reference["optimum"]["final_time"]
+        label = f"certified continuous optimum t_f* (seed 000: {final_time:.4f} s)"
+        return f"| {title} | {label} | | | | | {final_time:.4f} | 1 | | |"
+
+    def policy_cells(self, evaluation: dict[str, Any]) -> str:
+        """Success, arrival time and t_f*/t of the policy's episode."""
+        episode = evaluation["episodes"][0]
+        return f"{evaluation['summary']['success_rate']:.0%} | {episode['time']:.2f} | {episode['score_continuous']:.4f}"
+
+    def agent_cells(self, results: dict[str, Any], env_id: str, algo: str, row: dict[str, Any]) -> str:
+        """Success over seeds, each seed's arrival time, the median t_f*/t."""
+        times = ", ".join(f"{t:.2f}" for t in row["times"])
+        continuous = np.median(
+            [run["evaluation"]["summary"]["median_score_continuous"] for run in runs_of(results, env_id, algo)]
+        )
+        return f"{row['success_rate']:.0%} | {times} | {continuous:.4f}"
+
+    def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
+        """Figs. 2-4 of seed 000 for every preset, with the best agent overlaid."""
+        lines = []
+        for env_id in presets:
+            name = f"rest_to_rest_{env_id}.png"
+            _figure(results["references"][env_id], best_agent(rows, env_id), folder / name)
+            lines += [f"![{env_id}](figures/{name})", ""]
+        return lines
+
+
+def _figure(reference: dict[str, Any], best: dict[str, Any] | None, path: Path) -> None:
+    """Figs. 2-4 of seed 000: CoM phase plane, deflection phase plane, u(t) and the switching function."""
+    plt = pyplot()
+    samples = reference["optimum"]["samples"]
+    t = np.asarray(samples["t"])
+    x = np.asarray(samples["state"])
+    u = np.asarray(samples["u"])
+    sigma = np.asarray(samples["switching_function"])
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    axes[0].plot(x[:, 0], x[:, 2], color="C0", label="optimum")
+    axes[1].plot(x[:, 1], x[:, 3], color="C0", label="optimum")
+    axes[2].step(t, u, where="post", color="C0", label="optimal u*(t)")
+    axes[2].plot(t, sigma / max(np.max(np.abs(sigma)), 1e-12), color="C3", label="switching function (scaled)")
+    if best is not None:
+        learned = learned_episode(reference, best)
+        states = learned["states"]
+        label = f"{learned['algo']} (best seed, t = {learned['episode']['time']:.2f} s)"
+        axes[0].plot(states[:, 0], states[:, 2], color="C1", ls="--", label=label)
+        axes[1].plot(states[:, 1], states[:, 3], color="C1", ls="--", label=label)
+        axes[2].step(learned["action_times"], learned["actions"], where="post", color="C1", alpha=0.8, label=f"{label}: u")
+    axes[0].set(xlabel="r (m)", ylabel="r' (m/s)", title="centre of mass")
+    axes[1].set(xlabel="phi (m)", ylabel="phi' (m/s)", title="deflection")
+    axes[2].set(xlabel="t (s)", ylabel="u", title="control and switching function")
+    save_figure(fig, axes, f"Rest-to-rest, {reference['title']}", path, legend_size=7)
+
+
+SECTION = RestToRestSection()
