@@ -223,3 +223,16 @@ def test_a_lock_whose_pid_was_reused_by_another_process_is_stale(tmp_path):
     finally:
         other.kill()
         other.wait()
+
+
+@pytest.mark.parametrize("content", ["{}", "[1, 2]", '{"final_times": [0.5, 1.0], "linear": {"max_de'])
+def test_a_damaged_curve_file_is_named_by_report(clean, tmp_path, capsys, content):
+    from agents.problems import PROBLEMS
+
+    folder = copy_of(clean, tmp_path)
+    name = next(problem.curve_name for problem in PROBLEMS.values() if problem.curve_name is not None)
+    path = folder / "results" / "smoke" / "references" / f"{name}.json"
+    path.write_text(content)
+    assert main(["report", str(folder / "results" / "smoke"), "--out", str(folder / "report")]) == 2
+    error = capsys.readouterr().err
+    assert str(path) in error and "Traceback" not in error, error
