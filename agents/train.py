@@ -452,18 +452,20 @@ class Trainer:
             return  # already evaluated at this step (the last periodic evaluation)
         entry = self.evaluate(model)
         entry["final"] = final
+        quality = entry["score"]
+        if quality > self.best_score:
+            # The best model first, its record after: Ctrl-C in between (the checkpoint saved then keeps the
+            # old record) makes the resumed run evaluate this step again, never lose its best model.
+            normalizer = model.get_vec_normalize_env()
+            if normalizer is not None:
+                atomic_save(self.run_dir / "best_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
+            atomic_save(self.run_dir / "best_model.zip", model.save)
+            self.best_score = float(quality)
         self.evaluations.append(entry)
         for key, value in entry.items():
             if key not in ("timesteps", "wall_time", "final"):
                 logger.record(f"eval/{key}", value)
         logger.dump(int(model.num_timesteps))
-        quality = entry["score"]
-        if quality > self.best_score:
-            self.best_score = float(quality)
-            atomic_save(self.run_dir / "best_model.zip", model.save)
-            normalizer = model.get_vec_normalize_env()
-            if normalizer is not None:
-                atomic_save(self.run_dir / "best_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
 
 
 def train(config: TrainConfig, resume_dir: str | Path | None = None, scorer: Scorer | None = None) -> Path:

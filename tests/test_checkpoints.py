@@ -108,3 +108,35 @@ def test_a_state_file_of_the_wrong_shape_is_named(tmp_path):
     (directory / "state.json").write_text(json.dumps([1, 2]))
     with pytest.raises(CheckpointError, match=r"state\.json"):
         read_state(directory)
+
+
+def test_ctrl_c_while_the_best_model_is_saved_does_not_lose_it_on_resume(tmp_path, monkeypatch):
+    from agents import train as train_module
+    from agents.checkpoint import TrainingInterrupted
+
+    config = TrainConfig(
+        algo="ppo",
+        env_id=VSA,
+        timesteps=64,
+        out=str(tmp_path),
+        run_name="run",
+        eval_freq=32,
+        eval_episodes=1,
+        progress_bar=False,
+        overrides={"policy_kwargs": "dict(net_arch=[8])", "n_steps": 16, "batch_size": 32, "n_envs": 2},
+    )
+    saving = train_module.atomic_save
+
+    def interrupted(path, save):
+        if path.name == "best_model.zip":
+            raise KeyboardInterrupt  # Ctrl-C while the first best model is written
+        saving(path, save)
+
+    monkeypatch.setattr(train_module, "atomic_save", interrupted)
+    with pytest.raises(TrainingInterrupted):
+        Trainer(config, scorer=constant_scorer).run()
+    monkeypatch.setattr(train_module, "atomic_save", saving)
+    run = tmp_path / "run"
+    assert not (run / "best_model.zip").exists()
+    Trainer(config, run_dir=run, scorer=constant_scorer).run(resume=True)
+    assert (run / "best_model.zip").exists()
