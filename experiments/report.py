@@ -8,7 +8,6 @@ figures, and the learning curves are drawn for every algorithm found in the resu
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -36,29 +35,29 @@ def load_results(folder: str | Path) -> dict[str, Any]:
     folder = Path(folder)
     if not (folder / "references").is_dir():
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
+    # Each file is checked against the schema of what the report reads (experiments.result_files): a
+    # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
+    from experiments.result_files import load_agent, load_curve, load_meta, load_reference
+
     curve_names = {problem.curve_name: name for name, problem in PROBLEMS.items() if problem.curve_name is not None}
     references = {
-        path.stem: json.loads(path.read_text())
+        path.stem: load_reference(path)
         for path in sorted((folder / "references").glob("*.json"))
         if path.stem not in curve_names
     }
     curves = {
-        problem: {"name": stem, "data": json.loads((folder / "references" / f"{stem}.json").read_text())}
+        problem: {"name": stem, "data": load_curve(folder / "references" / f"{stem}.json")}
         for stem, problem in curve_names.items()
         if (folder / "references" / f"{stem}.json").exists()
     }
-    agents = (
-        [json.loads(path.read_text()) for path in sorted((folder / "agents").glob("*.json"))]
-        if (folder / "agents").is_dir()
-        else []
-    )
+    agents = [load_agent(path) for path in sorted((folder / "agents").glob("*.json"))] if (folder / "agents").is_dir() else []
     meta_file = folder / "meta.json"
     return {
         "folder": folder,
         "references": references,
         "curves": curves,
         "agents": agents,
-        "meta": json.loads(meta_file.read_text()) if meta_file.exists() else {},
+        "meta": load_meta(meta_file) if meta_file.exists() else {},
     }
 
 

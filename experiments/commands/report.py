@@ -9,8 +9,11 @@ from pathlib import Path
 
 def run(args: argparse.Namespace) -> int:
     """Build the report, print the results as JSON, or rewrite the README's results table."""
+    from agents.checks import check_out_folder
     from experiments.report import build_report, load_results
 
+    if not Path(args.results).is_dir():
+        raise ValueError(f"results: no such folder {args.results}")
     if args.out is None and not args.json and args.readme is None:
         raise ValueError("give --out FOLDER (the report), --json (the results as JSON) or --readme README.md")
     if args.json or args.readme is not None:
@@ -24,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(results_summary(results), indent=1))
     if args.out is not None:
-        report = build_report(Path(args.results), Path(args.out))
+        report = build_report(Path(args.results), check_out_folder(args.out, "--out"))
         if not args.json:
             print(f"report written to {report}")
     return 0
