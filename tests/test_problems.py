@@ -111,7 +111,7 @@ def test_randomised_episodes_are_scored_from_what_the_env_reports():
     episode = problem.episode(env)
     assert episode.target == info["target"] and episode.parameters == pytest.approx(info["parameters"])
     records = run_episodes(make_policy("lp", env), env, episodes=3, seed=3)
-    assert [r.outcome["target"] for r in records][0] == info["target"]
+    assert records[0].outcome["target"] == info["target"]
     scores = score_episodes(records)
     assert all(s["score"] == pytest.approx(1.0, abs=1e-12) for s in scores)
     summary = summarize_episodes(records, scores)
