@@ -37,6 +37,7 @@ AGENT = {
 REFERENCE = {
     "env_id": str,
     "kind": str,
+    "title": str,
     "dt": NUMBER,
     "optimum": {"final_time": NUMBER, "samples": {"t": list, "state": list, "u": list}},
     "policies": dict,

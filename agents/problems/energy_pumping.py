@@ -85,6 +85,15 @@ class VSAProblem(Problem):
     curve_horizon: ClassVar[float] = 4.0
     """The curve spans final times in ``(0, 4]`` s, as Fig. 6 of seed 001."""
 
+    reference_schema: ClassVar[dict[str, Any]] = {
+        "spring": str,
+        "optimum": {"objective_value": (int, float), "potential_energy_stiff": (int, float)},
+        "policies": {"optimal": dict},
+    }
+    """What the report reads of a preset's reference file beyond what every problem's holds."""
+    curve_schema: ClassVar[dict[str, Any]] = {"final_times": list}
+    """What the report reads of the curve file."""
+
     def __init__(self) -> None:
         """Bind the policies to this instance (subclasses share them)."""
         self.policies = {

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -99,6 +99,13 @@ class RestToRestProblem(Problem):
         "time (1.0 is the best any policy can do in the env, 0 for an episode that never arrives); `t_f* / t` against "
         "the certified continuous optimum of seed 000, which a goal box lets a policy beat."
     )
+
+    reference_schema: ClassVar[dict[str, Any]] = {
+        "optimum": {"samples": {"switching_function": list}},
+        "discrete": {"final_time": (int, float), "steps": int},
+        "policies": {"lp": dict, "optimal": dict},
+    }
+    """What the report reads of a preset's reference file beyond what every problem's holds."""
 
     def __init__(self) -> None:
         """The policies: the two optima and the rigid-body baseline."""
