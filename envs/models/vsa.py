@@ -34,6 +34,7 @@ import numpy.typing as npt
 from scipy import integrate, optimize, special
 
 from envs.models import numerics, validation
+from envs.models.elliptic import ellipj_half
 from envs.models.numerics import sqrt
 
 FloatArray = npt.NDArray[np.float64]
@@ -373,8 +374,9 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
     :math:`\mathrm{dn}\,s_0 = \sqrt{(1 + \mathrm{cn}^2 s_0)/2}` and
     :math:`\mathrm{sn}\,s_0 = -\dot\phi/(A w\,\mathrm{dn}\,s_0)` come from the state directly
     (no square root of a difference, so no loss of accuracy at the turning points), and the addition
-    theorems of the Jacobi functions advance them by :math:`w t`: a step costs one call of
-    ``scipy.special.ellipj`` and no inverse elliptic function. The state at rest stays at rest.
+    theorems of the Jacobi functions advance them by :math:`w t`: a step costs one evaluation of
+    :func:`envs.models.elliptic.ellipj_half` (the Jacobi functions for this one parameter, the same
+    operations on floats and arrays) and no inverse elliptic function. The state at rest stays at rest.
     """
     m = _QUARTIC_PARAMETER
     phi2 = phi * phi
@@ -385,7 +387,7 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
     cn0 = phi / amplitude
     dn0 = sqrt(0.5 * (1.0 + cn0 * cn0))
     sn0 = -rate / (amplitude * frequency * dn0)
-    sn_t, cn_t, dn_t, _ = special.ellipj(frequency * duration, m)
+    sn_t, cn_t, dn_t = ellipj_half(frequency * duration)
     denominator = 1.0 - m * sn0 * sn0 * sn_t * sn_t
     cn1 = (cn0 * cn_t - sn0 * dn0 * sn_t * dn_t) / denominator
     sn1 = (sn0 * cn_t * dn_t + sn_t * cn0 * dn0) / denominator
