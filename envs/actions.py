@@ -3,20 +3,32 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 
+def _refuse_complex(array: npt.NDArray[Any], name: str) -> None:
+    if array.dtype.kind == "c":
+        raise ValueError(
+            f"{name} must be real numbers in [-1, 1], got a complex {array.dtype} (its imaginary part would be dropped)"
+        )
+
+
 def scalar_action(action: object) -> float:
     """Return the action of a single environment (shape ``(1,)``) as a float clipped to ``[-1, 1]``.
 
-    Raises ``ValueError`` for a NaN or infinite action or one of another shape: those are bugs in
-    the caller, and clipping them would hide it.
+    Raises ``ValueError`` for a NaN, infinite or complex action or one of another shape: those are
+    bugs in the caller, and clipping them (or dropping an imaginary part) would hide it.
     """
     try:
-        array = np.asarray(action, dtype=np.float64)
+        array = np.asarray(action)
+        _refuse_complex(array, "action")
+        array = array.astype(np.float64, copy=False)
     except (TypeError, ValueError) as error:
+        if "complex" in str(error):
+            raise
         raise ValueError(f"action must be a float array of shape (1,), got {action!r}") from error
     if array.shape != (1,):
         raise ValueError(f"action must have shape (1,), got shape {array.shape}")
@@ -27,17 +39,23 @@ def scalar_action(action: object) -> float:
 
 
 def batch_actions(actions: object, num_envs: int) -> npt.NDArray[np.float64]:
-    """Return the actions of a vector environment (shape ``(num_envs, 1)``) clipped to ``[-1, 1]``."""
-    try:
-        array = np.asarray(actions)
-        values = array.reshape(-1).astype(np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"actions must be a float array of shape ({num_envs}, 1), got {actions!r}") from error
+    """Return the actions of a vector environment (shape ``(num_envs, 1)``) clipped to ``[-1, 1]``.
+
+    Raises ``ValueError`` for NaN, infinite or complex actions, or another shape.
+    """
+    array = np.asarray(actions)
     if array.shape != (num_envs, 1):
         raise ValueError(f"actions must have shape ({num_envs}, 1), got shape {array.shape}")
+    _refuse_complex(array, "actions")
+    if array.dtype.kind not in "fiub":
+        try:
+            array = array.astype(np.float64)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"actions must be a float array of shape ({num_envs}, 1), got {actions!r}") from error
+    flat = array.reshape(-1)
     # One reduction detects NaN and infinity (a huge finite sum falls through to the exact check).
-    if not math.isfinite(float(values.sum())) and not np.all(np.isfinite(values)):
+    if not math.isfinite(float(np.add.reduce(flat))) and not np.all(np.isfinite(flat)):
         raise ValueError("actions must be finite (got NaN or infinity)")
-    np.minimum(values, 1.0, out=values)
+    values = np.minimum(flat, 1.0, dtype=np.float64)
     np.maximum(values, -1.0, out=values)
     return values

@@ -3,46 +3,34 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
+from gymnasium.vector import AutoresetMode
 
-from envs.actions import batch_actions
-from envs.models.visco_elastic import ZohCoefficients, zoh_step
+from envs.models.visco_elastic import ZohCoefficients, zoh_step_batch
 from envs.rest_to_rest_task import make_rest_to_rest_task
+from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of
+
+__all__ = ["ViscoElasticRestToRestVectorEnv", "autoreset_mode_of"]
 
 
-def autoreset_mode_of(value: str | AutoresetMode) -> AutoresetMode:
-    """Parse ``'next_step'``/``'same_step'`` (or an :class:`AutoresetMode`)."""
-    if isinstance(value, AutoresetMode):
-        mode = value
-    else:
-        modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
-        if value not in modes:
-            raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {value!r}")
-        mode = modes[value]
-    if mode == AutoresetMode.DISABLED:
-        raise ValueError("autoreset_mode must be 'next_step' or 'same_step'; DISABLED is not supported")
-    return mode
-
-
-class ViscoElasticRestToRestVectorEnv(VectorEnv):
+class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     """``num_envs`` copies of :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`, stepped as one batch.
 
     Same arguments as the single environment (its docstring documents the task), plus
-    ``num_envs`` and ``autoreset_mode`` (``"next_step"``, Gymnasium's default, or ``"same_step"``,
-    which the stable-baselines3 adapter :class:`envs.sb3.VectorEnvAdapter` uses; in same-step mode
-    the last observation and info of a finished episode are in ``infos["final_obs"]`` and
-    ``infos["final_info"]``). The physics is the single env's: one ZOH matrix shared by all copies,
-    or one per copy when parameters are randomised. ``infos`` holds per-copy arrays ``time``,
-    ``state``, ``physical_state``, ``is_success`` and ``target``. No rendering.
+    ``num_envs`` and ``autoreset_mode`` (``"next_step"``, Gymnasium's default, or ``"same_step"``;
+    see :class:`envs.vector_base.TaskVectorEnv`). The physics is the single env's: one ZOH step
+    shared by all copies, or one per copy when parameters are randomised, applied by
+    :func:`envs.models.visco_elastic.zoh_step_batch` with the single env's operations, so that
+    every copy equals a single env bit for bit. The goal test, errors and observation are the
+    task's (:meth:`RestToRestTask.in_goal`, :meth:`~RestToRestTask.errors`,
+    :meth:`~RestToRestTask.observe`), computed on the whole ``(4, num_envs)`` state at once into
+    preallocated buffers, with the same operations. ``infos`` holds per-copy arrays ``time``,
+    ``state``, ``physical_state``, ``is_success`` and ``target``. Episodes never outlive their
+    end: a finished copy restarts (autoreset). No rendering.
     """
-
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -53,37 +41,56 @@ class ViscoElasticRestToRestVectorEnv(VectorEnv):
         **task_kwargs: Any,
     ) -> None:
         """Build ``num_envs`` copies of the task; ``task_kwargs`` are the single env's arguments."""
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if render_mode is not None:
-            raise ValueError("the vector environment does not render; use the single environment for rendering")
-        self.task = make_rest_to_rest_task(**task_kwargs)
-        self.num_envs = int(num_envs)
-        self.autoreset_mode = autoreset_mode_of(autoreset_mode)
-        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
-        self.render_mode = None
-        bound = self.task.observation_bound().astype(np.float32)
-        self.single_observation_space = spaces.Box(-bound, bound, dtype=np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        task = make_rest_to_rest_task(**task_kwargs)
+        bound = task.observation_bound()
+        super().__init__(num_envs, autoreset_mode, render_mode, -bound, bound)
+        self.task = task
         n = self.num_envs
-        self._state = np.zeros((4, n))  # rows r, phi, r', phi': each a contiguous array of the copies
+        # Rows r, phi, r', phi': each a contiguous array of the copies; a step writes the other buffer.
+        self._state = np.zeros((4, n))
+        self._next_state = np.zeros((4, n))
+        self._work = np.zeros(n)
+        self._center = np.zeros((4, n))  # the goal (r_f, 0, 0, 0) of every copy
+        self._targets = self._center[0]  # a view: the copies' targets
+        self._targets[:] = task.target
+        self._errors = np.zeros((4, n))  # the task's errors (r - r_f, phi, r', phi') / scales
+        self._deviations = np.zeros((4, n))
+        self._inside = np.zeros((4, n), dtype=bool)
         self._steps = np.zeros(n, dtype=np.int64)
-        self._targets = np.full(n, self.task.target)
-        self._joints = [self.task.joint] * n
-        self._extras = np.zeros((n, len(self.task.extra_names)))
-        self._zoh: ZohCoefficients = self.task.joint.zoh(self.task.dt)
+        self._oldest = 0
+        self._joints = [task.joint] * n
+        self._extras = np.zeros((n, len(task.extra_names)))
+        self._extras32 = self._extras.astype(np.float32)
         self._own_joints = False  # whether copies have joints other than the nominal one
-        self._to_physical_transposed = self.task.joint.decoupled_to_physical.T
-        self._errors = self.task.errors(*self._state, self._targets)
-        self._autoreset = np.zeros(n, dtype=bool)
-        self._all = np.ones(n, dtype=bool)
-        self._all.setflags(write=False)  # shared by every "_key" mask of the infos
+        self._set_zoh()
+        self._set_task_constants()
+        self._success = np.zeros(n, dtype=bool)
+        self._potential: Any = 0.0
+
+    def _set_task_constants(self) -> None:
+        """Goal box, scales and bounds as full ``(4, n)`` rows (NumPy is fastest without broadcasting)."""
+        task, n = self.task, self.num_envs
+        self._half_widths = np.repeat(task.goal_box().half_widths.reshape(4, 1), n, axis=1)
+        self._inverse_scales = np.repeat((1.0 / task.scales.as_array()).reshape(4, 1), n, axis=1)
+        bound = task.observation_bound()[:4].reshape(4, 1)
+        self._upper = np.repeat(bound, n, axis=1)
+        self._lower = -self._upper
+
+    def _set_zoh(self) -> None:
+        """The ZOH coefficients of :func:`zoh_step_batch`: floats for all copies, or arrays, one per copy."""
+        dt = self.task.dt
+        if self._own_joints:
+            self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._joints])
+            self._to_physical = np.stack([joint.decoupled_to_physical for joint in self._joints])
+        else:
+            self._zoh = self.task.joint.zoh(dt)
+            self._to_physical = self.task.joint.decoupled_to_physical
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
         """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
         self.task = self.task.with_tolerance(tolerance)
+        self._set_task_constants()
+        self._success = self._evaluate()
 
     # ------------------------------------------------------------------ episodes
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
@@ -96,92 +103,83 @@ class ViscoElasticRestToRestVectorEnv(VectorEnv):
                 self._joints[i] = joint
                 self._state[:, i] = state
                 self._extras[i] = task.episode_extras(target, joint)
+            self._extras32 = self._extras.astype(np.float32)
         else:
             self._targets[indices] = task.target
             for i in indices:
                 self._joints[i] = task.joint
             self._state[:, indices] = 0.0
         self._steps[indices] = 0
+        self._oldest = int(self._steps.max())  # the longest-running copy's steps, for the truncation test
         own = any(joint is not task.joint for joint in self._joints)
         if own or self._own_joints:
-            # One set of ZOH coefficients per copy (each joint caches its own).
-            self._zoh = ZohCoefficients.stack([joint.zoh(task.dt) for joint in self._joints])
-        self._own_joints = own
-        if not own:
-            self._zoh = task.joint.zoh(task.dt)
-        self._errors = task.errors(*self._state, self._targets)
+            self._own_joints = own
+            self._set_zoh()
+        self._success = self._evaluate()
+        if task.shaping != "none":
+            self._potential = task.shaping_potential(tuple(self._errors))
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Reset every copy; ``options`` (as for the single env) apply to all of them."""
-        super().reset(seed=seed)
-        self._start(np.arange(self.num_envs), options)
-        self._autoreset[:] = False
-        success = self.task.in_goal(*self._state, self._targets)
-        return self.task.observe(self._errors, self._extras), self._infos(success)
+    def _evaluate(self) -> npt.NDArray[np.bool_]:
+        """The task's errors into ``self._errors`` and its goal test, with its operations on whole ``(4, n)`` arrays."""
+        deviations = self._deviations
+        np.subtract(self._state, self._center, out=deviations)  # (r - r_f, phi - 0, r' - 0, phi' - 0)
+        np.multiply(deviations, self._inverse_scales, out=self._errors)
+        np.abs(deviations[0], out=deviations[0])
+        inside = np.less_equal(deviations[0], self._half_widths[0])
+        if not inside.any():  # most steps: no copy is at the target distance, so none is in the box
+            return inside
+        np.abs(deviations[1:], out=deviations[1:])
+        np.less_equal(deviations, self._half_widths, out=self._inside)
+        return np.logical_and.reduce(self._inside, axis=0)
 
-    def step(
-        self, actions: npt.NDArray[np.float32]
-    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]]:
-        """Step every copy; finished copies reset in the next step or the same one (``autoreset_mode``)."""
+    def _advance(self, u: npt.NDArray[np.float64]) -> Advance:
         task = self.task
-        u = batch_actions(actions, self.num_envs)
-        restarting = self._autoreset if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        self._state = np.array(zoh_step(*self._state, u, self._zoh))
+        zoh_step_batch(self._state, u, self._zoh, self._next_state, self._work)
+        self._state, self._next_state = self._next_state, self._state
         self._steps += 1
-        terminated = task.in_goal(*self._state, self._targets)
-        truncated = ~terminated & (self._steps >= task.max_steps)
-        errors = task.errors(*self._state, self._targets)
+        self._oldest += 1
+        terminated = self._evaluate()
+        if self._oldest >= task.max_steps:
+            truncated = self._steps >= task.max_steps
+            np.greater(truncated, terminated, out=truncated)  # truncated and not terminated
+        else:  # no copy has reached the time limit (the usual case): skip the comparisons
+            truncated = np.zeros(self.num_envs, dtype=bool)
         rewards = np.full(self.num_envs, -task.dt)
         if task.shaping != "none":
-            after = np.where(terminated, 0.0, task.shaping_potential(errors))
-            rewards += task.shaping_gamma * after - task.shaping_potential(self._errors)
-        self._errors = errors
-        if restarting is not None and restarting.any():
-            # Next-step autoreset: the copies that finished last step ignore their action and restart.
-            indices = np.flatnonzero(restarting)
-            self._start(indices, None)
-            rewards[indices] = 0.0
-            terminated[indices] = False
-            truncated[indices] = False
-        done = terminated | truncated
-        observations = task.observe(self._errors, self._extras)
-        infos = self._infos(terminated)
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            indices = np.flatnonzero(done)
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in indices:
-                final_obs[i] = observations[i]
-            final_info: dict[str, Any] = {}
-            for key, value in infos.items():
-                if not key.startswith("_"):
-                    final_info[key], final_info[f"_{key}"] = value, done
-            self._start(indices, None)
-            observations = task.observe(self._errors, self._extras)
-            infos = self._infos(task.in_goal(*self._state, self._targets))
-            infos.update(final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done)
-        self._autoreset = done
-        return observations, rewards, terminated, truncated, infos
+            potential = task.shaping_potential(tuple(self._errors))
+            after = np.where(terminated, 0.0, potential)
+            rewards += task.shaping_gamma * after - self._potential
+            self._potential = potential
+        self._success = terminated
+        return rewards, terminated, truncated
 
-    def _infos(self, success: npt.NDArray[np.bool_]) -> dict[str, Any]:
-        state = self._state
+    def _observe(self) -> npt.NDArray[np.float32]:
+        errors = self._errors  # clipped in place: the shaping potential has been taken already
+        np.minimum(errors, self._upper, out=errors)
+        np.maximum(errors, self._lower, out=errors)
+        if not self._extras.shape[1]:
+            return errors.T.astype(np.float32)
+        observation = np.empty((self.num_envs, 4 + self._extras.shape[1]), dtype=np.float32)
+        observation[:, :4] = errors.T
+        observation[:, 4:] = self._extras32
+        return observation
+
+    def _infos(self) -> dict[str, Any]:
+        # astype of the transposed view is NumPy's fast path for a contiguous (n, 4) copy.
+        state = self._state.T.astype(np.float64)
         if self._own_joints:
-            r, phi, v, w = state
-            nu = np.array([joint.mass_ratio for joint in self._joints])
-            physical = np.stack([r - (1.0 - nu) * phi, r + nu * phi, v - (1.0 - nu) * w, v + nu * w], axis=1)
+            physical = np.einsum("nij,nj->ni", self._to_physical, state)
         else:
-            physical = state.T @ self._to_physical_transposed
+            physical = state @ self._to_physical.T
         mask = self._all
         return {
             "time": self._steps * self.task.dt,
             "_time": mask,
-            # astype of the transposed view is NumPy's fast path for a contiguous (n, 4) copy.
-            "state": state.T.astype(np.float64),
+            "state": state,
             "_state": mask,
             "physical_state": physical,
             "_physical_state": mask,
-            "is_success": np.array(success, dtype=bool),
+            "is_success": self._success.copy(),
             "_is_success": mask,
             "target": self._targets.copy(),
             "_target": mask,

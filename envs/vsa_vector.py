@@ -2,30 +2,27 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
+from gymnasium.vector import AutoresetMode
 
-from envs.actions import batch_actions
-from envs.rest_to_rest_vector import autoreset_mode_of
-from envs.vsa_task import make_vsa_task
+from envs.models import validation
+from envs.vector_base import Advance, TaskVectorEnv
+from envs.vsa_task import OBSERVATION_BOUND, make_vsa_task
 
 
-class VSAEnergyPumpingVectorEnv(VectorEnv):
+class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
     """``num_envs`` copies of :class:`envs.vsa_energy_pumping.VSAEnergyPumpingEnv`, stepped as one batch.
 
     Same arguments as the single environment, plus ``num_envs`` and ``autoreset_mode``
-    (``"next_step"`` or ``"same_step"``, see :class:`envs.rest_to_rest_vector.ViscoElasticRestToRestVectorEnv`).
-    All copies share the horizon, so they finish together. ``infos`` holds per-copy arrays ``time``,
-    ``state``, ``deflection``, ``deflection_rate``, ``link_velocity``, ``potential_energy_soft``,
-    ``potential_energy_stiff`` and ``objective``. No rendering.
+    (``"next_step"`` or ``"same_step"``, see :class:`envs.vector_base.TaskVectorEnv`). All copies
+    share the horizon, so they finish together and restart (autoreset): a copy never steps past its
+    final time. ``infos`` holds per-copy arrays ``time``, ``state``, ``deflection``,
+    ``deflection_rate``, ``link_velocity``, ``potential_energy_soft``, ``potential_energy_stiff`` and
+    ``objective``. No rendering.
     """
-
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -36,96 +33,58 @@ class VSAEnergyPumpingVectorEnv(VectorEnv):
         **task_kwargs: Any,
     ) -> None:
         """Build ``num_envs`` copies of the task; ``task_kwargs`` are the single env's arguments."""
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if render_mode is not None:
-            raise ValueError("the vector environment does not render; use the single environment for rendering")
-        self.task = make_vsa_task(**task_kwargs)
-        self.joint = self.task.joint
-        self.num_envs = int(num_envs)
-        self.autoreset_mode = autoreset_mode_of(autoreset_mode)
-        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
-        self.render_mode = None
-        self.single_observation_space = spaces.Box(
-            self.task.observation_low.astype(np.float32), self.task.observation_high.astype(np.float32), dtype=np.float32
-        )
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._deflection = np.zeros(self.num_envs)
-        self._rate = np.zeros(self.num_envs)
-        self._steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._all = np.ones(self.num_envs, dtype=bool)
-        self._all.setflags(write=False)  # shared by every "_key" mask of the infos
+        task = make_vsa_task(**task_kwargs)
+        super().__init__(num_envs, autoreset_mode, render_mode, task.observation_low, task.observation_high)
+        self.task = task
+        self.joint = task.joint
+        n = self.num_envs
+        self._deflection = np.zeros(n)
+        self._rate = np.zeros(n)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._observation = np.zeros((3, n))  # rows phi/phi_s, phi_dot/rate_s, time remaining
+        self._value = task.reward_value(self._deflection, self._rate)
 
-    def _start(self, indices: npt.NDArray[np.intp], state: npt.NDArray[np.float64] | None = None) -> None:
-        initial = self.task.initial_state if state is None else state
-        self._deflection[indices] = initial[0]
-        self._rate[indices] = initial[1]
+    def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
+        """Start at the task's initial state (or ``options["initial_state"]``, from :meth:`reset` only)."""
+        state = self.task.initial_state
+        if options is not None:
+            options = dict(options)
+            unknown = set(options) - {"initial_state"}
+            if unknown:
+                raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected initial_state")
+            if "initial_state" in options:
+                state = validation.finite_vector("initial_state", options["initial_state"], 2)
+                if np.all(state == 0.0):
+                    raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
+        self._deflection[indices] = state[0]
+        self._rate[indices] = state[1]
         self._steps[indices] = 0
+        self._value = self.task.reward_value(self._deflection, self._rate)
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Reset every copy (``options["initial_state"]`` applies to all of them)."""
-        super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - {"initial_state"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected initial_state")
-        state = None
-        if "initial_state" in options:
-            state = np.asarray(options["initial_state"], dtype=np.float64)
-            if state.shape != (2,) or not np.all(np.isfinite(state)) or np.all(state == 0.0):
-                raise ValueError("initial_state must be 2 finite numbers (phi, phi_dot), not both zero")
-        self._start(np.arange(self.num_envs), state)
-        self._autoreset[:] = False
-        return self._observe(), self._infos()
-
-    def step(
-        self, actions: npt.NDArray[np.float32]
-    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]]:
-        """Step every copy; finished copies restart in the next step or the same one (``autoreset_mode``)."""
-        task = self.task
-        u = batch_actions(actions, self.num_envs)
-        restarting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        before = task.reward_value(self._deflection, self._rate)
-        if self.joint.exact_kind is not None:
-            self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)
+    def _advance(self, u: npt.NDArray[np.float64]) -> Advance:
+        task, joint = self.task, self.joint
+        before = self._value  # the reward measure of the current states, kept from the last step
+        if joint.exact_kind is not None:
+            self._deflection, self._rate = joint.propagate_components(self._deflection, self._rate, u, task.dt)
         else:
-            state = self.joint.propagate(np.stack([self._deflection, self._rate], axis=-1), u, task.dt)
+            state = joint.propagate(np.stack([self._deflection, self._rate], axis=-1), u, task.dt)
             self._deflection, self._rate = state[:, 0].copy(), state[:, 1].copy()
         self._steps += 1
         terminated = self._steps >= task.steps
         truncated = np.zeros(self.num_envs, dtype=bool)
-        after = task.reward_value(self._deflection, self._rate)
+        after = self._value = task.reward_value(self._deflection, self._rate)
         rewards = task.reward_gamma * after - before if task.reward == "dense" else np.where(terminated, after, 0.0)
-        if restarting is not None and restarting.any():
-            indices = np.flatnonzero(restarting)
-            self._start(indices)
-            rewards[indices] = 0.0
-            terminated[indices] = False
-        observations = self._observe()
-        infos = self._infos()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and terminated.any():
-            indices = np.flatnonzero(terminated)
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in indices:
-                final_obs[i] = observations[i]
-            final_info: dict[str, Any] = {}
-            for key, value in infos.items():
-                if not key.startswith("_"):
-                    final_info[key], final_info[f"_{key}"] = value, terminated
-            self._start(indices)
-            observations = self._observe()
-            infos = self._infos()
-            infos.update(final_obs=final_obs, _final_obs=terminated, final_info=final_info, _final_info=terminated)
-        self._autoreset = terminated
-        return observations, rewards, terminated, truncated, infos
+        return rewards, terminated, truncated
 
     def _observe(self) -> npt.NDArray[np.float32]:
-        return self.task.observe(self._deflection, self._rate, self._steps)
+        # The task's observe() on a batch, with the single env's operations, into one buffer.
+        task, rows = self.task, self._observation
+        np.divide(self._deflection, task.deflection_scale, out=rows[0])
+        np.divide(self._rate, task.rate_scale, out=rows[1])
+        np.divide(self._steps, task.steps, out=rows[2])
+        np.subtract(1.0, rows[2], out=rows[2])
+        np.clip(rows[:2], -OBSERVATION_BOUND, OBSERVATION_BOUND, out=rows[:2])
+        return rows.T.astype(np.float32)
 
     def _infos(self) -> dict[str, Any]:
         task = self.task

@@ -90,3 +90,12 @@ def test_shapes_and_non_finite_arguments():
         values = ellipj_half(np.array([np.nan, np.inf, -np.inf, 0.5]))
     assert all(np.isnan(v[:3]).all() and np.isfinite(v[3]) for v in values)
     assert all(math.isnan(v) for v in ellipj_half(math.inf))
+
+
+def test_short_arguments_take_the_same_path_as_long_ones():
+    """A batch of already-reduced arguments skips the reduction; mixed into a long batch, the same bits."""
+    u = np.linspace(-0.95, 0.95, 2001)
+    short = ellipj_half(u)
+    mixed = ellipj_half(np.concatenate([u, [5.0]]))
+    for a, b in zip(short, mixed, strict=True):
+        np.testing.assert_array_equal(a, b[:-1])

@@ -8,7 +8,7 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from envs.models.visco_elastic import ViscoElasticJoint
+from envs.models.visco_elastic import ViscoElasticJoint, ZohCoefficients, zoh_step, zoh_step_batch
 from envs.models.vsa import CallableSpring, PowerSpring, VariableStiffnessJoint, cubic_spring, linear_spring
 
 
@@ -274,3 +274,18 @@ def test_input_response_is_the_transition_times_b():
         times = np.array([0.0, 1e-4, 0.01, 0.3, 2.0, 15.0])
         phi, _ = joint.transition(times)
         assert_allclose(joint.input_response(times), phi @ joint.input_matrix, rtol=1e-14, atol=1e-300)
+
+
+def test_batched_zoh_step_equals_the_scalar_step_bit_for_bit():
+    """zoh_step_batch (the vector env) and zoh_step on floats (the single env) give the same bits."""
+    rng = np.random.default_rng(5)
+    joints = [ViscoElasticJoint(m=m, b=b, k=k, d=d) for m, b, k, d in rng.uniform(0.1, 3.0, size=(6, 4))]
+    state = rng.normal(scale=5.0, size=(4, 6))
+    u = rng.uniform(-1.0, 1.0, 6)
+    for coefficients in (joints[0].zoh(0.05), ZohCoefficients.stack([joint.zoh(0.05) for joint in joints])):
+        out = np.empty((4, 6))
+        zoh_step_batch(state, u, coefficients, out, np.empty(6))
+        for i in range(6):
+            own = coefficients if isinstance(coefficients.p11, float) else joints[i].zoh(0.05)
+            expected = zoh_step(*(float(x) for x in state[:, i]), float(u[i]), own)
+            assert tuple(out[:, i]) == expected

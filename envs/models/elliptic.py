@@ -50,6 +50,7 @@ r""":math:`K(1/2) = \Gamma(1/4)^2/(4\sqrt\pi)`, the quarter period of sn and cn 
 _K_HIGH = 1.8540746569633484
 _K_LOW = 2.0338023529761974e-08
 _INVERSE_K = 0.5393526011883794
+_REDUCED = 0.9  # below K/2 = 0.927 with a margin: |u| <= _REDUCED rounds u / K to q = 0 for sure
 _COMPLEMENTARY_MODULUS = 0.7071067811865476  # k' = sqrt(1 - m)
 
 # sn(x) = x + x t P(t), t = x^2, on |x| <= K/2; P's coefficients from the constant term up.
@@ -117,6 +118,10 @@ def _ellipj_half_float(u: float) -> tuple[float, float, float]:
 
 
 def _ellipj_half_array(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if u.size and np.abs(u).max() <= _REDUCED:
+        # Every argument is already reduced (q = 0, the usual case of a short time step): the general
+        # path below would compute x = u and keep the first quarter, so this gives the same bits.
+        return _first_quarter(u)
     finite = np.isfinite(u)
     if not finite.all():
         # NaN out, without the warnings of inf - inf and of casting NaN to an integer.
@@ -125,6 +130,20 @@ def _ellipj_half_array(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     q = np.rint(u * _INVERSE_K)
     x = u - q * _K_HIGH
     x -= q * _K_LOW
+    s, c, d = _first_quarter(x)
+    quarter = q.astype(np.int64)  # only its two lowest bits matter: q mod 4, for negative q too
+    odd = (quarter & 1).astype(bool)
+    sn = np.where(odd, c / d, s)
+    cn = np.where(odd, _COMPLEMENTARY_MODULUS * s / d, c)
+    dn = np.where(odd, _COMPLEMENTARY_MODULUS / d, d)
+    # Multiplying by +-1 is exact: sn < 0 after shifts by 2K and 3K, cn after K and 2K.
+    sn *= 1.0 - (quarter & 2)
+    cn *= 1.0 - ((quarter + 1) & 2)
+    return sn, cn, dn
+
+
+def _first_quarter(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sn, cn, dn of reduced arguments ``|x| <= K/2``: the polynomial and two square roots."""
     t = x * x
     p = _SN_COEFFICIENTS[-1] * t
     p += _HORNER[0]
@@ -137,12 +156,4 @@ def _ellipj_half_array(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     s2 = s * s
     c = np.sqrt(1.0 - s2)
     d = np.sqrt(1.0 - PARAMETER * s2)
-    quarter = q.astype(np.int64)  # only its two lowest bits matter: q mod 4, for negative q too
-    odd = (quarter & 1).astype(bool)
-    sn = np.where(odd, c / d, s)
-    cn = np.where(odd, _COMPLEMENTARY_MODULUS * s / d, c)
-    dn = np.where(odd, _COMPLEMENTARY_MODULUS / d, d)
-    # Multiplying by +-1 is exact: sn < 0 after shifts by 2K and 3K, cn after K and 2K.
-    sn *= 1.0 - (quarter & 2)
-    cn *= 1.0 - ((quarter + 1) & 2)
-    return sn, cn, dn
+    return s, c, d

@@ -438,6 +438,40 @@ def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tu
     )
 
 
+def zoh_step_batch(state: FloatArray, u: FloatArray, c: ZohCoefficients, out: FloatArray, work: FloatArray) -> None:
+    r"""The step of :func:`zoh_step` for ``n`` copies at once, from ``state`` into ``out`` (both ``(4, n)``).
+
+    The same floating-point operations in the same order as :func:`zoh_step` on each copy, so the
+    vector environment equals the single one bit for bit (a matrix product :math:`\Phi x` would
+    not: BLAS may fuse and reorder the sums), but into preallocated rows: sixteen NumPy calls on
+    contiguous rows of ``n`` numbers and no allocation. ``c`` holds floats (one joint) or arrays of
+    shape ``(n,)`` (one joint per copy); ``u`` has shape ``(n,)``; ``work`` is a buffer of shape
+    ``(n,)``; ``out`` must not share memory with ``state``.
+    """
+    r, phi, v, w = state
+    r_next, phi_next, v_next, w_next = out
+    # r+ = (r + dt r') + g_r u
+    np.multiply(c.dt, v, out=r_next)
+    np.add(r, r_next, out=r_next)
+    np.multiply(c.gamma_r, u, out=work)
+    np.add(r_next, work, out=r_next)
+    # phi+ = (p11 phi + p12 phi') + g_phi u
+    np.multiply(c.p11, phi, out=phi_next)
+    np.multiply(c.p12, w, out=work)
+    np.add(phi_next, work, out=phi_next)
+    np.multiply(c.gamma_phi, u, out=work)
+    np.add(phi_next, work, out=phi_next)
+    # r'+ = r' + g_v u
+    np.multiply(c.gamma_v, u, out=v_next)
+    np.add(v, v_next, out=v_next)
+    # phi'+ = (p21 phi + p22 phi') + g_w u
+    np.multiply(c.p21, phi, out=w_next)
+    np.multiply(c.p22, w, out=work)
+    np.add(w_next, work, out=w_next)
+    np.multiply(c.gamma_w, u, out=work)
+    np.add(w_next, work, out=w_next)
+
+
 @functools.lru_cache(maxsize=256)
 def _cached_zoh(joint: ViscoElasticJoint, dt: float) -> ZohCoefficients:
     phi, gamma = joint.transition(dt)

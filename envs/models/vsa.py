@@ -381,19 +381,22 @@ def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
     m = _QUARTIC_PARAMETER
     phi2 = phi * phi
     amplitude = sqrt(sqrt(2.0 * rate * rate / a + phi2 * phi2))
-    at_rest = amplitude == 0.0
-    amplitude = amplitude + at_rest  # avoids 0/0 at rest; the result is masked below
+    # At rest, cn0 = sn0 = 0 make both numerators below exactly 0; the 1 only avoids 0/0.
+    amplitude = amplitude + (amplitude == 0.0)
     frequency = amplitude * sqrt(a)
     cn0 = phi / amplitude
-    dn0 = sqrt(0.5 * (1.0 + cn0 * cn0))
+    dn0 = sqrt(0.5 * (1.0 + cn0 * cn0))  # dn^2 = 1 - m sn^2 = (1 + cn^2) / 2 for m = 1/2
     sn0 = -rate / (amplitude * frequency * dn0)
     sn_t, cn_t, dn_t = ellipj_half(frequency * duration)
-    denominator = 1.0 - m * sn0 * sn0 * sn_t * sn_t
-    cn1 = (cn0 * cn_t - sn0 * dn0 * sn_t * dn_t) / denominator
-    sn1 = (sn0 * cn_t * dn_t + sn_t * cn0 * dn0) / denominator
-    dn1 = (dn0 * dn_t - m * sn0 * cn0 * sn_t * cn_t) / denominator
-    moving = 1.0 - at_rest
-    return moving * amplitude * cn1, -moving * amplitude * frequency * sn1 * dn1
+    # The addition theorems over the common denominator 1 - m sn0^2 sn_t^2.
+    product = sn0 * sn_t
+    cosines = cn0 * cn_t
+    deltas = dn0 * dn_t
+    scale = amplitude / (1.0 - m * product * product)
+    cn_numerator = cosines - product * deltas
+    sn_numerator = sn0 * cn_t * dn_t + sn_t * cn0 * dn0
+    dn_numerator = deltas - m * product * cosines
+    return scale * cn_numerator, -(frequency * scale) * (sn_numerator * dn_numerator) * (scale / amplitude)
 
 
 def quartic_period(a: float, amplitude: float) -> float:

@@ -97,7 +97,7 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5)
         "rest_to_rest_vector / CartPole-v1 vector (goal >= 2.0)": ratio(
             "ViscoElasticRestToRest-v0", "vector", "CartPole-v1", "vector"
         ),
-        "vsa_cubic_vector / CartPole-v1 vector (goal >= 0.3)": ratio(
+        "vsa_cubic_vector / CartPole-v1 vector (goal >= 0.5)": ratio(
             "VSAEnergyPumping-v0 (cubic)", "vector", "CartPole-v1", "vector"
         ),
         "vsa_linear_single / Pendulum-v1 single": ratio("VSAEnergyPumping-v0 (linear)", "single", "Pendulum-v1", "single"),
