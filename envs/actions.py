@@ -22,6 +22,11 @@ def scalar_action(action: object) -> float:
     Raises ``ValueError`` for a NaN, infinite or complex action or one of another shape: those are
     bugs in the caller, and clipping them (or dropping an imaginary part) would hide it.
     """
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        value = float(action[0])  # the usual case, checked in a few hundred nanoseconds
+        if not math.isfinite(value):
+            raise ValueError(f"action must be finite, got {value!r}")
+        return -1.0 if value < -1.0 else 1.0 if value > 1.0 else value
     try:
         array = np.asarray(action)
         _refuse_complex(array, "action")

@@ -165,7 +165,8 @@ class RestToRestRenderer(_PygameRenderer):
     fps : int
         Frame rate of the ``"human"`` window (the clock is ticked at it).
     task : envs.rest_to_rest_task.RestToRestTask
-        The task; its nominal ``target``, ``scales.deflection`` and ``joint`` (``m, b, d``) are used.
+        The task; its nominal ``target`` and ``scales.deflection`` set the view, its ``joint`` is drawn
+        until :meth:`render` is given the episode's own.
     """
 
     caption = "ViscoElasticRestToRest-v0"
@@ -183,12 +184,17 @@ class RestToRestRenderer(_PygameRenderer):
         super().__init__(render_mode, fps, (self.screen_width, self.screen_height))
         self.task = task
         joint = task.joint
-        self._link_share = float(joint.m) / (float(joint.m) + float(joint.b))  # m / M
-        self._damped = float(joint.d) > 0.0
+        self._set_joint(joint)
         self._static_deflection = float(task.scales.deflection)
         self._view_target = float(task.target)
         # The assembly reaches L0/2 + block width either side of its centre of mass.
         self._margin_px = self.spring_rest_length / 2 + self.block_width + 30.0
+
+    def _set_joint(self, joint: Any) -> None:
+        """Draw ``joint``: its mass ratio places the blocks about the centre of mass, its damping the damper."""
+        self._joint = joint
+        self._link_share = float(joint.mass_ratio)  # m / M, from the model (eq. (2) of seed 000)
+        self._damped = float(joint.d) > 0.0
 
     # ------------------------------------------------------------------ geometry
     def _view(self, target: float) -> tuple[float, float]:
@@ -208,7 +214,9 @@ class RestToRestRenderer(_PygameRenderer):
         return self._gain(self._view(self._view_target)[0])
 
     # ------------------------------------------------------------------ drawing
-    def render(self, physical_state: npt.ArrayLike, target: float, time: float) -> npt.NDArray[np.uint8] | None:
+    def render(
+        self, physical_state: npt.ArrayLike, target: float, time: float, joint: Any = None
+    ) -> npt.NDArray[np.uint8] | None:
         r"""Draw one frame.
 
         Parameters
@@ -219,12 +227,18 @@ class RestToRestRenderer(_PygameRenderer):
             The episode's target displacement :math:`r_f` in m (may be negative).
         time : float
             Elapsed time in s, printed on the frame.
+        joint : envs.models.ViscoElasticJoint, optional
+            The episode's joint (its masses place the centre of mass and the blocks; it differs from
+            the task's nominal joint when parameters are randomised). Default: the last joint drawn,
+            at first the task's.
 
         Returns
         -------
         numpy.ndarray or None
             The ``(400, 600, 3)`` ``uint8`` frame in ``"rgb_array"`` mode, ``None`` in ``"human"`` mode.
         """
+        if joint is not None and joint is not self._joint:
+            self._set_joint(joint)
         state = np.asarray(physical_state, dtype=np.float64).reshape(-1)
         if state.size < 2:
             raise ValueError(f"physical_state must be (q, theta, q_dot, theta_dot), got shape {np.shape(physical_state)}")

@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from envs.actions import scalar_action
 from envs.models.visco_elastic import zoh_step
+from envs.reset_options import rest_to_rest_options
 from envs.rest_to_rest_task import DEFAULT_DT, DEFAULT_TOLERANCE, RestToRestTask, Shaping, make_rest_to_rest_task
 
 
@@ -47,8 +48,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     |-----|--------|-----|-----|------|
     | 0 | motor force as a fraction of ``u_max`` | -1 | 1 | 1 |
 
-    Out-of-range actions are clipped to ``[-1, 1]``; a NaN or infinite action, or one whose shape
-    is not ``(1,)``, raises ``ValueError``.
+    Out-of-range actions are clipped to ``[-1, 1]``; a NaN, infinite or complex action, or one whose
+    shape is not ``(1,)``, raises ``ValueError``.
 
     ## Observation Space
 
@@ -81,7 +82,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
 
     At rest at the origin, ``x = 0``, unless ``reset(options=...)`` sets ``initial_state``
     (physical ``(q, theta, q', theta')``) or ``initial_decoupled_state``; ``target`` and
-    ``parameters`` (``m, b, k, d, u_max``) can be set the same way. With ``target_range`` or
+    ``parameters`` (a mapping of any of ``m, b, k, d, u_max``) can be set the same way; any other
+    option, or a value of the wrong kind, raises ``ValueError`` naming it. With ``target_range`` or
     ``parameter_spread``, each episode draws its own target and parameters from ``self.np_random``.
 
     ## Episode End
@@ -98,6 +100,10 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
        :math:`5 \cdot 2\sqrt{M|r_f|/u_{max}}` = 31.6 s for the presets) is reached, after
        ``ceil(time_limit / dt)`` steps. This is the only time limit: the environment is registered
        without ``max_episode_steps``, so ``gym.make(..., dt=...)`` cannot end an episode elsewhere.
+
+    After either, the episode is over: ``step()`` raises ``RuntimeError`` until ``reset()`` is
+    called (as in :class:`envs.vsa_energy_pumping.VSAEnergyPumpingEnv`). The vector environment
+    restarts finished copies itself (autoreset).
 
     ## Info
 
@@ -180,6 +186,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         self.episode_target = target
         self.episode_joint = joint
         self._zoh = joint.zoh(self.task.dt)
+        self._to_physical_transposed = joint.decoupled_to_physical.T  # eq. (2) inverted, from the model
+        self._ended = False
         self._box = self.task.goal_box(target)
         self._extras = self.task.episode_extras(target, joint)
         # The state is kept as four Python floats: a step is then a few dozen float operations.
@@ -198,7 +206,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Start an episode at rest (or as ``options`` say); see the class docstring."""
         super().reset(seed=seed)
-        target, joint, state = self.task.episode_options(options, self.np_random)
+        target, joint, state = self.task.episode_options(rest_to_rest_options(options), self.np_random)
         self._set_episode(target, joint, state)
         info = self._info(bool(self.task.in_goal(self._r, self._phi, self._v, self._w, target)))
         info["parameters"] = {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
@@ -209,6 +217,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     def step(self, action: npt.NDArray[np.float32]) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Hold the force ``u_max * action`` for ``dt`` seconds."""
         u = scalar_action(action)
+        if self._ended:
+            raise RuntimeError("the episode has ended (goal reached or time limit); call reset() before step()")
         task = self.task
         target = self.episode_target
         self._r, self._phi, self._v, self._w = zoh_step(self._r, self._phi, self._v, self._w, u, self._zoh)
@@ -221,18 +231,17 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             after = 0.0 if terminated else task.shaping_potential(errors)
             reward += task.shaping_gamma * after - task.shaping_potential(self._errors)
         self._errors = errors
+        self._ended = terminated or truncated
         if self.render_mode == "human":
             self.render()
         return task.observe(errors, self._extras), reward, terminated, truncated, self._info(terminated)
 
     def _info(self, success: bool) -> dict[str, Any]:
-        r, phi, v, w = self._r, self._phi, self._v, self._w
-        nu = self.episode_joint.mass_ratio
-        # Eq. (2) inverted: q = r - (b/M) phi, theta = r + (m/M) phi (and the same for the rates).
+        state = np.array([self._r, self._phi, self._v, self._w])
         return {
             "time": self._steps * self.task.dt,
-            "state": np.array([r, phi, v, w]),
-            "physical_state": np.array([r - (1.0 - nu) * phi, r + nu * phi, v - (1.0 - nu) * w, v + nu * w]),
+            "state": state,
+            "physical_state": state @ self._to_physical_transposed,
             "is_success": success,
             "target": self.episode_target,
         }
@@ -260,7 +269,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             from envs.rendering import RestToRestRenderer
 
             self._renderer = RestToRestRenderer(self.render_mode, self.metadata["render_fps"], self.task)
-        return self._renderer.render(self.episode_joint.to_physical(self.state), self.episode_target, self.elapsed_time)
+        joint = self.episode_joint
+        return self._renderer.render(joint.to_physical(self.state), self.episode_target, self.elapsed_time, joint=joint)
 
     def close(self) -> None:
         """Close the rendering window, if any."""

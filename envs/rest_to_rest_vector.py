@@ -10,6 +10,7 @@ import numpy.typing as npt
 from gymnasium.vector import AutoresetMode
 
 from envs.models.visco_elastic import ZohCoefficients, zoh_step_batch
+from envs.reset_options import rest_to_rest_options
 from envs.rest_to_rest_task import make_rest_to_rest_task
 from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of
 
@@ -96,6 +97,8 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
         """Start new episodes in the copies ``indices`` (drawing from ``self.np_random``)."""
         task = self.task
+        if options is not None:
+            options = rest_to_rest_options(options)
         if task.randomized or options:
             for i in indices:
                 target, joint, state = task.episode_options(options, self.np_random)

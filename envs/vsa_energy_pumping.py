@@ -11,8 +11,8 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from envs.actions import scalar_action
-from envs.models import validation
 from envs.models.vsa import SpringProfile
+from envs.reset_options import vsa_initial_state
 from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSATask, make_vsa_task
 
 
@@ -50,7 +50,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     |-----|--------|-----|-----|------|
     | 0 | stiffness command ``u`` of eq. (1): -1 soft profile, +1 stiff, between a blend | -1 | 1 | 1 |
 
-    Out-of-range actions are clipped; NaN, infinite or wrongly shaped actions raise ``ValueError``.
+    Out-of-range actions are clipped; NaN, infinite, complex or wrongly shaped actions raise ``ValueError``.
 
     ## Observation Space
 
@@ -83,8 +83,8 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ## Starting State
 
     :math:`\phi(0) = 0`, :math:`\dot\phi(0) = 1` rad/s (``initial_deflection``, ``initial_rate``,
-    or ``reset(options={"initial_state": (phi, phi_dot)})``). A start at rest at zero deflection
-    is rejected: no stiffness can move it.
+    or ``reset(options={"initial_state": (phi, phi_dot)})``, the only reset option; any other
+    raises ``ValueError``). A start at rest at zero deflection is rejected: no stiffness can move it.
 
     ## Episode End
 
@@ -94,6 +94,10 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
        the cubic preset the optimum diverges beyond T = 5.55 s, see ``docs/vsa_solver.md``), where
        the deflection observation saturates at its clipping bound.
     2. Truncation: none.
+
+    After the final time the episode is over: ``step()`` raises ``RuntimeError`` until ``reset()``
+    is called (as in :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`). The vector environment
+    restarts finished copies itself (autoreset).
 
     ## Info
 
@@ -188,15 +192,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Start at the initial state (or ``options["initial_state"]``)."""
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - {"initial_state"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected initial_state")
-        state = self.task.initial_state
-        if "initial_state" in options:
-            state = validation.finite_vector("initial_state", options["initial_state"], 2)
-            if np.all(state == 0.0):
-                raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
+        state = vsa_initial_state(options, self.task.initial_state)
         self._set_state(state)
         self._last_u = 0.0
         if self.render_mode == "human":
@@ -208,7 +204,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         u = scalar_action(action)
         task = self.task
         if self._steps >= task.steps:
-            raise RuntimeError("the episode has ended (final time reached); call reset()")
+            raise RuntimeError("the episode has ended (final time reached); call reset() before step()")
         before = task.reward_value(self._deflection, self._rate)
         if self._exact:
             self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)

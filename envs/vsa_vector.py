@@ -8,7 +8,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium.vector import AutoresetMode
 
-from envs.models import validation
+from envs.reset_options import vsa_initial_state
 from envs.vector_base import Advance, TaskVectorEnv
 from envs.vsa_task import OBSERVATION_BOUND, make_vsa_task
 
@@ -46,16 +46,7 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
 
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
         """Start at the task's initial state (or ``options["initial_state"]``, from :meth:`reset` only)."""
-        state = self.task.initial_state
-        if options is not None:
-            options = dict(options)
-            unknown = set(options) - {"initial_state"}
-            if unknown:
-                raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected initial_state")
-            if "initial_state" in options:
-                state = validation.finite_vector("initial_state", options["initial_state"], 2)
-                if np.all(state == 0.0):
-                    raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
+        state = self.task.initial_state if options is None else vsa_initial_state(options, self.task.initial_state)
         self._deflection[indices] = state[0]
         self._rate[indices] = state[1]
         self._steps[indices] = 0

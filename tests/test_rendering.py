@@ -278,3 +278,29 @@ def test_vsa_env_human_mode() -> None:
     env.step(np.array([-1.0], dtype=np.float32))
     assert env.render() is None
     env.close()
+
+
+def _centre_marker_column(frame: np.ndarray) -> float:
+    """Mean column of the black triangle under the track that marks the centre of mass."""
+    row = int(RestToRestRenderer.track_y) + 10
+    black = np.flatnonzero(np.all(frame[row] == 0, axis=-1))
+    assert black.size > 0
+    return float(black.mean())
+
+
+def test_rest_to_rest_env_draws_the_centre_of_mass_of_the_episodes_own_joint() -> None:
+    """A randomised episode (m = 3, b = 1, so m/M = 0.75) is drawn with its masses, not the nominal ones.
+
+    The decoupled state r = 0, phi = 2 puts the centre of mass where the start puts it; the nominal
+    masses (m/M = 1/2) would draw it 0.5 m (about 18 px) to the right.
+    """
+    from envs.rest_to_rest import ViscoElasticRestToRestEnv
+
+    env = ViscoElasticRestToRestEnv(render_mode="rgb_array")
+    env.reset()
+    at_start = _centre_marker_column(env.render())
+    env.reset(options={"parameters": {"m": 3.0, "b": 1.0}, "initial_decoupled_state": [0.0, 2.0, 0.0, 0.0]})
+    physical = env.episode_joint.to_physical(env.state)
+    assert physical[0] == pytest.approx(-0.5) and physical[1] == pytest.approx(1.5)  # q, theta
+    assert _centre_marker_column(env.render()) == pytest.approx(at_start, abs=1.0)
+    env.close()

@@ -1,0 +1,72 @@
+"""The checks of ``reset(options=...)`` shared by the single and the vector environments.
+
+Each raises a ``ValueError`` that names the option and says what is admissible, before the task
+reads the options (a list where a mapping belongs would otherwise fail deep inside ``dict()``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from envs.models import validation
+
+REST_TO_REST_OPTIONS = ("target", "parameters", "initial_state", "initial_decoupled_state")
+"""The reset options of the rest-to-rest environments."""
+
+JOINT_PARAMETERS = ("m", "b", "k", "d", "u_max")
+"""The names ``options["parameters"]`` may set (the fields of :class:`envs.models.ViscoElasticJoint`)."""
+
+VSA_OPTIONS = ("initial_state",)
+"""The reset options of the energy-pumping environments."""
+
+
+def checked_options(options: object, admissible: Sequence[str]) -> dict[str, Any]:
+    """``options`` as a dict (``{}`` for ``None``), after checking that it is a mapping of admissible names."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(
+            f"options must be None or a mapping (a dict) with keys among {', '.join(admissible)}, "
+            f"got {type(options).__name__} {options!r}"
+        )
+    unknown = [key for key in options if key not in admissible]
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {', '.join(sorted(map(repr, unknown)))}; expected {', '.join(admissible)}")
+    return dict(options)
+
+
+def rest_to_rest_options(options: object) -> dict[str, Any]:
+    """The checked options of the rest-to-rest environments (the values are checked by the task and the joint)."""
+    checked = checked_options(options, REST_TO_REST_OPTIONS)
+    if "parameters" in checked:
+        parameters = checked["parameters"]
+        if not isinstance(parameters, Mapping):
+            raise ValueError(
+                "options['parameters'] must be a mapping (a dict) of the joint's parameters, any of "
+                f"{', '.join(JOINT_PARAMETERS)} (m, b, k, u_max > 0, d >= 0), got {type(parameters).__name__} {parameters!r}"
+            )
+        unknown = [name for name in parameters if name not in JOINT_PARAMETERS]
+        if unknown:
+            raise ValueError(
+                f"unknown name(s) {', '.join(sorted(map(repr, unknown)))} in options['parameters']; expected any of "
+                f"{', '.join(JOINT_PARAMETERS)}"
+            )
+        checked["parameters"] = {
+            name: validation.real_number(f"options['parameters']['{name}']", value) for name, value in parameters.items()
+        }
+    return checked
+
+
+def vsa_initial_state(options: object, default: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """The initial state the energy-pumping options ask for (``default`` without ``initial_state``)."""
+    checked = checked_options(options, VSA_OPTIONS)
+    if "initial_state" not in checked:
+        return default
+    state = validation.finite_vector("initial_state", checked["initial_state"], 2)
+    if np.all(state == 0.0):
+        raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
+    return state
