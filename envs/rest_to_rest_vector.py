@@ -51,13 +51,12 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._state = np.zeros((4, n))
         self._next_state = np.zeros((4, n))
         self._work = np.zeros(n)
-        self._center = np.zeros((4, n))  # the goal (r_f, 0, 0, 0) of every copy
-        self._targets = self._center[0]  # a view: the copies' targets
-        self._targets[:] = task.target
+        self._zoh_work = np.zeros((5, n))
+        self._targets = np.full(n, task.target)
         self._errors = np.zeros((4, n))  # the task's errors (r - r_f, phi, r', phi') / scales
-        self._deviations = np.zeros((4, n))
-        self._inside = np.zeros((4, n), dtype=bool)
-        self._steps = np.zeros(n, dtype=np.int64)
+        self._distance = np.zeros(n)
+        # Step counts as floats (exact integers): steps * dt is then one float multiply, as in the single env.
+        self._steps = np.zeros(n)
         self._oldest = 0
         self._joints = [task.joint] * n
         self._extras = np.zeros((n, len(task.extra_names)))
@@ -67,24 +66,26 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._set_task_constants()
         self._success = np.zeros(n, dtype=bool)
         self._potential: Any = 0.0
+        self._clip = False
+        self._rewards = np.full(n, -task.dt)  # copied for every step's rewards
 
     def _set_task_constants(self) -> None:
-        """Goal box, scales and bounds as full ``(4, n)`` rows (NumPy is fastest without broadcasting)."""
-        task, n = self.task, self.num_envs
-        self._half_widths = np.repeat(task.goal_box().half_widths.reshape(4, 1), n, axis=1)
-        self._inverse_scales = np.repeat((1.0 / task.scales.as_array()).reshape(4, 1), n, axis=1)
-        bound = task.observation_bound()[:4].reshape(4, 1)
-        self._upper = np.repeat(bound, n, axis=1)
-        self._lower = -self._upper
+        """Goal box and scales as floats (one per row), the bounds of the observation's first four entries."""
+        task = self.task
+        self._half_widths = tuple(float(v) for v in task.goal_box().half_widths)
+        self._inverse_scales = tuple(float(v) for v in 1.0 / task.scales.as_array())
+        self._bound = task.observation_bound()[:4].astype(np.float32)
 
     def _set_zoh(self) -> None:
         """The ZOH coefficients of :func:`zoh_step_batch`: floats for all copies, or arrays, one per copy."""
         dt = self.task.dt
         if self._own_joints:
             self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._joints])
+            self._gains = self._zoh.input_gains(self.num_envs)
             self._to_physical = np.stack([joint.decoupled_to_physical for joint in self._joints])
         else:
             self._zoh = self.task.joint.zoh(dt)
+            self._gains = self._zoh.input_gains(self.num_envs)
             self._to_physical = self.task.joint.decoupled_to_physical
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
@@ -114,6 +115,12 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             self._state[:, indices] = 0.0
         self._steps[indices] = 0
         self._oldest = int(self._steps.max())  # the longest-running copy's steps, for the truncation test
+        # Observations from rest stay within the task's bounds (RestToRestTask.observation_bound), so the
+        # clip is a no-op there; a start set by reset options may be anywhere, so it is clipped until the
+        # next reset without options.
+        if len(indices) == self.num_envs:
+            self._clip = bool(options)
+        self._clip = self._clip or bool(options)
         own = any(joint is not task.joint for joint in self._joints)
         if own or self._own_joints:
             self._own_joints = own
@@ -123,21 +130,31 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             self._potential = task.shaping_potential(tuple(self._errors))
 
     def _evaluate(self) -> npt.NDArray[np.bool_]:
-        """The task's errors into ``self._errors`` and its goal test, with its operations on whole ``(4, n)`` arrays."""
-        deviations = self._deviations
-        np.subtract(self._state, self._center, out=deviations)  # (r - r_f, phi - 0, r' - 0, phi' - 0)
-        np.multiply(deviations, self._inverse_scales, out=self._errors)
-        np.abs(deviations[0], out=deviations[0])
-        inside = np.less_equal(deviations[0], self._half_widths[0])
-        if not inside.any():  # most steps: no copy is at the target distance, so none is in the box
+        """The task's errors into ``self._errors`` and its goal test, with the task's operations, row by row.
+
+        Rows times floats rather than whole arrays times arrays of constants (twice the memory traffic).
+        """
+        state, errors, distance = self._state, self._errors, self._distance
+        s_r, s_phi, s_v, s_w = self._inverse_scales
+        np.subtract(state[0], self._targets, out=distance)  # r - r_f
+        np.multiply(distance, s_r, out=errors[0])
+        np.multiply(state[1], s_phi, out=errors[1])
+        np.multiply(state[2], s_v, out=errors[2])
+        np.multiply(state[3], s_w, out=errors[3])
+        np.abs(distance, out=distance)
+        h_r, h_phi, h_v, h_w = self._half_widths
+        inside = np.less_equal(distance, h_r)
+        self._any_inside = bool(inside.any())
+        if not self._any_inside:  # most steps: no copy is at the target distance, so none is in the box
             return inside
-        np.abs(deviations[1:], out=deviations[1:])
-        np.less_equal(deviations, self._half_widths, out=self._inside)
-        return np.logical_and.reduce(self._inside, axis=0)
+        for row, half_width in ((state[1], h_phi), (state[2], h_v), (state[3], h_w)):
+            np.abs(row, out=distance)
+            inside &= distance <= half_width
+        return inside
 
     def _advance(self, u: npt.NDArray[np.float64]) -> Advance:
         task = self.task
-        zoh_step_batch(self._state, u, self._zoh, self._next_state, self._work)
+        zoh_step_batch(self._state, u, self._zoh, self._gains, self._next_state, self._zoh_work)
         self._state, self._next_state = self._next_state, self._state
         self._steps += 1
         self._oldest += 1
@@ -147,7 +164,8 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             np.greater(truncated, terminated, out=truncated)  # truncated and not terminated
         else:  # no copy has reached the time limit (the usual case): skip the comparisons
             truncated = np.zeros(self.num_envs, dtype=bool)
-        rewards = np.full(self.num_envs, -task.dt)
+        self._maybe_ended = self._any_inside or self._oldest >= task.max_steps
+        rewards = self._rewards.copy()
         if task.shaping != "none":
             potential = task.shaping_potential(tuple(self._errors))
             after = np.where(terminated, 0.0, potential)
@@ -157,14 +175,18 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         return rewards, terminated, truncated
 
     def _observe(self) -> npt.NDArray[np.float32]:
-        errors = self._errors  # clipped in place: the shaping potential has been taken already
-        np.minimum(errors, self._upper, out=errors)
-        np.maximum(errors, self._lower, out=errors)
-        if not self._extras.shape[1]:
-            return errors.T.astype(np.float32)
-        observation = np.empty((self.num_envs, 4 + self._extras.shape[1]), dtype=np.float32)
-        observation[:, :4] = errors.T
-        observation[:, 4:] = self._extras32
+        width = self.single_observation_space.shape[0]
+        if width == 4:
+            observation = self._errors.T.astype(np.float32)
+        else:
+            observation = np.empty((self.num_envs, width), dtype=np.float32)
+            observation[:, :4] = self._errors.T
+            observation[:, 4:] = self._extras32
+        if self._clip:
+            # After the rounding to float32, as good as the single env's clip before it (rounding is monotone).
+            core = observation[:, :4]
+            np.minimum(core, self._bound, out=core)
+            np.maximum(core, -self._bound, out=core)
         return observation
 
     def _infos(self) -> dict[str, Any]:

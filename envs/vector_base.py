@@ -77,6 +77,10 @@ class TaskVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._restart_pending = False  # whether _autoreset has a True entry
+        self._none_done = np.zeros(self.num_envs, dtype=bool)
+        self._none_done.setflags(write=False)
+        self._maybe_ended = True  # set by _advance: False if it knows that no copy ended this step
         self._all = np.ones(self.num_envs, dtype=bool)
         self._all.setflags(write=False)  # shared by every "_key" mask of the infos
 
@@ -104,22 +108,25 @@ class TaskVectorEnv(VectorEnv):
         """Reset every copy; ``options`` (as for the single env) apply to all of them."""
         super().reset(seed=seed)
         self._start(np.arange(self.num_envs), options)
-        self._autoreset[:] = False
+        self._autoreset = self._none_done
+        self._restart_pending = False
         return self._observe(), self._infos()
 
     def step(self, actions: npt.NDArray[np.float32]) -> StepResult:
         """Step every copy; finished copies restart in the next step or in the same one (``autoreset_mode``)."""
         u = batch_actions(actions, self.num_envs)
         restarting = self._autoreset if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        self._maybe_ended = True
         rewards, terminated, truncated = self._advance(u)
-        if restarting is not None and restarting.any():
+        if restarting is not None and self._restart_pending:
             # Next-step autoreset: the copies that finished last step ignore their action and restart.
             indices = np.flatnonzero(restarting)
             self._start(indices, None)
             rewards[indices] = 0.0
             terminated[indices] = False
             truncated[indices] = False
-        done = terminated | truncated
+        # _advance may set _maybe_ended = False when it knows that no copy ended (saving two reductions).
+        done = terminated | truncated if self._maybe_ended or restarting is None else self._none_done
         observations = self._observe()
         infos = self._infos()
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
@@ -136,4 +143,5 @@ class TaskVectorEnv(VectorEnv):
             infos = self._infos()
             infos.update(final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done)
         self._autoreset = done
+        self._restart_pending = done is not self._none_done and bool(done.any())
         return observations, rewards, terminated, truncated, infos

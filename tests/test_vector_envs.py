@@ -131,3 +131,47 @@ def test_stable_baselines3_trains_and_evaluates_on_the_batched_env(algo, env_id)
     model.learn(total_timesteps=64)
     mean, std = evaluate_policy(model, model.get_env(), n_eval_episodes=2, warn=False)
     assert np.isfinite(mean) and np.isfinite(std)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"case": "A"},
+        {"case": "C", "dt": 0.2},
+        {"m": 0.05, "b": 2.0, "k": 50.0, "d": 0.0},
+        {"case": "B", "parameter_spread": 0.5, "target_range": (-12.0, -2.0)},
+    ],
+)
+def test_observations_from_rest_stay_inside_the_bounds_so_the_vector_env_need_not_clip(kwargs):
+    """The vector env skips the clip unless reset options moved the start: from rest it is a no-op.
+
+    The harshest open-loop inputs (full force one way, and bang-bang at the deflection's natural
+    period) over the whole time limit stay strictly inside the bounds of ``observation_bound``.
+    """
+    env = ViscoElasticRestToRestEnv(**kwargs)
+    bound = env.observation_space.high[:4]
+    joint = env.task.joint
+    period_steps = max(1, round(np.pi / (joint.natural_frequency * env.task.dt)))
+    for policy in (lambda i: 1.0, lambda i: -1.0, lambda i: 1.0 if (i // period_steps) % 2 == 0 else -1.0):
+        env.reset(seed=3)
+        for i in range(env.task.max_steps):
+            obs, _, terminated, truncated, _ = env.step(np.array([policy(i)], dtype=np.float32))
+            assert np.all(np.abs(obs[:4]) < bound)
+            if terminated or truncated:
+                break
+
+
+def test_vector_env_clips_a_start_set_by_reset_options_like_the_single_env():
+    options = {"initial_decoupled_state": [1e7, 1e3, -1e4, 1e5]}
+    vector = ViscoElasticRestToRestVectorEnv(num_envs=2, time_limit=0.2)
+    single = ViscoElasticRestToRestEnv(time_limit=0.2)
+    vec_obs, _ = vector.reset(seed=0, options=options)
+    obs, _ = single.reset(seed=0, options=options)
+    assert np.array_equal(vec_obs[0], obs) and np.array_equal(np.abs(obs[:4]), single.observation_space.high[:4])
+    for _ in range(6):  # through the autoreset: the restarted copies start from rest again
+        action = np.full((2, 1), 0.5, dtype=np.float32)
+        vec_obs, _, vec_term, vec_trunc, _ = vector.step(action)
+        if vec_term[0] or vec_trunc[0]:
+            break
+        obs, *_ = single.step(action[0])
+        assert np.array_equal(vec_obs[0], obs)

@@ -422,6 +422,11 @@ class ZohCoefficients(NamedTuple):
         """One array per field from the coefficients of several joints."""
         return cls(*(np.array(values) for values in zip(*coefficients, strict=True)))
 
+    def input_gains(self, count: int) -> FloatArray:
+        """``(gamma_r, gamma_phi, gamma_v, gamma_w)`` as a ``(4, count)`` array (one column per copy)."""
+        gains = np.array([self.gamma_r, self.gamma_phi, self.gamma_v, self.gamma_w], dtype=np.float64)
+        return np.ascontiguousarray(np.broadcast_to(gains.reshape(4, -1), (4, count)))
+
 
 def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tuple[Any, Any, Any, Any]:
     """One exact zero-order-hold step of the decoupled state ``(r, phi, r', phi')``.
@@ -438,38 +443,38 @@ def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tu
     )
 
 
-def zoh_step_batch(state: FloatArray, u: FloatArray, c: ZohCoefficients, out: FloatArray, work: FloatArray) -> None:
+def zoh_step_batch(
+    state: FloatArray, u: FloatArray, c: ZohCoefficients, gains: FloatArray, out: FloatArray, work: FloatArray
+) -> None:
     r"""The step of :func:`zoh_step` for ``n`` copies at once, from ``state`` into ``out`` (both ``(4, n)``).
 
     The same floating-point operations in the same order as :func:`zoh_step` on each copy, so the
     vector environment equals the single one bit for bit (a matrix product :math:`\Phi x` would
-    not: BLAS may fuse and reorder the sums), but into preallocated rows: sixteen NumPy calls on
-    contiguous rows of ``n`` numbers and no allocation. ``c`` holds floats (one joint) or arrays of
-    shape ``(n,)`` (one joint per copy); ``u`` has shape ``(n,)``; ``work`` is a buffer of shape
-    ``(n,)``; ``out`` must not share memory with ``state``.
+    not: BLAS may fuse and reorder the sums), but into preallocated buffers: thirteen NumPy calls
+    and no allocation. ``c`` holds floats (one joint) or arrays of shape ``(n,)`` (one joint per
+    copy); ``gains`` is :meth:`ZohCoefficients.input_gains` (``(4, n)``); ``u`` has shape ``(n,)``;
+    ``work`` is a buffer of shape ``(5, n)``; ``out`` must not share memory with ``state``.
     """
     r, phi, v, w = state
     r_next, phi_next, v_next, w_next = out
+    inputs, term = work[:4], work[4]
+    np.multiply(gains, u, out=inputs)  # (gamma_r u, gamma_phi u, gamma_v u, gamma_w u)
     # r+ = (r + dt r') + g_r u
     np.multiply(c.dt, v, out=r_next)
     np.add(r, r_next, out=r_next)
-    np.multiply(c.gamma_r, u, out=work)
-    np.add(r_next, work, out=r_next)
+    np.add(r_next, inputs[0], out=r_next)
     # phi+ = (p11 phi + p12 phi') + g_phi u
     np.multiply(c.p11, phi, out=phi_next)
-    np.multiply(c.p12, w, out=work)
-    np.add(phi_next, work, out=phi_next)
-    np.multiply(c.gamma_phi, u, out=work)
-    np.add(phi_next, work, out=phi_next)
+    np.multiply(c.p12, w, out=term)
+    np.add(phi_next, term, out=phi_next)
+    np.add(phi_next, inputs[1], out=phi_next)
     # r'+ = r' + g_v u
-    np.multiply(c.gamma_v, u, out=v_next)
-    np.add(v, v_next, out=v_next)
+    np.add(v, inputs[2], out=v_next)
     # phi'+ = (p21 phi + p22 phi') + g_w u
     np.multiply(c.p21, phi, out=w_next)
-    np.multiply(c.p22, w, out=work)
-    np.add(w_next, work, out=w_next)
-    np.multiply(c.gamma_w, u, out=work)
-    np.add(w_next, work, out=w_next)
+    np.multiply(c.p22, w, out=term)
+    np.add(w_next, term, out=w_next)
+    np.add(w_next, inputs[3], out=w_next)
 
 
 @functools.lru_cache(maxsize=256)
