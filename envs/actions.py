@@ -8,6 +8,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+# 0-d arrays: faster ufunc operands than Python floats.
+_ONE = np.asarray(1.0)
+_MINUS_ONE = np.asarray(-1.0)
+
 
 def _refuse_complex(array: npt.NDArray[Any], name: str) -> None:
     if array.dtype.kind == "c":
@@ -61,6 +65,6 @@ def batch_actions(actions: object, num_envs: int) -> npt.NDArray[np.float64]:
     # One reduction detects NaN and infinity (a huge finite sum falls through to the exact check).
     if not math.isfinite(float(np.add.reduce(flat))) and not np.all(np.isfinite(flat)):
         raise ValueError("actions must be finite (got NaN or infinity)")
-    values = np.minimum(flat, 1.0, dtype=np.float64)
-    np.maximum(values, -1.0, out=values)
+    values = np.minimum(flat, _ONE, dtype=np.float64)
+    np.maximum(values, _MINUS_ONE, out=values)
     return values

@@ -51,7 +51,6 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._state = np.zeros((4, n))
         self._next_state = np.zeros((4, n))
         self._work = np.zeros(n)
-        self._zoh_work = np.zeros((5, n))
         self._targets = np.full(n, task.target)
         self._errors = np.zeros((4, n))  # the task's errors (r - r_f, phi, r', phi') / scales
         self._distance = np.zeros(n)
@@ -70,10 +69,13 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._rewards = np.full(n, -task.dt)  # copied for every step's rewards
 
     def _set_task_constants(self) -> None:
-        """Goal box and scales as floats (one per row), the bounds of the observation's first four entries."""
+        """Goal box, scales, step count and dt as numbers (one per row), the observation's bounds."""
         task = self.task
-        self._half_widths = tuple(float(v) for v in task.goal_box().half_widths)
-        self._inverse_scales = tuple(float(v) for v in 1.0 / task.scales.as_array())
+        # 0-d arrays rather than floats: faster as ufunc operands, the same bits.
+        self._half_widths = tuple(np.asarray(v) for v in task.goal_box().half_widths)
+        self._inverse_scales = tuple(np.asarray(v) for v in 1.0 / task.scales.as_array())
+        self._max_steps = task.max_steps
+        self._dt = np.asarray(task.dt)
         self._bound = task.observation_bound()[:4].astype(np.float32)
 
     def _set_zoh(self) -> None:
@@ -81,11 +83,10 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         dt = self.task.dt
         if self._own_joints:
             self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._joints])
-            self._gains = self._zoh.input_gains(self.num_envs)
             self._to_physical = np.stack([joint.decoupled_to_physical for joint in self._joints])
         else:
-            self._zoh = self.task.joint.zoh(dt)
-            self._gains = self._zoh.input_gains(self.num_envs)
+            # 0-d arrays: NumPy multiplies an array by them faster than by Python floats (same bits).
+            self._zoh = ZohCoefficients(*(np.asarray(value) for value in self.task.joint.zoh(dt)))
             self._to_physical = self.task.joint.decoupled_to_physical
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
@@ -135,16 +136,17 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         Rows times floats rather than whole arrays times arrays of constants (twice the memory traffic).
         """
         state, errors, distance = self._state, self._errors, self._distance
+        multiply = np.multiply
         s_r, s_phi, s_v, s_w = self._inverse_scales
-        np.subtract(state[0], self._targets, out=distance)  # r - r_f
-        np.multiply(distance, s_r, out=errors[0])
-        np.multiply(state[1], s_phi, out=errors[1])
-        np.multiply(state[2], s_v, out=errors[2])
-        np.multiply(state[3], s_w, out=errors[3])
-        np.abs(distance, out=distance)
+        np.subtract(state[0], self._targets, distance)  # r - r_f
+        multiply(distance, s_r, errors[0])
+        multiply(state[1], s_phi, errors[1])
+        multiply(state[2], s_v, errors[2])
+        multiply(state[3], s_w, errors[3])
+        np.abs(distance, distance)
         h_r, h_phi, h_v, h_w = self._half_widths
         inside = np.less_equal(distance, h_r)
-        self._any_inside = bool(inside.any())
+        self._any_inside = bool(np.count_nonzero(inside))
         if not self._any_inside:  # most steps: no copy is at the target distance, so none is in the box
             return inside
         for row, half_width in ((state[1], h_phi), (state[2], h_v), (state[3], h_w)):
@@ -154,17 +156,17 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
 
     def _advance(self, u: npt.NDArray[np.float64]) -> Advance:
         task = self.task
-        zoh_step_batch(self._state, u, self._zoh, self._gains, self._next_state, self._zoh_work)
+        zoh_step_batch(self._state, u, self._zoh, self._next_state, self._work)
         self._state, self._next_state = self._next_state, self._state
         self._steps += 1
         self._oldest += 1
         terminated = self._evaluate()
-        if self._oldest >= task.max_steps:
-            truncated = self._steps >= task.max_steps
+        if self._oldest >= self._max_steps:
+            truncated = self._steps >= self._max_steps
             np.greater(truncated, terminated, out=truncated)  # truncated and not terminated
         else:  # no copy has reached the time limit (the usual case): skip the comparisons
             truncated = np.zeros(self.num_envs, dtype=bool)
-        self._maybe_ended = self._any_inside or self._oldest >= task.max_steps
+        self._maybe_ended = self._any_inside or self._oldest >= self._max_steps
         rewards = self._rewards.copy()
         if task.shaping != "none":
             potential = task.shaping_potential(tuple(self._errors))
@@ -198,7 +200,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             physical = state @ self._to_physical.T
         mask = self._all
         return {
-            "time": self._steps * self.task.dt,
+            "time": self._steps * self._dt,
             "_time": mask,
             "state": state,
             "_state": mask,

@@ -284,7 +284,7 @@ def test_batched_zoh_step_equals_the_scalar_step_bit_for_bit():
     u = rng.uniform(-1.0, 1.0, 6)
     for coefficients in (joints[0].zoh(0.05), ZohCoefficients.stack([joint.zoh(0.05) for joint in joints])):
         out = np.empty((4, 6))
-        zoh_step_batch(state, u, coefficients, coefficients.input_gains(6), out, np.empty((5, 6)))
+        zoh_step_batch(state, u, coefficients, out, np.empty(6))
         for i in range(6):
             own = coefficients if isinstance(coefficients.p11, float) else joints[i].zoh(0.05)
             expected = zoh_step(*(float(x) for x in state[:, i]), float(u[i]), own)

@@ -422,11 +422,6 @@ class ZohCoefficients(NamedTuple):
         """One array per field from the coefficients of several joints."""
         return cls(*(np.array(values) for values in zip(*coefficients, strict=True)))
 
-    def input_gains(self, count: int) -> FloatArray:
-        """``(gamma_r, gamma_phi, gamma_v, gamma_w)`` as a ``(4, count)`` array (one column per copy)."""
-        gains = np.array([self.gamma_r, self.gamma_phi, self.gamma_v, self.gamma_w], dtype=np.float64)
-        return np.ascontiguousarray(np.broadcast_to(gains.reshape(4, -1), (4, count)))
-
 
 def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tuple[Any, Any, Any, Any]:
     """One exact zero-order-hold step of the decoupled state ``(r, phi, r', phi')``.
@@ -443,38 +438,40 @@ def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tu
     )
 
 
-def zoh_step_batch(
-    state: FloatArray, u: FloatArray, c: ZohCoefficients, gains: FloatArray, out: FloatArray, work: FloatArray
-) -> None:
+def zoh_step_batch(state: FloatArray, u: FloatArray, c: ZohCoefficients, out: FloatArray, work: FloatArray) -> None:
     r"""The step of :func:`zoh_step` for ``n`` copies at once, from ``state`` into ``out`` (both ``(4, n)``).
 
     The same floating-point operations in the same order as :func:`zoh_step` on each copy, so the
     vector environment equals the single one bit for bit (a matrix product :math:`\Phi x` would
-    not: BLAS may fuse and reorder the sums), but into preallocated buffers: thirteen NumPy calls
-    and no allocation. ``c`` holds floats (one joint) or arrays of shape ``(n,)`` (one joint per
-    copy); ``gains`` is :meth:`ZohCoefficients.input_gains` (``(4, n)``); ``u`` has shape ``(n,)``;
-    ``work`` is a buffer of shape ``(5, n)``; ``out`` must not share memory with ``state``.
+    not: BLAS may fuse and reorder the sums), but into preallocated rows, with the output passed by
+    position: sixteen NumPy calls on contiguous rows and no allocation. (Fewer, larger calls on
+    ``(4, n)`` arrays of coefficients measured slower: they double the memory traffic.) ``c`` holds
+    floats (one joint) or arrays of shape ``(n,)`` (one joint per copy); ``u`` and ``work`` have
+    shape ``(n,)``; ``out`` must not share memory with ``state``.
     """
+    multiply, add = np.multiply, np.add
     r, phi, v, w = state
     r_next, phi_next, v_next, w_next = out
-    inputs, term = work[:4], work[4]
-    np.multiply(gains, u, out=inputs)  # (gamma_r u, gamma_phi u, gamma_v u, gamma_w u)
     # r+ = (r + dt r') + g_r u
-    np.multiply(c.dt, v, out=r_next)
-    np.add(r, r_next, out=r_next)
-    np.add(r_next, inputs[0], out=r_next)
+    multiply(c.dt, v, r_next)
+    add(r, r_next, r_next)
+    multiply(c.gamma_r, u, work)
+    add(r_next, work, r_next)
     # phi+ = (p11 phi + p12 phi') + g_phi u
-    np.multiply(c.p11, phi, out=phi_next)
-    np.multiply(c.p12, w, out=term)
-    np.add(phi_next, term, out=phi_next)
-    np.add(phi_next, inputs[1], out=phi_next)
+    multiply(c.p11, phi, phi_next)
+    multiply(c.p12, w, work)
+    add(phi_next, work, phi_next)
+    multiply(c.gamma_phi, u, work)
+    add(phi_next, work, phi_next)
     # r'+ = r' + g_v u
-    np.add(v, inputs[2], out=v_next)
+    multiply(c.gamma_v, u, v_next)
+    add(v, v_next, v_next)
     # phi'+ = (p21 phi + p22 phi') + g_w u
-    np.multiply(c.p21, phi, out=w_next)
-    np.multiply(c.p22, w, out=term)
-    np.add(w_next, term, out=w_next)
-    np.add(w_next, inputs[3], out=w_next)
+    multiply(c.p21, phi, w_next)
+    multiply(c.p22, w, work)
+    add(w_next, work, w_next)
+    multiply(c.gamma_w, u, work)
+    add(w_next, work, w_next)
 
 
 @functools.lru_cache(maxsize=256)
