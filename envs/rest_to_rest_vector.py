@@ -27,10 +27,11 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     :func:`envs.models.visco_elastic.zoh_step_batch` with the single env's operations, so that
     every copy equals a single env bit for bit. The goal test, errors and observation are the
     task's (:meth:`RestToRestTask.in_goal`, :meth:`~RestToRestTask.errors`,
-    :meth:`~RestToRestTask.observe`), computed on the whole ``(4, num_envs)`` state at once into
-    preallocated buffers, with the same operations. ``infos`` holds per-copy arrays ``time``,
-    ``state``, ``physical_state``, ``is_success`` and ``target``. Episodes never outlive their
-    end: a finished copy restarts (autoreset). No rendering.
+    :meth:`~RestToRestTask.observe`), computed row by row on the ``(4, num_envs)`` state into
+    preallocated buffers, with the same operations; the clip to the observation bounds is skipped
+    where they are proven to hold (from rest) and applied after a start set by reset options.
+    ``infos`` holds per-copy arrays ``time``, ``state``, ``physical_state``, ``is_success`` and
+    ``target``. Episodes never outlive their end: a finished copy restarts (autoreset). No rendering.
     """
 
     def __init__(
@@ -79,7 +80,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._bound = task.observation_bound()[:4].astype(np.float32)
 
     def _set_zoh(self) -> None:
-        """The ZOH coefficients of :func:`zoh_step_batch`: floats for all copies, or arrays, one per copy."""
+        """The ZOH coefficients of :func:`zoh_step_batch`: 0-d arrays for all copies, or arrays, one entry per copy."""
         dt = self.task.dt
         if self._own_joints:
             self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._joints])
