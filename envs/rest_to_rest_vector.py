@@ -74,6 +74,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         task = self.task
         # 0-d arrays rather than floats: faster as ufunc operands, the same bits.
         self._half_widths = tuple(np.asarray(v) for v in task.goal_box().half_widths)
+        self._other_half_widths = task.goal_box().half_widths[1:, None]  # phi, r', phi' (a column)
         self._inverse_scales = tuple(np.asarray(v) for v in 1.0 / task.scales.as_array())
         self._max_steps = task.max_steps
         self._dt = np.asarray(task.dt)
@@ -145,14 +146,13 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         multiply(state[2], s_v, errors[2])
         multiply(state[3], s_w, errors[3])
         np.abs(distance, distance)
-        h_r, h_phi, h_v, h_w = self._half_widths
-        inside = np.less_equal(distance, h_r)
+        inside = np.less_equal(distance, self._half_widths[0])
         self._any_inside = bool(np.count_nonzero(inside))
         if not self._any_inside:  # most steps: no copy is at the target distance, so none is in the box
             return inside
-        for row, half_width in ((state[1], h_phi), (state[2], h_v), (state[3], h_w)):
-            np.abs(row, out=distance)
-            inside &= distance <= half_width
+        # The other three conditions only for the few copies at the target distance.
+        near = np.flatnonzero(inside)
+        inside[near] = np.logical_and.reduce(np.abs(state[1:, near]) <= self._other_half_widths, axis=0)
         return inside
 
     def _advance(self, u: npt.NDArray[np.float64]) -> Advance:

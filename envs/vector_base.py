@@ -68,6 +68,7 @@ class TaskVectorEnv(VectorEnv):
             raise ValueError("the vector environment does not render; use the single environment for rendering")
         self.num_envs = int(num_envs)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
+        self._next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.render_mode = None
         self.single_observation_space = spaces.Box(
@@ -115,7 +116,7 @@ class TaskVectorEnv(VectorEnv):
     def step(self, actions: npt.NDArray[np.float32]) -> StepResult:
         """Step every copy; finished copies restart in the next step or in the same one (``autoreset_mode``)."""
         u = batch_actions(actions, self.num_envs)
-        restarting = self._autoreset if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        restarting = self._autoreset if self._next_step else None
         self._maybe_ended = True
         rewards, terminated, truncated = self._advance(u)
         if restarting is not None and self._restart_pending:
@@ -129,7 +130,7 @@ class TaskVectorEnv(VectorEnv):
         done = terminated | truncated if self._maybe_ended or restarting is None else self._none_done
         observations = self._observe()
         infos = self._infos()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+        if restarting is None and done.any():  # same-step autoreset
             indices = np.flatnonzero(done)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in indices:

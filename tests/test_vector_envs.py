@@ -23,6 +23,11 @@ CASES = [
         ViscoElasticRestToRestVectorEnv,
         {"m": 2.0, "k": 0.1, "d": 0.0, "target": -1.0, "time_limit": 1.0},
     ),
+    (  # a wide goal box close by: random actions reach it, so the goal test's full path is compared too
+        ViscoElasticRestToRestEnv,
+        ViscoElasticRestToRestVectorEnv,
+        {"case": "B", "target": 0.1, "tolerance": 0.6, "time_limit": 1.5, "shaping": "time"},
+    ),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "linear", "final_time": 0.5}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward": "terminal"}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward_measure": "energy"}),
@@ -41,7 +46,7 @@ def test_vector_env_equals_single_envs_bit_for_bit(single_cls, vector_cls, kwarg
         assert np.array_equal(obs, vec_obs[i])
     rng = np.random.default_rng(0)
     restart = np.zeros(count, dtype=bool)
-    episodes_ended = 0
+    episodes_ended = goals_reached = 0
     for _ in range(160):
         actions = rng.uniform(-1.2, 1.2, size=(count, 1)).astype(np.float32)
         vec_obs, vec_rew, vec_term, vec_trunc, vec_info = vector.step(actions)
@@ -58,7 +63,10 @@ def test_vector_env_equals_single_envs_bit_for_bit(single_cls, vector_cls, kwarg
             assert info["time"] == vec_info["time"][i]
             restart[i] = terminated or truncated
             episodes_ended += restart[i]
+            goals_reached += terminated
     assert episodes_ended >= 2 * count
+    if kwargs.get("target") == 0.1:
+        assert goals_reached >= 3
 
 
 def test_randomised_vector_env_keeps_one_joint_per_copy():
