@@ -61,10 +61,10 @@ def batch_actions(actions: object, num_envs: int) -> npt.NDArray[np.float64]:
             array = array.astype(np.float64)
         except (TypeError, ValueError) as error:
             raise ValueError(f"actions must be a float array of shape ({num_envs}, 1), got {actions!r}") from error
-    flat = array.reshape(-1)
+    values = array.reshape(-1).astype(np.float64)
     # One reduction detects NaN and infinity (a huge finite sum falls through to the exact check).
-    if not math.isfinite(float(np.add.reduce(flat))) and not np.all(np.isfinite(flat)):
+    if not math.isfinite(float(np.add.reduce(values))) and not np.all(np.isfinite(values)):
         raise ValueError("actions must be finite (got NaN or infinity)")
-    values = np.minimum(flat, _ONE, dtype=np.float64)
+    np.minimum(values, _ONE, out=values)
     np.maximum(values, _MINUS_ONE, out=values)
     return values

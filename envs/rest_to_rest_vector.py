@@ -90,6 +90,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             # 0-d arrays: NumPy multiplies an array by them faster than by Python floats (same bits).
             self._zoh = ZohCoefficients(*(np.asarray(value) for value in self.task.joint.zoh(dt)))
             self._to_physical = self.task.joint.decoupled_to_physical
+            self._to_physical_transposed = self._to_physical.T.copy()
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
         """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
@@ -198,7 +199,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         if self._own_joints:
             physical = np.einsum("nij,nj->ni", self._to_physical, state)
         else:
-            physical = state @ self._to_physical.T
+            physical = state @ self._to_physical_transposed
         mask = self._all
         return {
             "time": self._steps * self._dt,

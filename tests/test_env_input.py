@@ -129,3 +129,11 @@ def test_the_vector_envs_keep_autoresetting_past_the_end(env):
         ends += int(np.all(terminated | truncated))
         assert np.all(infos["time"] <= 4 * env.task.dt + 1e-12)
     assert ends == 5
+
+
+def test_vector_actions_are_clipped_without_touching_the_callers_array():
+    env = ViscoElasticRestToRestVectorEnv(num_envs=2)
+    env.reset(seed=0)
+    actions = np.array([[3.0], [-0.5]])
+    env.step(actions)
+    np.testing.assert_array_equal(actions, [[3.0], [-0.5]])
