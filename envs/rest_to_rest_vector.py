@@ -90,7 +90,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             # 0-d arrays: NumPy multiplies an array by them faster than by Python floats (same bits).
             self._zoh = ZohCoefficients(*(np.asarray(value) for value in self.task.joint.zoh(dt)))
             self._to_physical = self.task.joint.decoupled_to_physical
-            self._to_physical_transposed = self._to_physical.T.copy()
+            self._state_and_physical = np.hstack([np.eye(4), self._to_physical.T])
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
         """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
@@ -194,12 +194,15 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         return observation
 
     def _infos(self) -> dict[str, Any]:
-        # astype of the transposed view is NumPy's fast path for a contiguous (n, 4) copy.
-        state = self._state.T.astype(np.float64)
         if self._own_joints:
+            # astype of the transposed view is NumPy's fast path for a contiguous (n, 4) copy.
+            state = self._state.T.astype(np.float64)
             physical = np.einsum("nij,nj->ni", self._to_physical, state)
         else:
-            physical = state @ self._to_physical_transposed
+            # One product gives both: x [I | T^T] = (x, T x), the identity columns exactly (products
+            # by 1 and 0 of finite numbers, sums with 0), and it costs less than a copy and a product.
+            both = self._state.T @ self._state_and_physical
+            state, physical = both[:, :4], both[:, 4:]
         mask = self._all
         return {
             "time": self._steps * self._dt,
