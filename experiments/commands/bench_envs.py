@@ -17,6 +17,10 @@ from experiments.machine import machine_info
 
 VECTOR_COPIES = 1024
 
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+"""``wall``: elapsed time (the default); ``cpu``: this process's CPU time, which leaves out the time
+the scheduler gives to other processes, so that ratios measured on a shared machine are steadier."""
+
 # name -> (gym id, kwargs, action kind); action kind "box" = Box(-1, 1, (1,)), "discrete" = Discrete(2)
 SINGLE: dict[str, tuple[str, dict[str, Any], str]] = {
     "ViscoElasticRestToRest-v0": ("ViscoElasticRestToRest-v0", {}, "box"),
@@ -28,7 +32,7 @@ SINGLE: dict[str, tuple[str, dict[str, Any], str]] = {
 VECTOR = ("ViscoElasticRestToRest-v0", "VSAEnergyPumping-v0 (linear)", "VSAEnergyPumping-v0 (cubic)", "CartPole-v1")
 
 
-def _single_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> float:
+def _single_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int, clock: Callable[[], float]) -> float:
     env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -37,17 +41,17 @@ def _single_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> 
         if kind == "box"
         else [int(a) for a in rng.integers(0, 2, size=steps)]
     )
-    start = time.perf_counter()
+    start = clock()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
-    elapsed = time.perf_counter() - start
+    elapsed = clock() - start
     env.close()
     return steps / elapsed
 
 
-def _vector_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> float:
+def _vector_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int, clock: Callable[[], float]) -> float:
     env = gym.make_vec(env_id, num_envs=VECTOR_COPIES, vectorization_mode="vector_entry_point", **kwargs)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -55,22 +59,28 @@ def _vector_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int) -> 
         batches = [rng.uniform(-1, 1, size=(VECTOR_COPIES, 1)).astype(np.float32) for _ in range(8)]
     else:
         batches = [rng.integers(0, 2, size=VECTOR_COPIES) for _ in range(8)]
-    start = time.perf_counter()
+    start = clock()
     for i in range(steps):
         env.step(batches[i % 8])
-    elapsed = time.perf_counter() - start
+    elapsed = clock() - start
     env.close()
     return steps * VECTOR_COPIES / elapsed
 
 
-def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5) -> dict[str, Any]:
-    """Median steps per second over ``rounds`` interleaved rounds (so machine noise hits all alike)."""
+def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5, clock: str = "wall") -> dict[str, Any]:
+    """Median steps per second over ``rounds`` interleaved rounds (so machine noise hits all alike).
+
+    ``clock`` is a key of :data:`CLOCKS`.
+    """
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {sorted(CLOCKS)}, got {clock!r}")
+    timer = CLOCKS[clock]
     samples: dict[str, dict[str, list[float]]] = {name: {"single": [], "vector": []} for name in SINGLE}
     jobs: list[tuple[str, str, Callable[[], float]]] = []
     for name, (env_id, kwargs, kind) in SINGLE.items():
-        jobs.append((name, "single", lambda e=env_id, k=kwargs, a=kind: _single_rate(e, k, a, single_steps)))
+        jobs.append((name, "single", lambda e=env_id, k=kwargs, a=kind: _single_rate(e, k, a, single_steps, timer)))
         if name in VECTOR:
-            jobs.append((name, "vector", lambda e=env_id, k=kwargs, a=kind: _vector_rate(e, k, a, vector_steps)))
+            jobs.append((name, "vector", lambda e=env_id, k=kwargs, a=kind: _vector_rate(e, k, a, vector_steps, timer)))
     for job in jobs:  # warm-up: imports, caches
         job[2]()
     for _ in range(rounds):
@@ -102,13 +112,15 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5)
         ),
         "vsa_linear_single / Pendulum-v1 single": ratio("VSAEnergyPumping-v0 (linear)", "single", "Pendulum-v1", "single"),
     }
-    result["machine"] = machine_info(rounds=rounds, single_steps_per_round=single_steps, vector_steps_per_round=vector_steps)
+    result["machine"] = machine_info(
+        rounds=rounds, single_steps_per_round=single_steps, vector_steps_per_round=vector_steps, clock=clock
+    )
     return result
 
 
 def run(args: argparse.Namespace) -> int:
     """Measure and print."""
-    result = measure(single_steps=args.single_steps, vector_steps=args.vector_steps, rounds=args.rounds)
+    result = measure(single_steps=args.single_steps, vector_steps=args.vector_steps, rounds=args.rounds, clock=args.clock)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -139,6 +151,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--clock",
+        choices=sorted(CLOCKS),
+        default="wall",
+        help="wall: elapsed time (default); cpu: this process's CPU time, steadier on a shared machine",
+    )
     parser.add_argument("--rounds", type=int, default=5, help="interleaved measurement rounds (median reported)")
     parser.add_argument("--single-steps", type=int, default=20000, help="steps per round through gym.make")
     parser.add_argument("--vector-steps", type=int, default=300, help="batched steps per round of the vector envs")
