@@ -40,8 +40,16 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
         n = self.num_envs
         self._deflection = np.zeros(n)
         self._rate = np.zeros(n)
-        self._steps = np.zeros(n, dtype=np.int64)
+        # Step counts as floats (exact integers): steps * dt and steps / N as in the single env's float arithmetic.
+        self._steps = np.zeros(n)
         self._observation = np.zeros((3, n))  # rows phi/phi_s, phi_dot/rate_s, time remaining
+        # 0-d arrays: faster ufunc operands than Python floats, the same numbers.
+        self._deflection_scale = np.asarray(task.deflection_scale)
+        self._rate_scale = np.asarray(task.rate_scale)
+        self._total_steps = np.asarray(float(task.steps))
+        self._one = np.asarray(1.0)
+        self._bound = np.asarray(OBSERVATION_BOUND)
+        self._dt = np.asarray(task.dt)
         self._value = task.reward_value(self._deflection, self._rate)
 
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
@@ -69,19 +77,20 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
 
     def _observe(self) -> npt.NDArray[np.float32]:
         # The task's observe() on a batch, with the single env's operations, into one buffer.
-        task, rows = self.task, self._observation
-        np.divide(self._deflection, task.deflection_scale, out=rows[0])
-        np.divide(self._rate, task.rate_scale, out=rows[1])
-        np.divide(self._steps, task.steps, out=rows[2])
-        np.subtract(1.0, rows[2], out=rows[2])
-        np.clip(rows[:2], -OBSERVATION_BOUND, OBSERVATION_BOUND, out=rows[:2])
+        rows = self._observation
+        np.divide(self._deflection, self._deflection_scale, out=rows[0])
+        np.divide(self._rate, self._rate_scale, out=rows[1])
+        np.divide(self._steps, self._total_steps, out=rows[2])
+        np.subtract(self._one, rows[2], out=rows[2])
+        np.minimum(rows[:2], self._bound, out=rows[:2])
+        np.maximum(rows[:2], -self._bound, out=rows[:2])
         return rows.T.astype(np.float32)
 
     def _infos(self) -> dict[str, Any]:
         task = self.task
         values = {
-            "time": self._steps * task.dt,
-            "state": np.stack([self._deflection, self._rate], axis=-1),
+            "time": self._steps * self._dt,
+            "state": np.array([self._deflection, self._rate]).T,  # (n, 2), a view of one fresh copy
             "deflection": self._deflection.copy(),
             "deflection_rate": self._rate.copy(),
             "link_velocity": -self._rate,

@@ -69,6 +69,11 @@ _SN_COEFFICIENTS = (
     7.630744422343327e-08,
 )
 _HORNER = _SN_COEFFICIENTS[-2::-1]  # the coefficients Horner's rule adds, after the leading one
+# The same numbers as 0-d arrays for the array path: NumPy takes them faster than Python floats.
+_LEADING_0D = np.asarray(_SN_COEFFICIENTS[-1])
+_HORNER_0D = tuple(np.asarray(value) for value in _HORNER)
+_ONE_0D = np.asarray(1.0)
+_PARAMETER_0D = np.asarray(PARAMETER)
 
 
 def ellipj_half(u: Any) -> tuple[Any, Any, Any]:
@@ -145,15 +150,18 @@ def _ellipj_half_array(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def _first_quarter(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """sn, cn, dn of reduced arguments ``|x| <= K/2``: the polynomial and two square roots."""
     t = x * x
-    p = _SN_COEFFICIENTS[-1] * t
-    p += _HORNER[0]
-    for coefficient in _HORNER[1:]:
+    p = _LEADING_0D * t
+    p += _HORNER_0D[0]
+    for coefficient in _HORNER_0D[1:]:
         p *= t
         p += coefficient
     s = x * t
     s *= p
     s += x
     s2 = s * s
-    c = np.sqrt(1.0 - s2)
-    d = np.sqrt(1.0 - PARAMETER * s2)
+    c = np.subtract(_ONE_0D, s2)
+    np.sqrt(c, out=c)
+    d = np.multiply(_PARAMETER_0D, s2)
+    np.subtract(_ONE_0D, d, out=d)
+    np.sqrt(d, out=d)
     return s, c, d
