@@ -114,8 +114,9 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             self._extras32 = self._extras.astype(np.float32)
         else:
             self._targets[indices] = task.target
-            for i in indices:
-                self._joints[i] = task.joint
+            if self._own_joints:  # otherwise every copy has the nominal joint already
+                for i in indices:
+                    self._joints[i] = task.joint
             self._state[:, indices] = 0.0
         self._steps[indices] = 0
         self._oldest = int(self._steps.max())  # the longest-running copy's steps, for the truncation test
@@ -125,7 +126,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         if len(indices) == self.num_envs:
             self._clip = bool(options)
         self._clip = self._clip or bool(options)
-        own = any(joint is not task.joint for joint in self._joints)
+        own = (task.randomized or bool(options) or self._own_joints) and any(joint is not task.joint for joint in self._joints)
         if own or self._own_joints:
             self._own_joints = own
             self._set_zoh()

@@ -183,3 +183,16 @@ def test_vector_env_clips_a_start_set_by_reset_options_like_the_single_env():
             break
         obs, *_ = single.step(action[0])
         assert np.array_equal(vec_obs[0], obs)
+
+
+def test_vector_env_returns_to_the_nominal_joint_after_a_reset_with_parameters():
+    vector = ViscoElasticRestToRestVectorEnv(num_envs=2)
+    single = ViscoElasticRestToRestEnv()
+    action = np.full((2, 1), 0.7, dtype=np.float32)
+    for options in ({"parameters": {"k": 3.0, "m": 0.2}}, None):
+        vector.reset(seed=0, options=options)
+        single.reset(seed=0, options=options)
+        for _ in range(5):
+            _, _, _, _, vec_info = vector.step(action)
+            _, _, _, _, info = single.step(action[0])
+            assert np.array_equal(vec_info["state"][1], info["state"])
