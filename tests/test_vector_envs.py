@@ -23,6 +23,11 @@ CASES = [
         ViscoElasticRestToRestVectorEnv,
         {"m": 2.0, "k": 0.1, "d": 0.0, "target": -1.0, "time_limit": 1.0},
     ),
+    (  # a wide goal box close by: random actions reach it, so the goal test's full path is compared too
+        ViscoElasticRestToRestEnv,
+        ViscoElasticRestToRestVectorEnv,
+        {"case": "B", "target": 0.1, "tolerance": 0.6, "time_limit": 1.5, "shaping": "time"},
+    ),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "linear", "final_time": 0.5}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward": "terminal"}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward_measure": "energy"}),
@@ -41,7 +46,7 @@ def test_vector_env_equals_single_envs_bit_for_bit(single_cls, vector_cls, kwarg
         assert np.array_equal(obs, vec_obs[i])
     rng = np.random.default_rng(0)
     restart = np.zeros(count, dtype=bool)
-    episodes_ended = 0
+    episodes_ended = goals_reached = 0
     for _ in range(160):
         actions = rng.uniform(-1.2, 1.2, size=(count, 1)).astype(np.float32)
         vec_obs, vec_rew, vec_term, vec_trunc, vec_info = vector.step(actions)
@@ -58,7 +63,10 @@ def test_vector_env_equals_single_envs_bit_for_bit(single_cls, vector_cls, kwarg
             assert info["time"] == vec_info["time"][i]
             restart[i] = terminated or truncated
             episodes_ended += restart[i]
+            goals_reached += terminated
     assert episodes_ended >= 2 * count
+    if kwargs.get("target") == 0.1:
+        assert goals_reached >= 3
 
 
 def test_randomised_vector_env_keeps_one_joint_per_copy():
@@ -131,3 +139,60 @@ def test_stable_baselines3_trains_and_evaluates_on_the_batched_env(algo, env_id)
     model.learn(total_timesteps=64)
     mean, std = evaluate_policy(model, model.get_env(), n_eval_episodes=2, warn=False)
     assert np.isfinite(mean) and np.isfinite(std)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"case": "A"},
+        {"case": "C", "dt": 0.2},
+        {"m": 0.05, "b": 2.0, "k": 50.0, "d": 0.0},
+        {"case": "B", "parameter_spread": 0.5, "target_range": (-12.0, -2.0)},
+    ],
+)
+def test_observations_from_rest_stay_inside_the_bounds_so_the_vector_env_need_not_clip(kwargs):
+    """The vector env skips the clip unless reset options moved the start: from rest it is a no-op.
+
+    The harshest open-loop inputs (full force one way, and bang-bang at the deflection's natural
+    period) over the whole time limit stay strictly inside the bounds of ``observation_bound``.
+    """
+    env = ViscoElasticRestToRestEnv(**kwargs)
+    bound = env.observation_space.high[:4]
+    joint = env.task.joint
+    period_steps = max(1, round(np.pi / (joint.natural_frequency * env.task.dt)))
+    for policy in (lambda i: 1.0, lambda i: -1.0, lambda i: 1.0 if (i // period_steps) % 2 == 0 else -1.0):
+        env.reset(seed=3)
+        for i in range(env.task.max_steps):
+            obs, _, terminated, truncated, _ = env.step(np.array([policy(i)], dtype=np.float32))
+            assert np.all(np.abs(obs[:4]) < bound)
+            if terminated or truncated:
+                break
+
+
+def test_vector_env_clips_a_start_set_by_reset_options_like_the_single_env():
+    options = {"initial_decoupled_state": [1e7, 1e3, -1e4, 1e5]}
+    vector = ViscoElasticRestToRestVectorEnv(num_envs=2, time_limit=0.2)
+    single = ViscoElasticRestToRestEnv(time_limit=0.2)
+    vec_obs, _ = vector.reset(seed=0, options=options)
+    obs, _ = single.reset(seed=0, options=options)
+    assert np.array_equal(vec_obs[0], obs) and np.array_equal(np.abs(obs[:4]), single.observation_space.high[:4])
+    for _ in range(6):  # through the autoreset: the restarted copies start from rest again
+        action = np.full((2, 1), 0.5, dtype=np.float32)
+        vec_obs, _, vec_term, vec_trunc, _ = vector.step(action)
+        if vec_term[0] or vec_trunc[0]:
+            break
+        obs, *_ = single.step(action[0])
+        assert np.array_equal(vec_obs[0], obs)
+
+
+def test_vector_env_returns_to_the_nominal_joint_after_a_reset_with_parameters():
+    vector = ViscoElasticRestToRestVectorEnv(num_envs=2)
+    single = ViscoElasticRestToRestEnv()
+    action = np.full((2, 1), 0.7, dtype=np.float32)
+    for options in ({"parameters": {"k": 3.0, "m": 0.2}}, None):
+        vector.reset(seed=0, options=options)
+        single.reset(seed=0, options=options)
+        for _ in range(5):
+            _, _, _, _, vec_info = vector.step(action)
+            _, _, _, _, info = single.step(action[0])
+            assert np.array_equal(vec_info["state"][1], info["state"])

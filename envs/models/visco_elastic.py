@@ -463,6 +463,42 @@ def zoh_step(r: Any, phi: Any, v: Any, w: Any, u: Any, c: ZohCoefficients) -> tu
     )
 
 
+def zoh_step_batch(state: FloatArray, u: FloatArray, c: ZohCoefficients, out: FloatArray, work: FloatArray) -> None:
+    r"""The step of :func:`zoh_step` for ``n`` copies at once, from ``state`` into ``out`` (both ``(4, n)``).
+
+    The same floating-point operations in the same order as :func:`zoh_step` on each copy, so the
+    vector environment equals the single one bit for bit (a matrix product :math:`\Phi x` would
+    not: BLAS may fuse and reorder the sums), but into preallocated rows, with the output passed by
+    position: sixteen NumPy calls on contiguous rows and no allocation. (Fewer, larger calls on
+    ``(4, n)`` arrays of coefficients measured slower: they double the memory traffic.) ``c`` holds
+    floats (one joint) or arrays of shape ``(n,)`` (one joint per copy); ``u`` and ``work`` have
+    shape ``(n,)``; ``out`` must not share memory with ``state``.
+    """
+    multiply, add = np.multiply, np.add
+    r, phi, v, w = state
+    r_next, phi_next, v_next, w_next = out
+    # r+ = (r + dt r') + g_r u
+    multiply(c.dt, v, r_next)
+    add(r, r_next, r_next)
+    multiply(c.gamma_r, u, work)
+    add(r_next, work, r_next)
+    # phi+ = (p11 phi + p12 phi') + g_phi u
+    multiply(c.p11, phi, phi_next)
+    multiply(c.p12, w, work)
+    add(phi_next, work, phi_next)
+    multiply(c.gamma_phi, u, work)
+    add(phi_next, work, phi_next)
+    # r'+ = r' + g_v u
+    multiply(c.gamma_v, u, v_next)
+    add(v, v_next, v_next)
+    # phi'+ = (p21 phi + p22 phi') + g_w u
+    multiply(c.p21, phi, w_next)
+    multiply(c.p22, w, work)
+    add(w_next, work, w_next)
+    multiply(c.gamma_w, u, work)
+    add(w_next, work, w_next)
+
+
 @functools.lru_cache(maxsize=256)
 def _cached_zoh(joint: ViscoElasticJoint, dt: float) -> ZohCoefficients:
     phi, gamma = joint.transition(dt)
