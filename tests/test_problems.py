@@ -242,3 +242,33 @@ def test_a_problem_registered_from_outside_runs_through_the_generic_layers(monke
     result = reference_result("CartPole-v1")
     assert result["kind"] == "balance" and result["optimum"]["steps"] == 500
     assert set(result["policies"]) == {"optimal"}
+
+
+class _PushedActions(gym.Wrapper):
+    """A disturbance for the test: a random force added to every action before the env clips it."""
+
+    def __init__(self, env: gym.Env, scale: float, seed: int) -> None:
+        super().__init__(env)
+        self.rng = np.random.default_rng(seed)
+        self.scale = scale
+
+    def step(self, action):
+        pushed = np.asarray(action, dtype=np.float32) + np.float32(self.scale * self.rng.standard_normal())
+        return self.env.step(np.clip(pushed, -1.0, 1.0).astype(np.float32))
+
+
+def test_the_lp_feedback_replans_where_the_open_loop_sequence_misses():
+    """Nominal: both arrive in exactly N* steps. Pushed at every step: the feedback still arrives, re-planning."""
+    for name in ("lp", "lp-open-loop"):
+        (episode,) = evaluate_named_policy(name, "ViscoElasticRestToRestC-v0").episodes
+        assert episode["success"] and episode["steps"] == episode["lp_steps"] == 142
+    arrived = {}
+    for name in ("lp", "lp-open-loop"):
+        env = _PushedActions(gym.make("ViscoElasticRestToRestC-v0", dt=0.1), scale=0.3, seed=1)
+        policy = make_policy(name, env)
+        (record,) = run_episodes(policy, env, episodes=1)
+        arrived[name] = record.success
+        if name == "lp":  # a decision per step; where a push moved the state, it re-planned cold from there
+            assert len(policy.decisions) == record.steps and all(d.success for d in policy.decisions)
+            assert sum(not d.warm for d in policy.decisions[1:]) > record.steps // 4
+    assert arrived == {"lp": True, "lp-open-loop": False}

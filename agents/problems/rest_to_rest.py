@@ -81,6 +81,52 @@ def _continuous_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
     return optimum.continuous.env_actions(episode.task.dt).reshape(-1).astype(np.float64)
 
 
+class LPFeedbackPolicy:
+    r"""The exact discrete-time optimum of the env as a feedback: :math:`N^*(x)` re-solved at every decision.
+
+    Privileged, like every reference policy: it reads the measured decoupled state of the env it is
+    bound to (not the observation) and the episode's joint and target as the env reports them, and
+    plays the first action of an optimal sequence from there (:class:`optimal.rest_to_rest_feedback.
+    RestToRestFeedback`, warm-started from its previous decision). On an undisturbed episode it
+    arrives in exactly :math:`N^*` steps, as the open-loop LP sequence does; after a disturbance it
+    re-plans from where the joint is. Where the goal box cannot be reached within the search
+    horizon it pushes towards the target at full force.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        """Bind to ``env``."""
+        self.env = env
+        self._feedback: Any = None
+        self.decisions: list[Any] = []
+        """The decisions of the current episode (:class:`FeedbackDecision`, with their cost)."""
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]:
+        """The optimal action from the env's current state (``state`` counts the decisions)."""
+        from optimal.rest_to_rest_feedback import RestToRestFeedback
+
+        starting = state is None if episode_start is None else bool(np.any(episode_start))
+        if starting or self._feedback is None:
+            episode = PROBLEM.episode(self.env)
+            self._feedback = RestToRestFeedback(
+                episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode)
+            )
+            self.decisions, state = [], 0
+        decision = self._feedback.decide(self.env.unwrapped.state)
+        self.decisions.append(decision)
+        action = (
+            decision.action if decision.success else math.copysign(1.0, self._feedback.target - self.env.unwrapped.state[0])
+        )
+        return np.array([action], dtype=np.float32), int(state or 0) + 1
+
+
+def _search_horizon(episode: RestToRestEpisode) -> int:
+    """How far the LP searches: the env's time limit, or 20 rigid-body times if longer (the bound may lie past it)."""
+    task = episode.task
+    return max(task.max_steps, math.ceil(20.0 * episode.joint.rigid_body_time(episode.target) / task.dt))
+
+
 def _rigid_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
     from agents.policies import rigid_body_policy
 
@@ -119,7 +165,13 @@ class RestToRestProblem(Problem):
             "lp": PolicySpec(
                 "lp",
                 "reference",
-                "the discrete-time LP optimum, the exact best in the env",
+                "the exact discrete-time optimum of the env (LP), re-solved from the measured state at every decision",
+                LPFeedbackPolicy,
+            ),
+            "lp-open-loop": PolicySpec(
+                "lp-open-loop",
+                "reference",
+                "the LP's optimal sequence from the episode's start, played open loop",
                 lambda env: _open_loop(env, lambda _, episode: PROBLEM.optimum(episode).lp_controls),
             ),
             "rigid": PolicySpec(
@@ -159,7 +211,7 @@ class RestToRestProblem(Problem):
         task, joint = episode.task, episode.joint
         # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,
         # but the bound is still reported): search up to 20 rigid-body times too.
-        horizon = max(task.max_steps, math.ceil(20.0 * joint.rigid_body_time(episode.target) / task.dt))
+        horizon = _search_horizon(episode)
         discrete = solve_discrete_rest_to_rest(
             task, initial_state=np.asarray(episode.initial_state), target=episode.target, joint=joint, max_steps=horizon
         )
