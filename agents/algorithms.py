@@ -46,15 +46,15 @@ class AlgorithmSpec:
 ALGORITHMS: dict[str, AlgorithmSpec] = {
     spec.name: spec
     for spec in (
-        AlgorithmSpec("ppo", "stable_baselines3", "PPO", False, eval_freq=50_000, quick_timesteps=500_000, title="PPO"),
-        AlgorithmSpec("sac", "stable_baselines3", "SAC", True, eval_freq=2_000, quick_timesteps=20_000, title="SAC"),
+        AlgorithmSpec("ppo", "stable_baselines3", "PPO", False, eval_freq=50_000, quick_timesteps=400_000, title="PPO"),
+        AlgorithmSpec("sac", "stable_baselines3", "SAC", True, eval_freq=2_000, quick_timesteps=16_000, title="SAC"),
         AlgorithmSpec(
             "tqc",
             "sb3_contrib",
             "TQC",
             off_policy=True,
             eval_freq=2_000,
-            quick_timesteps=20_000,
+            quick_timesteps=16_000,
             title="TQC",
             benchmarked=False,
         ),
@@ -64,7 +64,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             "CrossQ",
             off_policy=True,
             eval_freq=2_000,
-            quick_timesteps=20_000,
+            quick_timesteps=16_000,
             title="CrossQ",
             benchmarked=False,
         ),
