@@ -13,6 +13,7 @@ import envs  # noqa: F401  (registers the ids)
 from agents.algorithms import algorithm
 from agents.checkpoint import load_part
 from agents.checks import check_env
+from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED, VALIDATION_SEED  # noqa: F401 (re-exported)
 from agents.hyperparams import ALGOS, Hyperparams
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes

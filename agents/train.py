@@ -47,6 +47,7 @@ from agents.checks import (
     check_run_name,
     registered_env,
 )
+from agents.episode_sets import VALIDATION_SEED
 from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
 from agents.rollout import EpisodeRecord, decision_period, run_episodes
 from agents.scoring import score_episodes
@@ -281,7 +282,7 @@ class Trainer:
         normalizer = model.get_vec_normalize_env()
         normalize = normalizer.normalize_obs if normalizer is not None else None
         records = run_episodes(
-            model, env, self.config.eval_episodes, seed=10_000 + self.config.seed, normalize_observation=normalize
+            model, env, self.config.eval_episodes, seed=VALIDATION_SEED + self.config.seed, normalize_observation=normalize
         )
         entry: dict[str, Any] = {
             "timesteps": int(model.num_timesteps),

@@ -22,15 +22,16 @@ import os
 import subprocess
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from agents.algorithms import benchmarked
+from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS, problem_of
 from agents.problems.base import cached_optima
 from experiments.processes import Interrupted, Task, run_in_workers
-from experiments.result_files import is_complete, load_agent, load_curve, load_reference
+from experiments.result_files import is_complete, load_agent, load_curve, load_evaluation, load_reference
 
 ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
 """Every registered problem's presets, in the registry's order."""
@@ -47,13 +48,41 @@ class TrainingJob:
     """``None``: the budget of the YAML block (the agents issue's budgets)."""
     eval_freq: int
     eval_episodes: int = 1
+    """Episodes of each evaluation during training (the validation episodes that choose the best model)."""
     overrides: tuple[tuple[str, Any], ...] = ()
     """Hyperparameters replacing those of the YAML block, as ``(key, value)`` pairs."""
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    """Env keyword arguments on top of the YAML block's (e.g. a disturbance to train under)."""
+    test_episodes: int = 1
+    """Episodes the best model is scored on after training (one suffices for a fixed preset: it is deterministic)."""
+    test_seed: int = 0
+    """Seed of the first of them: :data:`agents.evaluate.HELD_OUT_SEED` for a randomised family's held-out set."""
+    tag: str = ""
+    """Appended to the name when the same (env, algo, seed) is trained twice in one protocol (``'disturbed'``)."""
 
     @property
     def name(self) -> str:
-        """``env__algo__seed``: the result file's name and the run folder's."""
-        return f"{self.env_id}__{self.algo}__{self.seed}"
+        """``env__algo__seed`` (``__tag``): the result file's name and the run folder's."""
+        return f"{self.env_id}__{self.algo}__{self.seed}" + (f"__{self.tag}" if self.tag else "")
+
+
+@dataclass(frozen=True)
+class EvaluationJob:
+    """A policy scored on a set of episodes of one env: a reference policy, or a trained agent of the protocol."""
+
+    name: str
+    """The result file's name."""
+    track: str
+    """``'generalisation'`` (a randomised family's held-out set) or ``'robustness'`` (a preset under a disturbance)."""
+    env_id: str
+    env_kwargs: tuple[tuple[str, Any], ...]
+    episodes: int
+    seed: int
+    """Seed of the first episode (the held-out seeds: no training or model selection sees them)."""
+    policy: str | None = None
+    """A reference or baseline policy of the env's problem; or ``None`` with ``agent``."""
+    agent: str | None = None
+    """The name of a :class:`TrainingJob` of the protocol whose best model is scored."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +96,58 @@ class Protocol:
     presets: tuple[str, ...] = ALL_PRESETS
     curves: tuple[str, ...] = tuple(name for name, problem in PROBLEMS.items() if problem.curve_name is not None)
     """The problems whose optimal curve the protocol computes (default: every problem that has one)."""
+    evaluations: tuple[EvaluationJob, ...] = ()
+    """Policies scored on the tracks' episode sets, after the training."""
+
+
+def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
+    """The generalisation and robustness tracks of every problem (issue 11).
+
+    Generalisation: each randomised family of a problem, its reference policies on its held-out set
+    of ``episodes["generalisation"]`` episodes and, with ``train``, agents trained on the family
+    (3 seeds of each benchmarked algorithm, the best model chosen on validation episodes).
+    Robustness: each problem's quick presets under its default disturbance: the open-loop and the
+    feedback optimum, the agents trained without the disturbance and, with ``train``, agents
+    trained under it.
+    """
+    training: list[TrainingJob] = []
+    evaluations: list[EvaluationJob] = []
+    held_out = episodes["generalisation"]
+    for problem in PROBLEMS.values():
+        for family in problem.families:
+            for policy in problem.track_policies["generalisation"]:
+                evaluations.append(
+                    EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
+                )
+            if train:
+                for spec in benchmarked():
+                    for seed in (0, 1, 2):
+                        job = TrainingJob(family, spec.name, seed, None, spec.eval_freq, eval_episodes=10)
+                        training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+        if not problem.disturbance:
+            continue
+        disturbed = tuple(sorted(problem.disturbance.items()))
+        count = episodes["robustness"]
+        for env_id in problem.quick_presets:
+            for policy in problem.track_policies["robustness"]:
+                evaluations.append(
+                    EvaluationJob(
+                        f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy
+                    )
+                )
+            seeds = (0, 1, 2) if train else (0,)
+            for spec in benchmarked():
+                for seed in seeds:
+                    agent = TrainingJob(env_id, spec.name, seed, None, spec.eval_freq).name
+                    evaluations.append(
+                        EvaluationJob(
+                            f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent
+                        )
+                    )
+                    if train:
+                        job = TrainingJob(env_id, spec.name, seed, None, spec.eval_freq, eval_episodes=5, env_kwargs=disturbed)
+                        training.append(replace(job, test_episodes=count, test_seed=HELD_OUT_SEED, tag="disturbed"))
+    return tuple(training), tuple(evaluations)
 
 
 def quick_protocol() -> Protocol:
@@ -78,7 +159,9 @@ def quick_protocol() -> Protocol:
         for env_id in problem.quick_presets
         for spec in benchmarked()
     )
-    return Protocol("quick", jobs, curve_points=100)
+    # A slice of the tracks: the references on a few held-out and disturbed episodes, the quick agents disturbed.
+    _, evaluations = track_jobs({"generalisation": 10, "robustness": 5}, train=False)
+    return Protocol("quick", jobs, curve_points=100, evaluations=evaluations)
 
 
 def full_protocol() -> Protocol:
@@ -89,7 +172,8 @@ def full_protocol() -> Protocol:
         for spec in benchmarked()
         for seed in (0, 1, 2)
     )
-    return Protocol("full", jobs, curve_points=200)
+    tracks, evaluations = track_jobs({"generalisation": HELD_OUT_EPISODES, "robustness": 20}, train=True)
+    return Protocol("full", jobs + tracks, curve_points=200, evaluations=evaluations)
 
 
 def smoke_protocol() -> Protocol:
@@ -166,6 +250,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         eval_freq=job.eval_freq,
         eval_episodes=job.eval_episodes,
         overrides=dict(job.overrides),
+        env_kwargs=dict(job.env_kwargs),
         progress_bar=False,
         torch_threads=1,
     )
@@ -173,7 +258,9 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     trainer = Trainer(config, run_dir=run_dir)
     trainer.run(resume=checkpoint_ready(run_dir / "checkpoint"))
     summary = json.loads((run_dir / "evaluations.json").read_text())
-    evaluation = evaluate_model(run_dir / "best_model.zip", episodes=job.eval_episodes, seed=0, record_trajectory=True)
+    evaluation = evaluate_model(
+        run_dir / "best_model.zip", episodes=job.test_episodes, seed=job.test_seed, record_trajectory=job.test_episodes <= 10
+    )
     record = json.loads((run_dir / "config.json").read_text())
     return {
         "job": asdict(job),
@@ -191,6 +278,28 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
 
 def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     return training_result(job, runs_dir)
+
+
+def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
+    """Score a reference policy or a trained agent on the job's episodes (each against its own optimum)."""
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    kwargs = dict(job.env_kwargs)
+    started = time.perf_counter()
+    if job.policy is not None:
+        evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=job.episodes, seed=job.seed)
+    else:
+        model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+        evaluation = evaluate_model(model, episodes=job.episodes, seed=job.seed, env_id=job.env_id, env_kwargs=kwargs)
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": job.policy or job.agent,
+        "kind": "agent" if job.policy is None else "policy",
+        "evaluation": evaluation.as_dict(),
+        "seconds": time.perf_counter() - started,
+    }
 
 
 # ---------------------------------------------------------------------- the sweep
@@ -220,6 +329,29 @@ class BenchmarkRun:
     def agent_path(self, job: TrainingJob) -> Path:
         """Result file of one trained agent."""
         return self.folder / "agents" / f"{job.name}.json"
+
+    def evaluation_path(self, job: EvaluationJob) -> Path:
+        """Result file of one track evaluation."""
+        return self.folder / "evaluations" / f"{job.name}.json"
+
+    def pending_evaluations(self) -> list[EvaluationJob]:
+        """The track evaluations without a result file (an agent's waits for its training)."""
+        return [job for job in self.protocol.evaluations if not self._complete(self.evaluation_path(job), load_evaluation)]
+
+    def run_evaluations(self) -> None:
+        """Score the tracks' policies (in this process: reference policies and trained models, no training)."""
+        pending = self.pending_evaluations()
+        if not pending:
+            return
+        runs_dir = self.runs_dir / self.protocol.name
+        self.log(
+            f"{len(self.protocol.evaluations) - len(pending)} of {len(self.protocol.evaluations)} track evaluations finished"
+        )
+        for job in pending:
+            if job.agent is not None and not (runs_dir / job.agent / "best_model.zip").exists():
+                self.log(f"skipped: {job.name} (no trained model {job.agent} in {runs_dir})")
+                continue
+            self._finished(self.evaluation_path(job), evaluation_result(job, str(runs_dir)), job.name)
 
     def pending_training(self) -> list[TrainingJob]:
         """The training jobs without a result file."""

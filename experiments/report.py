@@ -26,6 +26,7 @@ from experiments.report_tools import (
     seeds_text,
 )
 from experiments.sections import SECTIONS
+from experiments.tracks import track_lines
 
 __all__ = ["action_repeat", "agent_rows", "build_report", "load_results", "replay_at_env_steps"]
 
@@ -37,7 +38,7 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
     # Each file is checked against the schema of what the report reads (experiments.result_files): a
     # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
-    from experiments.result_files import load_agent, load_curve, load_meta, load_reference
+    from experiments.result_files import load_agent, load_curve, load_evaluation, load_meta, load_reference
 
     curve_names = {problem.curve_name: name for name, problem in PROBLEMS.items() if problem.curve_name is not None}
     references = {
@@ -51,12 +52,16 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         if (folder / "references" / f"{stem}.json").exists()
     }
     agents = [load_agent(path) for path in sorted((folder / "agents").glob("*.json"))] if (folder / "agents").is_dir() else []
+    evaluations = [load_evaluation(path) for path in sorted((folder / "evaluations").glob("*.json"))]
     meta_file = folder / "meta.json"
     return {
         "folder": folder,
         "references": references,
         "curves": curves,
-        "agents": agents,
+        # agents trained under another setting than their env id's (a disturbance) belong to the tracks only
+        "agents": [agent for agent in agents if not agent.get("job", {}).get("tag")],
+        "track_agents": [agent for agent in agents if agent.get("job", {}).get("tag") or agent["env_id"] not in references],
+        "evaluations": evaluations,
         "meta": load_meta(meta_file) if meta_file.exists() else {},
     }
 
@@ -166,6 +171,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [f"## {PROBLEMS[name].title if name in PROBLEMS else name}", ""]
         lines += [*section.table(results, rows, presets), ""]
         lines += section.figures(results, rows, presets, figures)
+    lines += track_lines(results, figures)
     curve_lines = []
     for env_id in sorted({env_id for env_id, _ in rows}):
         name = f"learning_{env_id}.png"

@@ -45,6 +45,16 @@ REFERENCE = {
 """``references/<env>.json``: what every problem's reference holds. ``kind`` names a registered
 problem, whose ``reference_schema`` (a class attribute, if it has one) adds its own keys."""
 
+EVALUATION = {
+    "job": dict,
+    "track": str,
+    "env_id": str,
+    "policy": str,
+    "kind": str,
+    "evaluation": _EVALUATION,
+}
+"""``evaluations/<name>.json``: a policy or an agent scored on a track's episodes."""
+
 CURVE: Any = dict
 """``references/<curve>.json``: a non-empty object; the problem's ``curve_schema`` (if any) adds its keys."""
 
@@ -139,6 +149,11 @@ def load_reference(path: Path) -> dict[str, Any]:
         if problem is not None:
             raise ResultFileError(path, problem)
     return value
+
+
+def load_evaluation(path: Path) -> dict[str, Any]:
+    """One track evaluation, validated."""
+    return check(path, read_json(path), EVALUATION)
 
 
 def load_curve(path: Path) -> dict[str, Any]:

@@ -62,6 +62,12 @@ class Problem(ABC):
     """One sentence: what the score of an episode is."""
     policies: dict[str, PolicySpec]
     """The reference and baseline policies, by name (set by each problem's ``__init__``)."""
+    families: ClassVar[tuple[str, ...]] = ()
+    """Env ids of its randomised families (the benchmark's generalisation track)."""
+    disturbance: ClassVar[dict[str, Any]] = {}
+    """The env keyword arguments of its default disturbance (the benchmark's robustness track; none: no track)."""
+    track_policies: ClassVar[dict[str, tuple[str, ...]]] = {"generalisation": ("optimal",), "robustness": ("optimal",)}
+    """The reference policies each track scores."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 

@@ -102,11 +102,13 @@ def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> 
     runner.run_references()
     runner.log("training and evaluating the agents ...")
     runner.run_training()
+    runner.log("scoring the tracks (held-out families, disturbed presets) ...")
+    runner.run_evaluations()
     report = build_report(runner.folder, out)
     runner.log(f"report written to {report}")
     if not args.quiet:
         print()
-        print(report.read_text().split("## Rest-to-rest")[0].rstrip())
+        print("\n## ".join(report.read_text().split("\n## ")[:2]).rstrip())  # the header and the summary
     return 0
 
 

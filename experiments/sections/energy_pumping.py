@@ -48,6 +48,17 @@ class PumpingSection(ReportSection):
         "outward": "stiff when moving outward (baseline)",
     }
 
+    family_axis = ("final time T (s)", {"": "o"})
+    """The randomised parameter the tracks' scatter plots use."""
+
+    def family_value(self, episode: dict[str, Any]) -> float | None:
+        """The episode's final time (where it ended)."""
+        return float(episode["time"])
+
+    def family_group(self, episode: dict[str, Any]) -> str:
+        """One group."""
+        return ""
+
     def optimum_text(self, reference: dict[str, Any]) -> str:
         """The optimal objective with its unit."""
         return f"{reference['optimum']['objective_value']:.4f} {self.unit}"

@@ -31,6 +31,21 @@ class RestToRestSection(ReportSection):
         "rigid": "rigid-body bang-bang (baseline)",
     }
 
+    family_axis = ("k (N/m)", {"real eigenvalues": "o", "coincident eigenvalues": "s", "complex eigenvalues": "^"})
+    """The randomised parameter the tracks' scatter plots use, and the marker of each eigenvalue regime."""
+
+    def family_value(self, episode: dict[str, Any]) -> float | None:
+        """The episode's stiffness."""
+        parameters = episode.get("parameters")
+        return float(parameters["k"]) if parameters else None
+
+    def family_group(self, episode: dict[str, Any]) -> str:
+        """The eigenvalue regime (9) of the episode's own joint."""
+        from envs.models.visco_elastic import ViscoElasticJoint
+
+        case = ViscoElasticJoint(**episode["parameters"]).eigenvalue_case
+        return {"real-distinct": "real eigenvalues", "coincident": "coincident eigenvalues"}.get(case, "complex eigenvalues")
+
     def optimum_text(self, reference: dict[str, Any]) -> str:
         """The certified continuous time and the env's LP time."""
         return f"t_f* {reference['optimum']['final_time']:.3f} s, LP {reference['discrete']['final_time']:.2f} s"

@@ -1,0 +1,145 @@
+"""The report's part of the benchmark's two tracks: held-out randomised families and disturbed presets (issue 11).
+
+Every policy of a track is scored episode by episode against the optimum of that episode's own
+parameters (with a disturbance: against the nominal optimum, which is what a controller that knows
+the nominal model can aim for). The tables give the distribution over episodes (pooled over seeds
+for agents), the figures the per-episode scores as box plots and against the family's parameter
+that the problem's section names.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.metrics import summarize
+from experiments.report_tools import algorithm_order, algorithm_title, pyplot, save_figure, seeds_text
+from experiments.sections import SECTIONS
+
+TRACKS = {
+    "generalisation": "Generalisation: randomised families, held-out episodes",
+    "robustness": "Robustness: the presets under their default disturbance",
+}
+
+
+def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[str, Any]]]:
+    """Per env id, the policies of a track: label, kind, and every scored episode (pooled over an agent's seeds)."""
+    entries: dict[str, list[dict[str, Any]]] = {}
+    for item in results["evaluations"]:
+        if item["track"] != track:
+            continue
+        if item["kind"] == "policy":
+            label, kind = item["policy"], "reference"
+        else:  # an agent of the fixed presets, scored under the disturbance
+            label, kind = f"{algorithm_title(item['job']['agent'].split('__')[1])}, trained undisturbed", "agent"
+        _add(entries, item["env_id"], label, kind, item["evaluation"]["episodes"], item["job"].get("agent"))
+    for run in results["track_agents"]:
+        tag = run["job"].get("tag", "")
+        if (track == "robustness") != (tag == "disturbed"):
+            continue
+        label = f"{algorithm_title(run['algo'])}" + (", trained disturbed" if tag == "disturbed" else "")
+        _add(entries, run["env_id"], label, "agent", run["evaluation"]["episodes"], run["seed"])
+    return entries
+
+
+def _add(entries: dict[str, list[dict[str, Any]]], env_id: str, label: str, kind: str, episodes: list[Any], run: Any) -> None:
+    rows = entries.setdefault(env_id, [])
+    for row in rows:
+        if row["label"] == label:
+            row["episodes"] += episodes
+            row["runs"].add(run)
+            return
+    rows.append({"label": label, "kind": kind, "episodes": list(episodes), "runs": {run}})
+
+
+def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """References first, then the agents in the algorithm table's order."""
+    references = [row for row in rows if row["kind"] == "reference"]
+    agents = [row for row in rows if row["kind"] == "agent"]
+    titles = {algorithm_title(name): index for index, name in enumerate(algorithm_order(set()))}
+    agents.sort(key=lambda row: (titles.get(row["label"].split(",")[0], 99), row["label"]))
+    return references + agents
+
+
+def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
+    """The tracks' tables, box plots and parameter scatter plots (nothing when the protocol has no track)."""
+    lines: list[str] = []
+    for track, title in TRACKS.items():
+        entries = track_entries(results, track)
+        if not entries:
+            continue
+        lines += [f"## {title}", ""]
+        lines += [
+            "| env | policy | episodes (seeds) | score: median | IQM | 95 % CI | min | success |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for env_id, rows in sorted(entries.items()):
+            for row in _order(rows):
+                scores = [episode["score"] for episode in row["episodes"]]
+                s = summarize(scores, [episode["success"] for episode in row["episodes"]])
+                runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] == "agent" else ""
+                lines.append(
+                    f"| `{env_id}` | {row['label']} | {len(scores)}{runs} | {s.median:.4f} | {s.iqm:.4f} | "
+                    f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {s.minimum:.4f} | {s.success_rate:.0%} |"
+                )
+        lines.append("")
+        for env_id, rows in sorted(entries.items()):
+            name = f"{track}_{env_id}.png"
+            kind = _kind_of(results, env_id)
+            _figure(env_id, _order(rows), SECTIONS.get(kind) if kind else None, folder / name, title)
+            lines += [f"![{track} {env_id}](figures/{name})", ""]
+            lines += _worst(rows)
+    return lines
+
+
+def _kind_of(results: dict[str, Any], env_id: str) -> str | None:
+    for episode_source in (*results["evaluations"], *results["track_agents"]):
+        if episode_source["env_id"] == env_id and episode_source["evaluation"]["episodes"]:
+            return str(episode_source["evaluation"]["episodes"][0]["task"])
+    return None
+
+
+def _worst(rows: list[dict[str, Any]]) -> list[str]:
+    """The three worst episodes of the best agent, with what made them hard."""
+    agents = [row for row in rows if row["kind"] == "agent"]
+    if not agents:
+        return []
+    best = max(agents, key=lambda row: float(np.median([e["score"] for e in row["episodes"]])))
+    worst = sorted(best["episodes"], key=lambda e: e["score"])[:3]
+    lines = [f"Worst episodes of {best['label']}:", ""]
+    for episode in worst:
+        parameters = episode.get("parameters") or {}
+        described = ", ".join(f"{k} = {v:.3g}" for k, v in parameters.items() if k != "u_max")
+        target = f", target {episode['target']:.3g} m" if "target" in episode else ""
+        lines.append(f"- seed {episode['seed']}: score {episode['score']:.3f}{target}{'; ' + described if described else ''}")
+    return [*lines, ""]
+
+
+def _figure(env_id: str, rows: list[dict[str, Any]], section: Any, path: Path, title: str) -> None:
+    """Per-episode scores as box plots per policy, and against the family's parameter where the section names one."""
+    plt = pyplot()
+    axis_of = getattr(section, "family_axis", None)
+    fig, axes = plt.subplots(1, 2 if axis_of else 1, figsize=(13 if axis_of else 7, 4.5), squeeze=False)
+    box = axes[0][0]
+    box.boxplot([[e["score"] for e in row["episodes"]] for row in rows])
+    box.set_xticks(range(1, len(rows) + 1), [row["label"] for row in rows])
+    box.set(ylabel="score (1.0 = the episode's optimum)", title="per-episode scores")
+    box.tick_params(axis="x", labelrotation=20, labelsize=7)
+    box.plot([], [], " ", label=env_id)
+    if axis_of:
+        scatter = axes[0][1]
+        label, groups = axis_of[0], axis_of[1]
+        for index, row in enumerate(rows):
+            values = [(section.family_value(e), section.family_group(e), e["score"]) for e in row["episodes"]]
+            values = [v for v in values if v[0] is not None]
+            for group in groups:
+                chosen = [(x, y) for x, g, y in values if g == group]
+                if chosen:
+                    xs, ys = zip(*chosen, strict=True)
+                    scatter.scatter(
+                        xs, ys, s=12, color=f"C{index}", marker=groups[group], alpha=0.7, label=f"{row['label']}, {group}"
+                    )
+        scatter.set(xlabel=label, ylabel="score", title="score against the randomised parameter (marker: regime)")
+    save_figure(fig, [a for a in axes[0]], f"{title}: {env_id}", path, legend_size=6)

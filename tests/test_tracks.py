@@ -1,0 +1,95 @@
+"""The benchmark's tracks on a tiny budget: held-out episode sets, evaluations under other settings, their report."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from agents.episode_sets import HELD_OUT_SEED, VALIDATION_SEED
+from experiments import benchmark as bench
+from experiments.benchmark import BenchmarkRun, EvaluationJob, Protocol, TrainingJob
+from experiments.report import build_report, load_results
+from tests.test_benchmark import shrink
+
+FAMILY = (("case", "C"), ("target_range", (5.0, 15.0)), ("parameter_spread", 0.3))
+OTHER = (("tolerance", 0.02),)  # stands in for a disturbance: the machinery only sees env keyword arguments
+
+
+def tracks_protocol() -> Protocol:
+    training = (
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
+        TrainingJob("ViscoElasticRestToRest-v0", "ppo", 0, 64, 32, env_kwargs=FAMILY, test_episodes=3, test_seed=HELD_OUT_SEED),
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, env_kwargs=OTHER, test_episodes=2, tag="disturbed"),
+    )
+    evaluations = (
+        EvaluationJob("family__lp", "generalisation", "ViscoElasticRestToRest-v0", FAMILY, 3, HELD_OUT_SEED, policy="lp"),
+        EvaluationJob("A__lp__other", "robustness", "ViscoElasticRestToRestA-v0", OTHER, 2, HELD_OUT_SEED, policy="lp"),
+        EvaluationJob(
+            "A__ppo__other", "robustness", "ViscoElasticRestToRestA-v0", OTHER, 2, HELD_OUT_SEED, agent=training[0].name
+        ),
+    )
+    return Protocol("tracks", training, 0, presets=("ViscoElasticRestToRestA-v0",), curves=(), evaluations=evaluations)
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tracks")
+    from agents import train as train_module
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(train_module.TrainConfig, "resolved_hyperparams", shrink(train_module.TrainConfig.resolved_hyperparams))
+    runner = BenchmarkRun(tracks_protocol(), results_dir=root / "results", runs_dir=root / "runs", log=lambda _: None)
+    runner.run_references()
+    runner.run_training()
+    runner.run_evaluations()
+    mp.undo()
+    return {"runner": runner, "report": build_report(runner.folder, root / "report")}
+
+
+def test_held_out_episodes_are_the_held_out_seeds_and_each_is_scored_against_its_own_optimum(finished):
+    folder = finished["runner"].folder
+    family = json.loads((folder / "evaluations" / "family__lp.json").read_text())
+    episodes = family["evaluation"]["episodes"]
+    assert [e["seed"] for e in episodes] == [HELD_OUT_SEED, HELD_OUT_SEED + 1, HELD_OUT_SEED + 2]
+    assert len({round(e["target"], 9) for e in episodes}) == 3  # three different episodes of the family
+    assert all(e["score"] == pytest.approx(1.0, abs=1e-12) for e in episodes)  # the LP feedback is each one's optimum
+    agent = json.loads((folder / "agents" / "ViscoElasticRestToRest-v0__ppo__0.json").read_text())
+    assert [e["seed"] for e in agent["evaluation"]["episodes"]] == [e["seed"] for e in episodes]
+    assert [e["target"] for e in agent["evaluation"]["episodes"]] == [e["target"] for e in episodes]
+    # the best model was chosen on validation episodes, which are other episodes
+    config = json.loads((folder / "agents" / "ViscoElasticRestToRest-v0__ppo__0.json").read_text())["config"]
+    assert config["config"]["eval_episodes"] == 1 and VALIDATION_SEED < HELD_OUT_SEED - 100
+
+
+def test_agents_are_evaluated_under_other_settings_and_trained_under_them(finished):
+    folder = finished["runner"].folder
+    other = json.loads((folder / "evaluations" / "A__ppo__other.json").read_text())
+    assert other["kind"] == "agent" and other["evaluation"]["env_kwargs"] == {"tolerance": 0.02}
+    disturbed = json.loads((folder / "agents" / "ViscoElasticRestToRestA-v0__ppo__0__disturbed.json").read_text())
+    assert disturbed["evaluation"]["env_kwargs"]["tolerance"] == 0.02 and disturbed["job"]["tag"] == "disturbed"
+
+
+def test_the_report_keeps_track_agents_out_of_the_preset_tables_and_shows_the_tracks(finished):
+    text = finished["report"].read_text()
+    results = load_results(finished["runner"].folder)
+    assert not any(run["job"].get("tag") for run in results["agents"])  # the disturbed one is a track's only
+    assert {run["job"].get("tag", "") for run in results["track_agents"]} == {"", "disturbed"}
+    preset_table = text.split("## Generalisation")[0]
+    assert preset_table.count("| PPO (1 seed) |") == 1
+    assert "## Generalisation: randomised families, held-out episodes" in text
+    assert "## Robustness: the presets under their default disturbance" in text
+    assert "| `ViscoElasticRestToRest-v0` | lp | 3 | 1.0000 |" in text
+    assert "PPO, trained disturbed" in text and "PPO, trained undisturbed" in text
+    assert (finished["report"].parent / "figures" / "generalisation_ViscoElasticRestToRest-v0.png").exists()
+
+
+def test_the_protocols_hold_the_tracks():
+    full = bench.full_protocol()
+    quick = bench.quick_protocol()
+    assert {job.track for job in quick.evaluations} <= {"generalisation", "robustness"}
+    for job in full.evaluations:
+        assert job.seed == HELD_OUT_SEED
+        if job.agent is not None:
+            assert job.agent in {training.name for training in full.training}
+    assert all(not job.tag for job in quick.training)  # the quick protocol trains nothing for the tracks
