@@ -57,6 +57,13 @@ ENV_IDS: dict[str, tuple[str, str, dict[str, object]]] = {
 # default keyword arguments (which gym.make can still override).
 for _case in ("A", "B", "C"):
     ENV_IDS[f"ViscoElasticRestToRest{_case}-v0"] = (*ENV_IDS["ViscoElasticRestToRest-v0"][:2], {"case": _case})
+# The randomised family of issue 11: k in [0.5, 2] N/m (the real-distinct, coincident and complex
+# eigenvalues of cases A-C all occur), d in [0.5, 1.5] N s/m, m and b within 20 % of 0.5 kg,
+# r_f in [5, 15] m, drawn at each reset (relative spreads around m = b = 0.5, k = 1.25, d = 1).
+ENV_IDS["ViscoElasticRestToRestRandom-v0"] = (
+    *ENV_IDS["ViscoElasticRestToRest-v0"][:2],
+    {"k": 1.25, "target_range": (5.0, 15.0), "parameter_spread": {"m": 0.2, "b": 0.2, "k": 0.6, "d": 0.5}},
+)
 for _spring in ("linear", "cubic"):
     for _final_time in (2, 4):
         ENV_IDS[f"VSAEnergyPumping{_spring.capitalize()}T{_final_time}-v0"] = (

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -13,7 +13,14 @@ from gymnasium import spaces
 from envs.actions import scalar_action
 from envs.models.visco_elastic import zoh_step
 from envs.reset_options import rest_to_rest_options
-from envs.rest_to_rest_task import DEFAULT_DT, DEFAULT_TOLERANCE, RestToRestTask, Shaping, make_rest_to_rest_task
+from envs.rest_to_rest_task import (
+    DEFAULT_DT,
+    DEFAULT_TOLERANCE,
+    EpisodeDisturbance,
+    RestToRestTask,
+    Shaping,
+    make_rest_to_rest_task,
+)
 
 
 class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -62,9 +69,12 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     | 1 | deflection :math:`\phi` | static deflection :math:`u_{max} m/(M k)` (m) |
     | 2 | centre-of-mass speed :math:`\dot r` | :math:`\sqrt{u_{max}|r_f|/M}` (m/s) |
     | 3 | deflection rate :math:`\dot\phi` | :math:`\omega` times the static deflection (m/s) |
-    | 4... | randomised quantities (only with randomisation): ``r_f`` and/or ``m, b, k, d`` | their nominal values |
+    | 4... | randomised quantities: ``r_f``, and those of ``m, b, k, d`` with a spread | their nominal values |
 
-    The scales are those of the nominal joint and target. The bounds hold for any policy from rest
+    The scales are those of the nominal joint and target. With ``observe_parameters=False`` the
+    randomised quantities are left out (the observation is the four errors): the policy must then
+    act without knowing the episode's joint, a partially observed task (the target still enters
+    through the error ``r - r_f``). The bounds hold for any policy from rest
     within the time limit (see :meth:`RestToRestTask.observation_bound`); the observation is clipped
     to them, which only matters for an initial state set far away through ``reset(options=...)``.
 
@@ -84,7 +94,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     (physical ``(q, theta, q', theta')``) or ``initial_decoupled_state``; ``target`` and
     ``parameters`` (a mapping of any of ``m, b, k, d, u_max``) can be set the same way; any other
     option, or a value of the wrong kind, raises ``ValueError`` naming it. With ``target_range`` or
-    ``parameter_spread``, each episode draws its own target and parameters from ``self.np_random``.
+    ``parameter_spread``, each episode draws its own target and parameters from ``self.np_random``
+    (then, with disturbances, its impulse time and its plant's mismatch, in this order). After
+    ``reset()``, :attr:`episode_joint`, :attr:`episode_target` and :attr:`state` are what a
+    controller may know of the episode (the optimum of :mod:`optimal` is computed from them);
+    :attr:`plant_joint` and :attr:`impulse_time` are the hidden truth of a disturbed episode.
 
     ## Episode End
 
@@ -108,8 +122,14 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     ## Info
 
     ``time`` (s), ``state`` (decoupled), ``physical_state`` (``q, theta, q', theta'``),
-    ``is_success`` (in the goal box), ``target`` (m) and ``parameters`` (dict), so that a solver
-    can compute the optimum of the very episode.
+    ``is_success`` (in the goal box), ``target`` (m) and, at reset, ``parameters`` (dict, those of
+    :attr:`episode_joint`), so that a solver can compute the optimum of the very episode. With any
+    disturbance on, ``disturbance`` too: ``{"force_noise": N, "impulse": bool}``, the force noise
+    added over this step in N and whether the impulse was given at its start (at reset
+    ``{"force_noise": 0.0, "impulse": False}``). Under ``model_mismatch``, ``state``,
+    ``physical_state``, the goal test and the observation are those of the plant's true motion,
+    expressed in the coordinates of eq. (2) of the nominal :attr:`episode_joint` (the centre of
+    mass of its masses), so that a controller reads the measurement as it knows the joint.
 
     ## Arguments
 
@@ -125,12 +145,43 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     ``case`` (``"A"``, ``"B"``, ``"C"``: Sect. V of seed 000; default A), ``m``, ``b``, ``k``,
     ``d``, ``u_max``, ``target`` (explicit values override the case), ``dt`` (default 0.05 s),
     ``time_limit`` (s), ``tolerance`` (a fraction, or four: distance, deflection, speed, rate),
-    ``shaping``, ``shaping_weight``, ``shaping_gamma``, ``target_range``, ``parameter_spread``,
-    ``render_mode`` (``"human"`` or ``"rgb_array"``; needs the ``render`` extra).
+    ``shaping``, ``shaping_weight``, ``shaping_gamma``, ``target_range`` (``(low, high)`` in m, one
+    side of 0: each episode draws ``r_f`` uniformly), ``render_mode`` (``"human"`` or
+    ``"rgb_array"``; needs the ``render`` extra), and:
+
+    * ``parameter_spread``: a relative spread in ``[0, 1)`` for all of ``m, b, k, d``, or a mapping
+      of some of them to their own (the others stay nominal); each episode draws each parameter
+      uniformly in ``nominal * [1 - spread, 1 + spread]``. ``ViscoElasticRestToRestRandom-v0`` is
+      ``k=1.25, parameter_spread={"m": 0.2, "b": 0.2, "k": 0.6, "d": 0.5}, target_range=(5, 15)``:
+      ``k`` in [0.5, 2] N/m (the eigenvalues of cases A-C), ``d`` in [0.5, 1.5] N s/m, ``m`` and
+      ``b`` in [0.4, 0.6] kg, ``r_f`` in [5, 15] m.
+    * ``observe_parameters`` (default ``True``): whether the observation carries the randomised
+      quantities (see Observation Space).
+
+    Disturbances, all off by default (an undisturbed env draws nothing for them, so its episodes
+    are those of an env without these arguments, bit for bit), drawn from ``self.np_random``:
+
+    * ``force_noise`` (default 0): standard deviation of a Gaussian force added to the motor's, as a
+      fraction of ``u_max`` (N per N), drawn at every step and held over it, so the ZOH step stays
+      exact; the force applied is ``u_max * (clip(action) + force_noise * z)``, ``z ~ N(0, 1)``, and
+      may exceed ``u_max``. ``force_noise=0.1`` with ``u_max = 1`` N is a noise of 0.1 N rms.
+    * ``impulse`` (default ``None``): ``(velocity, (t_low, t_high))``, a kick of ``velocity`` m/s to
+      the motor speed :math:`\dot\theta` (an impulse of ``b * velocity`` N s on the motor, which
+      changes :math:`\dot r` by ``b/M * velocity`` and :math:`\dot\phi` by ``velocity``), once per
+      episode at the start of step ``j`` (time ``j dt``), ``j`` drawn uniformly per episode among the
+      steps with ``t_low <= j dt <= t_high`` s; the window must contain one before the time limit.
+      An episode that ends before ``j dt`` receives none.
+    * ``model_mismatch`` (default 0): a relative spread ``s`` in ``[0, 1)``; the simulated plant's
+      ``m, b, k, d`` are those of the episode's joint times factors drawn per episode uniformly in
+      ``[1 - s, 1 + s]`` (:attr:`plant_joint`), while the observation's randomised quantities,
+      ``info["parameters"]`` and :attr:`episode_joint` report the unperturbed (nominal) ones.
+
+    A bad value raises ``ValueError`` naming the argument and its admissible range.
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version; per-parameter ``parameter_spread``, ``observe_parameters``,
+      ``force_noise``, ``impulse`` and ``model_mismatch`` added later without changing the defaults.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
@@ -152,7 +203,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         shaping_weight: float = 1.0,
         shaping_gamma: float = 1.0,
         target_range: tuple[float, float] | None = None,
-        parameter_spread: float = 0.0,
+        parameter_spread: float | Mapping[str, float] = 0.0,
+        observe_parameters: bool = True,
+        force_noise: float = 0.0,
+        impulse: tuple[float, tuple[float, float]] | None = None,
+        model_mismatch: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
         """Build the task (see the class docstring for the arguments)."""
@@ -172,6 +227,10 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             shaping_gamma=shaping_gamma,
             target_range=target_range,
             parameter_spread=parameter_spread,
+            observe_parameters=observe_parameters,
+            force_noise=force_noise,
+            impulse=impulse,
+            model_mismatch=model_mismatch,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -180,20 +239,40 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._renderer: Any = None
-        self._set_episode(self.task.target, self.task.joint, np.zeros(4))
+        self._disturbed = self.task.disturbances.active
+        self._noise = self.task.disturbances.force_noise
+        self._set_episode(self.task.target, self.task.joint, np.zeros(4), EpisodeDisturbance(self.task.joint, -1, 0.0))
 
-    def _set_episode(self, target: float, joint: Any, state: npt.NDArray[np.float64]) -> None:
+    def _set_episode(self, target: float, joint: Any, state: npt.NDArray[np.float64], disturbance: EpisodeDisturbance) -> None:
         self.episode_target = target
         self.episode_joint = joint
-        self._zoh = joint.zoh(self.task.dt)
+        plant = disturbance.plant_joint
+        self.plant_joint = plant
+        self._zoh = plant.zoh(self.task.dt)
         self._to_physical_transposed = joint.decoupled_to_physical.T  # eq. (2) inverted, from the model
         self._ended = False
         self._box = self.task.goal_box(target)
         self._extras = self.task.episode_extras(target, joint)
+        # The plant's own centre of mass differs from the episode joint's when their masses differ:
+        # r_episode = r_plant + shift * phi (eq. (2): r = q + (b/M) phi), and the same for the speeds.
+        self._mismatched = plant is not joint
+        self._shift = joint.b / joint.total_mass - plant.b / plant.total_mass if self._mismatched else 0.0
+        self._impulse_step = disturbance.impulse_step
+        # A kick dv of the motor speed theta' changes r' by (b/M) dv and phi' by dv (eq. (2)).
+        self._kick = (plant.b / plant.total_mass * disturbance.impulse_velocity, disturbance.impulse_velocity)
+        self.impulse_time = disturbance.impulse_step * self.task.dt if disturbance.impulse_step >= 0 else None
         # The state is kept as four Python floats: a step is then a few dozen float operations.
-        self._r, self._phi, self._v, self._w = (float(value) for value in state)
+        # It is the plant's (in the plant's coordinates); the env reports it in the episode joint's.
+        r, self._phi, v, self._w = (float(value) for value in state)
+        self._r, self._v = (r - self._shift * self._phi, v - self._shift * self._w) if self._mismatched else (r, v)
         self._steps = 0
-        self._errors = self.task.errors(self._r, self._phi, self._v, self._w, target)
+        self._errors = self.task.errors(*self._reported(), target)
+
+    def _reported(self) -> tuple[float, float, float, float]:
+        """The state ``(r, phi, r', phi')`` in the coordinates of the episode's (nominal) joint."""
+        if self._mismatched:
+            return self._r + self._shift * self._phi, self._phi, self._v + self._shift * self._w, self._w
+        return self._r, self._phi, self._v, self._w
 
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
         """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
@@ -207,9 +286,14 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         """Start an episode at rest (or as ``options`` say); see the class docstring."""
         super().reset(seed=seed)
         target, joint, state = self.task.episode_options(rest_to_rest_options(options), self.np_random)
-        self._set_episode(target, joint, state)
-        info = self._info(bool(self.task.in_goal(self._r, self._phi, self._v, self._w, target)))
+        disturbance = (
+            self.task.sample_disturbance(joint, self.np_random) if self._disturbed else EpisodeDisturbance(joint, -1, 0.0)
+        )
+        self._set_episode(target, joint, state, disturbance)
+        info = self._info(bool(self.task.in_goal(*self._reported(), target)))
         info["parameters"] = {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+        if self._disturbed:
+            info["disturbance"] = {"force_noise": 0.0, "impulse": False}
         if self.render_mode == "human":
             self.render()
         return self.task.observe(self._errors, self._extras), info
@@ -221,11 +305,17 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             raise RuntimeError("the episode has ended (goal reached or time limit); call reset() before step()")
         task = self.task
         target = self.episode_target
+        if self._disturbed:
+            u, disturbance = self._disturb(u)
         self._r, self._phi, self._v, self._w = zoh_step(self._r, self._phi, self._v, self._w, u, self._zoh)
         self._steps += 1
-        terminated = bool(task.in_goal(self._r, self._phi, self._v, self._w, target))
+        if self._mismatched:
+            r, phi, v, w = self._reported()
+        else:
+            r, phi, v, w = self._r, self._phi, self._v, self._w
+        terminated = bool(task.in_goal(r, phi, v, w, target))
         truncated = not terminated and self._steps >= task.max_steps
-        errors = task.errors(self._r, self._phi, self._v, self._w, target)
+        errors = task.errors(r, phi, v, w, target)
         reward = -task.dt
         if task.shaping != "none":
             after = 0.0 if terminated else task.shaping_potential(errors)
@@ -234,10 +324,25 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         self._ended = terminated or truncated
         if self.render_mode == "human":
             self.render()
-        return task.observe(errors, self._extras), reward, terminated, truncated, self._info(terminated)
+        info = self._info(terminated)
+        if self._disturbed:
+            info["disturbance"] = disturbance
+        return task.observe(errors, self._extras), reward, terminated, truncated, info
+
+    def _disturb(self, u: float) -> tuple[float, dict[str, Any]]:
+        """Add this step's force noise to ``u`` and give the impulse if its step has come (before the ZOH step)."""
+        noise = 0.0
+        if self._noise > 0.0:
+            noise = self._noise * float(self.np_random.standard_normal())
+            u = u + noise
+        fired = self._steps == self._impulse_step
+        if fired:
+            self._v = self._v + self._kick[0]
+            self._w = self._w + self._kick[1]
+        return u, {"force_noise": noise * self.episode_joint.u_max, "impulse": fired}
 
     def _info(self, success: bool) -> dict[str, Any]:
-        state = np.array([self._r, self._phi, self._v, self._w])
+        state = np.array(self._reported())
         return {
             "time": self._steps * self.task.dt,
             "state": state,
@@ -248,8 +353,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
 
     @property
     def state(self) -> npt.NDArray[np.float64]:
-        """The decoupled state ``(r, phi, r', phi')``."""
-        return np.array([self._r, self._phi, self._v, self._w])
+        """The decoupled state ``(r, phi, r', phi')`` (in the coordinates of :attr:`episode_joint`)."""
+        return np.array(self._reported())
 
     @property
     def elapsed_time(self) -> float:

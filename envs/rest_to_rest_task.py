@@ -8,6 +8,7 @@ version and the solvers of :mod:`optimal` (the discrete-time optimum reaches the
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
@@ -43,6 +44,68 @@ DEFAULT_TIME_LIMIT_FACTOR = 5.0
 (31.6 s for the presets, 3.4 times the optimum of case A): room for a poor policy to still arrive."""
 
 Shaping = Literal["none", "distance", "time"]
+
+RANDOMISED_PARAMETERS = ("m", "b", "k", "d")
+"""The joint parameters ``parameter_spread`` may randomise, in the order of their factors and observation entries."""
+
+NO_SPREAD = (0.0, 0.0, 0.0, 0.0)
+
+
+def spread_vector(parameter_spread: float | Mapping[str, float]) -> tuple[float, float, float, float]:
+    """Relative spreads of ``(m, b, k, d)`` from one number (all four) or a mapping, each in ``[0, 1)``."""
+    if isinstance(parameter_spread, Mapping):
+        unknown = [name for name in parameter_spread if name not in RANDOMISED_PARAMETERS]
+        if unknown:
+            raise ValueError(
+                f"unknown name(s) {', '.join(sorted(map(repr, unknown)))} in parameter_spread; "
+                f"expected any of {', '.join(RANDOMISED_PARAMETERS)} (relative spreads in [0, 1))"
+            )
+        named = {name: parameter_spread.get(name, 0.0) for name in RANDOMISED_PARAMETERS}
+        spreads = [validation.non_negative(f"parameter_spread['{name}']", value) for name, value in named.items()]
+        names = [f"parameter_spread['{name}']" for name in RANDOMISED_PARAMETERS]
+    else:
+        spreads = [validation.non_negative("parameter_spread", parameter_spread)] * 4
+        names = ["parameter_spread"] * 4
+    for name, spread in zip(names, spreads, strict=True):
+        if spread >= 1.0:
+            raise ValueError(f"{name} must lie in [0, 1) (a relative spread), got {spread!r}")
+    return (spreads[0], spreads[1], spreads[2], spreads[3])
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    r"""The disturbances of the rest-to-rest task (all off by default); see :func:`make_rest_to_rest_task`.
+
+    Each episode draws its own from the environment's ``np_random``, after its target and joint:
+    first the impulse's step, then the mismatch factors; the force noise is drawn at every step.
+    """
+
+    force_noise: float = 0.0
+    """Standard deviation of the additive Gaussian force noise, as a fraction of ``u_max`` (0: off)."""
+    impulse: tuple[float, tuple[float, float]] | None = None
+    r"""``(velocity, (t_low, t_high))``: a kick of ``velocity`` m/s to the motor speed :math:`\dot\theta` at a
+    time drawn uniformly from the step times :math:`j\,dt` in ``[t_low, t_high]`` s (``None``: off)."""
+    model_mismatch: float = 0.0
+    """Relative perturbation ``s`` of the plant's ``m, b, k, d``, each by a factor drawn in ``[1 - s, 1 + s]``."""
+    impulse_steps: tuple[int, int] = (0, 0)
+    """The first and last step index ``j`` the impulse may fire at (derived from ``impulse`` and ``dt``)."""
+
+    @property
+    def active(self) -> bool:
+        """Whether any disturbance is on."""
+        return self.force_noise > 0.0 or self.impulse is not None or self.model_mismatch > 0.0
+
+
+@dataclass(frozen=True)
+class EpisodeDisturbance:
+    """What one episode's disturbances drew: the plant and the impulse (drawn by :meth:`RestToRestTask.sample_disturbance`)."""
+
+    plant_joint: ViscoElasticJoint
+    """The joint that is simulated (the episode's joint unless ``model_mismatch`` perturbs it)."""
+    impulse_step: int
+    """Step index ``j`` whose start (time ``j dt``) receives the kick; ``-1`` without impulse."""
+    impulse_velocity: float
+    """The kick to the motor speed in m/s (0 without impulse)."""
 
 
 @dataclass(frozen=True)
@@ -144,8 +207,13 @@ class RestToRestTask:
     """Discount of the shaping term; set it to the agent's ``gamma`` to keep its optimal policy."""
     target_range: tuple[float, float] | None = None
     """If set, each episode draws :math:`r_f` uniformly from this range (domain randomisation)."""
-    parameter_spread: float = 0.0
-    """If positive, each episode draws ``m, b, k, d`` uniformly within ``(1 +- spread)`` of nominal."""
+    parameter_spread: tuple[float, float, float, float] = NO_SPREAD
+    """Relative spreads of ``(m, b, k, d)``: each episode draws each within ``(1 +- spread)`` of nominal
+    (uniformly; a spread of 0 keeps the parameter nominal)."""
+    observe_parameters: bool = True
+    """Whether the observation carries the randomised quantities (False: a partially observed task)."""
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    """Force noise, impulse and model mismatch (:class:`Disturbances`; off by default)."""
     scales: Scales = field(init=False)
     """Natural scales of the nominal joint and target (fixed for the whole environment)."""
 
@@ -170,17 +238,18 @@ class RestToRestTask:
     @property
     def randomized(self) -> bool:
         """Whether episodes draw their own target or parameters."""
-        return self.target_range is not None or self.parameter_spread > 0.0
+        return self.target_range is not None or any(self.parameter_spread)
+
+    @property
+    def randomized_names(self) -> tuple[str, ...]:
+        """Names of the quantities each episode draws: ``target`` and those of ``m, b, k, d`` with a spread."""
+        names = ["target"] if self.target_range is not None else []
+        return (*names, *(name for name, s in zip(RANDOMISED_PARAMETERS, self.parameter_spread, strict=True) if s > 0.0))
 
     @property
     def extra_names(self) -> tuple[str, ...]:
-        """Names of the randomised quantities appended to the observation."""
-        names: list[str] = []
-        if self.target_range is not None:
-            names.append("target")
-        if self.parameter_spread > 0.0:
-            names += ["m", "b", "k", "d"]
-        return tuple(names)
+        """Names of the randomised quantities appended to the observation (none if not ``observe_parameters``)."""
+        return self.randomized_names if self.observe_parameters else ()
 
     @property
     def observation_size(self) -> int:
@@ -223,18 +292,19 @@ class RestToRestTask:
             )
         bound = np.ceil(1.05 * worst / scales + 1.0)
         extras = []
-        if self.target_range is not None:
-            extras.append(max(abs(self.target_range[0]), abs(self.target_range[1])) / abs(self.target))
-        extras += [1.0 + self.parameter_spread] * (4 if self.parameter_spread > 0.0 else 0)
+        if self.observe_parameters:
+            if self.target_range is not None:
+                extras.append(max(abs(self.target_range[0]), abs(self.target_range[1])) / abs(self.target))
+            extras += [1.0 + spread for spread in self.parameter_spread if spread > 0.0]
         return np.concatenate([bound, np.ceil(np.asarray(extras, dtype=np.float64) * 100.0) / 100.0])
 
     def _corners(self) -> list[tuple[ViscoElasticJoint, float]]:
         targets = [self.target] if self.target_range is None else list(self.target_range)
-        spread = self.parameter_spread
-        if spread == 0.0:
+        if not any(self.parameter_spread[:3]):  # d does not enter the bounds (damping only helps)
             return [(self.joint, t) for t in targets]
+        ranges = [(1.0 - spread, 1.0 + spread) if spread > 0.0 else (1.0,) for spread in self.parameter_spread[:3]]
         corners = []
-        for factors in itertools.product((1.0 - spread, 1.0 + spread), repeat=3):
+        for factors in itertools.product(*ranges):
             joint = replace(self.joint, m=self.joint.m * factors[0], b=self.joint.b * factors[1], k=self.joint.k * factors[2])
             corners += [(joint, t) for t in targets]
         return corners
@@ -246,28 +316,54 @@ class RestToRestTask:
         if self.target_range is not None:
             target = float(rng.uniform(*self.target_range))
         joint = self.joint
-        if self.parameter_spread > 0.0:
-            low, high = 1.0 - self.parameter_spread, 1.0 + self.parameter_spread
-            factors = rng.uniform(low, high, size=4)
+        spreads = self.parameter_spread
+        if any(spreads):
+            if spreads[0] == spreads[1] == spreads[2] == spreads[3]:  # the one-number form, drawn as ever
+                factors = rng.uniform(1.0 - spreads[0], 1.0 + spreads[0], size=4)
+            else:  # a spread of 0 gives the factor 1 + 0 * U = 1 exactly
+                factors = rng.uniform(1.0 - np.asarray(spreads), 1.0 + np.asarray(spreads))
             joint = replace(
                 joint, m=joint.m * factors[0], b=joint.b * factors[1], k=joint.k * factors[2], d=joint.d * factors[3]
             )
         return target, joint
 
     def episode_extras(self, target: float, joint: ViscoElasticJoint) -> FloatArray:
-        """The randomised quantities of an episode, normalised by their nominal values."""
+        """The observed randomised quantities of an episode (:attr:`extra_names`), normalised by their nominal values."""
         extras: list[float] = []
+        if not self.observe_parameters:
+            return np.asarray(extras, dtype=np.float64)
         if self.target_range is not None:
             extras.append(target / abs(self.target))
-        if self.parameter_spread > 0.0:
-            nominal = self.joint
-            extras += [
-                joint.m / nominal.m,
-                joint.b / nominal.b,
-                joint.k / nominal.k,
-                joint.d / nominal.d if nominal.d > 0 else joint.d,
-            ]
+        nominal = self.joint
+        ratios = (
+            joint.m / nominal.m,
+            joint.b / nominal.b,
+            joint.k / nominal.k,
+            joint.d / nominal.d if nominal.d > 0 else joint.d,
+        )
+        extras += [ratio for ratio, spread in zip(ratios, self.parameter_spread, strict=True) if spread > 0.0]
         return np.asarray(extras, dtype=np.float64)
+
+    def sample_disturbance(self, joint: ViscoElasticJoint, rng: np.random.Generator) -> EpisodeDisturbance:
+        """Draw an episode's impulse step, then its plant (``joint`` perturbed by ``model_mismatch``).
+
+        Nothing is drawn for a disturbance that is off, so that the draws of the others (and of an
+        undisturbed task) stay the same.
+        """
+        disturbances = self.disturbances
+        step, velocity = -1, 0.0
+        if disturbances.impulse is not None:
+            low, high = disturbances.impulse_steps
+            step = int(rng.integers(low, high + 1))
+            velocity = disturbances.impulse[0]
+        plant = joint
+        spread = disturbances.model_mismatch
+        if spread > 0.0:
+            factors = rng.uniform(1.0 - spread, 1.0 + spread, size=4)
+            plant = replace(
+                joint, m=joint.m * factors[0], b=joint.b * factors[1], k=joint.k * factors[2], d=joint.d * factors[3]
+            )
+        return EpisodeDisturbance(plant_joint=plant, impulse_step=step, impulse_velocity=velocity)
 
     def episode_options(
         self, options: Mapping[str, Any] | None, rng: np.random.Generator
@@ -403,11 +499,18 @@ def make_rest_to_rest_task(
     shaping_weight: float = 1.0,
     shaping_gamma: float = 1.0,
     target_range: tuple[float, float] | None = None,
-    parameter_spread: float = 0.0,
+    parameter_spread: float | Mapping[str, float] = 0.0,
+    observe_parameters: bool = True,
+    force_noise: float = 0.0,
+    impulse: tuple[float, tuple[float, float]] | None = None,
+    model_mismatch: float = 0.0,
 ) -> RestToRestTask:
     """Build and validate a :class:`RestToRestTask`; explicit parameters override the ``case`` preset.
 
-    Without a case, the parameters default to case A.
+    Without a case, the parameters default to case A. ``parameter_spread`` is one relative spread
+    for all of ``m, b, k, d`` or a mapping of some of them to their own (the others stay nominal);
+    ``observe_parameters``, ``force_noise``, ``impulse`` and ``model_mismatch`` are documented with
+    :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` (Arguments).
     """
     if case is None:
         preset = PRESETS["A"]
@@ -432,12 +535,14 @@ def make_rest_to_rest_task(
         if not low < high or low * high <= 0.0:
             raise ValueError(f"target_range must satisfy low < high on one side of 0 (0 is excluded), got {target_range!r}")
         target_range = (low, high)
-    spread = validation.non_negative("parameter_spread", parameter_spread)
-    if spread >= 1.0:
-        raise ValueError(f"parameter_spread must lie in [0, 1), got {spread!r}")
+    spreads = spread_vector(parameter_spread)
+    if not isinstance(observe_parameters, bool | np.bool_):
+        raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
     if time_limit is None:
         farthest = max(abs(r_f), *(abs(t) for t in target_range)) if target_range else abs(r_f)
-        slowest = joint if spread == 0.0 else replace(joint, m=joint.m * (1 + spread), b=joint.b * (1 + spread))
+        slowest = joint
+        if spreads[0] > 0.0 or spreads[1] > 0.0:
+            slowest = replace(joint, m=joint.m * (1 + spreads[0]), b=joint.b * (1 + spreads[1]))
         time_limit = DEFAULT_TIME_LIMIT_FACTOR * slowest.rigid_body_time(farthest)
     time_limit = validation.positive("time_limit", time_limit)
     if dt > time_limit:
@@ -450,6 +555,7 @@ def make_rest_to_rest_task(
         raise ValueError(f"shaping_gamma must lie in (0, 1], got {shaping_gamma!r}")
     tolerance = tolerance_vector(tolerance)
     check_deflection_box(joint, r_f, tolerance, time_limit)
+    disturbances = make_disturbances(force_noise, impulse, model_mismatch, dt, steps_covering(time_limit, dt))
     return RestToRestTask(
         joint=joint,
         target=r_f,
@@ -460,5 +566,45 @@ def make_rest_to_rest_task(
         shaping_weight=shaping_weight,
         shaping_gamma=shaping_gamma,
         target_range=target_range,
-        parameter_spread=spread,
+        parameter_spread=spreads,
+        observe_parameters=bool(observe_parameters),
+        disturbances=disturbances,
+    )
+
+
+def make_disturbances(
+    force_noise: float, impulse: tuple[float, tuple[float, float]] | None, model_mismatch: float, dt: float, max_steps: int
+) -> Disturbances:
+    """Validate the disturbance arguments (ranges in the messages) and find the impulse's admissible steps.
+
+    The impulse fires at the start of step ``j`` (time ``j dt``), ``j`` drawn uniformly from the
+    integers with ``t_low <= j dt <= t_high`` and ``j < max_steps`` (a step that exists); the window
+    must contain at least one.
+    """
+    noise = validation.non_negative("force_noise", force_noise)
+    mismatch = validation.non_negative("model_mismatch", model_mismatch)
+    if mismatch >= 1.0:
+        raise ValueError(f"model_mismatch must lie in [0, 1) (a relative perturbation), got {mismatch!r}")
+    if impulse is None:
+        return Disturbances(force_noise=noise, model_mismatch=mismatch)
+    if isinstance(impulse, str | bytes) or not isinstance(impulse, Sequence) or len(impulse) != 2:
+        raise ValueError(f"impulse must be None or (velocity in m/s, (t_low, t_high) in s), got {impulse!r}")
+    velocity = validation.nonzero("impulse velocity (impulse[0], m/s)", impulse[0])
+    window = impulse[1]
+    if isinstance(window, str | bytes) or not isinstance(window, Sequence) or len(window) != 2:
+        raise ValueError(f"impulse[1] must be a time window (t_low, t_high) in s, got {window!r}")
+    low = validation.non_negative("impulse window start (impulse[1][0], s)", window[0])
+    high = validation.non_negative("impulse window end (impulse[1][1], s)", window[1])
+    horizon = (max_steps - 1) * dt
+    if not low <= high:
+        raise ValueError(f"impulse window (t_low, t_high) must have 0 <= t_low <= t_high, got {window!r}")
+    first = max(0, math.ceil(low / dt - 1e-9))
+    last = min(max_steps - 1, math.floor(high / dt + 1e-9))
+    if first > last:
+        raise ValueError(
+            f"impulse window {window!r} contains no step time j * dt (dt = {dt:g} s) in [0, {horizon:.6g}] s, "
+            "the last step's start before the time limit: widen it or move it into the episode"
+        )
+    return Disturbances(
+        force_noise=noise, impulse=(velocity, (low, high)), model_mismatch=mismatch, impulse_steps=(first, last)
     )

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
 from envs.models.visco_elastic import ZohCoefficients, zoh_step_batch
@@ -31,7 +32,18 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     preallocated buffers, with the same operations; the clip to the observation bounds is skipped
     where they are proven to hold (from rest) and applied after a start set by reset options.
     ``infos`` holds per-copy arrays ``time``, ``state``, ``physical_state``, ``is_success`` and
-    ``target``. Episodes never outlive their end: a finished copy restarts (autoreset). No rendering.
+    ``target``, and with disturbances ``disturbance`` (a dict of the arrays ``force_noise`` and
+    ``impulse``, as the single env's ``info["disturbance"]``). Episodes never outlive their end: a
+    finished copy restarts (autoreset). No rendering.
+
+    Randomness: copy ``i`` draws its episodes (target, parameters, impulse, mismatch) and its force
+    noise from its own generator, seeded with ``seed + i`` by ``reset(seed=seed)`` (as Gymnasium's
+    ``SyncVectorEnv`` seeds its copies), in the order the single env draws them, and a copy that
+    restarts draws no noise for the step it ignores: copy ``i`` equals a single env reset with
+    ``seed + i`` bit for bit, randomised and disturbed ones included. ``reset()`` without a seed
+    before any seeded one seeds the copies from ``self.np_random``. The attributes ``joints``
+    (each copy's :attr:`~envs.rest_to_rest.ViscoElasticRestToRestEnv.episode_joint`) and
+    ``plant_joints`` (each copy's simulated joint) mirror the single env's.
     """
 
     def __init__(
@@ -62,6 +74,19 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._extras = np.zeros((n, len(task.extra_names)))
         self._extras32 = self._extras.astype(np.float32)
         self._own_joints = False  # whether copies have joints other than the nominal one
+        self._rngs: list[np.random.Generator] | None = None  # one per copy, seeded by reset(seed=...)
+        disturbances = task.disturbances
+        self._disturbed = disturbances.active
+        self._noise = disturbances.force_noise
+        self._mismatched = disturbances.model_mismatch > 0.0
+        self._plants = [task.joint] * n  # the simulated joints (the episode joints unless mismatched)
+        self._shift = np.zeros(n)  # r_episode = r_plant + shift * phi (and the same for the speeds)
+        self._reported = np.zeros((4, n))  # the state in the episode joints' coordinates, if mismatched
+        self._impulse_steps = np.full(n, -1.0)
+        self._kick = np.zeros((2, n))  # the impulse's change of r' and phi'
+        self._u_max = np.full(n, task.joint.u_max)
+        self._force_noise = np.zeros(n)  # this step's noise in N
+        self._fired = np.zeros(n, dtype=bool)
         self._set_zoh()
         self._set_task_constants()
         self._success = np.zeros(n, dtype=bool)
@@ -84,7 +109,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         """The ZOH coefficients of :func:`zoh_step_batch`: 0-d arrays for all copies, or arrays, one entry per copy."""
         dt = self.task.dt
         if self._own_joints:
-            self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._joints])
+            self._zoh = ZohCoefficients.stack([joint.zoh(dt) for joint in self._plants])
             self._to_physical = np.stack([joint.decoupled_to_physical for joint in self._joints])
         else:
             # 0-d arrays: NumPy multiplies an array by them faster than by Python floats (same bits).
@@ -98,25 +123,72 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._set_task_constants()
         self._success = self._evaluate()
 
+    @property
+    def joints(self) -> list[Any]:
+        """Each copy's episode joint (the single env's ``episode_joint``: what its observation reports)."""
+        return list(self._joints)
+
+    @property
+    def plant_joints(self) -> list[Any]:
+        """Each copy's simulated joint (the single env's ``plant_joint``; differs only with ``model_mismatch``)."""
+        return list(self._plants)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Reset every copy; ``seed`` seeds copy ``i`` with ``seed + i``; ``options`` apply to all copies."""
+        if seed is not None:
+            self._rngs = [seeding.np_random(seed + i)[0] for i in range(self.num_envs)]
+        return super().reset(seed=seed, options=options)
+
+    def _copy_rngs(self) -> list[np.random.Generator]:
+        if self._rngs is None:
+            seeds = self.np_random.integers(0, 2**63, size=self.num_envs)
+            self._rngs = [seeding.np_random(int(value))[0] for value in seeds]
+        return self._rngs
+
     # ------------------------------------------------------------------ episodes
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
-        """Start new episodes in the copies ``indices`` (drawing from ``self.np_random``)."""
+        """Start new episodes in the copies ``indices`` (copy ``i`` drawing from its own generator)."""
         task = self.task
         if options is not None:
             options = rest_to_rest_options(options)
-        if task.randomized or options:
+        if task.randomized or options or self._disturbed:
+            rngs = self._copy_rngs()
             for i in indices:
-                target, joint, state = task.episode_options(options, self.np_random)
+                target, joint, state = task.episode_options(options, rngs[i])
                 self._targets[i] = target
                 self._joints[i] = joint
-                self._state[:, i] = state
                 self._extras[i] = task.episode_extras(target, joint)
+                self._u_max[i] = joint.u_max
+                plant = joint
+                if self._disturbed:  # the single env's draws and arithmetic, per copy
+                    disturbance = task.sample_disturbance(joint, rngs[i])
+                    plant = disturbance.plant_joint
+                    self._impulse_steps[i] = disturbance.impulse_step
+                    self._kick[:, i] = (
+                        plant.b / plant.total_mass * disturbance.impulse_velocity,
+                        disturbance.impulse_velocity,
+                    )
+                self._plants[i] = plant
+                if plant is not joint:
+                    shift = joint.b / joint.total_mass - plant.b / plant.total_mass
+                    self._shift[i] = shift
+                    r, phi, v, w = (float(value) for value in state)
+                    state = (r - shift * phi, phi, v - shift * w, w)
+                else:
+                    self._shift[i] = 0.0
+                self._state[:, i] = state
             self._extras32 = self._extras.astype(np.float32)
+            self._force_noise[indices] = 0.0
+            self._fired[indices] = False
         else:
             self._targets[indices] = task.target
             if self._own_joints:  # otherwise every copy has the nominal joint already
                 for i in indices:
                     self._joints[i] = task.joint
+                    self._plants[i] = task.joint
+                self._u_max[indices] = task.joint.u_max
             self._state[:, indices] = 0.0
         self._steps[indices] = 0
         self._oldest = int(self._steps.max())  # the longest-running copy's steps, for the truncation test
@@ -126,7 +198,9 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         if len(indices) == self.num_envs:
             self._clip = bool(options)
         self._clip = self._clip or bool(options)
-        own = (task.randomized or bool(options) or self._own_joints) and any(joint is not task.joint for joint in self._joints)
+        own = (task.randomized or bool(options) or self._own_joints or self._mismatched) and any(
+            joint is not task.joint for joint in (*self._joints, *self._plants)
+        )
         if own or self._own_joints:
             self._own_joints = own
             self._set_zoh()
@@ -139,7 +213,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
 
         Rows times floats rather than whole arrays times arrays of constants (twice the memory traffic).
         """
-        state, errors, distance = self._state, self._errors, self._distance
+        state, errors, distance = self._reported_state(), self._errors, self._distance
         multiply = np.multiply
         s_r, s_phi, s_v, s_w = self._inverse_scales
         np.subtract(state[0], self._targets, distance)  # r - r_f
@@ -157,8 +231,47 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         inside[near] = np.logical_and.reduce(np.abs(state[1:, near]) <= self._other_half_widths, axis=0)
         return inside
 
+    def _reported_state(self) -> npt.NDArray[np.float64]:
+        """The state rows in the episode joints' coordinates: the plant's own unless ``model_mismatch``."""
+        if not self._mismatched:
+            return self._state
+        state, reported = self._state, self._reported
+        reported[1] = state[1]
+        reported[3] = state[3]
+        np.add(state[0], np.multiply(self._shift, state[1]), reported[0])
+        np.add(state[2], np.multiply(self._shift, state[3]), reported[2])
+        return reported
+
+    def _disturb(self, u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Add this step's force noise to ``u`` and give the impulses that are due, as the single env's ``_disturb``.
+
+        Copies that restart this step (next-step autoreset) ignore their action: their single env
+        would reset instead of stepping, so they draw no noise and take no kick.
+        """
+        skip = self._autoreset if self._next_step and self._restart_pending else None
+        if self._noise > 0.0:
+            draws = np.zeros(self.num_envs)
+            rngs = self._copy_rngs()
+            for i in range(self.num_envs):
+                if skip is None or not skip[i]:
+                    draws[i] = rngs[i].standard_normal()
+            noise = self._noise * draws
+            u = u + noise
+            self._force_noise = noise * self._u_max
+        fired = self._steps == self._impulse_steps
+        if skip is not None:
+            fired &= ~skip
+        if fired.any():
+            kicked = np.flatnonzero(fired)
+            self._state[2, kicked] = self._state[2, kicked] + self._kick[0, kicked]
+            self._state[3, kicked] = self._state[3, kicked] + self._kick[1, kicked]
+        self._fired = fired
+        return u
+
     def _advance(self, u: npt.NDArray[np.float64]) -> Advance:
         task = self.task
+        if self._disturbed:
+            u = self._disturb(u)
         zoh_step_batch(self._state, u, self._zoh, self._next_state, self._work)
         self._state, self._next_state = self._next_state, self._state
         self._steps += 1
@@ -197,7 +310,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     def _infos(self) -> dict[str, Any]:
         if self._own_joints:
             # astype of the transposed view is NumPy's fast path for a contiguous (n, 4) copy.
-            state = self._state.T.astype(np.float64)
+            state = self._reported_state().T.astype(np.float64)
             physical = np.einsum("nij,nj->ni", self._to_physical, state)
         else:
             # One product gives both: x [I | T^T] = (x, T x), the identity columns exactly (products
@@ -205,7 +318,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             both = self._state.T @ self._state_and_physical
             state, physical = both[:, :4], both[:, 4:]
         mask = self._all
-        return {
+        infos = {
             "time": self._steps * self._dt,
             "_time": mask,
             "state": state,
@@ -217,3 +330,12 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             "target": self._targets.copy(),
             "_target": mask,
         }
+        if self._disturbed:
+            infos["disturbance"] = {
+                "force_noise": self._force_noise.copy(),
+                "_force_noise": mask,
+                "impulse": self._fired.copy(),
+                "_impulse": mask,
+            }
+            infos["_disturbance"] = mask
+        return infos

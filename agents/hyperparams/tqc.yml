@@ -49,3 +49,7 @@ VSAThrowingLinearT2-v0: *vsa
 VSAThrowingLinearT4-v0: *vsa
 VSAThrowingCubicT2-v0: *vsa
 VSAThrowingCubicT4-v0: *vsa
+
+# The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
+# rest-to-rest settings, not tuned on their own.
+ViscoElasticRestToRestRandom-v0: *rest_to_rest
