@@ -32,8 +32,8 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     preallocated buffers, with the same operations; the clip to the observation bounds is skipped
     where they are proven to hold (from rest) and applied after a start set by reset options.
     ``infos`` holds per-copy arrays ``time``, ``state``, ``physical_state``, ``is_success`` and
-    ``target``, and with disturbances ``disturbance`` (a dict of the arrays ``force_noise`` and
-    ``impulse``, as the single env's ``info["disturbance"]``). Episodes never outlive their end: a
+    ``target``, and with disturbances ``disturbance_force_noise`` (N) and ``disturbance_impulse``
+    (bool), the entries of the single env's ``info["disturbance"]``. Episodes never outlive their end: a
     finished copy restarts (autoreset). No rendering.
 
     Randomness: copy ``i`` draws its episodes (target, parameters, impulse, mismatch) and its force
@@ -331,11 +331,11 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             "_target": mask,
         }
         if self._disturbed:
-            infos["disturbance"] = {
-                "force_noise": self._force_noise.copy(),
-                "_force_noise": mask,
-                "impulse": self._fired.copy(),
-                "_impulse": mask,
-            }
-            infos["_disturbance"] = mask
+            # Flat keys, not a nested dict: envs.sb3.VectorEnvAdapter splits one level of arrays.
+            infos.update(
+                disturbance_force_noise=self._force_noise.copy(),
+                _disturbance_force_noise=mask,
+                disturbance_impulse=self._fired.copy(),
+                _disturbance_impulse=mask,
+            )
         return infos

@@ -217,14 +217,14 @@ def test_the_vector_env_equals_single_envs_bit_for_bit_under_disturbances(kwargs
                 final = vec_info["final_info"]
                 assert np.array_equal(obs, vec_info["final_obs"][i])
                 assert np.array_equal(info["state"], final["state"][i])
-                assert info["disturbance"]["force_noise"] == final["disturbance"]["force_noise"][i]
-                assert info["disturbance"]["impulse"] == final["disturbance"]["impulse"][i]
+                assert info["disturbance"]["force_noise"] == final["disturbance_force_noise"][i]
+                assert info["disturbance"]["impulse"] == final["disturbance_impulse"][i]
                 kicks += info["disturbance"]["impulse"]
                 obs, info = env.reset()
             else:
                 assert np.array_equal(info["state"], vec_info["state"][i])
-                assert info["disturbance"]["force_noise"] == vec_info["disturbance"]["force_noise"][i]
-                assert info["disturbance"]["impulse"] == vec_info["disturbance"]["impulse"][i]
+                assert info["disturbance"]["force_noise"] == vec_info["disturbance_force_noise"][i]
+                assert info["disturbance"]["impulse"] == vec_info["disturbance_impulse"][i]
                 kicks += info["disturbance"]["impulse"]
             np.testing.assert_allclose(info["physical_state"], vec_info["physical_state"][i], rtol=1e-14, atol=1e-14)
             assert np.array_equal(obs, vec_obs[i])
@@ -283,3 +283,21 @@ def test_joint_step_is_the_exact_zoh_of_the_independent_matrix_exponential():
     transition = expm(augmented * dt)
     state, u = np.array([0.1, -0.2, 0.3, 0.4]), 0.7
     np.testing.assert_allclose(joint.step(state, u, dt), transition[:4, :4] @ state + transition[:4, 4] * u, rtol=1e-12)
+
+
+def test_the_disturbed_vector_env_trains_through_the_stable_baselines3_adapter():
+    """A 64-step PPO smoke on the family with every disturbance, through envs.sb3 (its infos split per copy)."""
+    from stable_baselines3 import PPO
+
+    from envs.sb3 import make_sb3_vec_env
+
+    kwargs = {"force_noise": 0.1, "impulse": (0.5, (0.0, 0.2)), "model_mismatch": 0.1, "time_limit": 0.5}
+    vec_env = make_sb3_vec_env("ViscoElasticRestToRestRandom-v0", num_envs=2, **kwargs)
+    vec_env.seed(0)
+    assert vec_env.reset().shape == (2, 9)
+    for _ in range(10):
+        _, _, dones, infos = vec_env.step(np.zeros((2, 1), dtype=np.float32))
+    assert dones.all() and infos[0]["terminal_observation"].shape == (9,)
+    assert {"disturbance_force_noise", "disturbance_impulse"} <= set(infos[0])
+    model = PPO("MlpPolicy", vec_env, n_steps=32, batch_size=32, policy_kwargs={"net_arch": [8]}, device="cpu", seed=0)
+    model.learn(total_timesteps=64)
