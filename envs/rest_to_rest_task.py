@@ -275,21 +275,37 @@ class RestToRestTask:
         :math:`|\phi| \le g t/\omega`. The worst case over the randomisation box is taken; the
         environments clip to these bounds, which matters only for an initial state set far away
         through ``reset(options=...)``.
+
+        Disturbances: an impulse ``dv`` adds at most :math:`|dv|` to the amplitude
+        :math:`\sqrt{\dot\phi^2 + \omega^2\phi^2}` and to :math:`|\dot r|` (:math:`b/M \le 1`),
+        and :math:`|dv| t` to the distance; the plants of ``model_mismatch`` widen the box of
+        joints, and their state is reported in the nominal coordinates, :math:`r + s\phi` with
+        :math:`|s| = |b/M - b'/M'|` at most the width of :math:`b/M` over that box. The force
+        noise is unbounded (Gaussian), so with ``force_noise`` the bounds are not guaranteed: the
+        observation is clipped to them.
         """
         horizon = self.max_steps * self.dt
         scales = self.scales.as_array()
+        kick = 0.0 if self.disturbances.impulse is None else abs(self.disturbances.impulse[0])
         worst = np.zeros(4)
-        for joint, target in self._corners():
+        corners = self._corners()
+        for joint, target in corners:
             gain = joint.u_max / joint.b
+            amplitude = gain * horizon + kick
             worst = np.maximum(
                 worst,
                 [
-                    abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass),
-                    gain * horizon / joint.natural_frequency,
-                    joint.u_max * horizon / joint.total_mass,
-                    gain * horizon,
+                    abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass) + kick * horizon,
+                    amplitude / joint.natural_frequency,
+                    joint.u_max * horizon / joint.total_mass + kick,
+                    amplitude,
                 ],
             )
+        if self.disturbances.model_mismatch > 0.0:
+            ratios = [joint.b / joint.total_mass for joint, _ in corners]
+            shift = max(ratios) - min(ratios)
+            worst[0] += shift * worst[1]
+            worst[2] += shift * worst[3]
         bound = np.ceil(1.05 * worst / scales + 1.0)
         extras = []
         if self.observe_parameters:
@@ -299,10 +315,17 @@ class RestToRestTask:
         return np.concatenate([bound, np.ceil(np.asarray(extras, dtype=np.float64) * 100.0) / 100.0])
 
     def _corners(self) -> list[tuple[ViscoElasticJoint, float]]:
+        """The corners of the box of simulated joints (randomised, widened by ``model_mismatch``), with each target."""
         targets = [self.target] if self.target_range is None else list(self.target_range)
-        if not any(self.parameter_spread[:3]):  # d does not enter the bounds (damping only helps)
+        mismatch = self.disturbances.model_mismatch
+        if not any(self.parameter_spread[:3]) and mismatch == 0.0:  # d does not enter the bounds (damping only helps)
             return [(self.joint, t) for t in targets]
-        ranges = [(1.0 - spread, 1.0 + spread) if spread > 0.0 else (1.0,) for spread in self.parameter_spread[:3]]
+        ranges = [
+            ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch))
+            if spread > 0.0 or mismatch > 0.0
+            else (1.0,)
+            for spread in self.parameter_spread[:3]
+        ]
         corners = []
         for factors in itertools.product(*ranges):
             joint = replace(self.joint, m=self.joint.m * factors[0], b=self.joint.b * factors[1], k=self.joint.k * factors[2])

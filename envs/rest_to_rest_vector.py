@@ -197,7 +197,8 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         # next reset without options.
         if len(indices) == self.num_envs:
             self._clip = bool(options)
-        self._clip = self._clip or bool(options)
+        # Under disturbances the bounds are not proven (the force noise is unbounded): always clip.
+        self._clip = self._clip or bool(options) or self._disturbed
         own = (task.randomized or bool(options) or self._own_joints or self._mismatched) and any(
             joint is not task.joint for joint in (*self._joints, *self._plants)
         )

@@ -188,6 +188,7 @@ def test_a_start_set_by_options_is_the_nominal_state_under_mismatch():
         {"impulse": (0.4, (0.2, 0.8))},
         {"model_mismatch": 0.3},
         {**FAMILY, "target_range": (0.2, 0.6), "force_noise": 0.1, "impulse": (-0.3, (0.0, 1.0)), "model_mismatch": 0.2},
+        {"force_noise": 40.0},  # far beyond the bounds: both envs clip the same
     ],
 )
 def test_the_vector_env_equals_single_envs_bit_for_bit_under_disturbances(kwargs, autoreset_mode):
@@ -203,7 +204,7 @@ def test_the_vector_env_equals_single_envs_bit_for_bit_under_disturbances(kwargs
         assert env.plant_joint == vector.plant_joints[i] and env.episode_joint == vector.joints[i]
     rng = np.random.default_rng(2)
     restart = np.zeros(count, dtype=bool)
-    ended = kicks = 0
+    ended = kicks = clipped = 0
     for _ in range(150):
         actions = rng.uniform(-1.2, 1.2, size=(count, 1)).astype(np.float32)
         vec_obs, vec_rew, vec_term, vec_trunc, vec_info = vector.step(actions)
@@ -228,6 +229,7 @@ def test_the_vector_env_equals_single_envs_bit_for_bit_under_disturbances(kwargs
                 kicks += info["disturbance"]["impulse"]
             np.testing.assert_allclose(info["physical_state"], vec_info["physical_state"][i], rtol=1e-14, atol=1e-14)
             assert np.array_equal(obs, vec_obs[i])
+            clipped += bool(np.any(np.abs(obs[:4]) == env.observation_space.high[:4]))
             assert reward == vec_rew[i] and (terminated, truncated) == (vec_term[i], vec_trunc[i])
             assert env.plant_joint == vector.plant_joints[i]
             restart[i] = autoreset_mode == "next_step" and (terminated or truncated)
@@ -235,6 +237,37 @@ def test_the_vector_env_equals_single_envs_bit_for_bit_under_disturbances(kwargs
     assert ended >= 3 * count
     if "impulse" in kwargs:
         assert kicks >= ended - count
+    if kwargs.get("force_noise") == 40.0:
+        assert clipped >= 10
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"case": "A", "impulse": (2.0, (0.0, 30.0)), "model_mismatch": 0.3},
+        {**FAMILY, "impulse": (-1.0, (0.0, 5.0)), "model_mismatch": 0.2},
+        {"m": 0.05, "b": 2.0, "k": 50.0, "d": 0.0, "impulse": (3.0, (1.0, 2.0)), "model_mismatch": 0.5},
+    ],
+)
+def test_observation_bounds_hold_under_impulse_and_mismatch(kwargs):
+    """The widened bounds hold for the harshest open-loop inputs over whole episodes, kick and plant included."""
+    env = ViscoElasticRestToRestEnv(**kwargs)
+    plain = ViscoElasticRestToRestEnv(
+        **{key: value for key, value in kwargs.items() if key not in ("impulse", "model_mismatch")}
+    )
+    high = env.observation_space.high
+    assert np.all(high[:4] >= plain.observation_space.high[:4])
+    horizon = env.task.max_steps
+    for seed in range(6):
+        env.reset(seed=seed)
+        period = max(1, round(np.pi / (env.plant_joint.natural_frequency * env.task.dt)))
+        sign = 1.0 if kwargs["impulse"][0] > 0 else -1.0  # the kick along the force: the worst case
+        actions = [sign * np.ones(horizon), sign * np.where((np.arange(horizon) // period) % 2 == 0, 1.0, -1.0)][seed % 2]
+        for i in range(horizon):
+            obs, _, terminated, truncated, _ = env.step(np.array([actions[i]], dtype=np.float32))
+            assert np.all(np.abs(obs) < high), (seed, i, obs, high)
+            if terminated or truncated:
+                break
 
 
 @pytest.mark.parametrize(
