@@ -75,8 +75,10 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     randomised quantities are left out (the observation is the four errors): the policy must then
     act without knowing the episode's joint, a partially observed task (the target still enters
     through the error ``r - r_f``). The bounds hold for any policy from rest
-    within the time limit (see :meth:`RestToRestTask.observation_bound`); the observation is clipped
-    to them, which only matters for an initial state set far away through ``reset(options=...)``.
+    within the time limit (see :meth:`RestToRestTask.observation_bound`), the ``impulse`` and the
+    ``model_mismatch`` plants included; the observation is clipped to them, which matters for an
+    initial state set far away through ``reset(options=...)`` and, rarely, under ``force_noise``
+    (unbounded, so not covered by the bounds).
 
     ## Rewards
 

@@ -30,7 +30,8 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     task's (:meth:`RestToRestTask.in_goal`, :meth:`~RestToRestTask.errors`,
     :meth:`~RestToRestTask.observe`), computed row by row on the ``(4, num_envs)`` state into
     preallocated buffers, with the same operations; the clip to the observation bounds is skipped
-    where they are proven to hold (from rest) and applied after a start set by reset options.
+    where they are proven to hold (from rest, undisturbed) and applied after a start set by reset
+    options and always under disturbances.
     ``infos`` holds per-copy arrays ``time``, ``state``, ``physical_state``, ``is_success`` and
     ``target``, and with disturbances ``disturbance_force_noise`` (N) and ``disturbance_impulse``
     (bool), the entries of the single env's ``info["disturbance"]``. Episodes never outlive their end: a
