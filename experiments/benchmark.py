@@ -160,7 +160,7 @@ def quick_protocol() -> Protocol:
         for spec in benchmarked()
     )
     # A slice of the tracks: the references on a few held-out and disturbed episodes, the quick agents disturbed.
-    _, evaluations = track_jobs({"generalisation": 10, "robustness": 5}, train=False)
+    _, evaluations = track_jobs({"generalisation": 10, "robustness": 3}, train=False)
     return Protocol("quick", jobs, curve_points=100, evaluations=evaluations)
 
 

@@ -169,10 +169,21 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
 
 def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
-    assert {(job.env_id, job.algo, job.seed) for job in protocol.training} == {
+    presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag]
+    assert {(job.env_id, job.algo, job.seed) for job in presets} == {
         (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac") for seed in (0, 1, 2)
     }
+    from agents.problems import PROBLEMS
+
+    families = {family for problem in PROBLEMS.values() for family in problem.families}
+    tracks = [job for job in protocol.training if job not in presets]
+    assert {job.env_id for job in tracks if not job.tag} == families
+    assert {job.env_id for job in tracks if job.tag == "disturbed"} == {
+        env_id for problem in PROBLEMS.values() if problem.disturbance for env_id in problem.quick_presets
+    }
+    assert len({job.name for job in protocol.training}) == len(protocol.training)
     assert all(job.timesteps is None for job in protocol.training)  # the budgets of the hyperparameter files
+    assert all(job.test_episodes == 100 for job in tracks if not job.tag)  # a family's held-out set
     quick = bench.quick_protocol()
     assert {job.env_id for job in quick.training} == {
         "ViscoElasticRestToRestA-v0",

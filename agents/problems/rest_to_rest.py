@@ -140,6 +140,13 @@ class RestToRestProblem(Problem):
     title = "Rest-to-rest (seed 000)"
     presets = ("ViscoElasticRestToRestA-v0", "ViscoElasticRestToRestB-v0", "ViscoElasticRestToRestC-v0")
     quick_presets = ("ViscoElasticRestToRestA-v0",)
+    families = ("ViscoElasticRestToRestRandom-v0",)
+    disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
+    """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
+    track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
+        "generalisation": ("lp", "optimal"),
+        "robustness": ("lp-open-loop", "lp"),
+    }
     score_definition = (
         "rest-to-rest `t_lp / t`, the discrete-time optimum of the very environment (LP) over the policy's arrival "
         "time (1.0 is the best any policy can do in the env, 0 for an episode that never arrives); `t_f* / t` against "
