@@ -52,6 +52,38 @@ def _open_loop(env: gym.Env, problem: VSAProblem) -> Any:
     return EpisodeOptimumPolicy(env, problem, actions)
 
 
+class VSAFeedbackPolicy:
+    r"""The optimum of seed 001 re-solved from the measured :math:`(\phi, \dot\phi, t)` at every decision.
+
+    Privileged: it reads the env's state, time and episode (joint, horizon, objective) as the env reports
+    them; each decision is one solve of the indirect method over the time left
+    (:class:`optimal.vsa_feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
+    one it follows the optimum from the disturbed state. Its cost per decision is kept in ``decision_seconds``.
+    """
+
+    def __init__(self, env: gym.Env, problem: VSAProblem) -> None:
+        """Bind to ``env``."""
+        self.env, self.problem = env, problem
+        self._feedback: Any = None
+        self.decision_seconds: list[float] = []
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]:
+        """The action of the optimum from the env's current state over the time left."""
+        from optimal.vsa_feedback import FeedbackPolicy
+
+        starting = state is None if episode_start is None else bool(np.any(episode_start))
+        episode = self.problem.episode(self.env) if starting or self._feedback is None else None
+        if episode is not None:
+            self._feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)
+            self._dt, state = episode.dt, 0
+        base = self.env.unwrapped
+        action = self._feedback(base.state, base.elapsed_time, self._dt)
+        self.decision_seconds = self._feedback.decision_seconds
+        return action, int(state or 0) + 1
+
+
 def _stiff(env: gym.Env) -> Any:
     from agents.policies import constant_policy
 
@@ -80,6 +112,10 @@ class VSAProblem(Problem):
         "VSAEnergyPumpingCubicT4-v0",
     )
     quick_presets = ("VSAEnergyPumpingLinearT2-v0",)
+    track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
+        "generalisation": ("optimal",),
+        "robustness": ("optimal", "feedback"),
+    }
     score_definition = "VSA energy pumping: `|phi(T)| / max |phi(T)|` against the optimum of seed 001's indirect method."
     curve_name: ClassVar[str | None] = "fig6"
     curve_horizon: ClassVar[float] = 4.0
@@ -103,6 +139,12 @@ class VSAProblem(Problem):
                 "the optimum of seed 001's indirect method, each step holding the sign that holds for most of it",
                 lambda env: _open_loop(env, self),
             ),
+            "feedback": PolicySpec(
+                "feedback",
+                "reference",
+                "the optimum re-solved from the measured state over the time left at every decision",
+                lambda env: VSAFeedbackPolicy(env, self),
+            ),
             "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", _stiff),
             "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", _outward),
         }
@@ -115,7 +157,7 @@ class VSAProblem(Problem):
     def episode(self, env: gym.Env) -> PumpingEpisode:
         """The env's joint, horizon and current (reset) state."""
         base = env.unwrapped
-        task: VSATask = base.task
+        task: VSATask = getattr(base, "episode_task", base.task)  # the episode's own, when randomised
         return PumpingEpisode(
             joint=task.joint,
             final_time=float(task.final_time),
