@@ -68,6 +68,13 @@ for _spring in ("linear", "cubic"):
             *ENV_IDS["VSAEnergyPumping-v0"][:2],
             {"spring": _spring, "final_time": float(_final_time), "objective": "link_velocity"},
         )
+# The randomised families of issue 11: each episode draws its final time (a whole number of steps in
+# [1, 4] s), its inertia (+-20 % around 1 kg m^2) and its initial rate phi'(0) in [0.5, 1.5] rad/s.
+for _spring in ("linear", "cubic"):
+    ENV_IDS[f"VSAEnergyPumping{_spring.capitalize()}Random-v0"] = (
+        *ENV_IDS["VSAEnergyPumping-v0"][:2],
+        {"spring": _spring, "final_time_range": (1.0, 4.0), "inertia_spread": 0.2, "initial_rate_range": (0.5, 1.5)},
+    )
 
 for _env_id, (_entry_point, _vector_entry_point, _kwargs) in ENV_IDS.items():
     if _env_id not in registry:

@@ -11,7 +11,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from envs.actions import scalar_action
-from envs.models.vsa import SpringProfile
+from envs.models.vsa import SpringProfile, VariableStiffnessJoint
 from envs.reset_options import vsa_initial_state
 from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSATask, make_vsa_task
 
@@ -149,6 +149,12 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         reward_gamma: float = 1.0,
         reward_measure: RewardMeasure = "objective",
         integrator_rtol: float = 1e-10,
+        final_time_range: tuple[float, float] | None = None,
+        inertia_spread: float = 0.0,
+        initial_rate_range: tuple[float, float] | None = None,
+        observe_parameters: bool = True,
+        torque_noise: float = 0.0,
+        model_mismatch: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
         """Build the task (see the class docstring for the arguments)."""
@@ -168,6 +174,12 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             reward_gamma=reward_gamma,
             reward_measure=reward_measure,
             integrator_rtol=integrator_rtol,
+            final_time_range=final_time_range,
+            inertia_spread=inertia_spread,
+            initial_rate_range=initial_rate_range,
+            observe_parameters=observe_parameters,
+            torque_noise=torque_noise,
+            model_mismatch=model_mismatch,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -177,10 +189,22 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             self.task.observation_low.astype(np.float32), self.task.observation_high.astype(np.float32), dtype=np.float32
         )
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self._exact = self.joint.exact_kind is not None
         self._renderer: Any = None
         self._last_u = 0.0
-        self._set_state(self.task.initial_state)
+        self._last_torque = 0.0
+        self._start_episode(self.task, self.task.joint, np.zeros(0))
+
+    def _start_episode(self, episode: VSATask, plant: VariableStiffnessJoint, noise: npt.NDArray[np.float64]) -> None:
+        self.episode_task: VSATask = episode
+        """The current episode's own task: its joint (nominal under ``model_mismatch``), final time, ``dt``,
+        start and objective; ``task`` itself when nothing is randomised."""
+        self.plant_joint: VariableStiffnessJoint = plant
+        """The joint the physics steps this episode (``episode_task.joint`` unless ``model_mismatch``)."""
+        self._exact = plant.exact_kind is not None
+        self._noise = noise
+        self._episode_steps = episode.steps
+        self._extras = self.task.episode_extras(episode)
+        self._set_state(episode.initial_state)
 
     def _set_state(self, state: npt.ArrayLike) -> None:
         self._deflection, self._rate = (float(v) for v in np.asarray(state, dtype=np.float64))
@@ -190,11 +214,12 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Start at the initial state (or ``options["initial_state"]``)."""
+        """Start an episode (drawn from ``np_random`` if randomised) at its initial state (or ``options["initial_state"]``)."""
         super().reset(seed=seed)
-        state = vsa_initial_state(options, self.task.initial_state)
-        self._set_state(state)
+        state = vsa_initial_state(options, None)  # type: ignore[arg-type]
+        self._start_episode(*self.task.sample_episode(self.np_random, state))
         self._last_u = 0.0
+        self._last_torque = 0.0
         if self.render_mode == "human":
             self.render()
         return self._observe(), self._info()
@@ -203,16 +228,20 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         """Hold the stiffness command ``u`` for ``dt`` seconds."""
         u = scalar_action(action)
         task = self.task
-        if self._steps >= task.steps:
+        if self._steps >= self._episode_steps:
             raise RuntimeError("the episode has ended (final time reached); call reset() before step()")
         before = task.reward_value(self._deflection, self._rate)
-        if self._exact:
-            self._deflection, self._rate = self.joint.propagate_components(self._deflection, self._rate, u, task.dt)
+        plant = self.plant_joint
+        if self._noise.size:
+            self._last_torque = torque = float(self._noise[self._steps])
+            self._deflection, self._rate = plant.propagate_disturbed(self._deflection, self._rate, u, task.dt, torque)
+        elif self._exact:
+            self._deflection, self._rate = plant.propagate_components(self._deflection, self._rate, u, task.dt)
         else:
-            self._deflection, self._rate = (float(v) for v in self.joint.propagate((self._deflection, self._rate), u, task.dt))
+            self._deflection, self._rate = (float(v) for v in plant.propagate((self._deflection, self._rate), u, task.dt))
         self._steps += 1
         self._last_u = u
-        terminated = self._steps >= task.steps
+        terminated = self._steps >= self._episode_steps
         after = task.reward_value(self._deflection, self._rate)
         if task.reward == "dense":
             reward = task.reward_gamma * after - before
@@ -223,11 +252,11 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         return self._observe(), float(reward), terminated, False, self._info()
 
     def _observe(self) -> npt.NDArray[np.float32]:
-        return self.task.observe(self._deflection, self._rate, self._steps)
+        return self.task.observe(self._deflection, self._rate, self._steps, self._episode_steps, self._extras)
 
     def _info(self) -> dict[str, Any]:
         task = self.task
-        return {
+        info = {
             "time": self._steps * task.dt,
             "state": np.array([self._deflection, self._rate]),
             "deflection": self._deflection,
@@ -237,6 +266,9 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             "potential_energy_stiff": float(task.joint.stiff.potential(self._deflection)),
             "objective": float(task.objective_value(self._deflection, self._rate)),
         }
+        if task.disturbed:
+            info["disturbance"] = {"torque": self._last_torque}
+        return info
 
     @property
     def state(self) -> npt.NDArray[np.float64]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -15,6 +15,7 @@ from envs.models.numerics import whole_steps
 from envs.models.vsa import (
     DEFAULT_INITIAL_STATE,
     SPRING_PRESETS,
+    PowerSpring,
     SpringProfile,
     VariableStiffnessJoint,
     preset_joint,
@@ -32,6 +33,14 @@ DEFAULT_FINAL_TIME = 2.0
 OBSERVATION_BOUND = 100.0
 """Deflection and rate observations are clipped to +-100 scales (documented; the optimum at
 ``T = 4 s`` stays below 20)."""
+
+RANDOMISED_OBSERVATION_BOUND = 1000.0
+"""The clipping bound of a randomised task: the optimum of the cubic family's most energetic episode
+(inertia 0.8 kg m^2, phi'(0) = 1.5 rad/s, T = 4 s) reaches 13 deflection scales and 190 rate scales
+(360 for the throwing objective)."""
+
+INERTIA_OBSERVATION_HIGH = 2.0
+r"""Upper bound of the observed inertia ratio :math:`M/M_{nom} \in [1 - s, 1 + s]`, ``s < 1``."""
 
 Objective = Literal["deflection", "link_velocity"]
 Reward = Literal["dense", "terminal"]
@@ -69,8 +78,31 @@ class VSATask:
     velocity. Both increase strictly with :math:`f`, so (at ``reward_gamma = 1``) they rank final
     states, and hence policies, alike; the energy weighs the late pumps more (a pump multiplies the
     energy by a roughly constant factor, the deflection of a cubic spring only by its fourth root)."""
+    final_time_range: tuple[float, float] | None = None
+    r"""If set, each episode draws its final time :math:`T = N\,dt`, ``N`` uniform over the whole
+    numbers of steps with ``low <= N dt <= high`` (s)."""
+    inertia_spread: float = 0.0
+    """If positive, each episode draws its inertia uniformly in ``(1 +- spread)`` times :attr:`joint`'s."""
+    initial_rate_range: tuple[float, float] | None = None
+    r"""If set, each episode draws :math:`\dot\phi(0)` uniformly from this range (rad/s); :math:`\phi(0)`
+    stays ``initial_state[0]``."""
+    observe_parameters: bool = True
+    """Whether the observation carries the randomised final time and inertia (fully observed); ``False``
+    hides them (partially observed). No effect when neither is randomised."""
+    torque_noise: float = 0.0
+    """Standard deviation in N m of a Gaussian torque on the link, drawn for each step and held over it."""
+    model_mismatch: float = 0.0
+    """If positive, the plant's inertia and both spring constants are each multiplied, per episode, by a
+    factor uniform in ``[1 - s, 1 + s]``, while the observation, the episode's task and the info keep
+    the nominal ones."""
     steps: int = field(init=False)
-    """Number of steps of an episode, ``T / dt``."""
+    """Number of steps of an episode, ``T / dt`` (of the nominal :attr:`final_time`; an episode of a
+    randomised horizon has its own, see :meth:`sample_episode`)."""
+    observation_bound: float = field(init=False)
+    """Clipping bound of the deflection and rate observations, in scales: :data:`OBSERVATION_BOUND`, or
+    :data:`RANDOMISED_OBSERVATION_BOUND` for a randomised task."""
+    step_range: tuple[int, int] = field(init=False)
+    """Least and greatest number of steps of an episode (both :attr:`steps` without ``final_time_range``)."""
     deflection_scale: float = field(init=False)
     """Amplitude of the soft spring at the initial energy, in rad."""
     initial_energy: float = field(init=False)
@@ -81,6 +113,12 @@ class VSATask:
     def __post_init__(self) -> None:
         """Derive the number of steps and the scales."""
         object.__setattr__(self, "steps", whole_steps(self.final_time, self.dt))
+        object.__setattr__(self, "observation_bound", RANDOMISED_OBSERVATION_BOUND if self.randomized else OBSERVATION_BOUND)
+        if self.final_time_range is None:
+            object.__setattr__(self, "step_range", (self.steps, self.steps))
+        else:
+            low, high = self.final_time_range
+            object.__setattr__(self, "step_range", (math.ceil(low / self.dt - 1e-9), math.floor(high / self.dt + 1e-9)))
         energy = float(self.joint.energy(self.initial_state, -1.0))
         object.__setattr__(self, "deflection_scale", float(self.joint.soft.amplitude(energy)))
         object.__setattr__(self, "rate_scale", math.sqrt(2.0 * energy / self.joint.inertia))
@@ -100,39 +138,150 @@ class VSATask:
             return self.joint.stiff.potential(abs(deflection)) / self.initial_energy
         return 0.5 * self.joint.inertia * rate * rate / self.initial_energy
 
-    def observe(self, deflection: Any, rate: Any, steps: Any) -> npt.NDArray[np.float32]:
-        """Observation ``(phi/phi_s, phi_dot/rate_s, time remaining / T)``, clipped to the bounds."""
+    # ------------------------------------------------------------------ randomised episodes, disturbances
+    @property
+    def randomized(self) -> bool:
+        """Whether episodes draw their own final time, inertia or initial rate."""
+        return self.final_time_range is not None or self.inertia_spread > 0.0 or self.initial_rate_range is not None
+
+    @property
+    def disturbed(self) -> bool:
+        """Whether a disturbance (torque noise, model mismatch) is on."""
+        return self.torque_noise > 0.0 or self.model_mismatch > 0.0
+
+    @property
+    def draws(self) -> bool:
+        """Whether a reset draws anything from the random generator."""
+        return self.randomized or self.disturbed
+
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """Names of the randomised quantities appended to the observation (none if hidden)."""
+        if not self.observe_parameters:
+            return ()
+        return (("final_time",) if self.final_time_range is not None else ()) + (
+            ("inertia",) if self.inertia_spread > 0.0 else ()
+        )
+
+    @property
+    def observation_size(self) -> int:
+        """Length of the observation vector."""
+        return 3 + len(self.extra_names)
+
+    def sample_episode(
+        self, rng: np.random.Generator, initial_state: npt.ArrayLike | None = None
+    ) -> tuple[VSATask, VariableStiffnessJoint, FloatArray]:
+        r"""Draw an episode: ``(episode task, plant joint, noise torques)``, in this order from ``rng``.
+
+        1. with ``final_time_range``, the number of steps ``N`` (``rng.integers``); 2. with
+        ``inertia_spread``, the inertia factor (``rng.uniform``); 3. with ``initial_rate_range``,
+        :math:`\dot\phi(0)` (``rng.uniform``); 4. with ``model_mismatch``, three factors for the plant's
+        inertia, soft and stiff constants (``rng.uniform(size=3)``); 5. with ``torque_noise``, one
+        torque per step of the episode (``rng.normal(size=N)``, N m). Nothing is drawn for what is off,
+        so without randomisation and disturbances the episode task is ``self`` and the plant its joint.
+        ``initial_state`` (from the reset options) replaces the drawn start, after the draws.
+
+        The episode task has the episode's joint, final time and start and nothing randomised (the
+        disturbance settings are kept; its joint is the nominal one, never the plant's): its optimum
+        is the episode's optimum (the nominal one under disturbances).
+        """
+        joint = self.joint
+        steps = self.steps
+        if self.final_time_range is not None:
+            steps = int(rng.integers(self.step_range[0], self.step_range[1] + 1))
+        if self.inertia_spread > 0.0:
+            factor = float(rng.uniform(1.0 - self.inertia_spread, 1.0 + self.inertia_spread))
+            joint = replace(joint, inertia=joint.inertia * factor)
+        state = self.initial_state
+        if self.initial_rate_range is not None:
+            state = np.array([state[0], float(rng.uniform(*self.initial_rate_range))])
+        plant = joint
+        if self.model_mismatch > 0.0:
+            factors = rng.uniform(1.0 - self.model_mismatch, 1.0 + self.model_mismatch, size=3)
+            soft, stiff = joint.soft, joint.stiff
+            assert isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring)  # checked by make_vsa_task
+            plant = replace(
+                joint,
+                inertia=joint.inertia * float(factors[0]),
+                soft=replace(soft, coefficient=soft.coefficient * float(factors[1])),
+                stiff=replace(stiff, coefficient=stiff.coefficient * float(factors[2])),
+            )
+        noise = rng.normal(0.0, self.torque_noise, size=steps) if self.torque_noise > 0.0 else _NO_NOISE
+        if initial_state is not None:
+            state = np.asarray(initial_state, dtype=np.float64)
+        if not self.randomized and initial_state is None:
+            return self, plant, noise
+        episode = replace(
+            self,
+            joint=joint,
+            final_time=self.final_time if self.final_time_range is None else steps * self.dt,
+            initial_state=state,
+            final_time_range=None,
+            inertia_spread=0.0,
+            initial_rate_range=None,
+        )
+        return episode, plant, noise
+
+    def episode_extras(self, episode: VSATask) -> tuple[float, ...]:
+        """The observed randomised quantities of ``episode``, as listed in :attr:`extra_names`.
+
+        ``T / T_max`` (``N / N_max``, in ``(0, 1]``) and ``M / M_nom`` (in ``[1 - s, 1 + s]``).
+        """
+        extras: list[float] = []
+        for name in self.extra_names:
+            if name == "final_time":
+                extras.append(episode.steps / self.step_range[1])
+            else:
+                extras.append(episode.joint.inertia / self.joint.inertia)
+        return tuple(extras)
+
+    def observe(
+        self, deflection: Any, rate: Any, steps: Any, episode_steps: Any = None, extras: Any = ()
+    ) -> npt.NDArray[np.float32]:
+        """Observation ``(phi/phi_s, phi_dot/rate_s, time remaining / T, *extras)``, clipped to the bounds.
+
+        ``episode_steps`` is the episode's number of steps (the nominal :attr:`steps` by default) and
+        ``extras`` :meth:`episode_extras`. The scales are the nominal task's, whatever the episode.
+        """
+        total = self.steps if episode_steps is None else episode_steps
         if isinstance(deflection, float):  # the single environment: plain float arithmetic
-            bound = OBSERVATION_BOUND
+            bound = self.observation_bound
             phi = deflection / self.deflection_scale
             rate = rate / self.rate_scale
             return np.array(
                 [
                     -bound if phi < -bound else bound if phi > bound else phi,
                     -bound if rate < -bound else bound if rate > bound else rate,
-                    1.0 - steps / self.steps,
+                    1.0 - steps / total,
+                    *extras,
                 ],
                 dtype=np.float32,
             )
-        observation = np.stack(
-            np.broadcast_arrays(
-                np.asarray(deflection) / self.deflection_scale,
-                np.asarray(rate) / self.rate_scale,
-                1.0 - np.asarray(steps) / self.steps,
-            ),
-            axis=-1,
-        )
+        columns = [
+            np.asarray(deflection) / self.deflection_scale,
+            np.asarray(rate) / self.rate_scale,
+            1.0 - np.asarray(steps) / np.asarray(total),
+        ]
+        columns += [np.asarray(value, dtype=np.float64) for value in (extras if len(extras) else [])]
+        observation = np.stack(np.broadcast_arrays(*columns), axis=-1)
         return np.clip(observation, self.observation_low, self.observation_high).astype(np.float32)
 
     @property
     def observation_low(self) -> FloatArray:
         """Lower bounds of the observation."""
-        return np.array([-OBSERVATION_BOUND, -OBSERVATION_BOUND, 0.0])
+        bound = self.observation_bound
+        return np.array([-bound, -bound, 0.0] + [0.0] * len(self.extra_names))
 
     @property
     def observation_high(self) -> FloatArray:
-        """Upper bounds of the observation."""
-        return np.array([OBSERVATION_BOUND, OBSERVATION_BOUND, 1.0])
+        """Upper bounds of the observation (``T/T_max <= 1``, ``M/M_nom < 2``)."""
+        extras = [1.0 if name == "final_time" else INERTIA_OBSERVATION_HIGH for name in self.extra_names]
+        bound = self.observation_bound
+        return np.array([bound, bound, 1.0, *extras])
+
+
+_NO_NOISE = np.zeros(0)
+_NO_NOISE.setflags(write=False)
 
 
 def make_vsa_task(
@@ -152,13 +301,22 @@ def make_vsa_task(
     reward_gamma: float = 1.0,
     reward_measure: RewardMeasure = "objective",
     integrator_rtol: float = 1e-10,
+    final_time_range: tuple[float, float] | None = None,
+    inertia_spread: float = 0.0,
+    initial_rate_range: tuple[float, float] | None = None,
+    observe_parameters: bool = True,
+    torque_noise: float = 0.0,
+    model_mismatch: float = 0.0,
 ) -> VSATask:
     r"""Build and validate a :class:`VSATask`.
 
     ``spring`` selects a preset (``'linear'``: :math:`k\phi`, ``'cubic'``: :math:`c\phi^3`);
     ``k_soft``/``k_stiff`` override its constants. ``soft`` and ``stiff`` (a
     :class:`envs.models.vsa.SpringProfile` or a vectorised ``phi -> torque`` function) give any
-    other pair and make the spring ``'custom'``.
+    other pair and make the spring ``'custom'``. The randomisation (``final_time_range``,
+    ``inertia_spread``, ``initial_rate_range``, ``observe_parameters``) and the disturbances
+    (``torque_noise``, ``model_mismatch``) are the fields of :class:`VSATask` of those names, all off
+    by default.
     """
     if soft is not None or stiff is not None:
         if soft is None or stiff is None:
@@ -195,6 +353,44 @@ def make_vsa_task(
         raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
     if reward_measure not in ("objective", "energy"):
         raise ValueError(f"reward_measure must be 'objective' or 'energy', got {reward_measure!r}")
+    final_time_range = _range("final_time_range", final_time_range)
+    if final_time_range is not None:
+        if final_time_range[0] <= 0.0:
+            raise ValueError(f"final_time_range must satisfy 0 < low <= high (s), got {final_time_range!r}")
+        low_steps, high_steps = math.ceil(final_time_range[0] / dt - 1e-9), math.floor(final_time_range[1] / dt + 1e-9)
+        if low_steps > high_steps:
+            raise ValueError(
+                f"final_time_range must contain a whole number of steps dt = {dt:g} s (0 < low <= N dt <= high), "
+                f"got {final_time_range!r}"
+            )
+    inertia_spread = validation.non_negative("inertia_spread", inertia_spread)
+    if inertia_spread >= 1.0:
+        raise ValueError(f"inertia_spread must lie in [0, 1), got {inertia_spread!r}")
+    initial_rate_range = _range("initial_rate_range", initial_rate_range, strict=True)
+    if initial_rate_range is not None and initial[0] == 0.0 and initial_rate_range[0] <= 0.0 <= initial_rate_range[1]:
+        raise ValueError(
+            "initial_rate_range must lie on one side of 0 (0 < low < high or low < high < 0) when initial_deflection "
+            f"is 0: a start at rest at zero deflection cannot be pumped; got {initial_rate_range!r}"
+        )
+    if not isinstance(observe_parameters, bool | np.bool_):
+        raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
+    torque_noise = validation.non_negative("torque_noise", torque_noise)
+    model_mismatch = validation.non_negative("model_mismatch", model_mismatch)
+    if model_mismatch > 0.0:
+        soft_profile, stiff_profile = joint.soft, joint.stiff
+        if joint.exact_kind is None:
+            raise ValueError(
+                "model_mismatch perturbs the spring constants of a preset (linear or cubic) spring; "
+                f"it must be 0 for custom profiles, got {model_mismatch!r}"
+            )
+        ratio = stiff_profile.coefficient / soft_profile.coefficient  # type: ignore[attr-defined]
+        # The plant must keep a soft profile softer than the stiff one: (1 + s) c_1 < (1 - s) c_2.
+        limit = min(1.0, (ratio - 1.0) / (ratio + 1.0))
+        if model_mismatch >= limit:
+            raise ValueError(
+                f"model_mismatch must lie in [0, {limit:.6g}) for these springs (so that the perturbed soft constant "
+                f"stays below the perturbed stiff one), got {model_mismatch!r}"
+            )
     return VSATask(
         joint=joint,
         spring=kind,
@@ -205,4 +401,28 @@ def make_vsa_task(
         reward=reward,
         reward_gamma=reward_gamma,
         reward_measure=reward_measure,
+        final_time_range=final_time_range,
+        inertia_spread=inertia_spread,
+        initial_rate_range=initial_rate_range,
+        observe_parameters=bool(observe_parameters),
+        torque_noise=torque_noise,
+        model_mismatch=model_mismatch,
     )
+
+
+def _range(name: str, value: Any, strict: bool = False) -> tuple[float, float] | None:
+    """``None``, or a pair of finite numbers ``low <= high`` (``low < high`` if ``strict``)."""
+    if value is None:
+        return None
+    relation = "low < high" if strict else "low <= high"
+    try:
+        pair = list(value)
+    except TypeError:
+        pair = []
+    if len(pair) != 2:
+        raise ValueError(f"{name} must be None or a pair (low, high) with {relation}, got {value!r}")
+    low = validation.real_number(f"{name}[0]", pair[0])
+    high = validation.real_number(f"{name}[1]", pair[1])
+    if low > high or (strict and low == high):
+        raise ValueError(f"{name} must be a pair (low, high) with {relation}, got {value!r}")
+    return (low, high)

@@ -51,3 +51,7 @@ VSAThrowingLinearT2-v0: *vsa
 VSAThrowingLinearT4-v0: *vsa
 VSAThrowingCubicT2-v0: *vsa
 VSAThrowingCubicT4-v0: *vsa
+
+# VSAEnergyPumpingLinearRandom-v0, VSAEnergyPumpingCubicRandom-v0 (randomised families, issue 11): the VSA settings, not tuned on their own.
+VSAEnergyPumpingLinearRandom-v0: *vsa
+VSAEnergyPumpingCubicRandom-v0: *vsa

@@ -373,7 +373,35 @@ class VariableStiffnessJoint:
         """One environment step: :meth:`propagate` over ``dt``."""
         return self.propagate(state, u, dt)
 
-    def _integrate(self, state: FloatArray, u: FloatArray, duration: float) -> FloatArray:
+    def propagate_disturbed(self, deflection, rate, u, duration, torque):  # type: ignore[no-untyped-def]
+        r"""Advance under constant ``u`` and a constant extra torque ``torque`` (N m) on the link.
+
+        The link obeys :math:`M\ddot q = \tau_J(\phi, u) + \tau_d`, so
+        :math:`M\ddot\phi = -\tau_J(\phi, u) - \tau_d`. For two linear springs the constant torque
+        only shifts the equilibrium to :math:`\phi_e = -\tau_d/k_u` (:math:`k_u` the blended constant),
+        and the step stays exact: the harmonic step of :math:`\phi - \phi_e` (floats or arrays, the
+        same operations on both). For any other pair -- the pure cubic springs included, whose
+        Jacobi-function solution does not hold with an offset torque -- the step is **integrated**
+        with DOP853 at :attr:`rtol`, one state at a time (floats in, floats out).
+        """
+        if self.exact_kind == "linear":
+            return power_spring_step(
+                "linear",
+                deflection,
+                rate,
+                u,
+                duration,
+                self.soft.coefficient,
+                self.stiff.coefficient,
+                self.inertia,
+                torque,  # type: ignore[attr-defined]
+            )
+        state = self._integrate(
+            np.array([deflection, rate], dtype=np.float64), np.asarray(u, dtype=np.float64), float(duration), torque
+        )
+        return float(state[0]), float(state[1])
+
+    def _integrate(self, state: FloatArray, u: FloatArray, duration: float, torque: float = 0.0) -> FloatArray:
         if duration == 0.0:
             return state.copy()
         flat_state = state.reshape(-1, 2)
@@ -382,7 +410,10 @@ class VariableStiffnessJoint:
 
         def rhs(_t: float, y: FloatArray) -> FloatArray:
             y = y.reshape(count, 2)
-            return np.stack([y[:, 1], -self.torque(y[:, 0], flat_u) / self.inertia], axis=1).reshape(-1)
+            spring = self.torque(y[:, 0], flat_u)
+            if torque != 0.0:
+                spring = spring + torque
+            return np.stack([y[:, 1], -spring / self.inertia], axis=1).reshape(-1)
 
         scale = max(float(np.max(np.abs(flat_state))), 1e-3)
         solution = integrate.solve_ivp(
@@ -411,6 +442,26 @@ def preset_joint(
     soft = make(validation.positive("k_soft", soft_default if k_soft is None else k_soft))
     stiff = make(validation.positive("k_stiff", stiff_default if k_stiff is None else k_stiff))
     return VariableStiffnessJoint(inertia=validation.positive("inertia", inertia), soft=soft, stiff=stiff, rtol=rtol)
+
+
+def power_spring_step(kind, deflection, rate, u, duration, soft_coefficient, stiff_coefficient, inertia, torque=None):  # type: ignore[no-untyped-def]
+    r"""The exact step of :meth:`VariableStiffnessJoint.propagate_components` from the constants themselves.
+
+    ``soft_coefficient``, ``stiff_coefficient`` and ``inertia`` may be arrays (one joint per copy of
+    a vector environment): the operations are those of the joint's own step, in the same order, so
+    each entry is bit-for-bit the step of a joint with those constants. ``torque`` (N m, constant
+    over the step) adds :math:`\tau_d` to the link (:meth:`VariableStiffnessJoint.propagate_disturbed`);
+    exact for ``kind='linear'`` only.
+    """
+    blended = 0.5 * (1.0 + u) * stiff_coefficient + 0.5 * (1.0 - u) * soft_coefficient
+    if torque is None:
+        step = _harmonic_step if kind == "linear" else _quartic_step
+        return step(deflection, rate, blended / inertia, duration)
+    if kind != "linear":
+        raise ValueError("a constant extra torque has a closed-form step only for linear springs; integrate otherwise")
+    shift = torque / blended  # phi - phi_e with the shifted equilibrium phi_e = -torque / k_u
+    phi, rate = _harmonic_step(deflection + shift, rate, blended / inertia, duration)
+    return phi - shift, rate
 
 
 def _harmonic_step(phi, rate, omega_squared, duration):  # type: ignore[no-untyped-def]
