@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -47,9 +47,13 @@ Reward = Literal["dense", "terminal"]
 RewardMeasure = Literal["objective", "energy"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VSATask:
-    """Every setting of the energy-pumping task; built by :func:`make_vsa_task`."""
+    """Every setting of the energy-pumping task; built by :func:`make_vsa_task`.
+
+    Tasks compare and hash by value (the initial state by its two numbers), so an episode's task can
+    key a cache of optima, as joints do.
+    """
 
     joint: VariableStiffnessJoint
     """Inertia and the soft and stiff profiles."""
@@ -123,6 +127,23 @@ class VSATask:
         object.__setattr__(self, "deflection_scale", float(self.joint.soft.amplitude(energy)))
         object.__setattr__(self, "rate_scale", math.sqrt(2.0 * energy / self.joint.inertia))
         object.__setattr__(self, "initial_energy", energy)
+
+    def _key(self) -> tuple[Any, ...]:
+        return tuple(
+            tuple(float(v) for v in self.initial_state) if item.name == "initial_state" else getattr(self, item.name)
+            for item in fields(self)
+            if item.init
+        )
+
+    def __eq__(self, other: object) -> bool:
+        """Equal settings (the initial state compared by value)."""
+        if not isinstance(other, VSATask):
+            return NotImplemented
+        return self is other or self._key() == other._key()
+
+    def __hash__(self) -> int:
+        """A hash of the settings, consistent with ``==``."""
+        return hash(self._key())
 
     def objective_value(self, deflection: Any, rate: Any) -> Any:
         r"""The normalised objective: :math:`|\phi|/\phi_s` or :math:`|\dot\phi|/\dot\phi_s` (floats or arrays)."""
@@ -219,6 +240,7 @@ class VSATask:
             final_time_range=None,
             inertia_spread=0.0,
             initial_rate_range=None,
+            observe_parameters=True,  # nothing randomised: no effect, and the same episode task either way
         )
         return episode, plant, noise
 
