@@ -54,17 +54,27 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     ## Observation Space
 
-    ``Box([-100, -100, 0], [100, 100, 1], (3,), float32)``:
+    ``Box([-100, -100, 0], [100, 100, 1], (3,), float32)``, and for a randomised family up to two more
+    entries (``observe_parameters=True``, the default):
 
     | Num | Observation | Scale |
     |-----|-------------|-------|
     | 0 | deflection :math:`\phi` | soft-spring amplitude at the initial energy (rad) |
     | 1 | deflection rate :math:`\dot\phi` | peak rate at the initial energy, :math:`\sqrt{2E_0/M}` (rad/s) |
-    | 2 | time remaining :math:`(T - t)/T` | 1 |
+    | 2 | time remaining :math:`(T - t)/T` of the episode's own ``T`` | 1 |
+    | 3 | with ``final_time_range``: the episode's :math:`T/T_{max}`, in (0, 1] | longest admissible ``T`` (s) |
+    | 4 | with ``inertia_spread``: the episode's :math:`M/M_{nom}`, in [1 - s, 1 + s] (bound [0, 2]) | nominal ``inertia`` |
 
-    For the presets the deflection scale is 0.707 rad (linear) or 0.841 rad (cubic) and the rate
-    scale 1 rad/s. Entries 0 and 1 are clipped to +-100
-    (the optimum at ``T = 4 s`` stays below 20).
+    The scales are those of the nominal task (``task``: nominal inertia and initial state), the same
+    for every episode, so entries 0 and 1 are the physical state in fixed units. For the presets the
+    deflection scale is 0.707 rad (linear) or 0.841 rad (cubic) and the rate scale 1 rad/s. Entries
+    0 and 1 are clipped to +-100 (the optimum at ``T = 4 s`` stays below 20), or +-1000 for a
+    randomised family (its most energetic cubic episode -- ``M = 0.8``, :math:`\dot\phi(0) = 1.5`,
+    ``T = 4 s`` -- reaches 13 and 190 scales at the optimum, 360 for the throwing objective). With
+    entries 2-4 (:math:`T - t` is entry 2 times entry 3 times :math:`T_{max}`) the task stays fully
+    observed; ``observe_parameters=False`` drops entries 3 and 4, which makes a randomised family
+    partially observed (an observation no longer tells the time to go or the inertia). Only the
+    randomised quantities are appended, in this order (the inertia is entry 3 without ``final_time_range``).
 
     ## Rewards
 
@@ -86,9 +96,45 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     or ``reset(options={"initial_state": (phi, phi_dot)})``, the only reset option; any other
     raises ``ValueError``). A start at rest at zero deflection is rejected: no stiffness can move it.
 
+    ## Randomised families (off by default)
+
+    Each ``reset`` draws the episode from ``self.np_random``
+    (:meth:`envs.vsa_task.VSATask.sample_episode`, in this order): ``final_time_range=(low, high)``
+    (s): the final time :math:`T = N\,dt`, ``N`` uniform over the whole numbers of steps with
+    ``low <= N dt <= high``; ``inertia_spread=s`` (in [0, 1)): the inertia uniform in
+    :math:`[1 - s, 1 + s]` times ``inertia``; ``initial_rate_range=(low, high)`` (rad/s):
+    :math:`\dot\phi(0)` uniform in it (:math:`\phi(0)` stays ``initial_deflection``; the range may
+    not contain 0 when that is 0). An ``initial_state`` reset option replaces the drawn start after
+    the draws. ``VSAEnergyPumpingLinearRandom-v0`` and ``VSAEnergyPumpingCubicRandom-v0`` are the
+    families of issue 11: ``T`` in [1, 4] s, ``M`` +-20 % around 1 kg m^2, :math:`\dot\phi(0)` in
+    [0.5, 1.5] rad/s.
+
+    ``episode_task`` (set at every reset) is the current episode's own task -- its joint, final
+    time, ``dt``, initial state and objective, nothing randomised -- from which the episode's
+    optimum is computed; it is ``task`` itself when nothing is randomised and no reset option is
+    given. The reward and the observation scales are always the nominal ``task``'s.
+
+    ## Disturbances (off by default)
+
+    * ``torque_noise=sigma`` (N m, >= 0): a torque :math:`\tau_d` on the link,
+      :math:`M\ddot q = \tau_J + \tau_d` (so :math:`M\ddot\phi = -\tau_J - \tau_d`), Gaussian with
+      standard deviation ``sigma``, independent from step to step and held over each step. The
+      episode's torques are drawn from ``np_random`` at the reset, one per step (after the family's
+      draws). Under a constant torque the linear springs' step stays exact (the harmonic motion about
+      the shifted equilibrium :math:`-\tau_d/k_u`); for the cubic springs the elliptic closed form no
+      longer holds, and the disturbed step is **integrated** with DOP853 at ``integrator_rtol``
+      (:meth:`envs.models.vsa.VariableStiffnessJoint.propagate_disturbed`). For scale: the preset
+      springs' torque at the deflection scale is 1.4-5.7 N m (linear) and 2.4-9.5 N m (cubic).
+    * ``model_mismatch=s`` (in [0, s_max), s_max = (r - 1)/(r + 1) for a stiff/soft ratio r of the
+      constants, 0.6 for the presets; presets only): per episode, the plant's inertia, soft and stiff
+      constants are each multiplied by a factor uniform in [1 - s, 1 + s] (three draws from
+      ``np_random`` after the family's, before the noise). The physics steps the plant
+      (``plant_joint``); the observation, the reward, ``episode_task`` and the info report the
+      nominal joint.
+
     ## Episode End
 
-    1. Termination: the final time ``T`` is reached, after ``T / dt`` steps. Time is part of the
+    1. Termination: the episode's final time ``T`` is reached, after ``T / dt`` steps. Time is part of the
        state (observation entry 2), so this is termination, not truncation. Any ``T`` is
        accepted; note that a hardening spring can be pumped without bound in finite time (for
        the cubic preset the optimum diverges beyond T = 5.55 s, see ``docs/vsa_solver.md``), where
@@ -103,8 +149,10 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     ``time`` (s), ``state`` (``phi, phi_dot``), ``deflection``, ``deflection_rate``,
     ``link_velocity`` (:math:`\dot q = -\dot\phi`), ``potential_energy_soft`` and
-    ``potential_energy_stiff`` (J, the energy the spring stores at the current deflection under
-    each profile), ``objective`` (the normalised objective now).
+    ``potential_energy_stiff`` (J, the energy the nominal spring stores at the current deflection
+    under each profile), ``objective`` (the normalised objective now). With a disturbance on,
+    ``disturbance``: ``{"torque": tau_d}``, the noise torque in N m held over the step just taken
+    (0.0 at the reset and without ``torque_noise``).
 
     ## Arguments
 
@@ -122,11 +170,19 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     (kg m^2, default 1), ``final_time`` (s, default 2, a whole number of steps), ``dt`` (s,
     default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
     (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``), ``reward_gamma``,
-    ``reward_measure`` (``"objective"`` or ``"energy"``), ``integrator_rtol`` (general profiles), ``render_mode``.
+    ``reward_measure`` (``"objective"`` or ``"energy"``), ``integrator_rtol`` (general profiles and
+    disturbed cubic steps), ``final_time_range``, ``inertia_spread``, ``initial_rate_range``,
+    ``observe_parameters``, ``torque_noise``, ``model_mismatch`` (above), ``render_mode``. Every bad
+    value raises ``ValueError`` naming the keyword and its admissible range.
+
+    ```python
+    env = gym.make("VSAEnergyPumpingCubicRandom-v0", observe_parameters=False, torque_noise=0.1)
+    ```
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version; the randomised families and the disturbances added later, off by default
+      (every trajectory without them unchanged).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
