@@ -64,7 +64,9 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
         self._rate_scale = np.asarray(task.rate_scale)
         self._total_steps: npt.NDArray[np.float64] = np.asarray(float(task.steps))
         # Per-copy constants of the plant (exact kinds) when the plants differ between copies.
-        self._per_copy = task.inertia_spread > 0.0 or task.disturbed
+        # (Custom profiles of a randomised task too: stepped one copy at a time, as the single env does, they stay
+        # bit-identical to it; the fixed task's batched integration agrees with it to the last bits only.)
+        self._per_copy = task.inertia_spread > 0.0 or task.disturbed or (task.randomized and task.joint.exact_kind is None)
         self._kind = task.joint.exact_kind
         if self._per_copy:
             self._total_steps = np.full(n, float(task.steps))
