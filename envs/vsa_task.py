@@ -375,44 +375,38 @@ def make_vsa_task(
         raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
     if reward_measure not in ("objective", "energy"):
         raise ValueError(f"reward_measure must be 'objective' or 'energy', got {reward_measure!r}")
-    final_time_range = _range("final_time_range", final_time_range)
+    time_range = "None or a pair (low, high) of times in s with 0 < low <= high"
+    final_time_range = _range("final_time_range", final_time_range, time_range, lambda low, high: 0.0 < low <= high)
     if final_time_range is not None:
-        if final_time_range[0] <= 0.0:
-            raise ValueError(f"final_time_range must satisfy 0 < low <= high (s), got {final_time_range!r}")
         low_steps, high_steps = math.ceil(final_time_range[0] / dt - 1e-9), math.floor(final_time_range[1] / dt + 1e-9)
         if low_steps > high_steps:
             raise ValueError(
-                f"final_time_range must contain a whole number of steps dt = {dt:g} s (0 < low <= N dt <= high), "
-                f"got {final_time_range!r}"
+                f"final_time_range must be {time_range} containing a whole number of steps dt = {dt:g} s "
+                f"(low <= N dt <= high), got {final_time_range!r}"
             )
-    inertia_spread = validation.non_negative("inertia_spread", inertia_spread)
-    if inertia_spread >= 1.0:
-        raise ValueError(f"inertia_spread must lie in [0, 1), got {inertia_spread!r}")
-    initial_rate_range = _range("initial_rate_range", initial_rate_range, strict=True)
-    if initial_rate_range is not None and initial[0] == 0.0 and initial_rate_range[0] <= 0.0 <= initial_rate_range[1]:
-        raise ValueError(
-            "initial_rate_range must lie on one side of 0 (0 < low < high or low < high < 0) when initial_deflection "
-            f"is 0: a start at rest at zero deflection cannot be pumped; got {initial_rate_range!r}"
-        )
+    inertia_spread = _number("inertia_spread", inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
+    rate_range = "None or a pair (low, high) of rates in rad/s with low < high"
+    if initial[0] == 0.0:
+        rate_range += ", on one side of 0 when initial_deflection is 0 (at rest at zero deflection nothing can be pumped)"
+    initial_rate_range = _range(
+        "initial_rate_range",
+        initial_rate_range,
+        rate_range,
+        lambda low, high: low < high and (initial[0] != 0.0 or not low <= 0.0 <= high),
+    )
     if not isinstance(observe_parameters, bool | np.bool_):
         raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
-    torque_noise = validation.non_negative("torque_noise", torque_noise)
-    model_mismatch = validation.non_negative("model_mismatch", model_mismatch)
-    if model_mismatch > 0.0:
-        soft_profile, stiff_profile = joint.soft, joint.stiff
-        if joint.exact_kind is None:
-            raise ValueError(
-                "model_mismatch perturbs the spring constants of a preset (linear or cubic) spring; "
-                f"it must be 0 for custom profiles, got {model_mismatch!r}"
-            )
-        ratio = stiff_profile.coefficient / soft_profile.coefficient  # type: ignore[attr-defined]
+    torque_noise = _number("torque_noise", torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
+    limit = 1.0
+    if joint.exact_kind is not None:
+        ratio = joint.stiff.coefficient / joint.soft.coefficient  # type: ignore[attr-defined]
         # The plant must keep a soft profile softer than the stiff one: (1 + s) c_1 < (1 - s) c_2.
         limit = min(1.0, (ratio - 1.0) / (ratio + 1.0))
-        if model_mismatch >= limit:
-            raise ValueError(
-                f"model_mismatch must lie in [0, {limit:.6g}) for these springs (so that the perturbed soft constant "
-                f"stays below the perturbed stiff one), got {model_mismatch!r}"
-            )
+        admissible = f"[0, {limit:.6g}) for these springs (the perturbed soft constant must stay below the stiff one)"
+    else:
+        admissible = "{0} for custom profiles (it perturbs the spring constants of a linear or cubic preset)"
+        limit = 0.0
+    model_mismatch = _number("model_mismatch", model_mismatch, admissible, lambda x: x == 0.0 or 0.0 <= x < limit)
     return VSATask(
         joint=joint,
         spring=kind,
@@ -432,19 +426,31 @@ def make_vsa_task(
     )
 
 
-def _range(name: str, value: Any, strict: bool = False) -> tuple[float, float] | None:
-    """``None``, or a pair of finite numbers ``low <= high`` (``low < high`` if ``strict``)."""
+def _number(name: str, value: Any, admissible: str, valid: Callable[[float], bool]) -> float:
+    """``value`` as a float if ``valid``; otherwise a ``ValueError`` naming ``name`` and the ``admissible`` range."""
+    try:
+        number = validation.real_number(name, value)
+    except ValueError:
+        raise ValueError(f"{name} must be a finite real number in {admissible}, got {value!r}") from None
+    if not valid(number):
+        raise ValueError(f"{name} must lie in {admissible}, got {number!r}")
+    return number
+
+
+def _range(name: str, value: Any, admissible: str, valid: Callable[[float, float], bool]) -> tuple[float, float] | None:
+    """``None``, or ``(low, high)`` as floats if ``valid(low, high)``; otherwise a ``ValueError`` naming ``name``."""
     if value is None:
         return None
-    relation = "low < high" if strict else "low <= high"
     try:
         pair = list(value)
     except TypeError:
         pair = []
-    if len(pair) != 2:
-        raise ValueError(f"{name} must be None or a pair (low, high) with {relation}, got {value!r}")
-    low = validation.real_number(f"{name}[0]", pair[0])
-    high = validation.real_number(f"{name}[1]", pair[1])
-    if low > high or (strict and low == high):
-        raise ValueError(f"{name} must be a pair (low, high) with {relation}, got {value!r}")
+    try:
+        if len(pair) != 2:
+            raise ValueError
+        low, high = validation.real_number(name, pair[0]), validation.real_number(name, pair[1])
+    except ValueError:
+        raise ValueError(f"{name} must be {admissible}, got {value!r}") from None
+    if not valid(low, high):
+        raise ValueError(f"{name} must be {admissible}, got {value!r}")
     return (low, high)

@@ -186,14 +186,17 @@ def test_the_vector_env_reports_each_copys_torque():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"torque_noise": -0.1}, r"torque_noise must be >= 0 \(admissible range \[0, inf\)\)"),
-        ({"torque_noise": np.inf}, r"torque_noise must be finite"),
-        ({"torque_noise": "0.1"}, r"torque_noise must be a real number"),
-        ({"model_mismatch": -0.1}, r"model_mismatch must be >= 0 \(admissible range \[0, inf\)\)"),
-        ({"model_mismatch": 0.6}, r"model_mismatch must lie in \[0, 0\.6\)"),
-        ({"model_mismatch": np.nan}, r"model_mismatch must be finite"),
+        ({"torque_noise": -0.1}, r"torque_noise must lie in \[0, inf\) N m, got -0.1"),
+        ({"torque_noise": np.inf}, r"torque_noise must be a finite real number in \[0, inf\) N m"),
+        ({"torque_noise": "0.1"}, r"torque_noise must be a finite real number in \[0, inf\) N m"),
+        ({"model_mismatch": -0.1}, r"model_mismatch must lie in \[0, 0\.6\) for these springs"),
+        ({"model_mismatch": 0.6}, r"model_mismatch must lie in \[0, 0\.6\) for these springs"),
+        ({"model_mismatch": np.nan}, r"model_mismatch must be a finite real number in \[0, 0\.6\)"),
         ({"spring": "cubic", "k_soft": 10.0, "model_mismatch": 0.3}, r"model_mismatch must lie in \[0, 0\.230769\)"),
-        ({"soft": np.sinh, "stiff": lambda p: 4.0 * np.sinh(p), "model_mismatch": 0.1}, r"model_mismatch .* must be 0"),
+        (
+            {"soft": np.sinh, "stiff": lambda p: 4.0 * np.sinh(p), "model_mismatch": 0.1},
+            r"model_mismatch must lie in \{0\} for custom",
+        ),
     ],
 )
 def test_bad_disturbances_raise_naming_the_keyword_and_its_range(kwargs, match):

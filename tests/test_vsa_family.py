@@ -267,23 +267,65 @@ def test_gym_make_of_the_family_ids_and_their_vector_entry_point():
         assert gym.make(env_id, observe_parameters=False).observation_space.shape == (3,)
 
 
+TIMES = r"final_time_range must be None or a pair \(low, high\) of times in s with 0 < low <= high"
+RATES = r"initial_rate_range must be None or a pair \(low, high\) of rates in rad/s with low < high"
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"final_time_range": 2.0}, r"final_time_range must be None or a pair"),
-        ({"final_time_range": (1.0, 2.0, 3.0)}, r"final_time_range must be None or a pair"),
-        ({"final_time_range": (2.0, 1.0)}, r"final_time_range must be a pair \(low, high\) with low <= high"),
-        ({"final_time_range": (0.0, 1.0)}, r"final_time_range must satisfy 0 < low <= high"),
-        ({"final_time_range": (np.nan, 1.0)}, r"final_time_range\[0\] must be finite"),
-        ({"final_time_range": (0.011, 0.019)}, r"final_time_range must contain a whole number of steps"),
-        ({"inertia_spread": -0.1}, r"inertia_spread must be >= 0"),
+        (
+            {"final_time_range": 2.0},
+            TIMES + r", got 2.0",
+        ),
+        (
+            {"final_time_range": (1.0, 2.0, 3.0)},
+            TIMES,
+        ),
+        (
+            {"final_time_range": (2.0, 1.0)},
+            TIMES + r", got \(2.0, 1.0\)",
+        ),
+        (
+            {"final_time_range": (0.0, 1.0)},
+            TIMES,
+        ),
+        (
+            {"final_time_range": (np.nan, 1.0)},
+            TIMES,
+        ),
+        (
+            {"final_time_range": ("1", 2.0)},
+            TIMES,
+        ),
+        (
+            {"final_time_range": (0.011, 0.019)},
+            TIMES + r" containing a whole number of steps dt = 0.01 s",
+        ),
+        ({"inertia_spread": -0.1}, r"inertia_spread must lie in \[0, 1\), got -0.1"),
         ({"inertia_spread": 1.0}, r"inertia_spread must lie in \[0, 1\)"),
-        ({"inertia_spread": "0.2"}, r"inertia_spread must be a real number"),
-        ({"initial_rate_range": (1.5, 0.5)}, r"initial_rate_range must be a pair \(low, high\) with low < high"),
-        ({"initial_rate_range": (1.0, 1.0)}, r"initial_rate_range must be a pair \(low, high\) with low < high"),
-        ({"initial_rate_range": (-1.0, 1.0)}, r"initial_rate_range must lie on one side of 0"),
-        ({"initial_rate_range": (0.0, 1.0)}, r"initial_rate_range must lie on one side of 0"),
-        ({"initial_rate_range": (0.5, np.inf)}, r"initial_rate_range\[1\] must be finite"),
+        ({"inertia_spread": "0.2"}, r"inertia_spread must be a finite real number in \[0, 1\)"),
+        ({"inertia_spread": np.nan}, r"inertia_spread must be a finite real number in \[0, 1\)"),
+        (
+            {"initial_rate_range": (1.5, 0.5)},
+            RATES,
+        ),
+        (
+            {"initial_rate_range": (1.0, 1.0)},
+            RATES,
+        ),
+        (
+            {"initial_rate_range": (-1.0, 1.0)},
+            RATES + r", on one side of 0 when initial_deflection is 0",
+        ),
+        (
+            {"initial_rate_range": (0.0, 1.0)},
+            RATES + r", on one side of 0",
+        ),
+        (
+            {"initial_rate_range": (0.5, np.inf)},
+            RATES,
+        ),
         ({"observe_parameters": "no"}, r"observe_parameters must be True or False"),
     ],
 )
