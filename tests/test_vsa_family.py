@@ -340,3 +340,21 @@ def test_a_rate_range_through_zero_is_fine_away_from_zero_deflection():
     env = VSAEnergyPumpingEnv(initial_deflection=0.3, initial_rate_range=(-1.0, 1.0))
     env.reset(seed=0)
     assert env.episode_task.initial_state[0] == 0.3 and -1.0 <= env.episode_task.initial_state[1] <= 1.0
+
+
+@pytest.mark.parametrize("env_id", FAMILIES)
+def test_the_optimum_of_each_episode_task_executed_in_its_episode_scores_at_least_0999(env_id):
+    """``episode_task`` holds all an episode's optimum needs: seed 001's indirect method on it, run at dt."""
+    from optimal.vsa import PumpingProblem, solve_indirect
+
+    env = gym.make(env_id).unwrapped
+    for seed in (2, 3):
+        env.reset(seed=seed)
+        episode = env.episode_task
+        problem = PumpingProblem(episode.joint, episode.final_time, tuple(episode.initial_state), episode.objective)
+        solution = solve_indirect(problem)
+        assert solution.success
+        for action in solution.env_actions(episode.dt, episode.steps).reshape(-1):
+            _, _, terminated, _, info = env.step(np.array([action], dtype=np.float32))
+        assert terminated
+        assert 0.999 <= abs(info["deflection"]) / solution.objective_value <= 1.0 + 1e-9
