@@ -53,3 +53,6 @@ VSAThrowingCubicT4-v0: *vsa
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.
 ViscoElasticRestToRestRandom-v0: *rest_to_rest
+# VSAEnergyPumpingLinearRandom-v0, VSAEnergyPumpingCubicRandom-v0 (randomised families, issue 11): the VSA settings, not tuned on their own.
+VSAEnergyPumpingLinearRandom-v0: *vsa
+VSAEnergyPumpingCubicRandom-v0: *vsa
