@@ -112,9 +112,13 @@ class VSAProblem(Problem):
         "VSAEnergyPumpingCubicT4-v0",
     )
     quick_presets = ("VSAEnergyPumpingLinearT2-v0",)
+    families: ClassVar[tuple[str, ...]] = ("VSAEnergyPumpingLinearRandom-v0", "VSAEnergyPumpingCubicRandom-v0")
+    disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
+    """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset
+    springs' torque at the deflection scale is 1.4-5.7 N m for the linear pair)."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
         "generalisation": ("optimal",),
-        "robustness": ("optimal", "feedback"),
+        "robustness": ("open-loop", "optimal"),
     }
     score_definition = "VSA energy pumping: `|phi(T)| / max |phi(T)|` against the optimum of seed 001's indirect method."
     curve_name: ClassVar[str | None] = "fig6"
@@ -136,7 +140,14 @@ class VSAProblem(Problem):
             "optimal": PolicySpec(
                 "optimal",
                 "reference",
-                "the optimum of seed 001's indirect method, each step holding the sign that holds for most of it",
+                "the optimum of seed 001's indirect method: open loop (each step holding the sign that holds for most "
+                "of it), or re-solved at every decision when the env is disturbed",
+                lambda env: VSAFeedbackPolicy(env, self) if env.unwrapped.task.disturbed else _open_loop(env, self),
+            ),
+            "open-loop": PolicySpec(
+                "open-loop",
+                "reference",
+                "the optimum of the episode's start played open loop, disturbed or not",
                 lambda env: _open_loop(env, self),
             ),
             "feedback": PolicySpec(
@@ -157,7 +168,7 @@ class VSAProblem(Problem):
     def episode(self, env: gym.Env) -> PumpingEpisode:
         """The env's joint, horizon and current (reset) state."""
         base = env.unwrapped
-        task: VSATask = getattr(base, "episode_task", base.task)  # the episode's own, when randomised
+        task: VSATask = base.episode_task  # the episode's own (the nominal task unless randomised)
         return PumpingEpisode(
             joint=task.joint,
             final_time=float(task.final_time),

@@ -30,6 +30,7 @@ class ThrowingProblem(VSAProblem):
     )
     quick_presets = ("VSAThrowingLinearT2-v0",)
     curve_name = None
+    families = ()
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
     def achieved(self, record: EpisodeRecord) -> float:
