@@ -160,7 +160,7 @@ def quick_protocol() -> Protocol:
         for spec in benchmarked()
     )
     # A slice of the tracks: the references on a few held-out and disturbed episodes, the quick agents disturbed.
-    _, evaluations = track_jobs({"generalisation": 10, "robustness": 3}, train=False)
+    _, evaluations = track_jobs({"generalisation": 10, "robustness": 2}, train=False)
     return Protocol("quick", jobs, curve_points=100, evaluations=evaluations)
 
 
@@ -221,7 +221,9 @@ def reference_result(env_id: str) -> dict[str, Any]:
     env.close()
     # The policies' episodes are the preset's nominal one: they reuse the optimum solved above (cached).
     result["policies"] = {
-        name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict() for name in problem.policies
+        name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict()
+        for name, spec in problem.policies.items()
+        if spec.in_references
     }
     result["seconds"] = time.perf_counter() - started
     return result

@@ -35,6 +35,8 @@ class PolicySpec:
     """One line for ``--help`` and the report."""
     make: Callable[[gym.Env], Any]
     """Builds the policy (with SB3's ``predict``) bound to the environment it will act in."""
+    in_references: bool = True
+    """Whether the benchmark's reference unit of every preset scores it (a variant kept for one track: no)."""
 
 
 @dataclass(frozen=True)

@@ -149,12 +149,7 @@ class VSAProblem(Problem):
                 "reference",
                 "the optimum of the episode's start played open loop, disturbed or not",
                 lambda env: _open_loop(env, self),
-            ),
-            "feedback": PolicySpec(
-                "feedback",
-                "reference",
-                "the optimum re-solved from the measured state over the time left at every decision",
-                lambda env: VSAFeedbackPolicy(env, self),
+                in_references=False,
             ),
             "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", _stiff),
             "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", _outward),

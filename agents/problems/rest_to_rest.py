@@ -180,6 +180,7 @@ class RestToRestProblem(Problem):
                 "reference",
                 "the LP's optimal sequence from the episode's start, played open loop",
                 lambda env: _open_loop(env, lambda _, episode: PROBLEM.optimum(episode).lp_controls),
+                in_references=False,
             ),
             "rigid": PolicySpec(
                 "rigid",
