@@ -47,7 +47,8 @@ def test_every_registered_id_belongs_to_exactly_one_problem():
 def test_optimal_is_a_policy_of_every_problem_and_names_are_checked():
     assert all("optimal" in problem.policies for problem in PROBLEMS.values())
     env = gym.make("VSAEnergyPumpingLinearT2-v0")
-    with pytest.raises(ValueError, match=r"not defined for the VSA energy pumping .* its policies: optimal, open-loop, stiff, outward"):
+    policies = "its policies: optimal, open-loop, stiff, outward"
+    with pytest.raises(ValueError, match=rf"not defined for the VSA energy pumping .* {policies}"):
         make_policy("lp", env)
     with pytest.raises(ValueError, match="no-such-policy"):
         make_policy("no-such-policy", env)

@@ -19,7 +19,9 @@ OTHER = (("tolerance", 0.02),)  # stands in for a disturbance: the machinery onl
 def tracks_protocol() -> Protocol:
     training = (
         TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
-        TrainingJob("ViscoElasticRestToRest-v0", "ppo", 0, 64, 32, env_kwargs=FAMILY, test_episodes=3, test_seed=HELD_OUT_SEED),
+        TrainingJob(
+            "ViscoElasticRestToRest-v0", "ppo", 0, 64, 32, env_kwargs=FAMILY, test_episodes=3, test_seed=HELD_OUT_SEED
+        ),
         TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, env_kwargs=OTHER, test_episodes=2, tag="disturbed"),
     )
     evaluations = (
@@ -93,3 +95,34 @@ def test_the_protocols_hold_the_tracks():
         if job.agent is not None:
             assert job.agent in {training.name for training in full.training}
     assert all(not job.tag for job in quick.training)  # the quick protocol trains nothing for the tracks
+
+
+def test_the_issue_checks_on_the_families(capsys):
+    """`evaluate --policy lp` on the rest-to-rest family and `--policy optimal` on the cubic VSA family, per episode."""
+    from experiments.cli import main
+
+    assert main(["evaluate", "--policy", "lp", "--env", "ViscoElasticRestToRestRandom-v0", "--episodes", "5", "--json"]) == 0
+    episodes = json.loads(capsys.readouterr().out)["episodes"]
+    assert len(episodes) == 5 and all(e["score"] >= 0.999 for e in episodes)
+    assert len({round(e["parameters"]["k"], 9) for e in episodes}) == 5
+    assert (
+        main(["evaluate", "--policy", "optimal", "--env", "VSAEnergyPumpingCubicRandom-v0", "--episodes", "4", "--json"]) == 0
+    )
+    episodes = json.loads(capsys.readouterr().out)["episodes"]
+    assert len(episodes) == 4 and all(e["score"] >= 0.99 for e in episodes)
+    assert len({e["steps"] for e in episodes}) > 1  # episodes of their own final times
+
+
+@pytest.mark.slow
+def test_the_lp_feedback_arrives_in_every_episode_under_the_default_force_noise(capsys):
+    """The issue's check: `evaluate --policy lp --env ViscoElasticRestToRestA-v0 --env-kwargs force_noise=0.1`."""
+    from experiments.cli import main
+
+    assert (
+        main(
+            ["evaluate", "--policy", "lp", "--env", "ViscoElasticRestToRestA-v0", "--env-kwargs", "force_noise=0.1", "--json"]
+        )
+        == 0
+    )
+    episodes = json.loads(capsys.readouterr().out)["episodes"]
+    assert len(episodes) == 10 and all(e["success"] for e in episodes)
