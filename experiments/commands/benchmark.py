@@ -116,14 +116,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym benchmark``."""
     parser = subparsers.add_parser(
         "benchmark",
-        help="the main job: solve every preset, train PPO and SAC, evaluate against the optimum, write the report",
+        help="the main job: solve every preset, train the agents, evaluate against the optimum, write the report",
         description=(
-            "Run a benchmark protocol. --quick (the README's main job, a few minutes): solve every preset, train a "
-            "small PPO and SAC on rest-to-rest case A and on the VSA with linear springs at T = 2 s, evaluate "
-            "everything and write the report. --full: every preset x {PPO, SAC} x 3 seeds at the budgets of "
-            "agents/hyperparams/*.yml (about four hours on two cores with --jobs 2). Each unit writes one JSON file "
-            "under --results/<protocol>/; finished units are not redone, so an interrupted run resumes. The report "
-            "(report.md and PNG figures) is built from those files (ejgym report rebuilds it)."
+            "Run a benchmark protocol over every registered problem (agents/problems) and every benchmarked "
+            "algorithm (agents/algorithms.py). --quick (the README's main job, under ten minutes): solve every "
+            "preset, train a small agent of each algorithm on each problem's quick preset, score the reference "
+            "policies on a few held-out episodes of the randomised families and on the quick presets under their "
+            "default disturbance, and write the report. --full: every preset x algorithm x 3 seeds at the budgets of "
+            "agents/hyperparams/*.yml, plus the tracks: agents trained on each randomised family and scored on its "
+            "100 held-out episodes, agents trained under the disturbance (hours on two cores with --jobs 2). Each "
+            "unit writes one JSON file under --results/<protocol>/; finished units are not redone, so an "
+            "interrupted run resumes. The report (report.md and PNG figures) is built from those files (ejgym "
+            "report rebuilds it)."
         ),
     )
     parser.add_argument("--quick", action="store_true", help="the short protocol (the README's main job)")
