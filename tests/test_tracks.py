@@ -126,3 +126,35 @@ def test_the_lp_feedback_arrives_in_every_episode_under_the_default_force_noise(
     )
     episodes = json.loads(capsys.readouterr().out)["episodes"]
     assert len(episodes) == 10 and all(e["success"] for e in episodes)
+
+
+def test_no_training_scores_the_references_and_trains_nothing(tmp_path, monkeypatch, capsys):
+    from experiments.cli import main
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("--no-training trained an agent")
+
+    job = EvaluationJob("A__rigid", "robustness", "ViscoElasticRestToRestA-v0", OTHER, 1, HELD_OUT_SEED, policy="rigid")
+    protocol = Protocol(
+        "notrain",
+        (TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),),
+        0,
+        presets=("ViscoElasticRestToRestA-v0",),
+        curves=(),
+        evaluations=(job,),
+    )
+    monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: protocol)
+    monkeypatch.setattr(bench, "training_result", forbidden)
+    arguments = [
+        "benchmark",
+        "--full",
+        "--no-training",
+        "--results",
+        str(tmp_path / "results"),
+        "--runs",
+        str(tmp_path / "runs"),
+    ]
+    assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet"]) == 0
+    assert "1 agents left to train another time" in capsys.readouterr().out
+    assert (tmp_path / "results" / "notrain" / "evaluations" / "A__rigid.json").exists()
+    assert not (tmp_path / "results" / "notrain" / "agents").exists()

@@ -100,8 +100,11 @@ def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> 
         runner._commit(meta_path, f"benchmark {name}: started by ejgym {' '.join(getattr(args, 'argv', ['benchmark']))}")
     runner.log("solving every preset and scoring the reference and baseline policies ...")
     runner.run_references()
-    runner.log("training and evaluating the agents ...")
-    runner.run_training()
+    if args.no_training:
+        runner.log(f"--no-training: {len(runner.pending_training())} agents left to train another time")
+    else:
+        runner.log("training and evaluating the agents ...")
+        runner.run_training()
     runner.log("scoring the tracks (held-out families, disturbed presets) ...")
     runner.run_evaluations()
     report = build_report(runner.folder, out)
@@ -144,5 +147,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", help="folder of the report (default reports/<protocol>/)")
     parser.add_argument("--commit", action="store_true", help="git-commit each result file as it is written")
     parser.add_argument("--quiet", action="store_true", help="do not print the report's summary at the end")
+    parser.add_argument(
+        "--no-training",
+        action="store_true",
+        help="solve the presets and score the tracks' reference policies (and agents already trained), train nothing",
+    )
     parser.add_argument("--protocol", help=argparse.SUPPRESS)  # e.g. 'smoke', the fault tests' tiny protocol
     parser.set_defaults(handler=run)
