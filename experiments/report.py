@@ -16,10 +16,10 @@ import numpy as np
 from agents.problems import PROBLEMS
 from experiments.report_tools import (
     Rows,
-    action_repeat,
     agent_rows,
     algorithm_order,
     algorithm_title,
+    decision_period,
     pyplot,
     replay_at_env_steps,
     runs_of,
@@ -28,7 +28,7 @@ from experiments.report_tools import (
 from experiments.sections import SECTIONS
 from experiments.tracks import track_lines
 
-__all__ = ["action_repeat", "agent_rows", "build_report", "load_results", "replay_at_env_steps"]
+__all__ = ["agent_rows", "build_report", "decision_period", "load_results", "replay_at_env_steps"]
 
 
 def load_results(folder: str | Path) -> dict[str, Any]:

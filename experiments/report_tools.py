@@ -63,9 +63,6 @@ def decision_period(run: dict[str, Any]) -> int:
         env.close()
 
 
-action_repeat = decision_period
-
-
 def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[np.ndarray, float] | None:
     """The learned episode's states at every env step: its recorded actions, each held for the decision period.
 

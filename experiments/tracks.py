@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from agents.algorithms import ALGORITHMS
 from agents.metrics import summarize
-from experiments.report_tools import algorithm_order, algorithm_title, pyplot, save_figure, seeds_text
+from experiments.report_tools import algorithm_title, pyplot, save_figure, seeds_text
 from experiments.sections import SECTIONS
 
 TRACKS = {
@@ -33,7 +34,7 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
         if item["kind"] == "policy":
             label, kind = item["policy"], "reference"
         else:  # an agent of the fixed presets, scored under the disturbance
-            label, kind = f"{algorithm_title(item['job']['agent'].split('__')[1])}, trained undisturbed", "agent"
+            label, kind = f"{algorithm_title(item['evaluation']['algo'])}, trained undisturbed", "agent"
         _add(entries, item["env_id"], label, kind, item["evaluation"]["episodes"], item["job"].get("agent"))
     for run in results["track_agents"]:
         tag = run["job"].get("tag", "")
@@ -58,7 +59,7 @@ def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """References first, then the agents in the algorithm table's order."""
     references = [row for row in rows if row["kind"] == "reference"]
     agents = [row for row in rows if row["kind"] == "agent"]
-    titles = {algorithm_title(name): index for index, name in enumerate(algorithm_order(set()))}
+    titles = {spec.title: index for index, spec in enumerate(ALGORITHMS.values())}
     agents.sort(key=lambda row: (titles.get(row["label"].split(",")[0], 99), row["label"]))
     return references + agents
 

@@ -118,7 +118,7 @@ def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
     """The recorded decisions, replayed in the env, pass through every recorded state; a changed record does not."""
     import copy
 
-    from experiments.report import action_repeat, replay_at_env_steps
+    from experiments.report import decision_period, replay_at_env_steps
 
     for path in sorted((finished["runner"].folder / "agents").glob("*.json")):
         run = json.loads(path.read_text())
@@ -126,7 +126,7 @@ def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
         replayed = replay_at_env_steps(run, episode)
         assert replayed is not None, path.name
         states, _ = replayed
-        repeat = action_repeat(run)
+        repeat = decision_period(run)
         assert states.shape[0] > len(episode["actions"]) * (repeat - 1)
         assert states[0].tolist() == pytest.approx(episode["states"][0])
         assert states[-1].tolist() == pytest.approx(episode["states"][-1])

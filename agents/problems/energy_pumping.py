@@ -224,19 +224,17 @@ class VSAProblem(Problem):
 
     def curve(self, points: int) -> dict[str, Any]:
         """The optimum on ``points`` final times in ``(0, 4]`` s for the paper's linear and cubic springs (Fig. 6)."""
-        from optimal.vsa import PumpingProblem, preset_joint, solve_indirect
+        from optimal.vsa import optimal_curve, preset_joint
 
         times = np.linspace(self.curve_horizon / points, self.curve_horizon, points)
         curves: dict[str, Any] = {"final_times": times, "objective": self.objective}
         for spring in ("linear", "cubic"):
-            joint = preset_joint(spring)
-            values, stiff_energy, success = [], [], []
-            for final_time in times:
-                solution = solve_indirect(PumpingProblem(joint, float(final_time), objective=self.objective))
-                values.append(solution.objective_value)
-                stiff_energy.append(solution.potential_energy_stiff)
-                success.append(solution.success)
-            curves[spring] = {"max_deflection": values, "potential_energy_stiff": stiff_energy, "success": success}
+            curve = optimal_curve(preset_joint(spring), times, objective=self.objective)
+            curves[spring] = {
+                "max_deflection": curve.objective_values,
+                "potential_energy_stiff": curve.potential_energy_stiff,
+                "success": curve.success,
+            }
         return curves
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
