@@ -94,6 +94,13 @@ class TrainConfig:
     "fraction": 0.5}``: the training envs' tolerance goes geometrically from ``tolerance_start`` to
     the task's own (``tolerance_end``, default the env's tolerance) over the first ``fraction`` of
     the budget. Evaluation always uses the task's own goal box."""
+    wall_clock_budget: float | None = None
+    """Stop the run when its wall-clock (training, the periodic validation evaluations and a guided method's
+    pretraining, over all resumed parts) reaches this many seconds; ``timesteps`` stays the cap. ``None``: the
+    budget is ``timesteps`` alone. The benchmark gives every algorithm the same (issue 13)."""
+    guided: dict[str, Any] | None = None
+    """Train with the optimum (:mod:`agents.guided`): ``{"method": "curriculum" | "bc" | "dagger", setting: value}``.
+    Such an agent is reported apart from pure RL."""
 
     def __post_init__(self) -> None:
         """Validate the settings."""
@@ -110,6 +117,14 @@ class TrainConfig:
             raise ValueError(f"timesteps must be >= 1, got {self.timesteps!r}")
         if self.torch_threads < 1:
             raise ValueError(f"torch_threads must be >= 1, got {self.torch_threads!r}")
+        budget = self.wall_clock_budget
+        if budget is not None and not (isinstance(budget, int | float) and np.isfinite(budget) and budget > 0):
+            raise ValueError(f"wall_clock_budget must be a number of seconds > 0, got {self.wall_clock_budget!r}")
+        if self.guided is not None:
+            from agents.guided import GUIDED
+
+            if not isinstance(self.guided, dict) or self.guided.get("method") not in GUIDED:
+                raise ValueError(f"guided must be a dict with 'method' among {', '.join(GUIDED)}, got {self.guided!r}")
         if self.curriculum is not None:
             unknown = set(self.curriculum) - {"tolerance_start", "tolerance_end", "fraction"}
             if unknown or "tolerance_start" not in self.curriculum:
@@ -169,16 +184,27 @@ def package_version() -> str:
         return "unknown"
 
 
-def make_training_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any], seed: int) -> Any:
-    """The training ``VecEnv``: our batched env (no wrappers) or SB3's DummyVecEnv (with wrappers), monitored."""
+def make_training_env(
+    env_id: str,
+    hyperparams: Hyperparams,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    inner: Callable[[gym.Env], gym.Env] | None = None,
+) -> Any:
+    """The training ``VecEnv``: our batched env (no wrappers) or SB3's DummyVecEnv (with wrappers), monitored.
+
+    ``inner`` wraps each env before the hyperparameters' wrappers (a guided method's, :mod:`agents.guided`).
+    """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecMonitor
 
     from envs.sb3 import make_sb3_vec_env
 
-    if hyperparams.env_wrappers:
+    if hyperparams.env_wrappers or inner is not None:
 
         def wrap(env: gym.Env) -> gym.Env:
+            if inner is not None:
+                env = inner(env)
             for wrapper, kwargs in hyperparams.env_wrappers:
                 env = wrapper(env, **kwargs)
             return env
@@ -190,9 +216,13 @@ def make_training_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[st
     return vec_env
 
 
-def make_evaluation_env(env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any]) -> gym.Env:
-    """One environment with the training wrappers, for deterministic evaluation episodes."""
+def make_evaluation_env(
+    env_id: str, hyperparams: Hyperparams, env_kwargs: dict[str, Any], inner: Callable[[gym.Env], gym.Env] | None = None
+) -> gym.Env:
+    """One environment with the training wrappers, for deterministic evaluation episodes (``inner``: see above)."""
     env = gym.make(env_id, **env_kwargs)
+    if inner is not None:
+        env = inner(env)
     for wrapper, kwargs in hyperparams.env_wrappers:
         env = wrapper(env, **kwargs)
     return env
@@ -224,6 +254,23 @@ class Trainer:
         self.best_score = -np.inf
         self.train_seconds_before = 0.0  # wall-clock of the earlier parts of a resumed run
         self._segment_started = time.time()
+        self.stopped_by = "timesteps"
+        self.guided = self._guided_method()
+
+    def _guided_method(self) -> Any:
+        """The guided method of the config (:mod:`agents.guided`), or ``None``."""
+        if self.config.guided is None:
+            return None
+        from agents.guided import GuidedContext, guided_method
+
+        holder: list[Any] = []
+
+        def make_env() -> gym.Env:
+            return make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs, inner=holder[0].wrap_env)
+
+        context = GuidedContext(self.config.env_id, dict(self.env_kwargs), self.config.seed, self.timesteps, make_env)
+        holder.append(guided_method(self.config.guided, context))
+        return holder[0]
 
     # ------------------------------------------------------------------ files
     @property
@@ -287,6 +334,7 @@ class Trainer:
         entry: dict[str, Any] = {
             "timesteps": int(model.num_timesteps),
             "wall_time": time.time(),
+            "train_seconds": self.train_seconds(),
             "success_rate": float(np.mean([r.success for r in records])),
             "time": float(np.mean([r.time for r in records])),
             "return": float(np.mean([r.episode_return for r in records])),
@@ -299,17 +347,19 @@ class Trainer:
     def run(self, resume: bool = False) -> Path:
         """Train (or continue) to the budget; returns the run folder."""
         import torch
-        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.callbacks import BaseCallback, CallbackList
         from stable_baselines3.common.utils import set_random_seed
         from stable_baselines3.common.vec_env import VecNormalize
 
         config = self.config
+        self._segment_started = time.time()  # the run's clock: model set-up and a guided pretraining count
         _require_training_extras(config.progress_bar)
         torch.set_num_threads(config.torch_threads)
         set_random_seed(config.seed)
         algorithm = algorithm_spec(config.algo).load_class()
         try:
-            vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed)
+            inner = self.guided.wrap_env if self.guided is not None and self.guided.wraps_env else None
+            vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed, inner=inner)
         except TypeError as error:  # a wrapper's arguments
             raise ValueError(f"hyperparameters (--set/--hyperparams): env_wrapper of {config.env_id}: {error}") from None
         directory = self.checkpoint_dir
@@ -350,7 +400,13 @@ class Trainer:
                 vec_env.close()
                 raise ValueError(f"hyperparameters (--set/--hyperparams) rejected by {algorithm.__name__}: {error}") from None
             self.write_config()  # only now: a refused setting leaves no run folder behind
+            if self.guided is not None:
+                # Before RL, on the run's clock: its cost counts in the wall-clock budget.
+                report = self.guided.pretrain(model)
+                atomic_write_text(self.run_dir / "guided.json", json.dumps(report, indent=2, default=float))
+                self.save_checkpoint(model)  # an interruption from here on keeps the pretrained policy
         trainer = self
+        budget = config.wall_clock_budget
         tolerance_schedule = self._tolerance_schedule()
 
         class Periodic(BaseCallback):
@@ -372,10 +428,18 @@ class Trainer:
                 if self.next_checkpoint is not None and self.num_timesteps >= self.next_checkpoint:
                     self.next_checkpoint += config.checkpoint_freq
                     trainer.save_checkpoint(self.model)
+                if budget is not None and trainer.train_seconds() >= budget:
+                    trainer.stopped_by = "wall_clock"
+                    return False
                 return True
 
         remaining = self.timesteps - int(model.num_timesteps)
-        self._segment_started = time.time()
+        if budget is not None and self.train_seconds() >= budget:
+            remaining, self.stopped_by = 0, "wall_clock"  # resumed after the budget was spent
+        callbacks: list[Any] = [Periodic()]
+        guided_callback = self.guided.callback() if self.guided is not None else None
+        if guided_callback is not None:
+            callbacks.append(guided_callback)
         if remaining <= 0:
             # Nothing left to train (a finished run resumed): learn() would set up the logger. SB3's
             # configure(None, []) would create an empty SB3-<date> folder in the system's temp dir.
@@ -386,7 +450,7 @@ class Trainer:
             if remaining > 0:
                 model.learn(
                     total_timesteps=remaining,
-                    callback=Periodic(),
+                    callback=CallbackList(callbacks),
                     progress_bar=config.progress_bar,
                     reset_num_timesteps=not resume,
                     tb_log_name="run",
@@ -406,6 +470,8 @@ class Trainer:
         summary = {
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
+            "stopped_by": self.stopped_by,
+            "wall_clock_budget": config.wall_clock_budget,
             "evaluations": self.evaluations,
         }
         atomic_write_text(self.run_dir / "evaluations.json", json.dumps(summary, indent=2, default=float))
@@ -464,7 +530,7 @@ class Trainer:
             self.best_score = float(quality)
         self.evaluations.append(entry)
         for key, value in entry.items():
-            if key not in ("timesteps", "wall_time", "final"):
+            if key not in ("timesteps", "wall_time", "train_seconds", "final"):
                 logger.record(f"eval/{key}", value)
         logger.dump(int(model.num_timesteps))
 

@@ -59,11 +59,21 @@ class TrainingJob:
     """Seed of the first of them: :data:`agents.evaluate.HELD_OUT_SEED` for a randomised family's held-out set."""
     tag: str = ""
     """Appended to the name when the same (env, algo, seed) is trained twice in one protocol (``'disturbed'``)."""
+    wall_clock_budget: float | None = None
+    """Seconds of wall-clock after which the run stops (``timesteps`` stays the cap): the same for every algorithm."""
+    guided: tuple[tuple[str, Any], ...] = ()
+    """A guided method (:mod:`agents.guided`) as ``(("method", NAME), (setting, value), ...)``; empty: pure RL."""
+
+    @property
+    def guided_method(self) -> str | None:
+        """The name of the guided method, ``None`` for pure RL."""
+        return dict(self.guided).get("method")
 
     @property
     def name(self) -> str:
-        """``env__algo__seed`` (``__tag``): the result file's name and the run folder's."""
-        return f"{self.env_id}__{self.algo}__{self.seed}" + (f"__{self.tag}" if self.tag else "")
+        """``env__algo__seed`` (``__method`` of a guided run) (``__tag``): the result file's name and the run folder's."""
+        parts = [self.env_id, self.algo, str(self.seed), self.guided_method or "", self.tag]
+        return "__".join(part for part in parts if part)
 
 
 @dataclass(frozen=True)
@@ -255,6 +265,8 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         env_kwargs=dict(job.env_kwargs),
         progress_bar=False,
         torch_threads=1,
+        wall_clock_budget=job.wall_clock_budget,
+        guided=dict(job.guided) or None,
     )
     run_dir = Path(runs_dir) / job.name
     trainer = Trainer(config, run_dir=run_dir)
@@ -271,6 +283,10 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "seed": job.seed,
         "timesteps": summary["timesteps"],
         "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
+        "stopped_by": summary.get("stopped_by", "timesteps"),
+        "wall_clock_budget": job.wall_clock_budget,
+        "kind": "guided" if job.guided else "agent",
+        "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
         "learning_curve": summary["evaluations"],
         "evaluation": evaluation.as_dict(),
         "config": record,

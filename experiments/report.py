@@ -16,6 +16,7 @@ import numpy as np
 from agents.problems import PROBLEMS
 from experiments.report_tools import (
     Rows,
+    agent_label,
     agent_rows,
     algorithm_order,
     algorithm_title,
@@ -73,7 +74,7 @@ def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> b
     plt = pyplot()
     fig, axis = plt.subplots(figsize=(7, 4))
     drawn = False
-    algos = algorithm_order(run["algo"] for run in results["agents"] if run["env_id"] == env_id)
+    algos = algorithm_order(agent_label(run) for run in results["agents"] if run["env_id"] == env_id)
     for index, algo in enumerate(algos):
         color = f"C{index}"
         runs = runs_of(results, env_id, algo)

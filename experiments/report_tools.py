@@ -22,14 +22,43 @@ def seeds_text(count: int) -> str:
     return f"{count} seed" if count == 1 else f"{count} seeds"
 
 
+def agent_label(run: dict[str, Any]) -> str:
+    """The row an agent belongs to: its algorithm (``'ppo'``), or ``'ppo+bc'`` when a guided method trained it.
+
+    Guided agents used the optimum in training (:mod:`agents.guided`): they get rows of their own and are
+    never aggregated with pure RL.
+    """
+    method = dict(run.get("job", {}).get("guided") or ()).get("method")
+    return f"{run['algo']}+{method}" if method else str(run["algo"])
+
+
+def is_guided(label: str) -> bool:
+    """Whether a row label (:func:`agent_label`) is a guided method's."""
+    return "+" in label
+
+
 def algorithm_order(names: Any) -> list[str]:
-    """Algorithm names in the order of :data:`agents.algorithms.ALGORITHMS` (unknown ones last, sorted)."""
+    """Row labels in the order of :data:`agents.algorithms.ALGORITHMS`, pure RL first, then guided (unknown ones last)."""
     names = set(names)
-    return [name for name in ALGORITHMS if name in names] + sorted(names - set(ALGORITHMS))
+    order = [name for name in ALGORITHMS if name in names]
+    algos = list(ALGORITHMS)
+
+    def position(label: str) -> tuple[int, str]:
+        algo = label.split("+")[0]
+        return (algos.index(algo) if algo in algos else len(algos), label)
+
+    guided = sorted((name for name in names if is_guided(name)), key=position)
+    return order + guided + sorted(names - set(ALGORITHMS) - set(guided))
 
 
 def algorithm_title(name: str) -> str:
-    """How the report names an algorithm (``'PPO'``)."""
+    """How the report names an algorithm (``'PPO'``) or a guided row (``'PPO + behaviour cloning, then RL (guided)'``)."""
+    if is_guided(name):
+        from agents.guided import GUIDED
+
+        algo, method = name.split("+", 1)
+        title = GUIDED[method].title if method in GUIDED else method
+        return f"{algorithm_title(algo)} + {title} (guided)"
     return ALGORITHMS[name].title if name in ALGORITHMS else name.upper()
 
 
@@ -111,14 +140,14 @@ def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[n
 
 def runs_of(results: dict[str, Any], env_id: str, algo: str) -> list[dict[str, Any]]:
     """The agents of one (env id, algorithm), every seed."""
-    return [run for run in results["agents"] if run["env_id"] == env_id and run["algo"] == algo]
+    return [run for run in results["agents"] if run["env_id"] == env_id and agent_label(run) == algo]
 
 
 def agent_rows(results: dict[str, Any]) -> Rows:
     """Aggregate the agents over seeds: one row per (env id, algo)."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for agent in results["agents"]:
-        groups[(agent["env_id"], agent["algo"])].append(agent)
+        groups[(agent["env_id"], agent_label(agent))].append(agent)
     rows = {}
     for key, runs in groups.items():
         runs = sorted(runs, key=lambda run: run["seed"])

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         for flag, given, own in (("--algo", algo, recorded["algo"]), ("--env", env_id, recorded["env_id"])):
             if given is not None and given != own:
                 raise ValueError(f"{flag} {given} conflicts with the run in {args.resume}, which is {own}; omit {flag}")
-        for flag in ("env_kwargs", "set", "hyperparams", "run_name"):
+        for flag in ("env_kwargs", "set", "hyperparams", "run_name", "guided", "guided_set", "wall_clock"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')} cannot change a resumed run; --resume takes its own settings")
         algo, env_id = recorded["algo"], recorded["env_id"]
@@ -59,6 +59,13 @@ def run(args: argparse.Namespace) -> int:
     ):
         if value is not None and value < low:
             raise ValueError(f"{flag} must be an integer >= {low}, got {value}")
+    if args.wall_clock is not None and not 0.0 < args.wall_clock < float("inf"):
+        raise ValueError(f"--wall-clock must be a number of minutes > 0, got {args.wall_clock}")
+    if args.guided_set is not None and args.guided is None:
+        raise ValueError("--guided-set needs --guided METHOD")
+    # (a resumed run takes its own guided method and budget from its config.json: agents.train.train)
+    guided = {"method": args.guided, **parse_kwargs(args.guided_set, "--guided-set")} if args.guided else None
+    wall_clock = args.wall_clock * 60.0 if args.wall_clock is not None else None
     config = TrainConfig(
         algo=algo,
         env_id=env_id,
@@ -75,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         torch_threads=args.threads,
         progress_bar=not args.no_progress_bar,
         verbose=args.verbose,
+        wall_clock_budget=wall_clock,
+        guided=guided,
     )
     run_dir = train(config, resume_dir=args.resume)
     print(f"run folder: {run_dir}")
@@ -123,4 +132,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     parser.add_argument("--verbose", type=int, default=0, help="stable-baselines3 verbosity")
+    parser.add_argument(
+        "--wall-clock",
+        type=float,
+        metavar="MINUTES",
+        help="stop when the run's wall-clock (training, validation evaluations, guided pretraining) reaches MINUTES; "
+        "--timesteps stays the cap",
+    )
+    from agents.guided import GUIDED
+
+    parser.add_argument(
+        "--guided",
+        choices=tuple(GUIDED),
+        help="train with the optimum (reported apart from pure RL): "
+        + "; ".join(f"{spec.name}: {spec.help}" for spec in GUIDED.values()),
+    )
+    parser.add_argument("--guided-set", metavar="KEY=VALUE,...", help="settings of the --guided method")
     parser.set_defaults(handler=run)
