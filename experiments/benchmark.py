@@ -28,7 +28,7 @@ from typing import Any
 
 from agents.algorithms import benchmarked
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
-from agents.problems import PROBLEMS, problem_of
+from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import cached_optima
 from experiments.processes import Interrupted, Task, run_in_workers
 from experiments.result_files import is_complete, load_agent, load_curve, load_evaluation, load_reference
@@ -93,6 +93,9 @@ class EvaluationJob:
     """A reference or baseline policy of the env's problem; or ``None`` with ``agent``."""
     agent: str | None = None
     """The name of a :class:`TrainingJob` of the protocol whose best model is scored."""
+    worst: int = 0
+    """With ``agent``: replay that agent's ``worst`` lowest-scoring held-out episodes with their trajectories, beside
+    the problem's first generalisation reference policy on the same episodes (the report's worst-episode figure)."""
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,11 @@ def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob
                     for seed in (0, 1, 2):
                         job = TrainingJob(family, spec.name, seed, None, spec.eval_freq, eval_episodes=10)
                         training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+                        evaluations.append(
+                            EvaluationJob(
+                                f"{job.name}__worst", "generalisation", family, (), 3, HELD_OUT_SEED, agent=job.name, worst=3
+                            )
+                        )
         if not problem.disturbance:
             continue
         disturbed = tuple(sorted(problem.disturbance.items()))
@@ -298,6 +306,44 @@ def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     return training_result(job, runs_dir)
 
 
+def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, Any]) -> dict[str, Any]:
+    """The agent's ``job.worst`` lowest-scoring held-out episodes replayed with trajectories, and the optimum's.
+
+    ``agent`` is the agent's result file (its per-episode scores). Each episode is replayed by its seed
+    (the policy is deterministic and the episode is drawn from the seed, so it is the scored episode);
+    the reference policy, the first of the problem's generalisation track, runs the same seeds.
+    """
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    started = time.perf_counter()
+    episodes = sorted(agent["evaluation"]["episodes"], key=lambda episode: episode["score"])[: job.worst]
+    seeds = [int(episode["seed"]) for episode in episodes]
+    model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+    kwargs = dict(job.env_kwargs)
+    policy = problem_of_id(job.env_id, kwargs).track_policies["generalisation"][0]
+    replays, optima = [], []
+    for seed in seeds:
+        replay = evaluate_model(model, 1, seed, env_id=job.env_id, env_kwargs=kwargs, record_trajectory=True).as_dict()
+        optimum = evaluate_named_policy(policy, job.env_id, kwargs, 1, seed, record_trajectory=True)
+        replays.append(replay)
+        optima.append(optimum.as_dict())
+    evaluation = dict(replays[0])
+    evaluation["episodes"] = [episode for replay in replays for episode in replay["episodes"]]
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": str(job.agent),
+        "kind": "worst",
+        "algo": agent["algo"],
+        "decision_period": int(agent["config"].get("decision_period", 1)),
+        "reference_policy": policy,
+        "evaluation": evaluation,
+        "optimum": [episode for optimum in optima for episode in optimum["episodes"]],
+        "seconds": time.perf_counter() - started,
+    }
+
+
 def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
     """Score a reference policy or a trained agent on the job's episodes (each against its own optimum)."""
     from agents.evaluate import evaluate_model, evaluate_named_policy
@@ -369,7 +415,15 @@ class BenchmarkRun:
             if job.agent is not None and not (runs_dir / job.agent / "best_model.zip").exists():
                 self.log(f"skipped: {job.name} (no trained model {job.agent} in {runs_dir})")
                 continue
-            self._finished(self.evaluation_path(job), evaluation_result(job, str(runs_dir)), job.name)
+            if job.worst:
+                agent_file = self.folder / "agents" / f"{job.agent}.json"
+                if not self._complete(agent_file, load_agent):
+                    self.log(f"skipped: {job.name} (no result file {agent_file})")
+                    continue
+                result = worst_episodes_result(job, str(runs_dir), load_agent(agent_file))
+            else:
+                result = evaluation_result(job, str(runs_dir))
+            self._finished(self.evaluation_path(job), result, job.name)
 
     def pending_training(self) -> list[TrainingJob]:
         """The training jobs without a result file."""

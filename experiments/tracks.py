@@ -29,7 +29,7 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
     """Per env id, the policies of a track: label, kind, and every scored episode (pooled over an agent's seeds)."""
     entries: dict[str, list[dict[str, Any]]] = {}
     for item in results["evaluations"]:
-        if item["track"] != track:
+        if item["track"] != track or item["kind"] == "worst":
             continue
         if item["kind"] == "policy":
             label, kind = item["policy"], "reference"
@@ -92,7 +92,52 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
             _figure(env_id, _order(rows), SECTIONS.get(kind) if kind else None, folder / name, title)
             lines += [f"![{track} {env_id}](figures/{name})", ""]
             lines += _worst(rows)
+            lines += _worst_figure(results, env_id, rows, SECTIONS.get(kind) if kind else None, folder)
     return lines
+
+
+def _worst_figure(results: dict[str, Any], env_id: str, rows: list[dict[str, Any]], section: Any, folder: Path) -> list[str]:
+    """The best agent's three worst held-out episodes, each beside the optimum of the same episode (state and u)."""
+    agents = [row for row in rows if row["kind"] == "agent"]
+    replays = [item for item in results["evaluations"] if item["kind"] == "worst" and item["env_id"] == env_id]
+    if not agents or not replays or section is None:
+        return []
+    best = max(agents, key=lambda row: float(np.median([e["score"] for e in row["episodes"]])))
+    pairs = [
+        (episode, optimum)
+        for item in replays
+        if algorithm_title(item["algo"]) == best["label"]
+        for episode, optimum in zip(item["evaluation"]["episodes"], item["optimum"], strict=True)
+    ]
+    if not pairs:
+        return []
+    pairs = sorted(pairs, key=lambda pair: pair[0]["score"])[:3]
+    panels = section.trajectory_panels
+    plt = pyplot()
+    fig, axes = plt.subplots(len(pairs), len(panels) + 1, figsize=(5 * (len(panels) + 1), 3.2 * len(pairs)), squeeze=False)
+    for row_axes, (episode, optimum) in zip(axes, pairs, strict=True):
+        for source, style, name in ((optimum, "-", "optimum"), (episode, "--", best["label"])):
+            states = np.asarray(source["states"])
+            step = source["time"] / max(source["steps"], 1)  # a decision of this policy, in s
+            times = np.arange(states.shape[0]) * step
+            text = f"{name} (score {source['score']:.3f})"
+            for axis, (label, index) in zip(row_axes, panels, strict=False):
+                axis.plot(times, states[:, index], ls=style, label=text)
+                axis.set(xlabel="t (s)", ylabel=label)
+            actions = np.asarray(source["actions"])
+            row_axes[-1].step(np.arange(actions.size) * step, actions, where="post", ls=style, label=text)
+            row_axes[-1].set(xlabel="t (s)", ylabel="u")
+        row_axes[0].set_title(f"seed {episode['seed']}")
+    name = f"worst_{env_id}.png"
+    save_figure(
+        fig, axes.ravel(), f"{best['label']}: the worst held-out episodes of {env_id}, beside their optimum", folder / name
+    )
+    return [
+        f"The three worst of them, beside the optimum ({replays[0]['reference_policy']}) of the same episode:",
+        "",
+        f"![worst episodes {env_id}](figures/{name})",
+        "",
+    ]
 
 
 def _kind_of(results: dict[str, Any], env_id: str) -> str | None:

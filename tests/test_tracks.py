@@ -30,6 +30,16 @@ def tracks_protocol() -> Protocol:
         EvaluationJob(
             "A__ppo__other", "robustness", "ViscoElasticRestToRestA-v0", OTHER, 2, HELD_OUT_SEED, agent=training[0].name
         ),
+        EvaluationJob(
+            "family__ppo__worst",
+            "generalisation",
+            "ViscoElasticRestToRest-v0",
+            FAMILY,
+            2,
+            HELD_OUT_SEED,
+            agent=training[1].name,
+            worst=2,
+        ),
     )
     return Protocol("tracks", training, 0, presets=("ViscoElasticRestToRestA-v0",), curves=(), evaluations=evaluations)
 
@@ -84,6 +94,29 @@ def test_the_report_keeps_track_agents_out_of_the_preset_tables_and_shows_the_tr
     assert "| `ViscoElasticRestToRest-v0` | lp | 3 | 1.0000 |" in text
     assert "PPO, trained disturbed" in text and "PPO, trained undisturbed" in text
     assert (finished["report"].parent / "figures" / "generalisation_ViscoElasticRestToRest-v0.png").exists()
+
+
+def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished):
+    folder = finished["runner"].folder
+    agent = json.loads((folder / "agents" / "ViscoElasticRestToRest-v0__ppo__0.json").read_text())
+    worst = json.loads((folder / "evaluations" / "family__ppo__worst.json").read_text())
+    scored = sorted(agent["evaluation"]["episodes"], key=lambda e: e["score"])[:2]
+    replayed = worst["evaluation"]["episodes"]
+    # the replays are the two lowest-scoring held-out episodes, the same episodes with the same outcome
+    assert [e["seed"] for e in replayed] == [e["seed"] for e in scored]
+    assert [e["target"] for e in replayed] == [e["target"] for e in scored]
+    assert [e["score"] for e in replayed] == [e["score"] for e in scored]
+    assert all(len(e["states"]) == e["steps"] + 1 and len(e["actions"]) == e["steps"] for e in replayed)
+    optimum = worst["optimum"]
+    assert [e["target"] for e in optimum] == [e["target"] for e in scored]  # the optimum of the same episodes
+    assert all(e["score"] == pytest.approx(1.0, abs=1e-12) and e["states"] for e in optimum)
+    text = finished["report"].read_text()
+    assert "beside the optimum (lp) of the same episode" in text
+    assert (finished["report"].parent / "figures" / "worst_ViscoElasticRestToRest-v0.png").exists()
+    # the replays are not scored a second time in the track's table: the family's PPO row has its 3 held-out episodes
+    generalisation = text.split("## Generalisation")[1].split("## Robustness")[0]
+    assert "| `ViscoElasticRestToRest-v0` | PPO | 3 (1 seed) |" in generalisation
+    assert "trained undisturbed" not in generalisation
 
 
 def test_the_protocols_hold_the_tracks():

@@ -28,6 +28,8 @@ class ReportSection(ABC):
 
     policy_titles: ClassVar[dict[str, str]] = {}
     """How the table names the problem's reference and baseline policies."""
+    trajectory_panels: ClassVar[tuple[tuple[str, int], ...]] = (("state[0]", 0),)
+    """What the worst-episode figures plot against time: ``(axis label, index into info["state"])``."""
 
     @abstractmethod
     def optimum_text(self, reference: dict[str, Any]) -> str:

@@ -48,6 +48,7 @@ class PumpingSection(ReportSection):
         "outward": "stiff when moving outward (baseline)",
     }
 
+    trajectory_panels = (("phi (rad): deflection", 0), ("phi' (rad/s)", 1))
     family_axis = ("final time T (s)", {"": "o"})
     """The randomised parameter the tracks' scatter plots use."""
 

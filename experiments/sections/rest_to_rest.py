@@ -31,6 +31,7 @@ class RestToRestSection(ReportSection):
         "rigid": "rigid-body bang-bang (baseline)",
     }
 
+    trajectory_panels = (("r (m): centre of mass", 0), ("phi (m): deflection", 1))
     family_axis = ("k (N/m)", {"real eigenvalues": "o", "coincident eigenvalues": "s", "complex eigenvalues": "^"})
     """The randomised parameter the tracks' scatter plots use, and the marker of each eigenvalue regime."""
 
