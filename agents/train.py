@@ -228,6 +228,35 @@ def make_evaluation_env(
     return env
 
 
+def instrumented(algorithm: type, trainer: Trainer) -> type:
+    """``algorithm`` timing its gradient updates, with its schedules on the wall clock under a wall-clock budget.
+
+    ``train()`` (the gradient updates of every SB3 algorithm) adds its time to ``trainer.gradient_seconds``:
+    with the run's wall-clock that says whether simulation or learning limits an algorithm. Under
+    ``wall_clock_budget`` the progress that drives the learning-rate and clip-range schedules is the
+    fraction of the budget spent, so that a schedule annealed over the step budget ends where the run
+    ends. The saved model is the algorithm's own (SB3 stores no class).
+    """
+
+    class Instrumented(algorithm):  # type: ignore[misc,valid-type]
+        def train(self, *args: Any, **kwargs: Any) -> Any:
+            started = time.perf_counter()
+            try:
+                return super().train(*args, **kwargs)
+            finally:
+                trainer.gradient_seconds += time.perf_counter() - started
+
+        def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int) -> None:
+            budget = trainer.config.wall_clock_budget
+            if budget is None:
+                super()._update_current_progress_remaining(num_timesteps, total_timesteps)
+            else:
+                self._current_progress_remaining = max(0.0, 1.0 - trainer.train_seconds() / budget)
+
+    Instrumented.__name__ = Instrumented.__qualname__ = algorithm.__name__
+    return Instrumented
+
+
 Scorer = Callable[[list[EpisodeRecord]], list[dict[str, Any]]]
 """Scores a list of episodes (default: :func:`agents.scoring.score_episodes`, each against its own optimum)."""
 
@@ -255,6 +284,7 @@ class Trainer:
         self.train_seconds_before = 0.0  # wall-clock of the earlier parts of a resumed run
         self._segment_started = time.time()
         self.stopped_by = "timesteps"
+        self.gradient_seconds = 0.0  # of the wall-clock, spent in the algorithm's train() (gradient updates)
         self.guided = self._guided_method()
 
     def _guided_method(self) -> Any:
@@ -317,6 +347,7 @@ class Trainer:
                 "num_timesteps": int(model.num_timesteps),
                 "evaluations": self.evaluations,
                 "best_score": self.best_score,
+                "gradient_seconds": self.gradient_seconds,
                 "train_seconds": self.train_seconds(),
             }
 
@@ -356,7 +387,7 @@ class Trainer:
         _require_training_extras(config.progress_bar)
         torch.set_num_threads(config.torch_threads)
         set_random_seed(config.seed)
-        algorithm = algorithm_spec(config.algo).load_class()
+        algorithm = instrumented(algorithm_spec(config.algo).load_class(), self)
         try:
             inner = self.guided.wrap_env if self.guided is not None and self.guided.wraps_env else None
             vec_env = make_training_env(config.env_id, self.hyperparams, self.env_kwargs, config.seed, inner=inner)
@@ -383,6 +414,7 @@ class Trainer:
                 )
             self.evaluations = state["evaluations"]
             self.best_score = state["best_score"]
+            self.gradient_seconds = float(state.get("gradient_seconds", 0.0))
             self.train_seconds_before = self._recorded_train_seconds(state)
         else:
             try:
@@ -471,6 +503,7 @@ class Trainer:
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
             "stopped_by": self.stopped_by,
+            "gradient_seconds": self.gradient_seconds,
             "wall_clock_budget": config.wall_clock_budget,
             "evaluations": self.evaluations,
         }

@@ -28,14 +28,14 @@ def tiny_config(tmp_path: Any, **kwargs: Any) -> TrainConfig:
 
 
 def test_a_wall_clock_budget_stops_the_run_before_its_step_cap(tmp_path: Any) -> None:
-    cap = 10_000_000  # far more than 2 s of training on any machine
-    run_dir = Trainer(tiny_config(tmp_path, timesteps=cap, wall_clock_budget=2.0)).run()
+    cap = 10_000_000  # far more than 6 s of training on any machine
+    run_dir = Trainer(tiny_config(tmp_path, timesteps=cap, wall_clock_budget=6.0)).run()
     summary = json.loads((run_dir / "evaluations.json").read_text())
     assert summary["stopped_by"] == "wall_clock"
-    assert summary["wall_clock_budget"] == 2.0
+    assert summary["wall_clock_budget"] == 6.0
     assert 0 < summary["timesteps"] < cap
-    assert summary["train_seconds"] >= 2.0
-    assert summary["evaluations"][-1]["train_seconds"] >= 2.0
+    assert summary["train_seconds"] >= 6.0
+    assert summary["evaluations"][-1]["train_seconds"] >= 6.0
 
 
 def test_without_a_wall_clock_budget_the_step_budget_ends_the_run(tmp_path: Any) -> None:
@@ -93,3 +93,22 @@ def test_a_guided_method_refuses_unknown_settings(tmp_path: Any) -> None:
         Recording(context, {"other": 1})
     with pytest.raises(ValueError, match="guided method must be one of"):
         guided_method({"method": "nope"}, context)
+
+
+def test_under_a_wall_clock_budget_the_schedules_run_on_the_wall_clock(tmp_path: Any) -> None:
+    from stable_baselines3 import PPO
+
+    overrides = {**TINY, "learning_rate": "lin_1e-3"}
+    config = tiny_config(tmp_path, timesteps=10_000_000, wall_clock_budget=6.0)
+    config.overrides = overrides
+    run_dir = Trainer(config).run()
+    model = PPO.load(run_dir / "final_model.zip", device="cpu")
+    # against the step cap the schedule would still be at 1 - (a few thousand) / 1e7 ~ 1
+    assert model._current_progress_remaining < 0.2
+    assert model.policy.optimizer.param_groups[0]["lr"] < 0.2e-3
+
+
+def test_the_time_spent_in_gradient_updates_is_recorded(tmp_path: Any) -> None:
+    run_dir = Trainer(tiny_config(tmp_path, timesteps=256)).run()
+    summary = json.loads((run_dir / "evaluations.json").read_text())
+    assert 0.0 < summary["gradient_seconds"] < summary["train_seconds"]
