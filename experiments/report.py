@@ -24,6 +24,7 @@ from experiments.report_tools import (
     pyplot,
     replay_at_env_steps,
     runs_of,
+    save_figure,
     seeds_text,
 )
 from experiments.sections import SECTIONS
@@ -67,46 +68,59 @@ def load_results(folder: str | Path) -> dict[str, Any]:
     }
 
 
+def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
+    """A run's learning curve as ``(x, score)``: x in agent decisions (``axis='decisions'``) or wall-clock minutes.
+
+    The wall-clock of an evaluation is the run's own clock at that evaluation (``train_seconds``); a run
+    recorded before that field has it reconstructed from the evaluation's time stamp, counting back from
+    the run's total (exact unless the run was interrupted after that evaluation).
+    """
+    entries = [e for e in run["learning_curve"] if "score" in e]
+    if axis == "decisions":
+        return [(float(e["timesteps"]), float(e["score"])) for e in entries]
+    if not entries:
+        return []
+    last = entries[-1].get("wall_time", 0.0)
+    total = float(run["train_seconds"])
+    points = []
+    for e in entries:
+        seconds = e["train_seconds"] if "train_seconds" in e else max(0.0, total - (last - e.get("wall_time", last)))
+        points.append((float(seconds) / 60.0, float(e["score"])))
+    return points
+
+
 def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> bool:
-    """Score against the optimum vs agent decisions: median over seeds and its 95 % bootstrap band, per algorithm."""
+    """Score against the optimum vs agent decisions (log axis) and vs wall-clock: median over seeds, 95 % band."""
     from agents.metrics import bootstrap_interval
 
     plt = pyplot()
-    fig, axis = plt.subplots(figsize=(7, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4))
     drawn = False
     algos = algorithm_order(agent_label(run) for run in results["agents"] if run["env_id"] == env_id)
-    for index, algo in enumerate(algos):
-        color = f"C{index}"
-        runs = runs_of(results, env_id, algo)
-        curves = [[(e["timesteps"], e["score"]) for e in run["learning_curve"] if "score" in e] for run in runs]
-        curves = [c for c in curves if c]
-        if not curves:
-            continue
-        grid = sorted({step for curve in curves for step, _ in curve})
-        values = np.array([np.interp(grid, [s for s, _ in c], [v for _, v in c]) for c in curves])
-        median = np.median(values, axis=0)
-        title = algorithm_title(algo)
-        axis.plot(grid, median, color=color, label=f"{title}: median of {seeds_text(len(curves))}")
-        if len(curves) > 1:
-            band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
-            axis.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: 95 % bootstrap CI")
-        drawn = True
+    for panel, axis_name in zip(axes, ("decisions", "minutes"), strict=True):
+        for index, algo in enumerate(algos):
+            color = f"C{index}"
+            curves = [curve_points(run, axis_name) for run in runs_of(results, env_id, algo)]
+            curves = [c for c in curves if c]
+            if not curves:
+                continue
+            grid = sorted({x for curve in curves for x, _ in curve})
+            values = np.array([np.interp(grid, [x for x, _ in c], [v for _, v in c]) for c in curves])
+            title = algorithm_title(algo)
+            panel.plot(grid, np.median(values, axis=0), color=color, label=f"{title}: median of {seeds_text(len(curves))}")
+            if len(curves) > 1:
+                band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
+                panel.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: 95 % bootstrap CI")
+            drawn = True
+        panel.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
     if not drawn:
         plt.close(fig)
         return False
-    axis.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
     reference = results["references"].get(env_id)
-    axis.set(
-        xlabel="agent decisions (env steps / action repeat)",
-        ylabel="score (1.0 = optimal)",
-        title=f"{env_id}: {reference['title']}" if reference else env_id,
-        ylim=(0, 1.05),
-    )
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    axes[0].set(xlabel="agent decisions (env steps / action repeat), log", ylabel="score (1.0 = optimal)", ylim=(0, 1.05))
+    axes[0].set_xscale("log")
+    axes[1].set(xlabel="wall-clock of the run (min; training and validation evaluations)", ylabel="score", ylim=(0, 1.05))
+    save_figure(fig, axes, f"{env_id}: {reference['title']}" if reference else env_id, path)
     return True
 
 
