@@ -292,6 +292,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "timesteps": summary["timesteps"],
         "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
         "stopped_by": summary.get("stopped_by", "timesteps"),
+        "gradient_seconds": summary.get("gradient_seconds"),
         "wall_clock_budget": job.wall_clock_budget,
         "kind": "guided" if job.guided else "agent",
         "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,

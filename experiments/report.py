@@ -89,6 +89,40 @@ def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
     return points
 
 
+def budget_lines(results: dict[str, Any]) -> list[str]:
+    """Per algorithm over every agent of the protocol: its budget, what it reached in it, and what limits it."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for run in [*results["agents"], *results["track_agents"]]:
+        groups.setdefault(agent_label(run), []).append(run)
+    if not groups:
+        return []
+    lines = [
+        "## Budgets and throughput",
+        "",
+        "Per algorithm, over all its agents (presets and tracks): the budget each run had, the wall-clock and the",
+        "agent decisions it used, decisions per second of wall-clock (simulation, learning and the validation",
+        "evaluations that choose the best model), and the share of the wall-clock spent in gradient updates",
+        "(`train()`; the rest is simulation, evaluation and bookkeeping; not recorded by runs before 2026-12-15).",
+        "",
+        "| algorithm | agents | budget | wall-clock per run (min, median) | decisions per run (median) | "
+        "decisions / s (median) | in gradient updates |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label in algorithm_order(groups):
+        runs = groups[label]
+        budgets = sorted({run.get("wall_clock_budget") for run in runs}, key=lambda b: (b is None, b or 0))
+        budget = ", ".join(f"{b / 60:.3g} min wall-clock" if b else "steps of the YAML" for b in budgets)
+        minutes = float(np.median([run["train_seconds"] for run in runs])) / 60
+        decisions = int(np.median([run["timesteps"] for run in runs]))
+        rate = float(np.median([run["timesteps"] / max(run["train_seconds"], 1e-9) for run in runs]))
+        shares = [run["gradient_seconds"] / run["train_seconds"] for run in runs if run.get("gradient_seconds")]
+        share = f"{np.median(shares):.0%} ({len(shares)} runs)" if shares else "not recorded"
+        lines.append(
+            f"| {algorithm_title(label)} | {len(runs)} | {budget} | {minutes:.1f} | {decisions:,} | {rate:,.0f} | {share} |"
+        )
+    return [*lines, ""]
+
+
 def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> bool:
     """Score against the optimum vs agent decisions (log axis) and vs wall-clock: median over seeds, 95 % band."""
     from agents.metrics import bootstrap_interval
@@ -187,6 +221,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [*section.table(results, rows, presets), ""]
         lines += section.figures(results, rows, presets, figures)
     lines += track_lines(results, figures)
+    lines += budget_lines(results)
     curve_lines = []
     for env_id in sorted({env_id for env_id, _ in rows}):
         name = f"learning_{env_id}.png"

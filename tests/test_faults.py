@@ -77,7 +77,8 @@ def finish(folder: Path) -> None:
 def comparable(path: Path) -> dict:
     """What must not depend on interruptions: the evaluation and the learning curve without wall-clock times."""
     result = load_agent(path)
-    curve = [{k: v for k, v in entry.items() if k != "wall_time"} for entry in result["learning_curve"]]
+    clocks = ("wall_time", "train_seconds")
+    curve = [{k: v for k, v in entry.items() if k not in clocks} for entry in result["learning_curve"]]
     evaluation = {k: v for k, v in result["evaluation"].items() if k != "model"}  # the model file's path
     return {"timesteps": result["timesteps"], "evaluation": evaluation, "learning_curve": curve}
 
