@@ -11,6 +11,9 @@ committed as they finish so that another machine picks up the rest.
   problem's reference and baseline policies;
 - ``references/<curve>.json``: a problem's optimal curve, e.g. ``fig6.json``, ``max |phi(T)|`` against
   ``T`` for both springs (seed 001, Fig. 6);
+- ``references/errata__<problem>.json``: the errata of a problem's paper, computed by the solvers
+  (:meth:`agents.problems.Problem.errata`: e.g. seed 000's "always three switchings" against a joint
+  that needs five), for the report's "Errata of the papers";
 - ``agents/<env id>__<algo>__<seed>.json``: one trained agent: its config, budget, wall-clock time,
   learning curve (score against the optimum) and final evaluation with its trajectory.
 """
@@ -31,7 +34,15 @@ from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS, problem_of
 from agents.problems.base import cached_optima
 from experiments.processes import Interrupted, Task, run_in_workers
-from experiments.result_files import is_complete, load_agent, load_curve, load_evaluation, load_reference
+from experiments.result_files import (
+    ERRATA_PREFIX,
+    is_complete,
+    load_agent,
+    load_curve,
+    load_errata,
+    load_evaluation,
+    load_reference,
+)
 
 ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
 """Every registered problem's presets, in the registry's order."""
@@ -98,6 +109,15 @@ class Protocol:
     """The problems whose optimal curve the protocol computes (default: every problem that has one)."""
     evaluations: tuple[EvaluationJob, ...] = ()
     """Policies scored on the tracks' episode sets, after the training."""
+    errata: tuple[str, ...] | None = None
+    """The problems whose errata the protocol computes (``None``: every problem with a preset in ``presets``)."""
+
+    @property
+    def errata_problems(self) -> tuple[str, ...]:
+        """The problems whose errata files the protocol writes (those whose :meth:`Problem.errata` is not ``None``)."""
+        if self.errata is not None:
+            return self.errata
+        return tuple(name for name, problem in PROBLEMS.items() if set(problem.presets) & set(self.presets))
 
 
 def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
@@ -177,10 +197,10 @@ def full_protocol() -> Protocol:
 
 
 def smoke_protocol() -> Protocol:
-    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve."""
+    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve, no errata."""
     tiny = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
     jobs = tuple(TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", seed, 64, 32, overrides=tiny) for seed in (0, 1))
-    return Protocol("smoke", jobs, curve_points=0, presets=("VSAEnergyPumpingLinearT2-v0",), curves=())
+    return Protocol("smoke", jobs, curve_points=0, presets=("VSAEnergyPumpingLinearT2-v0",), curves=(), errata=())
 
 
 PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol, "smoke": smoke_protocol}
@@ -232,6 +252,15 @@ def reference_result(env_id: str) -> dict[str, Any]:
 def curve_result(problem_name: str, points: int) -> dict[str, Any]:
     """The optimal curve of one problem (e.g. Fig. 6 of seed 001) on ``points`` final times."""
     return PROBLEMS[problem_name].curve(points)
+
+
+def errata_result(problem_name: str) -> dict[str, Any] | None:
+    """The errata of one problem's paper with their evidence (``None``: the problem states none)."""
+    started = time.perf_counter()
+    errata = PROBLEMS[problem_name].errata()
+    if errata is None:
+        return None
+    return {"problem": problem_name, "title": PROBLEMS[problem_name].title, **errata, "seconds": time.perf_counter() - started}
 
 
 # ---------------------------------------------------------------------- agents
@@ -328,6 +357,10 @@ class BenchmarkRun:
         """Result file of one preset's optimum and reference policies."""
         return self.folder / "references" / f"{env_id}.json"
 
+    def errata_path(self, problem_name: str) -> Path:
+        """Result file of one problem's errata."""
+        return self.folder / "references" / f"{ERRATA_PREFIX}{problem_name}.json"
+
     def agent_path(self, job: TrainingJob) -> Path:
         """Result file of one trained agent."""
         return self.folder / "agents" / f"{job.name}.json"
@@ -396,7 +429,7 @@ class BenchmarkRun:
         self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
-        """Solve and evaluate every preset, and the curves of their problems (cheap, in this process)."""
+        """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
         for env_id in self.protocol.presets:
             path = self.reference_path(env_id)
             if not self._complete(path, load_reference):
@@ -405,6 +438,12 @@ class BenchmarkRun:
             path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
             if not self._complete(path, load_curve):
                 self._finished(path, curve_result(name, self.protocol.curve_points), f"{path.stem} curve of {name}")
+        for name in self.protocol.errata_problems:
+            path = self.errata_path(name)
+            if not self._complete(path, load_errata):
+                errata = errata_result(name)
+                if errata is not None:
+                    self._finished(path, errata, f"errata of {name}")
 
     def run_training(self) -> None:
         """Train every pending agent, ``jobs`` at a time (processes, or Ray tasks with ``ray_address``)."""

@@ -38,13 +38,25 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
     # Each file is checked against the schema of what the report reads (experiments.result_files): a
     # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
-    from experiments.result_files import load_agent, load_curve, load_evaluation, load_meta, load_reference
+    from experiments.result_files import (
+        ERRATA_PREFIX,
+        load_agent,
+        load_curve,
+        load_errata,
+        load_evaluation,
+        load_meta,
+        load_reference,
+    )
 
     curve_names = {problem.curve_name: name for name, problem in PROBLEMS.items() if problem.curve_name is not None}
     references = {
         path.stem: load_reference(path)
         for path in sorted((folder / "references").glob("*.json"))
-        if path.stem not in curve_names
+        if path.stem not in curve_names and not path.stem.startswith(ERRATA_PREFIX)
+    }
+    errata = {
+        data["problem"]: data
+        for data in (load_errata(path) for path in sorted((folder / "references").glob(f"{ERRATA_PREFIX}*.json")))
     }
     curves = {
         problem: {"name": stem, "data": load_curve(folder / "references" / f"{stem}.json")}
@@ -58,6 +70,7 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         "folder": folder,
         "references": references,
         "curves": curves,
+        "errata": errata,
         # agents trained under another setting than their env id's (a disturbance) belong to the tracks only
         "agents": [agent for agent in agents if not agent.get("job", {}).get("tag")],
         "track_agents": [agent for agent in agents if agent.get("job", {}).get("tag") or agent["env_id"] not in references],
@@ -135,6 +148,25 @@ def presets_by_problem(results: dict[str, Any]) -> dict[str, list[str]]:
     return {name: presets for name, presets in grouped.items() if presets}
 
 
+def errata_lines(results: dict[str, Any]) -> list[str]:
+    """The report's "Errata of the papers": each problem's section states its errata file (none: no lines)."""
+    errata = {name: data for name, data in results["errata"].items() if name in SECTIONS}
+    if not errata:
+        return []
+    lines = [
+        "## Errata of the papers",
+        "",
+        "Where the papers' claims or formulas disagree with what the project computes. Every number below is "
+        "computed by the benchmark from the project's solvers (`references/errata__<problem>.json` of the results "
+        "folder); none is typed into the report.",
+        "",
+    ]
+    order = [name for name in PROBLEMS if name in errata] + sorted(set(errata) - set(PROBLEMS))
+    for name in order:
+        lines += SECTIONS[name].errata_text(errata[name])
+    return lines
+
+
 # ---------------------------------------------------------------------- the report
 def build_report(results_folder: str | Path, out: str | Path) -> Path:
     """Write ``report.md`` and ``figures/*.png`` under ``out`` from the result files; returns the report path."""
@@ -171,6 +203,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [f"## {PROBLEMS[name].title if name in PROBLEMS else name}", ""]
         lines += [*section.table(results, rows, presets), ""]
         lines += section.figures(results, rows, presets, figures)
+    lines += errata_lines(results)
     lines += track_lines(results, figures)
     curve_lines = []
     for env_id in sorted({env_id for env_id, _ in rows}):

@@ -58,6 +58,13 @@ EVALUATION = {
 CURVE: Any = dict
 """``references/<curve>.json``: a non-empty object; the problem's ``curve_schema`` (if any) adds its keys."""
 
+ERRATA = {"problem": str, "seconds": NUMBER}
+"""``references/errata__<problem>.json``: the errata of a problem's paper with their evidence; ``problem``
+names a registered problem, whose ``errata_schema`` adds its own keys."""
+
+ERRATA_PREFIX = "errata__"
+"""The stem of an errata file is this prefix and the problem's name (e.g. ``errata__rest-to-rest``)."""
+
 META = dict
 """``meta.json``: the invocations that worked on the results."""
 
@@ -94,7 +101,7 @@ def mismatch(value: Any, schema: Any, where: str = "") -> str | None:
             if problem is not None:
                 return problem
         return None
-    if isinstance(value, bool) or not isinstance(value, schema):  # JSON true/false is no number
+    if (isinstance(value, bool) and schema is not bool) or not isinstance(value, schema):  # JSON true/false is no number
         expected = "a number" if schema is NUMBER else _kind(schema())
         return f"{place} should be {expected}, is {_kind(value)}"
     return None
@@ -165,6 +172,15 @@ def load_curve(path: Path) -> dict[str, Any]:
         if getattr(problem, "curve_name", None) == path.stem:
             check(path, value, getattr(problem, "curve_schema", None) or {})
     return value
+
+
+def load_errata(path: Path) -> dict[str, Any]:
+    """A problem's errata file (``references/errata__<problem>.json``), validated against its problem's schema."""
+    value = check(path, read_json(path), ERRATA)
+    problems = _problems()
+    if value["problem"] not in problems:
+        raise ResultFileError(path, f"problem should be one of {', '.join(problems)}, is {value['problem']!r}")
+    return check(path, value, getattr(problems[value["problem"]], "errata_schema", None) or {})
 
 
 def load_meta(path: Path) -> dict[str, Any]:

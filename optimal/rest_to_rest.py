@@ -277,7 +277,37 @@ def solve_rest_to_rest(joint: ViscoElasticJoint, target: float, *, max_switching
     return RestToRestProblem(joint, target).solve(max_switchings=int(max_switchings))
 
 
-# ---------------------------------------------------------------------------------------------- solver
+def three_switching_extremals(
+    joint: ViscoElasticJoint, target: float, *, scans: tuple[int, ...] = (24, 64), starts: int = 12
+) -> tuple[RestToRestSolution, ...]:
+    r"""Every three-switching extremal of seed 000's construction that reaches the target, each with its certificate.
+
+    The paper's method: the law :math:`u = +1, -1, +1, -1` of eq. (17)-(19), with :math:`(\alpha, \beta)`
+    solving the two conditions (22). Each root of (22) found by Newton from the ``starts`` best local
+    minima of the residual on each scan of the :math:`(\alpha, \beta)` region (``scans``: grid sizes, as
+    the solver's own scans) is a bang-bang control that brings the joint from rest to rest at the
+    target; which of them, if any, is optimal is what the certificate decides. Each is returned as a
+    :class:`RestToRestSolution` with its own certificate: ``certified`` and ``success`` tell whether it
+    passed, ``message`` why not, ``certificate_margin`` is the smallest :math:`-u\sigma` on the grid
+    (negative: :math:`u = -\mathrm{sign}\,\sigma` fails there) also for a rejected extremal. Sorted by
+    final time, fastest first; empty if no root reaches the target to the residual tolerance.
+
+    Parameters
+    ----------
+    joint, target
+        As :func:`solve_rest_to_rest`.
+    scans
+        Grid sizes of the scans of the logit square of :math:`(1/\alpha, 1/\beta - 1/\alpha)` (each ``>= 4``).
+    starts
+        Local minima of each scan that Newton starts from (``>= 1``).
+    """
+    if not scans or any(not isinstance(points, int | np.integer) or points < 4 for points in scans):
+        raise ValueError(f"scans must be a non-empty tuple of integers >= 4, got {scans!r}")
+    if not isinstance(starts, int | np.integer) or starts < 1:
+        raise ValueError(f"starts must be an integer >= 1, got {starts!r}")
+    return _Solver(RestToRestProblem(joint, target), 7).three_switching_extremals(tuple(int(p) for p in scans), int(starts))
+
+
 # ---------------------------------------------------------------------------------------------- solver
 class _Solver(_Fallbacks):
     """One solve: the strategies in order, stopping at the first certified candidate."""
@@ -308,6 +338,27 @@ class _Solver(_Fallbacks):
         return self.result(
             candidate, costate, residual, True, margin, hamiltonian, sigma_switch, self._certified_message(candidate, residual)
         )
+
+    def three_switching_extremals(self, scans: tuple[int, ...], starts: int) -> tuple[RestToRestSolution, ...]:
+        """The roots of (22) from the scans that reach x_f, each with its certificate (see the public function)."""
+        roots: list[FloatArray] = []
+        extremals = []
+        for points in scans:
+            for y0 in self.scan_three(points)[:starts]:
+                y, converged = self.newton_three(y0)
+                if not converged or any(np.max(np.abs(y - other)) < 1e-6 for other in roots):
+                    continue
+                roots.append(y)
+                candidate = self.three_candidate(y)
+                residual = self.normalised_residual(candidate)
+                if not residual <= RESIDUAL_TOLERANCE:
+                    continue
+                costate = self.costate(candidate)
+                ok, _, hamiltonian, sigma_switch, reason = self.certify(candidate, costate)
+                margin = self._margin(candidate, costate)  # also where the proof stopped before the grid
+                message = self._certified_message(candidate, residual) if ok else f"rejected by the certificate: {reason}"
+                extremals.append(self.result(candidate, costate, residual, ok, margin, hamiltonian, sigma_switch, message))
+        return tuple(sorted(extremals, key=lambda solution: solution.final_time))
 
     def _certified_message(self, candidate: _Candidate, residual: float) -> str:
         n = candidate.times.size

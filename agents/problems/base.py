@@ -124,6 +124,18 @@ class Problem(ABC):
         """The optimum on ``points`` values of a parameter (e.g. Fig. 6 of seed 001), JSON-ready."""
         raise NotImplementedError(f"the {self.title} problem has no optimal curve")
 
+    errata_schema: ClassVar[dict[str, Any]] = {}
+    """What the report reads of the problem's errata file beyond what every errata file holds."""
+
+    def errata(self) -> dict[str, Any] | None:
+        """The errata of the problem's paper, computed by the project's solvers (JSON-ready), or ``None``.
+
+        Each erratum is the paper's claim or formula set against what the solvers compute, with the
+        evidence (the benchmark writes it to ``references/errata__<name>.json`` and the report states it
+        from there). It must stay cheap: a few seconds, since every protocol computes it.
+        """
+        return None
+
     def policy(self, name: str, env: gym.Env) -> Any:
         """Policy ``name`` bound to ``env``; a ``ValueError`` naming this problem's policies otherwise."""
         if name not in self.policies:

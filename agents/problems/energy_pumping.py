@@ -237,6 +237,18 @@ class VSAProblem(Problem):
             }
         return curves
 
+    errata_schema: ClassVar[dict[str, Any]] = {
+        "table_1_cubic_c": {"points": [{"x": (int, float), "table_1": (int, float), "eq_28_quadrature": (int, float)}]},
+        "energies": {"final_time": (int, float), "springs": dict},
+    }
+    """What the report reads of the errata file."""
+
+    def errata(self) -> dict[str, Any] | None:
+        """Seed 001's Table 1 cubic ``C(x)`` and Sect. 4.4's energies (:mod:`agents.problems.energy_pumping_errata`)."""
+        from agents.problems.energy_pumping_errata import seed_001_errata
+
+        return seed_001_errata()
+
     def reference(self, env: gym.Env) -> dict[str, Any]:
         """The optimum sampled on 401 points of ``[0, T]``, from one solve."""
         task: VSATask = env.unwrapped.task

@@ -265,6 +265,23 @@ class RestToRestProblem(Problem):
             f"(score vs it {summary['median_score_continuous']:.4f})"
         )
 
+    errata_schema: ClassVar[dict[str, Any]] = {
+        "three_switchings": {
+            "joint": dict,
+            "target": (int, float),
+            "optimum": {"final_time": (int, float), "switching_times": list, "certified": bool},
+            "three_switching": {"extremals": int, "best": {"final_time": (int, float), "switching_function": dict}},
+            "lp": {"final_time": (int, float), "steps": int, "dt": (int, float)},
+        }
+    }
+    """What the report reads of the errata file."""
+
+    def errata(self) -> dict[str, Any]:
+        """Seed 000's "always three switchings" against a lightly damped joint (:mod:`agents.problems.rest_to_rest_errata`)."""
+        from agents.problems.rest_to_rest_errata import three_switchings_erratum
+
+        return {"three_switchings": three_switchings_erratum()}
+
     def reference(self, env: gym.Env) -> dict[str, Any]:
         """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each."""
         optimum = self.optimum(self.episode(env))

@@ -33,6 +33,10 @@ class ThrowingProblem(VSAProblem):
     families = ()
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
+    def errata(self) -> None:
+        """None: seed 001's errata (Table 1, Sect. 4.4) are stated once, with the energy-pumping problem."""
+        return None
+
     def achieved(self, record: EpisodeRecord) -> float:
         r""":math:`|\dot q(T)|`, the link's speed at the final time."""
         return abs(float(record.outcome["link_velocity"]))

@@ -101,5 +101,9 @@ class ReportSection(ABC):
             )
         return lines
 
+    def errata_text(self, errata: dict[str, Any]) -> list[str]:
+        """The Markdown lines stating the errata of the problem's paper from its errata file (none: no lines)."""
+        return []
+
     optimum_label: ClassVar[str] = "the optimum"
     """How the summary names the reference policy it compares with."""

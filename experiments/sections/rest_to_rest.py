@@ -77,6 +77,66 @@ class RestToRestSection(ReportSection):
         )
         return f"{row['success_rate']:.0%} | {times} | {continuous:.4f}"
 
+    def errata_text(self, errata: dict[str, Any]) -> list[str]:
+        """Seed 000's "always three switchings" against the joint of the errata file, its optimum, its extremals, the LP."""
+        erratum = errata["three_switchings"]
+        joint, optimum, three, lp = erratum["joint"], erratum["optimum"], erratum["three_switching"], erratum["lp"]
+        lines = [
+            '### Seed 000: "always three switchings"',
+            "",
+            f"> {erratum['claim']}.",
+            "",
+            "Not for complex eigenvalues, where Theorem 1 bounds nothing. The joint "
+            f"m = {joint['m']:g} kg, b = {joint['b']:g} kg, k = {joint['k']:g} N/m, d = {joint['d']:g} N s/m, "
+            f"u_max = {joint['u_max']:g} N, r_f = {erratum['target']:g} m ({erratum['eigenvalue_case']} eigenvalues, "
+            f"omega = {erratum['natural_frequency']:.4f} rad/s, damping ratio zeta/omega = {erratum['damping_ratio']:.4f}):",
+            "",
+            f"- **Certified optimum: {optimum['switchings']} switchings**, at t = {_times(optimum['switching_times'])} s "
+            f"(u = {_signs(optimum['control_signs'])}), t_f* = {optimum['final_time']:.6f} s; certificate margin (the "
+            f"least -u sigma off the switchings, with |sigma(t_f)| = 1) {optimum['certificate_margin']:.4f}, boundary "
+            f"residual {optimum['residual']:.1e}; sigma changes sign {_changes(optimum)} on a grid of "
+            f"{optimum['switching_function']['grid_points']} points"
+            + (", at the switchings only." if not optimum["switching_function"]["violations"] else ".")
+            + f' The certificate is a proof in floating point ("{optimum["message"]}").',
+        ]
+        best = three["best"]
+        if best is None:
+            lines.append("- **The paper's construction** (eq. (17)-(19) with (22)) has no root that reaches the target.")
+        else:
+            delay = best["final_time"] - optimum["final_time"]
+            violations = best["switching_function"]["violations"]
+            where = "; ".join(
+                f"[{v['start']:.4f}, {v['end']:.4f}] s (arc {v['arc']}, -u sigma down to {v['worst_value']:.4f} at "
+                f"t = {v['worst_time']:.4f} s)"
+                for v in violations
+            )
+            lines.append(
+                f"- **The paper's construction** (the law + - + - of eq. (17)-(19), (alpha, beta) solving (22)) has "
+                f"{three['extremals']} roots that reach the target, {three['certified'] or 'none'} of them certified. "
+                "The fastest, "
+                f"alpha = {best['alpha']:.4f}, beta = {best['beta']:.4f}, switches at t = {_times(best['switching_times'])} s "
+                f"and arrives at t_f = {best['final_time']:.6f} s ({delay:+.6f} s, {delay / optimum['final_time']:+.2%}). "
+                f"The certificate rejects it ({best['message'].removeprefix('rejected by the certificate: ')}): sigma "
+                f"changes sign {_changes(best)} but u only "
+                f"{best['switchings']} times"
+                + (f", and u = -sign(sigma) fails on {where}" if violations else "")
+                + f"; its margin is {best['certificate_margin']:.4f}."
+            )
+        lines += [
+            f"- **The discrete-time LP** (no switching structure assumed: the joint under a zero-order hold at "
+            f"dt = {lp['dt']:g} s, goal box {lp['tolerance']:g} of the natural scales): N* = {lp['steps']} steps, "
+            f"t_lp = {lp['final_time']:.2f} s, {lp['lp_minus_optimum_steps']:+.2f} steps after t_f* "
+            f"({lp['steps'] - 1} steps need the box inflated {lp['inflation_below']:.4g}-fold)"
+            + (
+                f"; the fastest three-switching extremal arrives {lp['three_switching_minus_lp_steps']:.2f} steps after "
+                "the LP's control, so it is not time-optimal, whatever the certificate says."
+                if best is not None
+                else "."
+            ),
+            "",
+        ]
+        return lines
+
     def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
         """Figs. 2-4 of seed 000 for every preset, with the best agent overlaid."""
         lines = []
@@ -85,6 +145,19 @@ class RestToRestSection(ReportSection):
             _figure(results["references"][env_id], best_agent(rows, env_id), folder / name)
             lines += [f"![{env_id}](figures/{name})", ""]
         return lines
+
+
+def _times(times: list[float]) -> str:
+    return ", ".join(f"{t:.6f}" for t in times)
+
+
+def _signs(signs: list[int]) -> str:
+    return " ".join("+" if u > 0 else "-" for u in signs)
+
+
+def _changes(record: dict[str, Any]) -> str:
+    count = record["switching_function"]["sign_changes"]
+    return f"{count} time{'s' if count != 1 else ''}"
 
 
 def _figure(reference: dict[str, Any], best: dict[str, Any] | None, path: Path) -> None:
