@@ -28,7 +28,7 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
 )
 
 _GROUPS = {
-    "solve": "compute the optimal solution of a task (certified), print it as text or JSON",
+    "solve": "compute the optimal solution of a task (rest-to-rest: certified; VSA: checked), print it as text or JSON",
     "bench": "measure speed side by side (environments, solvers) and print JSON",
 }
 

@@ -1,4 +1,4 @@
-r"""Optimal energy pumping in the VSA of seed 001: the indirect method of Sect. 4, certified.
+r"""Optimal energy pumping in the VSA of seed 001: the indirect method of Sect. 4, checked.
 
 The problem (Sect. 4.4 of seed 001): the joint :math:`M\ddot\phi = -\tau_J(\phi, u)` of
 :class:`envs.models.vsa.VariableStiffnessJoint`, from :math:`(\phi(0), \dot\phi(0))`, with
@@ -48,8 +48,12 @@ Candidates (Sect. 4.4): the terminal condition of (11)-(12) is :math:`\lambda_2(
 :math:`t_L(\psi_0) = T` on a grid of :math:`\psi_0` (refined at the folds of :math:`t_L`, where two
 roots could hide between nodes), pins the promising ones down by regula falsi, and returns the
 candidate with the largest objective (:mod:`optimal.vsa_indirect`). Every answer is re-simulated with the
-shared model (``VariableStiffnessJoint.propagate``), the certificate the result carries
-(:mod:`optimal.vsa_certificate`); the curve of Fig. 6 is :mod:`optimal.vsa_curve`.
+shared model (``VariableStiffnessJoint.propagate``), the check the result carries
+(:mod:`optimal.vsa_certificate`): a consistency check of the costate walk (the schedule read off the
+extremal reproduces the walked end state at the final time), not a proof of optimality like the
+rest-to-rest certificate of :mod:`optimal.rest_to_rest_certificate`; that the chosen candidate is the
+best is cross-checked by the independent direct method (``method="direct"``). The curve of Fig. 6 is
+:mod:`optimal.vsa_curve`.
 
 One problem, a method, one result
 ---------------------------------

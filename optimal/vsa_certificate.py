@@ -1,8 +1,13 @@
-r"""The answer of the indirect method, certified: the chosen extremal walked once more, its arcs, and its re-simulation.
+r"""The answer of the indirect method, checked: the chosen extremal walked once more, its arcs, and its re-simulation.
 
 The switching schedule read off the extremal is re-simulated with the shared model
 (``VariableStiffnessJoint.propagate``): the walked end state must be reproduced to 1e-7 and the
-end point must lie at the final time to 1e-9 max(1, T), or the answer says ``FAILED``.
+end point must lie at the final time to 1e-9 max(1, T), or the answer says ``FAILED``. This is a
+consistency check of the costate walk (its events, jumps and end point agree with the model), not a
+proof of optimality: unlike the rest-to-rest certificate (:mod:`optimal.rest_to_rest_certificate`,
+which proves Pontryagin's conditions in floating point), it does not show that no other extremal is
+better. That is cross-checked by the independent direct method (:mod:`optimal.vsa_direct`). The
+module keeps its name (``certified_solution``) for the code that imports it.
 """
 
 from __future__ import annotations
@@ -89,7 +94,7 @@ def _arcs(walk: ExtremalWalk, psi: float, events: list[Event], time: float):  # 
 def certified_solution(  # type: ignore[no-untyped-def]
     walk: ExtremalWalk, final_time: float, psi: float, label: int, time: float, count: int, nit: int
 ) -> PumpingSolution:
-    """The extremal ``psi`` ending at candidate ``label`` (at ``time``), with its arcs and its certificate."""
+    """The extremal ``psi`` ending at candidate ``label`` (at ``time``), with its arcs and its consistency check."""
     candidates, events = walk.run(np.array([psi]), final_time * 2.0 + 1.0, stop_label=np.array([float(label)]), record=True)
     start, arcs, switching_times, signs = _arcs(walk, psi, events, time)
     hit = np.nonzero(candidates.label[:, 0] == label)[0]
@@ -98,7 +103,7 @@ def certified_solution(  # type: ignore[no-untyped-def]
     switches = tuple(t for t in switching_times if 0.0 < t < final_time)
     if len(switches) != len(switching_times):
         solution_signs = solution_signs[: len(switches) + 1]
-    # certificate: re-simulate the schedule with the shared model
+    # the consistency check: re-simulate the schedule with the shared model
     joint = walk.profiles.joint
     state = np.asarray(walk.initial_state, dtype=np.float64)
     edges = (0.0, *switches, final_time)

@@ -4,7 +4,8 @@ Each candidate ``label`` traces a continuous curve :math:`(t_L(\psi_0), \phi_L(\
 costate direction; for a final time :math:`T` the solver tabulates the candidates on a grid of :math:`\psi_0`
 (refined at the folds of :math:`t_L`, where two roots could hide between nodes), brackets every root of
 :math:`t_L(\psi_0) = T`, pins the promising ones down by regula falsi and returns the candidate with the
-largest objective whose certificate holds (:mod:`optimal.vsa_certificate`).
+largest objective that passes its consistency check (:mod:`optimal.vsa_certificate`: the schedule re-simulated
+with the shared model; not a proof of optimality, which the direct method cross-checks).
 """
 
 from __future__ import annotations
@@ -308,7 +309,7 @@ class IndirectSolver:
         return [b for b in brackets if max(b[3], b[4]) >= lower - 0.05 * spread - 1e-12]
 
     def _best(self, final_time: float, roots: _Roots, count: int) -> PumpingSolution:
-        """The best converged, valid candidate whose certificate holds (else the first failure, which says why)."""
+        """The best converged, valid candidate that passes its re-simulation check (else the first failure, which says why)."""
         value = np.where(roots.valid & roots.converged, self.objective_of(roots.deflection, roots.rate), -np.inf)
         if not np.any(np.isfinite(value)):
             return failed_solution(self.walk, final_time, "no bracketed candidate converged to a valid end point", roots.nit)
@@ -321,7 +322,7 @@ class IndirectSolver:
             solution = certified_solution(self.walk, final_time, psi, label, time, count, roots.nit)
             if solution.success:
                 if skipped:
-                    note = f"; {skipped} better-looking candidate(s) failed their certificate and were skipped"
+                    note = f"; {skipped} better-looking candidate(s) failed their re-simulation check and were skipped"
                     solution = dataclasses.replace(solution, message=solution.message + note)
                 return solution
             first_failure = first_failure or solution

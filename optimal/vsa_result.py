@@ -1,7 +1,7 @@
 r"""The result types of the VSA solvers: one :class:`PumpingSolution` whatever the method, and the curve of Fig. 6.
 
 Method-specific diagnostics live in a typed sub-object, :attr:`PumpingSolution.diagnostics`:
-:class:`IndirectDiagnostics` (the costate of the extremal, its certificate, its arcs) for the indirect method of
+:class:`IndirectDiagnostics` (the costate of the extremal, its re-simulation check, its arcs) for the indirect method of
 :mod:`optimal.vsa_indirect`, :class:`DirectDiagnostics` for the direct method of :mod:`optimal.vsa_direct`, or
 ``None`` when no candidate was found.
 """
@@ -48,7 +48,7 @@ class ArcRecord:
 
 @dataclass(frozen=True)
 class IndirectDiagnostics:
-    """What the indirect method knows about its answer: the extremal, the candidates, the certificate."""
+    """What the indirect method knows about its answer: the extremal, the candidates, the re-simulation check."""
 
     costate_angle: float
     r""":math:`\psi_0` of the optimal extremal (rad)."""
@@ -88,7 +88,7 @@ class PumpingSolution:
     """The optimum of a :class:`optimal.vsa_problem.PumpingProblem` by any method, re-simulated with the shared model."""
 
     success: bool
-    """True when the method found an answer it can certify (see ``message``)."""
+    """True when the method found an answer that passes its checks (see ``message``; a check, not a proof of optimality)."""
     message: str
     """What happened, in words."""
     nit: int

@@ -240,3 +240,17 @@ def test_the_report_follows_a_changed_errata_file_and_refuses_a_damaged_one(erra
     assert main(["report", str(folder), "--out", str(tmp_path / "again")]) == 2
     error = capsys.readouterr().err
     assert str(path) in error and "three_switchings is missing" in error and "Traceback" not in error
+
+
+# ---------------------------------------------------------------------- what the VSA's check is called where users read it
+def test_the_vsa_check_is_named_a_consistency_check_not_a_certificate(capsys):
+    from experiments.sections import SECTIONS
+
+    assert main(["solve", "energy-pumping", "--final-time", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "consistency check of the costate walk" in out and "not a proof of optimality" in out
+    assert "--method direct" in out
+    for name in ("energy-pumping", "throwing"):
+        note = SECTIONS[name].table({"references": {}}, {}, [])[0]
+        assert "consistency check of its costate walk" in note and "direct method" in note
+        assert "proof in floating point" in note and "certified" not in note.replace("rather than certified", "")

@@ -18,7 +18,9 @@ from optimal.vsa_result import PumpingCurve, PumpingSolution
 DESCRIPTION = (
     "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "
     "velocity |q'(T)| (throwing) of the variable-stiffness joint at a fixed final time, by the indirect method of "
-    "seed 001 (costate along the deflection, eq. (23)-(40)); the answer is re-simulated with the shared model. "
+    "seed 001 (costate along the deflection, eq. (23)-(40)); the answer is re-simulated with the shared model, "
+    "a consistency check of the costate walk, not a proof of optimality (unlike the rest-to-rest certificate): "
+    "--method direct is the independent cross-check. "
     "Presets: --spring linear (k = 2, 8 Nm/rad) or cubic (c = 4, 16 Nm/rad^3), M = 1 kg m^2, phi(0) = 0, "
     "phi'(0) = 1 rad/s. --curve FIRST:LAST:COUNT prints the optimum over a grid of final times (Fig. 6); "
     "--figure PATH draws that curve (with --curve) or, for one final time, the costate ratio r* along the optimal "
@@ -180,6 +182,11 @@ def _print_solution(
     print(f"  controls {' '.join(f'{u:+d}' for u in solution.control_signs)}")
     print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times) or '(none)'}")
     print(f"  {solution.method}: {solution.message} ({elapsed * 1e3:.0f} ms)")
+    if solution.method == "indirect":
+        print(
+            "  check: a consistency check of the costate walk (its schedule re-simulated with the model), not a proof "
+            "of optimality; cross-check: --method direct"
+        )
 
 
 # ---------------------------------------------------------------------- figures (matplotlib imported when drawn)

@@ -71,6 +71,18 @@ class PumpingSection(ReportSection):
             "|---|---|---|---|---|---|---|---|---|",
         ]
 
+    optimum_note: ClassVar[str] = (
+        "The optimum is seed 001's indirect method, checked rather than certified: a consistency check of its costate "
+        "walk (the switching schedule re-simulated with the shared model) plus the cross-check of the independent "
+        "direct method (`ejgym solve energy-pumping --method direct`), unlike the rest-to-rest certificate, which "
+        "is a proof in floating point."
+    )
+    """What the optimum's check is, stated above the table."""
+
+    def table(self, results: dict[str, Any], rows: Rows, presets: list[str]) -> list[str]:
+        """The note on how the optimum is checked, then the table of :class:`ReportSection`."""
+        return [self.optimum_note, "", *super().table(results, rows, presets)]
+
     def optimum_row(self, title: str, reference: dict[str, Any]) -> str:
         """The optimum's objective and stored energy."""
         optimum = reference["optimum"]
