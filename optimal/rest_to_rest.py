@@ -301,9 +301,13 @@ def three_switching_extremals(
     starts
         Local minima of each scan that Newton starts from (``>= 1``).
     """
-    if not scans or any(not isinstance(points, int | np.integer) or points < 4 for points in scans):
+    if (
+        not isinstance(scans, tuple | list)
+        or not scans
+        or any(isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 4 for points in scans)
+    ):
         raise ValueError(f"scans must be a non-empty tuple of integers >= 4, got {scans!r}")
-    if not isinstance(starts, int | np.integer) or starts < 1:
+    if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 1:
         raise ValueError(f"starts must be an integer >= 1, got {starts!r}")
     return _Solver(RestToRestProblem(joint, target), 7).three_switching_extremals(tuple(int(p) for p in scans), int(starts))
 

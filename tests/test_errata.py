@@ -254,3 +254,14 @@ def test_the_vsa_check_is_named_a_consistency_check_not_a_certificate(capsys):
         note = SECTIONS[name].table({"references": {}}, {}, [])[0]
         assert "consistency check of its costate walk" in note and "direct method" in note
         assert "proof in floating point" in note and "certified" not in note.replace("rather than certified", "")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [({"scans": 24}, "scans"), ({"scans": ()}, "scans"), ({"scans": (24, 2)}, "scans"), ({"starts": 0}, "starts")],
+)
+def test_three_switching_extremals_refuses_bad_options_by_name(kwargs, name):
+    with pytest.raises(ValueError, match=f"^{name} must be"):
+        three_switching_extremals(ViscoElasticJoint(**ERRATUM_JOINT), ERRATUM_TARGET, **kwargs)
+    with pytest.raises(ValueError, match="target"):
+        three_switching_extremals(ViscoElasticJoint(**ERRATUM_JOINT), 0.0)
