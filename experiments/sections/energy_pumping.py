@@ -119,7 +119,7 @@ class PumpingSection(ReportSection):
         ]
         lines += [
             f"| {row['x']:g} | {row['table_1']:.6f} | {row['eq_28_quadrature']:.6f} | {row['closed_form']:.6f} | "
-            f"{row['difference']:.3g} |"
+            f"{row['difference']:.4g} |"
             for row in table["points"]
         ]
         worst = max(inside, key=lambda row: abs(row["difference"] / row["eq_28_quadrature"])) if inside else None
