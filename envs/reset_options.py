@@ -7,6 +7,7 @@ reads the options (a list where a mapping belongs would otherwise fail deep insi
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from numbers import Integral
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,7 @@ REST_TO_REST_OPTIONS = ("target", "parameters", "initial_state", "initial_decoup
 JOINT_PARAMETERS = ("m", "b", "k", "d", "u_max")
 """The names ``options["parameters"]`` may set (the fields of :class:`envs.models.ViscoElasticJoint`)."""
 
-VSA_OPTIONS = ("initial_state",)
+VSA_OPTIONS = ("initial_state", "start_step")
 """The reset options of the energy-pumping environments."""
 
 
@@ -70,3 +71,22 @@ def vsa_initial_state(options: object, default: npt.NDArray[np.float64]) -> npt.
     if np.all(state == 0.0):
         raise ValueError("initial_state must not be (0, 0): at rest at zero deflection nothing can be pumped")
     return state
+
+
+def vsa_start_step(options: object, least_steps: int) -> int:
+    """The step the energy-pumping options start the episode at (0 without ``start_step``).
+
+    ``least_steps`` is the least number of steps an episode of the task can have (``T / dt`` for a
+    fixed final time): the start must lie before the final time of every episode the task can draw,
+    so that the check comes before the draws and applies alike to every copy of a vector env.
+    """
+    checked = checked_options(options, VSA_OPTIONS)
+    if "start_step" not in checked:
+        return 0
+    step = checked["start_step"]
+    if isinstance(step, bool) or not isinstance(step, Integral) or not 0 <= int(step) < least_steps:
+        raise ValueError(
+            f"options['start_step'] must be a whole number of steps in [0, {least_steps}) (before the final time, "
+            f"{least_steps} steps for the shortest episode of this task), got {step!r}"
+        )
+    return int(step)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -12,7 +13,7 @@ from gymnasium import spaces
 
 from envs.actions import scalar_action
 from envs.models.vsa import SpringProfile, VariableStiffnessJoint
-from envs.reset_options import vsa_initial_state
+from envs.reset_options import vsa_initial_state, vsa_start_step
 from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSATask, make_vsa_task
 
 
@@ -93,8 +94,21 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ## Starting State
 
     :math:`\phi(0) = 0`, :math:`\dot\phi(0) = 1` rad/s (``initial_deflection``, ``initial_rate``,
-    or ``reset(options={"initial_state": (phi, phi_dot)})``, the only reset option; any other
-    raises ``ValueError``). A start at rest at zero deflection is rejected: no stiffness can move it.
+    or ``reset(options={"initial_state": (phi, phi_dot)})``; any option other than ``initial_state``
+    and ``start_step`` raises ``ValueError``). A start at rest at zero deflection is rejected: no
+    stiffness can move it.
+
+    ``reset(options={"initial_state": x, "start_step": s})`` starts the episode part-way, at
+    :math:`t = s\,dt` in the state ``x`` (e.g. on the optimal trajectory, for a start-state
+    curriculum): the episode still ends at its final time ``T``, after ``T/dt - s`` steps, and its
+    clock, observation (time remaining :math:`1 - s\,dt/T` at the reset), rewards and torque noise
+    are those of the whole episode from step ``s`` on, so that the same actions from the same state
+    give the same trajectory as the tail of an episode started at ``t = 0``. ``s`` is a whole number
+    with ``0 <= s < T/dt`` (for a randomised family, below the shortest episode's number of steps),
+    else ``ValueError``; without ``initial_state`` the episode's own start state is used at step
+    ``s``. ``info["time"]`` is the episode's clock :math:`t` (``s dt`` at the reset), while
+    :attr:`episode_task` and :attr:`elapsed_time` describe the rest of the episode as an episode of
+    its own (final time ``T - s dt`` from ``x``), from which its optimum is computed.
 
     ## Randomised families (off by default)
 
@@ -147,7 +161,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     ## Info
 
-    ``time`` (s), ``state`` (``phi, phi_dot``), ``deflection``, ``deflection_rate``,
+    ``time`` (s, the episode's clock :math:`t`), ``state`` (``phi, phi_dot``), ``deflection``, ``deflection_rate``,
     ``link_velocity`` (:math:`\dot q = -\dot\phi`), ``potential_energy_soft`` and
     ``potential_energy_stiff`` (J, the energy the nominal spring stores at the current deflection
     under each profile), ``objective`` (the normalised objective now). With a disturbance on,
@@ -181,8 +195,8 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     ## Version History
 
-    * v0: initial version; the randomised families and the disturbances added later, off by default
-      (every trajectory without them unchanged).
+    * v0: initial version; the randomised families, the disturbances and the ``start_step`` reset
+      option added later, off by default (every trajectory without them unchanged).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -250,30 +264,40 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._last_torque = 0.0
         self._start_episode(self.task, self.task.joint, np.zeros(0))
 
-    def _start_episode(self, episode: VSATask, plant: VariableStiffnessJoint, noise: npt.NDArray[np.float64]) -> None:
+    def _start_episode(
+        self, episode: VSATask, plant: VariableStiffnessJoint, noise: npt.NDArray[np.float64], start_step: int = 0
+    ) -> None:
+        # The clock, the observation and the noise are those of the whole episode; episode_task is what is left of it.
+        self._episode_steps = episode.steps
+        self._extras = self.task.episode_extras(episode)
+        self._start_step = start_step
+        if start_step:
+            episode = replace(episode, final_time=(episode.steps - start_step) * episode.dt)
         self.episode_task: VSATask = episode
         """The current episode's own task: its joint (nominal under ``model_mismatch``), final time, ``dt``,
-        start and objective; ``task`` itself when nothing is randomised."""
+        start and objective; ``task`` itself when nothing is randomised. After a reset at ``start_step``
+        ``s``, the rest of the episode as an episode of its own: from the state at the reset over the
+        final time ``T - s dt`` (the dynamics do not depend on time, so its optimum is the episode's from there)."""
         self.plant_joint: VariableStiffnessJoint = plant
         """The joint the physics steps this episode (``episode_task.joint`` unless ``model_mismatch``)."""
         self._exact = plant.exact_kind is not None
         self._noise = noise
-        self._episode_steps = episode.steps
-        self._extras = self.task.episode_extras(episode)
-        self._set_state(episode.initial_state)
-
-    def _set_state(self, state: npt.ArrayLike) -> None:
-        self._deflection, self._rate = (float(v) for v in np.asarray(state, dtype=np.float64))
-        self._steps = 0
+        self._deflection, self._rate = (float(v) for v in np.asarray(episode.initial_state, dtype=np.float64))
+        self._steps = start_step
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Start an episode (drawn from ``np_random`` if randomised) at its initial state (or ``options["initial_state"]``)."""
+        """Start an episode (drawn from ``np_random`` if randomised) at its initial state, or as ``options`` say.
+
+        ``options["initial_state"]``: ``(phi, phi_dot)`` at the start; ``options["start_step"]``: the step
+        ``s`` of the episode's clock the start is at (see the class docstring, Starting State).
+        """
         super().reset(seed=seed)
         state = vsa_initial_state(options, None)  # type: ignore[arg-type]
-        self._start_episode(*self.task.sample_episode(self.np_random, state))
+        start_step = vsa_start_step(options, self.task.step_range[0])
+        self._start_episode(*self.task.sample_episode(self.np_random, state), start_step=start_step)
         self._last_u = 0.0
         self._last_torque = 0.0
         if self.render_mode == "human":
@@ -333,8 +357,8 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     @property
     def elapsed_time(self) -> float:
-        """Time since the start of the episode, in s."""
-        return self._steps * self.task.dt
+        """Time since the reset, in s (``info["time"]`` minus ``start_step * dt``: the time into :attr:`episode_task`)."""
+        return (self._steps - self._start_step) * self.task.dt
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """Draw the link, the fixed motor and the spring (pygame, imported on first use)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
 from envs.models.vsa import VariableStiffnessJoint, power_spring_step
-from envs.reset_options import vsa_initial_state
+from envs.reset_options import vsa_initial_state, vsa_start_step
 from envs.vector_base import Advance, TaskVectorEnv
 from envs.vsa_task import VSATask, make_vsa_task
 
@@ -98,8 +99,9 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
         return super().reset(seed=seed, options=options)
 
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
-        """Start at the task's initial state (or ``options["initial_state"]``, from :meth:`reset` only)."""
+        """Start at the task's initial state (or as ``options`` say, ``initial_state`` and ``start_step``: from reset only)."""
         task = self.task
+        start_step = 0
         if not task.draws and options is None:
             state = task.initial_state
             self._deflection[indices] = state[0]
@@ -110,16 +112,19 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
                 self._optioned = len(indices) < self.num_envs
         else:
             chosen = None if options is None else vsa_initial_state(options, None)  # type: ignore[arg-type]
-            self._optioned = self._optioned or chosen is not None
+            start_step = 0 if options is None else vsa_start_step(options, task.step_range[0])
+            self._optioned = self._optioned or chosen is not None or start_step > 0
             for i in indices:
                 rng = self._rngs[i] if self._rngs is not None else None
                 episode, plant, noise = task.sample_episode(rng, chosen)  # type: ignore[arg-type]
-                self.episode_tasks[i] = episode
-                self.plant_joints[i] = plant
-                self._deflection[i], self._rate[i] = episode.initial_state
                 if self._total_steps.ndim:
                     self._total_steps[i] = episode.steps
                 self._observation[3:, i] = task.episode_extras(episode)
+                if start_step:  # the rest of the episode, as the single env's episode_task
+                    episode = replace(episode, final_time=(episode.steps - start_step) * episode.dt)
+                self.episode_tasks[i] = episode
+                self.plant_joints[i] = plant
+                self._deflection[i], self._rate[i] = episode.initial_state
                 if self._per_copy:
                     self._inertia[i] = plant.inertia
                     if self._kind is not None:
@@ -127,7 +132,7 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
                         self._stiff_constant[i] = plant.stiff.coefficient  # type: ignore[attr-defined]
                 if self._noise is not None:
                     self._noise[i, : noise.size] = noise
-        self._steps[indices] = 0
+        self._steps[indices] = start_step
         self._torque[indices] = 0.0
         self._value = self.task.reward_value(self._deflection, self._rate)
 
