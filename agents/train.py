@@ -268,7 +268,15 @@ class Trainer:
         def make_env() -> gym.Env:
             return make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs, inner=holder[0].wrap_env)
 
-        context = GuidedContext(self.config.env_id, dict(self.env_kwargs), self.config.seed, self.timesteps, make_env)
+        context = GuidedContext(
+            self.config.env_id,
+            dict(self.env_kwargs),
+            self.config.seed,
+            self.timesteps,
+            make_env,
+            wall_clock_budget=self.config.wall_clock_budget,
+            train_seconds=self.train_seconds,
+        )
         holder.append(guided_method(self.config.guided, context))
         return holder[0]
 

@@ -81,6 +81,10 @@ class GuidedContext:
     """The run's budget in env steps (the cap when a wall-clock budget ends the run first)."""
     make_env: Callable[[], gym.Env]
     """One environment with the training wrappers (and this method's own), unvectorised: for expert rollouts."""
+    wall_clock_budget: float | None = None
+    """The run's wall-clock budget in s (``None``: the step budget alone ends the run)."""
+    train_seconds: Callable[[], float] | None = None
+    """The run's clock: its wall-clock so far in s, over its resumed parts (what the budget is spent against)."""
 
 
 class GuidedMethod:

@@ -90,6 +90,14 @@ class Problem(ABC):
     def outcome(self, episode: Hashable, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
         """The outcome of an episode from the ``info`` of its last step."""
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """The ``reset(options=...)`` that start an episode part-way: in ``state`` at step ``step`` of its clock.
+
+        ``state`` as the env's ``info["state"]`` reports it; used by the start-state curriculum
+        (:mod:`agents.guided.curriculum`) to start episodes on the optimal trajectory.
+        """
+        raise NotImplementedError(f"the {self.title} problem cannot start its episodes part-way")
+
     # ------------------------------------------------------------------ the optimum
     @abstractmethod
     def solve(self, episode: Hashable) -> Any:

@@ -183,6 +183,10 @@ class VSAProblem(Problem):
         }
         return Outcome(bool(terminated), fields)
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """``initial_state`` at ``start_step``: the episode goes on to its final time with the whole episode's clock."""
+        return {"initial_state": [float(v) for v in state], "start_step": int(step)}
+
     def solve(self, episode: Any) -> Any:
         """The indirect method of seed 001 (a :class:`optimal.vsa.PumpingSolution`)."""
         from optimal.vsa import PumpingProblem, solve_indirect

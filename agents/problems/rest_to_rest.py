@@ -211,6 +211,14 @@ class RestToRestProblem(Problem):
         """Arrived when the goal box was reached; the target and joint go to the result file."""
         return Outcome(bool(info["is_success"]), {"target": episode.target, "parameters": episode.parameters})
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """``initial_decoupled_state``: the joint's dynamics and the observation do not depend on time (``step`` unused).
+
+        The episode keeps the env's target and joint (of a fixed preset; a family would draw new ones) and
+        its time limit counts from the reset.
+        """
+        return {"initial_decoupled_state": [float(v) for v in state]}
+
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
         from optimal.discrete import solve_discrete_rest_to_rest
