@@ -26,6 +26,9 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
     ``potential_energy_stiff`` and ``objective`` (and ``disturbance`` with its per-copy ``torque``
     when a disturbance is on). No rendering.
 
+    ``reset(options=...)`` takes the single env's options (``initial_state``, ``start_step``) and applies
+    them to every copy; the copies restarted by the autoreset start at the task's own start, at t = 0.
+
     When the task draws anything (a randomised family, torque noise, model mismatch), each copy has
     its own random generator: ``reset(seed=s)`` seeds copy ``i`` with ``s + i``, as
     ``gymnasium.vector.SyncVectorEnv`` seeds its copies, and each copy draws its episodes exactly as
