@@ -25,6 +25,7 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
     (None, "evaluate"),
     (None, "benchmark"),
     (None, "report"),
+    (None, "tune"),
 )
 
 _GROUPS = {

@@ -1,0 +1,73 @@
+"""``ejgym tune``: an Optuna search of an off-policy algorithm's hyperparameters on one preset (issue 13)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+from pathlib import Path
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) a study, or print the trials of a journal."""
+    from experiments.tuning import StudySpec, best_block, open_study, run_study, trials_table
+
+    if args.show is not None:
+        path = Path(args.show)
+        if not path.is_file():
+            raise ValueError(f"--show: no journal file at {path}")
+        study = open_study(path)
+        rows = trials_table(study)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            for row in rows:
+                value = f"{row['value']:.4f}" if row["value"] is not None else "-"
+                print(f"{row['number']:3d} {row['state']:8s} {value:>7s} {row['decisions'] or 0:>9,} {row['params']}")
+            if any(row["state"] == "complete" for row in rows):
+                print(best_block(study))
+        return 0
+    if args.algo is None or args.env is None:
+        raise ValueError("tune needs --algo and --env (or --show JOURNAL)")
+    from agents.checks import registered_env
+
+    registered_env(args.env, "--env")
+    spec = StudySpec(args.algo, args.env, args.trials, args.wall_clock * 60.0, args.eval_freq, args.seed)
+
+    def commit(journal: Path, line: str) -> None:
+        done = subprocess.run(["git", "add", str(journal)], capture_output=True, text=True)
+        if done.returncode == 0:
+            subprocess.run(["git", "commit", "-q", "-m", f"tuning {spec.name}: {line}", "--", str(journal)], check=False)
+
+    study = run_study(spec, args.out, args.runs, after_trial=commit if args.commit else None)
+    print(best_block(study))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``ejgym tune``."""
+    from experiments.tuning import SEARCH_SPACES
+
+    parser = subparsers.add_parser(
+        "tune",
+        help="search an off-policy algorithm's hyperparameters with Optuna, at a wall-clock budget per trial",
+        description=(
+            "Tune one algorithm on one env id with Optuna (TPE sampler, median pruner at equal shares of the "
+            "wall-clock budget). Each trial trains an agent with sampled hyperparameters on top of the YAML block "
+            "for --wall-clock minutes and scores its best validation episode against the optimum. The study is "
+            "kept in an Optuna journal (--out/<algo>__<env>.log): rerun the same command to resume it. The record "
+            "of the searches so far is docs/tuning.md."
+        ),
+    )
+    parser.add_argument("--algo", choices=tuple(SEARCH_SPACES), help="the algorithm")
+    parser.add_argument("--env", help="the env id, e.g. ViscoElasticRestToRestC-v0")
+    parser.add_argument("--trials", type=int, default=12, help="finished trials (complete or pruned) to reach (default 12)")
+    parser.add_argument("--wall-clock", type=float, default=3.0, metavar="MINUTES", help="budget per trial (default 3)")
+    parser.add_argument("--eval-freq", type=int, default=5_000, help="env steps between validation evaluations")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every trial's training and of the sampler")
+    parser.add_argument("--out", default="results/tuning", help="folder of the journals (default results/tuning)")
+    parser.add_argument("--runs", default="runs/tuning", help="folder of the trials' runs (default runs/tuning)")
+    parser.add_argument("--commit", action="store_true", help="git-commit the journal after each trial")
+    parser.add_argument("--show", metavar="JOURNAL", help="print the trials of a journal and the best block")
+    parser.add_argument("--json", action="store_true", help="with --show: the trials as JSON")
+    parser.set_defaults(handler=run)
