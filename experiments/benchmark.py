@@ -460,8 +460,27 @@ class BenchmarkRun:
             self._finished(self.evaluation_path(job), result, job.name)
 
     def pending_training(self) -> list[TrainingJob]:
-        """The training jobs without a result file."""
-        return [job for job in self.protocol.training if not self._complete(self.agent_path(job), load_agent)]
+        """The training jobs without a result file, or whose file was trained under another job (redone)."""
+        return [
+            job
+            for job in self.protocol.training
+            if not self._complete(self.agent_path(job), load_agent) or not self._same_job(self.agent_path(job), job)
+        ]
+
+    def _same_job(self, path: Path, job: TrainingJob) -> bool:
+        """Whether the agent in ``path`` was trained under ``job`` (a field its file lacks counts as its default).
+
+        A protocol that changes a unit's budget or settings keeps its name: the unit is trained again rather
+        than its old file standing for the new job.
+        """
+        recorded = json.loads(path.read_text()).get("job", {})
+        expected = json.loads(json.dumps(asdict(job), default=_json_default))
+        defaults = json.loads(json.dumps(asdict(TrainingJob(job.env_id, job.algo, job.seed, None, 0)), default=_json_default))
+        differing = [key for key, value in expected.items() if recorded.get(key, defaults[key]) != value]
+        if differing and str(path) not in self.warned:
+            self.warned.add(str(path))
+            self.log(f"redone: {path.name} was trained under another job ({', '.join(differing)} differ)")
+        return not differing
 
     def _complete(self, path: Path, loader: Callable[[Path], Any]) -> bool:
         """Whether ``path`` is a valid result file; a damaged one is redone, with one warning naming it."""

@@ -150,6 +150,24 @@ def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
     assert rerun.done == []
 
 
+def test_a_unit_whose_job_changed_is_trained_again(finished):
+    from dataclasses import replace
+
+    runner = finished["runner"]
+    first, second = runner.protocol.training
+    changed = replace(runner.protocol, training=(replace(first, wall_clock_budget=300.0), second))
+    lines: list[str] = []
+    rerun = BenchmarkRun(changed, runner.results_dir, runner.runs_dir, log=lines.append)
+    assert rerun.pending_training() == [changed.training[0]]  # same name, another budget: not done
+    assert any("wall_clock_budget differ" in line for line in lines)
+    # a file recorded before a field existed counts as that field's default
+    path = rerun.agent_path(second)
+    record = json.loads(path.read_text())
+    record["job"].pop("guided")
+    path.write_text(json.dumps(record))
+    assert second not in rerun.pending_training()
+
+
 def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished, monkeypatch, tmp_path, capsys):
     def forbidden(*args, **kwargs):
         raise AssertionError("a finished unit was redone")
