@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from agents.algorithms import benchmarked
+from agents.algorithms import ALGORITHMS, benchmarked
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import cached_optima
@@ -133,15 +133,42 @@ class Protocol:
         return tuple(name for name, problem in PROBLEMS.items() if set(problem.presets) & set(self.presets))
 
 
-def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
+FULL_WALL_CLOCK = 300.0
+"""Seconds of wall-clock per agent in the full protocol, the same for every algorithm and guided method (issue 13)."""
+
+QUICK_WALL_CLOCK = 90.0
+"""Seconds of wall-clock per agent in the quick protocol (six agents, two at a time: under 10 minutes in all)."""
+
+STEP_CAP = 50_000_000
+"""The step cap of a wall-clock-budgeted agent: far beyond what minutes reach, so that the clock ends the run."""
+
+TRACK_ALGORITHMS = ("ppo", "sac")
+"""The algorithms the tracks train (the fixed presets also get the tuned third one, :func:`preset_algorithms`)."""
+
+
+def preset_algorithms() -> tuple[str, ...]:
+    """The algorithms trained on the fixed presets: every benchmarked one (PPO, SAC and the tuned TQC or CrossQ)."""
+    return tuple(spec.name for spec in benchmarked())
+
+
+def budgeted(env_id: str, algo: str, seed: int, wall_clock: float | None, **fields: Any) -> TrainingJob:
+    """An agent with a wall-clock budget (``None``: the step budget of its YAML block)."""
+    spec = ALGORITHMS[algo]
+    timesteps = STEP_CAP if wall_clock is not None else None
+    return TrainingJob(env_id, algo, seed, timesteps, spec.eval_freq, wall_clock_budget=wall_clock, **fields)
+
+
+def track_jobs(
+    episodes: dict[str, int], train: bool, wall_clock: float | None = None
+) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
     """The generalisation and robustness tracks of every problem (issue 11).
 
     Generalisation: each randomised family of a problem, its reference policies on its held-out set
     of ``episodes["generalisation"]`` episodes and, with ``train``, agents trained on the family
-    (3 seeds of each benchmarked algorithm, the best model chosen on validation episodes).
-    Robustness: each problem's quick presets under its default disturbance: the open-loop and the
-    feedback optimum, the agents trained without the disturbance and, with ``train``, agents
-    trained under it.
+    (3 seeds of each of :data:`TRACK_ALGORITHMS`, the best model chosen on validation episodes), with
+    their worst held-out episodes replayed. Robustness: each problem's quick presets under its default
+    disturbance: the open-loop and the feedback optimum, the agents trained without the disturbance and,
+    with ``train``, agents trained under it. ``wall_clock``: the agents' budget (``None``: their YAML steps).
     """
     training: list[TrainingJob] = []
     evaluations: list[EvaluationJob] = []
@@ -153,9 +180,9 @@ def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob
                     EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
                 )
             if train:
-                for spec in benchmarked():
+                for algo in TRACK_ALGORITHMS:
                     for seed in (0, 1, 2):
-                        job = TrainingJob(family, spec.name, seed, None, spec.eval_freq, eval_episodes=10)
+                        job = budgeted(family, algo, seed, wall_clock, eval_episodes=10)
                         training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
                         evaluations.append(
                             EvaluationJob(
@@ -174,25 +201,36 @@ def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob
                     )
                 )
             seeds = (0, 1, 2) if train else (0,)
-            for spec in benchmarked():
+            for algo in TRACK_ALGORITHMS:
                 for seed in seeds:
-                    agent = TrainingJob(env_id, spec.name, seed, None, spec.eval_freq).name
+                    agent = budgeted(env_id, algo, seed, wall_clock).name
                     evaluations.append(
                         EvaluationJob(
                             f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent
                         )
                     )
                     if train:
-                        job = TrainingJob(env_id, spec.name, seed, None, spec.eval_freq, eval_episodes=5, env_kwargs=disturbed)
+                        job = budgeted(env_id, algo, seed, wall_clock, eval_episodes=5, env_kwargs=disturbed)
                         training.append(replace(job, test_episodes=count, test_seed=HELD_OUT_SEED, tag="disturbed"))
     return tuple(training), tuple(evaluations)
 
 
+def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
+    """Each fixed preset's guided agents: the problem's guided method (:attr:`Problem.guided_training`), 3 seeds."""
+    jobs = []
+    for problem in PROBLEMS.values():
+        algo, method = problem.guided_training
+        for env_id in problem.presets:
+            for seed in seeds:
+                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=(("method", method),)))
+    return tuple(jobs)
+
+
 def quick_protocol() -> Protocol:
     """The README's main job: every preset solved; each problem's quick presets x the benchmarked algorithms, small."""
-    # Budgets in agent decisions, about 3 minutes per agent, two at a time.
+    # Every agent gets the same wall-clock, two at a time.
     jobs = tuple(
-        TrainingJob(env_id, spec.name, 0, spec.quick_timesteps, spec.eval_freq)
+        budgeted(env_id, spec.name, 0, QUICK_WALL_CLOCK)
         for problem in PROBLEMS.values()
         for env_id in problem.quick_presets
         for spec in benchmarked()
@@ -203,15 +241,16 @@ def quick_protocol() -> Protocol:
 
 
 def full_protocol() -> Protocol:
-    """Every preset x the benchmarked algorithms x 3 seeds at the budgets of the hyperparameter files."""
-    jobs = tuple(
-        TrainingJob(env_id, spec.name, seed, None, spec.eval_freq)
-        for env_id in ALL_PRESETS
-        for spec in benchmarked()
-        for seed in (0, 1, 2)
-    )
-    tracks, evaluations = track_jobs({"generalisation": HELD_OUT_EPISODES, "robustness": 20}, train=True)
-    return Protocol("full", jobs + tracks, curve_points=200, evaluations=evaluations)
+    """Every preset x the benchmarked algorithms x 3 seeds, a guided method per preset, the tracks: 5 min per agent.
+
+    Every agent, pure RL or guided, on a preset or on a track, gets the same wall-clock budget
+    (:data:`FULL_WALL_CLOCK`); with ``--jobs 2`` on two cores, about 7 hours in all.
+    """
+    algos = preset_algorithms()
+    seeds = (0, 1, 2)
+    jobs = tuple(budgeted(env_id, algo, seed, FULL_WALL_CLOCK) for env_id in ALL_PRESETS for algo in algos for seed in seeds)
+    tracks, evaluations = track_jobs({"generalisation": HELD_OUT_EPISODES, "robustness": 20}, True, FULL_WALL_CLOCK)
+    return Protocol("full", jobs + guided_jobs(FULL_WALL_CLOCK) + tracks, curve_points=200, evaluations=evaluations)
 
 
 def smoke_protocol() -> Protocol:
@@ -498,6 +537,24 @@ class BenchmarkRun:
         if self.commit:
             self._commit(path, f"benchmark {self.protocol.name}: {label}")
 
+    def _trained(self, job: TrainingJob, result: dict[str, Any]) -> None:
+        """Write a trained agent's file; the evaluations of the agent it replaces are stale: removed, to be redone."""
+        stale = [
+            self.evaluation_path(evaluation)
+            for evaluation in self.protocol.evaluations
+            if evaluation.agent == job.name and self.evaluation_path(evaluation).exists()
+        ]
+        for path in stale:
+            path.unlink()
+            self.log(f"removed: {path.name} (an evaluation of the agent {job.name} trained before)")
+            if self.commit:
+                tracked = subprocess.run(["git", "ls-files", "--error-unmatch", "--", str(path)], capture_output=True)
+                if tracked.returncode == 0:
+                    subprocess.run(["git", "rm", "-q", "--cached", "--", str(path)], capture_output=True)
+                    message = f"benchmark {self.protocol.name}: {path.stem} is stale (its agent was trained again)"
+                    subprocess.run(["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True)
+        self._finished(self.agent_path(job), result, job.name)
+
     def _commit(self, path: Path, message: str) -> None:
         """Commit one file and only it; a busy index (another git command) is retried, a failure only logged.
 
@@ -556,14 +613,14 @@ class BenchmarkRun:
                         f"interrupted: {job.name} saved its checkpoint; run the same command again to continue",
                         getattr(interrupt, "signum", 2),
                     ) from None
-                self._finished(self.agent_path(job), result, job.name)
+                self._trained(job, result)
             return
         # Each unit in a fresh spawned process that dies with this one and stops on Ctrl-C (experiments.processes).
         jobs, optima = {job.name: job for job in pending}, cached_optima()  # one solve per preset per benchmark
         run_in_workers(
             [Task(job.name, _worker_training, (job, runs_dir, optima)) for job in pending],
             self.jobs,
-            on_result=lambda name, result: self._finished(self.agent_path(jobs[name]), result, name),
+            on_result=lambda name, result: self._trained(jobs[name], result),
             on_start=lambda name, pid: self.log(f"training {name} in worker pid {pid} ..."),
         )
 
@@ -582,7 +639,7 @@ class BenchmarkRun:
         while remaining:
             ready, remaining = ray.wait(remaining, num_returns=1)
             job = futures[ready[0]]
-            self._finished(self.agent_path(job), ray.get(ready[0]), job.name)
+            self._trained(job, ray.get(ready[0]))
 
 
 def _worker_training(job: TrainingJob, runs_dir: str, optima: dict[Any, Any]) -> dict[str, Any]:

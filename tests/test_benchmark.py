@@ -187,20 +187,29 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
 
 def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
-    presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag]
+    presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag and not job.guided]
     assert {(job.env_id, job.algo, job.seed) for job in presets} == {
         (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac") for seed in (0, 1, 2)
     }
+    from agents.guided import GUIDED
     from agents.problems import PROBLEMS
 
+    guided = [job for job in protocol.training if job.guided]
+    assert {(job.env_id, job.seed) for job in guided} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
+    assert all(job.guided_method in GUIDED for job in guided)
     families = {family for problem in PROBLEMS.values() for family in problem.families}
-    tracks = [job for job in protocol.training if job not in presets]
+    tracks = [job for job in protocol.training if job not in presets and not job.guided]
     assert {job.env_id for job in tracks if not job.tag} == families
     assert {job.env_id for job in tracks if job.tag == "disturbed"} == {
         env_id for problem in PROBLEMS.values() if problem.disturbance for env_id in problem.quick_presets
     }
     assert len({job.name for job in protocol.training}) == len(protocol.training)
-    assert all(job.timesteps is None for job in protocol.training)  # the budgets of the hyperparameter files
+    # one wall-clock budget for every agent, pure RL or guided, on a preset or a track; the step cap never binds
+    assert {job.wall_clock_budget for job in protocol.training} == {bench.FULL_WALL_CLOCK}
+    assert all(job.timesteps == bench.STEP_CAP for job in protocol.training)
+    assert bench.FULL_WALL_CLOCK <= 600  # at most 10 minutes per agent (issue 13)
+    hours = len(protocol.training) * bench.FULL_WALL_CLOCK / 2 / 3600  # two at a time
+    assert hours <= 8.0
     assert all(job.test_episodes == 100 for job in tracks if not job.tag)  # a family's held-out set
     quick = bench.quick_protocol()
     assert {job.env_id for job in quick.training} == {
@@ -209,6 +218,8 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
         "VSAThrowingLinearT2-v0",
     }
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
+    assert {job.wall_clock_budget for job in quick.training} == {bench.QUICK_WALL_CLOCK}
+    assert len(quick.training) * bench.QUICK_WALL_CLOCK / 2 <= 6 * 60  # training leaves minutes for the rest
 
 
 TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))

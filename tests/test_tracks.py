@@ -119,6 +119,23 @@ def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished)
     assert "trained undisturbed" not in generalisation
 
 
+def test_an_agent_trained_again_makes_its_evaluations_stale(finished, tmp_path):
+    import shutil
+
+    runner = finished["runner"]
+    results = tmp_path / "results"
+    shutil.copytree(runner.results_dir, results)
+    copy = BenchmarkRun(runner.protocol, results, runner.runs_dir, log=lambda _: None)
+    agent = runner.protocol.training[0]
+    evaluation = next(job for job in runner.protocol.evaluations if job.agent == agent.name)
+    assert copy.evaluation_path(evaluation).exists()
+    copy._trained(agent, json.loads(copy.agent_path(agent).read_text()))
+    assert not copy.evaluation_path(evaluation).exists()
+    assert evaluation in copy.pending_evaluations()
+    others = [job for job in runner.protocol.evaluations if job.agent != agent.name]
+    assert all(copy.evaluation_path(job).exists() for job in others)
+
+
 def test_the_protocols_hold_the_tracks():
     full = bench.full_protocol()
     quick = bench.quick_protocol()

@@ -70,6 +70,8 @@ class Problem(ABC):
     """The env keyword arguments of its default disturbance (the benchmark's robustness track; none: no track)."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {"generalisation": ("optimal",), "robustness": ("optimal",)}
     """The reference policies each track scores."""
+    guided_training: ClassVar[tuple[str, str]] = ("ppo", "curriculum")
+    """The full protocol's guided agents of this problem's presets: ``(algorithm, guided method)`` (:mod:`agents.guided`)."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 

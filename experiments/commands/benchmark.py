@@ -122,15 +122,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the main job: solve every preset, train the agents, evaluate against the optimum, write the report",
         description=(
             "Run a benchmark protocol over every registered problem (agents/problems) and every benchmarked "
-            "algorithm (agents/algorithms.py). --quick (the README's main job, under ten minutes): solve every "
-            "preset, train a small agent of each algorithm on each problem's quick preset, score the reference "
-            "policies on a few held-out episodes of the randomised families and on the quick presets under their "
-            "default disturbance, and write the report. --full: every preset x algorithm x 3 seeds at the budgets of "
-            "agents/hyperparams/*.yml, plus the tracks: agents trained on each randomised family and scored on its "
-            "100 held-out episodes, agents trained under the disturbance (hours on two cores with --jobs 2). Each "
-            "unit writes one JSON file under --results/<protocol>/; finished units are not redone, so an "
-            "interrupted run resumes. The report (report.md and PNG figures) is built from those files (ejgym "
-            "report rebuilds it)."
+            "algorithm (agents/algorithms.py). Every agent of a protocol gets the same wall-clock budget, whatever "
+            "its algorithm (the step budget of its YAML block is not used; learning-rate schedules run on the clock). "
+            "--quick (the README's main job, under ten minutes): solve every preset, train an agent of each "
+            "algorithm on each problem's quick preset for 90 s, score the reference policies on a few held-out "
+            "episodes of the randomised families and on the quick presets under their default disturbance, and "
+            "write the report. --full: every preset x algorithm x 3 seeds, a guided agent (trained with the "
+            "optimum, reported apart) x 3 seeds per preset, and the tracks: agents trained on each randomised "
+            "family and scored on its 100 held-out episodes, agents trained under the disturbance; 5 min per agent, "
+            "about 7 hours on two cores with --jobs 2. Each unit writes one JSON file under --results/<protocol>/; "
+            "finished units are not redone (a unit whose job changed is), so an interrupted run resumes. The report "
+            "(report.md and PNG figures) is built from those files (ejgym report rebuilds it)."
         ),
     )
     parser.add_argument("--quick", action="store_true", help="the short protocol (the README's main job)")
