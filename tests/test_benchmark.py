@@ -289,3 +289,27 @@ def test_the_benchmark_command_commits_its_meta_file(tmp_path, monkeypatch, caps
     assert "results/empty/meta.json" in log and "results/empty/references/fig6.json" in log
     meta = json.loads((tmp_path / "results" / "empty" / "meta.json").read_text())
     assert len(meta["invocations"]) == 1 and "--full --commit" in meta["invocations"][0]["command"]
+
+
+def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, tmp_path, capsys):
+    runner = finished["runner"]
+    trained: list[str] = []
+
+    def record(job, runs_dir):
+        trained.append(job.name)
+        return json.loads(runner.agent_path(job).read_text())
+
+    import shutil
+
+    protocol = Protocol("tiny", runner.protocol.training, 4, runner.protocol.presets)
+    monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: protocol)
+    monkeypatch.setattr(bench, "training_result", record)
+    results = tmp_path / "results"
+    shutil.copytree(runner.results_dir, results)  # the references are done: only the agents are at stake
+    for job in protocol.training:
+        (results / "tiny" / "agents" / f"{job.name}.json").unlink()
+    arguments = ["benchmark", "--full", "--jobs", "1", "--results", str(results), "--runs", str(runner.runs_dir)]
+    assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet", "--only", "*__sac__*"]) == 0
+    assert trained == ["VSAEnergyPumpingLinearT2-v0__sac__0"]
+    assert main([*arguments, "--out", str(tmp_path / "report"), "--only", "nothing*"]) == 2
+    assert "--only nothing* matches none" in capsys.readouterr().err

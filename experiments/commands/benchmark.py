@@ -46,6 +46,14 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     protocol = PROTOCOLS[name]()
+    if args.only:
+        import fnmatch
+        from dataclasses import replace
+
+        chosen = tuple(job for job in protocol.training if any(fnmatch.fnmatchcase(job.name, p) for p in args.only))
+        if not chosen:
+            raise ValueError(f"--only {' '.join(args.only)} matches none of the protocol's {len(protocol.training)} agents")
+        protocol = replace(protocol, training=chosen)
     results_dir = Path(args.results)
     out = Path(args.out or f"reports/{name}")
     check_out_folder(out, "--out")
@@ -134,6 +142,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "finished units are not redone (a unit whose job changed is), so an interrupted run resumes. The report "
             "(report.md and PNG figures) is built from those files (ejgym report rebuilds it)."
         ),
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="PATTERN",
+        help="train only the protocol's agents whose unit name (env__algo__seed[__method][__tag]) matches this shell "
+        "pattern (repeatable); the references and evaluations are run as usual",
     )
     parser.add_argument("--quick", action="store_true", help="the short protocol (the README's main job)")
     parser.add_argument("--full", action="store_true", help="the whole protocol")
