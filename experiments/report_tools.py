@@ -231,7 +231,7 @@ def learned_episode(reference: dict[str, Any], best: dict[str, Any]) -> dict[str
     actions = np.asarray(episode["actions"])
     return {
         "episode": episode,
-        "algo": algorithm_title(best["best"]["algo"]),
+        "algo": algorithm_title(agent_label(best["best"])),
         "actions": actions,
         "action_times": np.arange(actions.size) * decision_dt,
         "states": states,

@@ -313,3 +313,27 @@ def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, 
     assert trained == ["VSAEnergyPumpingLinearT2-v0__sac__0"]
     assert main([*arguments, "--out", str(tmp_path / "report"), "--only", "nothing*"]) == 2
     assert "--only nothing* matches none" in capsys.readouterr().err
+
+
+def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finished, tmp_path, capsys):
+    import shutil
+
+    runner = finished["runner"]
+    results = tmp_path / "results"
+    shutil.copytree(runner.results_dir, results)
+    folder = results / "tiny" / "agents"
+    pure = json.loads((folder / "ViscoElasticRestToRestA-v0__ppo__0.json").read_text())
+    guided = json.loads(json.dumps(pure))
+    guided["job"]["guided"] = [["method", "curriculum"]]
+    guided["evaluation"]["summary"]["median"] = 0.5  # not the pure agent's: the rows must not be pooled
+    (folder / "ViscoElasticRestToRestA-v0__ppo__0__curriculum.json").write_text(json.dumps(guided))
+    assert main(["report", str(results / "tiny"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
+    assert summary["ppo"]["kind"] == "agent" and summary["ppo+curriculum"]["kind"] == "guided"
+    assert summary["ppo+curriculum"]["median"] == 0.5
+    assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
+    report = build_report(results / "tiny", tmp_path / "report").read_text()
+    assert "PPO + start-state curriculum (guided)" in report
+    # the summary names the best pure-RL agent, and the guided one apart
+    sentence = next(line for line in report.splitlines() if line.startswith("- ") and "PPO is closest" in line)
+    assert "Trained with the optimum (not pure RL): PPO + start-state curriculum (guided) 0.500." in sentence

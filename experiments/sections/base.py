@@ -12,6 +12,7 @@ from experiments.report_tools import (
     algorithm_title,
     algorithms_on,
     decision_period,
+    is_guided,
     reference_policy_row,
     seeds_text,
     sign_changes,
@@ -77,7 +78,10 @@ class ReportSection(ABC):
         if not trained:
             return [f"- {title}: no agent was trained in this protocol."]
         for env_id in trained:
-            candidates = {algo: rows[(env_id, algo)] for algo in algorithms_on(rows, env_id)}
+            every = {algo: rows[(env_id, algo)] for algo in algorithms_on(rows, env_id)}
+            # pure RL and the agents trained with the optimum are compared apart (issue 13)
+            candidates = {algo: row for algo, row in every.items() if not is_guided(algo)} or every
+            guided = {algo: row for algo, row in every.items() if algo not in candidates}
             best_algo = max(candidates, key=lambda algo: candidates[algo]["summary"].median)
             best = candidates[best_algo]
             gap = 1.0 - best["summary"].median
@@ -100,6 +104,13 @@ class ReportSection(ABC):
                 f"the control (|u| > 0.95) on {saturated:.0%} of its decisions (one per {decision_period(best['best'])} "
                 f"env steps) and changes sign {sign_changes(episode['actions'])} times, against "
                 f"{sign_changes(optimal_actions)} for {self.optimum_label}."
+                + (
+                    " Trained with the optimum (not pure RL): "
+                    + ", ".join(f"{algorithm_title(a)} {row['summary'].median:.3f}" for a, row in guided.items())
+                    + "."
+                    if guided
+                    else ""
+                )
             )
         return lines
 
