@@ -1,0 +1,200 @@
+"""Behaviour cloning and DAgger from the optimal feedback (issue 13, items 3(b) and 3(c))."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from agents.algorithms import algorithm as algorithm_spec
+from agents.guided import GuidedContext, guided_method
+from agents.guided.imitation import BehaviourCloning, DAgger, deterministic_actions, make_expert
+from agents.train import TrainConfig, Trainer, make_training_env
+
+VSA = "VSAEnergyPumpingLinearT2-v0"
+REST = "ViscoElasticRestToRestA-v0"
+TINY = {
+    "ppo": {"n_envs": 2, "n_steps": 16, "batch_size": 16, "policy_kwargs": "dict(net_arch=[32, 32])"},
+    "sac": {"learning_starts": 16, "batch_size": 16, "buffer_size": 1000, "policy_kwargs": "dict(net_arch=[32, 32])"},
+}
+
+
+def config(tmp_path: Any, env_id: str, algo: str = "ppo", guided: dict[str, Any] | None = None) -> TrainConfig:
+    return TrainConfig(
+        algo=algo,
+        env_id=env_id,
+        out=str(tmp_path),
+        run_name="run",
+        overrides=dict(TINY[algo]),
+        timesteps=64,
+        eval_freq=0,
+        checkpoint_freq=0,
+        progress_bar=False,
+        guided=guided,
+    )
+
+
+def fresh_model(tmp_path: Any, env_id: str, algo: str, guided: dict[str, Any]) -> tuple[Any, Any]:
+    """A freshly built model and the guided method of its run, as the trainer makes them (without training)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    trainer = Trainer(config(tmp_path, env_id, algo, guided))
+    hyperparams = trainer.hyperparams
+    vec_env = make_training_env(env_id, hyperparams, trainer.env_kwargs, 0)
+    if hyperparams.normalize is not None:
+        vec_env = VecNormalize(vec_env, **hyperparams.normalize)
+    model = algorithm_spec(algo).load_class()(env=vec_env, seed=0, **hyperparams.model_kwargs)
+    return model, trainer.guided
+
+
+def expert_trajectory(method: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The noise-free expert's own observations and actions (one episode from the run's seed)."""
+    env = method.context.make_env()
+    expert = make_expert(env)
+    observation, _ = env.reset(seed=method.context.seed)
+    expert.start()
+    observations, actions = [], []
+    while True:
+        action = expert.label()
+        assert action is not None
+        observations.append(observation)
+        actions.append(action)
+        observation, _, terminated, truncated, _ = env.step(np.array([action], dtype=np.float32))
+        if terminated or truncated:
+            return np.asarray(observations, dtype=np.float64), np.asarray(actions)
+
+
+def agreement(model: Any, observations: np.ndarray, actions: np.ndarray) -> float:
+    """Fraction of the states at which the deterministic action is within 0.25 of the expert's."""
+    return float(np.mean(np.abs(deterministic_actions(model, observations) - actions) <= 0.25))
+
+
+@pytest.mark.parametrize(("env_id", "algo", "episodes"), [(VSA, "ppo", 3), (VSA, "sac", 3), (REST, "ppo", 3)])
+def test_behaviour_cloning_makes_the_policy_act_as_the_expert(tmp_path: Any, env_id: str, algo: str, episodes: int) -> None:
+    settings = {"method": "bc", "episodes": episodes, "epochs": 300, "learning_rate": 3e-3}  # a tiny network: a faster fit
+    model, method = fresh_model(tmp_path, env_id, algo, settings)
+    observations, actions = expert_trajectory(method)
+    before = agreement(model, observations, actions)
+    report = method.pretrain(model)
+    after = agreement(model, observations, actions)
+    assert before <= 0.3  # a fresh network's action is about 0; the expert's are mostly +-1
+    assert after >= 0.85, (
+        before,
+        after,
+        report,
+    )  # measured 0.93-1.0; the rest-to-rest labels between the bounds are the hard ones
+    assert report["fit_loss"] < 0.25 * report["fit_loss_before"]
+
+
+def test_behaviour_cloning_updates_the_observation_statistics(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "bc", "episodes": 2, "epochs": 1})
+    normalizer = model.get_vec_normalize_env()
+    count = float(normalizer.obs_rms.count)
+    report = method.pretrain(model)
+    assert report["observation_statistics_updated"] is True
+    assert normalizer.obs_rms.count == pytest.approx(count + report["dataset_size"])
+    observations = np.asarray(method.dataset.observations)
+    np.testing.assert_allclose(normalizer.obs_rms.mean, observations.mean(axis=0), atol=1e-3)
+
+
+def test_the_decision_period_expert_arrives_within_a_decision_of_the_env_optimum(tmp_path: Any) -> None:
+    from agents.problems import problem_of
+
+    _, method = fresh_model(tmp_path, REST, "ppo", {"method": "bc"})
+    env = method.context.make_env()
+    assert make_expert(env, "decision").period == 4 and make_expert(env, "step").period == 1
+    expert = make_expert(env, "decision")
+    env.reset(seed=0)
+    episode = problem_of(env).episode(env)
+    expert.start()
+    while True:
+        _, _, terminated, truncated, info = env.step(np.array([expert.label()], dtype=np.float32))
+        if terminated or truncated:
+            break
+    optimum = problem_of(env).optimum(episode)
+    assert terminated
+    # the LP at 4 dt arrives within one decision of the env's own N* dt (9.1 s on preset A), never before it
+    assert optimum.lp_time - 1e-9 <= info["time"] <= optimum.lp_time + 4 * env.unwrapped.task.dt + 1e-9
+
+
+def test_dagger_labels_states_the_expert_never_visits(tmp_path: Any) -> None:
+    settings = {"method": "dagger", "iterations": 3, "episodes": 1, "epochs": 20, "beta": 0.5, "beta_decay": 0.5}
+    model, method = fresh_model(tmp_path, VSA, "ppo", settings)
+    expert_observations, _ = expert_trajectory(method)
+    report = method.pretrain(model)
+    observations = np.asarray(method.dataset.observations)
+    distance = np.min(np.linalg.norm(observations[:, None, :] - expert_observations[None, :, :], axis=2), axis=1)
+    assert np.sum(distance > 1e-3) >= 10  # off the expert's trajectory
+    assert len(observations) == report["dataset_size"] == report["expert_queries"] - report["expert_failures"]
+    assert [entry["beta"] for entry in report["iterations"]] == [0.5, 0.25, 0.125]
+    assert [entry["dataset_size"] for entry in report["iterations"]] == [50, 100, 150]  # 50 decisions an episode
+    for entry in report["iterations"]:
+        assert entry["expert_actions_executed"] < entry["decisions"]
+        assert np.isfinite(entry["fit_loss"]) and entry["seconds"] > 0.0
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_guided_run_trains_end_to_end_and_writes_its_report(tmp_path: Any, algo: str) -> None:
+    run_dir = Trainer(config(tmp_path, VSA, algo, {"method": "bc", "episodes": 2, "epochs": 5, "replay": True})).run()
+    report = json.loads((run_dir / "guided.json").read_text())
+    for key in ("expert_queries", "expert_seconds", "dataset_size", "fit_loss", "fit_loss_before", "seconds"):
+        assert key in report
+    assert report["method"] == "bc" and report["dataset_size"] == 100
+    assert ("value_loss" in report) == (algo == "ppo")
+    if algo == "sac":  # the noise-free first episode, and the noisy episode's decisions whose noise was clipped away
+        assert 50 <= report["replay_transitions"] < 100
+    else:
+        assert report["replay_transitions"] == 0
+    summary = json.loads((run_dir / "evaluations.json").read_text())
+    assert summary["timesteps"] == 64 and summary["train_seconds"] >= report["seconds"]
+
+
+def test_a_dagger_run_writes_its_iterations(tmp_path: Any) -> None:
+    guided = {"method": "dagger", "iterations": 2, "episodes": 1, "epochs": 2}
+    run_dir = Trainer(config(tmp_path, VSA, "ppo", guided)).run()
+    report = json.loads((run_dir / "guided.json").read_text())
+    assert report["method"] == "dagger" and len(report["iterations"]) == 2
+    for key in ("expert_queries", "dataset_size", "fit_loss", "seconds", "new_states", "beta"):
+        assert key in report["iterations"][-1]
+
+
+def test_the_expert_budget_stops_the_rollouts(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "bc", "episodes": 5, "epochs": 1, "max_queries": 70})
+    report = method.pretrain(model)
+    assert report["expert_queries"] == 70 and report["episodes"] == 2
+
+
+BAD = [
+    ("bc", "episodes", 0),
+    ("bc", "episodes", 2.5),
+    ("bc", "action_noise", -0.1),
+    ("bc", "action_noise", float("nan")),
+    ("bc", "epochs", 0),
+    ("bc", "batch_size", True),
+    ("bc", "learning_rate", 0.0),
+    ("bc", "max_queries", 0),
+    ("bc", "expert", "open-loop"),
+    ("bc", "value", "yes"),
+    ("bc", "replay", 1),
+    ("bc", "log_std", float("inf")),
+    ("dagger", "iterations", 0),
+    ("dagger", "beta", 1.5),
+    ("dagger", "beta_decay", -0.5),
+]
+
+
+@pytest.mark.parametrize(("name", "setting", "value"), BAD)
+def test_bad_settings_are_refused_by_name(name: str, setting: str, value: Any) -> None:
+    context = GuidedContext(VSA, {}, 0, 64, lambda: None)  # type: ignore[arg-type,return-value]
+    with pytest.raises(ValueError, match=f"setting {setting} must"):
+        guided_method({"method": name, setting: value}, context)
+
+
+def test_the_registry_finds_both_methods() -> None:
+    context = GuidedContext(VSA, {}, 0, 64, lambda: None)  # type: ignore[arg-type,return-value]
+    assert type(guided_method({"method": "bc"}, context)) is BehaviourCloning
+    assert type(guided_method({"method": "dagger"}, context)) is DAgger
+    with pytest.raises(ValueError, match="unknown setting"):
+        guided_method({"method": "bc", "iterations": 3}, context)
