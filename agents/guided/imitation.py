@@ -52,6 +52,14 @@ fitted (setting ``value``) to the discounted return-to-go of the rollouts, in th
 rewards (shaping included) with the model's ``gamma``, so that the first policy update after cloning
 does not follow the advantages of a random critic.
 
+**Measured** (2026-12-15, the zoo files' hyperparameters, the defaults, seed 0; the score of the
+validation episodes right after pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC
+(18 s, 10 s of it the expert) and after DAgger (52 s; the clone follows the expert's trajectory, so
+its rollouts add no new state), SAC 0.998 after BC (10 s); rest-to-rest A, PPO 0.677 after BC
+(13.45 s against 9.1 s; 22 s) and 0.831 after DAgger (10.95 s; 54 s, 12 s of it the expert), SAC
+0.843 after BC (10.8 s; 12 s): a bang-bang policy whose switching decisions are slightly off arrives
+late, and BC's states do not teach it how to recover.
+
 **Observation normalisation.** When the model has a ``VecNormalize``, its running mean and variance
 are updated with the collected raw observations (each observation once, as if the training env had
 seen them), and the dataset is normalised with the updated statistics before every fit; the RL phase
@@ -84,6 +92,8 @@ class Expert:
 
     def __init__(self, env: gym.Env, timing: str) -> None:
         """Bind to ``env`` (wrapped: its action repeat is read); ``timing`` is the setting ``expert``."""
+        if timing not in ("decision", "step"):
+            raise ValueError(f"expert timing must be 'decision' or 'step', got {timing!r}")
         self.env = env
         self.period = decision_period(env) if timing == "decision" else 1
         self.queries = 0
@@ -208,7 +218,9 @@ def collect(
     """Roll out ``episodes`` episodes, the executed action ``act(observation, label)``; label every decision.
 
     Decisions the expert cannot label are executed but not recorded. Stops early when the expert has
-    answered ``max_queries`` queries in this call. Returns what the rollouts were (episodes run, decisions,
+    answered ``max_queries`` queries in this call. The return-to-go of a decision sums the rewards of
+    the rest of its episode as it was run (no bootstrap at a time-limit truncation, nor where the budget
+    cut the episode short). Returns what the rollouts were (episodes run, decisions,
     how many were labelled, the expert's time).
     """
     queries_before, seconds_before = expert.queries, expert.seconds
