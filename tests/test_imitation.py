@@ -19,6 +19,7 @@ TINY = {
     "ppo": {"n_envs": 2, "n_steps": 16, "batch_size": 16, "policy_kwargs": "dict(net_arch=[32, 32])"},
     "sac": {"learning_starts": 16, "batch_size": 16, "buffer_size": 1000, "policy_kwargs": "dict(net_arch=[32, 32])"},
 }
+TINY["crossq"] = dict(TINY["sac"])
 
 
 def config(tmp_path: Any, env_id: str, algo: str = "ppo", guided: dict[str, Any] | None = None) -> TrainConfig:
@@ -71,9 +72,9 @@ def agreement(model: Any, observations: np.ndarray, actions: np.ndarray) -> floa
     return float(np.mean(np.abs(deterministic_actions(model, observations) - actions) <= 0.25))
 
 
-@pytest.mark.parametrize(("env_id", "algo", "episodes"), [(VSA, "ppo", 3), (VSA, "sac", 3), (REST, "ppo", 3)])
-def test_behaviour_cloning_makes_the_policy_act_as_the_expert(tmp_path: Any, env_id: str, algo: str, episodes: int) -> None:
-    settings = {"method": "bc", "episodes": episodes, "epochs": 300, "learning_rate": 3e-3}  # a tiny network: a faster fit
+@pytest.mark.parametrize(("env_id", "algo"), [(VSA, "ppo"), (VSA, "sac"), (VSA, "crossq"), (REST, "ppo")])
+def test_behaviour_cloning_makes_the_policy_act_as_the_expert(tmp_path: Any, env_id: str, algo: str) -> None:
+    settings = {"method": "bc", "episodes": 3, "epochs": 300, "learning_rate": 3e-3}  # a tiny network: a faster fit
     model, method = fresh_model(tmp_path, env_id, algo, settings)
     observations, actions = expert_trajectory(method)
     before = agreement(model, observations, actions)
@@ -173,6 +174,7 @@ BAD = [
     ("bc", "action_noise", float("nan")),
     ("bc", "epochs", 0),
     ("bc", "batch_size", True),
+    ("bc", "batch_size", 1),
     ("bc", "learning_rate", 0.0),
     ("bc", "max_queries", 0),
     ("bc", "expert", "open-loop"),

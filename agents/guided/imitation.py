@@ -46,7 +46,10 @@ PPO's Gaussian mean, unclipped; SAC/TQC/CrossQ's squashed actor output) is fitte
 the mean squared error, with a fresh Adam optimiser (the RL optimiser's state is left as it was). Not
 the log-likelihood of PPO's Gaussian: the labels are mostly the bounds +-1 and a deterministic
 expert has no spread, so the likelihood would drive PPO's learned standard deviation towards 0 and
-end the exploration RL needs; what is scored is the deterministic action. PPO's ``log_std`` is left
+end the exploration RL needs; what is scored is the deterministic action. (CrossQ's actor
+normalises with batch renormalisation: the fit runs in training mode and moves its running statistics,
+which the deterministic action uses, so it needs a few hundred steps -- epochs times batches -- for
+them to settle; batches have at least ``batch_size >= 2`` states.) PPO's ``log_std`` is left
 as the model has it unless the setting ``log_std`` sets it. For PPO the value function is also
 fitted (setting ``value``) to the discounted return-to-go of the rollouts, in the training env's own
 rewards (shaping included) with the model's ``gamma``, so that the first policy update after cloning
@@ -335,9 +338,10 @@ def fit(model: Any, dataset: Dataset, settings: dict[str, Any], rng: np.random.G
     size, batch = len(dataset), int(settings["batch_size"])
     policy.set_training_mode(True)
     for _ in range(int(settings["epochs"])):
-        order = torch.as_tensor(rng.permutation(size), device=policy.device)
-        for start in range(0, size, batch):
-            action_loss, value_loss = losses(order[start : start + batch])
+        # batches of at least batch_size states (one of all if fewer): a batch of one would give CrossQ's
+        # batch renormalisation a variance of NaN
+        for chunk in np.array_split(rng.permutation(size), max(1, size // batch)):
+            action_loss, value_loss = losses(torch.as_tensor(chunk, device=policy.device))
             loss = action_loss if value_loss is None else action_loss + value_loss
             optimizer.zero_grad()
             loss.backward()
@@ -427,7 +431,7 @@ class _Imitation(GuidedMethod):
         _check_int("episodes", s["episodes"], 1, 10_000)
         _check_float("action_noise", s["action_noise"], 0.0, 2.0)
         _check_int("epochs", s["epochs"], 1, 100_000)
-        _check_int("batch_size", s["batch_size"], 1, 1_000_000)
+        _check_int("batch_size", s["batch_size"], 2, 1_000_000)
         _check_float("learning_rate", s["learning_rate"], 0.0, 1.0, low_open=True)
         _check_int("max_queries", s["max_queries"], 1, 10_000_000)
         _check_bool("value", s["value"])
