@@ -39,8 +39,10 @@ def config(tmp_path: Any, env_id: str, algo: str = "ppo", guided: dict[str, Any]
 
 def fresh_model(tmp_path: Any, env_id: str, algo: str, guided: dict[str, Any]) -> tuple[Any, Any]:
     """A freshly built model and the guided method of its run, as the trainer makes them (without training)."""
+    import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
+    torch.set_num_threads(1)  # as the trainer runs (TrainConfig.torch_threads)
     trainer = Trainer(config(tmp_path, env_id, algo, guided))
     hyperparams = trainer.hyperparams
     vec_env = make_training_env(env_id, hyperparams, trainer.env_kwargs, 0)
