@@ -11,7 +11,8 @@ r"""Behaviour cloning and DAgger from the optimal feedback of the env's problem 
   :math:`(\phi, \dot\phi, t)`, one solve of the indirect method over the time left
   (:class:`optimal.vsa_feedback.FeedbackPolicy`, the ``optimal`` reference policy of a disturbed env;
   the undisturbed env's ``optimal`` policy replays the open loop by counting its calls, which under an
-  action repeat would play the sequence ``repeat`` times too slowly, so it is not used).
+  action repeat plays the sequence ``repeat`` times too slowly -- measured on VSA linear T = 2 s under
+  ``ActionRepeat(4)``: :math:`|\phi(T)|` = 0.218 rad against 0.973 -- so it is not used).
 
 Both read the env's *physical state* (``env.unwrapped.state``, and its clock), not the observation, so
 they are blind to the observation scaling, to ``VecNormalize`` and to the reward shaping of the
@@ -28,9 +29,9 @@ that first step. The setting ``expert`` says which optimum answers:
   for a step of ``repeat * dt``, the sign that holds for most of it). It is optimal among policies
   that decide when the learner decides, up to arrivals between two decisions (the LP checks the goal
   box at decision instants only; the env ends the episode at any step inside it). Measured on
-  rest-to-rest A: it arrives at 9.2 s against the env's :math:`N^* dt` = 9.1 s (score 0.989, the
-  ceiling of any policy with this decision period that the LP at ``repeat * dt`` reaches), 52 LPs
-  for the 46 decisions of an episode (0.08 s).
+  rest-to-rest A: it arrives at 9.2 s against the env's :math:`N^* dt` = 9.1 s (score 0.989; no
+  policy deciding every 4 steps is in the box at a decision instant sooner), 52 LPs for the 46
+  decisions of an episode (0.08 s).
 - ``"step"``: the optimum at the env's own ``dt``, its first-step action held for the whole
   decision. It is optimal only at the env's ``dt``: held for ``repeat`` steps it is a different,
   suboptimal policy (rest-to-rest A: 12.85 s against 9.1 s, and 3209 LPs for 65 decisions, 7 s, as
@@ -55,8 +56,9 @@ fitted (setting ``value``) to the discounted return-to-go of the rollouts, in th
 rewards (shaping included) with the model's ``gamma``, so that the first policy update after cloning
 does not follow the advantages of a random critic.
 
-**Measured** (2026-12-15, the zoo files' hyperparameters, the defaults, seed 0; the score of the
-validation episodes right after pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC
+**Measured** (2026-12-15, the zoo files' hyperparameters, the defaults, seed 0, one torch thread on
+the machine shared with a benchmark; the score of the trainer's validation episodes right after
+pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC
 (18 s, 10 s of it the expert) and after DAgger (52 s; the clone follows the expert's trajectory, so
 its rollouts add no new state), SAC 0.998 after BC (10 s); rest-to-rest A, PPO 0.677 after BC
 (13.45 s against 9.1 s; 22 s) and 0.831 after DAgger (10.95 s; 54 s, 12 s of it the expert), SAC
