@@ -11,6 +11,9 @@ committed as they finish so that another machine picks up the rest.
   problem's reference and baseline policies;
 - ``references/<curve>.json``: a problem's optimal curve, e.g. ``fig6.json``, ``max |phi(T)|`` against
   ``T`` for both springs (seed 001, Fig. 6);
+- ``references/errata__<problem>.json``: the errata of a problem's paper, computed by the solvers
+  (:meth:`agents.problems.Problem.errata`: e.g. seed 000's "always three switchings" against a joint
+  that needs five), for the report's "Errata of the papers";
 - ``agents/<env id>__<algo>__<seed>.json``: one trained agent: its config, budget, wall-clock time,
   learning curve (score against the optimum) and final evaluation with its trajectory.
 """
@@ -28,10 +31,18 @@ from typing import Any
 
 from agents.algorithms import benchmarked
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
-from agents.problems import PROBLEMS, problem_of
+from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import cached_optima
 from experiments.processes import Interrupted, Task, run_in_workers
-from experiments.result_files import is_complete, load_agent, load_curve, load_evaluation, load_reference
+from experiments.result_files import (
+    ERRATA_PREFIX,
+    is_complete,
+    load_agent,
+    load_curve,
+    load_errata,
+    load_evaluation,
+    load_reference,
+)
 
 ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
 """Every registered problem's presets, in the registry's order."""
@@ -93,6 +104,9 @@ class EvaluationJob:
     """A reference or baseline policy of the env's problem; or ``None`` with ``agent``."""
     agent: str | None = None
     """The name of a :class:`TrainingJob` of the protocol whose best model is scored."""
+    worst: int = 0
+    """With ``agent``: replay that agent's ``worst`` lowest-scoring held-out episodes with their trajectories, beside
+    the problem's first generalisation reference policy on the same episodes (the report's worst-episode figure)."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +122,15 @@ class Protocol:
     """The problems whose optimal curve the protocol computes (default: every problem that has one)."""
     evaluations: tuple[EvaluationJob, ...] = ()
     """Policies scored on the tracks' episode sets, after the training."""
+    errata: tuple[str, ...] | None = None
+    """The problems whose errata the protocol computes (``None``: every problem with a preset in ``presets``)."""
+
+    @property
+    def errata_problems(self) -> tuple[str, ...]:
+        """The problems whose errata files the protocol writes (those whose :meth:`Problem.errata` is not ``None``)."""
+        if self.errata is not None:
+            return self.errata
+        return tuple(name for name, problem in PROBLEMS.items() if set(problem.presets) & set(self.presets))
 
 
 def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
@@ -134,6 +157,11 @@ def track_jobs(episodes: dict[str, int], train: bool) -> tuple[tuple[TrainingJob
                     for seed in (0, 1, 2):
                         job = TrainingJob(family, spec.name, seed, None, spec.eval_freq, eval_episodes=10)
                         training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+                        evaluations.append(
+                            EvaluationJob(
+                                f"{job.name}__worst", "generalisation", family, (), 3, HELD_OUT_SEED, agent=job.name, worst=3
+                            )
+                        )
         if not problem.disturbance:
             continue
         disturbed = tuple(sorted(problem.disturbance.items()))
@@ -187,10 +215,10 @@ def full_protocol() -> Protocol:
 
 
 def smoke_protocol() -> Protocol:
-    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve."""
+    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve, no errata."""
     tiny = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
     jobs = tuple(TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", seed, 64, 32, overrides=tiny) for seed in (0, 1))
-    return Protocol("smoke", jobs, curve_points=0, presets=("VSAEnergyPumpingLinearT2-v0",), curves=())
+    return Protocol("smoke", jobs, curve_points=0, presets=("VSAEnergyPumpingLinearT2-v0",), curves=(), errata=())
 
 
 PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol, "smoke": smoke_protocol}
@@ -244,6 +272,15 @@ def curve_result(problem_name: str, points: int) -> dict[str, Any]:
     return PROBLEMS[problem_name].curve(points)
 
 
+def errata_result(problem_name: str) -> dict[str, Any] | None:
+    """The errata of one problem's paper with their evidence (``None``: the problem states none)."""
+    started = time.perf_counter()
+    errata = PROBLEMS[problem_name].errata()
+    if errata is None:
+        return None
+    return {"problem": problem_name, "title": PROBLEMS[problem_name].title, **errata, "seconds": time.perf_counter() - started}
+
+
 # ---------------------------------------------------------------------- agents
 def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     """Train (or resume) one agent, evaluate its best model, and return the result record."""
@@ -284,6 +321,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "timesteps": summary["timesteps"],
         "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
         "stopped_by": summary.get("stopped_by", "timesteps"),
+        "gradient_seconds": summary.get("gradient_seconds"),
         "wall_clock_budget": job.wall_clock_budget,
         "kind": "guided" if job.guided else "agent",
         "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
@@ -296,6 +334,44 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
 
 def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     return training_result(job, runs_dir)
+
+
+def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, Any]) -> dict[str, Any]:
+    """The agent's ``job.worst`` lowest-scoring held-out episodes replayed with trajectories, and the optimum's.
+
+    ``agent`` is the agent's result file (its per-episode scores). Each episode is replayed by its seed
+    (the policy is deterministic and the episode is drawn from the seed, so it is the scored episode);
+    the reference policy, the first of the problem's generalisation track, runs the same seeds.
+    """
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    started = time.perf_counter()
+    episodes = sorted(agent["evaluation"]["episodes"], key=lambda episode: episode["score"])[: job.worst]
+    seeds = [int(episode["seed"]) for episode in episodes]
+    model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+    kwargs = dict(job.env_kwargs)
+    policy = problem_of_id(job.env_id, kwargs).track_policies["generalisation"][0]
+    replays, optima = [], []
+    for seed in seeds:
+        replay = evaluate_model(model, 1, seed, env_id=job.env_id, env_kwargs=kwargs, record_trajectory=True).as_dict()
+        optimum = evaluate_named_policy(policy, job.env_id, kwargs, 1, seed, record_trajectory=True)
+        replays.append(replay)
+        optima.append(optimum.as_dict())
+    evaluation = dict(replays[0])
+    evaluation["episodes"] = [episode for replay in replays for episode in replay["episodes"]]
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": str(job.agent),
+        "kind": "worst",
+        "algo": agent["algo"],
+        "decision_period": int(agent["config"].get("decision_period", 1)),
+        "reference_policy": policy,
+        "evaluation": evaluation,
+        "optimum": [episode for optimum in optima for episode in optimum["episodes"]],
+        "seconds": time.perf_counter() - started,
+    }
 
 
 def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
@@ -344,6 +420,10 @@ class BenchmarkRun:
         """Result file of one preset's optimum and reference policies."""
         return self.folder / "references" / f"{env_id}.json"
 
+    def errata_path(self, problem_name: str) -> Path:
+        """Result file of one problem's errata."""
+        return self.folder / "references" / f"{ERRATA_PREFIX}{problem_name}.json"
+
     def agent_path(self, job: TrainingJob) -> Path:
         """Result file of one trained agent."""
         return self.folder / "agents" / f"{job.name}.json"
@@ -369,7 +449,15 @@ class BenchmarkRun:
             if job.agent is not None and not (runs_dir / job.agent / "best_model.zip").exists():
                 self.log(f"skipped: {job.name} (no trained model {job.agent} in {runs_dir})")
                 continue
-            self._finished(self.evaluation_path(job), evaluation_result(job, str(runs_dir)), job.name)
+            if job.worst:
+                agent_file = self.folder / "agents" / f"{job.agent}.json"
+                if not self._complete(agent_file, load_agent):
+                    self.log(f"skipped: {job.name} (no result file {agent_file})")
+                    continue
+                result = worst_episodes_result(job, str(runs_dir), load_agent(agent_file))
+            else:
+                result = evaluation_result(job, str(runs_dir))
+            self._finished(self.evaluation_path(job), result, job.name)
 
     def pending_training(self) -> list[TrainingJob]:
         """The training jobs without a result file."""
@@ -412,7 +500,7 @@ class BenchmarkRun:
         self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
-        """Solve and evaluate every preset, and the curves of their problems (cheap, in this process)."""
+        """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
         for env_id in self.protocol.presets:
             path = self.reference_path(env_id)
             if not self._complete(path, load_reference):
@@ -421,6 +509,12 @@ class BenchmarkRun:
             path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
             if not self._complete(path, load_curve):
                 self._finished(path, curve_result(name, self.protocol.curve_points), f"{path.stem} curve of {name}")
+        for name in self.protocol.errata_problems:
+            path = self.errata_path(name)
+            if not self._complete(path, load_errata):
+                errata = errata_result(name)
+                if errata is not None:
+                    self._finished(path, errata, f"errata of {name}")
 
     def run_training(self) -> None:
         """Train every pending agent, ``jobs`` at a time (processes, or Ray tasks with ``ray_address``)."""

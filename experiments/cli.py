@@ -25,10 +25,11 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
     (None, "evaluate"),
     (None, "benchmark"),
     (None, "report"),
+    (None, "tune"),
 )
 
 _GROUPS = {
-    "solve": "compute the optimal solution of a task (certified), print it as text or JSON",
+    "solve": "compute the optimal solution of a task (rest-to-rest: certified; VSA: checked), print it as text or JSON",
     "bench": "measure speed side by side (environments, solvers) and print JSON",
 }
 

@@ -24,6 +24,7 @@ from experiments.report_tools import (
     pyplot,
     replay_at_env_steps,
     runs_of,
+    save_figure,
     seeds_text,
 )
 from experiments.sections import SECTIONS
@@ -39,13 +40,25 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
     # Each file is checked against the schema of what the report reads (experiments.result_files): a
     # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
-    from experiments.result_files import load_agent, load_curve, load_evaluation, load_meta, load_reference
+    from experiments.result_files import (
+        ERRATA_PREFIX,
+        load_agent,
+        load_curve,
+        load_errata,
+        load_evaluation,
+        load_meta,
+        load_reference,
+    )
 
     curve_names = {problem.curve_name: name for name, problem in PROBLEMS.items() if problem.curve_name is not None}
     references = {
         path.stem: load_reference(path)
         for path in sorted((folder / "references").glob("*.json"))
-        if path.stem not in curve_names
+        if path.stem not in curve_names and not path.stem.startswith(ERRATA_PREFIX)
+    }
+    errata = {
+        data["problem"]: data
+        for data in (load_errata(path) for path in sorted((folder / "references").glob(f"{ERRATA_PREFIX}*.json")))
     }
     curves = {
         problem: {"name": stem, "data": load_curve(folder / "references" / f"{stem}.json")}
@@ -59,6 +72,7 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         "folder": folder,
         "references": references,
         "curves": curves,
+        "errata": errata,
         # agents trained under another setting than their env id's (a disturbance) belong to the tracks only
         "agents": [agent for agent in agents if not agent.get("job", {}).get("tag")],
         "track_agents": [agent for agent in agents if agent.get("job", {}).get("tag") or agent["env_id"] not in references],
@@ -67,46 +81,93 @@ def load_results(folder: str | Path) -> dict[str, Any]:
     }
 
 
+def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
+    """A run's learning curve as ``(x, score)``: x in agent decisions (``axis='decisions'``) or wall-clock minutes.
+
+    The wall-clock of an evaluation is the run's own clock at that evaluation (``train_seconds``); a run
+    recorded before that field has it reconstructed from the evaluation's time stamp, counting back from
+    the run's total (exact unless the run was interrupted after that evaluation).
+    """
+    entries = [e for e in run["learning_curve"] if "score" in e]
+    if axis == "decisions":
+        return [(float(e["timesteps"]), float(e["score"])) for e in entries]
+    if not entries:
+        return []
+    last = entries[-1].get("wall_time", 0.0)
+    total = float(run["train_seconds"])
+    points = []
+    for e in entries:
+        seconds = e["train_seconds"] if "train_seconds" in e else max(0.0, total - (last - e.get("wall_time", last)))
+        points.append((float(seconds) / 60.0, float(e["score"])))
+    return points
+
+
+def budget_lines(results: dict[str, Any]) -> list[str]:
+    """Per algorithm over every agent of the protocol: its budget, what it reached in it, and what limits it."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for run in [*results["agents"], *results["track_agents"]]:
+        groups.setdefault(agent_label(run), []).append(run)
+    if not groups:
+        return []
+    lines = [
+        "## Budgets and throughput",
+        "",
+        "Per algorithm, over all its agents (presets and tracks): the budget each run had, the wall-clock and the",
+        "agent decisions it used, decisions per second of wall-clock (simulation, learning and the validation",
+        "evaluations that choose the best model), and the share of the wall-clock spent in gradient updates",
+        "(`train()`; the rest is simulation, evaluation and bookkeeping; not recorded by runs before 2026-12-15).",
+        "",
+        "| algorithm | agents | budget | wall-clock per run (min, median) | decisions per run (median) | "
+        "decisions / s (median) | in gradient updates |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label in algorithm_order(groups):
+        runs = groups[label]
+        budgets = sorted({run.get("wall_clock_budget") for run in runs}, key=lambda b: (b is None, b or 0))
+        budget = ", ".join(f"{b / 60:.3g} min wall-clock" if b else "steps of the YAML" for b in budgets)
+        minutes = float(np.median([run["train_seconds"] for run in runs])) / 60
+        decisions = int(np.median([run["timesteps"] for run in runs]))
+        rate = float(np.median([run["timesteps"] / max(run["train_seconds"], 1e-9) for run in runs]))
+        shares = [run["gradient_seconds"] / run["train_seconds"] for run in runs if run.get("gradient_seconds")]
+        share = f"{np.median(shares):.0%} ({len(shares)} runs)" if shares else "not recorded"
+        lines.append(
+            f"| {algorithm_title(label)} | {len(runs)} | {budget} | {minutes:.1f} | {decisions:,} | {rate:,.0f} | {share} |"
+        )
+    return [*lines, ""]
+
+
 def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> bool:
-    """Score against the optimum vs agent decisions: median over seeds and its 95 % bootstrap band, per algorithm."""
+    """Score against the optimum vs agent decisions (log axis) and vs wall-clock: median over seeds, 95 % band."""
     from agents.metrics import bootstrap_interval
 
     plt = pyplot()
-    fig, axis = plt.subplots(figsize=(7, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4))
     drawn = False
     algos = algorithm_order(agent_label(run) for run in results["agents"] if run["env_id"] == env_id)
-    for index, algo in enumerate(algos):
-        color = f"C{index}"
-        runs = runs_of(results, env_id, algo)
-        curves = [[(e["timesteps"], e["score"]) for e in run["learning_curve"] if "score" in e] for run in runs]
-        curves = [c for c in curves if c]
-        if not curves:
-            continue
-        grid = sorted({step for curve in curves for step, _ in curve})
-        values = np.array([np.interp(grid, [s for s, _ in c], [v for _, v in c]) for c in curves])
-        median = np.median(values, axis=0)
-        title = algorithm_title(algo)
-        axis.plot(grid, median, color=color, label=f"{title}: median of {seeds_text(len(curves))}")
-        if len(curves) > 1:
-            band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
-            axis.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: 95 % bootstrap CI")
-        drawn = True
+    for panel, axis_name in zip(axes, ("decisions", "minutes"), strict=True):
+        for index, algo in enumerate(algos):
+            color = f"C{index}"
+            curves = [curve_points(run, axis_name) for run in runs_of(results, env_id, algo)]
+            curves = [c for c in curves if c]
+            if not curves:
+                continue
+            grid = sorted({x for curve in curves for x, _ in curve})
+            values = np.array([np.interp(grid, [x for x, _ in c], [v for _, v in c]) for c in curves])
+            title = algorithm_title(algo)
+            panel.plot(grid, np.median(values, axis=0), color=color, label=f"{title}: median of {seeds_text(len(curves))}")
+            if len(curves) > 1:
+                band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
+                panel.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: 95 % bootstrap CI")
+            drawn = True
+        panel.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
     if not drawn:
         plt.close(fig)
         return False
-    axis.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
     reference = results["references"].get(env_id)
-    axis.set(
-        xlabel="agent decisions (env steps / action repeat)",
-        ylabel="score (1.0 = optimal)",
-        title=f"{env_id}: {reference['title']}" if reference else env_id,
-        ylim=(0, 1.05),
-    )
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    axes[0].set(xlabel="agent decisions (env steps / action repeat), log", ylabel="score (1.0 = optimal)", ylim=(0, 1.05))
+    axes[0].set_xscale("log")
+    axes[1].set(xlabel="wall-clock of the run (min; training and validation evaluations)", ylabel="score", ylim=(0, 1.05))
+    save_figure(fig, axes, f"{env_id}: {reference['title']}" if reference else env_id, path)
     return True
 
 
@@ -134,6 +195,25 @@ def presets_by_problem(results: dict[str, Any]) -> dict[str, list[str]]:
     for env_id, reference in sorted(results["references"].items()):
         grouped.setdefault(reference["kind"], []).append(env_id)
     return {name: presets for name, presets in grouped.items() if presets}
+
+
+def errata_lines(results: dict[str, Any]) -> list[str]:
+    """The report's "Errata of the papers": each problem's section states its errata file (none: no lines)."""
+    errata = {name: data for name, data in results["errata"].items() if name in SECTIONS}
+    if not errata:
+        return []
+    lines = [
+        "## Errata of the papers",
+        "",
+        "Where the papers' claims or formulas disagree with what the project computes. Every number below is "
+        "computed by the benchmark from the project's solvers (`references/errata__<problem>.json` of the results "
+        "folder); none is typed into the report.",
+        "",
+    ]
+    order = [name for name in PROBLEMS if name in errata] + sorted(set(errata) - set(PROBLEMS))
+    for name in order:
+        lines += SECTIONS[name].errata_text(errata[name])
+    return lines
 
 
 # ---------------------------------------------------------------------- the report
@@ -172,7 +252,9 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [f"## {PROBLEMS[name].title if name in PROBLEMS else name}", ""]
         lines += [*section.table(results, rows, presets), ""]
         lines += section.figures(results, rows, presets, figures)
+    lines += errata_lines(results)
     lines += track_lines(results, figures)
+    lines += budget_lines(results)
     curve_lines = []
     for env_id in sorted({env_id for env_id, _ in rows}):
         name = f"learning_{env_id}.png"

@@ -90,6 +90,14 @@ class Problem(ABC):
     def outcome(self, episode: Hashable, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
         """The outcome of an episode from the ``info`` of its last step."""
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """The ``reset(options=...)`` that start an episode part-way: in ``state`` at step ``step`` of its clock.
+
+        ``state`` as the env's ``info["state"]`` reports it; used by the start-state curriculum
+        (:mod:`agents.guided.curriculum`) to start episodes on the optimal trajectory.
+        """
+        raise NotImplementedError(f"the {self.title} problem cannot start its episodes part-way")
+
     # ------------------------------------------------------------------ the optimum
     @abstractmethod
     def solve(self, episode: Hashable) -> Any:
@@ -123,6 +131,18 @@ class Problem(ABC):
     def curve(self, points: int) -> dict[str, Any]:
         """The optimum on ``points`` values of a parameter (e.g. Fig. 6 of seed 001), JSON-ready."""
         raise NotImplementedError(f"the {self.title} problem has no optimal curve")
+
+    errata_schema: ClassVar[dict[str, Any]] = {}
+    """What the report reads of the problem's errata file beyond what every errata file holds."""
+
+    def errata(self) -> dict[str, Any] | None:
+        """The errata of the problem's paper, computed by the project's solvers (JSON-ready), or ``None``.
+
+        Each erratum is the paper's claim or formula set against what the solvers compute, with the
+        evidence (the benchmark writes it to ``references/errata__<name>.json`` and the report states it
+        from there). It must stay cheap: a few seconds, since every protocol computes it.
+        """
+        return None
 
     def policy(self, name: str, env: gym.Env) -> Any:
         """Policy ``name`` bound to ``env``; a ``ValueError`` naming this problem's policies otherwise."""

@@ -183,6 +183,10 @@ class VSAProblem(Problem):
         }
         return Outcome(bool(terminated), fields)
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """``initial_state`` at ``start_step``: the episode goes on to its final time with the whole episode's clock."""
+        return {"initial_state": [float(v) for v in state], "start_step": int(step)}
+
     def solve(self, episode: Any) -> Any:
         """The indirect method of seed 001 (a :class:`optimal.vsa.PumpingSolution`)."""
         from optimal.vsa import PumpingProblem, solve_indirect
@@ -236,6 +240,18 @@ class VSAProblem(Problem):
                 "success": curve.success,
             }
         return curves
+
+    errata_schema: ClassVar[dict[str, Any]] = {
+        "table_1_cubic_c": {"points": [{"x": (int, float), "table_1": (int, float), "eq_28_quadrature": (int, float)}]},
+        "energies": {"final_time": (int, float), "springs": dict},
+    }
+    """What the report reads of the errata file."""
+
+    def errata(self) -> dict[str, Any] | None:
+        """Seed 001's Table 1 cubic ``C(x)`` and Sect. 4.4's energies (:mod:`agents.problems.energy_pumping_errata`)."""
+        from agents.problems.energy_pumping_errata import seed_001_errata
+
+        return seed_001_errata()
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
         """The optimum sampled on 401 points of ``[0, T]``, from one solve."""

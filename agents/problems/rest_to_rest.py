@@ -211,6 +211,14 @@ class RestToRestProblem(Problem):
         """Arrived when the goal box was reached; the target and joint go to the result file."""
         return Outcome(bool(info["is_success"]), {"target": episode.target, "parameters": episode.parameters})
 
+    def start_options(self, state: Sequence[float], step: int) -> dict[str, Any]:
+        """``initial_decoupled_state``: the joint's dynamics and the observation do not depend on time (``step`` unused).
+
+        The episode keeps the env's target and joint (of a fixed preset; a family would draw new ones) and
+        its time limit counts from the reset.
+        """
+        return {"initial_decoupled_state": [float(v) for v in state]}
+
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
         from optimal.discrete import solve_discrete_rest_to_rest
@@ -264,6 +272,23 @@ class RestToRestProblem(Problem):
             f"  {arrived}; LP bound {summary['lp_time']:.3f} s; continuous optimum {summary['continuous_time']:.4f} s "
             f"(score vs it {summary['median_score_continuous']:.4f})"
         )
+
+    errata_schema: ClassVar[dict[str, Any]] = {
+        "three_switchings": {
+            "joint": dict,
+            "target": (int, float),
+            "optimum": {"final_time": (int, float), "switching_times": list, "certified": bool},
+            "three_switching": {"extremals": int, "best": {"final_time": (int, float), "switching_function": dict}},
+            "lp": {"final_time": (int, float), "steps": int, "dt": (int, float)},
+        }
+    }
+    """What the report reads of the errata file."""
+
+    def errata(self) -> dict[str, Any]:
+        """Seed 000's "always three switchings" against a lightly damped joint (:mod:`agents.problems.rest_to_rest_errata`)."""
+        from agents.problems.rest_to_rest_errata import three_switchings_erratum
+
+        return {"three_switchings": three_switchings_erratum()}
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
         """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each."""

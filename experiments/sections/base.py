@@ -28,6 +28,8 @@ class ReportSection(ABC):
 
     policy_titles: ClassVar[dict[str, str]] = {}
     """How the table names the problem's reference and baseline policies."""
+    trajectory_panels: ClassVar[tuple[tuple[str, int], ...]] = (("state[0]", 0),)
+    """What the worst-episode figures plot against time: ``(axis label, index into info["state"])``."""
 
     @abstractmethod
     def optimum_text(self, reference: dict[str, Any]) -> str:
@@ -100,6 +102,10 @@ class ReportSection(ABC):
                 f"{sign_changes(optimal_actions)} for {self.optimum_label}."
             )
         return lines
+
+    def errata_text(self, errata: dict[str, Any]) -> list[str]:
+        """The Markdown lines stating the errata of the problem's paper from its errata file (none: no lines)."""
+        return []
 
     optimum_label: ClassVar[str] = "the optimum"
     """How the summary names the reference policy it compares with."""
