@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from typing import Any
 
@@ -169,6 +170,41 @@ def test_the_expert_budget_stops_the_rollouts(tmp_path: Any) -> None:
     assert report["expert_queries"] == 70 and report["episodes"] == 2
 
 
+def test_under_a_wall_clock_budget_pretraining_stops_at_its_share(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "bc"})
+    calls = []
+
+    def clock() -> float:  # one second a look: the rollouts look at every decision, the fit after every epoch
+        calls.append(None)
+        return float(len(calls))
+
+    context = dataclasses.replace(method.context, wall_clock_budget=100.0, train_seconds=clock)
+    settings = {"episodes": 3, "epochs": 50, "budget_share": 0.5, "action_noise": 0.0}
+    report = BehaviourCloning(context, settings).pretrain(model)
+    assert report["out_of_time"] is True
+    assert report["dataset_size"] == 49  # the 50th look is at 50 s = 0.5 of 100 s: 49 decisions labelled
+    assert report["epochs"] == 1 and report["episodes"] == 1
+
+
+def test_a_spent_budget_leaves_the_model_unfitted(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger"})
+    context = dataclasses.replace(method.context, wall_clock_budget=10.0, train_seconds=lambda: 10.0)
+    observations, _ = expert_trajectory(method)
+    before = deterministic_actions(model, observations)
+    report = DAgger(context, {}).pretrain(model)
+    assert report["out_of_time"] is True and report["dataset_size"] == 0 and report["expert_queries"] == 0
+    np.testing.assert_array_equal(deterministic_actions(model, observations), before)
+
+
+def test_the_trainer_gives_pretraining_its_clock(tmp_path: Any) -> None:
+    guided = {"method": "bc", "budget_share": 0.05}
+    run_dir = Trainer(dataclasses.replace(config(tmp_path, VSA, "ppo", guided), timesteps=10**7, wall_clock_budget=4.0)).run()
+    report = json.loads((run_dir / "guided.json").read_text())
+    assert report["out_of_time"] is True  # 0.2 s of the run's clock: less than one VSA expert episode
+    assert report["dataset_size"] < 50
+    assert json.loads((run_dir / "evaluations.json").read_text())["stopped_by"] == "wall_clock"
+
+
 BAD = [
     ("bc", "episodes", 0),
     ("bc", "episodes", 2.5),
@@ -183,6 +219,8 @@ BAD = [
     ("bc", "value", "yes"),
     ("bc", "replay", 1),
     ("bc", "log_std", float("inf")),
+    ("bc", "budget_share", 0.0),
+    ("bc", "budget_share", 1.5),
     ("dagger", "iterations", 0),
     ("dagger", "beta", 1.5),
     ("dagger", "beta_decay", -0.5),

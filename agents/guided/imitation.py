@@ -65,6 +65,13 @@ its rollouts add no new state), SAC 0.998 after BC (10 s); rest-to-rest A, PPO 0
 0.843 after BC (10.8 s; 12 s): a bang-bang policy whose switching decisions are slightly off arrives
 late, and BC's states do not teach it how to recover.
 
+**Budgets.** ``max_queries`` caps the expert's decisions; under the run's wall-clock budget
+(:class:`agents.guided.GuidedContext`), the rollouts stop and the fit ends its epoch once the run's
+clock reaches ``budget_share`` of the budget (default a quarter; the measurements above took 10-54 s),
+so that pretraining never eats the RL phase. ``guided.json`` says what was spent: ``expert_queries``,
+``expert_solves`` (LPs or indirect solves), ``expert_seconds``, ``dataset_size``, ``fit_loss`` (per
+iteration for DAgger), ``epochs``, ``out_of_time`` and ``seconds``.
+
 **Observation normalisation.** When the model has a ``VecNormalize``, its running mean and variance
 are updated with the collected raw observations (each observation once, as if the training env had
 seen them), and the dataset is normalised with the updated statistics before every fit; the RL phase
@@ -219,19 +226,21 @@ def collect(
     gamma: float,
     max_queries: int,
     dataset: Dataset,
+    out_of_time: Callable[[], bool] = lambda: False,
 ) -> dict[str, Any]:
     """Roll out ``episodes`` episodes, the executed action ``act(observation, label)``; label every decision.
 
     Decisions the expert cannot label are executed but not recorded. Stops early when the expert has
-    answered ``max_queries`` queries in this call. The return-to-go of a decision sums the rewards of
+    answered ``max_queries`` queries in this call, or when ``out_of_time()`` (checked at every decision).
+    The return-to-go of a decision sums the rewards of
     the rest of its episode as it was run (no bootstrap at a time-limit truncation, nor where the budget
     cut the episode short). Returns what the rollouts were (episodes run, decisions,
     how many were labelled, the expert's time).
     """
     queries_before, seconds_before = expert.queries, expert.seconds
-    run, decisions, arrived = 0, 0, 0
+    run, decisions, arrived, late = 0, 0, 0, False
     for episode in range(episodes):
-        if expert.queries - queries_before >= max_queries:
+        if expert.queries - queries_before >= max_queries or late:
             break
         observation, _ = env.reset(seed=seed + episode)
         expert.start()
@@ -239,6 +248,9 @@ def collect(
         labelled: list[int] = []  # the step index of each recorded decision
         while True:
             if expert.queries - queries_before >= max_queries:
+                break
+            if out_of_time():
+                late = True
                 break
             label = expert.label()
             action = float(np.clip(act(observation, label), -1.0, 1.0))
@@ -271,6 +283,7 @@ def collect(
         "terminated": arrived,
         "expert_queries": expert.queries - queries_before,
         "expert_seconds": expert.seconds - seconds_before,
+        "out_of_time": late,
     }
 
 
@@ -304,8 +317,18 @@ def update_normalizer(model: Any, observations: npt.ArrayLike) -> bool:
     return True
 
 
-def fit(model: Any, dataset: Dataset, settings: dict[str, Any], rng: np.random.Generator) -> dict[str, float]:
-    """Fit the deterministic action (and PPO's value) to the dataset by mean squared error; the losses before and after."""
+def fit(
+    model: Any,
+    dataset: Dataset,
+    settings: dict[str, Any],
+    rng: np.random.Generator,
+    out_of_time: Callable[[], bool] = lambda: False,
+) -> dict[str, float]:
+    """Fit the deterministic action (and PPO's value) to the dataset by mean squared error.
+
+    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()``. Returns the losses
+    before and after and the epochs run.
+    """
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
 
@@ -339,7 +362,9 @@ def fit(model: Any, dataset: Dataset, settings: dict[str, Any], rng: np.random.G
     before, value_before = full()
     size, batch = len(dataset), int(settings["batch_size"])
     policy.set_training_mode(True)
-    for _ in range(int(settings["epochs"])):
+    epochs = 0
+    while epochs < int(settings["epochs"]) and not (epochs and out_of_time()):
+        epochs += 1
         # batches of at least batch_size states (one of all if fewer): a batch of one would give CrossQ's
         # batch renormalisation a variance of NaN
         for chunk in np.array_split(rng.permutation(size), max(1, size // batch)):
@@ -350,7 +375,7 @@ def fit(model: Any, dataset: Dataset, settings: dict[str, Any], rng: np.random.G
             optimizer.step()
     policy.set_training_mode(False)
     after, value_after = full()
-    result = {"fit_loss_before": before, "fit_loss": after}
+    result = {"fit_loss_before": before, "fit_loss": after, "epochs": epochs}
     if fit_value:
         result.update(value_loss_before=value_before, value_loss=value_after)
     return result
@@ -420,6 +445,7 @@ class _Imitation(GuidedMethod):
         "value": True,
         "log_std": None,
         "replay": False,
+        "budget_share": 0.25,
     }
 
     def __init__(self, context: Any, settings: Any) -> None:
@@ -440,6 +466,26 @@ class _Imitation(GuidedMethod):
         _check_bool("replay", s["replay"])
         if s["log_std"] is not None:
             _check_float("log_std", s["log_std"], -10.0, 2.0)
+        _check_float("budget_share", s["budget_share"], 0.0, 1.0, low_open=True)
+
+    def out_of_time(self) -> bool:
+        """Whether the run's clock has reached ``budget_share`` of its wall-clock budget (never without one)."""
+        budget, clock = self.context.wall_clock_budget, self.context.train_seconds
+        return budget is not None and clock is not None and clock() >= float(self.settings["budget_share"]) * budget
+
+    def _nothing_fitted(self, method: str, expert: Expert, started: float) -> dict[str, Any]:
+        """The report when no decision was labelled: out of time (the model is left as it was), else an error."""
+        if not self.out_of_time():
+            raise RuntimeError(f"{method}: the expert labelled no decision ({expert.failures} failures)")
+        return {
+            "method": method,
+            "expert": type(expert).__name__,
+            "expert_queries": expert.queries,
+            "expert_seconds": expert.seconds,
+            "dataset_size": 0,
+            "out_of_time": True,
+            "seconds": time.perf_counter() - started,
+        }
 
     def _finish(self, model: Any, dataset: Dataset, report: dict[str, Any]) -> dict[str, Any]:
         set_log_std(model, self.settings["log_std"])
@@ -458,8 +504,10 @@ class BehaviourCloning(_Imitation):
     ``learning_rate`` of the fit; ``max_queries``, the expert's budget; ``value`` (PPO: fit the value
     function too); ``log_std`` (PPO: set the log standard deviation after the fit; ``None``: unchanged);
     ``replay`` (off-policy: put the decisions that executed the expert's own action -- the noise clipped
-    away at a bound included -- in the replay buffer). The expert and
-    the fit: see the module docstring.
+    away at a bound included -- in the replay buffer); ``budget_share``, under a wall-clock budget the
+    share of it after which the rollouts stop and the fit ends its current epoch (the run's clock
+    counts from the start of the run; RL gets the rest). The expert and the fit: see the module
+    docstring.
     """
 
     settings_defaults: ClassVar[dict[str, Any]] = {**_Imitation.settings_defaults, "action_noise": 0.2}
@@ -483,14 +531,15 @@ class BehaviourCloning(_Imitation):
                 return label + sigma * float(rng.normal()) if sigma > 0.0 else label
 
             used = sum(r["expert_queries"] for r in rollouts)
-            if used >= budget:
+            if used >= budget or (rollouts and rollouts[-1]["out_of_time"]):
                 break
-            rollouts.append(collect(env, expert, act, 1, self.context.seed + episode, model.gamma, budget - used, dataset))
+            seed = self.context.seed + episode
+            rollouts.append(collect(env, expert, act, 1, seed, model.gamma, budget - used, dataset, self.out_of_time))
         env.close()
         if not len(dataset):
-            raise RuntimeError("behaviour cloning: the expert labelled no decision")
+            return self._nothing_fitted("bc", expert, started)
         normalised = update_normalizer(model, dataset.observations)
-        fitted = fit(model, dataset, s, rng)
+        fitted = fit(model, dataset, s, rng, self.out_of_time)
         report = {
             "method": "bc",
             "expert": type(expert).__name__,
@@ -503,6 +552,7 @@ class BehaviourCloning(_Imitation):
             "dataset_size": len(dataset),
             "expert_episodes_terminated": sum(r["terminated"] for r in rollouts),
             "observation_statistics_updated": normalised,
+            "out_of_time": self.out_of_time(),
             **fitted,
         }
         report = self._finish(model, dataset, report)
@@ -573,12 +623,12 @@ class DAgger(_Imitation):
             tic = time.perf_counter()
             rollout = collect(
                 env, expert, act, int(s["episodes"]), self.context.seed + iteration * int(s["episodes"]), model.gamma,
-                share, dataset,
+                share, dataset, self.out_of_time,
             )  # fmt: skip
-            if len(dataset) == size_before:  # the expert's budget is spent: nothing new to fit
+            if len(dataset) == size_before:  # the expert's budget or the time is spent: nothing new to fit
                 break
             normalised = update_normalizer(model, dataset.observations[size_before:]) or normalised
-            fitted = fit(model, dataset, s, rng)
+            fitted = fit(model, dataset, s, rng, self.out_of_time)
             iterations.append(
                 {
                     "iteration": iteration,
@@ -591,9 +641,11 @@ class DAgger(_Imitation):
                     "seconds": time.perf_counter() - tic,
                 }
             )
+            if self.out_of_time():
+                break
         env.close()
         if not len(dataset):
-            raise RuntimeError("DAgger: the expert labelled no decision")
+            return self._nothing_fitted("dagger", expert, started)
         report = {
             "method": "dagger",
             "expert": type(expert).__name__,
@@ -604,6 +656,7 @@ class DAgger(_Imitation):
             "expert_seconds": expert.seconds,
             "dataset_size": len(dataset),
             "observation_statistics_updated": normalised,
+            "out_of_time": self.out_of_time(),
             "iterations": iterations,
             "fit_loss": iterations[-1]["fit_loss"],
         }
