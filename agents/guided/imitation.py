@@ -58,12 +58,14 @@ does not follow the advantages of a random critic.
 
 **Measured** (2026-12-15, the zoo files' hyperparameters, the defaults, seed 0, one torch thread on
 the machine shared with a benchmark; the score of the trainer's validation episodes right after
-pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC
-(18 s, 10 s of it the expert) and after DAgger (52 s; the clone follows the expert's trajectory, so
-its rollouts add no new state), SAC 0.998 after BC (10 s); rest-to-rest A, PPO 0.677 after BC
-(13.45 s against 9.1 s; 22 s) and 0.831 after DAgger (10.95 s; 54 s, 12 s of it the expert), SAC
-0.843 after BC (10.8 s; 12 s): a bang-bang policy whose switching decisions are slightly off arrives
-late, and BC's states do not teach it how to recover.
+pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC (8 s, 5 s of it the expert) and
+after DAgger (31 s; the clone follows the expert's trajectory, so its rollouts add no new state),
+SAC 0.998 after BC (6 s); rest-to-rest A, PPO 0.634 after BC (arriving at 14.35 s against 9.1 s;
+11 s) and 0.973 after DAgger (9.35 s; 26 s, 6 s of it the expert), SAC 0.843 after BC (10.8 s;
+9 s). The rest-to-rest clones are fragile: with the fit's last batch of each epoch a remainder
+(before batches were balanced) the same runs gave PPO 0.677 after BC and 0.831 after DAgger. A
+bang-bang policy whose switching decisions are slightly off arrives late, and BC's states do not
+teach it to recover; DAgger's do.
 
 **Budgets.** ``max_queries`` caps the expert's decisions; under the run's wall-clock budget
 (:class:`agents.guided.GuidedContext`), the rollouts stop and the fit ends its epoch once the run's
