@@ -444,6 +444,10 @@ class Trainer:
                 # Before RL, on the run's clock: its cost counts in the wall-clock budget.
                 report = self.guided.pretrain(model)
                 atomic_write_text(self.run_dir / "guided.json", json.dumps(report, indent=2, default=float))
+                if self.guided.pretrains:  # the pretrained policy's score starts the learning curve (and may be the best)
+                    from stable_baselines3.common.logger import Logger
+
+                    self.record_evaluation(model, Logger(folder=None, output_formats=[]))
                 self.save_checkpoint(model)  # an interruption from here on keeps the pretrained policy
         trainer = self
         budget = config.wall_clock_budget

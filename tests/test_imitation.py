@@ -153,6 +153,9 @@ def test_a_guided_run_trains_end_to_end_and_writes_its_report(tmp_path: Any, alg
         assert report["replay_transitions"] == 0
     summary = json.loads((run_dir / "evaluations.json").read_text())
     assert summary["timesteps"] == 64 and summary["train_seconds"] >= report["seconds"]
+    # the clone is scored before RL: the first point of the learning curve, a candidate best model
+    first = summary["evaluations"][0]
+    assert first["timesteps"] == 0 and not first["final"] and 0.0 <= first["score"] <= 1.0 + 1e-9
 
 
 def test_a_dagger_run_writes_its_iterations(tmp_path: Any) -> None:

@@ -92,6 +92,8 @@ class GuidedMethod:
 
     settings_defaults: ClassVar[dict[str, Any]] = {}
     """The method's settings and their defaults; any other key is refused."""
+    pretrains: ClassVar[bool] = False
+    """Whether :meth:`pretrain` changes the policy (then its score is evaluated before RL starts)."""
     wraps_env: ClassVar[bool] = False
     """Whether :meth:`wrap_env` changes the training env (then the training env is built from single envs)."""
 

@@ -436,6 +436,8 @@ def _check_bool(name: str, value: Any) -> bool:
 class _Imitation(GuidedMethod):
     """What behaviour cloning and DAgger share: the expert, the settings' checks, the fit."""
 
+    pretrains = True
+
     settings_defaults: ClassVar[dict[str, Any]] = {
         "expert": "decision",
         "episodes": 10,
