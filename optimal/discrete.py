@@ -292,3 +292,70 @@ class _InflationSearch:
             else:
                 low = middle
         return high
+
+
+def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int | None = None) -> DiscreteOptimum:
+    r"""The least number of env steps to the goal box from rest when each control is held for ``hold`` steps.
+
+    The optimum of a policy that decides every ``hold`` env steps (an action repeat of ``hold``, as
+    :class:`envs.wrappers.ActionRepeat` plays it: the goal box is still checked after every env
+    step, so arrival may fall inside a held interval). With :math:`N` steps the controls are
+    :math:`u_{\lfloor k/h \rfloor}`, so
+
+    .. math::
+
+        x_N = \Phi^N x_0 + \sum_j \Bigl(\sum_{k \in \text{block } j} \Phi^{N-1-k}\Gamma\Bigr) u_j,
+
+    the same box-inflation LP on the block sums of the columns (the last block may be short). A
+    held control is one of the env's own sequences, so :math:`N^*_h \ge N^*` (the env's optimum,
+    :func:`solve_discrete_rest_to_rest`); the search goes up from :math:`N^*` one step at a time
+    (feasibility need not be monotone in :math:`N` for a fixed block grid) to the first :math:`N`
+    with :math:`s^* \le 1`. ``controls`` holds the ``N`` per-step controls (each block repeated);
+    ``inflation_below`` is :math:`s^*` at :math:`N - 1` with the same holding (``inf`` for
+    :math:`N = N^*`, where the unheld optimum is already the proof). Returns
+    ``solve_discrete_rest_to_rest(task)`` itself for ``hold = 1``.
+    """
+    start = time.perf_counter()
+    if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
+        raise ValueError(f"hold must be an integer >= 1 (env steps per decision), got {hold!r}")
+    hold = int(hold)
+    unheld = solve_discrete_rest_to_rest(task, max_steps=max_steps)
+    if hold == 1 or not unheld.success:
+        return unheld
+    joint, box = task.joint, task.goal_box(None)
+    limit = task.max_steps if max_steps is None else int(max_steps)
+    scale = 1.0 / box.half_widths
+    nit, previous = unheld.nit, math.inf
+    for steps in range(unheld.steps, limit + 1):
+        columns, free = reachable_columns(joint, task.dt, steps)
+        held = np.add.reduceat(columns, np.arange(0, steps, hold), axis=1)
+        result = box_inflation_lp(held * scale[:, None], (free @ np.zeros(4) - box.center) * scale)
+        nit += 1
+        value = float(result.x[-1]) if result.status == 0 else math.inf
+        if value <= 1.0:
+            controls = np.repeat(np.clip(result.x[:-1], -1.0, 1.0), hold)[:steps]
+            first, final_state = replay(task, joint, np.zeros(4), controls, float(box.center[0]))
+            return DiscreteOptimum(
+                steps=steps,
+                dt=task.dt,
+                final_time=steps * task.dt,
+                controls=controls,
+                inflation=value,
+                inflation_below=previous,
+                final_state=final_state,
+                replay_steps=first,
+                success=first == steps,
+                message=(
+                    f"N*_{hold} = {steps} steps ({steps * task.dt:.6g} s) with each control held for {hold} steps "
+                    f"(inflation {value:.4f}); the env's own optimum is N* = {unheld.steps}"
+                ),
+                nit=nit,
+                monotone=False,
+                solve_time=time.perf_counter() - start,
+            )
+        previous = value
+    return DiscreteOptimum(
+        0, task.dt, math.nan, np.zeros(0), math.nan, math.nan, np.zeros(4), 0, False,
+        f"the goal box is not reachable within {limit} steps with controls held for {hold} steps",
+        nit, False, time.perf_counter() - start,
+    )  # fmt: skip

@@ -1,0 +1,70 @@
+"""The optimum of a policy that holds each control for several env steps (an action repeat), by LP."""
+
+from __future__ import annotations
+
+import itertools
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from envs.rest_to_rest_task import make_rest_to_rest_task
+from envs.wrappers import ActionRepeat
+from optimal.discrete import solve_discrete_rest_to_rest, solve_held_rest_to_rest
+
+
+def test_holding_one_step_is_the_env_optimum():
+    task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
+    held, unheld = solve_held_rest_to_rest(task, 1), solve_discrete_rest_to_rest(task)
+    assert held.steps == unheld.steps == 182
+
+
+@pytest.mark.parametrize("case", ["A", "B", "C"])
+def test_the_held_optimum_plays_in_the_env_under_the_action_repeat(case):
+    env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
+    task = env.unwrapped.task
+    held = solve_held_rest_to_rest(task, 4)
+    assert held.success and held.steps >= solve_discrete_rest_to_rest(task).steps
+    env.reset(seed=0)
+    decisions = held.controls[::4]
+    for decision, u in enumerate(decisions):
+        _, _, terminated, _, info = env.step(np.array([u], dtype=np.float32))
+        if terminated:
+            break
+    # the wrapper stops the repeat on arrival: the episode ends at N*_4 env steps, inside the last decision
+    assert terminated and decision == len(decisions) - 1
+    assert info["time"] == pytest.approx(held.final_time, abs=1e-12)
+
+
+def test_against_an_exhaustive_search_of_bang_bang_held_controls():
+    # a small joint and a coarse step: every sequence of held bang-bang decisions (u in {-1, 0, 1}) is tried;
+    # the LP's N*_h must be no later than the best of them (the LP also allows values in between) and
+    # no LP-feasible N below it may exist
+    task = make_rest_to_rest_task(m=1.0, b=1.0, k=1.0, d=1.0, target=1.0, dt=0.25, tolerance=0.2)
+    hold = 2
+    held = solve_held_rest_to_rest(task, hold)
+    assert held.success
+    best = None
+    for decisions in range(1, held.steps // hold + 3):
+        for sequence in itertools.product((-1.0, 0.0, 1.0), repeat=decisions):
+            env = ActionRepeat(gym.make("ViscoElasticRestToRest-v0", m=1.0, b=1.0, k=1.0, d=1.0, target=1.0,
+                                        dt=0.25, tolerance=0.2), repeat=hold)
+            env.reset(seed=0)
+            for u in sequence:
+                _, _, terminated, truncated, info = env.step(np.array([u], dtype=np.float32))
+                if terminated or truncated:
+                    break
+            if terminated:
+                steps = round(info["time"] / 0.25)
+                best = steps if best is None else min(best, steps)
+        if best is not None and best <= held.steps:
+            break
+    assert best is not None and best >= held.steps  # nothing held arrives earlier than the LP's bound
+
+
+@pytest.mark.parametrize("hold", [0, -1, 2.5, True, "4"])
+def test_a_bad_hold_is_refused_by_name(hold):
+    task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
+    with pytest.raises(ValueError, match="hold must be an integer >= 1"):
+        solve_held_rest_to_rest(task, hold)
