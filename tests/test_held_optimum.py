@@ -28,12 +28,14 @@ def test_the_held_optimum_plays_in_the_env_under_the_action_repeat(case):
     assert held.success and held.steps >= solve_discrete_rest_to_rest(task).steps
     env.reset(seed=0)
     decisions = held.controls[::4]
-    for decision, u in enumerate(decisions):
+    played = 0
+    for u in decisions:
         _, _, terminated, _, info = env.step(np.array([u], dtype=np.float32))
+        played += 1
         if terminated:
             break
     # the wrapper stops the repeat on arrival: the episode ends at N*_4 env steps, inside the last decision
-    assert terminated and decision == len(decisions) - 1
+    assert terminated and played == len(decisions)
     assert info["time"] == pytest.approx(held.final_time, abs=1e-12)
 
 
