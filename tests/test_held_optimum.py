@@ -50,8 +50,10 @@ def test_against_an_exhaustive_search_of_bang_bang_held_controls():
     best = None
     for decisions in range(1, held.steps // hold + 3):
         for sequence in itertools.product((-1.0, 0.0, 1.0), repeat=decisions):
-            env = ActionRepeat(gym.make("ViscoElasticRestToRest-v0", m=1.0, b=1.0, k=1.0, d=1.0, target=1.0,
-                                        dt=0.25, tolerance=0.2), repeat=hold)
+            env = ActionRepeat(
+                gym.make("ViscoElasticRestToRest-v0", m=1.0, b=1.0, k=1.0, d=1.0, target=1.0, dt=0.25, tolerance=0.2),
+                repeat=hold,
+            )
             env.reset(seed=0)
             for u in sequence:
                 _, _, terminated, truncated, info = env.step(np.array([u], dtype=np.float32))
