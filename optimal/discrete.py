@@ -148,16 +148,23 @@ def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[
 
 
 def least_inflation(
-    joint: ViscoElasticJoint, dt: float, steps: int, initial_state: FloatArray, box: GoalBox
+    joint: ViscoElasticJoint, dt: float, steps: int, initial_state: FloatArray, box: GoalBox, hold: int = 1
 ) -> tuple[float, FloatArray | None]:
-    r"""Solve :math:`\min s` s.t. :math:`|x_N - c| \le s h`, :math:`|u_k| \le 1`; returns ``(s*, u)``."""
+    r"""Solve :math:`\min s` s.t. :math:`|x_N - c| \le s h`, :math:`|u_k| \le 1`; returns ``(s*, u)``.
+
+    With ``hold > 1`` each control is held for ``hold`` steps (blocks from step 0, the last one possibly
+    short): the LP runs on the block sums of the columns, and ``u`` is returned per step (each block repeated).
+    """
     columns, free = reachable_columns(joint, dt, steps)
+    if hold > 1:
+        columns = np.add.reduceat(columns, np.arange(0, steps, hold), axis=1)
     scale = 1.0 / box.half_widths
     offset = (free @ initial_state - box.center) * scale  # x_N - c = columns u + free x0 - c
     result = box_inflation_lp(columns * scale[:, None], offset)
     if result.status != 0:
         return math.inf, None
-    return float(result.x[-1]), np.clip(result.x[:-1], -1.0, 1.0)
+    controls = np.clip(result.x[:-1], -1.0, 1.0)
+    return float(result.x[-1]), (np.repeat(controls, hold)[:steps] if hold > 1 else controls)
 
 
 def replay(
@@ -324,16 +331,11 @@ def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int |
         return unheld
     joint, box = task.joint, task.goal_box(None)
     limit = task.max_steps if max_steps is None else int(max_steps)
-    scale = 1.0 / box.half_widths
     nit, previous = unheld.nit, math.inf
     for steps in range(unheld.steps, limit + 1):
-        columns, free = reachable_columns(joint, task.dt, steps)
-        held = np.add.reduceat(columns, np.arange(0, steps, hold), axis=1)
-        result = box_inflation_lp(held * scale[:, None], (free @ np.zeros(4) - box.center) * scale)
+        value, controls = least_inflation(joint, task.dt, steps, np.zeros(4), box, hold)
         nit += 1
-        value = float(result.x[-1]) if result.status == 0 else math.inf
-        if value <= 1.0:
-            controls = np.repeat(np.clip(result.x[:-1], -1.0, 1.0), hold)[:steps]
+        if value <= 1.0 and controls is not None:
             first, final_state = replay(task, joint, np.zeros(4), controls, float(box.center[0]))
             return DiscreteOptimum(
                 steps=steps,

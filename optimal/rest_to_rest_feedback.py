@@ -15,13 +15,22 @@ deflection oscillates out of it), so :math:`N` is searched *upward* from a rigor
 cover the distance to the box with the speed and the full acceleration), and the first feasible
 :math:`N` is :math:`N^*`.
 
+**Held controls.** With ``hold = h > 1`` the policy decides every ``h`` env steps and holds its
+action in between (an action repeat, as :class:`envs.wrappers.ActionRepeat` plays it: the goal box
+is still checked after every env step). :math:`N^*_h(x)` is then the least number of env steps to
+the box over sequences held on blocks of ``h`` steps from now (the LP on block sums,
+:func:`optimal.discrete.least_inflation`); the rigid-body bound and, from rest, the env's own
+:math:`N^*` stay lower bounds, and the search goes up from them. ``decide`` must then be called
+once per decision, every ``h`` env steps.
+
 **Warm start.** If the measured state is the one the previous decision predicted (its first action,
 rounded to float32 as the environment does, stepped with the environment's own
 :func:`envs.models.visco_elastic.zoh_step`; equal to 1e-12 of the natural scales), the previous
 decision proved that no :math:`n < N_{prev}` steps reach the box from the previous state, so none
 :math:`n < N_{prev} - 1` reach it from this one (else one more step would have reached it sooner): the
 search starts at :math:`N_{prev} - 1`, which is feasible by the tail of the previous plan, and one LP
-usually decides. After a disturbance the bound does not carry over and the search starts from
+usually decides (with held controls the prediction is ``h`` steps ahead and the bound
+:math:`N_{prev} - h`). After a disturbance the bound does not carry over and the search starts from
 :math:`n_{lo}(x)`.
 """
 
@@ -84,6 +93,8 @@ class RestToRestFeedback:
         The episode's joint and target (default: the task's nominal ones).
     max_steps
         Largest :math:`N` searched (default: the task's time limit in steps).
+    hold
+        Env steps each decision's action is held for (1: a decision every step).
     """
 
     def __init__(
@@ -93,8 +104,12 @@ class RestToRestFeedback:
         joint: ViscoElasticJoint | None = None,
         target: float | None = None,
         max_steps: int | None = None,
+        hold: int = 1,
     ) -> None:
         """Bind to the episode; the first decision is a cold one."""
+        if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
+            raise ValueError(f"hold must be an integer >= 1 (env steps per decision), got {hold!r}")
+        self.hold = int(hold)
         if not isinstance(task, RestToRestTask):
             raise ValueError(f"task must be a RestToRestTask, got {type(task).__name__}")
         self.task = task
@@ -129,13 +144,13 @@ class RestToRestFeedback:
         x = validation.finite_vector("state", state, 4)
         warm = (
             self._predicted is not None
-            and self._previous_steps > 1
+            and self._previous_steps > self.hold
             and float(np.max(np.abs(x - self._predicted) / self._scales)) <= PREDICTION_TOLERANCE
         )
         if not warm and bool(np.all(x[1:] == 0.0)) and x[0] == 0.0:
             steps, value, controls, nit = self._from_rest()
         else:
-            low = self._previous_steps - 1 if warm else self.lower_bound(x)
+            low = self._previous_steps - self.hold if warm else self.lower_bound(x)
             steps, value, controls, nit = self._upward(x, low)
         if steps == 0:
             self._predicted, self._previous_steps = None, 0
@@ -143,10 +158,13 @@ class RestToRestFeedback:
             return FeedbackDecision(0, 0.0, np.zeros(0), math.nan, warm, False, message, nit, math.nan,
                                     time.perf_counter() - start)  # fmt: skip
         action = float(np.float32(controls[0]))
-        self._predicted = np.array(zoh_step(*(float(v) for v in x), min(1.0, max(-1.0, action)), self._zoh))
+        predicted = tuple(float(v) for v in x)
+        for _ in range(min(self.hold, steps)):
+            predicted = zoh_step(*predicted, min(1.0, max(-1.0, action)), self._zoh)
+        self._predicted = np.array(predicted)
         self._previous_steps = steps
         message = f"N* = {steps} steps ({steps * self.task.dt:.6g} s), inflation {value:.4f}" + (
-            " (warm: the previous decision bounds N* >= N_prev - 1)" if warm else ""
+            f" (warm: the previous decision bounds N* >= N_prev - {self.hold})" if warm else ""
         )
         return FeedbackDecision(steps, action, controls, value, warm, True, message, nit, steps * self.task.dt,
                                 time.perf_counter() - start)  # fmt: skip
@@ -155,6 +173,9 @@ class RestToRestFeedback:
         optimum = solve_discrete_rest_to_rest(self.task, target=self.target, joint=self.joint, max_steps=self.max_steps)
         if optimum.steps == 0:
             return 0, math.nan, np.zeros(0), optimum.nit
+        if self.hold > 1:  # the env's own N* bounds the held one from below
+            steps, value, controls, nit = self._upward(np.zeros(4), optimum.steps)
+            return steps, value, controls, nit + optimum.nit
         return optimum.steps, optimum.inflation, optimum.controls, optimum.nit
 
     def _upward(self, x: FloatArray, low: int) -> tuple[int, float, FloatArray, int]:
@@ -162,7 +183,7 @@ class RestToRestFeedback:
         nit = 0
         for steps in range(max(1, low), self.max_steps + 1):
             nit += 1
-            value, controls = least_inflation(self.joint, self.task.dt, steps, x, self.box)
+            value, controls = least_inflation(self.joint, self.task.dt, steps, x, self.box, self.hold)
             if value <= 1.0 and controls is not None:
                 return steps, value, controls, nit
         return 0, math.nan, np.zeros(0), nit

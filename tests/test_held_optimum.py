@@ -72,3 +72,47 @@ def test_a_bad_hold_is_refused_by_name(hold):
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
     with pytest.raises(ValueError, match="hold must be an integer >= 1"):
         solve_held_rest_to_rest(task, hold)
+
+
+@pytest.mark.parametrize("case", ["A", "C"])
+def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(case):
+    from optimal.rest_to_rest_feedback import RestToRestFeedback
+
+    env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
+    task = env.unwrapped.task
+    feedback = RestToRestFeedback(task, hold=4)
+    env.reset(seed=0)
+    warm = []
+    while True:
+        decision = feedback.decide(env.unwrapped.state)
+        warm.append(decision.warm)
+        _, _, terminated, truncated, info = env.step(np.array([decision.action], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert terminated
+    assert round(info["time"] / task.dt) == solve_held_rest_to_rest(task, 4).steps
+    assert all(warm[1:])  # nominal: every later decision is the predicted state, one LP each
+
+
+def test_the_held_feedback_from_a_moving_state_matches_a_cold_search():
+    from optimal.discrete import least_inflation
+    from optimal.rest_to_rest_feedback import RestToRestFeedback
+
+    task = gym.make("ViscoElasticRestToRestB-v0").unwrapped.task
+    feedback = RestToRestFeedback(task, hold=4)
+    state = np.array([3.0, 0.2, 1.0, -0.3])
+    decision = feedback.decide(state)
+    box = task.goal_box(None)
+    # the first feasible N from 1 up, with the same holding, by the plain LP
+    cold = next(n for n in range(1, task.max_steps + 1) if least_inflation(task.joint, task.dt, n, state, box, 4)[0] <= 1.0)
+    assert decision.success and decision.steps == cold
+    blocks = [decision.controls[i : i + 4] for i in range(0, len(decision.controls), 4)]
+    assert all(np.all(block == block[0]) for block in blocks)  # each control held for 4 steps
+
+
+def test_a_bad_hold_of_the_feedback_is_refused_by_name():
+    from optimal.rest_to_rest_feedback import RestToRestFeedback
+
+    task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
+    with pytest.raises(ValueError, match="hold must be an integer >= 1"):
+        RestToRestFeedback(task, hold=0)

@@ -23,15 +23,15 @@ training wrappers (a potential-based shaping leaves the optimal policy unchanged
 step of each decision, and the label of a decision is the expert's action for that decision, asked at
 that first step. The setting ``expert`` says which optimum answers:
 
-- ``"decision"`` (default): the optimum with the *learner's* decision period, ``repeat * dt`` (the
-  LP with a step of ``repeat * dt`` -- exact, since the joint is linear time-invariant and a held
-  action over ``repeat`` steps is the zero-order hold over ``repeat * dt``; the VSA feedback's action
-  for a step of ``repeat * dt``, the sign that holds for most of it). It is optimal among policies
-  that decide when the learner decides, up to arrivals between two decisions (the LP checks the goal
-  box at decision instants only; the env ends the episode at any step inside it). Measured on
-  rest-to-rest A: it arrives at 9.2 s against the env's :math:`N^* dt` = 9.1 s (score 0.989; no
-  policy deciding every 4 steps is in the box at a decision instant sooner), 52 LPs for the 46
-  decisions of an episode (0.08 s).
+- ``"decision"`` (default): the optimum of a policy with the *learner's* decision period: the LP
+  feedback with each control held for ``repeat`` env steps (``RestToRestFeedback(..., hold=repeat)``:
+  the LP on block sums of the env's own columns, the goal box checked at every env step as the
+  wrapper does); the VSA feedback's action for a step of ``repeat * dt``, the sign that holds for most
+  of it. It is optimal among policies that decide when the learner decides. Measured under
+  ``ActionRepeat(4)``: rest-to-rest A arrives at 9.15 s (183 steps, against the env's own
+  :math:`N^* dt` = 9.1 s: score 0.9945, the best any policy deciding every 4 steps can do,
+  :func:`optimal.discrete.solve_held_rest_to_rest`), B and C at the env's own 7.80 s and 7.10 s;
+  56, 48 and 45 LPs for the 46, 39 and 36 decisions (0.1 s an episode).
 - ``"step"``: the optimum at the env's own ``dt``, its first-step action held for the whole
   decision. It is optimal only at the env's ``dt``: held for ``repeat`` steps it is a different,
   suboptimal policy (rest-to-rest A: 12.85 s against 9.1 s, and 3209 LPs for 65 decisions, 7 s, as
@@ -60,10 +60,9 @@ does not follow the advantages of a random critic.
 the machine shared with a benchmark; the score of the trainer's validation episodes right after
 pretraining, before any RL): VSA linear T = 2 s, PPO 0.999 after BC (8 s, 5 s of it the expert) and
 after DAgger (31 s; the clone follows the expert's trajectory, so its rollouts add no new state),
-SAC 0.998 after BC (6 s); rest-to-rest A, PPO 0.634 after BC (arriving at 14.35 s against 9.1 s;
-11 s) and 0.973 after DAgger (9.35 s; 26 s, 6 s of it the expert), SAC 0.843 after BC (10.8 s;
-9 s). The rest-to-rest clones are fragile: with the fit's last batch of each epoch a remainder
-(before batches were balanced) the same runs gave PPO 0.677 after BC and 0.831 after DAgger. A
+SAC 0.998 after BC (6 s); rest-to-rest A with the held expert, PPO 0.768 after BC (arriving at
+11.85 s; 45 s) and 0.989 after DAgger (9.2 s; 49 s, 17 s of it the expert). With the earlier expert
+(the LP at 4 dt, arriving on the 0.2 s grid at 9.2 s) the same runs gave 0.634 and 0.973. A
 bang-bang policy whose switching decisions are slightly off arrives late, and BC's states do not
 teach it to recover; DAgger's do.
 
@@ -83,7 +82,6 @@ does.)
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -139,18 +137,17 @@ class Expert:
 
 
 class RestToRestExpert(Expert):
-    """The LP feedback of :mod:`optimal.rest_to_rest_feedback` at the expert's period."""
+    """The LP feedback of :mod:`optimal.rest_to_rest_feedback` with each action held for the expert's period."""
 
     def start(self) -> None:
-        """Bind the LP to the episode's joint and target, with a step of ``period * dt``."""
+        """Bind the LP to the episode's joint and target; controls held for ``period`` env steps."""
         from agents.problems import problem_of
         from agents.problems.rest_to_rest import _search_horizon
         from optimal.rest_to_rest_feedback import RestToRestFeedback
 
         episode = problem_of(self.env).episode(self.env)
-        task = episode.task if self.period == 1 else dataclasses.replace(episode.task, dt=episode.task.dt * self.period)
         self.feedback = RestToRestFeedback(
-            task, joint=episode.joint, target=episode.target, max_steps=math.ceil(_search_horizon(episode) / self.period)
+            episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=self.period
         )
 
     def _action(self) -> float | None:
