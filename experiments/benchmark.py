@@ -371,6 +371,16 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     }
 
 
+def current_hyperparameters(job: TrainingJob) -> dict[str, Any]:
+    """The hyperparameters ``job`` would train with now (its YAML block and overrides), as ``config.json`` records them."""
+    from agents.hyperparams import load_hyperparams
+
+    block = load_hyperparams(job.algo, job.env_id)
+    block.update(dict(job.overrides))
+    recorded = {key: repr(value) if callable(value) else value for key, value in block.items()}
+    return json.loads(json.dumps(recorded, default=str))
+
+
 def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     return training_result(job, runs_dir)
 
@@ -512,10 +522,13 @@ class BenchmarkRun:
         A protocol that changes a unit's budget or settings keeps its name: the unit is trained again rather
         than its old file standing for the new job.
         """
-        recorded = json.loads(path.read_text()).get("job", {})
+        record = json.loads(path.read_text())
+        recorded = record.get("job", {})
         expected = json.loads(json.dumps(asdict(job), default=_json_default))
         defaults = json.loads(json.dumps(asdict(TrainingJob(job.env_id, job.algo, job.seed, None, 0)), default=_json_default))
         differing = [key for key, value in expected.items() if recorded.get(key, defaults[key]) != value]
+        if record.get("config", {}).get("hyperparams") != current_hyperparameters(job):
+            differing.append("hyperparameters (the YAML block)")
         if differing and str(path) not in self.warned:
             self.warned.add(str(path))
             self.log(f"redone: {path.name} was trained under another job ({', '.join(differing)} differ)")

@@ -166,6 +166,13 @@ def test_a_unit_whose_job_changed_is_trained_again(finished):
     record["job"].pop("guided")
     path.write_text(json.dumps(record))
     assert second not in rerun.pending_training()
+    # a change of the YAML block (e.g. tuned settings) is another job too
+    original = path.read_text()
+    record["config"]["hyperparams"]["learning_rate"] = 0.123
+    path.write_text(json.dumps(record))
+    assert second in rerun.pending_training()
+    assert any("hyperparameters (the YAML block)" in line for line in lines)
+    path.write_text(original)
 
 
 def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished, monkeypatch, tmp_path, capsys):
