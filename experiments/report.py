@@ -105,7 +105,8 @@ def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
 def budget_lines(results: dict[str, Any]) -> list[str]:
     """Per algorithm over every agent of the protocol: its budget, what it reached in it, and what limits it."""
     groups: dict[str, list[dict[str, Any]]] = {}
-    for run in [*results["agents"], *results["track_agents"]]:
+    runs = {run["run_dir"]: run for run in [*results["agents"], *results["track_agents"]]}  # a family's are in both
+    for run in runs.values():
         groups.setdefault(agent_label(run), []).append(run)
     if not groups:
         return []
