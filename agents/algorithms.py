@@ -31,7 +31,11 @@ class AlgorithmSpec:
     title: str
     """How the report names it."""
     benchmarked: bool = True
-    """Whether the benchmark protocols train it (TQC and CrossQ wait for their tuning)."""
+    """Whether the benchmark protocols train it on the fixed presets (TQC and CrossQ wait for their tuning)."""
+    search_space: str | None = None
+    """``"module:function"`` sampling its hyperparameters from an Optuna trial (``ejgym tune``); ``None``: not tuned."""
+    on_tracks: bool = True
+    """Whether the full protocol's tracks (families, disturbances) also train it (a third, tuned algorithm: presets only)."""
 
     def load_class(self) -> Any:
         """The algorithm's class, imported on first use (sb3-contrib only when asked for)."""
@@ -47,7 +51,16 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
     spec.name: spec
     for spec in (
         AlgorithmSpec("ppo", "stable_baselines3", "PPO", False, eval_freq=50_000, quick_timesteps=400_000, title="PPO"),
-        AlgorithmSpec("sac", "stable_baselines3", "SAC", True, eval_freq=2_000, quick_timesteps=16_000, title="SAC"),
+        AlgorithmSpec(
+            "sac",
+            "stable_baselines3",
+            "SAC",
+            True,
+            eval_freq=2_000,
+            quick_timesteps=16_000,
+            title="SAC",
+            search_space="agents.search_spaces:sample_sac",
+        ),
         AlgorithmSpec(
             "tqc",
             "sb3_contrib",
@@ -56,7 +69,9 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             eval_freq=2_000,
             quick_timesteps=16_000,
             title="TQC",
+            search_space="agents.search_spaces:sample_tqc",
             benchmarked=False,
+            on_tracks=False,
         ),
         AlgorithmSpec(
             "crossq",
@@ -66,7 +81,9 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             eval_freq=2_000,
             quick_timesteps=16_000,
             title="CrossQ",
+            search_space="agents.search_spaces:sample_crossq",
             benchmarked=False,
+            on_tracks=False,
         ),
     )
 }

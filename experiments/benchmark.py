@@ -142,8 +142,10 @@ QUICK_WALL_CLOCK = 90.0
 STEP_CAP = 50_000_000
 """The step cap of a wall-clock-budgeted agent: far beyond what minutes reach, so that the clock ends the run."""
 
-TRACK_ALGORITHMS = ("ppo", "sac")
-"""The algorithms the tracks train (the fixed presets also get the tuned third one, :func:`preset_algorithms`)."""
+
+def track_algorithms() -> tuple[str, ...]:
+    """The algorithms the tracks train: the benchmarked ones that are also ``on_tracks`` (:mod:`agents.algorithms`)."""
+    return tuple(spec.name for spec in benchmarked() if spec.on_tracks)
 
 
 def preset_algorithms() -> tuple[str, ...]:
@@ -165,7 +167,7 @@ def track_jobs(
 
     Generalisation: each randomised family of a problem, its reference policies on its held-out set
     of ``episodes["generalisation"]`` episodes and, with ``train``, agents trained on the family
-    (3 seeds of each of :data:`TRACK_ALGORITHMS`, the best model chosen on validation episodes), with
+    (3 seeds of each of :func:`track_algorithms`, the best model chosen on validation episodes), with
     their worst held-out episodes replayed. Robustness: each problem's quick presets under its default
     disturbance: the open-loop and the feedback optimum, the agents trained without the disturbance and,
     with ``train``, agents trained under it. ``wall_clock``: the agents' budget (``None``: their YAML steps).
@@ -180,7 +182,7 @@ def track_jobs(
                     EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
                 )
             if train:
-                for algo in TRACK_ALGORITHMS:
+                for algo in track_algorithms():
                     for seed in (0, 1, 2):
                         job = budgeted(family, algo, seed, wall_clock, eval_episodes=10)
                         training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
@@ -201,7 +203,7 @@ def track_jobs(
                     )
                 )
             seeds = (0, 1, 2) if train else (0,)
-            for algo in TRACK_ALGORITHMS:
+            for algo in track_algorithms():
                 for seed in seeds:
                     agent = budgeted(env_id, algo, seed, wall_clock).name
                     evaluations.append(

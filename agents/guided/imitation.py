@@ -180,22 +180,18 @@ class VSAExpert(Expert):
             return None
 
 
-EXPERTS: dict[str, type[Expert]] = {
-    "rest-to-rest": RestToRestExpert,
-    "energy-pumping": VSAExpert,
-    "throwing": VSAExpert,
-}
-"""The expert of each problem (:data:`agents.problems.PROBLEMS`), by the problem's name."""
-
-
 def make_expert(env: gym.Env, timing: str = "decision") -> Expert:
-    """The expert of ``env``'s problem (a ``ValueError`` for a problem without one)."""
-    from agents.problems import problem_of
+    """The expert of ``env``'s problem (its :attr:`Problem.expert`; a ``ValueError`` for a problem without one)."""
+    import importlib
 
-    name = problem_of(env).name
-    if name not in EXPERTS:
-        raise ValueError(f"no optimal feedback expert for the {name} problem; experts exist for {', '.join(EXPERTS)}")
-    return EXPERTS[name](env, timing)
+    from agents.problems import PROBLEMS, problem_of
+
+    problem = problem_of(env)
+    if problem.expert is None:
+        having = ", ".join(name for name, other in PROBLEMS.items() if other.expert is not None)
+        raise ValueError(f"no optimal feedback expert for the {problem.name} problem; experts exist for {having}")
+    module, name = problem.expert.split(":")
+    return getattr(importlib.import_module(module), name)(env, timing)
 
 
 # ---------------------------------------------------------------------- the dataset

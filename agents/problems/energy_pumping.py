@@ -116,6 +116,7 @@ class VSAProblem(Problem):
     # Behaviour cloning of the feedback optimum scores 0.999 on linear T2 before any RL (8 s; DAgger adds nothing
     # there: the clone stays on the expert's trajectory), 2026-12-15, agents/guided/imitation.py.
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "bc")
+    expert: ClassVar[str | None] = "agents.guided.imitation:VSAExpert"
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset
     springs' torque at the deflection scale is 1.4-5.7 N m for the linear pair)."""

@@ -144,6 +144,7 @@ class RestToRestProblem(Problem):
     # DAgger's clone of the LP feedback scores 0.973 on case A before any RL (26 s); behaviour cloning 0.63, PPO
     # with the start-state curriculum 0.88 after 2 min (one seed each, 2026-12-15, agents/guided/imitation.py).
     guided_training = ("ppo", "dagger")
+    expert = "agents.guided.imitation:RestToRestExpert"
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
