@@ -33,7 +33,7 @@ from agents.algorithms import ALGORITHMS, benchmarked
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import cached_optima
-from experiments.processes import Interrupted, Task, run_in_workers
+from experiments.processes import Interrupted, Task, commit_file, run_in_workers
 from experiments.result_files import (
     ERRATA_PREFIX,
     is_complete,
@@ -571,24 +571,9 @@ class BenchmarkRun:
         self._finished(self.agent_path(job), result, job.name)
 
     def _commit(self, path: Path, message: str) -> None:
-        """Commit one file and only it; a busy index (another git command) is retried, a failure only logged.
-
-        A sweep runs for hours beside other work in the same checkout, so a commit that cannot be
-        made must not stop it: the file stays in the work tree and the next run commits it.
-        """
-        for attempt in range(10):
-            added = subprocess.run(["git", "add", "--", str(path)], capture_output=True, text=True)
-            if added.returncode == 0:
-                staged = subprocess.run(["git", "diff", "--cached", "--quiet", "--", str(path)], capture_output=True)
-                if staged.returncode == 0:
-                    return  # nothing to commit: the file is already committed as it is
-                committed = subprocess.run(
-                    ["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True, text=True
-                )
-                if committed.returncode == 0:
-                    return
-            time.sleep(1.0 + attempt)
-        self.log(f"warning: could not commit {path}; it stays in the work tree")
+        """Commit one file and only it (:func:`experiments.processes.commit_file`); a failure is only logged."""
+        if not commit_file(path, message):
+            self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
         """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""

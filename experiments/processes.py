@@ -346,3 +346,26 @@ def _stop(running: dict[str, Any], results: Any, on_result: Callable[[str, Any],
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
+
+
+def commit_file(path: str | Path, message: str, attempts: int = 10) -> bool:
+    """``git commit`` one file and only it; True when it is committed as it is now.
+
+    A sweep runs for hours beside other work in the same checkout (a second sweep, a study, the
+    developer's own git commands), so a busy index is retried with a growing pause, and a commit
+    that still cannot be made is reported, not raised: the file stays in the work tree and the
+    next commit of it takes it along.
+    """
+    import subprocess
+
+    for attempt in range(attempts):
+        added = subprocess.run(["git", "add", "--", str(path)], capture_output=True, text=True)
+        if added.returncode == 0:
+            staged = subprocess.run(["git", "diff", "--cached", "--quiet", "--", str(path)], capture_output=True)
+            if staged.returncode == 0:
+                return True  # nothing to commit: the file is already committed as it is
+            committed = subprocess.run(["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True, text=True)
+            if committed.returncode == 0:
+                return True
+        time.sleep(1.0 + attempt)
+    return False

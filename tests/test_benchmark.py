@@ -344,3 +344,23 @@ def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finishe
     # the summary names the best pure-RL agent, and the guided one apart
     sentence = next(line for line in report.splitlines() if line.startswith("- ") and "PPO is closest" in line)
     assert "Trained with the optimum (not pure RL): PPO + start-state curriculum (guided) 0.500." in sentence
+
+
+def test_commit_file_reports_an_index_that_stays_busy_instead_of_raising(tmp_path, monkeypatch):
+    import subprocess
+
+    from experiments.processes import commit_file
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.email", "test@example.com"], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
+    monkeypatch.chdir(tmp_path)
+    journal = tmp_path / "study.log"
+    journal.write_text("trial 0\n")
+    (tmp_path / ".git" / "index.lock").write_text("")  # a git command that never finishes
+    assert commit_file(journal, "tuning: trial 0", attempts=2) is False
+    (tmp_path / ".git" / "index.lock").unlink()
+    journal.write_text("trial 0\ntrial 1\n")
+    assert commit_file(journal, "tuning: trial 1") is True  # the next commit takes the file along as it is now
+    shown = subprocess.run(["git", "show", "HEAD:study.log"], capture_output=True, text=True, check=True).stdout
+    assert shown == "trial 0\ntrial 1\n"

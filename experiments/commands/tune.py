@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from pathlib import Path
 
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) a study, or print the trials of a journal."""
+    from experiments.processes import commit_file
     from experiments.tuning import StudySpec, best_block, open_study, run_study, trials_table
 
     if args.show is not None:
@@ -35,9 +35,9 @@ def run(args: argparse.Namespace) -> int:
     spec = StudySpec(args.algo, args.env, args.trials, args.wall_clock * 60.0, args.eval_freq, args.seed)
 
     def commit(journal: Path, line: str) -> None:
-        done = subprocess.run(["git", "add", str(journal)], capture_output=True, text=True)
-        if done.returncode == 0:
-            subprocess.run(["git", "commit", "-q", "-m", f"tuning {spec.name}: {line}", "--", str(journal)], check=False)
+        # two studies may run in one checkout: a busy index is retried, a failed commit only reported
+        if not commit_file(journal, f"tuning {spec.name}: {line}"):
+            print(f"warning: could not commit {journal}; it stays in the work tree")
 
     study = run_study(spec, args.out, args.runs, after_trial=commit if args.commit else None)
     print(best_block(study))
