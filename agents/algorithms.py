@@ -36,6 +36,8 @@ class AlgorithmSpec:
     """``"module:function"`` sampling its hyperparameters from an Optuna trial (``ejgym tune``); ``None``: not tuned."""
     on_tracks: bool = True
     """Whether the full protocol's tracks (families, disturbances) also train it (a third, tuned algorithm: presets only)."""
+    in_quick: bool = True
+    """Whether the quick benchmark trains it too (its 10 minutes hold two algorithms on the quick presets)."""
 
     def load_class(self) -> Any:
         """The algorithm's class, imported on first use (sb3-contrib only when asked for)."""
@@ -72,6 +74,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             search_space="agents.search_spaces:sample_tqc",
             benchmarked=False,
             on_tracks=False,
+            in_quick=False,
         ),
         AlgorithmSpec(
             "crossq",
@@ -84,6 +87,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             search_space="agents.search_spaces:sample_crossq",
             benchmarked=False,
             on_tracks=False,
+            in_quick=False,
         ),
     )
 }

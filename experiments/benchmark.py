@@ -236,6 +236,7 @@ def quick_protocol() -> Protocol:
         for problem in PROBLEMS.values()
         for env_id in problem.quick_presets
         for spec in benchmarked()
+        if spec.in_quick
     )
     # A slice of the tracks: the references on a few held-out and disturbed episodes, the quick agents disturbed.
     _, evaluations = track_jobs({"generalisation": 10, "robustness": 2}, train=False)

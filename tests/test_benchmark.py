@@ -364,3 +364,17 @@ def test_commit_file_reports_an_index_that_stays_busy_instead_of_raising(tmp_pat
     assert commit_file(journal, "tuning: trial 1") is True  # the next commit takes the file along as it is now
     shown = subprocess.run(["git", "show", "HEAD:study.log"], capture_output=True, text=True, check=True).stdout
     assert shown == "trial 0\ntrial 1\n"
+
+
+def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
+    import dataclasses
+
+    from agents.algorithms import ALGORITHMS
+
+    monkeypatch.setitem(ALGORITHMS, "tqc", dataclasses.replace(ALGORITHMS["tqc"], benchmarked=True))
+    protocol = bench.full_protocol()
+    tqc = [job for job in protocol.training if job.algo == "tqc"]
+    assert {(job.env_id, job.seed) for job in tqc} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
+    assert not any(job.tag or job.guided for job in tqc)  # neither the tracks nor the guided rows
+    assert len(protocol.training) * bench.FULL_WALL_CLOCK / 2 / 3600 <= 8.0  # still within the 8 hours
+    assert {job.algo for job in bench.quick_protocol().training} == {"ppo", "sac"}  # the quick job keeps its 10 minutes
