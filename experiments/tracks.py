@@ -47,6 +47,7 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
 
 def _add(entries: dict[str, list[dict[str, Any]]], env_id: str, label: str, kind: str, episodes: list[Any], run: Any) -> None:
     rows = entries.setdefault(env_id, [])
+    episodes = [{**episode, "run": run} for episode in episodes]  # which agent (seed) played it, once pooled
     for row in rows:
         if row["label"] == label:
             row["episodes"] += episodes
@@ -159,7 +160,11 @@ def _worst(rows: list[dict[str, Any]]) -> list[str]:
         parameters = episode.get("parameters") or {}
         described = ", ".join(f"{k} = {v:.3g}" for k, v in parameters.items() if k != "u_max")
         target = f", target {episode['target']:.3g} m" if "target" in episode else ""
-        lines.append(f"- seed {episode['seed']}: score {episode['score']:.3f}{target}{'; ' + described if described else ''}")
+        run = episode.get("run")
+        agent = f" (agent seed {str(run).rsplit('__', 1)[-1]})" if run is not None else ""
+        lines.append(
+            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{target}{'; ' + described if described else ''}"
+        )
     return [*lines, ""]
 
 

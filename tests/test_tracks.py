@@ -117,6 +117,8 @@ def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished)
     generalisation = text.split("## Generalisation")[1].split("## Robustness")[0]
     assert "| `ViscoElasticRestToRest-v0` | PPO | 3 (1 seed) |" in generalisation
     assert "trained undisturbed" not in generalisation
+    # a pooled row's worst episodes say which agent played them (the same episode seed recurs across agent seeds)
+    assert f"- episode seed {scored[0]['seed']} (agent seed 0): score {scored[0]['score']:.3f}" in generalisation
 
 
 def test_an_agent_trained_again_makes_its_evaluations_stale(finished, tmp_path):
