@@ -167,6 +167,101 @@ def least_inflation(
     return float(result.x[-1]), (np.repeat(controls, hold)[:steps] if hold > 1 else controls)
 
 
+DUAL_MARGIN = 1e-7
+r"""A horizon is skipped as infeasible only when its dual bound exceeds :math:`1` by this much (the LP's
+own feasibility tolerance), so that the bound never decides a horizon the LP would call feasible."""
+
+
+def dual_direction(result: OptimizeResult) -> FloatArray | None:
+    r"""The dual multipliers of :func:`box_inflation_lp` as one vector :math:`y` with :math:`\|y\|_1 \le 1`.
+
+    ``None`` when the solver gave none. Scipy's marginals of the ``<=`` rows are :math:`\le 0`; the upper
+    faces (:math:`C u + o \le s`) count positively, the lower ones negatively.
+    """
+    marginals = getattr(getattr(result, "ineqlin", None), "marginals", None)
+    if marginals is None or len(marginals) != 8 or not np.all(np.isfinite(marginals)):
+        return None
+    y = -np.asarray(marginals[:4], dtype=np.float64) + np.asarray(marginals[4:], dtype=np.float64)
+    norm = float(np.sum(np.abs(y)))
+    return y / norm if norm > 1.0 else y
+
+
+def inflation_bound(columns: FloatArray, offset: FloatArray, y: FloatArray) -> float:
+    r"""A lower bound on the least inflation :math:`s^* = \min_{|u_k| \le 1} \|C u + o\|_\infty` from any :math:`\|y\|_1 \le 1`.
+
+    Weak duality: :math:`\|z\|_\infty \ge y^\top z` for every such :math:`y`, so
+    :math:`s^* \ge \min_{|u| \le 1} y^\top (C u + o) = y^\top o - \|C^\top y\|_1`. Exact for the optimal dual of
+    the same LP, and a certificate of infeasibility (:math:`s^* > 1`) for nearby states and horizons
+    at the cost of a matrix-vector product instead of an LP.
+    """
+    return float(y @ offset - np.sum(np.abs(y @ columns)))
+
+
+class HorizonLPs:
+    r"""The box-inflation LPs of one joint, step, box and hold, for every horizon up to ``max_steps``.
+
+    The columns :math:`\Phi^{k}\Gamma` and the powers :math:`\Phi^N` are built once (the same repeated
+    products as :func:`reachable_columns`, so every LP is the one :func:`least_inflation` would solve,
+    to the bit). :meth:`infeasible` first tries the dual directions of the LPs solved so far
+    (:func:`inflation_bound`): an upward search from a lower bound on :math:`N^*`, whose horizons below
+    :math:`N^*` are all infeasible, then solves an LP only where no known direction proves it.
+    """
+
+    def __init__(self, joint: ViscoElasticJoint, dt: float, box: GoalBox, max_steps: int, hold: int = 1) -> None:
+        """Build the columns and powers for horizons ``1 .. max_steps``."""
+        check_lp_steps(max_steps, dt)
+        self.hold, self.box, self.max_steps = int(hold), box, int(max_steps)
+        phi, gamma = zoh_matrices(joint, dt)
+        self._columns = np.empty((4, max_steps))  # column max_steps-1-k is Phi^k Gamma
+        self._powers = np.empty((max_steps + 1, 4, 4))
+        vector, power = np.array(gamma, dtype=np.float64), np.eye(4)
+        self._powers[0] = power
+        for k in range(max_steps):
+            self._columns[:, max_steps - 1 - k] = vector
+            vector = phi @ vector
+            power = phi @ power
+            self._powers[k + 1] = power
+        self._scale = 1.0 / box.half_widths
+        self._directions: dict[int, FloatArray] = {}
+        self._last: FloatArray | None = None
+        self.lps = 0
+        """Linear programs solved so far."""
+        self.skipped = 0
+        """Horizons proved infeasible by a dual bound, without an LP."""
+
+    def problem(self, steps: int, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The scaled ``(columns, offset)`` of the LP for ``steps`` steps from ``state`` (held columns summed)."""
+        if not 1 <= steps <= self.max_steps:
+            raise ValueError(f"steps must lie in [1, {self.max_steps}], got {steps}")
+        columns = self._columns[:, self.max_steps - steps :]
+        if self.hold > 1:
+            columns = np.add.reduceat(columns, np.arange(0, steps, self.hold), axis=1)
+        offset = (self._powers[steps] @ state - self.box.center) * self._scale
+        return columns * self._scale[:, None], offset
+
+    def proved_infeasible(self, steps: int, state: FloatArray) -> bool:
+        """Whether a known dual direction proves that ``steps`` steps cannot reach the box from ``state``."""
+        columns, offset = self.problem(steps, state)
+        for y in (self._directions.get(steps), self._directions.get(steps - 1), self._last):
+            if y is not None and inflation_bound(columns, offset, y) > 1.0 + DUAL_MARGIN:
+                self.skipped += 1
+                return True
+        return False
+
+    def solve(self, steps: int, state: FloatArray) -> tuple[float, FloatArray | None]:
+        """``(s*, u)`` as :func:`least_inflation` returns them; the LP's dual direction is kept for later bounds."""
+        columns, offset = self.problem(steps, state)
+        result = box_inflation_lp(columns, offset)
+        self.lps += 1
+        if result.status != 0:
+            return math.inf, None
+        y = dual_direction(result)
+        if y is not None:
+            self._directions[steps] = self._last = y
+        controls = np.clip(result.x[:-1], -1.0, 1.0)
+        return float(result.x[-1]), (np.repeat(controls, self.hold)[:steps] if self.hold > 1 else controls)
+
+
 def replay(
     task: RestToRestTask,
     joint: ViscoElasticJoint,

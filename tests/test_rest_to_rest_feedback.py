@@ -95,6 +95,48 @@ def test_bench_times_the_feedback(capsys):
     assert (
         main(["bench", "rest-to-rest", "--repeats", "1", "--lp-repeats", "1", "--lp-dt", "0.05", "--feedback", "--json"]) == 0
     )
-    feedback = json.loads(capsys.readouterr().out)["feedback"]
+    out = json.loads(capsys.readouterr().out)
+    feedback = out["feedback"]
     assert feedback["decisions"] == feedback["terminated_at_step"] == 182
     assert 0.0 < feedback["median_s"] <= feedback["max_s"]
+    noisy = out["feedback_force_noise_0.1"]
+    assert noisy["terminated_at_step"] == noisy["decisions"] > 0  # it re-plans and arrives
+    assert noisy["skipped_by_dual_bounds"] > noisy["linear_programs"]  # most horizons passed without an LP
+
+
+@pytest.mark.parametrize("hold", [1, 2])
+def test_horizons_skipped_by_dual_bounds_are_infeasible(hold):
+    """One feedback reused over many states: the dual directions kept from earlier LPs (other states,
+    other horizons) skip horizons without an LP, and N* is still the exhaustive search's."""
+    task = make_rest_to_rest_task("C", dt=0.5)
+    scales = task.scales.as_array()
+    rng = np.random.default_rng(11)
+    feedback = RestToRestFeedback(task, max_steps=LIMIT, hold=hold)
+    skipped = 0
+    for _ in range(10):
+        state = rng.uniform(-0.6, 0.6, 4) * scales + np.array([rng.uniform(0.2, 0.8) * task.target, 0, 0, 0])
+        box = task.goal_box()
+        feasible = [n for n in range(1, LIMIT + 1) if least_inflation(task.joint, task.dt, n, state, box, hold)[0] <= 1.0]
+        decision = feedback.decide(state)
+        assert decision.steps == (feasible[0] if feasible else 0)
+        skipped += decision.skipped
+    assert skipped > 0  # the bounds were used, so the comparison tested them
+
+
+def test_the_dual_bound_is_a_lower_bound_and_tight_at_the_lps_own_dual():
+    from optimal.discrete import HorizonLPs, inflation_bound
+
+    task = make_rest_to_rest_task("A", dt=0.2)
+    lps = HorizonLPs(task.joint, task.dt, task.goal_box(), task.max_steps)
+    rng = np.random.default_rng(3)
+    state = np.array([2.0, 0.1, 1.0, -0.2])
+    for steps in (10, 25, 40):
+        value, _ = lps.solve(steps, state)
+        columns, offset = lps.problem(steps, state)
+        own = lps._directions[steps]
+        assert inflation_bound(columns, offset, own) == pytest.approx(value, rel=1e-9)  # strong duality
+        for _ in range(50):  # weak duality: any y with |y|_1 <= 1 bounds s* from below
+            y = rng.normal(size=4)
+            y /= np.sum(np.abs(y)) * rng.uniform(1.0, 3.0)
+            assert inflation_bound(columns, offset, y) <= value + 1e-9
+        assert value == least_inflation(task.joint, task.dt, steps, state, task.goal_box())[0]  # the same LP, to the bit

@@ -165,9 +165,10 @@ def test_the_issue_checks_on_the_families(capsys):
     assert len({e["steps"] for e in episodes}) > 1  # episodes of their own final times
 
 
-@pytest.mark.slow
 def test_the_lp_feedback_arrives_in_every_episode_under_the_default_force_noise(capsys):
-    """The issue's check: `evaluate --policy lp --env ViscoElasticRestToRestA-v0 --env-kwargs force_noise=0.1`."""
+    """The issue's check: `evaluate --policy lp --env ViscoElasticRestToRestA-v0 --env-kwargs force_noise=0.1`.
+
+    About 1 s per episode since the dual bounds pass the infeasible horizons (it was 28 s, a slow test)."""
     from experiments.cli import main
 
     assert (

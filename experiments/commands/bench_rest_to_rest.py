@@ -49,7 +49,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--feedback",
         action="store_true",
-        help="also time the optimal feedback (N*(x) re-solved at every decision) over a nominal episode of case A at dt 0.05",
+        help=(
+            "also time the optimal feedback (N*(x) re-solved at every decision) over an episode of case A at dt 0.05, "
+            "nominal and under force noise 0.1"
+        ),
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
@@ -137,9 +140,11 @@ def run(args: argparse.Namespace) -> int:
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
     if args.feedback:
-        from optimal.rest_to_rest_feedback import benchmark_nominal_episode
+        from optimal.rest_to_rest_feedback import benchmark_episode, benchmark_nominal_episode
 
         out["feedback"] = benchmark_nominal_episode("A", 0.05)
+        # after a disturbance the previous decision's bound is lost: the search that the dual bounds speed up
+        out["feedback_force_noise_0.1"] = benchmark_episode("A", 0.05, seed=0, force_noise=0.1)
     if args.convergence:
         table = []
         for case in sorted(PRESETS):
@@ -185,6 +190,13 @@ def run(args: argparse.Namespace) -> int:
             f"optimal feedback, case A, dt 0.05: {fb['decisions']} decisions, arrived at step {fb['terminated_at_step']} "
             f"(N* {fb['steps_from_rest']:.0f}); per decision median {fb['median_s'] * 1e3:.1f} ms, max "
             f"{fb['max_s'] * 1e3:.1f} ms; episode {fb['total_s']:.2f} s"
+        )
+        noisy = out["feedback_force_noise_0.1"]
+        print(
+            f"  under force noise 0.1: {noisy['decisions']} decisions, arrived at step {noisy['terminated_at_step']}; per "
+            f"decision median {noisy['median_s'] * 1e3:.1f} ms, max {noisy['max_s'] * 1e3:.1f} ms; episode "
+            f"{noisy['total_s']:.2f} s; {noisy['linear_programs']} LPs, {noisy['skipped_by_dual_bounds']} horizons "
+            "passed by dual bounds"
         )
     if args.convergence:
         print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")
