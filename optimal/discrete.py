@@ -209,6 +209,9 @@ class HorizonLPs:
 
     def __init__(self, joint: ViscoElasticJoint, dt: float, box: GoalBox, max_steps: int, hold: int = 1) -> None:
         """Build the columns and powers for horizons ``1 .. max_steps``."""
+        for name, value in (("max_steps", max_steps), ("hold", hold)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
         check_lp_steps(max_steps, dt)
         self.hold, self.box, self.max_steps = int(hold), box, int(max_steps)
         phi, gamma = zoh_matrices(joint, dt)

@@ -85,6 +85,14 @@ def test_bad_input_is_refused_by_name():
         RestToRestFeedback(task).decide([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="max_steps"):
         RestToRestFeedback(task, max_steps=0)
+    from optimal.discrete import HorizonLPs
+
+    for bad in ({"max_steps": 0}, {"max_steps": 2.5}, {"hold": 0}, {"hold": True}):
+        arguments = {"max_steps": 10, "hold": 1, **bad}
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            HorizonLPs(task.joint, task.dt, task.goal_box(), **arguments)
+    with pytest.raises(ValueError, match=r"steps must lie in \[1, 10\]"):
+        HorizonLPs(task.joint, task.dt, task.goal_box(), 10).problem(11, np.zeros(4))
 
 
 def test_bench_times_the_feedback(capsys):
