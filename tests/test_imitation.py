@@ -16,6 +16,7 @@ from agents.train import TrainConfig, Trainer, make_training_env
 
 VSA = "VSAEnergyPumpingLinearT2-v0"
 REST = "ViscoElasticRestToRestA-v0"
+THROW = "VSAThrowingLinearT2-v0"  # the throwing objective: the expert maximises |q'(T)|
 TINY = {
     "ppo": {"n_envs": 2, "n_steps": 16, "batch_size": 16, "policy_kwargs": "dict(net_arch=[32, 32])"},
     "sac": {"learning_starts": 16, "batch_size": 16, "buffer_size": 1000, "policy_kwargs": "dict(net_arch=[32, 32])"},
@@ -75,7 +76,7 @@ def agreement(model: Any, observations: np.ndarray, actions: np.ndarray) -> floa
     return float(np.mean(np.abs(deterministic_actions(model, observations) - actions) <= 0.25))
 
 
-@pytest.mark.parametrize(("env_id", "algo"), [(VSA, "ppo"), (VSA, "sac"), (VSA, "crossq"), (REST, "ppo")])
+@pytest.mark.parametrize(("env_id", "algo"), [(VSA, "ppo"), (VSA, "sac"), (VSA, "crossq"), (REST, "ppo"), (THROW, "ppo")])
 def test_behaviour_cloning_makes_the_policy_act_as_the_expert(tmp_path: Any, env_id: str, algo: str) -> None:
     settings = {"method": "bc", "episodes": 3, "epochs": 300, "learning_rate": 3e-3}  # a tiny network: a faster fit
     model, method = fresh_model(tmp_path, env_id, algo, settings)
