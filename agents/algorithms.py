@@ -31,7 +31,7 @@ class AlgorithmSpec:
     title: str
     """How the report names it."""
     benchmarked: bool = True
-    """Whether the benchmark protocols train it on the fixed presets (TQC and CrossQ wait for their tuning)."""
+    """Whether the benchmark protocols train it on the fixed presets (CrossQ is not: TQC won the tuning, docs/tuning.md)."""
     search_space: str | None = None
     """``"module:function"`` sampling its hyperparameters from an Optuna trial (``ejgym tune``); ``None``: not tuned."""
     on_tracks: bool = True
@@ -72,7 +72,6 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             quick_timesteps=16_000,
             title="TQC",
             search_space="agents.search_spaces:sample_tqc",
-            benchmarked=False,
             on_tracks=False,
             in_quick=False,
         ),

@@ -196,8 +196,9 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
     presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag and not job.guided]
     assert {(job.env_id, job.algo, job.seed) for job in presets} == {
-        (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac") for seed in (0, 1, 2)
-    }
+        (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac", "tqc") for seed in (0, 1, 2)
+    }  # TQC: the tuned third algorithm (docs/tuning.md), on the fixed presets only
+    assert {job.algo for job in protocol.training if job.tag or job.env_id not in bench.ALL_PRESETS} == {"ppo", "sac"}
     from agents.guided import GUIDED
     from agents.problems import PROBLEMS
 

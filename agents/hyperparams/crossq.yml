@@ -1,10 +1,12 @@
 # CrossQ (sb3-contrib) hyperparameters in rl-baselines3-zoo's format, one block per env id (see ppo.yml).
 #
-# Not tuned yet: SAC's settings (sac.yml; reward normalisation, action repeat 4) with CrossQ's own
-# learning rate 1e-3 and policy delay 3 (its paper and sb3-contrib defaults). Its batch-normalised critic
-# is the point of the method; sb3-contrib's default critic (2048 x 2048) is cut to 256 x 256 to fit
-# this project's CPU budget. `python -m rl_zoo3.train --algo crossq --env <id> --gym-packages envs
-# --conf-file agents/hyperparams/crossq.yml`.
+# Tuned (issue 13, docs/tuning.md): `ejgym tune --algo crossq --env ViscoElasticRestToRestC-v0` and
+# `--env VSAEnergyPumpingCubicT4-v0`, 12 trials of 3 min each, 2026-12-15; each problem's block holds
+# the winner on its weakest preset. Rest-to-rest C: only one of 12 trials ever arrived (trial 9,
+# validation score 0.271: lr 7.4e-4, gamma 0.98, policy delay 1, critic 512x512); cubic VSA at 4 s:
+# 0.327 (trial 3: lr 2.8e-3, gamma 0.995, policy delay 1, learning starts 5000). Both below TQC's
+# winner (0.520, 0.426), so TQC is the third algorithm of the full protocol and CrossQ is not benchmarked.
+# `python -m rl_zoo3.train --algo crossq --env <id> --gym-packages envs --conf-file agents/hyperparams/crossq.yml`.
 
 ViscoElasticRestToRest-v0: &rest_to_rest
   n_timesteps: !!float 4e4
@@ -14,12 +16,15 @@ ViscoElasticRestToRest-v0: &rest_to_rest
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   learning_starts: 1000
-  gamma: 0.99
-  learning_rate: !!float 1e-3
-  policy_delay: 3
+  gamma: 0.98
+  learning_rate: !!float 7.38e-4
+  policy_delay: 1
   batch_size: 256
   buffer_size: 300000
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[512, 512]))"
+  n_envs: 1
+  train_freq: 1
+  gradient_steps: 1
 
 ViscoElasticRestToRestA-v0: *rest_to_rest
 ViscoElasticRestToRestB-v0: *rest_to_rest
@@ -33,13 +38,16 @@ VSAEnergyPumping-v0: &vsa
   env_kwargs: {reward_gamma: 0.9975}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
-  learning_starts: 1000
-  gamma: 0.99
-  learning_rate: !!float 1e-3
-  policy_delay: 3
+  learning_starts: 5000
+  gamma: 0.995
+  learning_rate: !!float 2.77e-3
+  policy_delay: 1
   batch_size: 256
   buffer_size: 300000
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))"
+  n_envs: 1
+  train_freq: 1
+  gradient_steps: 1
 
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa
