@@ -218,13 +218,15 @@ def track_jobs(
 
 
 def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """Each fixed preset's guided agents: the problem's guided method (:attr:`Problem.guided_training`), 3 seeds."""
+    """Each fixed preset's guided agents: the problem's guided method and its settings (:attr:`Problem.guided_training`,
+    :attr:`Problem.guided_settings`), 3 seeds."""
     jobs = []
     for problem in PROBLEMS.values():
         algo, method = problem.guided_training
+        guided = (("method", method), *sorted(problem.guided_settings.items()))
         for env_id in problem.presets:
             for seed in seeds:
-                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=(("method", method),)))
+                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=guided))
     return tuple(jobs)
 
 
@@ -367,11 +369,27 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "wall_clock_budget": job.wall_clock_budget,
         "kind": "guided" if job.guided else "agent",
         "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
+        "guided_settings": current_guided_settings(job),
         "learning_curve": summary["evaluations"],
         "evaluation": evaluation.as_dict(),
         "config": record,
         "run_dir": str(run_dir),
     }
+
+
+def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:
+    """The settings ``job``'s guided method would train with now (its defaults and the job's), JSON-ready; ``None``: pure RL.
+
+    Recorded with each guided agent: a changed default of the method (a new setting, another value)
+    makes the benchmark train the unit again, as a changed YAML block does.
+    """
+    if not job.guided:
+        return None
+    from agents.guided import GUIDED
+
+    settings = dict(job.guided)
+    method = GUIDED[settings.pop("method")].load_class()
+    return json.loads(json.dumps({**method.settings_defaults, **settings}, default=str))
 
 
 def current_hyperparameters(job: TrainingJob) -> dict[str, Any]:
@@ -532,6 +550,8 @@ class BenchmarkRun:
         differing = [key for key, value in expected.items() if recorded.get(key, defaults[key]) != value]
         if record.get("config", {}).get("hyperparams") != current_hyperparameters(job):
             differing.append("hyperparameters (the YAML block)")
+        if record.get("guided_settings") != current_guided_settings(job):
+            differing.append("the guided method's settings")
         if differing and str(path) not in self.warned:
             self.warned.add(str(path))
             self.log(f"redone: {path.name} was trained under another job ({', '.join(differing)} differ)")

@@ -379,3 +379,28 @@ def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
     assert not any(job.tag or job.guided for job in tqc)  # neither the tracks nor the guided rows
     assert len(protocol.training) * bench.FULL_WALL_CLOCK / 2 / 3600 <= 8.0  # still within the 8 hours
     assert {job.algo for job in bench.quick_protocol().training} == {"ppo", "sac"}  # the quick job keeps its 10 minutes
+
+
+def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_path, monkeypatch):
+    from dataclasses import asdict
+
+    from agents.guided.imitation import DAgger
+
+    job = bench.budgeted("ViscoElasticRestToRestA-v0", "ppo", 0, 300.0, guided=(("method", "dagger"),))
+    lines: list[str] = []
+    runner = BenchmarkRun(Protocol("g", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
+    path = tmp_path / "agent.json"
+    record = {
+        "job": json.loads(json.dumps(asdict(job), default=bench._json_default)),
+        "config": {"hyperparams": bench.current_hyperparameters(job)},
+        "guided_settings": bench.current_guided_settings(job),
+    }
+    path.write_text(json.dumps(record))
+    assert runner._same_job(path, job)
+    assert record["guided_settings"]["freeze_statistics"] is True  # the defaults are recorded, not only the job's
+    monkeypatch.setitem(DAgger.settings_defaults, "iterations", 12)  # a new default of the method
+    assert not runner._same_job(path, job)
+    assert any("the guided method's settings" in line for line in lines)
+    record.pop("guided_settings")  # a guided agent from before the settings were recorded: redone too
+    path.write_text(json.dumps(record))
+    assert not runner._same_job(path, job)

@@ -248,3 +248,26 @@ def test_the_registry_finds_both_methods() -> None:
     assert type(guided_method({"method": "dagger"}, context)) is DAgger
     with pytest.raises(ValueError, match="unknown setting"):
         guided_method({"method": "bc", "iterations": 3}, context)
+
+
+@pytest.mark.parametrize("freeze", [True, False])
+def test_the_clones_observation_statistics_stay_frozen_through_rl_and_a_save(tmp_path: Any, freeze: bool) -> None:
+    """RL's rollouts must not move the statistics the clone was fitted under (unless asked to), and a
+    saved and reloaded normaliser stays as it was."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    settings = {"method": "bc", "episodes": 1, "epochs": 5, "freeze_statistics": freeze}
+    model, method = fresh_model(tmp_path, VSA, "ppo", settings)
+    report = method.pretrain(model)
+    assert report.get("observation_statistics_frozen", False) is freeze
+    normalizer = model.get_vec_normalize_env()
+    mean = np.array(normalizer.obs_rms.mean)
+    model.learn(total_timesteps=64)  # RL rollouts through the normaliser
+    assert np.array_equal(normalizer.obs_rms.mean, mean) is freeze
+    normalizer.save(str(tmp_path / "vecnormalize.pkl"))
+    loaded = VecNormalize.load(str(tmp_path / "vecnormalize.pkl"), model.get_env().venv)
+    assert np.array_equal(loaded.obs_rms.mean, normalizer.obs_rms.mean)
+    loaded.reset()
+    loaded.step_async(np.zeros((loaded.num_envs, 1), dtype=np.float32))
+    loaded.step_wait()
+    assert np.array_equal(loaded.obs_rms.mean, normalizer.obs_rms.mean) is freeze

@@ -91,6 +91,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from agents.guided import GuidedMethod
 from agents.rollout import decision_period
@@ -303,6 +304,46 @@ def deterministic_actions(model: Any, observations: npt.ArrayLike) -> FloatArray
     return np.clip(actions.cpu().numpy().reshape(len(obs), -1)[:, 0].astype(np.float64), -1.0, 1.0)
 
 
+class FrozenRunningMeanStd(RunningMeanStd):
+    """Observation statistics that RL no longer moves: SB3's ``RunningMeanStd`` with ``update`` a no-op.
+
+    A module-level subclass (``VecNormalize`` checks the type), so that the ``VecNormalize`` holding
+    it pickles, saves with the run and loads for evaluation and resume, where it stays frozen.
+    """
+
+    def __init__(self, statistics: RunningMeanStd) -> None:
+        """Take over the mean, variance and count of ``statistics``."""
+        super().__init__(shape=np.shape(statistics.mean))
+        self.mean = np.array(statistics.mean, dtype=np.float64)
+        self.var = np.array(statistics.var, dtype=np.float64)
+        self.count = float(statistics.count)
+
+    def update(self, arr: np.ndarray) -> None:
+        """Nothing: the statistics stay those the clone was fitted under."""
+
+    def combine(self, other: RunningMeanStd) -> None:
+        """Nothing, as :meth:`update`."""
+
+    def copy(self) -> FrozenRunningMeanStd:
+        """A frozen copy."""
+        return FrozenRunningMeanStd(self)
+
+
+def freeze_observation_statistics(model: Any) -> bool:
+    """Stop the model's ``VecNormalize`` observation statistics from moving (rewards keep normalising); whether frozen.
+
+    The clone was fitted to inputs normalised by the statistics of the expert's states. RL's first
+    rollouts (16 envs of its own states) would outweigh them at once and shift every input the
+    clone sees: on rest-to-rest case A the cloned policy (0.963) scored 0 under the statistics of
+    the end of its fine-tuning run, 2026-12-15.
+    """
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is None or not normalizer.norm_obs or not isinstance(normalizer.obs_rms, RunningMeanStd):
+        return False
+    normalizer.obs_rms = FrozenRunningMeanStd(normalizer.obs_rms)
+    return True
+
+
 def update_normalizer(model: Any, observations: npt.ArrayLike) -> bool:
     """Move the model's ``VecNormalize`` observation statistics on by ``observations`` (raw); whether it has one."""
     normalizer = model.get_vec_normalize_env()
@@ -443,6 +484,7 @@ class _Imitation(GuidedMethod):
         "log_std": None,
         "replay": False,
         "budget_share": 0.25,
+        "freeze_statistics": True,
     }
 
     def __init__(self, context: Any, settings: Any) -> None:
@@ -461,6 +503,7 @@ class _Imitation(GuidedMethod):
         _check_int("max_queries", s["max_queries"], 1, 10_000_000)
         _check_bool("value", s["value"])
         _check_bool("replay", s["replay"])
+        _check_bool("freeze_statistics", s["freeze_statistics"])
         if s["log_std"] is not None:
             _check_float("log_std", s["log_std"], -10.0, 2.0)
         _check_float("budget_share", s["budget_share"], 0.0, 1.0, low_open=True)
@@ -486,6 +529,8 @@ class _Imitation(GuidedMethod):
 
     def _finish(self, model: Any, dataset: Dataset, report: dict[str, Any]) -> dict[str, Any]:
         set_log_std(model, self.settings["log_std"])
+        if self.settings["freeze_statistics"]:
+            report["observation_statistics_frozen"] = freeze_observation_statistics(model)
         if self.settings["replay"]:
             report["replay_transitions"] = fill_replay_buffer(model, dataset)
         return report
@@ -501,7 +546,9 @@ class BehaviourCloning(_Imitation):
     ``learning_rate`` of the fit; ``max_queries``, the expert's budget; ``value`` (PPO: fit the value
     function too); ``log_std`` (PPO: set the log standard deviation after the fit; ``None``: unchanged);
     ``replay`` (off-policy: put the decisions that executed the expert's own action -- the noise clipped
-    away at a bound included -- in the replay buffer); ``budget_share``, under a wall-clock budget the
+    away at a bound included -- in the replay buffer); ``freeze_statistics`` (keep the observation
+    normalisation the clone was fitted under for the rest of the run, :func:`freeze_observation_statistics`);
+    ``budget_share``, under a wall-clock budget the
     share of it after which the rollouts stop and the fit ends its current epoch (the run's clock
     counts from the start of the run; RL gets the rest). The expert and the fit: see the module
     docstring.

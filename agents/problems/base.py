@@ -75,6 +75,8 @@ class Problem(ABC):
     (an :class:`agents.guided.imitation.Expert`); ``None``: the problem has none."""
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "curriculum")
     """The full protocol's guided agents of this problem's presets: ``(algorithm, guided method)`` (:mod:`agents.guided`)."""
+    guided_settings: ClassVar[dict[str, Any]] = {}
+    """The guided method's settings in the full protocol (``--guided-set``; part of each job, so a change redoes it)."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 
