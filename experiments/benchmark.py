@@ -218,15 +218,16 @@ def track_jobs(
 
 
 def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """Each fixed preset's guided agents: the problem's guided method and its settings (:attr:`Problem.guided_training`,
-    :attr:`Problem.guided_settings`), 3 seeds."""
+    """Each fixed preset's guided agents: the problem's guided method, its settings and the fine-tuning's hyperparameters
+    (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`), 3 seeds."""
     jobs = []
     for problem in PROBLEMS.values():
         algo, method = problem.guided_training
         guided = (("method", method), *sorted(problem.guided_settings.items()))
+        overrides = tuple(sorted(problem.guided_hyperparameters.items()))
         for env_id in problem.presets:
             for seed in seeds:
-                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=guided))
+                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=guided, overrides=overrides))
     return tuple(jobs)
 
 

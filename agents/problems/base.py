@@ -77,6 +77,8 @@ class Problem(ABC):
     """The full protocol's guided agents of this problem's presets: ``(algorithm, guided method)`` (:mod:`agents.guided`)."""
     guided_settings: ClassVar[dict[str, Any]] = {}
     """The guided method's settings in the full protocol (``--guided-set``; part of each job, so a change redoes it)."""
+    guided_hyperparameters: ClassVar[dict[str, Any]] = {}
+    """Hyperparameters of the RL that follows the guided pretraining in the full protocol (``--set``, on top of the YAML)."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 

@@ -116,6 +116,8 @@ class VSAProblem(Problem):
     # Behaviour cloning of the feedback optimum scores 0.999 on linear T2 before any RL (8 s; DAgger adds nothing
     # there: the clone stays on the expert's trajectory), 2026-12-15, agents/guided/imitation.py.
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "bc")
+    # No fine-tuning settings of their own: on the cubic spring at 4 s the clone scores 0.22 and PPO with its YAML
+    # settings takes it to 0.60 in 3 min, but only to 0.25 with rest-to-rest's log std -2 and lr 5e-5 (seed 0, 2026-12-15).
     expert: ClassVar[str | None] = "agents.guided.imitation:VSAExpert"
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset

@@ -144,6 +144,11 @@ class RestToRestProblem(Problem):
     # DAgger's clone of the LP feedback scores 0.973 on case A before any RL (26 s); behaviour cloning 0.63, PPO
     # with the start-state curriculum 0.88 after 2 min (one seed each, 2026-12-15, agents/guided/imitation.py).
     guided_training = ("ppo", "dagger")
+    # PPO's fine-tuning from the clone, case A, 3 min, 2026-12-15: with the YAML's exploration (log std 0) and
+    # learning rate (5e-4) every run (6 of 6) stopped arriving from the first evaluation after cloning on; with
+    # log std -2 and 5e-5 both runs kept arriving (0.94-0.97 at the end; best 0.989, the clone, and 0.984).
+    guided_settings: ClassVar[dict[str, Any]] = {"log_std": -2.0}
+    guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
     expert = "agents.guided.imitation:RestToRestExpert"
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
