@@ -330,7 +330,7 @@ def errata_result(problem_name: str) -> dict[str, Any] | None:
 def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     """Train (or resume) one agent, evaluate its best model, and return the result record."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from agents.checkpoint import checkpoint_ready
+    from agents.checkpoint import atomic_write_text, checkpoint_ready
     from agents.evaluate import evaluate_model
     from agents.train import TrainConfig, Trainer
 
@@ -351,6 +351,14 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         guided=dict(job.guided) or None,
     )
     run_dir = Path(runs_dir) / job.name
+    identity = job_identity(job)
+    if run_dir.exists() and _recorded_identity(run_dir) != identity:
+        # another job's run (an older budget, YAML block or guided setting): its checkpoint must not be resumed
+        stale = Path(runs_dir) / ".stale" / f"{job.name}-{time.strftime('%Y%m%dT%H%M%S')}"
+        stale.parent.mkdir(parents=True, exist_ok=True)
+        run_dir.rename(stale)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
     trainer = Trainer(config, run_dir=run_dir)
     trainer.run(resume=checkpoint_ready(run_dir / "checkpoint"))
     summary = json.loads((run_dir / "evaluations.json").read_text())
@@ -376,6 +384,27 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "config": record,
         "run_dir": str(run_dir),
     }
+
+
+def job_identity(job: TrainingJob) -> dict[str, Any]:
+    """What a run folder must have been started for to be resumed by ``job``: its fields, its YAML block, its guided settings."""
+    return json.loads(
+        json.dumps(
+            {
+                "job": asdict(job),
+                "hyperparams": current_hyperparameters(job),
+                "guided_settings": current_guided_settings(job),
+            },
+            default=_json_default,
+        )
+    )
+
+
+def _recorded_identity(run_dir: Path) -> Any:
+    try:
+        return json.loads((run_dir / "job.json").read_text())
+    except (OSError, ValueError):
+        return None  # a run from before job.json was written, or a damaged one: not resumed
 
 
 def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:

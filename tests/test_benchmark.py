@@ -404,3 +404,22 @@ def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_pat
     record.pop("guided_settings")  # a guided agent from before the settings were recorded: redone too
     path.write_text(json.dumps(record))
     assert not runner._same_job(path, job)
+
+
+def test_a_run_folder_of_another_job_is_moved_aside_not_resumed(tmp_path):
+    """A unit redone because its job changed must train afresh: resuming the old run's finished checkpoint
+    would hand in the old training under the new job's name (it did, for two guided units, 2026-12-15)."""
+    from dataclasses import replace
+
+    job = TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 64, 32, overrides=TINY)
+    runs = tmp_path / "runs"
+    first = bench.training_result(job, str(runs))
+    assert json.loads((runs / job.name / "job.json").read_text()) == bench.job_identity(job)
+    again = bench.training_result(job, str(runs))  # the same job: its finished run is resumed, nothing retrained
+    assert again["timesteps"] == first["timesteps"] and not (runs / ".stale").exists()
+    changed = replace(job, overrides=(*TINY, ("learning_rate", 0.123)))
+    result = bench.training_result(changed, str(runs))
+    assert result["config"]["hyperparams"]["learning_rate"] == 0.123  # trained under the new job ...
+    stale = list((runs / ".stale").iterdir())
+    assert len(stale) == 1 and stale[0].name.startswith(job.name)  # ... and the old run kept aside
+    assert json.loads((stale[0] / "job.json").read_text()) == bench.job_identity(job)
