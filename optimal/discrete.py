@@ -135,16 +135,22 @@ def reachable_columns(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[
     ``columns[:, k]`` is :math:`\Phi^{N-1-k}\Gamma` and ``free`` is :math:`\Phi^N`, built by repeated
     multiplication with the environment's own cached :meth:`ViscoElasticJoint.zoh` coefficients.
     """
+    columns, powers = _zoh_products(joint, dt, steps)
+    return columns, powers[steps]
+
+
+def _zoh_products(joint: ViscoElasticJoint, dt: float, steps: int) -> tuple[FloatArray, FloatArray]:
+    r"""The columns of :func:`reachable_columns` for ``steps`` steps and every power :math:`\Phi^n`, ``n = 0 .. steps``."""
     check_lp_steps(steps, dt)
     phi, gamma = zoh_matrices(joint, dt)
     columns = np.empty((4, steps))
-    vector = np.array(gamma, dtype=np.float64)
-    power = np.eye(4)
+    powers = np.empty((steps + 1, 4, 4))
+    vector, powers[0] = np.array(gamma, dtype=np.float64), np.eye(4)
     for k in range(steps):
         columns[:, steps - 1 - k] = vector
         vector = phi @ vector
-        power = phi @ power
-    return columns, power
+        powers[k + 1] = phi @ powers[k]
+    return columns, powers
 
 
 def least_inflation(
@@ -155,16 +161,7 @@ def least_inflation(
     With ``hold > 1`` each control is held for ``hold`` steps (blocks from step 0, the last one possibly
     short): the LP runs on the block sums of the columns, and ``u`` is returned per step (each block repeated).
     """
-    columns, free = reachable_columns(joint, dt, steps)
-    if hold > 1:
-        columns = np.add.reduceat(columns, np.arange(0, steps, hold), axis=1)
-    scale = 1.0 / box.half_widths
-    offset = (free @ initial_state - box.center) * scale  # x_N - c = columns u + free x0 - c
-    result = box_inflation_lp(columns * scale[:, None], offset)
-    if result.status != 0:
-        return math.inf, None
-    controls = np.clip(result.x[:-1], -1.0, 1.0)
-    return float(result.x[-1]), (np.repeat(controls, hold)[:steps] if hold > 1 else controls)
+    return HorizonLPs(joint, dt, box, steps, hold).solve(steps, np.asarray(initial_state, dtype=np.float64))
 
 
 DUAL_MARGIN = 1e-7
@@ -200,9 +197,8 @@ def inflation_bound(columns: FloatArray, offset: FloatArray, y: FloatArray) -> f
 class HorizonLPs:
     r"""The box-inflation LPs of one joint, step, box and hold, for every horizon up to ``max_steps``.
 
-    The columns :math:`\Phi^{k}\Gamma` and the powers :math:`\Phi^N` are built once (the same repeated
-    products as :func:`reachable_columns`, so every LP is the one :func:`least_inflation` would solve,
-    to the bit). :meth:`infeasible` first tries the dual directions of the LPs solved so far
+    The columns :math:`\Phi^{k}\Gamma` and the powers :math:`\Phi^N` are built once (those of
+    :func:`reachable_columns`; :func:`least_inflation` is one LP of this class). :meth:`infeasible` first tries the dual directions of the LPs solved so far
     (:func:`inflation_bound`): an upward search from a lower bound on :math:`N^*`, whose horizons below
     :math:`N^*` are all infeasible, then solves an LP only where no known direction proves it.
     """
@@ -212,18 +208,8 @@ class HorizonLPs:
         for name, value in (("max_steps", max_steps), ("hold", hold)):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        check_lp_steps(max_steps, dt)
         self.hold, self.box, self.max_steps = int(hold), box, int(max_steps)
-        phi, gamma = zoh_matrices(joint, dt)
-        self._columns = np.empty((4, max_steps))  # column max_steps-1-k is Phi^k Gamma
-        self._powers = np.empty((max_steps + 1, 4, 4))
-        vector, power = np.array(gamma, dtype=np.float64), np.eye(4)
-        self._powers[0] = power
-        for k in range(max_steps):
-            self._columns[:, max_steps - 1 - k] = vector
-            vector = phi @ vector
-            power = phi @ power
-            self._powers[k + 1] = power
+        self._columns, self._powers = _zoh_products(joint, dt, self.max_steps)  # column max_steps-1-k is Phi^k Gamma
         self._scale = 1.0 / box.half_widths
         self._directions: dict[int, FloatArray] = {}
         self._last: FloatArray | None = None
