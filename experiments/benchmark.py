@@ -218,8 +218,11 @@ def track_jobs(
 
 
 def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """Each fixed preset's guided agents: the problem's guided method, its settings and the fine-tuning's hyperparameters
-    (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`), 3 seeds."""
+    """Each fixed preset's guided agents, 3 seeds.
+
+    The problem names the method, its settings and the fine-tuning's hyperparameters
+    (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`).
+    """
     jobs = []
     for problem in PROBLEMS.values():
         algo, method = problem.guided_training
@@ -387,7 +390,10 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
 
 
 def job_identity(job: TrainingJob) -> dict[str, Any]:
-    """What a run folder must have been started for to be resumed by ``job``: its fields, its YAML block, its guided settings."""
+    """What a run folder must have been started for to be resumed by ``job``.
+
+    Its fields, its YAML block and its guided method's effective settings.
+    """
     return json.loads(
         json.dumps(
             {

@@ -184,7 +184,9 @@ def dual_direction(result: OptimizeResult) -> FloatArray | None:
 
 
 def inflation_bound(columns: FloatArray, offset: FloatArray, y: FloatArray) -> float:
-    r"""A lower bound on the least inflation :math:`s^* = \min_{|u_k| \le 1} \|C u + o\|_\infty` from any :math:`\|y\|_1 \le 1`.
+    r"""A lower bound on the least inflation :math:`s^* = \min_{|u_k| \le 1} \|C u + o\|_\infty` from any ``y``.
+
+    Any :math:`\|y\|_1 \le 1` will do.
 
     Weak duality: :math:`\|z\|_\infty \ge y^\top z` for every such :math:`y`, so
     :math:`s^* \ge \min_{|u| \le 1} y^\top (C u + o) = y^\top o - \|C^\top y\|_1`. Exact for the optimal dual of
@@ -198,7 +200,8 @@ class HorizonLPs:
     r"""The box-inflation LPs of one joint, step, box and hold, for every horizon up to ``max_steps``.
 
     The columns :math:`\Phi^{k}\Gamma` and the powers :math:`\Phi^N` are built once (those of
-    :func:`reachable_columns`; :func:`least_inflation` is one LP of this class). :meth:`infeasible` first tries the dual directions of the LPs solved so far
+    :func:`reachable_columns`; :func:`least_inflation` is one LP of this class).
+    :meth:`proved_infeasible` tries the dual directions of the LPs solved so far
     (:func:`inflation_bound`): an upward search from a lower bound on :math:`N^*`, whose horizons below
     :math:`N^*` are all infeasible, then solves an LP only where no known direction proves it.
     """
