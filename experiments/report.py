@@ -252,6 +252,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         section = SECTIONS[name]
         lines += [f"## {PROBLEMS[name].title if name in PROBLEMS else name}", ""]
         lines += [*section.table(results, rows, presets), ""]
+        lines += section.table_notes(results, presets)
         lines += section.figures(results, rows, presets, figures)
     lines += errata_lines(results)
     lines += track_lines(results, figures)

@@ -71,6 +71,29 @@ def test_report_tables_hold_the_numbers_of_the_run_files(finished):
         assert (finished["report"].parent / "figures" / figure).exists(), figure
 
 
+def test_report_says_how_coarse_a_rest_to_rest_score_is(finished):
+    text = finished["report"].read_text()
+    folder = finished["runner"].folder
+    steps = json.loads((folder / "references" / "ViscoElasticRestToRestA-v0.json").read_text())["discrete"]["steps"]
+    assert f"N* = {steps} steps of 0.05 s; one step late scores {steps / (steps + 1):.4f}" in text
+
+
+def test_the_lateness_a_score_of_0_99_allows_is_counted_from_n_star():
+    from experiments.sections.rest_to_rest import RestToRestSection
+
+    def notes(steps):
+        references = {"X": {"title": "joint", "discrete": {"steps": steps, "dt": 0.05, "success": True}}}
+        return "\n".join(RestToRestSection().table_notes({"references": references}, ["X"]))
+
+    # 182/183 = 0.99454 >= 0.99 > 182/184; 300/303 = 0.990099 >= 0.99 > 300/304; 99 would need 100/99 steps
+    assert "one step late scores 0.9945, two 0.9891: a score of 0.99 allows 1 step late." in notes(182)
+    assert "allows 3 steps late." in notes(300)
+    assert "allows 1 step late." in notes(99)
+    assert "allows 0 steps late." in notes(98)
+    failed = {"X": {"title": "joint", "discrete": {"steps": None, "dt": 0.05, "success": False}}}
+    assert RestToRestSection().table_notes({"references": failed}, ["X"]) == []
+
+
 def test_report_rebuilds_identically_from_the_files(finished, tmp_path, capsys):
     folder = finished["runner"].folder
     assert main(["report", str(folder), "--out", str(tmp_path / "again")]) == 0

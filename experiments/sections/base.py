@@ -67,6 +67,10 @@ class ReportSection(ABC):
                 lines.append(agent_row(title, algo, row, self.agent_cells(results, env_id, algo, row)))
         return lines
 
+    def table_notes(self, results: dict[str, Any], presets: list[str]) -> list[str]:
+        """Markdown lines under the table that say how to read its scores (none by default)."""
+        return []
+
     @abstractmethod
     def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
         """Draw the section's figures into ``folder``; the Markdown lines that show them."""

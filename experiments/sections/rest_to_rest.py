@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -77,6 +78,31 @@ class RestToRestSection(ReportSection):
             [run["evaluation"]["summary"]["median_score_continuous"] for run in runs_of(results, env_id, algo)]
         )
         return f"{row['success_rate']:.0%} | {times} | {continuous:.4f}"
+
+    def table_notes(self, results: dict[str, Any], presets: list[str]) -> list[str]:
+        """How coarse the score is: ``N*/N`` for an arrival after ``N`` env steps, and the lateness 0.99 allows."""
+        parts = []
+        for env_id in presets:
+            discrete = results["references"][env_id]["discrete"]
+            if not discrete.get("success"):
+                continue
+            steps = int(discrete["steps"])
+            allowed = math.floor(steps / 0.99 + 1e-9) - steps
+            parts.append(
+                f"- {results['references'][env_id]['title']}: N* = {steps} steps of {discrete['dt']:g} s; one step "
+                f"late scores {steps / (steps + 1):.4f}, two {steps / (steps + 2):.4f}: a score of 0.99 allows "
+                f"{allowed} step{'s' if allowed != 1 else ''} late."
+            )
+        if not parts:
+            return []
+        return [
+            "A score t_lp/t is N*/N for an arrival after N env steps, so it moves in steps. An agent that decides "
+            "every few env steps can do no better than the optimum of its own decision period "
+            "(`optimal.discrete.solve_held_rest_to_rest`).",
+            "",
+            *parts,
+            "",
+        ]
 
     def errata_text(self, errata: dict[str, Any]) -> list[str]:
         """Seed 000's "always three switchings" against the joint of the errata file, its optimum, its extremals, the LP."""
