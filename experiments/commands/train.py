@@ -26,11 +26,18 @@ def parse_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, Any]
         if "=" not in part:
             raise ValueError(f"{name} must be key=value pairs separated by commas, got {part!r}")
         key, value = part.split("=", 1)
+        value = value.strip()
+        if value.lower() in _WORDS:  # true / false as YAML and JSON write them (a string "none" stays one: shaping=none)
+            result[key.strip()] = _WORDS[value.lower()]
+            continue
         try:
-            result[key.strip()] = ast.literal_eval(value.strip())
+            result[key.strip()] = ast.literal_eval(value)
         except (ValueError, SyntaxError):
-            result[key.strip()] = value.strip()
+            result[key.strip()] = value
     return result
+
+
+_WORDS = {"true": True, "false": False}
 
 
 def run(args: argparse.Namespace) -> int:
