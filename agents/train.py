@@ -306,6 +306,7 @@ class Trainer:
             make_env,
             wall_clock_budget=self.config.wall_clock_budget,
             train_seconds=self.train_seconds,
+            validate=lambda model: float(self.evaluate(model)["score"]),
         )
         holder.append(guided_method(self.config.guided, context))
         return holder[0]

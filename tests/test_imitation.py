@@ -170,6 +170,48 @@ def test_a_dagger_run_writes_its_iterations(tmp_path: Any) -> None:
     assert report["method"] == "dagger" and len(report["iterations"]) == 2
     for key in ("expert_queries", "dataset_size", "fit_loss", "seconds", "new_states", "beta"):
         assert key in report["iterations"][-1]
+    # each clone is scored on the trainer's validation episodes and the best one is kept
+    scores = [entry["validation_score"] for entry in report["iterations"]]
+    assert all(0.0 <= score <= 1.0 + 1e-9 for score in scores)
+    assert report["validation_score"] == max(scores)
+    assert scores[report["kept_iteration"]] == max(scores)
+
+
+def scripted_validation(method: Any, scores: list[float]) -> tuple[Any, list[np.ndarray], list[Any]]:
+    """A context whose validation returns ``scores`` in turn, recording the policy's actions and statistics at each call."""
+    observations, _ = expert_trajectory(method)
+    actions: list[np.ndarray] = []
+    statistics: list[Any] = []
+
+    def validate(model: Any) -> float:
+        actions.append(deterministic_actions(model, observations))
+        statistics.append(model.get_vec_normalize_env().obs_rms.mean.copy())
+        return scores[len(actions) - 1]
+
+    return dataclasses.replace(method.context, validate=validate), actions, statistics
+
+
+@pytest.mark.parametrize(("scores", "kept"), [([0.5, 0.9, 0.2], 1), ([0.7, 0.7, 0.1], 1), ([0.1, 0.2, 0.3], 2)])
+def test_dagger_keeps_the_clone_that_validates_best(tmp_path: Any, scores: list[float], kept: int) -> None:
+    settings = {"iterations": 3, "episodes": 1, "epochs": 20, "beta": 0.5}
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
+    context, actions, statistics = scripted_validation(method, scores)
+    observations, _ = expert_trajectory(method)
+    report = DAgger(context, settings).pretrain(model)
+    assert len(actions) == 3 and [entry["validation_score"] for entry in report["iterations"]] == scores
+    assert report["kept_iteration"] == kept and report["validation_score"] == scores[kept]
+    assert not np.array_equal(actions[0], actions[2])  # the clones differ, so the check below can fail
+    np.testing.assert_array_equal(deterministic_actions(model, observations), actions[kept])
+    # the clone is kept with the observation statistics it was fitted under
+    np.testing.assert_array_equal(model.get_vec_normalize_env().obs_rms.mean, statistics[kept])
+
+
+def test_dagger_without_selection_keeps_the_last_clone_and_never_validates(tmp_path: Any) -> None:
+    settings = {"iterations": 2, "episodes": 1, "epochs": 20, "beta": 0.5, "select": False}
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
+    context, actions, _ = scripted_validation(method, [1.0, 0.0])
+    report = DAgger(context, settings).pretrain(model)
+    assert actions == [] and report["kept_iteration"] is None and report["validation_score"] is None
 
 
 def test_the_expert_budget_stops_the_rollouts(tmp_path: Any) -> None:
@@ -232,6 +274,7 @@ BAD = [
     ("dagger", "iterations", 0),
     ("dagger", "beta", 1.5),
     ("dagger", "beta_decay", -0.5),
+    ("dagger", "select", 1),
 ]
 
 

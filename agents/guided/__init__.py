@@ -85,6 +85,11 @@ class GuidedContext:
     """The run's wall-clock budget in s (``None``: the step budget alone ends the run)."""
     train_seconds: Callable[[], float] | None = None
     """The run's clock: its wall-clock so far in s, over its resumed parts (what the budget is spent against)."""
+    validate: Callable[[Any], float] | None = None
+    """The score of a model's current policy on the run's validation episodes (the trainer's evaluation).
+
+    Never the episodes the agent is scored on where episodes differ: the validation seeds are the trainer's own.
+    """
 
 
 class GuidedMethod:

@@ -82,6 +82,7 @@ does.)
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -351,6 +352,19 @@ def update_normalizer(model: Any, observations: npt.ArrayLike) -> bool:
         return False
     normalizer.obs_rms.update(np.asarray(observations, dtype=np.float64))
     return True
+
+
+def _statistics(model: Any) -> Any:
+    """A copy of the model's ``VecNormalize`` observation statistics (``None`` without them)."""
+    normalizer = model.get_vec_normalize_env()
+    return None if normalizer is None or not normalizer.norm_obs else normalizer.obs_rms.copy()
+
+
+def _restore_statistics(model: Any, statistics: Any) -> None:
+    """Put back statistics taken by :func:`_statistics`: a policy is only right under those it was fitted under."""
+    normalizer = model.get_vec_normalize_env()
+    if statistics is not None and normalizer is not None:
+        normalizer.obs_rms = statistics
 
 
 def fit(
@@ -623,6 +637,7 @@ class DAgger(_Imitation):
         "episodes": 4,
         "beta": 1.0,
         "beta_decay": 0.5,
+        "select": True,
     }
 
     def __init__(self, context: Any, settings: Any) -> None:
@@ -631,6 +646,7 @@ class DAgger(_Imitation):
         _check_int("iterations", self.settings["iterations"], 1, 1000)
         _check_float("beta", self.settings["beta"], 0.0, 1.0)
         _check_float("beta_decay", self.settings["beta_decay"], 0.0, 1.0)
+        _check_bool("select", self.settings["select"])
 
     def pretrain(self, model: Any) -> dict[str, Any]:
         """The DAgger iterations; the report for ``guided.json`` (one entry per iteration)."""
@@ -643,6 +659,8 @@ class DAgger(_Imitation):
         dataset = self.dataset = Dataset()
         iterations: list[dict[str, Any]] = []
         normalised = False
+        validate = self.context.validate if s["select"] else None
+        best: tuple[float, int, Any, Any] | None = None  # score, iteration, policy weights, observation statistics
         for iteration in range(int(s["iterations"])):
             beta = float(s["beta"]) * float(s["beta_decay"]) ** iteration
             sigma = float(s["action_noise"])
@@ -685,9 +703,20 @@ class DAgger(_Imitation):
                     "seconds": time.perf_counter() - tic,
                 }
             )
+            if validate is not None:
+                score = float(validate(model))
+                iterations[-1]["validation_score"] = score
+                if best is None or score >= best[0]:  # a tie: the later clone, fitted on more states
+                    best = (score, iteration, copy.deepcopy(model.policy.state_dict()), _statistics(model))
             if self.out_of_time():
                 break
         env.close()
+        kept = None
+        if best is not None:
+            kept = best[1]
+            if kept != iterations[-1]["iteration"]:
+                model.policy.load_state_dict(best[2])
+                _restore_statistics(model, best[3])
         if not len(dataset):
             return self._nothing_fitted("dagger", expert, started)
         report = {
@@ -703,6 +732,8 @@ class DAgger(_Imitation):
             "out_of_time": self.out_of_time(),
             "iterations": iterations,
             "fit_loss": iterations[-1]["fit_loss"],
+            "kept_iteration": kept,
+            "validation_score": best[0] if best is not None else None,
         }
         report = self._finish(model, dataset, report)
         report["seconds"] = time.perf_counter() - started
