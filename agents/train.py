@@ -306,10 +306,15 @@ class Trainer:
             make_env,
             wall_clock_budget=self.config.wall_clock_budget,
             train_seconds=self.train_seconds,
-            validate=lambda model: float(self.evaluate(model)["score"]),
+            validate=self._validation,
         )
         holder.append(guided_method(self.config.guided, context))
         return holder[0]
+
+    def _validation(self, model: Any) -> tuple[float, float]:
+        """``(score, return)`` of the current policy on the validation episodes (:attr:`GuidedContext.validate`)."""
+        entry = self.evaluate(model)
+        return float(entry["score"]), float(entry["return"])
 
     # ------------------------------------------------------------------ files
     @property

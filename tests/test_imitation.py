@@ -173,12 +173,15 @@ def test_a_dagger_run_writes_its_iterations(tmp_path: Any) -> None:
     # each clone is scored on the trainer's validation episodes and the best one is kept
     scores = [entry["validation_score"] for entry in report["iterations"]]
     assert all(0.0 <= score <= 1.0 + 1e-9 for score in scores)
-    assert report["validation_score"] == max(scores)
-    assert scores[report["kept_iteration"]] == max(scores)
+    assert report["validation_score"] >= max(scores)  # the fitted clones', or a better one during a fit
+    iteration, epoch = report["kept"]
+    assert [epoch, report["validation_score"]] in [v[:2] for v in report["iterations"][iteration]["validations"]]
 
 
-def scripted_validation(method: Any, scores: list[float]) -> tuple[Any, list[np.ndarray], list[Any]]:
-    """A context whose validation returns ``scores`` in turn, recording the policy's actions and statistics at each call."""
+def scripted_validation(
+    method: Any, scores: list[float], returns: list[float] | None = None
+) -> tuple[Any, list[np.ndarray], list[Any]]:
+    """A context whose validation gives ``scores`` (and ``returns``) in turn, recording the policy's actions and statistics."""
     observations, _ = expert_trajectory(method)
     actions: list[np.ndarray] = []
     statistics: list[Any] = []
@@ -186,24 +189,36 @@ def scripted_validation(method: Any, scores: list[float]) -> tuple[Any, list[np.
     def validate(model: Any) -> float:
         actions.append(deterministic_actions(model, observations))
         statistics.append(model.get_vec_normalize_env().obs_rms.mean.copy())
-        return scores[len(actions) - 1]
+        index = len(actions) - 1
+        return scores[index], (returns[index] if returns else 0.0)
 
     return dataclasses.replace(method.context, validate=validate), actions, statistics
 
 
 @pytest.mark.parametrize(("scores", "kept"), [([0.5, 0.9, 0.2], 1), ([0.7, 0.7, 0.1], 1), ([0.1, 0.2, 0.3], 2)])
 def test_dagger_keeps_the_clone_that_validates_best(tmp_path: Any, scores: list[float], kept: int) -> None:
-    settings = {"iterations": 3, "episodes": 1, "epochs": 20, "beta": 0.5}
+    settings = {"iterations": 3, "episodes": 1, "epochs": 20, "beta": 0.5, "validate_every": 0}
     model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
     context, actions, statistics = scripted_validation(method, scores)
     observations, _ = expert_trajectory(method)
     report = DAgger(context, settings).pretrain(model)
     assert len(actions) == 3 and [entry["validation_score"] for entry in report["iterations"]] == scores
-    assert report["kept_iteration"] == kept and report["validation_score"] == scores[kept]
+    assert report["kept"] == [kept, 20] and report["validation_score"] == scores[kept]
     assert not np.array_equal(actions[0], actions[2])  # the clones differ, so the check below can fail
     np.testing.assert_array_equal(deterministic_actions(model, observations), actions[kept])
     # the clone is kept with the observation statistics it was fitted under
     np.testing.assert_array_equal(model.get_vec_normalize_env().obs_rms.mean, statistics[kept])
+
+
+def test_dagger_orders_clones_that_score_alike_by_their_return(tmp_path: Any) -> None:
+    settings = {"iterations": 1, "episodes": 1, "epochs": 20, "validate_every": 5}
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
+    # none arrives (score 0): the clone that came closest, by its return, is kept
+    context, actions, _ = scripted_validation(method, [0.0, 0.0, 0.0, 0.0], [-30.0, -12.0, -20.0, -25.0])
+    observations, _ = expert_trajectory(method)
+    report = DAgger(context, settings).pretrain(model)
+    assert report["kept"] == [0, 10]
+    np.testing.assert_array_equal(deterministic_actions(model, observations), actions[1])
 
 
 def test_dagger_without_selection_keeps_the_last_clone_and_never_validates(tmp_path: Any) -> None:
@@ -211,7 +226,19 @@ def test_dagger_without_selection_keeps_the_last_clone_and_never_validates(tmp_p
     model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
     context, actions, _ = scripted_validation(method, [1.0, 0.0])
     report = DAgger(context, settings).pretrain(model)
-    assert actions == [] and report["kept_iteration"] is None and report["validation_score"] is None
+    assert actions == [] and report["kept"] is None and report["validation_score"] is None
+
+
+def test_dagger_validates_during_a_fit_and_keeps_the_best_epoch(tmp_path: Any) -> None:
+    settings = {"iterations": 1, "episodes": 1, "epochs": 20, "validate_every": 5}
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger", **settings})
+    context, actions, _ = scripted_validation(method, [0.1, 0.9, 0.3, 0.2])
+    observations, _ = expert_trajectory(method)
+    report = DAgger(context, settings).pretrain(model)
+    assert report["iterations"][0]["validations"] == [[5, 0.1, 0.0], [10, 0.9, 0.0], [15, 0.3, 0.0], [20, 0.2, 0.0]]
+    assert report["kept"] == [0, 10] and report["iterations"][0]["validation_score"] == 0.2
+    assert not np.array_equal(actions[1], actions[3])
+    np.testing.assert_array_equal(deterministic_actions(model, observations), actions[1])
 
 
 def test_the_expert_budget_stops_the_rollouts(tmp_path: Any) -> None:
@@ -275,6 +302,7 @@ BAD = [
     ("dagger", "beta", 1.5),
     ("dagger", "beta_decay", -0.5),
     ("dagger", "select", 1),
+    ("dagger", "validate_every", -1),
 ]
 
 

@@ -85,10 +85,12 @@ class GuidedContext:
     """The run's wall-clock budget in s (``None``: the step budget alone ends the run)."""
     train_seconds: Callable[[], float] | None = None
     """The run's clock: its wall-clock so far in s, over its resumed parts (what the budget is spent against)."""
-    validate: Callable[[Any], float] | None = None
-    """The score of a model's current policy on the run's validation episodes (the trainer's evaluation).
+    validate: Callable[[Any], tuple[float, float]] | None = None
+    """``(score, return)`` of a model's current policy on the run's validation episodes (the trainer's evaluation).
 
-    Never the episodes the agent is scored on where episodes differ: the validation seeds are the trainer's own.
+    The median score against the optimum, then the mean episode return, which orders policies that score
+    alike (none of them arriving, say). Never the episodes the agent is scored on where episodes differ:
+    the validation seeds are the trainer's own.
     """
 
 

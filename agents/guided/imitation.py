@@ -373,11 +373,12 @@ def fit(
     settings: dict[str, Any],
     rng: np.random.Generator,
     out_of_time: Callable[[], bool] = lambda: False,
+    after_epoch: Callable[[int], None] | None = None,
 ) -> dict[str, float]:
     """Fit the deterministic action (and PPO's value) to the dataset by mean squared error.
 
-    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()``. Returns the losses
-    before and after and the epochs run.
+    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()``; ``after_epoch(epochs)``
+    is called after each (e.g. to validate the policy). Returns the losses before and after and the epochs run.
     """
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
@@ -423,6 +424,9 @@ def fit(
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
+        if after_epoch is not None:
+            after_epoch(epochs)
+            policy.set_training_mode(True)
     policy.set_training_mode(False)
     after, value_after = full()
     result = {"fit_loss_before": before, "fit_loss": after, "epochs": epochs}
@@ -638,6 +642,7 @@ class DAgger(_Imitation):
         "beta": 1.0,
         "beta_decay": 0.5,
         "select": True,
+        "validate_every": 25,
     }
 
     def __init__(self, context: Any, settings: Any) -> None:
@@ -647,6 +652,7 @@ class DAgger(_Imitation):
         _check_float("beta", self.settings["beta"], 0.0, 1.0)
         _check_float("beta_decay", self.settings["beta_decay"], 0.0, 1.0)
         _check_bool("select", self.settings["select"])
+        _check_int("validate_every", self.settings["validate_every"], 0, 100_000)
 
     def pretrain(self, model: Any) -> dict[str, Any]:
         """The DAgger iterations; the report for ``guided.json`` (one entry per iteration)."""
@@ -660,7 +666,21 @@ class DAgger(_Imitation):
         iterations: list[dict[str, Any]] = []
         normalised = False
         validate = self.context.validate if s["select"] else None
-        best: tuple[float, int, Any, Any] | None = None  # score, iteration, policy weights, observation statistics
+        every = int(s["validate_every"])
+        # (score, return), iteration, epoch, policy weights, observation statistics
+        best: tuple[tuple[float, float], int, int, Any, Any] | None = None
+        validations: list[tuple[int, float, float]] = []  # (epoch, score, return) of the current iteration's fit
+
+        def consider(iteration: int, epoch: int) -> None:
+            nonlocal best
+            if validate is None or (validations and validations[-1][0] == epoch):
+                return
+            score, episode_return = (float(value) for value in validate(model))
+            validations.append((epoch, score, episode_return))
+            # by score, then return; a tie: the later clone, fitted on more states or longer
+            if best is None or (score, episode_return) >= best[0]:
+                best = ((score, episode_return), iteration, epoch, copy.deepcopy(model.policy.state_dict()), _statistics(model))
+
         for iteration in range(int(s["iterations"])):
             beta = float(s["beta"]) * float(s["beta_decay"]) ** iteration
             sigma = float(s["action_noise"])
@@ -690,7 +710,14 @@ class DAgger(_Imitation):
             if len(dataset) == size_before:  # the expert's budget or the time is spent: nothing new to fit
                 break
             normalised = update_normalizer(model, dataset.observations[size_before:]) or normalised
-            fitted = fit(model, dataset, s, rng, self.out_of_time)
+            validations.clear()
+
+            def after_epoch(epoch: int, iteration: int = iteration) -> None:
+                if every and epoch % every == 0:
+                    consider(iteration, epoch)
+
+            fitted = fit(model, dataset, s, rng, self.out_of_time, after_epoch)
+            consider(iteration, int(fitted["epochs"]))
             iterations.append(
                 {
                     "iteration": iteration,
@@ -704,19 +731,16 @@ class DAgger(_Imitation):
                 }
             )
             if validate is not None:
-                score = float(validate(model))
-                iterations[-1]["validation_score"] = score
-                if best is None or score >= best[0]:  # a tie: the later clone, fitted on more states
-                    best = (score, iteration, copy.deepcopy(model.policy.state_dict()), _statistics(model))
+                iterations[-1]["validation_score"] = validations[-1][1]  # of the iteration's fitted clone
+                iterations[-1]["validations"] = [list(v) for v in validations]
             if self.out_of_time():
                 break
         env.close()
         kept = None
         if best is not None:
-            kept = best[1]
-            if kept != iterations[-1]["iteration"]:
-                model.policy.load_state_dict(best[2])
-                _restore_statistics(model, best[3])
+            kept = [best[1], best[2]]
+            model.policy.load_state_dict(best[3])
+            _restore_statistics(model, best[4])
         if not len(dataset):
             return self._nothing_fitted("dagger", expert, started)
         report = {
@@ -732,8 +756,8 @@ class DAgger(_Imitation):
             "out_of_time": self.out_of_time(),
             "iterations": iterations,
             "fit_loss": iterations[-1]["fit_loss"],
-            "kept_iteration": kept,
-            "validation_score": best[0] if best is not None else None,
+            "kept": kept,
+            "validation_score": best[0][0] if best is not None else None,
         }
         report = self._finish(model, dataset, report)
         report["seconds"] = time.perf_counter() - started
