@@ -336,6 +336,9 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     from agents.checkpoint import atomic_write_text, checkpoint_ready
     from agents.evaluate import evaluate_model
     from agents.train import TrainConfig, Trainer
+    from experiments.machine import machine_info, speed_probe
+
+    machine = machine_info(speed=speed_probe())  # what the wall-clock budget buys on this machine, now
 
     config = TrainConfig(
         algo=job.algo,
@@ -386,6 +389,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "evaluation": evaluation.as_dict(),
         "config": record,
         "run_dir": str(run_dir),
+        "machine": machine,
     }
 
 

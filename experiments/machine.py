@@ -36,3 +36,48 @@ def machine_line(info: dict[str, Any] | None = None) -> str:
     """One line for a report header: ``x86_64, 2 cores, Linux-..., Python 3.11.7``."""
     info = info or machine_info()
     return f"{info['processor']}, {info['cpus']} cores, {info['platform']}, Python {info['python']}"
+
+
+def speed_probe(repeats: int = 7) -> dict[str, float]:
+    """How fast this machine runs the two halves of a training, now: median times of two fixed workloads.
+
+    ``torch_ms``: one forward and backward pass of a 256x256 MLP (PPO's policy and value sizes here)
+    on a batch of 1024 with one torch thread, the unit of a PPO gradient step; ``python_ms``: 100 000
+    rounds of a pure-Python loop, the unit of env stepping through Python wrappers. A wall-clock budget
+    buys as much training as these allow, so runs on machines whose probes differ were not given equal
+    computation by equal minutes. About half a second.
+    """
+    import time
+
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        generator = torch.Generator().manual_seed(0)
+        net = torch.nn.Sequential(
+            torch.nn.Linear(4, 256), torch.nn.Tanh(), torch.nn.Linear(256, 256), torch.nn.Tanh(), torch.nn.Linear(256, 2)
+        )
+        x = torch.randn(1024, 4, generator=generator)
+
+        def torch_round() -> None:
+            net.zero_grad()
+            net(x).square().mean().backward()
+
+        def python_round() -> None:
+            total = 0.0
+            for i in range(100_000):
+                total += (i % 7) * 0.5
+
+        timings: dict[str, float] = {}
+        for name, work in (("torch_ms", torch_round), ("python_ms", python_round)):
+            work()  # warm up
+            samples = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                work()
+                samples.append((time.perf_counter() - start) * 1000.0)
+            timings[name] = float(sorted(samples)[len(samples) // 2])
+        return timings
+    finally:
+        torch.set_num_threads(threads)

@@ -134,6 +134,61 @@ def budget_lines(results: dict[str, Any]) -> list[str]:
         lines.append(
             f"| {algorithm_title(label)} | {len(runs)} | {budget} | {minutes:.1f} | {decisions:,} | {rate:,.0f} | {share} |"
         )
+    return [*lines, "", *machine_lines(results)]
+
+
+def unit_machine(run: dict[str, Any], invocations: list[dict[str, Any]]) -> tuple[str, dict[str, float] | None]:
+    """The platform a unit trained on and its speed probe: its own record, else the last invocation started before it."""
+    own = run.get("machine")
+    if own:
+        return own.get("platform", "n/a"), own.get("speed")
+    created = str(run.get("config", {}).get("created", ""))[:16].replace("T", " ")
+    before = sorted((i for i in invocations if str(i.get("date", ""))[:16] <= created), key=lambda i: str(i["date"]))
+    machine = str((before[-1] if before else {}).get("machine", "n/a"))
+    return str(machine).split(", ")[2] if machine.count(", ") >= 2 else str(machine), None
+
+
+def _agents(count: int) -> str:
+    return f"{count} agent{'s' if count != 1 else ''}"
+
+
+def machine_lines(results: dict[str, Any]) -> list[str]:
+    """The machines the agents trained on: how many agents each, its speed probe, what PPO did per second on it."""
+    meta = results.get("meta", {})
+    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    runs = {run["run_dir"]: run for run in [*results["agents"], *results["track_agents"]]}.values()
+    groups: dict[str, list[tuple[dict[str, Any], dict[str, float] | None]]] = {}
+    for run in runs:
+        platform, speed = unit_machine(run, invocations)
+        groups.setdefault(platform, []).append((run, speed))
+    if not groups:
+        return []
+    lines = [
+        "Machines. A wall-clock budget buys as much training as the machine gives, and the machines of this",
+        "project differ from session to session. Each agent records a speed probe taken as it starts",
+        "(`experiments.machine.speed_probe`: one forward and backward pass of a 256x256 MLP on 1024 states,",
+        "one thread, and 100 000 rounds of a Python loop; not recorded before 2026-12-21), and PPO's",
+        "decisions per second on pure-RL agents are a second measure. Rows of agents from machines whose",
+        "probes or PPO rates differ were not given equal computation by equal minutes.",
+        "",
+        "| machine (platform) | agents | speed probe: MLP step (ms), Python loop (ms), median | pure PPO decisions / s (median) |",
+        "|---|---|---|---|",
+    ]
+    for platform, members in groups.items():
+        probes = [speed for _, speed in members if speed]
+        probe = (
+            f"{np.median([p['torch_ms'] for p in probes]):.1f}, {np.median([p['python_ms'] for p in probes]):.1f} "
+            f"({_agents(len(probes))})"
+            if probes
+            else "not recorded"
+        )
+        ppo = [
+            run["timesteps"] / max(run["train_seconds"], 1e-9)
+            for run, _ in members
+            if run["algo"] == "ppo" and run.get("kind", "agent") == "agent" and run.get("wall_clock_budget")
+        ]
+        rate = f"{np.median(ppo):,.0f} ({_agents(len(ppo))})" if ppo else "none on a wall-clock budget"
+        lines.append(f"| {platform} | {len(members)} | {probe} | {rate} |")
     return [*lines, ""]
 
 

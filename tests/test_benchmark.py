@@ -446,3 +446,44 @@ def test_a_run_folder_of_another_job_is_moved_aside_not_resumed(tmp_path):
     stale = list((runs / ".stale").iterdir())
     assert len(stale) == 1 and stale[0].name.startswith(job.name)  # ... and the old run kept aside
     assert json.loads((stale[0] / "job.json").read_text()) == bench.job_identity(job)
+
+
+def test_each_unit_records_the_machine_and_its_speed_probe(finished):
+    for path in sorted((finished["runner"].folder / "agents").glob("*.json")):
+        machine = json.loads(path.read_text())["machine"]
+        assert machine["cpus"] >= 1 and machine["platform"]
+        assert set(machine["speed"]) == {"torch_ms", "python_ms"}
+        assert all(0.0 < value < 60_000.0 for value in machine["speed"].values())
+    assert "| machine (platform) | agents |" in finished["report"].read_text()
+
+
+def test_the_speed_probe_leaves_torch_threads_as_they_were():
+    import torch
+
+    from experiments.machine import speed_probe
+
+    before = torch.get_num_threads()
+    probe = speed_probe(repeats=3)
+    assert torch.get_num_threads() == before and probe["torch_ms"] > 0.0 and probe["python_ms"] > 0.0
+
+
+def test_the_machines_table_attributes_old_units_to_the_invocation_they_ran_in():
+    from experiments.report import machine_lines, unit_machine
+
+    invocations = [
+        {"date": "2026-12-13 15:19 UTC", "machine": "x86_64, 2 cores, Linux-fast, Python 3.11.7"},
+        {"date": "2026-12-21 12:53 UTC", "machine": "x86_64, 2 cores, Linux-slow, Python 3.11.7"},
+    ]
+
+    def run(name, created, rate, machine=None):
+        record = {"run_dir": name, "algo": "ppo", "kind": "agent", "wall_clock_budget": 300.0, "timesteps": rate * 300,
+                  "train_seconds": 300.0, "config": {"created": created}}  # fmt: skip
+        return {**record, "machine": machine} if machine else record
+
+    old = run("a", "2026-12-15T06:58:12+00:00", 4000)
+    new = run("b", "2026-12-21T13:00:00+00:00", 800, {"platform": "Linux-slow", "speed": {"torch_ms": 40.0, "python_ms": 9.0}})
+    assert unit_machine(old, invocations) == ("Linux-fast", None)
+    assert unit_machine(new, invocations) == ("Linux-slow", {"torch_ms": 40.0, "python_ms": 9.0})
+    text = "\n".join(machine_lines({"meta": {"invocations": invocations}, "agents": [old, new], "track_agents": []}))
+    assert "| Linux-fast | 1 | not recorded | 4,000 (1 agent) |" in text
+    assert "| Linux-slow | 1 | 40.0, 9.0 (1 agent) | 800 (1 agent) |" in text
