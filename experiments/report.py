@@ -145,7 +145,13 @@ def unit_machine(run: dict[str, Any], invocations: list[dict[str, Any]]) -> tupl
     created = str(run.get("config", {}).get("created", ""))[:16].replace("T", " ")
     before = sorted((i for i in invocations if str(i.get("date", ""))[:16] <= created), key=lambda i: str(i["date"]))
     machine = str((before[-1] if before else {}).get("machine", "n/a"))
-    return str(machine).split(", ")[2] if machine.count(", ") >= 2 else str(machine), None
+    parts = machine.split(", ")  # machine_line: processor, cores, platform, Python
+    return (parts[2] if len(parts) > 2 else machine), None
+
+
+def invocations_of(meta: dict[str, Any]) -> list[dict[str, Any]]:
+    """The invocations ``meta.json`` records (an older file is one invocation itself)."""
+    return meta.get("invocations", [meta] if "command" in meta else [])
 
 
 def _agents(count: int) -> str:
@@ -153,9 +159,8 @@ def _agents(count: int) -> str:
 
 
 def machine_lines(results: dict[str, Any]) -> list[str]:
-    """The machines the agents trained on: how many agents each, its speed probe, what PPO did per second on it."""
-    meta = results.get("meta", {})
-    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    """The machines the agents trained on: how many agents each, its speed probe, each algorithm's decisions per second."""
+    invocations = invocations_of(results.get("meta", {}))
     runs = {run["run_dir"]: run for run in [*results["agents"], *results["track_agents"]]}.values()
     groups: dict[str, list[tuple[dict[str, Any], dict[str, float] | None]]] = {}
     for run in runs:
@@ -167,11 +172,13 @@ def machine_lines(results: dict[str, Any]) -> list[str]:
         "Machines. A wall-clock budget buys as much training as the machine gives, and the machines of this",
         "project differ from session to session. Each agent records a speed probe taken as it starts",
         "(`experiments.machine.speed_probe`: one forward and backward pass of a 256x256 MLP on 1024 states,",
-        "one thread, and 100 000 rounds of a Python loop; not recorded before 2026-12-21), and PPO's",
-        "decisions per second on pure-RL agents are a second measure. Rows of agents from machines whose",
-        "probes or PPO rates differ were not given equal computation by equal minutes.",
+        "one thread, and 100 000 rounds of a Python loop; not recorded before 2026-12-21), and each",
+        "algorithm's decisions per second on pure-RL agents with a wall-clock budget are a second measure.",
+        "Rows of agents from machines whose probes or rates differ were not given equal computation by",
+        "equal minutes.",
         "",
-        "| machine (platform) | agents | speed probe: MLP step (ms), Python loop (ms), median | pure PPO decisions / s (median) |",
+        "| machine (platform) | agents | speed probe: MLP step (ms), Python loop (ms), median | "
+        "decisions / s of pure-RL agents on a wall-clock budget (median) |",
         "|---|---|---|---|",
     ]
     for platform, members in groups.items():
@@ -182,12 +189,17 @@ def machine_lines(results: dict[str, Any]) -> list[str]:
             if probes
             else "not recorded"
         )
-        ppo = [
-            run["timesteps"] / max(run["train_seconds"], 1e-9)
-            for run, _ in members
-            if run["algo"] == "ppo" and run.get("kind", "agent") == "agent" and run.get("wall_clock_budget")
-        ]
-        rate = f"{np.median(ppo):,.0f} ({_agents(len(ppo))})" if ppo else "none on a wall-clock budget"
+        rates: dict[str, list[float]] = {}
+        for run, _ in members:
+            if run.get("kind", "agent") == "agent" and run.get("wall_clock_budget"):
+                rates.setdefault(run["algo"], []).append(run["timesteps"] / max(run["train_seconds"], 1e-9))
+        rate = (
+            "; ".join(
+                f"{algorithm_title(algo)} {np.median(rates[algo]):,.0f} ({_agents(len(rates[algo]))})"
+                for algo in algorithm_order(rates)
+            )
+            or "none"
+        )
         lines.append(f"| {platform} | {len(members)} | {probe} | {rate} |")
     return [*lines, ""]
 
@@ -286,7 +298,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         raise ValueError(f"{results['folder']}: result files of problems without a report section: {', '.join(unknown)}")
     meta = results["meta"]
     lines = [f"# elastic-joint-gym benchmark: `{meta.get('protocol', Path(results_folder).name)}` protocol", ""]
-    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    invocations = invocations_of(meta)
     lines += invocation_lines(invocations)
     if invocations:
         lines += [f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`", ""]

@@ -475,8 +475,8 @@ def test_the_machines_table_attributes_old_units_to_the_invocation_they_ran_in()
         {"date": "2026-12-21 12:53 UTC", "machine": "x86_64, 2 cores, Linux-slow, Python 3.11.7"},
     ]
 
-    def run(name, created, rate, machine=None):
-        record = {"run_dir": name, "algo": "ppo", "kind": "agent", "wall_clock_budget": 300.0, "timesteps": rate * 300,
+    def run(name, created, rate, machine=None, algo="ppo"):
+        record = {"run_dir": name, "algo": algo, "kind": "agent", "wall_clock_budget": 300.0, "timesteps": rate * 300,
                   "train_seconds": 300.0, "config": {"created": created}}  # fmt: skip
         return {**record, "machine": machine} if machine else record
 
@@ -484,6 +484,7 @@ def test_the_machines_table_attributes_old_units_to_the_invocation_they_ran_in()
     new = run("b", "2026-12-21T13:00:00+00:00", 800, {"platform": "Linux-slow", "speed": {"torch_ms": 40.0, "python_ms": 9.0}})
     assert unit_machine(old, invocations) == ("Linux-fast", None)
     assert unit_machine(new, invocations) == ("Linux-slow", {"torch_ms": 40.0, "python_ms": 9.0})
-    text = "\n".join(machine_lines({"meta": {"invocations": invocations}, "agents": [old, new], "track_agents": []}))
-    assert "| Linux-fast | 1 | not recorded | 4,000 (1 agent) |" in text
-    assert "| Linux-slow | 1 | 40.0, 9.0 (1 agent) | 800 (1 agent) |" in text
+    sac = run("c", "2026-12-15T07:30:00+00:00", 500, algo="sac")
+    text = "\n".join(machine_lines({"meta": {"invocations": invocations}, "agents": [old, new, sac], "track_agents": []}))
+    assert "| Linux-fast | 2 | not recorded | PPO 4,000 (1 agent); SAC 500 (1 agent) |" in text
+    assert "| Linux-slow | 1 | 40.0, 9.0 (1 agent) | PPO 800 (1 agent) |" in text
