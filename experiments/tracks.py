@@ -163,7 +163,8 @@ def _worst(rows: list[dict[str, Any]]) -> list[str]:
         run = episode.get("run")
         agent = f" (agent seed {str(run).rsplit('__', 1)[-1]})" if run is not None else ""
         lines.append(
-            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{target}{'; ' + described if described else ''}"
+            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{target}"
+            f"{'; ' + described if described else ''}"
         )
     return [*lines, ""]
 

@@ -237,5 +237,13 @@ if __name__ == "__main__":  # pragma: no cover
 def test_key_value_settings_read_true_and_false_as_yaml_writes_them():
     from experiments.commands.train import parse_kwargs
 
-    parsed = parse_kwargs("select=true,value=False,freeze=TRUE,shaping=none,log_std=-2,tolerance=[0.01, 0.02]", "--guided-set")
-    assert parsed == {"select": True, "value": False, "freeze": True, "shaping": "none", "log_std": -2, "tolerance": [0.01, 0.02]}
+    text = "select=true,value=False,freeze=TRUE,shaping=none,log_std=-2,tolerance=[0.01, 0.02]"
+    parsed = parse_kwargs(text, "--guided-set")
+    assert parsed == {
+        "select": True,
+        "value": False,
+        "freeze": True,
+        "shaping": "none",
+        "log_std": -2,
+        "tolerance": [0.01, 0.02],
+    }

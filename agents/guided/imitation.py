@@ -679,7 +679,8 @@ class DAgger(_Imitation):
             validations.append((epoch, score, episode_return))
             # by score, then return; a tie: the later clone, fitted on more states or longer
             if best is None or (score, episode_return) >= best[0]:
-                best = ((score, episode_return), iteration, epoch, copy.deepcopy(model.policy.state_dict()), _statistics(model))
+                weights = copy.deepcopy(model.policy.state_dict())
+                best = ((score, episode_return), iteration, epoch, weights, _statistics(model))
 
         for iteration in range(int(s["iterations"])):
             beta = float(s["beta"]) * float(s["beta_decay"]) ** iteration
