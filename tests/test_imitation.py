@@ -256,11 +256,36 @@ def test_under_a_wall_clock_budget_pretraining_stops_at_its_share(tmp_path: Any)
         return float(len(calls))
 
     context = dataclasses.replace(method.context, wall_clock_budget=100.0, train_seconds=clock)
-    settings = {"episodes": 3, "epochs": 50, "budget_share": 0.5, "action_noise": 0.0}
+    settings = {"episodes": 3, "epochs": 50, "budget_share": 0.5, "action_noise": 0.0, "fit_share": 0.0}
     report = BehaviourCloning(context, settings).pretrain(model)
-    assert report["out_of_time"] is True
+    assert report["out_of_time"] is True and report["rollouts_out_of_time"] is True
     assert report["dataset_size"] == 49  # the 50th look is at 50 s = 0.5 of 100 s: 49 decisions labelled
     assert report["epochs"] == 1 and report["episodes"] == 1
+
+
+def test_behaviour_cloning_keeps_its_fit_share_of_the_pretraining_time(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "bc"})
+    calls = []
+
+    def clock() -> float:  # one second a look, as above
+        calls.append(None)
+        return float(len(calls))
+
+    context = dataclasses.replace(method.context, wall_clock_budget=100.0, train_seconds=clock)
+    settings = {"episodes": 3, "epochs": 50, "budget_share": 0.5, "action_noise": 0.0, "fit_share": 0.4}
+    report = BehaviourCloning(context, settings).pretrain(model)
+    # the rollouts stop at (1 - 0.4) * 0.5 of 100 s = 30 s: the 30th look, 29 decisions labelled
+    assert report["rollouts_out_of_time"] is True and report["dataset_size"] == 29
+    # the fit looks after each epoch from the 31st look on and stops at the 50th (50 s): 1 + 19 epochs
+    assert report["epochs"] == 20 and report["fit_loss"] < report["fit_loss_before"]
+
+
+def test_a_spent_rollout_share_leaves_the_model_unfitted_without_an_error(tmp_path: Any) -> None:
+    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "bc"})
+    # 40 s of 100: past the rollouts' 0.7 * 0.5, before the pretraining's 0.5
+    context = dataclasses.replace(method.context, wall_clock_budget=100.0, train_seconds=lambda: 40.0)
+    report = BehaviourCloning(context, {"budget_share": 0.5, "fit_share": 0.3}).pretrain(model)
+    assert report["dataset_size"] == 0 and report["expert_queries"] == 0 and report["out_of_time"] is True
 
 
 def test_a_spent_budget_leaves_the_model_unfitted(tmp_path: Any) -> None:
@@ -298,6 +323,8 @@ BAD = [
     ("bc", "log_std", float("inf")),
     ("bc", "budget_share", 0.0),
     ("bc", "budget_share", 1.5),
+    ("bc", "fit_share", -0.1),
+    ("bc", "fit_share", 1.0),
     ("dagger", "iterations", 0),
     ("dagger", "beta", 1.5),
     ("dagger", "beta_decay", -0.5),

@@ -69,7 +69,14 @@ teach it to recover; DAgger's do.
 **Budgets.** ``max_queries`` caps the expert's decisions; under the run's wall-clock budget
 (:class:`agents.guided.GuidedContext`), the rollouts stop and the fit ends its epoch once the run's
 clock reaches ``budget_share`` of the budget (default a quarter; the measurements above took 10-54 s),
-so that pretraining never eats the RL phase. ``guided.json`` says what was spent: ``expert_queries``,
+so that pretraining never eats the RL phase. Behaviour cloning keeps ``fit_share`` of that time
+(default 0.3) for the fit: its rollouts stop at ``(1 - fit_share) * budget_share`` of the budget.
+Without the reserve an expensive expert starves the fit: the VSA expert at T = 4 s costs 0.3-1.1 s a
+decision on a slow machine, and the protocol's BC units of 2026-12-21 spent the whole 75 s in the
+rollouts and fitted the clone for one epoch on 18 of 24 units (the cubic and the 4 s presets; a fit loss
+of 0.66-0.99 of the unfitted one, against 0.004-0.02 after the 200 epochs of linear T = 2 s). DAgger
+refits after every iteration and keeps the clone that validates best, so it has no reserve.
+``guided.json`` says what was spent: ``expert_queries``,
 ``expert_solves`` (LPs or indirect solves), ``expert_seconds``, ``dataset_size``, ``fit_loss`` (per
 iteration for DAgger), ``epochs``, ``out_of_time`` and ``seconds``.
 
@@ -531,9 +538,12 @@ class _Imitation(GuidedMethod):
         budget, clock = self.context.wall_clock_budget, self.context.train_seconds
         return budget is not None and clock is not None and clock() >= float(self.settings["budget_share"]) * budget
 
-    def _nothing_fitted(self, method: str, expert: Expert, started: float) -> dict[str, Any]:
-        """The report when no decision was labelled: out of time (the model is left as it was), else an error."""
-        if not self.out_of_time():
+    def _nothing_fitted(self, method: str, expert: Expert, started: float, late: bool | None = None) -> dict[str, Any]:
+        """The report when no decision was labelled: out of time (the model is left as it was), else an error.
+
+        ``late``: whether the time is out (default :meth:`out_of_time`).
+        """
+        if not (self.out_of_time() if late is None else late):
             raise RuntimeError(f"{method}: the expert labelled no decision ({expert.failures} failures)")
         return {
             "method": method,
@@ -568,11 +578,27 @@ class BehaviourCloning(_Imitation):
     normalisation the clone was fitted under for the rest of the run, :func:`freeze_observation_statistics`);
     ``budget_share``, under a wall-clock budget the
     share of it after which the rollouts stop and the fit ends its current epoch (the run's clock
-    counts from the start of the run; RL gets the rest). The expert and the fit: see the module
-    docstring.
+    counts from the start of the run; RL gets the rest); ``fit_share``, the share of that pretraining
+    time kept for the fit (the rollouts stop at ``(1 - fit_share) * budget_share`` of the budget). The
+    expert and the fit: see the module docstring.
     """
 
-    settings_defaults: ClassVar[dict[str, Any]] = {**_Imitation.settings_defaults, "action_noise": 0.2}
+    settings_defaults: ClassVar[dict[str, Any]] = {**_Imitation.settings_defaults, "action_noise": 0.2, "fit_share": 0.3}
+
+    def __init__(self, context: Any, settings: Any) -> None:
+        """Check the settings (those of every imitation method and ``fit_share``)."""
+        super().__init__(context, settings)
+        _check_float("fit_share", self.settings["fit_share"], 0.0, 1.0)
+        if self.settings["fit_share"] == 1.0:
+            raise ValueError("setting fit_share must be in [0, 1): 1 would leave no time for the expert's rollouts")
+
+    def out_of_rollout_time(self) -> bool:
+        """Whether the run's clock has reached the rollouts' share of the pretraining time (never without a budget)."""
+        budget, clock = self.context.wall_clock_budget, self.context.train_seconds
+        if budget is None or clock is None:
+            return False
+        share = float(self.settings["budget_share"]) * (1.0 - float(self.settings["fit_share"]))
+        return clock() >= share * budget
 
     def pretrain(self, model: Any) -> dict[str, Any]:
         """Collect, update the observation statistics, fit; the report for ``guided.json``."""
@@ -596,10 +622,10 @@ class BehaviourCloning(_Imitation):
             if used >= budget or (rollouts and rollouts[-1]["out_of_time"]):
                 break
             seed = self.context.seed + episode
-            rollouts.append(collect(env, expert, act, 1, seed, model.gamma, budget - used, dataset, self.out_of_time))
+            rollouts.append(collect(env, expert, act, 1, seed, model.gamma, budget - used, dataset, self.out_of_rollout_time))
         env.close()
         if not len(dataset):
-            return self._nothing_fitted("bc", expert, started)
+            return self._nothing_fitted("bc", expert, started, self.out_of_rollout_time())
         normalised = update_normalizer(model, dataset.observations)
         fitted = fit(model, dataset, s, rng, self.out_of_time)
         report = {
@@ -614,6 +640,7 @@ class BehaviourCloning(_Imitation):
             "dataset_size": len(dataset),
             "expert_episodes_terminated": sum(r["terminated"] for r in rollouts),
             "observation_statistics_updated": normalised,
+            "rollouts_out_of_time": any(r["out_of_time"] for r in rollouts),
             "out_of_time": self.out_of_time(),
             **fitted,
         }
