@@ -7,7 +7,7 @@ The same VSA environment with ``objective="link_velocity"``; the optimum is the 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from agents.problems.energy_pumping import VSAProblem
 
@@ -31,6 +31,11 @@ class ThrowingProblem(VSAProblem):
     quick_presets = ("VSAThrowingLinearT2-v0",)
     curve_name = None
     families = ()
+    # The throwing expert costs 0.8-1.1 s a decision at T = 4 s on cubic springs (one indirect solve, 7 stiffness
+    # changes; 0.2-0.3 s for energy pumping): with a quarter of the 5 min its rollouts labelled 56 of an episode's
+    # 100 decisions and the clone scored 0.02; with half, one whole episode and 30 noisy decisions, the clone 0.80 and
+    # 0.82 after PPO (seed 0, 2026-12-21, docs/tuning.md "The fit's share of the pretraining").
+    guided_settings: ClassVar[dict[str, Any]] = {"budget_share": 0.5}
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
     def errata(self) -> None:
