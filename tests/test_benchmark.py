@@ -228,6 +228,12 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     guided = [job for job in protocol.training if job.guided]
     assert {(job.env_id, job.seed) for job in guided} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
     assert all(job.guided_method in GUIDED for job in guided)
+    from agents.guided import GuidedContext, guided_method
+
+    for job in guided:  # every problem's guided settings are its method's, in range (the method checks them by name)
+        context = GuidedContext(job.env_id, {}, job.seed, 64, lambda: None)  # type: ignore[arg-type,return-value]
+        method = guided_method(dict(job.guided), context)
+        assert method.settings == bench.current_guided_settings(job)
     families = {family for problem in PROBLEMS.values() for family in problem.families}
     tracks = [job for job in protocol.training if job not in presets and not job.guided]
     assert {job.env_id for job in tracks if not job.tag} == families
