@@ -477,12 +477,12 @@ def _check_int(name: str, value: Any, low: int, high: int) -> int:
     return int(value)
 
 
-def _check_float(name: str, value: Any, low: float, high: float, low_open: bool = False) -> float:
+def _check_float(name: str, value: Any, low: float, high: float, low_open: bool = False, high_open: bool = False) -> float:
     ok = not isinstance(value, bool) and isinstance(value, int | float | np.floating) and math.isfinite(value)
-    ok = ok and (low < value if low_open else low <= value) and value <= high
+    ok = ok and (low < value if low_open else low <= value) and (value < high if high_open else value <= high)
     if not ok:
-        bracket = "(" if low_open else "["
-        raise ValueError(f"setting {name} must be a number in {bracket}{low:g}, {high:g}], got {value!r}")
+        left, right = "(" if low_open else "[", ")" if high_open else "]"
+        raise ValueError(f"setting {name} must be a number in {left}{low:g}, {high:g}{right}, got {value!r}")
     return float(value)
 
 
@@ -535,8 +535,12 @@ class _Imitation(GuidedMethod):
 
     def out_of_time(self) -> bool:
         """Whether the run's clock has reached ``budget_share`` of its wall-clock budget (never without one)."""
+        return self._past(float(self.settings["budget_share"]))
+
+    def _past(self, share: float) -> bool:
+        """Whether the run's clock has reached ``share`` of its wall-clock budget (never without one)."""
         budget, clock = self.context.wall_clock_budget, self.context.train_seconds
-        return budget is not None and clock is not None and clock() >= float(self.settings["budget_share"]) * budget
+        return budget is not None and clock is not None and clock() >= share * budget
 
     def _nothing_fitted(self, method: str, expert: Expert, started: float, late: bool | None = None) -> dict[str, Any]:
         """The report when no decision was labelled: out of time (the model is left as it was), else an error.
@@ -588,17 +592,11 @@ class BehaviourCloning(_Imitation):
     def __init__(self, context: Any, settings: Any) -> None:
         """Check the settings (those of every imitation method and ``fit_share``)."""
         super().__init__(context, settings)
-        _check_float("fit_share", self.settings["fit_share"], 0.0, 1.0)
-        if self.settings["fit_share"] == 1.0:
-            raise ValueError("setting fit_share must be in [0, 1): 1 would leave no time for the expert's rollouts")
+        _check_float("fit_share", self.settings["fit_share"], 0.0, 1.0, high_open=True)  # 1: no time for rollouts
 
     def out_of_rollout_time(self) -> bool:
         """Whether the run's clock has reached the rollouts' share of the pretraining time (never without a budget)."""
-        budget, clock = self.context.wall_clock_budget, self.context.train_seconds
-        if budget is None or clock is None:
-            return False
-        share = float(self.settings["budget_share"]) * (1.0 - float(self.settings["fit_share"]))
-        return clock() >= share * budget
+        return self._past(float(self.settings["budget_share"]) * (1.0 - float(self.settings["fit_share"])))
 
     def pretrain(self, model: Any) -> dict[str, Any]:
         """Collect, update the observation statistics, fit; the report for ``guided.json``."""
