@@ -20,6 +20,17 @@ solve, so it is a reference, not a fast controller: :meth:`FeedbackPolicy.cost_p
 median and the largest wall time of the decisions made (``ejgym bench energy-pumping --feedback`` measures
 one episode at ``dt = 0.01``).
 
+**Reuse along the last optimum** (``reuse=True``, the default). By Bellman's principle the optimum from a
+state that lies on the last re-solved optimum, at the time the optimum passes through it, is that
+optimum's tail. So a decision whose measured state agrees with the last solution's state at the same
+time (to ``reuse_tolerance`` of the state's size, at a whole number of steps of the same ``dt`` after
+that solve) takes the step's action from the last solution (:meth:`optimal.vsa.PumpingSolution.env_actions`
+of the tail: the same nearest-boundary rounding) instead of solving again. A step that rounds a switching
+away, an exploration noise, a disturbance, or any step off the plan moves the state off it, and the next
+decision solves. Along an undisturbed episode the policy thus solves once per step that rounds a
+switching, plus once at the start (:attr:`FeedbackPolicy.reused` counts the others). :meth:`decide`
+always solves (it returns the re-solved extremal's costate).
+
 In an environment, :meth:`FeedbackPolicy.act` takes the ``info`` dictionary the VSA environment returns
 (its ``state`` and ``time``, the unnormalised physical state), so the policy needs no observation scaling.
 """
@@ -66,18 +77,42 @@ class FeedbackPolicy:
     """Eq. (31) with the costate of the optimum re-solved from the measured state (see the module docstring)."""
 
     def __init__(
-        self, joint: VariableStiffnessJoint, final_time: float, objective: Objective = "deflection", *, grid_points: int = 128
+        self,
+        joint: VariableStiffnessJoint,
+        final_time: float,
+        objective: Objective = "deflection",
+        *,
+        grid_points: int = 128,
+        reuse: bool = True,
+        reuse_tolerance: float = 1e-9,
     ) -> None:
-        """A policy for the joint, the final time :math:`T` and the objective of the task."""
+        """A policy for the joint, the final time :math:`T` and the objective of the task.
+
+        ``reuse``: take the action from the last re-solved optimum while the state stays on it (see the
+        module docstring); ``reuse_tolerance``: how close, relative to the larger of the state's and the
+        last solve's initial state's largest component, in (0, 1e-3].
+        """
         if not isinstance(joint, VariableStiffnessJoint):
             raise ValueError(f"joint must be a VariableStiffnessJoint, got {joint!r}")
+        if not isinstance(reuse, bool):
+            raise ValueError(f"reuse must be True or False, got {reuse!r}")
+        tolerance = validation.positive("reuse_tolerance", reuse_tolerance)
+        if tolerance > 1e-3:
+            raise ValueError(f"reuse_tolerance must lie in (0, 1e-3], got {reuse_tolerance!r}")
         self.joint = joint
         self.final_time = validation.positive("final_time", final_time)
         self.objective: Objective = validate_objective(objective)
         self.grid_points = grid_points
+        self.reuse = reuse
+        self.reuse_tolerance = tolerance
         self.solves = 0
+        """Indirect solves made."""
+        self.reused = 0
+        """Decisions answered from the last solve's optimum (``reuse``), without solving."""
         self.decision_seconds: list[float] = []
-        """Wall time of each decision made, s."""
+        """Wall time of each decision made (solved or reused), s."""
+        self._last: tuple[float, float, PumpingSolution] | None = None
+        """``(time, dt, solution)`` of the last solve that answered a decision."""
 
     def decide(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> Decision:
         """The control of eq. (31) at ``state`` and ``time`` and the action for a step of ``dt``."""
@@ -92,7 +127,9 @@ class FeedbackPolicy:
         self.solves += 1
         self.decision_seconds.append(clock.perf_counter() - started)
         if not solution.success:
+            self._last = None
             raise RuntimeError(f"the re-solved optimum failed at t = {time:g} s: {solution.message}")
+        self._last = (float(time), dt, solution)
         first = solution.control_signs[0]
         profile = self.joint.stiff if first > 0 else self.joint.soft
         energy = float(self.joint.energy(state, float(first)))
@@ -112,8 +149,39 @@ class FeedbackPolicy:
         return Decision(control, action, normalised, ratio, slope_sign, solution)
 
     def __call__(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> npt.NDArray[np.float32]:
-        """The action (shape ``(1,)``, float32) for an environment step of ``dt`` from ``state`` at ``time``."""
+        """The action (shape ``(1,)``, float32) for an environment step of ``dt`` from ``state`` at ``time``.
+
+        With ``reuse``, from the last solve's optimum while ``state`` lies on it; otherwise by :meth:`decide`.
+        """
+        if self.reuse:
+            started = clock.perf_counter()
+            action = self._on_last_optimum(state, time, dt)
+            if action is not None:
+                self.reused += 1
+                self.decision_seconds.append(clock.perf_counter() - started)
+                return np.array([action], dtype=np.float32)
         return np.array([self.decide(state, time, dt).action], dtype=np.float32)
+
+    def _on_last_optimum(self, state: Sequence[float] | npt.ArrayLike, time: float, dt: float) -> float | None:
+        """The last solve's action for the step from ``state`` at ``time``, if ``state`` lies on its optimum."""
+        if self._last is None:
+            return None
+        state = validation.finite_vector("state", state, 2)
+        dt = validation.positive("dt", dt)
+        time = validation.real_number("time", time)
+        if time >= self.final_time:
+            raise ValueError(f"time must be before the final time {self.final_time:g} s, got {time!r}")
+        solved_at, solved_dt, solution = self._last
+        offset = time - solved_at
+        steps = round(offset / dt)
+        if dt != solved_dt or steps < 0 or abs(offset - steps * dt) > 1e-9 * dt or offset >= solution.final_time:
+            return None
+        _, predicted, _ = solution.sample([offset])
+        expected = predicted[0]
+        scale = max(float(np.max(np.abs(expected))), float(np.max(np.abs(solution.initial_state))))
+        if float(np.max(np.abs(state - expected))) > self.reuse_tolerance * scale:
+            return None
+        return float(solution.env_actions(dt, steps + 1)[steps, 0])
 
     def act(self, info: Mapping[str, Any], dt: float) -> npt.NDArray[np.float32]:
         """The action for the VSA environment's next step from its ``info`` (``state`` and ``time``)."""

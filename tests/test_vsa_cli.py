@@ -163,3 +163,6 @@ def test_bench_feedback_episode():
     entry = bench_feedback("linear", "deflection", final_time=1.5, dt=0.05)
     assert entry["decisions"] == 30 and 0 < entry["decision_median_s"] <= entry["decision_max_s"]
     assert 0.999 <= entry["score_against_open_loop_optimum"] <= 1 + 1e-9
+    reuse = entry["reuse"]  # the same episode reading the last optimum's tail while on it: the same score
+    assert reuse["solves"] + reuse["reused"] == 30 and reuse["solves"] < 30
+    assert reuse["score_against_open_loop_optimum"] == entry["score_against_open_loop_optimum"]

@@ -94,11 +94,78 @@ def test_feedback_in_the_env_reproduces_the_open_loop_optimum(spring):
     while not (terminated or truncated):
         _, _, terminated, truncated, info = env.step(policy.act(info, dt))
     env.close()
-    assert terminated and policy.solves == round(final_time / dt)
+    decisions = round(final_time / dt)
+    assert terminated and policy.solves + policy.reused == decisions
+    assert 1 <= policy.solves < decisions  # on the plan the later decisions read the last optimum's tail
     assert abs(info["deflection"]) >= 0.999 * optimum.max_deflection
     assert abs(info["deflection"]) <= optimum.max_deflection * (1 + 1e-9)
     median, largest = policy.cost_per_decision()
-    assert 0.0 < median <= largest and len(policy.decision_seconds) == policy.solves
+    assert 0.0 < median <= largest and len(policy.decision_seconds) == decisions
+
+
+def run_policy(joint, policy, final_time, dt, kicks=()):
+    """Step the shared model under ``policy``'s actions; ``kicks``: ``(step, phi_dot change)`` disturbances."""
+    state, actions = np.array([0.0, 1.0]), []
+    for k in range(round(final_time / dt)):
+        for step, kick in kicks:
+            if k == step:
+                state = state + np.array([0.0, kick])
+        actions.append(float(policy(state, k * dt, dt)[0]))
+        state = joint.propagate(state, actions[-1], dt)
+    return state, actions
+
+
+@pytest.mark.parametrize(
+    ("spring", "objective", "kicks"),
+    [
+        ("linear", "deflection", ()),
+        ("linear", "link_velocity", ((37, -0.3), (61, 0.2))),
+        ("cubic", "deflection", ((20, 0.3),)),
+    ],
+)
+def test_reusing_the_last_optimum_gives_the_actions_of_solving_at_every_decision(spring, objective, kicks):
+    """Bellman: on the last optimum its tail is the optimum, so reuse changes no action, only the solves.
+
+    At T = 4 s the optima switch several times between step boundaries; each rounded switching and
+    each kick moves the state off the plan, and the next decision must solve again.
+    """
+    joint, final_time, dt = preset_joint(spring), 4.0, 0.04
+    every = FeedbackPolicy(joint, final_time, objective, reuse=False)
+    reusing = FeedbackPolicy(joint, final_time, objective)
+    state_every, actions_every = run_policy(joint, every, final_time, dt, kicks)
+    state_reusing, actions_reusing = run_policy(joint, reusing, final_time, dt, kicks)
+    assert actions_reusing == actions_every
+    np.testing.assert_array_equal(state_reusing, state_every)
+    decisions = round(final_time / dt)
+    assert every.solves == decisions and every.reused == 0
+    assert reusing.solves + reusing.reused == decisions
+    switchings = len(solve_indirect(PumpingProblem(joint, final_time, objective=objective)).switching_times)
+    assert switchings >= 2  # the test needs switchings between the boundaries
+    # one solve at the start, one after each rounded switching or kick (and after switchings of re-solved plans)
+    assert 1 + len(kicks) <= reusing.solves <= 1 + 2 * (switchings + len(kicks))
+
+
+def test_a_state_off_the_last_optimum_is_solved_again():
+    joint, final_time, dt = preset_joint("linear"), 4.0, 0.04
+    policy = FeedbackPolicy(joint, final_time)
+    state = np.array([0.0, 1.0])
+    first = float(policy(state, 0.0, dt)[0])
+    on_plan = joint.propagate(state, first, dt)
+    policy(on_plan, dt, dt)
+    assert (policy.solves, policy.reused) == (1, 1)
+    policy(on_plan * (1 + 1e-6), 2 * dt, dt)  # a different state, and a time the plan is not at
+    assert (policy.solves, policy.reused) == (2, 1)
+    policy(on_plan, 2.5 * dt, dt)  # half a step off the last solve's grid
+    assert (policy.solves, policy.reused) == (3, 1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [({"reuse": 1}, "reuse"), ({"reuse_tolerance": 0.0}, "reuse_tolerance"), ({"reuse_tolerance": 0.1}, "reuse_tolerance")],
+)
+def test_bad_reuse_parameters(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        FeedbackPolicy(preset_joint("linear"), 1.0, **kwargs)
 
 
 def test_act_needs_the_env_info():

@@ -12,7 +12,11 @@ r"""Behaviour cloning and DAgger from the optimal feedback of the env's problem 
   (:class:`optimal.vsa_feedback.FeedbackPolicy`, the ``optimal`` reference policy of a disturbed env;
   the undisturbed env's ``optimal`` policy replays the open loop by counting its calls, which under an
   action repeat plays the sequence ``repeat`` times too slowly -- measured on VSA linear T = 2 s under
-  ``ActionRepeat(4)``: :math:`|\phi(T)|` = 0.218 rad against 0.973 -- so it is not used).
+  ``ActionRepeat(4)``: :math:`|\phi(T)|` = 0.218 rad against 0.973 -- so it is not used). While the
+  state stays on the last re-solved optimum the feedback reads that optimum's tail instead of solving
+  (Bellman: the same action): the expert's own episode on VSA throwing cubic T = 4 s (100 decisions)
+  takes 8 solves instead of 100, and an episode under the rollouts' action noise of 0.2 takes 54
+  (the noise clipped at the bound leaves the action exact about half the time).
 
 Both read the env's *physical state* (``env.unwrapped.state``, and its clock), not the observation, so
 they are blind to the observation scaling, to ``VecNormalize`` and to the reward shaping of the
@@ -182,11 +186,14 @@ class VSAExpert(Expert):
 
     def _action(self) -> float | None:
         base = self.env.unwrapped
-        self.solves += 1
+        solves = self.feedback.solves
         try:
+            # on the last re-solved optimum the feedback reads its tail (Bellman) instead of solving again
             return float(self.feedback(base.state, base.elapsed_time, self.dt)[0])
         except RuntimeError:  # the indirect method failed from this state
             return None
+        finally:
+            self.solves += self.feedback.solves - solves
 
 
 def make_expert(env: gym.Env, timing: str = "decision") -> Expert:

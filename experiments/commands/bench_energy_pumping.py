@@ -19,7 +19,8 @@ DESCRIPTION = (
     "(optimal.vsa_direct) in one run: the median time of one solve over final times spread on (0, 4] s (target "
     "<= 50 ms), a whole Fig. 6 curve of 200 final times per spring (target <= 10 s), and the direct method's median "
     "on a few of the same final times with the largest relative difference of the optima; with --feedback, the "
-    "cost per decision of the re-solving feedback over one episode. Prints JSON."
+    "cost per decision of the re-solving feedback over one episode (and the same episode with reuse along the last "
+    "optimum: its solves and time). Prints JSON."
 )
 
 SOLVE_TARGET_S = 0.050
@@ -91,12 +92,18 @@ def bench_feedback(spring: str, objective: str, final_time: float = 2.0, dt: flo
 
     joint = preset_joint(spring)
     optimum = solve_indirect(PumpingProblem(joint, final_time, objective=objective))
-    policy = FeedbackPolicy(joint, final_time, objective)  # type: ignore[arg-type]
     steps = whole_steps(final_time, dt)
-    state = np.asarray(optimum.initial_state, dtype=np.float64)
-    for step in range(steps):
-        state = joint.propagate(state, float(policy(state, step * dt, dt)[0]), dt)
-    achieved = abs(float(state[0])) if objective == "deflection" else abs(float(state[1]))
+
+    def episode(reuse: bool) -> tuple[FeedbackPolicy, float]:
+        policy = FeedbackPolicy(joint, final_time, objective, reuse=reuse)  # type: ignore[arg-type]
+        state = np.asarray(optimum.initial_state, dtype=np.float64)
+        for step in range(steps):
+            state = joint.propagate(state, float(policy(state, step * dt, dt)[0]), dt)
+        achieved = abs(float(state[0])) if objective == "deflection" else abs(float(state[1]))
+        return policy, achieved / optimum.objective_value
+
+    policy, score = episode(reuse=False)  # a solve at every decision: the cost of one solve
+    reusing, reused_score = episode(reuse=True)
     median, largest = policy.cost_per_decision()
     return {
         "final_time": final_time,
@@ -105,7 +112,13 @@ def bench_feedback(spring: str, objective: str, final_time: float = 2.0, dt: flo
         "decision_median_s": median,
         "decision_max_s": largest,
         "episode_s": float(np.sum(policy.decision_seconds)),
-        "score_against_open_loop_optimum": achieved / optimum.objective_value,
+        "score_against_open_loop_optimum": score,
+        "reuse": {
+            "solves": reusing.solves,
+            "reused": reusing.reused,
+            "episode_s": float(np.sum(reusing.decision_seconds)),
+            "score_against_open_loop_optimum": reused_score,
+        },
     }
 
 
