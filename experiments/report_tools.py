@@ -22,6 +22,16 @@ def seeds_text(count: int) -> str:
     return f"{count} seed" if count == 1 else f"{count} seeds"
 
 
+def decisions_text(count: int) -> str:
+    """A decision count in two significant figures: ``'64'``, ``'18 k'``, ``'250 k'``, ``'1.4 M'``."""
+    thousands = float(f"{count / 1e3:.2g}")
+    if thousands >= 1_000:
+        return f"{float(f'{count / 1e6:.2g}'):g} M"
+    if count >= 1_000:
+        return f"{thousands:g} k"
+    return str(count)
+
+
 def agent_label(run: dict[str, Any]) -> str:
     """The row an agent belongs to: its algorithm (``'ppo'``), or ``'ppo+bc'`` when a guided method trained it.
 

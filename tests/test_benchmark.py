@@ -128,7 +128,7 @@ def test_report_rewrites_the_readme_table_from_the_json(finished, tmp_path, caps
     assert "stale" not in text and text.startswith("# title") and text.endswith("after\n")
     result = json.loads((finished["runner"].folder / "agents" / "VSAEnergyPumpingLinearT2-v0__sac__0.json").read_text())
     row = next(line for line in text.splitlines() if "`VSAEnergyPumpingLinearT2-v0`" in line)
-    assert f"{result['evaluation']['summary']['median']:.3f} (1 seed)" in row
+    assert f"{result['evaluation']['summary']['median']:.3f} (1 seed, {result['timesteps']} decisions)" in row
     assert "rewritten" in capsys.readouterr().out
     assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
     assert "already up to date" in capsys.readouterr().out
@@ -494,3 +494,10 @@ def test_the_machines_table_attributes_old_units_to_the_invocation_they_ran_in()
     text = "\n".join(machine_lines({"meta": {"invocations": invocations}, "agents": [old, new, sac], "track_agents": []}))
     assert "| Linux-fast | 2 | not recorded | PPO 4,000 (1 agent); SAC 500 (1 agent) |" in text
     assert "| Linux-slow | 1 | 40.0, 9.0 (1 agent) | PPO 800 (1 agent) |" in text
+
+
+def test_decision_counts_are_written_in_two_significant_figures():
+    from experiments.report_tools import decisions_text
+
+    cases = {0: "0", 64: "64", 999: "999", 1_000: "1 k", 18_229: "18 k", 250_123: "250 k", 999_999: "1 M", 1_449_728: "1.4 M"}
+    assert {count: decisions_text(count) for count in cases} == cases
