@@ -21,6 +21,7 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
     ("bench", "bench_envs"),
     ("bench", "bench_rest_to_rest"),
     ("bench", "bench_energy_pumping"),
+    ("diagnose", "diagnose_rest_to_rest"),
     (None, "train"),
     (None, "evaluate"),
     (None, "benchmark"),
@@ -31,6 +32,7 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
 _GROUPS = {
     "solve": "compute the optimal solution of a task (rest-to-rest: certified; VSA: checked), print it as text or JSON",
     "bench": "measure speed side by side (environments, solvers) and print JSON",
+    "diagnose": "explain a trained agent's score against the optimum (rest-to-rest: where its episode lost env steps)",
 }
 
 

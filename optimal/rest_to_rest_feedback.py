@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -214,6 +215,24 @@ class RestToRestFeedback:
             if value <= 1.0 and controls is not None:
                 return steps, value, controls, nit
         return 0, math.nan, np.zeros(0), nit
+
+
+def earliest_arrivals(feedback: RestToRestFeedback, states: Sequence[npt.ArrayLike]) -> list[int | None]:
+    """Where an episode loses its time: ``k * hold + N*(x_k)`` at each of its decision states ``x_k``.
+
+    ``states`` are the decoupled states an episode was in at its decisions, one every
+    ``feedback.hold`` env steps (the episode's policy decides when the feedback's does). Entry ``k``
+    is the earliest env step at which the goal box can still be reached from ``x_k`` by a policy that
+    decides then (``None``: not reachable within the feedback's search). It never falls; an optimal
+    policy keeps it at its first value, and a rise from ``k - 1`` to ``k`` is the number of env steps
+    that decision ``k - 1``'s action lost. Each entry is one exact search of :meth:`RestToRestFeedback.decide`.
+    """
+    feedback.reset()
+    arrivals: list[int | None] = []
+    for k, state in enumerate(states):
+        decision = feedback.decide(state)
+        arrivals.append(k * feedback.hold + decision.steps if decision.success else None)
+    return arrivals
 
 
 def benchmark_nominal_episode(case: str = "A", dt: float = 0.05) -> dict[str, float]:
