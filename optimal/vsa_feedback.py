@@ -89,8 +89,8 @@ class FeedbackPolicy:
         """A policy for the joint, the final time :math:`T` and the objective of the task.
 
         ``reuse``: take the action from the last re-solved optimum while the state stays on it (see the
-        module docstring); ``reuse_tolerance``: how close, relative to the larger of the state's and the
-        last solve's initial state's largest component, in (0, 1e-3].
+        module docstring); ``reuse_tolerance``: how close (largest component of the difference) relative
+        to the largest component of the predicted state or of the last solve's initial state, in (0, 1e-3].
         """
         if not isinstance(joint, VariableStiffnessJoint):
             raise ValueError(f"joint must be a VariableStiffnessJoint, got {joint!r}")
