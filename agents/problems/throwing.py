@@ -31,11 +31,15 @@ class ThrowingProblem(VSAProblem):
     quick_presets = ("VSAThrowingLinearT2-v0",)
     curve_name = None
     families = ()
-    # The throwing expert costs 0.8-1.1 s a decision at T = 4 s on cubic springs (one indirect solve, 7 stiffness
+    # The throwing expert costs 0.6-1.1 s a solve at T = 4 s on cubic springs (one indirect solve, 7 stiffness
     # changes; 0.2-0.3 s for energy pumping): with a quarter of the 5 min its rollouts labelled 56 of an episode's
     # 100 decisions and the clone scored 0.02; with half, one whole episode and 30 noisy decisions, the clone 0.80 and
-    # 0.82 after PPO (seed 0, 2026-12-21, docs/tuning.md "The fit's share of the pretraining").
-    guided_settings: ClassVar[dict[str, Any]] = {"budget_share": 0.5}
+    # 0.82 after PPO (seed 0, 2026-12-21, docs/tuning.md "The fit's share of the pretraining"). Once the expert
+    # reused its last optimum (3 times the labels, most of them under the action noise), 200 epochs underfitted them
+    # (fit loss 0.09-0.10; the 3 protocol units 0.34-0.54); fitting until the fit's share is spent (epochs 2000, cut
+    # at 1300 by the clock) gave 0.954, and with the noise halved to 0.1 the clone 0.985 and 0.9865 after PPO
+    # (seed 0, 2026-12-21 evening, docs/tuning.md "The expert reuses its last optimum").
+    guided_settings: ClassVar[dict[str, Any]] = {"budget_share": 0.5, "epochs": 2000, "action_noise": 0.1}
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
     def errata(self) -> None:
