@@ -32,7 +32,7 @@ _COMMANDS: tuple[tuple[str | None, str], ...] = (
 _GROUPS = {
     "solve": "compute the optimal solution of a task (rest-to-rest: certified; VSA: checked), print it as text or JSON",
     "bench": "measure speed side by side (environments, solvers) and print JSON",
-    "diagnose": "explain a trained agent's score against the optimum (rest-to-rest: where its episode lost env steps)",
+    "diagnose": "explain where a trained agent's scored episode falls short of the optimum, per task, and print JSON",
 }
 
 

@@ -10,10 +10,10 @@ import pytest
 
 import envs  # noqa: F401
 from agents.problems import problem_of
-from agents.problems.rest_to_rest import _search_horizon
+from agents.problems.rest_to_rest import episode_feedback
 from envs.wrappers import ActionRepeat
 from experiments.cli import main
-from optimal.rest_to_rest_feedback import RestToRestFeedback, earliest_arrivals
+from optimal.rest_to_rest_feedback import earliest_arrivals
 
 HOLD = 4
 
@@ -23,9 +23,7 @@ def held_episode(env_id, spoil=None, seed=0):
     env = ActionRepeat(gym.make(env_id), repeat=HOLD)
     env.reset(seed=seed)
     episode = problem_of(env).episode(env)
-    expert = RestToRestFeedback(
-        episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=HOLD
-    )
+    expert = episode_feedback(episode, HOLD)
     states, actions, terminated, truncated = [], [], False, False
     while not (terminated or truncated):
         states.append(np.array(env.unwrapped.state, dtype=np.float64))
@@ -36,9 +34,7 @@ def held_episode(env_id, spoil=None, seed=0):
     elapsed = round(env.unwrapped.elapsed_time / episode.task.dt)  # the env step of the arrival
     env.close()
     assert terminated
-    fresh = RestToRestFeedback(
-        episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=HOLD
-    )
+    fresh = episode_feedback(episode, HOLD)
     return states, actions, elapsed, fresh
 
 

@@ -155,13 +155,9 @@ class RestToRestExpert(Expert):
     def start(self) -> None:
         """Bind the LP to the episode's joint and target; controls held for ``period`` env steps."""
         from agents.problems import problem_of
-        from agents.problems.rest_to_rest import _search_horizon
-        from optimal.rest_to_rest_feedback import RestToRestFeedback
+        from agents.problems.rest_to_rest import episode_feedback
 
-        episode = problem_of(self.env).episode(self.env)
-        self.feedback = RestToRestFeedback(
-            episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=self.period
-        )
+        self.feedback = episode_feedback(problem_of(self.env).episode(self.env), hold=self.period)
 
     def _action(self) -> float | None:
         state = self.env.unwrapped.state

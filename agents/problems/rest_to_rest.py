@@ -104,14 +104,9 @@ class LPFeedbackPolicy:
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, Any]:
         """The optimal action from the env's current state (``state`` counts the decisions)."""
-        from optimal.rest_to_rest_feedback import RestToRestFeedback
-
         starting = state is None if episode_start is None else bool(np.any(episode_start))
         if starting or self._feedback is None:
-            episode = PROBLEM.episode(self.env)
-            self._feedback = RestToRestFeedback(
-                episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode)
-            )
+            self._feedback = episode_feedback(PROBLEM.episode(self.env))
             self.decisions, state = [], 0
         decision = self._feedback.decide(self.env.unwrapped.state)
         self.decisions.append(decision)
@@ -119,6 +114,19 @@ class LPFeedbackPolicy:
             decision.action if decision.success else math.copysign(1.0, self._feedback.target - self.env.unwrapped.state[0])
         )
         return np.array([action], dtype=np.float32), int(state or 0) + 1
+
+
+def episode_feedback(episode: RestToRestEpisode, hold: int = 1) -> Any:
+    """The LP feedback of one episode (its joint, target and goal box), searching :func:`_search_horizon` steps.
+
+    ``hold``: env steps each decision's action is held for. The ``lp`` reference policy, the guided
+    expert and ``ejgym diagnose rest-to-rest`` all use it.
+    """
+    from optimal.rest_to_rest_feedback import RestToRestFeedback
+
+    return RestToRestFeedback(
+        episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=hold
+    )
 
 
 def _search_horizon(episode: RestToRestEpisode) -> int:

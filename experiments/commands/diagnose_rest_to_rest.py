@@ -25,9 +25,9 @@ def diagnose(path: Path, episode_index: int = 0) -> dict[str, Any]:
 
     import envs  # noqa: F401
     from agents.problems import problem_of
-    from agents.problems.rest_to_rest import _search_horizon
+    from agents.problems.rest_to_rest import episode_feedback
     from experiments.report_tools import decision_period
-    from optimal.rest_to_rest_feedback import RestToRestFeedback, earliest_arrivals
+    from optimal.rest_to_rest_feedback import earliest_arrivals
 
     try:
         run = json.loads(path.read_text())
@@ -53,10 +53,7 @@ def diagnose(path: Path, episode_index: int = 0) -> dict[str, Any]:
     states = np.asarray(episode["states"], dtype=np.float64)
     if not np.allclose(states[0], rebuilt.initial_state, rtol=1e-12, atol=1e-12) or rebuilt.target != episode["target"]:
         raise ValueError(f"{path}: the env reset with seed {episode['seed']} is not the recorded episode's start")
-    feedback = RestToRestFeedback(
-        rebuilt.task, joint=rebuilt.joint, target=rebuilt.target, max_steps=_search_horizon(rebuilt), hold=hold
-    )
-    arrivals = earliest_arrivals(feedback, states[: len(episode["actions"])])
+    arrivals = earliest_arrivals(episode_feedback(rebuilt, hold), states[: len(episode["actions"])])
     dt = rebuilt.task.dt
     lost = [
         [k, after - before]
