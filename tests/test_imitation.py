@@ -369,31 +369,3 @@ def test_the_clones_observation_statistics_stay_frozen_through_rl_and_a_save(tmp
     loaded.step_async(np.zeros((loaded.num_envs, 1), dtype=np.float32))
     loaded.step_wait()
     assert np.array_equal(loaded.obs_rms.mean, normalizer.obs_rms.mean) is freeze
-
-
-@pytest.mark.parametrize("pace", [False, True])
-def test_a_paced_dagger_gives_every_iteration_its_part_of_the_pretraining_time(tmp_path: Any, pace: bool) -> None:
-    model, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger"})
-    looks: list[float] = []
-
-    def clock() -> float:  # one second a look: the rollouts look at every decision, the fit after every epoch
-        looks.append(float(len(looks) + 1))
-        return looks[-1]
-
-    context = dataclasses.replace(method.context, wall_clock_budget=1000.0, train_seconds=clock)
-    settings = {"iterations": 3, "episodes": 1, "epochs": 10_000, "budget_share": 0.6, "select": False, "pace": pace}
-    report = DAgger(context, settings).pretrain(model)
-    decisions = [entry["decisions"] for entry in report["iterations"]]
-    epochs = [entry["epochs"] for entry in report["iterations"]]
-    if not pace:  # the first fit runs until the pretraining time (600 s) is spent, and no other iteration runs
-        assert len(epochs) == 1 and epochs[0] == 600 - decisions[0]
-    else:  # iteration i fits until (i + 1) / 3 of the 600 s: 200, 400, 600 (the loop looks once between iterations)
-        assert len(epochs) == 3
-        assert epochs == [200 - decisions[i] - (i > 0) for i in range(3)]
-    assert report["out_of_time"] is True and looks[-1] >= 600.0
-
-
-def test_dagger_refuses_a_pace_that_is_not_a_bool(tmp_path: Any) -> None:
-    _, method = fresh_model(tmp_path, VSA, "ppo", {"method": "dagger"})
-    with pytest.raises(ValueError, match="setting pace must be true or false"):
-        DAgger(method.context, {"pace": 1})

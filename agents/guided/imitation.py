@@ -659,11 +659,8 @@ class DAgger(_Imitation):
     the expert, added to the dataset, and the policy is refitted on the whole dataset (``epochs``). With
     the default :math:`\beta = 1` the first iteration is behaviour cloning. ``max_queries`` is the
     expert's budget over all iterations, each iteration getting an equal share (states off the optimal
-    trajectory are the expensive ones for the LP). ``pace`` (under a wall-clock budget): iteration
-    :math:`i` of :math:`n` stops fitting once the run's clock reaches :math:`(i + 1) / n` of the pretraining
-    time (``budget_share`` of the budget), so that ``epochs`` can be a cap that fits until the time is
-    spent without the first iteration taking it all; without it each iteration fits its ``epochs``. The
-    other settings are those of :class:`BehaviourCloning`.
+    trajectory are the expensive ones for the LP). The other settings are those of
+    :class:`BehaviourCloning`.
     """
 
     settings_defaults: ClassVar[dict[str, Any]] = {
@@ -674,7 +671,6 @@ class DAgger(_Imitation):
         "beta_decay": 0.5,
         "select": True,
         "validate_every": 25,
-        "pace": False,
     }
 
     def __init__(self, context: Any, settings: Any) -> None:
@@ -685,7 +681,6 @@ class DAgger(_Imitation):
         _check_float("beta_decay", self.settings["beta_decay"], 0.0, 1.0)
         _check_bool("select", self.settings["select"])
         _check_int("validate_every", self.settings["validate_every"], 0, 100_000)
-        _check_bool("pace", self.settings["pace"])
 
     def pretrain(self, model: Any) -> dict[str, Any]:
         """The DAgger iterations; the report for ``guided.json`` (one entry per iteration)."""
@@ -750,9 +745,7 @@ class DAgger(_Imitation):
                 if every and epoch % every == 0:
                     consider(iteration, epoch)
 
-            # the fit's deadline: the pretraining time, or with pace this iteration's part of it
-            until = float(s["budget_share"]) * ((iteration + 1) / int(s["iterations"]) if s["pace"] else 1.0)
-            fitted = fit(model, dataset, s, rng, lambda until=until: self._past(until), after_epoch)
+            fitted = fit(model, dataset, s, rng, self.out_of_time, after_epoch)
             consider(iteration, int(fitted["epochs"]))
             iterations.append(
                 {
