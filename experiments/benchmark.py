@@ -221,14 +221,24 @@ def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
     """Each fixed preset's guided agents, 3 seeds.
 
     The problem names the method, its settings and the fine-tuning's hyperparameters
-    (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`).
+    (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`),
+    with a preset's own on top (:attr:`Problem.guided_preset_settings`, :attr:`Problem.guided_preset_hyperparameters`).
     """
     jobs = []
     for problem in PROBLEMS.values():
         algo, method = problem.guided_training
-        guided = (("method", method), *sorted(problem.guided_settings.items()))
-        overrides = tuple(sorted(problem.guided_hyperparameters.items()))
+        for field_name in ("guided_preset_settings", "guided_preset_hyperparameters"):
+            unknown = sorted(set(getattr(problem, field_name)) - set(problem.presets))
+            if unknown:
+                raise ValueError(
+                    f"{type(problem).__name__}.{field_name} names {', '.join(unknown)}, not among its presets "
+                    f"({', '.join(problem.presets)})"
+                )
         for env_id in problem.presets:
+            settings = {**problem.guided_settings, **problem.guided_preset_settings.get(env_id, {})}
+            guided = (("method", method), *sorted(settings.items()))
+            hyperparameters = {**problem.guided_hyperparameters, **problem.guided_preset_hyperparameters.get(env_id, {})}
+            overrides = tuple(sorted(hyperparameters.items()))
             for seed in seeds:
                 jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=guided, overrides=overrides))
     return tuple(jobs)

@@ -215,6 +215,29 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
     assert (tmp_path / "report" / "report.md").exists()
 
 
+def test_a_presets_own_guided_settings_and_hyperparameters_apply_to_it_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    from agents.problems import PROBLEMS
+
+    problem = PROBLEMS["rest-to-rest"]
+    first, *others = problem.presets
+    monkeypatch.setattr(type(problem), "guided_preset_settings", {first: {"epochs": 7}})
+    monkeypatch.setattr(type(problem), "guided_preset_hyperparameters", {first: {"gamma": 0.9}})
+    jobs = [job for job in bench.guided_jobs(300.0) if job.env_id in problem.presets]
+    for job in jobs:
+        settings, overrides = dict(job.guided), dict(job.overrides)
+        mine = job.env_id == first
+        assert (settings["epochs"] == 7) is mine and (overrides.get("gamma") == 0.9) is mine
+        # the problem's own settings and hyperparameters stay under the preset's
+        assert {key: settings[key] for key in problem.guided_settings if key != "epochs"} == {
+            key: value for key, value in problem.guided_settings.items() if key != "epochs"
+        }
+        assert all(overrides[key] == value for key, value in problem.guided_hyperparameters.items())
+    assert {job.env_id for job in jobs} == {first, *others}
+    monkeypatch.setattr(type(problem), "guided_preset_settings", {"ViscoElasticRestToRestZ-v0": {"epochs": 7}})
+    with pytest.raises(ValueError, match=r"guided_preset_settings names ViscoElasticRestToRestZ-v0, not among its presets"):
+        bench.guided_jobs(300.0)
+
+
 def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
     presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag and not job.guided]

@@ -79,6 +79,10 @@ class Problem(ABC):
     """The guided method's settings in the full protocol (``--guided-set``; part of each job, so a change redoes it)."""
     guided_hyperparameters: ClassVar[dict[str, Any]] = {}
     """Hyperparameters of the RL that follows the guided pretraining in the full protocol (``--set``, on top of the YAML)."""
+    guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {}
+    """Per preset (a key of :attr:`presets`): guided settings on top of :attr:`guided_settings`."""
+    guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {}
+    """Per preset (a key of :attr:`presets`): hyperparameters on top of :attr:`guided_hyperparameters`."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 

@@ -40,6 +40,16 @@ class ThrowingProblem(VSAProblem):
     # at 1300 by the clock) gave 0.954, and with the noise halved to 0.1 the clone 0.985 and 0.9865 after PPO
     # (seed 0, 2026-12-21 evening, docs/tuning.md "The expert reuses its last optimum").
     guided_settings: ClassVar[dict[str, Any]] = {"budget_share": 0.5, "epochs": 2000, "action_noise": 0.1}
+    # Cubic springs at T = 4 s: the expert deciding every 0.04 s (the YAML's ActionRepeat 4) scores 0.9867 itself,
+    # and its clones 0.986; deciding every 0.02 s it scores 0.9967. Its clone on its own noise-free episode (200
+    # decisions, 2000 epochs, fit loss 5e-4) scores 0.9947 (at 0.04 s the same fit is exact and scores the
+    # teacher's 0.9867). 2026-12-21 night, docs/tuning.md "Throwing cubic T = 4 s decides every 0.02 s".
+    guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {
+        "VSAThrowingCubicT4-v0": {"episodes": 1, "action_noise": 0.0},
+    }
+    guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
+        "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
+    }
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
     def errata(self) -> None:
