@@ -298,13 +298,48 @@ def test_a_spent_budget_leaves_the_model_unfitted(tmp_path: Any) -> None:
     np.testing.assert_array_equal(deterministic_actions(model, observations), before)
 
 
-def test_the_trainer_gives_pretraining_its_clock(tmp_path: Any) -> None:
-    guided = {"method": "bc", "budget_share": 0.05}
-    run_dir = Trainer(dataclasses.replace(config(tmp_path, VSA, "ppo", guided), timesteps=10**7, wall_clock_budget=4.0)).run()
+def test_the_trainer_gives_pretraining_its_clock(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    import time as real_time
+    import types
+
+    import agents.train
+
+    # The trainer's clock, one second a look (a real one would make the test depend on the machine's speed: the
+    # VSA expert took 0.7-50 ms a decision on these machines)
+    looks = iter(range(10**9))
+    fake_time = types.SimpleNamespace(time=lambda: float(next(looks)), perf_counter=real_time.perf_counter)
+    monkeypatch.setattr(agents.train, "time", fake_time)
+    guided = {"method": "bc", "budget_share": 0.5}
+    run_dir = Trainer(
+        dataclasses.replace(config(tmp_path, VSA, "ppo", guided), timesteps=10**7, wall_clock_budget=100.0)
+    ).run()
     report = json.loads((run_dir / "guided.json").read_text())
-    assert report["out_of_time"] is True  # 0.2 s of the run's clock: less than one VSA expert episode
-    assert report["dataset_size"] < 50
+    # the rollouts get 0.7 of 0.5 of 100 s, 35 looks of the clock: inside the first of the 10 episodes (200 decisions)
+    assert report["out_of_time"] is True and report["rollouts_out_of_time"] is True
+    assert report["episodes"] == 1 and 0 < report["dataset_size"] < 35
     assert json.loads((run_dir / "evaluations.json").read_text())["stopped_by"] == "wall_clock"
+
+
+def test_a_fit_tolerance_stops_the_fit_once_the_whole_datasets_loss_reaches_it(tmp_path: Any) -> None:
+    from agents.guided.imitation import TOLERANCE_EVERY
+
+    settings = {"method": "bc", "episodes": 1, "action_noise": 0.0, "epochs": 5000, "fit_tolerance": 1e-3}
+    model, method = fresh_model(tmp_path, VSA, "ppo", settings)
+    report = method.pretrain(model)
+    assert report["fit_stopped"] == "tolerance" and report["fit_loss"] <= 1e-3 < report["fit_loss_before"]
+    # stopped at the first look at or under the tolerance: well before the cap, on a look's epoch
+    assert 0 < report["epochs"] < 5000 and report["epochs"] % TOLERANCE_EVERY == 0
+    # the same fit without the tolerance runs all its epochs
+    model, method = fresh_model(tmp_path, VSA, "ppo", {**settings, "fit_tolerance": None, "epochs": report["epochs"] + 50})
+    untolerant = method.pretrain(model)
+    assert untolerant["fit_stopped"] == "epochs" and untolerant["epochs"] == report["epochs"] + 50
+
+
+def test_an_unreachable_fit_tolerance_leaves_the_epochs_as_the_cap(tmp_path: Any) -> None:
+    settings = {"method": "bc", "episodes": 1, "action_noise": 0.0, "epochs": 25, "fit_tolerance": 1e-30}
+    model, method = fresh_model(tmp_path, VSA, "ppo", settings)
+    report = method.pretrain(model)
+    assert report["fit_stopped"] == "epochs" and report["epochs"] == 25 and report["fit_loss"] > 1e-30
 
 
 BAD = [
@@ -324,6 +359,10 @@ BAD = [
     ("bc", "budget_share", 0.0),
     ("bc", "budget_share", 1.5),
     ("bc", "fit_share", -0.1),
+    ("bc", "fit_tolerance", 0.0),
+    ("bc", "fit_tolerance", -1e-10),
+    ("bc", "fit_tolerance", float("nan")),
+    ("dagger", "fit_tolerance", "1e-10"),
     ("bc", "fit_share", 1.0),
     ("dagger", "iterations", 0),
     ("dagger", "beta", 1.5),
@@ -369,3 +408,31 @@ def test_the_clones_observation_statistics_stay_frozen_through_rl_and_a_save(tmp
     loaded.step_async(np.zeros((loaded.num_envs, 1), dtype=np.float32))
     loaded.step_wait()
     assert np.array_equal(loaded.obs_rms.mean, normalizer.obs_rms.mean) is freeze
+
+
+def test_the_rest_to_rest_clone_fitted_to_its_tolerance_replays_the_held_optimum(tmp_path: Any) -> None:
+    """Case C seed 1: with 2000 epochs its fit stopped at 2e-6 and the clone never arrived (2026-12-21)."""
+    from agents.problems.rest_to_rest import RestToRestProblem
+
+    guided = {"method": "bc", **RestToRestProblem.guided_settings}
+    trainer = Trainer(
+        TrainConfig(
+            algo="ppo",
+            env_id="ViscoElasticRestToRestC-v0",
+            seed=1,
+            timesteps=16,
+            out=str(tmp_path),
+            run_name="run",
+            eval_freq=0,
+            checkpoint_freq=0,
+            eval_episodes=1,
+            progress_bar=False,
+            guided=guided,
+        )
+    )
+    run_dir = trainer.run()
+    report = json.loads((run_dir / "guided.json").read_text())
+    assert report["fit_stopped"] == "tolerance" and report["fit_loss"] <= 1e-10
+    clone = trainer.evaluations[0]  # right after the fit, before any RL
+    # the LP's minimum time on the 0.05 s grid is the best any policy can do: t_lp / t = 1
+    assert clone["success_rate"] == 1.0 and clone["score"] == pytest.approx(1.0, abs=1e-9), clone

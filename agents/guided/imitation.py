@@ -82,7 +82,8 @@ of 0.66-0.99 of the unfitted one, against 0.004-0.02 after the 200 epochs of lin
 refits after every iteration and keeps the clone that validates best, so it has no reserve.
 ``guided.json`` says what was spent: ``expert_queries``,
 ``expert_solves`` (LPs or indirect solves), ``expert_seconds``, ``dataset_size``, ``fit_loss`` (per
-iteration for DAgger), ``epochs``, ``out_of_time`` and ``seconds``.
+iteration for DAgger), ``epochs``, ``fit_stopped`` (``tolerance``, ``epochs`` or ``out_of_time``),
+``out_of_time`` and ``seconds``.
 
 **Observation normalisation.** When the model has a ``VecNormalize``, its running mean and variance
 are updated with the collected raw observations (each observation once, as if the training env had
@@ -377,6 +378,10 @@ def _restore_statistics(model: Any, statistics: Any) -> None:
         normalizer.obs_rms = statistics
 
 
+TOLERANCE_EVERY = 10
+"""Epochs between two looks at the whole dataset's loss when the fit runs to a ``fit_tolerance``."""
+
+
 def fit(
     model: Any,
     dataset: Dataset,
@@ -387,8 +392,11 @@ def fit(
 ) -> dict[str, float]:
     """Fit the deterministic action (and PPO's value) to the dataset by mean squared error.
 
-    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()``; ``after_epoch(epochs)``
-    is called after each (e.g. to validate the policy). Returns the losses before and after and the epochs run.
+    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()`` or, with a
+    ``settings["fit_tolerance"]``, once the action loss on the whole dataset is at most that tolerance (looked at
+    every ``TOLERANCE_EVERY`` epochs); ``after_epoch(epochs)`` is called after each (e.g. to validate the policy).
+    Returns the losses before and after, the epochs run and why the fit stopped (``fit_stopped``: ``"tolerance"``,
+    ``"epochs"`` or ``"out_of_time"``).
     """
     import torch
     from stable_baselines3.common.policies import ActorCriticPolicy
@@ -422,9 +430,14 @@ def fit(
 
     before, value_before = full()
     size, batch = len(dataset), int(settings["batch_size"])
+    tolerance = settings.get("fit_tolerance")
+    stopped = "tolerance" if tolerance is not None and before <= tolerance else "epochs"
     policy.set_training_mode(True)
     epochs = 0
-    while epochs < int(settings["epochs"]) and not (epochs and out_of_time()):
+    while stopped == "epochs" and epochs < int(settings["epochs"]):
+        if epochs and out_of_time():
+            stopped = "out_of_time"
+            break
         epochs += 1
         # batches of at least batch_size states (one of all if fewer): a batch of one would give CrossQ's
         # batch renormalisation a variance of NaN
@@ -437,9 +450,15 @@ def fit(
         if after_epoch is not None:
             after_epoch(epochs)
             policy.set_training_mode(True)
+        if tolerance is not None and epochs % TOLERANCE_EVERY == 0:
+            if full()[0] <= tolerance:
+                stopped = "tolerance"
+            policy.set_training_mode(True)
     policy.set_training_mode(False)
     after, value_after = full()
-    result = {"fit_loss_before": before, "fit_loss": after, "epochs": epochs}
+    if tolerance is not None and after <= tolerance:
+        stopped = "tolerance"
+    result = {"fit_loss_before": before, "fit_loss": after, "epochs": epochs, "fit_stopped": stopped}
     if fit_value:
         result.update(value_loss_before=value_before, value_loss=value_after)
     return result
@@ -505,6 +524,7 @@ class _Imitation(GuidedMethod):
         "episodes": 10,
         "action_noise": 0.0,
         "epochs": 200,
+        "fit_tolerance": None,
         "batch_size": 64,
         "learning_rate": 1e-3,
         "max_queries": 20_000,
@@ -534,6 +554,8 @@ class _Imitation(GuidedMethod):
         _check_bool("freeze_statistics", s["freeze_statistics"])
         if s["log_std"] is not None:
             _check_float("log_std", s["log_std"], -10.0, 2.0)
+        if s["fit_tolerance"] is not None:
+            _check_float("fit_tolerance", s["fit_tolerance"], 0.0, 1.0, low_open=True)
         _check_float("budget_share", s["budget_share"], 0.0, 1.0, low_open=True)
 
     def out_of_time(self) -> bool:
@@ -578,7 +600,9 @@ class BehaviourCloning(_Imitation):
     ...``); ``action_noise``, the standard deviation of a Gaussian noise added to the *executed* action in
     every episode but the first (the label stays the expert's: states beside the optimal trajectory, as
     DART does; a fixed preset's episodes are all alike without it); ``epochs``, ``batch_size`` and
-    ``learning_rate`` of the fit; ``max_queries``, the expert's budget; ``value`` (PPO: fit the value
+    ``learning_rate`` of the fit; ``fit_tolerance`` (``None``: run the ``epochs``), the action loss on the whole
+    dataset at which the fit stops before its ``epochs``, which are then a cap; ``max_queries``, the expert's
+    budget; ``value`` (PPO: fit the value
     function too); ``log_std`` (PPO: set the log standard deviation after the fit; ``None``: unchanged);
     ``replay`` (off-policy: put the decisions that executed the expert's own action -- the noise clipped
     away at a bound included -- in the replay buffer); ``freeze_statistics`` (keep the observation

@@ -155,8 +155,10 @@ class RestToRestProblem(Problem):
     # docs/tuning.md "Rest-to-rest: a clone fitted to rounding"). Under the action noise of 0.2 the same 2000 epochs
     # end at 0.0043 and the clone scores 0.83. DAgger (the protocol's method until then: 0.986-0.989) aggregates
     # the learner's states, whose labels jump across the switching surfaces, and its fits stayed at 0.005-0.03.
-    # The protocol's 9 units: fits of 0 to 6e-7, except C seed 1 at 2e-6, whose clone never arrives (5000 epochs:
-    # 1.4e-9 and 1.0); a fit that runs until it is at rounding, not for a fixed number of epochs, is still to come.
+    # The protocol's 9 units with 2000 epochs: fits of 0 to 6e-7, except C seed 1 at 2e-6, whose clone never arrives
+    # (5000 epochs: 1.4e-9 and 1.0). So the fit runs until its loss is at most 1e-10 (20000 epochs at most): the 9
+    # fits stop after 370-3110 epochs (1.4-10 s) at 3e-12 to 9e-11 and every clone arrives, A 0.9945, B and C 1.0
+    # (2026-12-22, docs/tuning.md).
     guided_training = ("ppo", "bc")
     # PPO's fine-tuning from the clone, case A, 3 min, 2026-12-15: with the YAML's exploration (log std 0) and
     # learning rate (5e-4) every run (6 of 6) stopped arriving from the first evaluation after cloning on; with
@@ -165,7 +167,8 @@ class RestToRestProblem(Problem):
         "log_std": -2.0,
         "episodes": 1,
         "action_noise": 0.0,
-        "epochs": 2000,
+        "epochs": 20_000,
+        "fit_tolerance": 1e-10,
         "budget_share": 0.5,
     }
     guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}

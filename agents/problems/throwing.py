@@ -43,9 +43,11 @@ class ThrowingProblem(VSAProblem):
     # Cubic springs at T = 4 s: the expert deciding every 0.04 s (the YAML's ActionRepeat 4) scores 0.9867 itself,
     # and its clones 0.986; deciding every 0.02 s it scores 0.9967. Its clone on its own noise-free episode (200
     # decisions, 2000 epochs, fit loss 5e-4) scores 0.9947 (at 0.04 s the same fit is exact and scores the
-    # teacher's 0.9867). 2026-12-21 night, docs/tuning.md "Throwing cubic T = 4 s decides every 0.02 s".
+    # teacher's 0.9867). 2026-12-21 night, docs/tuning.md "Throwing cubic T = 4 s decides every 0.02 s". Fitted
+    # until the loss is at most 1e-10 (seeds 0 and 1: 3220 and 2980 epochs, 31-34 s, loss 0) it scores the
+    # teacher's 0.9967 (2026-12-22).
     guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {
-        "VSAThrowingCubicT4-v0": {"episodes": 1, "action_noise": 0.0},
+        "VSAThrowingCubicT4-v0": {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10},
     }
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
         "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
