@@ -118,6 +118,15 @@ class VSAProblem(Problem):
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "bc")
     # No fine-tuning settings of their own: on the cubic spring at 4 s the clone scores 0.22 and PPO with its YAML
     # settings takes it to 0.60 in 3 min, but only to 0.25 with rest-to-rest's log std -2 and lr 5e-5 (seed 0, 2026-12-15).
+    # The clone of the expert's noise-free episode fitted until its loss is at most 1e-10 (1110-1170 epochs, 13-15 s)
+    # scores the expert's own episode: cubic T4 0.9974 (seeds 0, 1), linear T4 0.9993 (seed 0), where the default 10
+    # episodes under action noise 0.2 fitted for 200 epochs gave the protocol 0.985-0.994 (2026-12-22, docs/tuning.md).
+    guided_settings: ClassVar[dict[str, Any]] = {
+        "episodes": 1,
+        "action_noise": 0.0,
+        "epochs": 20_000,
+        "fit_tolerance": 1e-10,
+    }
     expert: ClassVar[str | None] = "agents.guided.imitation:VSAExpert"
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset

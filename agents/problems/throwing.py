@@ -48,6 +48,8 @@ class ThrowingProblem(VSAProblem):
     # teacher's 0.9967 (2026-12-22).
     guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {
         "VSAThrowingCubicT4-v0": {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10},
+        # the same clone at the YAML's 0.04 s: 1500 epochs, 17 s, 0.9981 (seed 0), against 0.9915-0.9945 (2026-12-22)
+        "VSAThrowingLinearT4-v0": {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10},
     }
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
         "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
