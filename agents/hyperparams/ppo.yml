@@ -56,9 +56,14 @@ VSAEnergyPumpingCubicT4-v0:
   <<: *vsa
   gae_lambda: 0.99
 
-# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own.
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own, except:
 VSAThrowingLinearT2-v0: *vsa
-VSAThrowingLinearT4-v0: *vsa
+# Linear springs at T = 4 s: gae_lambda 0.99 (as energy pumping cubic T4) took PPO from 0.964 (0.95, seed 0) to
+# 0.990 / 0.992 / 0.993 (seeds 0-2), 5 min each, 0.69-0.91 M decisions (2026-12-22, docs/tuning.md); on throwing
+# cubic T4 it changed nothing (0.169, seed 0).
+VSAThrowingLinearT4-v0:
+  <<: *vsa
+  gae_lambda: 0.99
 VSAThrowingCubicT2-v0: *vsa
 VSAThrowingCubicT4-v0: *vsa
 
