@@ -22,6 +22,11 @@ if TYPE_CHECKING:
 
 PolicyKind = Literal["reference", "baseline"]
 
+EXACT_CLONE: dict[str, Any] = {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10}
+"""Guided settings of behaviour cloning (``bc``) that clone the expert's own noise-free episode, fitted until the
+fit loss is at most 1e-10 (20000 epochs at most): the clone then replays the expert's episode (docs/tuning.md,
+"Fitted to a tolerance, not for a number of epochs")."""
+
 
 @dataclass(frozen=True)
 class PolicySpec:

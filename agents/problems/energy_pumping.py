@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from agents.problems.base import Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from envs.models.vsa import VariableStiffnessJoint
 from envs.vsa_task import VSATask
 
@@ -121,12 +121,7 @@ class VSAProblem(Problem):
     # The clone of the expert's noise-free episode fitted until its loss is at most 1e-10 (1110-1170 epochs, 13-15 s)
     # scores the expert's own episode: cubic T4 0.9974 (seeds 0, 1), linear T4 0.9993 (seed 0), where the default 10
     # episodes under action noise 0.2 fitted for 200 epochs gave the protocol 0.985-0.994 (2026-12-22, docs/tuning.md).
-    guided_settings: ClassVar[dict[str, Any]] = {
-        "episodes": 1,
-        "action_noise": 0.0,
-        "epochs": 20_000,
-        "fit_tolerance": 1e-10,
-    }
+    guided_settings: ClassVar[dict[str, Any]] = dict(EXACT_CLONE)
     expert: ClassVar[str | None] = "agents.guided.imitation:VSAExpert"
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from agents.problems.base import Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import RestToRestTask
 
@@ -163,14 +163,7 @@ class RestToRestProblem(Problem):
     # PPO's fine-tuning from the clone, case A, 3 min, 2026-12-15: with the YAML's exploration (log std 0) and
     # learning rate (5e-4) every run (6 of 6) stopped arriving from the first evaluation after cloning on; with
     # log std -2 and 5e-5 both runs kept arriving (0.94-0.97 at the end; best 0.989, the clone, and 0.984).
-    guided_settings: ClassVar[dict[str, Any]] = {
-        "log_std": -2.0,
-        "episodes": 1,
-        "action_noise": 0.0,
-        "epochs": 20_000,
-        "fit_tolerance": 1e-10,
-        "budget_share": 0.5,
-    }
+    guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "log_std": -2.0, "budget_share": 0.5}
     guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
     expert = "agents.guided.imitation:RestToRestExpert"
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}

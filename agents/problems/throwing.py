@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from agents.problems.base import EXACT_CLONE
 from agents.problems.energy_pumping import VSAProblem
 
 if TYPE_CHECKING:
@@ -47,9 +48,9 @@ class ThrowingProblem(VSAProblem):
     # until the loss is at most 1e-10 (seeds 0 and 1: 3220 and 2980 epochs, 31-34 s, loss 0) it scores the
     # teacher's 0.9967 (2026-12-22).
     guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {
-        "VSAThrowingCubicT4-v0": {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10},
+        "VSAThrowingCubicT4-v0": dict(EXACT_CLONE),
         # the same clone at the YAML's 0.04 s: 1500 epochs, 17 s, 0.9981 (seed 0), against 0.9915-0.9945 (2026-12-22)
-        "VSAThrowingLinearT4-v0": {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10},
+        "VSAThrowingLinearT4-v0": dict(EXACT_CLONE),
     }
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
         "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
