@@ -34,24 +34,16 @@ class ThrowingProblem(VSAProblem):
     families = ()
     # The throwing expert costs 0.6-1.1 s a solve at T = 4 s on cubic springs (one indirect solve, 7 stiffness
     # changes; 0.2-0.3 s for energy pumping): with a quarter of the 5 min its rollouts labelled 56 of an episode's
-    # 100 decisions and the clone scored 0.02; with half, one whole episode and 30 noisy decisions, the clone 0.80 and
-    # 0.82 after PPO (seed 0, 2026-12-21, docs/tuning.md "The fit's share of the pretraining"). Once the expert
-    # reused its last optimum (3 times the labels, most of them under the action noise), 200 epochs underfitted them
-    # (fit loss 0.09-0.10; the 3 protocol units 0.34-0.54); fitting until the fit's share is spent (epochs 2000, cut
-    # at 1300 by the clock) gave 0.954, and with the noise halved to 0.1 the clone 0.985 and 0.9865 after PPO
-    # (seed 0, 2026-12-21 evening, docs/tuning.md "The expert reuses its last optimum").
-    guided_settings: ClassVar[dict[str, Any]] = {"budget_share": 0.5, "epochs": 2000, "action_noise": 0.1}
+    # 100 decisions and the clone scored 0.02; with half, one whole episode and 30 noisy decisions, the clone 0.80
+    # (seed 0, 2026-12-21, docs/tuning.md "The fit's share of the pretraining"). The clone of the expert's own
+    # noise-free episode fitted until its loss is at most 1e-10 replays that episode on every preset (seed 0,
+    # 2026-12-22): linear T2 630 epochs, 5 s, 0.99857; cubic T2 700 epochs, 6 s, 0.99878 (the clones of 10 episodes
+    # under action noise 0.1 before: 0.9986 and 0.9966-0.9988); linear T4 1500 epochs, 17 s, 0.9981 (0.9915-0.9945);
+    # cubic T4 2980-3220 epochs, 31-34 s, the teacher's 0.9967 at 0.02 s (docs/tuning.md "Throwing cubic T = 4 s
+    # decides every 0.02 s").
+    guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "budget_share": 0.5}
     # Cubic springs at T = 4 s: the expert deciding every 0.04 s (the YAML's ActionRepeat 4) scores 0.9867 itself,
-    # and its clones 0.986; deciding every 0.02 s it scores 0.9967. Its clone on its own noise-free episode (200
-    # decisions, 2000 epochs, fit loss 5e-4) scores 0.9947 (at 0.04 s the same fit is exact and scores the
-    # teacher's 0.9867). 2026-12-21 night, docs/tuning.md "Throwing cubic T = 4 s decides every 0.02 s". Fitted
-    # until the loss is at most 1e-10 (seeds 0 and 1: 3220 and 2980 epochs, 31-34 s, loss 0) it scores the
-    # teacher's 0.9967 (2026-12-22).
-    guided_preset_settings: ClassVar[dict[str, dict[str, Any]]] = {
-        "VSAThrowingCubicT4-v0": dict(EXACT_CLONE),
-        # the same clone at the YAML's 0.04 s: 1500 epochs, 17 s, 0.9981 (seed 0), against 0.9915-0.9945 (2026-12-22)
-        "VSAThrowingLinearT4-v0": dict(EXACT_CLONE),
-    }
+    # deciding every 0.02 s 0.9967; its guided units decide every 0.02 s.
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
         "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
     }
