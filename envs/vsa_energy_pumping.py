@@ -90,6 +90,11 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     energy that goes with :math:`f` in its place -- :math:`V_2(\phi)/E_0`, the energy the stiff profile
     stores at :math:`\phi`, over the initial energy (or :math:`M\dot\phi^2/(2E_0)`) -- which increases
     strictly with :math:`f`, so it ranks policies alike and weighs the late pumps more.
+    ``reward_measure="total_energy"`` is potential-based shaping on the total energy instead: before
+    the final time the potential is the objective that the state's energy
+    :math:`E_i = M\dot\phi^2/2 + V_i(\phi)` gives at its turning point (at zero deflection for the
+    link velocity), averaged over the two profiles, and at the final time it is :math:`f(T)`; the
+    return is still :math:`\gamma^N f(T)` minus a constant, but a pump pays in its own step.
 
     ## Starting State
 
@@ -184,7 +189,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     (kg m^2, default 1), ``final_time`` (s, default 2, a whole number of steps), ``dt`` (s,
     default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
     (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``), ``reward_gamma``,
-    ``reward_measure`` (``"objective"`` or ``"energy"``), ``integrator_rtol`` (general profiles and
+    ``reward_measure`` (``"objective"``, ``"energy"`` or ``"total_energy"``), ``integrator_rtol`` (general profiles and
     disturbed cubic steps), ``final_time_range``, ``inertia_spread``, ``initial_rate_range``,
     ``observe_parameters``, ``torque_noise``, ``model_mismatch`` (above), ``render_mode``. Every bad
     value raises ``ValueError`` naming the keyword and its admissible range.
@@ -322,7 +327,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._steps += 1
         self._last_u = u
         terminated = self._steps >= self._episode_steps
-        after = task.reward_value(self._deflection, self._rate)
+        after = task.reward_value(self._deflection, self._rate, terminated)
         if task.reward == "dense":
             reward = task.reward_gamma * after - before
         else:

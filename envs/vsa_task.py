@@ -44,7 +44,7 @@ r"""Upper bound of the observed inertia ratio :math:`M/M_{nom} \in [1 - s, 1 + s
 
 Objective = Literal["deflection", "link_velocity"]
 Reward = Literal["dense", "terminal"]
-RewardMeasure = Literal["objective", "energy"]
+RewardMeasure = Literal["objective", "energy", "total_energy"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +81,13 @@ class VSATask:
     potential :math:`V_2(\phi)/E_0` for the deflection, :math:`M\dot\phi^2/(2E_0)` for the link
     velocity. Both increase strictly with :math:`f`, so (at ``reward_gamma = 1``) they rank final
     states, and hence policies, alike; the energy weighs the late pumps more (a pump multiplies the
-    energy by a roughly constant factor, the deflection of a cubic spring only by its fourth root)."""
+    energy by a roughly constant factor, the deflection of a cubic spring only by its fourth root);
+    ``'total_energy'``, before the final time, the objective that the state's total energy gives at its
+    turning point (deflection) or at zero deflection (link velocity), averaged over the soft and the stiff
+    profile, and at the final time the objective itself. That value equals the objective at a turning
+    point (or at zero deflection), so the return still telescopes to the final objective, while a
+    pump pays within its own step (a stiff stroke inwards raises the soft-profile energy, a soft
+    stroke outwards the stiff-profile one) instead of at the next turning point."""
     final_time_range: tuple[float, float] | None = None
     r"""If set, each episode draws its final time :math:`T = N\,dt`, ``N`` uniform over the whole
     numbers of steps with ``low <= N dt <= high`` (s)."""
@@ -151,13 +157,37 @@ class VSATask:
             return abs(deflection) / self.deflection_scale
         return abs(rate) / self.rate_scale
 
-    def reward_value(self, deflection: Any, rate: Any) -> Any:
-        """What the dense reward is the change of, and the terminal reward (see ``reward_measure``)."""
+    def reward_value(self, deflection: Any, rate: Any, final: Any = False) -> Any:
+        """What the dense reward is the change of, and the terminal reward (see ``reward_measure``).
+
+        ``final`` (a bool, or bools beside arrays of states) marks states at the final time, which
+        ``'total_energy'`` values by the objective itself.
+        """
         if self.reward_measure == "objective":
             return self.objective_value(deflection, rate)
+        if self.reward_measure == "total_energy":
+            return np.where(final, self.objective_value(deflection, rate), self.energy_reach(deflection, rate))
         if self.objective == "deflection":
             return self.joint.stiff.potential(abs(deflection)) / self.initial_energy
         return 0.5 * self.joint.inertia * rate * rate / self.initial_energy
+
+    def energy_reach(self, deflection: Any, rate: Any) -> Any:
+        r"""The normalised objective the state's total energy gives, averaged over the two profiles.
+
+        With :math:`E_i = M\dot\phi^2/2 + V_i(\phi)`: :math:`V_i^{-1}(E_i)/\phi_s` for the deflection,
+        :math:`\sqrt{2E_i/M}/\dot\phi_s` for the link velocity; equal to :meth:`objective_value` at a
+        turning point (:math:`\dot\phi = 0`), respectively at :math:`\phi = 0`.
+        """
+        joint = self.joint
+        kinetic = 0.5 * joint.inertia * np.square(rate)
+        reach = 0.0
+        for profile in (joint.soft, joint.stiff):
+            energy = kinetic + profile.potential(deflection)
+            if self.objective == "deflection":
+                reach = reach + profile.amplitude(energy) / self.deflection_scale
+            else:
+                reach = reach + np.sqrt(2.0 * energy / joint.inertia) / self.rate_scale
+        return 0.5 * reach
 
     # ------------------------------------------------------------------ randomised episodes, disturbances
     @property
@@ -373,8 +403,8 @@ def make_vsa_task(
     reward_gamma = validation.real_number("reward_gamma", reward_gamma)
     if not 0.0 < reward_gamma <= 1.0:
         raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
-    if reward_measure not in ("objective", "energy"):
-        raise ValueError(f"reward_measure must be 'objective' or 'energy', got {reward_measure!r}")
+    if reward_measure not in ("objective", "energy", "total_energy"):
+        raise ValueError(f"reward_measure must be 'objective', 'energy' or 'total_energy', got {reward_measure!r}")
     time_range = "None or a pair (low, high) of times in s with 0 < low <= high"
     final_time_range = _range("final_time_range", final_time_range, time_range, lambda low, high: 0.0 < low <= high)
     if final_time_range is not None:

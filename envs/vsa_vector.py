@@ -152,7 +152,7 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
         self._steps += 1
         terminated = self._steps >= self._total_steps
         truncated = np.zeros(self.num_envs, dtype=bool)
-        after = self._value = task.reward_value(self._deflection, self._rate)
+        after = self._value = task.reward_value(self._deflection, self._rate, terminated)
         rewards = task.reward_gamma * after - before if task.reward == "dense" else np.where(terminated, after, 0.0)
         return rewards, terminated, truncated
 

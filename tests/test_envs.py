@@ -338,6 +338,44 @@ def test_vsa_energy_reward_telescopes_to_the_final_energy(spring, objective):
         VSAEnergyPumpingEnv(reward_measure="joules")
 
 
+@pytest.mark.parametrize("spring", ["linear", "cubic"])
+@pytest.mark.parametrize("objective", ["deflection", "link_velocity"])
+def test_vsa_total_energy_reward_telescopes_to_the_final_objective(spring, objective):
+    """reward_measure="total_energy": the return is f(T) minus the potential of the start (hand formulas)."""
+    env = VSAEnergyPumpingEnv(spring=spring, final_time=1.0, objective=objective, reward_measure="total_energy")
+    env.reset(seed=0)
+    rng = np.random.default_rng(3)
+    total = sum(env.step(rng.uniform(-1, 1, size=1).astype(np.float32))[1] for _ in range(100))
+    phi, rate = env.state
+    n = 1 if spring == "linear" else 3
+    c_soft, c_stiff = env.joint.soft.coefficient, env.joint.stiff.coefficient
+    # phi(0) = 0, phi'(0) = 1 rad/s, M = 1 kg m^2: E_1 = E_2 = E_0 = 1/2 J at the start
+    if objective == "deflection":
+        scale = ((n + 1) * 0.5 / c_soft) ** (1 / (n + 1))  # the soft amplitude at E_0
+        start = 0.5 * (1.0 + (c_soft / c_stiff) ** (1 / (n + 1)))  # mean of the two amplitudes over it
+        expected = abs(phi) / scale - start
+    else:
+        expected = abs(rate) / 1.0 - 1.0  # sqrt(2 E_0 / M) = 1 rad/s on both profiles
+    assert total == pytest.approx(expected, rel=1e-10, abs=1e-12)
+
+
+@pytest.mark.parametrize("spring", ["linear", "cubic"])
+def test_vsa_total_energy_potential_pays_a_pump_within_its_step(spring):
+    """The potential equals the objective at a turning point, is conserved by free motion on one profile
+    only in that profile's half, and a stiff stroke inwards raises it within the step."""
+    env = VSAEnergyPumpingEnv(spring=spring, reward_measure="total_energy")
+    task = env.task
+    phi = 0.8 * task.deflection_scale
+    assert float(task.energy_reach(phi, 0.0)) == pytest.approx(float(task.objective_value(phi, 0.0)), rel=1e-14)
+    env.reset(seed=0, options={"initial_state": (phi, 0.0)})
+    stiff_inwards = env.step(np.array([1.0], dtype=np.float32))[1]  # from rest at phi > 0 the link moves inwards
+    env.reset(seed=0, options={"initial_state": (phi, 0.0)})
+    soft_inwards = env.step(np.array([-1.0], dtype=np.float32))[1]
+    assert stiff_inwards > 0.0 > soft_inwards
+    with pytest.raises(ValueError, match=r"^reward_measure must be 'objective', 'energy' or 'total_energy'"):
+        VSAEnergyPumpingEnv(reward_measure="energies")
+
+
 def test_vsa_constant_stiffness_conserves_energy_in_the_env():
     env = VSAEnergyPumpingEnv(spring="cubic", final_time=4.0)
     env.reset(seed=0)

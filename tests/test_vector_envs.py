@@ -31,6 +31,12 @@ CASES = [
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "linear", "final_time": 0.5}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward": "terminal"}),
     (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward_measure": "energy"}),
+    (VSAEnergyPumpingEnv, VSAEnergyPumpingVectorEnv, {"spring": "cubic", "final_time": 0.5, "reward_measure": "total_energy"}),
+    (
+        VSAEnergyPumpingEnv,
+        VSAEnergyPumpingVectorEnv,
+        {"spring": "linear", "final_time": 0.3, "objective": "link_velocity", "reward_measure": "total_energy"},
+    ),
 ]
 
 

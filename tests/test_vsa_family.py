@@ -237,6 +237,7 @@ def _compare_vector_with_singles(kwargs, autoreset_mode, count=3, steps=120, see
         {"spring": "cubic", **SHORT},
         {"spring": "cubic", "observe_parameters": False, "reward": "terminal", **SHORT},
         {"spring": "linear", "objective": "link_velocity", "reward_measure": "energy", **SHORT},
+        {"spring": "cubic", "reward_measure": "total_energy", "inertia_spread": 0.3, **SHORT},
         {"soft": np.sinh, "stiff": lambda p: 4.0 * np.sinh(p), "final_time_range": (0.05, 0.2)},
     ],
 )
