@@ -458,6 +458,7 @@ class Trainer:
         trainer = self
         budget = config.wall_clock_budget
         tolerance_schedule = self._tolerance_schedule()
+        tells_progress = vec_env.has_attr("set_training_progress")
 
         class Periodic(BaseCallback):
             def __init__(self) -> None:
@@ -468,6 +469,11 @@ class Trainer:
                     if config.checkpoint_freq
                     else None
                 )
+
+            def _on_rollout_start(self) -> None:
+                # the fraction of the run spent (the schedules' progress), for envs that follow it (EnergyWarmup)
+                if tells_progress:
+                    self.training_env.env_method("set_training_progress", 1.0 - float(self.model._current_progress_remaining))
 
             def _on_step(self) -> bool:
                 if tolerance_schedule is not None and self.n_calls % 64 == 1:

@@ -266,6 +266,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._renderer: Any = None
         self._last_u = 0.0
+        self._value_of: tuple[tuple[float, float], float] | None = None
         self._last_torque = 0.0
         self._start_episode(self.task, self.task.joint, np.zeros(0))
 
@@ -304,6 +305,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         start_step = vsa_start_step(options, self.task.step_range[0])
         self._start_episode(*self.task.sample_episode(self.np_random, state), start_step=start_step)
         self._last_u = 0.0
+        self._value_of = None
         self._last_torque = 0.0
         if self.render_mode == "human":
             self.render()
@@ -315,7 +317,10 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         task = self.task
         if self._steps >= self._episode_steps:
             raise RuntimeError("the episode has ended (final time reached); call reset() before step()")
-        before = task.reward_value(self._deflection, self._rate)
+        if self._value_of is not None and self._value_of[0] == (self._deflection, self._rate):
+            before = self._value_of[1]  # the measure of this state, kept from the last step
+        else:
+            before = task.reward_value(self._deflection, self._rate)
         plant = self.plant_joint
         if self._noise.size:
             self._last_torque = torque = float(self._noise[self._steps])
@@ -328,6 +333,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._last_u = u
         terminated = self._steps >= self._episode_steps
         after = task.reward_value(self._deflection, self._rate, terminated)
+        self._value_of = None if terminated else ((self._deflection, self._rate), after)
         if task.reward == "dense":
             reward = task.reward_gamma * after - before
         else:

@@ -166,6 +166,8 @@ class VSATask:
         if self.reward_measure == "objective":
             return self.objective_value(deflection, rate)
         if self.reward_measure == "total_energy":
+            if isinstance(final, bool | np.bool_):  # one state: only the value it needs
+                return self.objective_value(deflection, rate) if final else self.energy_reach(deflection, rate)
             return np.where(final, self.objective_value(deflection, rate), self.energy_reach(deflection, rate))
         if self.objective == "deflection":
             return self.joint.stiff.potential(abs(deflection)) / self.initial_energy

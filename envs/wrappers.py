@@ -1,4 +1,8 @@
-"""Wrappers for training: action repeat (a coarser decision period on the env's exact step)."""
+"""Wrappers for training: action repeat, and a reward curriculum for the VSA tasks.
+
+:class:`ActionRepeat` gives a coarser decision period on the env's exact step; :class:`EnergyWarmup`
+pays the final energy first and the task's objective after.
+"""
 
 from __future__ import annotations
 
@@ -33,3 +37,59 @@ class ActionRepeat(gym.Wrapper):
             if terminated or truncated:
                 break
         return observation, total, terminated, truncated, info
+
+
+class EnergyWarmup(gym.Wrapper):
+    r"""A reward curriculum for the VSA tasks: the final energy first, the task's objective after.
+
+    Until the training progress reaches ``until`` (a fraction of the run, told by the trainer through
+    :meth:`set_training_progress`), the last step of an episode pays the *energy reach* of the final
+    state (:meth:`envs.vsa_task.VSATask.energy_reach`: the objective its total energy would give at the
+    best phase) in place of the objective, so the return is the energy gathered by the final time and
+    the phase at that time does not count. From ``until`` on (and whenever no trainer tells it a
+    progress: evaluation, other tools) the env's own reward passes through unchanged. The agent is
+    scored on the objective either way; the optimum is not used.
+
+    Why: the objective at a fixed time rewards a pump only if the oscillation is also in phase at the
+    end, which makes a policy with fewer, well-phased pumps a trap for PPO (cubic springs at T = 4 s:
+    two of the optimum's three pumps). Gathering energy first and learning the phase after avoids it
+    (``docs/tuning.md``, "The final energy first"). Needs ``reward_measure`` ``"objective"`` or
+    ``"total_energy"`` (the measures in the objective's units). Usable from a zoo YAML block:
+    ``env_wrapper: [{envs.wrappers.EnergyWarmup: {until: 0.5}}]``; under ``rl_zoo3``, which tells no
+    progress, it is the plain env.
+    """
+
+    def __init__(self, env: gym.Env, until: float = 0.5) -> None:
+        """Wrap a VSA env; ``until`` in ``[0, 1]`` is the fraction of training with the energy reward."""
+        if isinstance(until, bool) or not isinstance(until, int | float | np.integer | np.floating) or not 0.0 <= until <= 1.0:
+            raise ValueError(f"until must be a fraction of training in [0, 1], got {until!r}")
+        task = getattr(env.unwrapped, "task", None)
+        if not hasattr(task, "energy_reach"):
+            raise ValueError(f"EnergyWarmup needs a VSA env (VSAEnergyPumping-v0 and its presets), got {env.unwrapped!r}")
+        if task.reward_measure not in ("objective", "total_energy"):
+            raise ValueError(
+                f"EnergyWarmup needs reward_measure 'objective' or 'total_energy' (the objective's units), "
+                f"got {task.reward_measure!r}"
+            )
+        super().__init__(env)
+        self.until = float(until)
+        self.training_progress = 1.0
+
+    def set_training_progress(self, progress: float) -> None:
+        """The fraction of the training run spent, in ``[0, 1]`` (the trainer calls this)."""
+        self.training_progress = float(progress)
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the final step pays the energy reach (the progress is below ``until``)."""
+        return self.training_progress < self.until
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """The env's step; while warming up, the final step's objective replaced by the energy reach."""
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        if terminated and self.warming_up:
+            task = self.env.unwrapped.task
+            phi, rate = info["deflection"], info["deflection_rate"]
+            gap = float(task.energy_reach(phi, rate)) - float(task.objective_value(phi, rate))
+            reward = float(reward) + (task.reward_gamma * gap if task.reward == "dense" else gap)
+        return observation, reward, terminated, truncated, info

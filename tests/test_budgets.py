@@ -112,3 +112,23 @@ def test_the_time_spent_in_gradient_updates_is_recorded(tmp_path: Any) -> None:
     run_dir = Trainer(tiny_config(tmp_path, timesteps=256)).run()
     summary = json.loads((run_dir / "evaluations.json").read_text())
     assert 0.0 < summary["gradient_seconds"] < summary["train_seconds"]
+
+
+def test_the_trainer_tells_its_envs_the_progress_of_the_run(tmp_path: Any, monkeypatch: Any) -> None:
+    """Envs with set_training_progress (EnergyWarmup) hear the schedules' progress at every rollout."""
+    from envs.wrappers import EnergyWarmup
+
+    heard: list[float] = []
+    original = EnergyWarmup.set_training_progress
+
+    def record(self: EnergyWarmup, progress: float) -> None:
+        heard.append(progress)
+        original(self, progress)
+
+    monkeypatch.setattr(EnergyWarmup, "set_training_progress", record)
+    config = tiny_config(tmp_path, timesteps=128)
+    config.overrides = {**TINY, "env_wrapper": [{"envs.wrappers.EnergyWarmup": {"until": 0.5}}]}
+    Trainer(config).run()
+    # 2 envs x 16 steps per rollout: 4 rollouts over 128 steps, each told to both envs
+    assert heard[:2] == [0.0, 0.0]
+    assert len(heard) == 8 and sorted(heard) == heard and heard[-1] == pytest.approx(0.75)

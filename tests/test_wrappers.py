@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401
-from envs.wrappers import ActionRepeat
+from envs.wrappers import ActionRepeat, EnergyWarmup
 
 
 def test_action_repeat_sums_rewards_and_keeps_the_env_clock():
@@ -41,3 +41,50 @@ def test_action_repeat_stops_at_the_final_time():
 def test_action_repeat_rejects_bad_counts():
     with pytest.raises(ValueError, match="repeat"):
         ActionRepeat(gym.make("VSAEnergyPumping-v0"), repeat=0)
+
+
+@pytest.mark.parametrize(
+    ("measure", "reward"), [("objective", "dense"), ("total_energy", "dense"), ("total_energy", "terminal")]
+)
+@pytest.mark.parametrize("objective", ["deflection", "link_velocity"])
+def test_energy_warmup_pays_the_final_energy_until_its_fraction_of_training(measure, reward, objective):
+    """Warming up, the return is the energy reach at T minus the start's potential; after, the env's own rewards."""
+    kwargs = {"spring": "cubic", "final_time": 0.5, "objective": objective, "reward_measure": measure, "reward": reward}
+    plain = gym.make("VSAEnergyPumping-v0", **kwargs)
+    wrapped = EnergyWarmup(gym.make("VSAEnergyPumping-v0", **kwargs), until=0.5)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, size=(50, 1)).astype(np.float32)
+    task = plain.unwrapped.task
+
+    def returns(progress):
+        wrapped.set_training_progress(progress)
+        plain.reset(seed=0)
+        wrapped.reset(seed=0)
+        start = plain.unwrapped.state
+        pairs = [(plain.step(a)[1], wrapped.step(a)[1]) for a in actions]
+        return np.array(pairs), start, plain.unwrapped.state
+
+    pairs, start, final = returns(0.2)
+    assert np.array_equal(pairs[:-1, 0], pairs[:-1, 1])  # only the final step changes
+    potential = task.energy_reach(*start) if measure == "total_energy" else task.objective_value(*start)
+    potential = potential if reward == "dense" else 0.0  # a terminal reward pays the final value alone
+    assert pairs[:, 1].sum() == pytest.approx(float(task.energy_reach(*final) - potential), rel=1e-10)
+    assert pairs[:, 0].sum() == pytest.approx(float(task.objective_value(*final) - potential), rel=1e-10)
+    for progress in (0.5, 0.9):
+        pairs, *_ = returns(progress)
+        assert np.array_equal(pairs[:, 0], pairs[:, 1])
+    fresh = EnergyWarmup(gym.make("VSAEnergyPumping-v0", **kwargs))  # no trainer: the plain env
+    fresh.reset(seed=0)
+    plain.reset(seed=0)
+    assert [fresh.step(a)[1] for a in actions] == [plain.step(a)[1] for a in actions]
+
+
+def test_energy_warmup_refuses_what_it_cannot_warm_up():
+    with pytest.raises(ValueError, match=r"^until must be a fraction of training in \[0, 1\], got 1.5"):
+        EnergyWarmup(gym.make("VSAEnergyPumping-v0"), until=1.5)
+    with pytest.raises(ValueError, match=r"^until must"):
+        EnergyWarmup(gym.make("VSAEnergyPumping-v0"), until=float("nan"))
+    with pytest.raises(ValueError, match=r"^EnergyWarmup needs a VSA env"):
+        EnergyWarmup(gym.make("ViscoElasticRestToRestA-v0"))
+    with pytest.raises(ValueError, match=r"^EnergyWarmup needs reward_measure 'objective' or 'total_energy'"):
+        EnergyWarmup(gym.make("VSAEnergyPumping-v0", reward_measure="energy"))
