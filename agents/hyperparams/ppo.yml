@@ -51,10 +51,17 @@ VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
 # Cubic springs at T = 4 s: both algorithms stop after one pump (1.2 rad of the optimum's 2.37) with
 # gae_lambda 0.95; 0.99 (or 1.0) lifts PPO to a second plateau, 1.47 rad (score 0.618, seeds 0 and
-# 1 alike, against 0.46-0.51); docs/tuning.md V9-V12.
+# 1 alike, against 0.46-0.51); docs/tuning.md V9-V12. The third pump came with the final energy first
+# (EnergyWarmup: for the first half of the run the last step pays the energy reach, not the
+# deflection) and the reward shaped on the total energy: 0.990 (seed 0, 5 min, 584 k decisions;
+# docs/tuning.md, "The final energy first").
 VSAEnergyPumpingCubicT4-v0:
   <<: *vsa
   gae_lambda: 0.99
+  env_kwargs: {reward_measure: total_energy}
+  env_wrapper:
+    - envs.wrappers.EnergyWarmup: {until: 0.5}
+    - envs.wrappers.ActionRepeat: {repeat: 4}
 
 # The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own, except:
 VSAThrowingLinearT2-v0: *vsa
