@@ -72,7 +72,17 @@ VSAThrowingLinearT4-v0:
   <<: *vsa
   gae_lambda: 0.99
 VSAThrowingCubicT2-v0: *vsa
-VSAThrowingCubicT4-v0: *vsa
+# Cubic springs at T = 4 s: one pump (0.167) with the VSA settings, and with gae_lambda 0.99 alone (0.169); the
+# final energy first and the total-energy reward (as energy pumping cubic T4) found all four pumps, 0.919 with
+# gae_lambda 0.95 and 0.947 with 0.99 (seed 0, 5 min, 0.58-0.70 M decisions; docs/tuning.md, "The final energy
+# first"). Deciding every 0.02 s (ActionRepeat 2) was worse, 0.902.
+VSAThrowingCubicT4-v0:
+  <<: *vsa
+  gae_lambda: 0.99
+  env_kwargs: {reward_measure: total_energy}
+  env_wrapper:
+    - envs.wrappers.EnergyWarmup: {until: 0.5}
+    - envs.wrappers.ActionRepeat: {repeat: 4}
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.
