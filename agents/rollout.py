@@ -88,8 +88,10 @@ def run_episodes(
             start = np.zeros(1, dtype=bool)
             action = np.asarray(action).reshape(env.action_space.shape).astype(env.action_space.dtype)
             if record_actions:
-                first = float(action.reshape(-1)[0])
-                actions.append(float(np.clip(first, -1.0, 1.0)) if isinstance(env.action_space, gym.spaces.Box) else first)
+                applied = applied_action(env, action)  # what the env itself receives (DiscreteActions maps choices)
+                first = float(np.asarray(applied).reshape(-1)[0])
+                bounded = isinstance(env.unwrapped.action_space, gym.spaces.Box)
+                actions.append(float(np.clip(first, -1.0, 1.0)) if bounded else first)
             observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1
@@ -115,6 +117,15 @@ def run_episodes(
             )
         )
     return records
+
+
+def applied_action(env: gym.Env, action: Any) -> Any:
+    """``action`` as the unwrapped env receives it: mapped by every ``ActionWrapper`` around it, outermost first."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, gym.ActionWrapper):
+            action = env.action(action)
+        env = env.env
+    return action
 
 
 def decision_period(env: gym.Env) -> int:

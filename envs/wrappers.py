@@ -1,6 +1,7 @@
-"""Wrappers for training: action repeat, and a reward curriculum for the VSA tasks.
+"""Wrappers for training: action repeat, discrete actions, and a reward curriculum for the VSA tasks.
 
-:class:`ActionRepeat` gives a coarser decision period on the env's exact step; :class:`EnergyWarmup`
+:class:`ActionRepeat` gives a coarser decision period on the env's exact step; :class:`DiscreteActions`
+lets the agent choose among a few evenly spaced values of a one-dimensional action; :class:`EnergyWarmup`
 pays the final energy first and the task's objective after.
 """
 
@@ -37,6 +38,43 @@ class ActionRepeat(gym.Wrapper):
             if terminated or truncated:
                 break
         return observation, total, terminated, truncated, info
+
+
+class DiscreteActions(gym.ActionWrapper):
+    r"""``Discrete(n)`` actions: choice ``k`` applies the ``k``-th of ``n`` evenly spaced values of the env's action.
+
+    For an env with a one-dimensional ``Box`` action in ``[low, high]``, choice ``k`` in ``0..n-1`` is
+    ``low + k (high - low) / (n - 1)``: with ``n = 3`` on the rest-to-rest envs, the forces -1, 0 and +1.
+    The env's physics and clock are unchanged; only the agent's choices are fewer. Why: with a
+    continuous force PPO lands in a local optimum on rest-to-rest (brake early, then settle with
+    small alternating forces), and with the three values of a bang-bang control it finds the
+    optimum's final pulse (``docs/tuning.md``, "Three forces"). Usable from a zoo YAML block:
+    ``env_wrapper: [{envs.wrappers.DiscreteActions: {n: 3}}, {envs.wrappers.ActionRepeat: {repeat: 4}}]``.
+    """
+
+    def __init__(self, env: gym.Env, n: int = 3) -> None:
+        """Wrap an env with a one-dimensional ``Box`` action; ``n >= 2`` choices."""
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
+            raise ValueError(f"n must be an integer >= 2 (the number of action values), got {n!r}")
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box) or space.shape != (1,) or not np.all(np.isfinite([space.low, space.high])):
+            raise ValueError(f"DiscreteActions needs a bounded one-dimensional Box action space, got {space!r}")
+        super().__init__(env)
+        low, high = float(space.low[0]), float(space.high[0])
+        self.values = np.array([low + k * (high - low) / (n - 1) for k in range(n)], dtype=np.float64)
+        self.values[-1] = high  # the bound itself, whatever the rounding
+        self.action_space = gym.spaces.Discrete(int(n))
+        self._dtype = space.dtype
+
+    def action(self, action: Any) -> np.ndarray:
+        """The env's action for choice ``action`` (an integer, or an array holding one)."""
+        choice = np.asarray(action).reshape(-1)
+        if choice.size != 1 or (not np.issubdtype(choice.dtype, np.integer) and not float(choice[0]).is_integer()):
+            raise ValueError(f"action must be one integer in 0..{self.values.size - 1}, got {action!r}")
+        k = int(choice[0])
+        if not 0 <= k < self.values.size:
+            raise ValueError(f"action must be one integer in 0..{self.values.size - 1}, got {action!r}")
+        return np.array([self.values[k]], dtype=self._dtype)
 
 
 class EnergyWarmup(gym.Wrapper):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401
-from envs.wrappers import ActionRepeat, EnergyWarmup
+from envs.wrappers import ActionRepeat, DiscreteActions, EnergyWarmup
 
 
 def test_action_repeat_sums_rewards_and_keeps_the_env_clock():
@@ -88,3 +88,44 @@ def test_energy_warmup_refuses_what_it_cannot_warm_up():
         EnergyWarmup(gym.make("ViscoElasticRestToRestA-v0"))
     with pytest.raises(ValueError, match=r"^EnergyWarmup needs reward_measure 'objective' or 'total_energy'"):
         EnergyWarmup(gym.make("VSAEnergyPumping-v0", reward_measure="energy"))
+
+
+def test_discrete_actions_apply_evenly_spaced_forces_and_keep_the_physics():
+    plain = gym.make("ViscoElasticRestToRestB-v0")
+    wrapped = DiscreteActions(gym.make("ViscoElasticRestToRestB-v0"), n=3)
+    assert wrapped.action_space == gym.spaces.Discrete(3)
+    assert wrapped.values.tolist() == [-1.0, 0.0, 1.0]
+    plain.reset(seed=0)
+    wrapped.reset(seed=0)
+    for choice, force in [(2, 1.0), (2, 1.0), (0, -1.0), (1, 0.0), (np.array([2]), 1.0)]:
+        expected = plain.step(np.array([force], dtype=np.float32))
+        got = wrapped.step(choice)
+        assert np.array_equal(got[0], expected[0]) and got[1] == expected[1]
+    assert DiscreteActions(gym.make("ViscoElasticRestToRestB-v0"), n=5).values.tolist() == [-1.0, -0.5, 0.0, 0.5, 1.0]
+
+
+def test_discrete_actions_refuse_bad_counts_spaces_and_choices():
+    with pytest.raises(ValueError, match=r"^n must be an integer >= 2"):
+        DiscreteActions(gym.make("ViscoElasticRestToRestA-v0"), n=1)
+    with pytest.raises(ValueError, match=r"^n must be an integer >= 2"):
+        DiscreteActions(gym.make("ViscoElasticRestToRestA-v0"), n=2.5)
+    with pytest.raises(ValueError, match=r"^DiscreteActions needs a bounded one-dimensional Box"):
+        DiscreteActions(DiscreteActions(gym.make("ViscoElasticRestToRestA-v0")))
+    env = DiscreteActions(gym.make("ViscoElasticRestToRestA-v0"), n=3)
+    env.reset(seed=0)
+    for bad in (3, -1, 1.5, np.array([0, 1]), float("nan")):
+        with pytest.raises(ValueError, match=r"^action must be one integer in 0\.\.2"):
+            env.step(bad)
+
+
+def test_a_rollout_records_the_force_a_discrete_choice_applies():
+    from agents.rollout import run_episodes
+
+    class Choices:  # a policy that plays the choices 2, 2, 0, 1, 0 (and 1 after them)
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            step = 0 if state is None else state
+            return np.array([[2, 2, 0, 1, 0][step] if step < 5 else 1]), step + 1
+
+    env = ActionRepeat(DiscreteActions(gym.make("ViscoElasticRestToRestA-v0", time_limit=1.0), n=3), repeat=4)
+    record = run_episodes(Choices(), env, 1, record_actions=True)[0]
+    assert record.actions == [1.0, 1.0, -1.0, 0.0, -1.0]
