@@ -28,19 +28,19 @@ ViscoElasticRestToRest-v0: &rest_to_rest
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[256, 256])"
 
-# B and C choose among the forces -1, 0 and +1 (DiscreteActions): with a continuous force PPO brakes early and
-# then settles with small alternating forces (B seed 0: 0.912 in 5 min, 0.929 after 3 M decisions); with the three
-# values of a bang-bang control it found the optimum's final pulse, 0.975 after 300 k decisions (B seed 0, 5 min;
-# docs/tuning.md, "Three forces"). Eleven values (steps of 0.2) kept the settling, 0.934. On A seed 0 the three
-# forces scored 0.812 (coasting at 0 for the last 20 decisions) against 0.892 with the continuous force on the same
-# machine, so A keeps it.
+# B chooses among the forces -1, 0 and +1 (DiscreteActions): with a continuous force PPO brakes early and then
+# settles with small alternating forces (B seed 0: 0.912 in 5 min, 0.929 after 3 M decisions); with the three values
+# of a bang-bang control it found the optimum's final pulse, 0.975 after 300 k decisions (B seed 0, 5 min;
+# docs/tuning.md, "Three forces"). Eleven values (steps of 0.2) kept the settling, 0.934. On A and C seed 0 the
+# three forces scored 0.812 and 0.780 (coasting at 0, or settling with +-1, for the last 10-20 decisions) against
+# 0.892 and 0.910 with the continuous force on the same machine, so A and C keep it.
 ViscoElasticRestToRestA-v0: *rest_to_rest
-ViscoElasticRestToRestB-v0: &rest_to_rest_three_forces
+ViscoElasticRestToRestB-v0:
   <<: *rest_to_rest
   env_wrapper:
     - envs.wrappers.DiscreteActions: {n: 3}
     - envs.wrappers.ActionRepeat: {repeat: 4}
-ViscoElasticRestToRestC-v0: *rest_to_rest_three_forces
+ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
   n_envs: 16
