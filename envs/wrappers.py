@@ -45,10 +45,11 @@ class DiscreteActions(gym.ActionWrapper):
 
     For an env with a one-dimensional ``Box`` action in ``[low, high]``, choice ``k`` in ``0..n-1`` is
     ``low + k (high - low) / (n - 1)``: with ``n = 3`` on the rest-to-rest envs, the forces -1, 0 and +1.
-    The env's physics and clock are unchanged; only the agent's choices are fewer. Why: with a
-    continuous force PPO lands in a local optimum on rest-to-rest (brake early, then settle with
-    small alternating forces), and with the three values of a bang-bang control it finds the
-    optimum's final pulse (``docs/tuning.md``, "Three forces"). Usable from a zoo YAML block:
+    The env's physics and clock are unchanged; only the agent's choices are fewer. Tried on
+    rest-to-rest, where PPO with a continuous force brakes early and settles with small forces: with
+    the three values of a bang-bang control one run on case B found the optimum's final pulse, others
+    coasted at 0 instead, and the protocol keeps the continuous force (``docs/tuning.md``, "The final
+    energy first, and three forces"). Usable from a zoo YAML block:
     ``env_wrapper: [{envs.wrappers.DiscreteActions: {n: 3}}, {envs.wrappers.ActionRepeat: {repeat: 4}}]``.
     """
 

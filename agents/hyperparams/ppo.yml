@@ -28,18 +28,13 @@ ViscoElasticRestToRest-v0: &rest_to_rest
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[256, 256])"
 
-# B chooses among the forces -1, 0 and +1 (DiscreteActions): with a continuous force PPO brakes early and then
-# settles with small alternating forces (B seed 0: 0.912 in 5 min, 0.929 after 3 M decisions); with the three values
-# of a bang-bang control it found the optimum's final pulse, 0.975 after 300 k decisions (B seed 0, 5 min;
-# docs/tuning.md, "Three forces"). Eleven values (steps of 0.2) kept the settling, 0.934. On A and C seed 0 the
-# three forces scored 0.812 and 0.780 (coasting at 0, or settling with +-1, for the last 10-20 decisions) against
-# 0.892 and 0.910 with the continuous force on the same machine, so A and C keep it.
+# Three forces (DiscreteActions n=3: -1, 0, +1) instead of the continuous force: B seed 0 0.975 in a probe (the
+# optimum's final pulse, where the continuous force brakes early and settles with small forces), but the protocol's
+# units B seeds 0 and 1 0.902 and 0.902, A and C seed 0 0.812 and 0.780 (coasting at 0 at the end), against 0.912,
+# 0.892 and 0.910 with the continuous force on the same machine; so every case keeps the continuous force
+# (docs/tuning.md, "Three forces").
 ViscoElasticRestToRestA-v0: *rest_to_rest
-ViscoElasticRestToRestB-v0:
-  <<: *rest_to_rest
-  env_wrapper:
-    - envs.wrappers.DiscreteActions: {n: 3}
-    - envs.wrappers.ActionRepeat: {repeat: 4}
+ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa

@@ -164,12 +164,7 @@ class RestToRestProblem(Problem):
     # learning rate (5e-4) every run (6 of 6) stopped arriving from the first evaluation after cloning on; with
     # log std -2 and 5e-5 both runs kept arriving (0.94-0.97 at the end; best 0.989, the clone, and 0.984).
     guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "log_std": -2.0, "budget_share": 0.5}
-    # The clone imitates the expert's fractional forces, so the guided agents keep the continuous force of the
-    # rest-to-rest block (the presets' pure PPO chooses among -1, 0 and +1: DiscreteActions in ppo.yml).
-    guided_hyperparameters: ClassVar[dict[str, Any]] = {
-        "learning_rate": "lin_5e-5",
-        "env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 4}}],
-    }
+    guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
     expert = "agents.guided.imitation:RestToRestExpert"
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
