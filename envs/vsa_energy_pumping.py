@@ -266,7 +266,6 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._renderer: Any = None
         self._last_u = 0.0
-        self._value_of: tuple[tuple[float, float], float] | None = None
         self._last_torque = 0.0
         self._start_episode(self.task, self.task.joint, np.zeros(0))
 
@@ -290,6 +289,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._noise = noise
         self._deflection, self._rate = (float(v) for v in np.asarray(episode.initial_state, dtype=np.float64))
         self._steps = start_step
+        self._value = self.task.reward_value(self._deflection, self._rate)  # the reward measure of the current state
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
@@ -305,7 +305,6 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         start_step = vsa_start_step(options, self.task.step_range[0])
         self._start_episode(*self.task.sample_episode(self.np_random, state), start_step=start_step)
         self._last_u = 0.0
-        self._value_of = None
         self._last_torque = 0.0
         if self.render_mode == "human":
             self.render()
@@ -317,10 +316,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         task = self.task
         if self._steps >= self._episode_steps:
             raise RuntimeError("the episode has ended (final time reached); call reset() before step()")
-        if self._value_of is not None and self._value_of[0] == (self._deflection, self._rate):
-            before = self._value_of[1]  # the measure of this state, kept from the last step
-        else:
-            before = task.reward_value(self._deflection, self._rate)
+        before = self._value  # the reward measure of the current state, kept from the last step (or the reset)
         plant = self.plant_joint
         if self._noise.size:
             self._last_torque = torque = float(self._noise[self._steps])
@@ -332,8 +328,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self._steps += 1
         self._last_u = u
         terminated = self._steps >= self._episode_steps
-        after = task.reward_value(self._deflection, self._rate, terminated)
-        self._value_of = None if terminated else ((self._deflection, self._rate), after)
+        after = self._value = task.reward_value(self._deflection, self._rate, terminated)
         if task.reward == "dense":
             reward = task.reward_gamma * after - before
         else:

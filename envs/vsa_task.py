@@ -184,6 +184,7 @@ class VSATask:
         kinetic = 0.5 * joint.inertia * np.square(rate)
         reach = 0.0
         for profile in (joint.soft, joint.stiff):
+            # eq. (15) on one profile (VariableStiffnessJoint.energy at u = -1 or +1 evaluates both profiles)
             energy = kinetic + profile.potential(deflection)
             if self.objective == "deflection":
                 reach = reach + profile.amplitude(energy) / self.deflection_scale

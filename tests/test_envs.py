@@ -317,14 +317,19 @@ def test_vsa_terminal_reward_and_link_velocity_objective():
         env.step(np.array([1.0], dtype=np.float32))
 
 
+def _return_of_random_stiffness(env, steps=100):
+    """The return of one episode of ``steps`` random stiffness commands (seeded), from the start of seed 0."""
+    env.reset(seed=0)
+    rng = np.random.default_rng(3)
+    return sum(env.step(rng.uniform(-1, 1, size=1).astype(np.float32))[1] for _ in range(steps))
+
+
 @pytest.mark.parametrize("spring", ["linear", "cubic"])
 @pytest.mark.parametrize("objective", ["deflection", "link_velocity"])
 def test_vsa_energy_reward_telescopes_to_the_final_energy(spring, objective):
     """reward_measure="energy": the return is the final energy over E0 (hand formulas), minus its initial value."""
     env = VSAEnergyPumpingEnv(spring=spring, final_time=1.0, objective=objective, reward_measure="energy")
-    env.reset(seed=0)
-    rng = np.random.default_rng(3)
-    total = sum(env.step(rng.uniform(-1, 1, size=1).astype(np.float32))[1] for _ in range(100))
+    total = _return_of_random_stiffness(env)
     phi, rate = env.state
     c = env.joint.stiff.coefficient  # stiff profile c phi^n: V_2 = c |phi|^(n+1) / (n+1)
     n = 1 if spring == "linear" else 3
@@ -343,9 +348,7 @@ def test_vsa_energy_reward_telescopes_to_the_final_energy(spring, objective):
 def test_vsa_total_energy_reward_telescopes_to_the_final_objective(spring, objective):
     """reward_measure="total_energy": the return is f(T) minus the potential of the start (hand formulas)."""
     env = VSAEnergyPumpingEnv(spring=spring, final_time=1.0, objective=objective, reward_measure="total_energy")
-    env.reset(seed=0)
-    rng = np.random.default_rng(3)
-    total = sum(env.step(rng.uniform(-1, 1, size=1).astype(np.float32))[1] for _ in range(100))
+    total = _return_of_random_stiffness(env)
     phi, rate = env.state
     n = 1 if spring == "linear" else 3
     c_soft, c_stiff = env.joint.soft.coefficient, env.joint.stiff.coefficient
