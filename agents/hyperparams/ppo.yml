@@ -80,13 +80,19 @@ VSAThrowingCubicT2-v0: *vsa
 # Cubic springs at T = 4 s: one pump (0.167) with the VSA settings, and with gae_lambda 0.99 alone (0.169); the
 # final energy first and the total-energy reward (as energy pumping cubic T4) found all four pumps, 0.919 with
 # gae_lambda 0.95 and 0.947 with 0.99 (seed 0, 5 min, 0.58-0.70 M decisions; docs/tuning.md, "The final energy
-# first"). Deciding every 0.02 s (ActionRepeat 2) was worse, 0.902.
+# first"). Deciding every 0.02 s (ActionRepeat 2) was worse, 0.902. With the continuous force the protocol's
+# seeds scored 0.965 / 0.868 / 0.955: each lost the last switch to stiff by a decision because PPO's Gaussian
+# mean there sat at -2.7 (std 0.37), where no sample reaches the other bound. Three forces (-1, 0, +1, a
+# categorical policy) with an entropy bonus of 0.05 keep that choice explored: 0.988 on seeds 0 and 1 in probes
+# (docs/tuning.md, "Throwing cubic T4: a choice the Gaussian cannot explore").
 VSAThrowingCubicT4-v0:
   <<: *vsa
   gae_lambda: 0.99
+  ent_coef: 0.05
   env_kwargs: {reward_measure: total_energy}
   env_wrapper:
     - envs.wrappers.EnergyWarmup: {until: 0.5}
+    - envs.wrappers.DiscreteActions: {n: 3}
     - envs.wrappers.ActionRepeat: {repeat: 4}
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the

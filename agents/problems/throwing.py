@@ -43,9 +43,10 @@ class ThrowingProblem(VSAProblem):
     # decides every 0.02 s").
     guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "budget_share": 0.5}
     # Cubic springs at T = 4 s: the expert deciding every 0.04 s (the YAML's ActionRepeat 4) scores 0.9867 itself,
-    # deciding every 0.02 s 0.9967; its guided units decide every 0.02 s.
+    # deciding every 0.02 s 0.9967; its guided units decide every 0.02 s, with the continuous force the clone
+    # is fitted to and no entropy bonus (the YAML's three forces and bonus are for pure PPO's exploration).
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
-        "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}]},
+        "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}], "ent_coef": 0.0},
     }
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
