@@ -287,3 +287,36 @@ def test_set_tolerance_changes_the_goal_of_the_running_episode():
     assert not env.step(np.zeros(1, dtype=np.float32))[2]
     env.set_tolerance(0.05)
     assert env.step(np.zeros(1, dtype=np.float32))[2]
+
+
+def test_throwing_cubic_t4_trains_ppo_on_three_forces_and_its_guided_units_on_the_continuous_force():
+    """The YAML's three forces are pure PPO's; the guided job's overrides give the clone its continuous force back."""
+    from agents.train import make_evaluation_env
+    from experiments.benchmark import full_protocol
+
+    env_id = "VSAThrowingCubicT4-v0"
+    plain = Hyperparams.from_block(load_hyperparams("ppo", env_id))
+    assert plain.model_kwargs["ent_coef"] == 0.05
+    env = make_evaluation_env(env_id, plain, plain.env_kwargs)
+    assert env.action_space == gym.spaces.Discrete(3)
+    guided = [job for job in full_protocol().training if job.env_id == env_id and job.guided]
+    assert len(guided) == 3
+    for job in guided:
+        block = load_hyperparams("ppo", env_id) | dict(job.overrides)
+        hyperparams = Hyperparams.from_block(block)
+        assert hyperparams.model_kwargs["ent_coef"] == 0.0
+        env = make_evaluation_env(env_id, hyperparams, hyperparams.env_kwargs)
+        assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
+
+
+def test_ppo_on_three_forces_trains_and_is_scored_by_the_forces_it_applies(tmp_path):
+    """A short run under the throwing cubic T4 block: the saved model chooses, the evaluation scores the forces."""
+    from agents.evaluate import evaluate_model
+
+    config = tiny("ppo", "VSAThrowingCubicT4-v0", tmp_path, timesteps=64)
+    run_dir = Trainer(config, scorer=constant_scorer).run()
+    evaluation = evaluate_model(run_dir / "final_model.zip", episodes=1, record_trajectory=True)
+    episode = evaluation.episodes[0]
+    assert len(episode["actions"]) == 100  # 4 s, a decision every 0.04 s
+    assert set(np.round(np.asarray(episode["actions"], dtype=float).ravel(), 12)) <= {-1.0, 0.0, 1.0}
+    assert 0.0 <= episode["score"] <= 1.0
