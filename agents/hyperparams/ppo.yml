@@ -83,8 +83,8 @@ VSAThrowingCubicT2-v0: *vsa
 # first"). Deciding every 0.02 s (ActionRepeat 2) was worse, 0.902. With the continuous force the protocol's
 # seeds scored 0.965 / 0.868 / 0.955: each lost the last switch to stiff by a decision because PPO's Gaussian
 # mean there sat at -2.7 (std 0.37), where no sample reaches the other bound. Three forces (-1, 0, +1, a
-# categorical policy) with an entropy bonus of 0.05 keep that choice explored: 0.988 on seeds 0 and 1 in probes
-# (docs/tuning.md, "Throwing cubic T4: a choice the Gaussian cannot explore").
+# categorical policy) with an entropy bonus of 0.05 keep that choice explored: 0.9863 / 0.9875 / 0.9866 in the
+# protocol (docs/tuning.md, "Throwing cubic T = 4 s: a choice the Gaussian cannot explore").
 VSAThrowingCubicT4-v0:
   <<: *vsa
   gae_lambda: 0.99
