@@ -101,6 +101,10 @@ class TrainConfig:
     guided: dict[str, Any] | None = None
     """Train with the optimum (:mod:`agents.guided`): ``{"method": "curriculum" | "bc" | "dagger", setting: value}``.
     Such an agent is reported apart from pure RL."""
+    search: dict[str, Any] | None = None
+    """PPO under a ``wall_clock_budget`` only: after RL, a local search on the output layer of the best model
+    (:mod:`agents.search`, pure RL), e.g. ``{"share": 0.2, "sigma": 0.3}``: RL gets ``1 - share`` of the budget
+    (its schedules end there), the search the rest. ``None``: no search."""
 
     def __post_init__(self) -> None:
         """Validate the settings."""
@@ -125,6 +129,14 @@ class TrainConfig:
 
             if not isinstance(self.guided, dict) or self.guided.get("method") not in GUIDED:
                 raise ValueError(f"guided must be a dict with 'method' among {', '.join(GUIDED)}, got {self.guided!r}")
+        if self.search is not None:
+            from agents.search import check_search
+
+            check_search(self.search)
+            if self.algo != "ppo":
+                raise ValueError(f"search (the output-layer search) needs algo 'ppo', got {self.algo!r}")
+            if self.wall_clock_budget is None:
+                raise ValueError("search needs a wall_clock_budget: the search runs in its share of it")
         if self.curriculum is not None:
             unknown = set(self.curriculum) - {"tolerance_start", "tolerance_end", "fraction"}
             if unknown or "tolerance_start" not in self.curriculum:
@@ -247,7 +259,7 @@ def instrumented(algorithm: type, trainer: Trainer) -> type:
                 trainer.gradient_seconds += time.perf_counter() - started
 
         def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int) -> None:
-            budget = trainer.config.wall_clock_budget
+            budget = trainer.rl_budget
             if budget is None:
                 super()._update_current_progress_remaining(num_timesteps, total_timesteps)
             else:
@@ -311,6 +323,16 @@ class Trainer:
         holder.append(guided_method(self.config.guided, context))
         return holder[0]
 
+    @property
+    def rl_budget(self) -> float | None:
+        """The seconds of the wall-clock budget for RL: all of it, or what the output-layer search leaves."""
+        budget = self.config.wall_clock_budget
+        if budget is None or self.config.search is None:
+            return budget
+        from agents.search import check_search
+
+        return budget * (1.0 - check_search(self.config.search)["share"])
+
     def _validation(self, model: Any) -> tuple[float, float]:
         """``(score, return)`` of the current policy on the validation episodes (:attr:`GuidedContext.validate`)."""
         entry = self.evaluate(model)
@@ -368,11 +390,15 @@ class Trainer:
         write_checkpoint(self.checkpoint_dir, write_parts, state)  # all parts from one step, swapped in at once
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, model: Any) -> dict[str, Any]:
-        """Deterministic episodes of the current policy, scored against the optimum when possible."""
+    def evaluate(self, model: Any, normalize: Callable[[np.ndarray], np.ndarray] | None = None) -> dict[str, Any]:
+        """Deterministic episodes of the current policy, scored against the optimum when possible.
+
+        ``normalize``: the observation normalisation (default: the model's own ``VecNormalize``, if any).
+        """
         env = make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs)
-        normalizer = model.get_vec_normalize_env()
-        normalize = normalizer.normalize_obs if normalizer is not None else None
+        if normalize is None:
+            normalizer = model.get_vec_normalize_env()
+            normalize = normalizer.normalize_obs if normalizer is not None else None
         records = run_episodes(
             model, env, self.config.eval_episodes, seed=VALIDATION_SEED + self.config.seed, normalize_observation=normalize
         )
@@ -456,7 +482,7 @@ class Trainer:
                     self.record_evaluation(model, Logger(folder=None, output_formats=[]))
                 self.save_checkpoint(model)  # an interruption from here on keeps the pretrained policy
         trainer = self
-        budget = config.wall_clock_budget
+        budget = self.rl_budget
         tolerance_schedule = self._tolerance_schedule()
         tells_progress = vec_env.has_attr("set_training_progress")
 
@@ -523,6 +549,8 @@ class Trainer:
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:
             atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
+        if config.search is not None and not (self.run_dir / "search.json").exists():
+            self.search_best_model(algorithm)
         summary = {
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
@@ -534,6 +562,39 @@ class Trainer:
         atomic_write_text(self.run_dir / "evaluations.json", json.dumps(summary, indent=2, default=float))
         vec_env.close()
         return self.run_dir
+
+    def search_best_model(self, algorithm: type) -> dict[str, Any]:
+        """The output-layer search on the best model, in what is left of the budget; a better model replaces it.
+
+        The search scores candidates on the run's validation episodes, the ones that chose the best model,
+        so its result is the best model's score or above; ``search.json`` records what it did.
+        """
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        from agents.search import search_output_layer, validation_scorer
+
+        best_path, statistics_path = self.run_dir / "best_model.zip", self.run_dir / "best_vecnormalize.pkl"
+        model = load_part(best_path, lambda: algorithm.load(best_path, device=self.config.device))
+        normalize = None
+        if statistics_path.exists():
+            holder = DummyVecEnv([lambda: gym.make(self.config.env_id, **self.env_kwargs)])
+            normalizer = load_part(statistics_path, lambda: VecNormalize.load(str(statistics_path), holder))
+            normalizer.training = False
+            normalize = normalizer.normalize_obs
+        env = make_evaluation_env(self.config.env_id, self.hyperparams, self.env_kwargs)
+        score = validation_scorer(env, self.config.eval_episodes, VALIDATION_SEED + self.config.seed, normalize, self.scorer)
+        seconds = max(0.0, float(self.config.wall_clock_budget or 0.0) - self.train_seconds())
+        rng = np.random.default_rng(self.config.seed)
+        report = search_output_layer(model, score, seconds, dict(self.config.search or {}), rng)
+        if report["score"] > report["score_before"]:
+            atomic_save(best_path, model.save)
+            self.best_score = max(self.best_score, float(report["score"]))
+            entry = self.evaluate(model, normalize)  # the searched model's validation episodes, recorded
+            entry.update(final=False, search=True)
+            self.evaluations.append(entry)
+        report["train_seconds"] = self.train_seconds()
+        atomic_write_text(self.run_dir / "search.json", json.dumps(report, indent=2, default=float))
+        return report
 
     def train_seconds(self) -> float:
         """Wall-clock time of the run so far, over all its resumed parts."""

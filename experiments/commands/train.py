@@ -91,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         verbose=args.verbose,
         wall_clock_budget=wall_clock,
         guided=guided,
+        search=parse_kwargs(args.search, "--search") if args.search is not None else None,
     )
     run_dir = train(config, resume_dir=args.resume)
     print(f"run folder: {run_dir}")
@@ -155,4 +156,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         + "; ".join(f"{spec.name}: {spec.help}" for spec in GUIDED.values()),
     )
     parser.add_argument("--guided-set", metavar="KEY=VALUE,...", help="settings of the --guided method")
+    parser.add_argument(
+        "--search",
+        metavar="KEY=VALUE,...",
+        help="PPO with --wall-clock: after RL, a local search on the output layer of the best model on its validation "
+        "episodes (pure RL; agents/search.py), e.g. share=0.2,sigma=0.3; an empty string takes the defaults",
+    )
     parser.set_defaults(handler=run)
