@@ -550,7 +550,14 @@ class Trainer:
         if normalizer is not None:
             atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
         if config.search is not None and not (self.run_dir / "search.json").exists():
-            self.search_best_model(algorithm)
+            try:
+                self.search_best_model(algorithm)
+            except KeyboardInterrupt:
+                vec_env.close()
+                raise TrainingInterrupted(
+                    f"interrupted during the output-layer search: best_model.zip is RL's best; continue with "
+                    f"ejgym train --resume {self.run_dir}"
+                ) from None
         summary = {
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
