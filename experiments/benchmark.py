@@ -74,6 +74,9 @@ class TrainingJob:
     """Seconds of wall-clock after which the run stops (``timesteps`` stays the cap): the same for every algorithm."""
     guided: tuple[tuple[str, Any], ...] = ()
     """A guided method (:mod:`agents.guided`) as ``(("method", NAME), (setting, value), ...)``; empty: pure RL."""
+    search: tuple[tuple[str, Any], ...] = ()
+    """The output-layer search after RL (:mod:`agents.search`, pure RL) as ``(setting, value)`` pairs, every
+    setting given; empty: none."""
 
     @property
     def guided_method(self) -> str | None:
@@ -82,8 +85,8 @@ class TrainingJob:
 
     @property
     def name(self) -> str:
-        """``env__algo__seed`` (``__method`` of a guided run) (``__tag``): the result file's name and the run folder's."""
-        parts = [self.env_id, self.algo, str(self.seed), self.guided_method or "", self.tag]
+        """``env__algo__seed`` (``__method``) (``__search``) (``__tag``): the result file's name and the run folder's."""
+        parts = [self.env_id, self.algo, str(self.seed), self.guided_method or "", "search" if self.search else "", self.tag]
         return "__".join(part for part in parts if part)
 
 
@@ -244,6 +247,32 @@ def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
     return tuple(jobs)
 
 
+def search_jobs(wall_clock: float, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
+    """PPO followed by the output-layer search (pure RL) on the problems' searched presets, 3 seeds.
+
+    :attr:`Problem.searched_presets` names them; :mod:`agents.search` is the search. Each unit gets the
+    same wall-clock budget as every agent, RL and the search within it. The job holds every setting of
+    the search (its defaults and the problem's), so that a changed default trains the unit again.
+    """
+    from agents.search import check_search
+
+    jobs = []
+    for problem in PROBLEMS.values():
+        unknown = sorted(set(problem.searched_presets) - set(problem.presets))
+        if unknown:
+            raise ValueError(
+                f"{type(problem).__name__}.searched_presets names {', '.join(unknown)}, not among its presets "
+                f"({', '.join(problem.presets)})"
+            )
+        if not problem.searched_presets:
+            continue
+        settings = tuple(sorted(check_search(dict(problem.search_settings)).items()))
+        for env_id in problem.searched_presets:
+            for seed in seeds:
+                jobs.append(budgeted(env_id, "ppo", seed, wall_clock, search=settings))
+    return tuple(jobs)
+
+
 def quick_protocol() -> Protocol:
     """The README's main job: every preset solved; each problem's quick presets x the benchmarked algorithms, small."""
     # Every agent gets the same wall-clock, two at a time.
@@ -260,16 +289,19 @@ def quick_protocol() -> Protocol:
 
 
 def full_protocol() -> Protocol:
-    """Every preset x the benchmarked algorithms x 3 seeds, a guided method per preset, the tracks: 5 min per agent.
+    """Every preset x the benchmarked algorithms x 3 seeds, the searched PPO rows, the guided ones, the tracks.
 
-    Every agent, pure RL or guided, on a preset or on a track, gets the same wall-clock budget
-    (:data:`FULL_WALL_CLOCK`); with ``--jobs 2`` on two cores, about 7 hours in all.
+    PPO with the output-layer search on each problem's searched presets (:func:`search_jobs`), a guided method
+    per preset (:func:`guided_jobs`), 5 min per agent. Every agent, pure RL or guided, on a preset or on a
+    track, gets the same wall-clock budget (:data:`FULL_WALL_CLOCK`); with ``--jobs 2`` on two cores, about
+    7.5 hours in all.
     """
     algos = preset_algorithms()
     seeds = (0, 1, 2)
     jobs = tuple(budgeted(env_id, algo, seed, FULL_WALL_CLOCK) for env_id in ALL_PRESETS for algo in algos for seed in seeds)
     tracks, evaluations = track_jobs({"generalisation": HELD_OUT_EPISODES, "robustness": 20}, True, FULL_WALL_CLOCK)
-    return Protocol("full", jobs + guided_jobs(FULL_WALL_CLOCK) + tracks, curve_points=200, evaluations=evaluations)
+    searched = search_jobs(FULL_WALL_CLOCK)
+    return Protocol("full", jobs + searched + guided_jobs(FULL_WALL_CLOCK) + tracks, curve_points=200, evaluations=evaluations)
 
 
 def smoke_protocol() -> Protocol:
@@ -365,6 +397,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         torch_threads=1,
         wall_clock_budget=job.wall_clock_budget,
         guided=dict(job.guided) or None,
+        search=dict(job.search) or None,
     )
     run_dir = Path(runs_dir) / job.name
     identity = job_identity(job)
@@ -395,6 +428,7 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "kind": "guided" if job.guided else "agent",
         "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
         "guided_settings": current_guided_settings(job),
+        "search": json.loads((run_dir / "search.json").read_text()) if (run_dir / "search.json").exists() else None,
         "learning_curve": summary["evaluations"],
         "evaluation": evaluation.as_dict(),
         "config": record,

@@ -192,7 +192,7 @@ def machine_lines(results: dict[str, Any]) -> list[str]:
         rates: dict[str, list[float]] = {}
         for run, _ in members:
             if run.get("kind", "agent") == "agent" and run.get("wall_clock_budget"):
-                rates.setdefault(run["algo"], []).append(run["timesteps"] / max(run["train_seconds"], 1e-9))
+                rates.setdefault(agent_label(run), []).append(run["timesteps"] / max(run["train_seconds"], 1e-9))
         rate = (
             "; ".join(
                 f"{algorithm_title(algo)} {np.median(rates[algo]):,.0f} ({_agents(len(rates[algo]))})"

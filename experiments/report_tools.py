@@ -38,8 +38,15 @@ def agent_label(run: dict[str, Any]) -> str:
     Guided agents used the optimum in training (:mod:`agents.guided`): they get rows of their own and are
     never aggregated with pure RL.
     """
-    method = dict(run.get("job", {}).get("guided") or ()).get("method")
-    return f"{run['algo']}+{method}" if method else str(run["algo"])
+    job = run.get("job", {})
+    method = dict(job.get("guided") or ()).get("method")
+    if method:
+        return f"{run['algo']}+{method}"
+    return f"{run['algo']}{SEARCH_SUFFIX}" if job.get("search") else str(run["algo"])
+
+
+SEARCH_SUFFIX = "-search"
+"""Appended to the row label of agents whose RL was followed by the output-layer search (pure RL)."""
 
 
 def is_guided(label: str) -> bool:
@@ -47,22 +54,33 @@ def is_guided(label: str) -> bool:
     return "+" in label
 
 
+def is_searched(label: str) -> bool:
+    """Whether a row label is of pure RL followed by the output-layer search (:mod:`agents.search`)."""
+    return not is_guided(label) and label.endswith(SEARCH_SUFFIX)
+
+
 def algorithm_order(names: Any) -> list[str]:
-    """Row labels in the order of :data:`agents.algorithms.ALGORITHMS`, pure RL first, then guided (unknown ones last)."""
+    """Row labels in the order of :data:`agents.algorithms.ALGORITHMS`: pure RL, with the search, guided, unknown."""
     names = set(names)
     order = [name for name in ALGORITHMS if name in names]
     algos = list(ALGORITHMS)
 
     def position(label: str) -> tuple[int, str]:
-        algo = label.split("+")[0]
+        algo = label.split("+")[0].removesuffix(SEARCH_SUFFIX)
         return (algos.index(algo) if algo in algos else len(algos), label)
 
+    searched = sorted((name for name in names if is_searched(name)), key=position)
     guided = sorted((name for name in names if is_guided(name)), key=position)
-    return order + guided + sorted(names - set(ALGORITHMS) - set(guided))
+    return order + searched + guided + sorted(names - set(ALGORITHMS) - set(searched) - set(guided))
 
 
 def algorithm_title(name: str) -> str:
-    """How the report names an algorithm (``'PPO'``) or a guided row (``'PPO + behaviour cloning, then RL (guided)'``)."""
+    """How the report names an algorithm (``'PPO'``), a searched row or a guided one.
+
+    ``'PPO + output-layer search'`` (pure RL), ``'PPO + behaviour cloning, then RL (guided)'``.
+    """
+    if is_searched(name):
+        return f"{algorithm_title(name.removesuffix(SEARCH_SUFFIX))} + output-layer search"
     if is_guided(name):
         from agents.guided import GUIDED
 

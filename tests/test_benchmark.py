@@ -524,3 +524,94 @@ def test_decision_counts_are_written_in_two_significant_figures():
 
     cases = {0: "0", 64: "64", 999: "999", 1_000: "1 k", 18_229: "18 k", 250_123: "250 k", 999_999: "1 M", 1_449_728: "1.4 M"}
     assert {count: decisions_text(count) for count in cases} == cases
+
+
+def test_the_full_protocol_adds_a_searched_ppo_row_on_each_problems_searched_presets(monkeypatch):
+    from agents.problems import PROBLEMS
+    from agents.search import SEARCH_DEFAULTS
+
+    protocol = bench.full_protocol()
+    searched = [job for job in protocol.training if job.search]
+    assert {(job.env_id, job.seed) for job in searched} == {
+        (env_id, seed) for problem in PROBLEMS.values() for env_id in problem.searched_presets for seed in (0, 1, 2)
+    }
+    assert searched and all(job.algo == "ppo" and not job.guided and not job.tag for job in searched)  # pure RL
+    assert all(job.name.endswith("__search") for job in searched)
+    assert all(job.wall_clock_budget == bench.FULL_WALL_CLOCK for job in searched)  # the budget of every agent
+    assert all(set(dict(job.search)) == set(SEARCH_DEFAULTS) for job in searched)  # every setting is in the job
+    # the plain PPO units of the same presets are still there, under their own names
+    names = {job.name for job in protocol.training}
+    assert all(job.name.removesuffix("__search") in names for job in searched)
+    problem = PROBLEMS["rest-to-rest"]
+    monkeypatch.setattr(type(problem), "searched_presets", ("ViscoElasticRestToRestZ-v0",))
+    with pytest.raises(ValueError, match=r"searched_presets names ViscoElasticRestToRestZ-v0, not among its presets"):
+        bench.search_jobs(300.0)
+
+
+def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path, monkeypatch):
+    from dataclasses import asdict
+
+    from agents import search
+
+    (job,) = [job for job in bench.search_jobs(300.0) if job.env_id == "ViscoElasticRestToRestB-v0" and job.seed == 1]
+    lines: list[str] = []
+    runner = BenchmarkRun(Protocol("s", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
+    path = tmp_path / "agent.json"
+    record = {
+        "job": json.loads(json.dumps(asdict(job), default=bench._json_default)),
+        "config": {"hyperparams": bench.current_hyperparameters(job)},
+        "guided_settings": None,
+    }
+    path.write_text(json.dumps(record))
+    assert runner._same_job(path, job)
+    monkeypatch.setitem(search.SEARCH_DEFAULTS, "sigma", 0.1)
+    (changed,) = [j for j in bench.search_jobs(300.0) if j.name == job.name]
+    assert dict(changed.search)["sigma"] == 0.1
+    assert not runner._same_job(path, changed)
+    assert any("search differ" in line for line in lines)
+
+
+def test_a_searched_unit_records_its_search_and_counts_as_pure_rl(tmp_path):
+    from agents.search import check_search
+    from experiments.report_tools import agent_label
+
+    settings = tuple(sorted(check_search({"share": 0.5, "candidates": 4}).items()))
+    job = TrainingJob(
+        "VSAEnergyPumpingLinearT2-v0", "ppo", 0, bench.STEP_CAP, 32, overrides=TINY, wall_clock_budget=6.0, search=settings
+    )
+    result = bench.training_result(job, str(tmp_path / "runs"))
+    assert result["kind"] == "agent" and dict(result["job"]["search"]) == dict(settings)
+    assert result["search"]["candidates"] >= 1 and result["search"]["score"] >= result["search"]["score_before"]
+    assert (tmp_path / "runs" / "VSAEnergyPumpingLinearT2-v0__ppo__0__search" / "search.json").exists()
+    assert agent_label(result) == "ppo-search"
+    # the best model the result scores is the searched one: its held-out score is the search's (a fixed preset)
+    assert result["evaluation"]["summary"]["median"] == pytest.approx(result["search"]["score"], abs=1e-9)
+
+
+def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, capsys):
+    import shutil
+
+    from experiments.summary import readme_table
+
+    runner = finished["runner"]
+    results = tmp_path / "results"
+    shutil.copytree(runner.results_dir, results)
+    folder = results / "tiny" / "agents"
+    pure = json.loads((folder / "ViscoElasticRestToRestA-v0__ppo__0.json").read_text())
+    searched = json.loads(json.dumps(pure))
+    searched["job"]["search"] = [["candidates", 32], ["share", 0.2], ["sigma", 0.3]]
+    searched["evaluation"]["summary"]["median"] = 0.999  # above the pure agent's: the rows must not be pooled
+    (folder / "ViscoElasticRestToRestA-v0__ppo__0__search.json").write_text(json.dumps(searched))
+    assert main(["report", str(results / "tiny"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
+    assert summary["ppo-search"]["kind"] == "agent" and summary["ppo-search"]["median"] == 0.999
+    assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
+    report = build_report(results / "tiny", tmp_path / "report").read_text()
+    # pure RL: the summary may name it the closest agent, and never among those trained with the optimum
+    sentence = next(line for line in report.splitlines() if line.startswith("- Rest-to-rest") and "is closest" in line)
+    assert "PPO + output-layer search is closest, median score 0.999" in sentence
+    assert "Trained with the optimum" not in sentence
+    from experiments.report import load_results
+
+    header = readme_table(load_results(results / "tiny")).splitlines()[0]
+    assert header.index("| PPO |") < header.index("| PPO + output-layer search |")

@@ -88,6 +88,11 @@ class Problem(ABC):
     """Per preset (a key of :attr:`presets`): guided settings on top of :attr:`guided_settings`."""
     guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {}
     """Per preset (a key of :attr:`presets`): hyperparameters on top of :attr:`guided_hyperparameters`."""
+    searched_presets: ClassVar[tuple[str, ...]] = ()
+    """Presets (keys of :attr:`presets`) whose full protocol adds a pure-RL row of PPO followed by the
+    output-layer search on its deterministic policy (:mod:`agents.search`), 3 seeds, the same budget."""
+    search_settings: ClassVar[dict[str, Any]] = {}
+    """The search's settings there, on top of :data:`agents.search.SEARCH_DEFAULTS` (part of each job)."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
 

@@ -165,6 +165,9 @@ class RestToRestProblem(Problem):
     # log std -2 and 5e-5 both runs kept arriving (0.94-0.97 at the end; best 0.989, the clone, and 0.984).
     guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "log_std": -2.0, "budget_share": 0.5}
     guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
+    # PPO's own exploration noise makes settling its optimum, not the optimum's pulse (docs/tuning.md,
+    # "Rest-to-rest: a search on the deterministic policy, after PPO"): a row with the search after PPO.
+    searched_presets = presets
     expert = "agents.guided.imitation:RestToRestExpert"
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""

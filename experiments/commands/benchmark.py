@@ -135,10 +135,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "--quick (the README's main job, under ten minutes): solve every preset, train an agent of each "
             "algorithm on each problem's quick preset for 90 s, score the reference policies on a few held-out "
             "episodes of the randomised families and on the quick presets under their default disturbance, and "
-            "write the report. --full: every preset x algorithm x 3 seeds, a guided agent (trained with the "
+            "write the report. --full: every preset x algorithm x 3 seeds, PPO then the output-layer search (pure RL) on "
+            "the searched presets x 3 seeds, a guided agent (trained with the "
             "optimum, reported apart) x 3 seeds per preset, and the tracks: agents trained on each randomised "
             "family and scored on its 100 held-out episodes, agents trained under the disturbance; 5 min per agent, "
-            "about 7 hours on two cores with --jobs 2. Each unit writes one JSON file under --results/<protocol>/; "
+            "about 7.5 hours on two cores with --jobs 2. Each unit writes one JSON file under --results/<protocol>/; "
             "finished units are not redone (a unit whose job changed is), so an interrupted run resumes. The report "
             "(report.md and PNG figures) is built from those files (ejgym report rebuilds it)."
         ),
@@ -147,8 +148,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--only",
         action="append",
         metavar="PATTERN",
-        help="train only the protocol's agents whose unit name (env__algo__seed[__method][__tag]) matches this shell "
-        "pattern (repeatable); the references and evaluations are run as usual",
+        help="train only the protocol's agents whose unit name (env__algo__seed[__method][__search][__tag]) matches this "
+        "shell pattern (repeatable); the references and evaluations are run as usual",
     )
     parser.add_argument("--quick", action="store_true", help="the short protocol (the README's main job)")
     parser.add_argument("--full", action="store_true", help="the whole protocol")
