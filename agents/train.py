@@ -418,7 +418,7 @@ class Trainer:
     def run(self, resume: bool = False) -> Path:
         """Train (or continue) to the budget; returns the run folder."""
         import torch
-        from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+        from stable_baselines3.common.callbacks import CallbackList
         from stable_baselines3.common.utils import set_random_seed
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -481,6 +481,56 @@ class Trainer:
 
                     self.record_evaluation(model, Logger(folder=None, output_formats=[]))
                 self.save_checkpoint(model)  # an interruption from here on keeps the pretrained policy
+        # From here to the last checkpoint an interruption leaves a checkpoint: the run folder has its
+        # config.json, and Ctrl-C can land in the setup before learn() or in the final evaluation after it.
+        try:
+            callbacks, remaining = self._learning_setup(model, vec_env)
+            if remaining > 0:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=CallbackList(callbacks),
+                    progress_bar=config.progress_bar,
+                    reset_num_timesteps=not resume,
+                    tb_log_name="run",
+                )
+            self.record_evaluation(model, model.logger, final=True)  # a resumed run evaluates again
+        except KeyboardInterrupt:
+            self.save_checkpoint(model)
+            vec_env.close()
+            raise TrainingInterrupted(
+                f"interrupted: checkpoint saved at {self.checkpoint_dir}; continue with ejgym train --resume {self.run_dir}"
+            ) from None
+        self.save_checkpoint(model)
+        atomic_save(self.run_dir / "final_model.zip", model.save)
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None:
+            atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
+        if config.search is not None and not (self.run_dir / "search.json").exists():
+            try:
+                self.search_best_model(algorithm)
+            except KeyboardInterrupt:
+                vec_env.close()
+                raise TrainingInterrupted(
+                    f"interrupted during the output-layer search: best_model.zip is RL's best; continue with "
+                    f"ejgym train --resume {self.run_dir}"
+                ) from None
+        summary = {
+            "timesteps": int(model.num_timesteps),
+            "train_seconds": self.train_seconds(),
+            "stopped_by": self.stopped_by,
+            "gradient_seconds": self.gradient_seconds,
+            "wall_clock_budget": config.wall_clock_budget,
+            "evaluations": self.evaluations,
+        }
+        atomic_write_text(self.run_dir / "evaluations.json", json.dumps(summary, indent=2, default=float))
+        vec_env.close()
+        return self.run_dir
+
+    def _learning_setup(self, model: Any, vec_env: Any) -> tuple[list[Any], int]:
+        """The callbacks of :meth:`run`'s ``learn()`` and the steps left to train (0: nothing left)."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        config = self.config
         trainer = self
         budget = self.rl_budget
         tolerance_schedule = self._tolerance_schedule()
@@ -528,47 +578,7 @@ class Trainer:
             from stable_baselines3.common.logger import Logger
 
             model.set_logger(Logger(folder=None, output_formats=[]))
-        try:
-            if remaining > 0:
-                model.learn(
-                    total_timesteps=remaining,
-                    callback=CallbackList(callbacks),
-                    progress_bar=config.progress_bar,
-                    reset_num_timesteps=not resume,
-                    tb_log_name="run",
-                )
-        except KeyboardInterrupt:
-            self.save_checkpoint(model)
-            vec_env.close()
-            raise TrainingInterrupted(
-                f"interrupted: checkpoint saved at {self.checkpoint_dir}; continue with ejgym train --resume {self.run_dir}"
-            ) from None
-        self.record_evaluation(model, model.logger, final=True)
-        self.save_checkpoint(model)
-        atomic_save(self.run_dir / "final_model.zip", model.save)
-        normalizer = model.get_vec_normalize_env()
-        if normalizer is not None:
-            atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
-        if config.search is not None and not (self.run_dir / "search.json").exists():
-            try:
-                self.search_best_model(algorithm)
-            except KeyboardInterrupt:
-                vec_env.close()
-                raise TrainingInterrupted(
-                    f"interrupted during the output-layer search: best_model.zip is RL's best; continue with "
-                    f"ejgym train --resume {self.run_dir}"
-                ) from None
-        summary = {
-            "timesteps": int(model.num_timesteps),
-            "train_seconds": self.train_seconds(),
-            "stopped_by": self.stopped_by,
-            "gradient_seconds": self.gradient_seconds,
-            "wall_clock_budget": config.wall_clock_budget,
-            "evaluations": self.evaluations,
-        }
-        atomic_write_text(self.run_dir / "evaluations.json", json.dumps(summary, indent=2, default=float))
-        vec_env.close()
-        return self.run_dir
+        return callbacks, remaining
 
     def search_best_model(self, algorithm: type) -> dict[str, Any]:
         """The output-layer search on the best model, in what is left of the budget; a better model replaces it.

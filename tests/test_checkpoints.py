@@ -140,3 +140,49 @@ def test_ctrl_c_while_the_best_model_is_saved_does_not_lose_it_on_resume(tmp_pat
     assert not (run / "best_model.zip").exists()
     Trainer(config, run_dir=run, scorer=constant_scorer).run(resume=True)
     assert (run / "best_model.zip").exists()
+
+
+@pytest.mark.parametrize("moment", ["setup", "final evaluation"])
+def test_ctrl_c_before_or_after_learn_leaves_a_checkpoint_to_resume(tmp_path, monkeypatch, moment):
+    """Ctrl-C can land after config.json is written but before learn() starts, or in the final
+    evaluation after it (a short unit spends most of its time there): both must leave a checkpoint,
+    and the resumed run must finish. Before, neither was inside the handler that saves it."""
+    from agents.checkpoint import TrainingInterrupted
+
+    config = TrainConfig(
+        algo="ppo",
+        env_id=VSA,
+        timesteps=64,
+        out=str(tmp_path),
+        run_name="run",
+        eval_freq=32,
+        eval_episodes=1,
+        checkpoint_freq=0,
+        progress_bar=False,
+        overrides={"n_envs": 2, "n_steps": 16, "batch_size": 16, "policy_kwargs": "dict(net_arch=[8])"},
+    )
+    original_setup, original_record = Trainer._learning_setup, Trainer.record_evaluation
+
+    def interrupted_setup(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    def interrupted_final(self, model, logger, final=False):
+        if final:
+            raise KeyboardInterrupt
+        return original_record(self, model, logger, final)
+
+    if moment == "setup":
+        monkeypatch.setattr(Trainer, "_learning_setup", interrupted_setup)
+    else:
+        monkeypatch.setattr(Trainer, "record_evaluation", interrupted_final)
+    with pytest.raises(TrainingInterrupted, match="checkpoint saved"):
+        Trainer(config, scorer=constant_scorer).run()
+    run = tmp_path / "run"
+    assert checkpoint_ready(run / "checkpoint") and (run / "config.json").exists()
+    monkeypatch.setattr(Trainer, "_learning_setup", original_setup)
+    monkeypatch.setattr(Trainer, "record_evaluation", original_record)
+    resumed = Trainer(config, run_dir=run, scorer=constant_scorer).run(resume=True)
+    summary = json.loads((resumed / "evaluations.json").read_text())
+    steps = [entry["timesteps"] for entry in summary["evaluations"]]
+    assert summary["timesteps"] == 64 and steps[-1] == 64  # it trained to the end and evaluated there
+    assert steps == sorted(set(steps))  # each step evaluated once, none lost or repeated by the resume
