@@ -21,6 +21,8 @@ from experiments.report_tools import (
     algorithm_order,
     algorithm_title,
     decision_period,
+    is_guided,
+    is_searched,
     pyplot,
     replay_at_env_steps,
     runs_of,
@@ -285,6 +287,22 @@ def errata_lines(results: dict[str, Any]) -> list[str]:
 
 
 # ---------------------------------------------------------------------- the report
+def row_kind_lines(labels: set[str]) -> list[str]:
+    """What the rows other than plain RL are: the searched rows (pure RL) and the guided ones (with the optimum)."""
+    lines = []
+    if any(is_searched(label) for label in labels):
+        lines += [
+            "Rows '... + output-layer search' are pure RL: after RL, in the last share of the same wall-clock budget,",
+            "a hill climb on the output layer of the run's best model, scored on its deterministic validation",
+            "episodes (`agents/search.py`); they are not pooled with the algorithm's own row.",
+        ]
+    if any(is_guided(label) for label in labels):
+        lines += [
+            "Rows marked (guided) used the optimum in training (`agents/guided/`) and are never pooled with pure RL.",
+        ]
+    return ["", *lines] if lines else []
+
+
 def build_report(results_folder: str | Path, out: str | Path) -> Path:
     """Write ``report.md`` and ``figures/*.png`` under ``out`` from the result files; returns the report path."""
     results = load_results(results_folder)
@@ -308,6 +326,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         "",
         "Agents are scored by their best model on one deterministic episode per seed; median, IQM and a bootstrap",
         "95 % interval over seeds.",
+        *row_kind_lines({agent_label(run) for run in results["agents"]}),
         "",
         "## Summary",
         "",

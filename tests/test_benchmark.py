@@ -394,6 +394,7 @@ def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finishe
     assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
     report = build_report(results / "tiny", tmp_path / "report").read_text()
     assert "PPO + start-state curriculum (guided)" in report
+    assert "Rows marked (guided) used the optimum in training" in report
     # the summary names the best pure-RL agent, and the guided one apart
     sentence = next(line for line in report.splitlines() if line.startswith("- ") and "PPO is closest" in line)
     assert "Trained with the optimum (not pure RL): PPO + start-state curriculum (guided) 0.500." in sentence
@@ -607,6 +608,8 @@ def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, caps
     assert summary["ppo-search"]["kind"] == "agent" and summary["ppo-search"]["median"] == 0.999
     assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
     report = build_report(results / "tiny", tmp_path / "report").read_text()
+    assert "Rows '... + output-layer search' are pure RL" in report  # the report says what the row is
+    assert "Rows marked (guided)" not in report  # and says nothing of rows it does not have
     # pure RL: the summary may name it the closest agent, and never among those trained with the optimum
     sentence = next(line for line in report.splitlines() if line.startswith("- Rest-to-rest") and "is closest" in line)
     assert "PPO + output-layer search is closest, median score 0.999" in sentence
