@@ -141,3 +141,50 @@ def test_a_run_with_the_search_keeps_the_searched_model_as_its_best(tmp_path):
     assert again == pytest.approx(report["score"], abs=1e-9)
     if report["score"] > report["score_before"]:
         assert curve["evaluations"][-1]["search"] and curve["evaluations"][-1]["score"] == pytest.approx(report["score"])
+
+
+@pytest.mark.parametrize(
+    "env_id, eval_episodes",
+    [
+        ("VSAThrowingCubicT2-v0", 1),  # a VSA preset, with its YAML's wrappers and normalisation
+        ("ViscoElasticRestToRestRandom-v0", 3),  # a randomised family: several validation episodes
+    ],
+)
+def test_the_search_runs_on_other_problems_and_on_a_family(tmp_path, env_id, eval_episodes):
+    """The search is generic: on VSA and on a randomised family it climbs on the validation episodes, and the
+    best model it leaves scores what the search reports (the median of those episodes)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.episode_sets import VALIDATION_SEED
+    from agents.scoring import score_episodes
+    from agents.train import make_evaluation_env
+
+    config = TrainConfig(
+        "ppo",
+        env_id,
+        timesteps=10**6,
+        out=str(tmp_path),
+        eval_freq=64,
+        eval_episodes=eval_episodes,
+        checkpoint_freq=0,
+        progress_bar=False,
+        overrides={"n_steps": 16, "batch_size": 32, "n_envs": 2, "policy_kwargs": "dict(net_arch=[8])"},
+        wall_clock_budget=10.0,
+        search={"share": 0.4, "candidates": 2},
+    )
+    trainer = Trainer(config)
+    run_dir = trainer.run()
+    report = json.loads((run_dir / "search.json").read_text())
+    assert report["candidates"] >= 1 and report["score"] >= report["score_before"]
+    assert np.isfinite(report["score"])
+    model = PPO.load(run_dir / "best_model.zip", device="cpu")
+    normalize = None
+    if (run_dir / "best_vecnormalize.pkl").exists():
+        holder = DummyVecEnv([lambda: gym.make(env_id)])
+        normalizer = VecNormalize.load(str(run_dir / "best_vecnormalize.pkl"), holder)
+        normalizer.training = False
+        normalize = normalizer.normalize_obs
+    env = make_evaluation_env(env_id, trainer.hyperparams, trainer.env_kwargs)
+    again = validation_scorer(env, eval_episodes, VALIDATION_SEED, normalize, score_episodes)(model)
+    assert again == pytest.approx(report["score"], abs=1e-9)
