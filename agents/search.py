@@ -26,6 +26,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+SEARCH_ALGORITHM = "ppo"
+"""The algorithm whose policy the search knows (an actor-critic policy with a linear ``action_net``)."""
+
 SEARCH_DEFAULTS: dict[str, Any] = {"share": 0.2, "sigma": 0.3, "candidates": 32}
 """``share``: the fraction of the wall-clock budget for the search; ``sigma``: the perturbation's size
 relative to the layer's RMS; ``candidates``: perturbations per round."""

@@ -130,11 +130,11 @@ class TrainConfig:
             if not isinstance(self.guided, dict) or self.guided.get("method") not in GUIDED:
                 raise ValueError(f"guided must be a dict with 'method' among {', '.join(GUIDED)}, got {self.guided!r}")
         if self.search is not None:
-            from agents.search import check_search
+            from agents.search import SEARCH_ALGORITHM, check_search
 
             check_search(self.search)
-            if self.algo != "ppo":
-                raise ValueError(f"search (the output-layer search) needs algo 'ppo', got {self.algo!r}")
+            if self.algo != SEARCH_ALGORITHM:
+                raise ValueError(f"search (the output-layer search) needs algo {SEARCH_ALGORITHM!r}, got {self.algo!r}")
             if self.wall_clock_budget is None:
                 raise ValueError("search needs a wall_clock_budget: the search runs in its share of it")
         if self.curriculum is not None:

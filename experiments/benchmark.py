@@ -254,7 +254,7 @@ def search_jobs(wall_clock: float, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[
     same wall-clock budget as every agent, RL and the search within it. The job holds every setting of
     the search (its defaults and the problem's), so that a changed default trains the unit again.
     """
-    from agents.search import check_search
+    from agents.search import SEARCH_ALGORITHM, check_search
 
     jobs = []
     for problem in PROBLEMS.values():
@@ -269,7 +269,7 @@ def search_jobs(wall_clock: float, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[
         settings = tuple(sorted(check_search(dict(problem.search_settings)).items()))
         for env_id in problem.searched_presets:
             for seed in seeds:
-                jobs.append(budgeted(env_id, "ppo", seed, wall_clock, search=settings))
+                jobs.append(budgeted(env_id, SEARCH_ALGORITHM, seed, wall_clock, search=settings))
     return tuple(jobs)
 
 

@@ -375,18 +375,25 @@ def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, 
     assert "--only nothing* matches none" in capsys.readouterr().err
 
 
-def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finished, tmp_path, capsys):
+def with_variant(finished, tmp_path, suffix, field, value, median):
+    """A copy of the finished results with a variant of the pure PPO agent on rest-to-rest A: the job's
+    ``field`` set to ``value`` and another median, under the name ``..__suffix``; returns (results, pure)."""
     import shutil
 
-    runner = finished["runner"]
     results = tmp_path / "results"
-    shutil.copytree(runner.results_dir, results)
+    shutil.copytree(finished["runner"].results_dir, results)
     folder = results / "tiny" / "agents"
     pure = json.loads((folder / "ViscoElasticRestToRestA-v0__ppo__0.json").read_text())
-    guided = json.loads(json.dumps(pure))
-    guided["job"]["guided"] = [["method", "curriculum"]]
-    guided["evaluation"]["summary"]["median"] = 0.5  # not the pure agent's: the rows must not be pooled
-    (folder / "ViscoElasticRestToRestA-v0__ppo__0__curriculum.json").write_text(json.dumps(guided))
+    variant = json.loads(json.dumps(pure))
+    variant["job"][field] = value
+    variant["evaluation"]["summary"]["median"] = median
+    (folder / f"ViscoElasticRestToRestA-v0__ppo__0__{suffix}.json").write_text(json.dumps(variant))
+    return results, pure
+
+
+def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finished, tmp_path, capsys):
+    # another median than the pure agent's: the rows must not be pooled
+    results, pure = with_variant(finished, tmp_path, "curriculum", "guided", [["method", "curriculum"]], 0.5)
     assert main(["report", str(results / "tiny"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
     assert summary["ppo"]["kind"] == "agent" and summary["ppo+curriculum"]["kind"] == "guided"
@@ -590,19 +597,11 @@ def test_a_searched_unit_records_its_search_and_counts_as_pure_rl(tmp_path):
 
 
 def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, capsys):
-    import shutil
-
     from experiments.summary import readme_table
 
-    runner = finished["runner"]
-    results = tmp_path / "results"
-    shutil.copytree(runner.results_dir, results)
-    folder = results / "tiny" / "agents"
-    pure = json.loads((folder / "ViscoElasticRestToRestA-v0__ppo__0.json").read_text())
-    searched = json.loads(json.dumps(pure))
-    searched["job"]["search"] = [["candidates", 32], ["share", 0.2], ["sigma", 0.3]]
-    searched["evaluation"]["summary"]["median"] = 0.999  # above the pure agent's: the rows must not be pooled
-    (folder / "ViscoElasticRestToRestA-v0__ppo__0__search.json").write_text(json.dumps(searched))
+    settings = [["candidates", 32], ["share", 0.2], ["sigma", 0.3]]
+    # above the pure agent's median: the rows must not be pooled
+    results, pure = with_variant(finished, tmp_path, "search", "search", settings, 0.999)
     assert main(["report", str(results / "tiny"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
     assert summary["ppo-search"]["kind"] == "agent" and summary["ppo-search"]["median"] == 0.999
