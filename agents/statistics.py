@@ -364,7 +364,9 @@ class Profile:
                 f"got {self.n_runs}"
             )
         for name in ("taus", "fraction", "low", "high"):
-            getattr(self, name).setflags(write=False)
+            array = np.array(getattr(self, name), dtype=np.float64, copy=True)
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
 
 
 # ----------------------------------------------------------------------------------------------- metrics

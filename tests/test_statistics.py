@@ -265,14 +265,14 @@ def test_bootstrap_resamples_runs_within_each_task() -> None:
 
 
 def test_interval_coverage_on_a_normal_sample_of_30_runs() -> None:
-    # 400 samples of n = 30 runs from N(0.7, 0.1^2); the 95 % percentile interval of the mean should cover
+    # 1000 samples of n = 30 runs from N(0.7, 0.1^2); the 95 % percentile interval of the mean should cover
     # 0.7 in about 95 % of them. Its large-sample coverage is P(|t_29| < 1.96 sqrt(29/30)) = 0.936 (it is
-    # slightly narrow at n = 30); 400 samples have a binomial standard error of 0.012. Tolerance: 0.95 +- 0.04.
-    # With these fixed seeds the test is deterministic. [min, max] would cover in ~100 %, a resample
-    # without replacement in 0 %.
+    # slightly narrow at n = 30); 1000 samples have a binomial standard error of 0.008. Tolerance: 0.95 +- 0.04.
+    # With these fixed seeds the test is deterministic (it gives 0.923). [min, max] would cover in ~100 %,
+    # a resample without replacement in 0 %.
     rng = np.random.default_rng(2021)
     covered = 0
-    repetitions = 400
+    repetitions = 1000
     for repetition in range(repetitions):
         sample = {"T": rng.normal(0.7, 0.1, size=30)}
         interval = st.task_intervals(sample, "mean", seed=repetition)["T"]
