@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import subprocess
 import time
 from collections.abc import Callable
@@ -31,6 +32,7 @@ import envs  # noqa: F401  (registers the ids)
 from agents.algorithms import algorithm as algorithm_spec
 from agents.checkpoint import (
     CheckpointError,
+    FolderLock,
     TrainingInterrupted,
     atomic_save,
     atomic_write_text,
@@ -670,13 +672,54 @@ class Trainer:
         logger.dump(int(model.num_timesteps))
 
 
+_DISPLAY = ("progress_bar", "verbose", "torch_threads", "device")
+"""Settings of how a run is shown and where it computes, not of what it trains: a resumed run takes the caller's."""
+
+
 def train(config: TrainConfig, resume_dir: str | Path | None = None, scorer: Scorer | None = None) -> Path:
-    """Train one agent (or resume the run in ``resume_dir``); returns the run folder."""
+    """Train one agent into a new run folder (or resume the run in ``resume_dir``); returns the run folder.
+
+    The run folder is held with a :class:`agents.checkpoint.FolderLock` while it trains: a second
+    ``train --resume`` of the same run, or a training into it, is refused while the first one lives. A new
+    run refuses an existing folder (``--run-name`` of an earlier run: continue that with ``--resume``). A
+    resumed run keeps its recorded settings; ``config.timesteps`` extends its budget, and a setting of
+    ``config`` that differs from both its default and the run's own is refused, not ignored.
+    """
     if resume_dir is not None:
-        recorded = recorded_config(resume_dir)
-        config = TrainConfig(**{**recorded, "timesteps": config.timesteps or recorded["timesteps"]})
-        return Trainer(config, run_dir=Path(resume_dir), scorer=scorer).run(resume=True)
-    return Trainer(config, scorer=scorer).run()
+        run_dir = Path(resume_dir)
+        recorded = recorded_config(run_dir)
+        defaults = TrainConfig(algo=config.algo, env_id=config.env_id)
+        for name in (f.name for f in dataclasses.fields(TrainConfig)):
+            if name in (*_DISPLAY, "timesteps", "algo", "env_id"):
+                continue
+            given, own = getattr(config, name), recorded.get(name, getattr(defaults, name))
+            if given != getattr(defaults, name) and given != own:
+                raise ValueError(
+                    f"{name} {given!r} cannot change the resumed run in {run_dir} (it has {own!r}); "
+                    "--resume takes the run's own settings"
+                )
+        display = {name: getattr(config, name) for name in _DISPLAY}
+        config = TrainConfig(**{**recorded, **display, "timesteps": config.timesteps or recorded["timesteps"]})
+        with FolderLock(run_dir, "another training"):
+            return Trainer(config, run_dir=run_dir, scorer=scorer).run(resume=True)
+    trainer = Trainer(config, scorer=scorer)
+    run_dir = trainer.run_dir
+    try:
+        run_dir.mkdir()  # atomic: of two trainings given the same name, one gets the folder
+    except FileExistsError:
+        raise ValueError(
+            f"--run-name: the run folder {run_dir} exists already; continue that run with --resume {run_dir}, "
+            "or choose another --run-name"
+        ) from None
+    except OSError as error:
+        raise ValueError(f"--run-name: cannot create the run folder {run_dir} ({error.strerror or error})") from None
+    try:
+        with FolderLock(run_dir, "another training"):
+            return trainer.run()
+    except BaseException:
+        if not (run_dir / "config.json").exists():  # refused (or stopped) before the run began: nothing to keep
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
 
 
 def recorded_config(run_dir: str | Path) -> dict[str, Any]:

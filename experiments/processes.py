@@ -9,9 +9,9 @@ to the main process:
 - **Ctrl-C stops the sweep within seconds.** ``SIGINT`` (to the whole process group, or to the
   main process alone, which forwards it) lets each running unit save its checkpoint; nothing new
   starts; the main process raises :class:`Interrupted`. ``SIGTERM`` of the main process does the same.
-- **One sweep per results folder.** :class:`FolderLock` holds a lock file with the owner's pid; a
-  second sweep on the same folder refuses to start while the owner lives and takes a stale lock
-  (a dead pid) over.
+- **One sweep per results folder.** :class:`FolderLock` (:mod:`agents.checkpoint`) holds a lock file
+  created atomically with the owner's pid and start time; a second sweep on the same folder refuses
+  to start while the owner lives and takes a stale lock (its owner gone) over.
 """
 
 from __future__ import annotations
@@ -30,6 +30,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from agents.checkpoint import FolderLock, pid_alive
+
 GRACE_SECONDS = 60.0
 """How long an interrupted worker may take to save its checkpoint before it is killed."""
 
@@ -46,95 +48,8 @@ class Interrupted(KeyboardInterrupt):
 
 
 # ---------------------------------------------------------------------- the lock
-def pid_alive(pid: int) -> bool:
-    """Whether a process with this pid exists (a zombie counts as gone)."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # it exists, it is someone else's
-    try:  # a zombie (killed, not yet reaped by its parent) holds its pid but runs nothing
-        status = Path(f"/proc/{pid}/stat").read_text()
-        return status.rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return True
-
-
-def _start_time(pid: int) -> str | None:
-    """The kernel's start time of ``pid`` (Linux), which tells a reused pid from its first owner."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
-    except (OSError, IndexError):
-        return None
-
-
-class FolderLock:
-    """``<folder>/.lock`` holding the owner's pid; ``acquire`` refuses while that process lives."""
-
-    def __init__(self, folder: str | Path) -> None:
-        """Lock ``folder`` (created if needed) once :meth:`acquire` succeeds."""
-        self.folder = Path(folder)
-        self.path = self.folder / ".lock"
-        self.held = False
-
-    def owner(self) -> int | None:
-        """The pid in the lock file, if there is a readable one."""
-        try:
-            return int(self.path.read_text().split()[0])
-        except (OSError, ValueError, IndexError):
-            return None
-
-    def _owner_alive(self, owner: int) -> bool:
-        if not pid_alive(owner):
-            return False
-        try:
-            recorded = self.path.read_text().split()[1]
-        except (OSError, IndexError):
-            return True  # no start time recorded: the pid alone decides
-        current = _start_time(owner)
-        return current is None or current == recorded  # another start time: the pid was reused
-
-    def acquire(self) -> None:
-        """Take the lock, or raise ``ValueError`` naming the live owner."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        for _ in range(3):
-            try:
-                descriptor = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                owner = self.owner()
-                if owner is not None and owner != os.getpid() and self._owner_alive(owner):
-                    raise ValueError(
-                        f"another benchmark (pid {owner}) is working on {self.folder}; wait for it or stop it "
-                        f"(its lock file is {self.path})"
-                    ) from None
-                # A stale lock (its owner is dead, or the file is empty from a crash while writing): take it over.
-                with contextlib.suppress(FileNotFoundError):
-                    self.path.unlink()
-                continue
-            with os.fdopen(descriptor, "w") as stream:
-                stream.write(f"{os.getpid()} {_start_time(os.getpid()) or ''}\n")
-            self.held = True
-            return
-        raise ValueError(f"could not take the lock {self.path}; another benchmark keeps taking it")
-
-    def release(self) -> None:
-        """Remove the lock file if this process holds it."""
-        if self.held and self.owner() == os.getpid():
-            with contextlib.suppress(FileNotFoundError):
-                self.path.unlink()
-        self.held = False
-
-    def __enter__(self) -> FolderLock:
-        """Acquire."""
-        self.acquire()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        """Release."""
-        self.release()
+# The lock lives with the run folders it also guards (agents import nothing from experiments).
+__all__ = ["FolderLock", "Interrupted", "Task", "WorkerError", "commit_file", "pid_alive", "run_in_workers"]
 
 
 # ---------------------------------------------------------------------- signals of the main process

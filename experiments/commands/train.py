@@ -51,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
         for flag, given, own in (("--algo", algo, recorded["algo"]), ("--env", env_id, recorded["env_id"])):
             if given is not None and given != own:
                 raise ValueError(f"{flag} {given} conflicts with the run in {args.resume}, which is {own}; omit {flag}")
-        for flag in ("env_kwargs", "set", "hyperparams", "run_name", "guided", "guided_set", "wall_clock"):
+        refused = ("env_kwargs", "set", "hyperparams", "run_name", "guided", "guided_set", "wall_clock", "search")
+        for flag in (*refused, "seed", "out", "eval_freq", "eval_episodes", "checkpoint_freq"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')} cannot change a resumed run; --resume takes its own settings")
         algo, env_id = recorded["algo"], recorded["env_id"]
@@ -73,19 +74,18 @@ def run(args: argparse.Namespace) -> int:
     # (a resumed run takes its own guided method and budget from its config.json: agents.train.train)
     guided = {"method": args.guided, **parse_kwargs(args.guided_set, "--guided-set")} if args.guided else None
     wall_clock = args.wall_clock * 60.0 if args.wall_clock is not None else None
+    # Flags not given take TrainConfig's defaults (the help's); given to --resume, they were refused above.
+    given = {"seed": args.seed, "out": args.out, "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes}
+    given["checkpoint_freq"] = args.checkpoint_freq
     config = TrainConfig(
         algo=algo,
         env_id=env_id,
-        seed=args.seed,
+        **{key: value for key, value in given.items() if value is not None},
         timesteps=args.timesteps,
         env_kwargs=parse_kwargs(args.env_kwargs),
         hyperparams_file=args.hyperparams,
         overrides=parse_kwargs(args.set, "--set"),
-        out=args.out,
         run_name=args.run_name,
-        eval_freq=args.eval_freq,
-        eval_episodes=args.eval_episodes,
-        checkpoint_freq=args.checkpoint_freq,
         torch_threads=args.threads,
         progress_bar=not args.no_progress_bar,
         verbose=args.verbose,
@@ -122,9 +122,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--env", help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0 (with --resume: the run's own)"
     )
     parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. case=A,dt=0.02)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=int, help="random seed (default 0)")
     parser.add_argument("--timesteps", type=int, help="training budget in env steps (default: n_timesteps of the YAML)")
-    parser.add_argument("--out", default="runs", help="folder receiving the run folder (default runs/)")
+    parser.add_argument("--out", help="folder receiving the run folder (default runs/)")
     parser.add_argument("--run-name", help="one folder name inside --out (default env__algo__seed__time)")
     parser.add_argument(
         "--resume",
@@ -134,9 +134,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--hyperparams", metavar="YAML", help="another zoo-format hyperparameter file")
     parser.add_argument("--set", metavar="KEY=VALUE,...", help="override hyperparameters of the YAML block")
-    parser.add_argument("--eval-freq", type=int, default=20_000, help="evaluate every N env steps (default 20000)")
-    parser.add_argument("--eval-episodes", type=int, default=3, help="episodes per evaluation (default 3)")
-    parser.add_argument("--checkpoint-freq", type=int, default=50_000, help="checkpoint every N env steps (default 50000)")
+    parser.add_argument("--eval-freq", type=int, help="evaluate every N env steps (default 20000)")
+    parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 3)")
+    parser.add_argument("--checkpoint-freq", type=int, help="checkpoint every N env steps (default 50000)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     parser.add_argument("--verbose", type=int, default=0, help="stable-baselines3 verbosity")

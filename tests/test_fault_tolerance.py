@@ -1,0 +1,217 @@
+"""Faults of issue 27: the folder lock under contention, damaged checkpoints, result files of the wrong content.
+
+The benchmark sweeps here run the hidden ``--protocol smoke`` (two 64-step PPO units with tiny networks on
+the cheapest preset) in this process, one unit at a time.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from agents.checkpoint import FolderLock, process_start_time
+from experiments.cli import main
+from experiments.result_files import load_agent
+
+PRESET = "VSAEnergyPumpingLinearT2-v0"
+UNITS = (f"{PRESET}__ppo__0", f"{PRESET}__ppo__1")
+PROCESSES, ROUNDS, ATTEMPTS = 3, 50, 4
+
+
+# ---------------------------------------------------------------------- the lock
+def _contender(root: str, barrier, log: str) -> None:
+    """Each round: take the lock of that round's folder at the same instant as the others; log while holding it.
+
+    Each process tries a few times in a round, so that some tries meet a lock just released and just
+    taken again by another (the instant its file exists and is still empty).
+    """
+    for round_ in range(ROUNDS):
+        barrier.wait(timeout=60)
+        for _ in range(ATTEMPTS):
+            lock = FolderLock(Path(root) / f"round{round_}")
+            try:
+                lock.acquire()
+            except ValueError:
+                continue
+            with open(log, "a") as stream:
+                stream.write(f"{round_} enter {os.getpid()}\n")
+            time.sleep(0.001)  # hold it a moment, as a sweep does for hours
+            with open(log, "a") as stream:
+                stream.write(f"{round_} leave {os.getpid()}\n")
+            lock.release()
+        barrier.wait(timeout=60)
+
+
+def _dead_pid() -> tuple[int, str]:
+    """The pid and start time of a process that has ended."""
+    process = subprocess.Popen([sys.executable, "-c", "pass"])
+    start = process_start_time(process.pid) or "1"
+    process.wait()
+    return process.pid, start
+
+
+def _overlaps(log: Path) -> list[str]:
+    """The rounds in which a second process entered before the holder left."""
+    holder: dict[str, str | None] = {}
+    overlaps = []
+    for line in log.read_text().splitlines():
+        round_, event, pid = line.split()
+        if event == "enter":
+            if holder.get(round_) is not None:
+                overlaps.append(f"round {round_}: {pid} entered while {holder[round_]} held the lock")
+            holder[round_] = pid
+        else:
+            holder[round_] = None
+    return overlaps
+
+
+@pytest.mark.parametrize("stale", ["fresh", "dead-owner", "empty-from-a-crash"])
+def test_processes_taking_the_lock_at_once_never_hold_it_together(tmp_path, stale):
+    for round_ in range(ROUNDS):
+        folder = tmp_path / f"round{round_}"
+        folder.mkdir()
+        if stale == "dead-owner":
+            pid, start = _dead_pid() if round_ == 0 else (pid, start)
+            (folder / ".lock").write_text(f"{pid} {start}\n")
+        elif stale == "empty-from-a-crash":
+            (folder / ".lock").write_text("")
+            old = time.time() - 60
+            os.utime(folder / ".lock", (old, old))
+    context = multiprocessing.get_context("fork")
+    barrier = context.Barrier(PROCESSES)
+    log = tmp_path / "log"
+    log.touch()
+    workers = [context.Process(target=_contender, args=(str(tmp_path), barrier, str(log))) for _ in range(PROCESSES)]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join(timeout=120)
+    assert [worker.exitcode for worker in workers] == [0] * PROCESSES
+    overlaps = _overlaps(log)
+    assert overlaps == [], f"{len(overlaps)} overlaps, e.g. {overlaps[:3]}"
+    entered = {line.split()[0] for line in log.read_text().splitlines()}
+    assert len(entered) == ROUNDS  # in every round somebody held it (a stale lock was taken over)
+    assert not any((tmp_path / f"round{round_}" / ".lock").exists() for round_ in range(ROUNDS))
+
+
+def test_a_lock_being_written_is_not_taken(tmp_path):
+    lock = FolderLock(tmp_path)
+    lock.path.write_text("")  # just created by a live process that writes its pid a moment later
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        writer = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                f"import time; time.sleep(0.5); open({str(lock.path)!r}, 'w').write('{owner.pid} "
+                f"{process_start_time(owner.pid)}\\n')",
+            ]
+        )
+        with pytest.raises(ValueError, match=f"pid {owner.pid}"):
+            lock.acquire()
+        writer.wait()
+    finally:
+        owner.kill()
+        owner.wait()
+    lock.acquire()  # its owner is gone now: stale
+    assert lock.owner() == os.getpid()
+    lock.release()
+    assert not lock.path.exists()
+
+
+def test_a_lock_of_a_live_process_names_it_and_a_dead_ones_is_taken(tmp_path):
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        FolderLock(tmp_path).path.write_text(f"{owner.pid} {process_start_time(owner.pid)}\n")
+        with pytest.raises(ValueError, match=f"pid {owner.pid}"):
+            FolderLock(tmp_path).acquire()
+    finally:
+        owner.kill()
+        owner.wait()
+    with FolderLock(tmp_path) as lock:
+        assert lock.owner() == os.getpid()
+
+
+# ---------------------------------------------------------------------- run folders of `ejgym train`
+TINY = ["--set", "n_envs=2,n_steps=16,batch_size=32,policy_kwargs=dict(net_arch=[8])", "--eval-episodes", "1"]
+
+
+def train_command(out: Path, *extra: str) -> list[str]:
+    return ["train", "--algo", "ppo", "--env", PRESET, "--timesteps", "32", "--eval-freq", "32", "--out", str(out), *extra]
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    """A 32-step PPO run of ``ejgym train`` named ``run``."""
+    out = tmp_path_factory.mktemp("train")
+    assert main([*train_command(out, "--run-name", "run"), *TINY, "--no-progress-bar"]) == 0
+    assert not (out / "run" / ".lock").exists()  # released at the end
+    return out / "run"
+
+
+def one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_training_into_an_existing_run_name_is_refused(trained_run, capsys):
+    before = {path.name: path.read_bytes() for path in trained_run.iterdir() if path.is_file()}
+    assert main([*train_command(trained_run.parent, "--run-name", "run"), *TINY, "--no-progress-bar"]) == 2
+    line = one_error_line(capsys)
+    assert "--run-name" in line and "--resume" in line and str(trained_run) in line, line
+    assert {path.name: path.read_bytes() for path in trained_run.iterdir() if path.is_file()} == before
+
+
+@pytest.mark.parametrize(
+    "flags, named",
+    [
+        (["--seed", "1"], "--seed"),
+        (["--seed", "0"], "--seed"),  # the default value, given: it too would be ignored
+        (["--out", "elsewhere"], "--out"),
+        (["--eval-freq", "64"], "--eval-freq"),
+        (["--eval-episodes", "2"], "--eval-episodes"),
+        (["--checkpoint-freq", "16"], "--checkpoint-freq"),
+        (["--search", ""], "--search"),
+    ],
+)
+def test_resume_refuses_the_flags_it_would_ignore(trained_run, tmp_path, capsys, flags, named):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    assert main(["train", "--resume", str(run), *flags, "--no-progress-bar"]) == 2
+    line = one_error_line(capsys)
+    assert named in line, line
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_resume_extends_the_budget_and_releases_its_lock(trained_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    assert main(["train", "--resume", str(run), "--timesteps", "64", "--no-progress-bar"]) == 0
+    assert json.loads((run / "checkpoint" / "state.json").read_text())["num_timesteps"] >= 64
+    assert not (run / ".lock").exists()
+
+
+def test_a_run_being_resumed_is_not_resumed_twice(trained_run, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (run / ".lock").write_text(f"{owner.pid} {process_start_time(owner.pid)}\n")
+        before = (run / "checkpoint" / "state.json").read_bytes()
+        assert main(["train", "--resume", str(run), "--timesteps", "64", "--no-progress-bar"]) == 2
+        line = one_error_line(capsys)
+        assert f"pid {owner.pid}" in line and str(run) in line, line
+        assert (run / "checkpoint" / "state.json").read_bytes() == before
+    finally:
+        owner.kill()
+        owner.wait()
