@@ -3,13 +3,17 @@
 They can be passed wherever an SB3 model is expected (``evaluate_policy``, our ``evaluate``):
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``.
 
-Open-loop policies need the time since the episode began, which the rest-to-rest observation does
-not contain: like a recurrent SB3 policy, they keep it in ``state`` (one step counter per copy),
-reset where ``episode_start`` is true. ``evaluate_policy`` passes both back in; a hand-written loop
-must do the same::
+A free-standing :class:`OpenLoopPolicy` needs the time since the episode began, which the
+rest-to-rest observation does not contain: like a recurrent SB3 policy, it keeps it in ``state``
+(one step counter per copy), reset where ``episode_start`` is true. ``evaluate_policy`` passes both
+back in; a hand-written loop must do the same::
 
     state, start = None, np.ones(1, dtype=bool)
     action, state = policy.predict(obs, state=state, episode_start=start)
+
+A policy bound to an environment (:class:`BoundPolicy`: every reference policy of
+:mod:`agents.reference`) needs neither: it reads the episode and its clock from the environment
+itself, so the usual ``action, _ = policy.predict(obs)`` loop gets the same actions.
 """
 
 from __future__ import annotations
@@ -68,6 +72,68 @@ class OpenLoopPolicy:
         actions = np.where(steps < self.actions.size, self.actions[index], self.after).astype(np.float32)
         actions = actions.reshape(count, 1) if obs.ndim == 2 else actions.reshape(1)
         return actions, steps + 1
+
+
+def episode_step(env: Any) -> int:
+    """Steps the (project) env ``env`` has run in its current episode: 0 right after every reset.
+
+    Read from the unwrapped env's ``elapsed_time`` (the time into the episode it was reset to, a
+    ``start_step`` reset included) over its task's ``dt``.
+    """
+    base = env.unwrapped
+    return round(float(base.elapsed_time) / float(base.task.dt))
+
+
+class BoundPolicy:
+    """A policy bound to one environment, which reads its episode and the episode's clock from the env itself.
+
+    Its actions do not depend on the ``state`` and ``episode_start`` the caller passes (or not):
+    a new episode is one the env has just been reset to (:func:`episode_step` is 0), or one whose
+    clock went back since the last call (the env was reset and stepped without the policy being
+    asked). Then :meth:`begin` reads the episode from the env -- mid-episode, the rest of it, from
+    the current state over the time left -- and :meth:`act` gives the action of each step of it.
+    A reset followed by more steps than the last call had seen, none of them asked of the policy,
+    is not told from the old episode going on.
+
+    ``predict`` takes one observation, of shape ``(n,)`` (action of shape ``(1,)``) or ``(1, n)``
+    (action ``(1, 1)``), and returns as ``state`` the env's step count after the action (shape
+    ``(1,)``), for loops that pass it back in.
+    """
+
+    def __init__(self, env: Any) -> None:
+        """Bind to ``env`` (the very environment the policy will act in, wrapped or not)."""
+        self.env = env
+        self._step: int | None = None
+        """The env's step at the last call (``None``: no episode begun yet)."""
+
+    def begin(self, step: int) -> None:
+        """Read the episode the env is in, at its step ``step`` (0 unless the policy was not asked from the reset)."""
+        raise NotImplementedError
+
+    def act(self, step: int) -> float:
+        """The action at step ``step`` of the current episode."""
+        raise NotImplementedError
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]:
+        """The action of the env's current step (``state`` and ``episode_start`` are not needed, and not read)."""
+        obs = np.asarray(observation)
+        if obs.ndim not in (1, 2) or (obs.ndim == 2 and obs.shape[0] != 1):
+            raise ValueError(
+                "observation: a reference policy is bound to one environment; give it one observation, "
+                f"of shape (n,) or (1, n), got {obs.shape}"
+            )
+        step = episode_step(self.env)
+        if self._step is None or step == 0 or step < self._step:
+            self.begin(step)
+        self._step = step
+        action = np.array([self.act(step)], dtype=np.float32)
+        return (action.reshape(1, 1) if obs.ndim == 2 else action), np.array([step + 1], dtype=np.int64)
 
 
 class FeedbackPolicy:
@@ -131,11 +197,14 @@ def constant_policy(value: float, observation_size: int) -> FeedbackPolicy:
     return FeedbackPolicy(lambda obs: np.full(obs.shape[0], value), observation_size, name=f"constant {value:+g}")
 
 
-def stiff_when_moving_outward_policy() -> FeedbackPolicy:
+def stiff_when_moving_outward_policy(observation_size: int = 3) -> FeedbackPolicy:
     r"""A naive VSA rule: stiff (``u = +1``) while :math:`|\phi|` grows, soft while it shrinks.
 
     The observation of ``VSAEnergyPumping-v0`` starts with :math:`\phi` and :math:`\dot\phi`
     (normalised, same signs); :math:`d|\phi|/dt = \operatorname{sign}(\phi)\dot\phi`, so the rule is
     ``u = +1`` where :math:`\phi\dot\phi \ge 0` (including the start at :math:`\phi = 0`), else ``-1``.
+    ``observation_size``: 3, or more where a randomised family observes its episode's parameters after them.
     """
-    return FeedbackPolicy(lambda obs: np.where(obs[:, 0] * obs[:, 1] >= 0.0, 1.0, -1.0), 3, name="stiff when moving outward")
+    return FeedbackPolicy(
+        lambda obs: np.where(obs[:, 0] * obs[:, 1] >= 0.0, 1.0, -1.0), observation_size, name="stiff when moving outward"
+    )

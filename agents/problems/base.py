@@ -107,6 +107,9 @@ class Problem(ABC):
 
         Read from what the environment reports of its episode (its own target, parameters, initial
         state and settings), so that randomised episodes are each scored against their own optimum.
+        Taken after the env has stepped, it must describe the rest of the episode -- from the current
+        state, with the time left -- or refuse with a ``ValueError``; never the current state with
+        the whole episode's horizon.
         """
 
     @abstractmethod

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from envs.models.vsa import VariableStiffnessJoint
 from envs.vsa_task import VSATask
@@ -32,15 +33,15 @@ class PumpingEpisode:
     joint: VariableStiffnessJoint
     """Inertia and the soft and stiff profiles."""
     final_time: float
-    """:math:`T` in s."""
+    """:math:`T` in s (the time left when the episode was taken mid-way)."""
     initial_state: tuple[float, float]
-    r""":math:`(\phi, \dot\phi)` at the reset."""
+    r""":math:`(\phi, \dot\phi)` at the reset (the current state when taken mid-way)."""
     objective: str
     """``'deflection'`` or ``'link_velocity'``."""
     dt: float
     """The env's step in s."""
     steps: int
-    """Steps of an episode."""
+    """Steps of the episode (those left when taken mid-way)."""
 
 
 def _open_loop(env: gym.Env, problem: VSAProblem) -> Any:
@@ -52,48 +53,49 @@ def _open_loop(env: gym.Env, problem: VSAProblem) -> Any:
     return EpisodeOptimumPolicy(env, problem, actions)
 
 
-class VSAFeedbackPolicy:
+class VSAFeedbackPolicy(BoundPolicy):
     r"""The optimum of seed 001 re-solved from the measured :math:`(\phi, \dot\phi, t)` at every decision.
 
     Privileged: it reads the env's state, time and episode (joint, horizon, objective) as the env reports
     them; each decision is one solve of the indirect method over the time left
     (:class:`optimal.vsa_feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
     one it follows the optimum from the disturbed state. Its cost per decision is kept in ``decision_seconds``.
+    The episode and its clock are the env's (:class:`agents.policies.BoundPolicy`), not the caller's ``state``.
     """
 
     def __init__(self, env: gym.Env, problem: VSAProblem) -> None:
         """Bind to ``env``."""
-        self.env, self.problem = env, problem
+        super().__init__(env)
+        self.problem = problem
         self._feedback: Any = None
+        self._origin, self._dt = 0, 0.0
         self.decision_seconds: list[float] = []
 
-    def predict(
-        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
-    ) -> tuple[np.ndarray, Any]:
-        """The action of the optimum from the env's current state over the time left."""
+    def begin(self, step: int) -> None:
+        """A feedback for the episode the env is in (for the rest of it, from ``step`` on)."""
         from optimal.vsa_feedback import FeedbackPolicy
 
-        starting = state is None if episode_start is None else bool(np.any(episode_start))
-        episode = self.problem.episode(self.env) if starting or self._feedback is None else None
-        if episode is not None:
-            self._feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)
-            self._dt, state = episode.dt, 0
-        base = self.env.unwrapped
-        action = self._feedback(base.state, base.elapsed_time, self._dt)
+        episode = self.problem.episode(self.env)
+        self._feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)
+        self._origin, self._dt = step, episode.dt
+
+    def act(self, step: int) -> float:
+        """The action of the optimum from the env's current state over the time left."""
+        action = self._feedback(self.env.unwrapped.state, (step - self._origin) * self._dt, self._dt)
         self.decision_seconds = self._feedback.decision_seconds
-        return action, int(state or 0) + 1
+        return float(np.asarray(action).reshape(-1)[0])
 
 
 def _stiff(env: gym.Env) -> Any:
     from agents.policies import constant_policy
 
-    return constant_policy(1.0, 3)
+    return constant_policy(1.0, int(env.observation_space.shape[0]))  # 3, or more with a family's parameters
 
 
 def _outward(env: gym.Env) -> Any:
     from agents.policies import stiff_when_moving_outward_policy
 
-    return stiff_when_moving_outward_policy()
+    return stiff_when_moving_outward_policy(int(env.observation_space.shape[0]))
 
 
 class VSAProblem(Problem):
@@ -171,16 +173,30 @@ class VSAProblem(Problem):
         return isinstance(task, VSATask) and task.objective == self.objective
 
     def episode(self, env: gym.Env) -> PumpingEpisode:
-        """The env's joint, horizon and current (reset) state."""
+        """The env's joint, its current state and the time left: the episode it has been reset to, or the rest of it.
+
+        Taken ``k`` steps into the episode (``k > 0``), the rest of it as an episode of its own: from the
+        current state over the final time ``(N - k) dt`` of its ``N - k`` steps left (the dynamics do not
+        depend on time), as a reset at ``start_step`` would give; after the final time, a ``ValueError``.
+        """
         base = env.unwrapped
         task: VSATask = base.episode_task  # the episode's own (the nominal task unless randomised)
+        final_time, steps = float(task.final_time), int(task.steps)
+        elapsed = episode_step(env)
+        if elapsed:
+            steps -= elapsed
+            if steps <= 0:
+                raise ValueError(
+                    f"env: the episode has ended (step {elapsed} of {task.steps}); reset it before taking its episode"
+                )
+            final_time = steps * float(task.dt)
         return PumpingEpisode(
             joint=task.joint,
-            final_time=float(task.final_time),
+            final_time=final_time,
             initial_state=as_float_tuple(base.state),  # type: ignore[arg-type]
             objective=task.objective,
             dt=float(task.dt),
-            steps=int(task.steps),
+            steps=steps,
         )
 
     def outcome(self, episode: Any, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import RestToRestTask
@@ -34,12 +35,20 @@ class RestToRestEpisode:
     target: float
     """The episode's own displacement :math:`r_f` in m."""
     initial_state: tuple[float, float, float, float]
-    """Decoupled state ``(r, phi, r', phi')`` at the reset."""
+    """Decoupled state ``(r, phi, r', phi')`` at the reset (the current state when taken mid-way)."""
     settings: tuple[Any, ...]
     """What of the task defines the goal box and the clock: nominal joint and target (the box's
     scales), ``dt``, the time limit in steps and the tolerance."""
     task: RestToRestTask = field(compare=False, repr=False)
     """The environment's task, for the solvers (compared through ``settings``)."""
+    elapsed_steps: int = 0
+    """Steps of the env's clock already run when the episode was taken (0 at the reset): taken mid-way,
+    :attr:`initial_state` is the current state and the time limit leaves :attr:`steps_left` steps."""
+
+    @property
+    def steps_left(self) -> int:
+        """Steps before the env's time limit truncates the episode."""
+        return int(self.task.max_steps) - self.elapsed_steps
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -74,14 +83,25 @@ def _open_loop(env: gym.Env, actions_of: Any) -> Any:
     return EpisodeOptimumPolicy(env, PROBLEM, actions_of)
 
 
+def _from_the_start(policy: str, episode: RestToRestEpisode) -> None:
+    """Refuse an episode taken mid-way for a sequence that exists only from the episode's start, at rest."""
+    if episode.elapsed_steps:
+        raise ValueError(
+            f"the {policy!r} policy plays a sequence from the episode's start at rest, but it was first asked at step "
+            f"{episode.elapsed_steps} (t = {episode.elapsed_steps * episode.task.dt:g} s) of an episode it did not see "
+            "begin; ask it from the reset on (or use 'lp' or 'lp-open-loop', which start from any state)"
+        )
+
+
 def _continuous_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
+    _from_the_start("optimal", episode)
     optimum = PROBLEM.optimum(episode)
     if not optimum.certified:
         raise RuntimeError(f"no certified optimum for this episode: {optimum.continuous.message}")
     return optimum.continuous.env_actions(episode.task.dt).reshape(-1).astype(np.float64)
 
 
-class LPFeedbackPolicy:
+class LPFeedbackPolicy(BoundPolicy):
     r"""The exact discrete-time optimum of the env as a feedback: :math:`N^*(x)` re-solved at every decision.
 
     Privileged, like every reference policy: it reads the measured decoupled state of the env it is
@@ -90,30 +110,28 @@ class LPFeedbackPolicy:
     RestToRestFeedback`, warm-started from its previous decision). On an undisturbed episode it
     arrives in exactly :math:`N^*` steps, as the open-loop LP sequence does; after a disturbance it
     re-plans from where the joint is. Where the goal box cannot be reached within the search
-    horizon it pushes towards the target at full force.
+    horizon it pushes towards the target at full force. The episode is the env's
+    (:class:`agents.policies.BoundPolicy`), not the caller's ``state``.
     """
 
     def __init__(self, env: gym.Env) -> None:
         """Bind to ``env``."""
-        self.env = env
+        super().__init__(env)
         self._feedback: Any = None
         self.decisions: list[Any] = []
         """The decisions of the current episode (:class:`FeedbackDecision`, with their cost)."""
 
-    def predict(
-        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
-    ) -> tuple[np.ndarray, Any]:
-        """The optimal action from the env's current state (``state`` counts the decisions)."""
-        starting = state is None if episode_start is None else bool(np.any(episode_start))
-        if starting or self._feedback is None:
-            self._feedback = episode_feedback(PROBLEM.episode(self.env))
-            self.decisions, state = [], 0
-        decision = self._feedback.decide(self.env.unwrapped.state)
+    def begin(self, step: int) -> None:
+        """The LP feedback of the episode the env is in."""
+        self._feedback = episode_feedback(PROBLEM.episode(self.env))
+        self.decisions = []
+
+    def act(self, step: int) -> float:
+        """The optimal action from the env's current state."""
+        state = self.env.unwrapped.state
+        decision = self._feedback.decide(state)
         self.decisions.append(decision)
-        action = (
-            decision.action if decision.success else math.copysign(1.0, self._feedback.target - self.env.unwrapped.state[0])
-        )
-        return np.array([action], dtype=np.float32), int(state or 0) + 1
+        return float(decision.action) if decision.success else math.copysign(1.0, self._feedback.target - state[0])
 
 
 def episode_feedback(episode: RestToRestEpisode, hold: int = 1) -> Any:
@@ -138,6 +156,7 @@ def _search_horizon(episode: RestToRestEpisode) -> int:
 def _rigid_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
     from agents.policies import rigid_body_policy
 
+    _from_the_start("rigid", episode)
     return rigid_body_policy(episode.joint, episode.target, episode.task.dt).actions
 
 
@@ -223,7 +242,11 @@ class RestToRestProblem(Problem):
         return isinstance(getattr(env.unwrapped, "task", None), RestToRestTask)
 
     def episode(self, env: gym.Env) -> RestToRestEpisode:
-        """The episode the env reports: its own joint, target and start, and the task's goal box and clock."""
+        """The episode the env reports: its own joint, target and start, and the task's goal box and clock.
+
+        Taken mid-way, from the current state, with the steps already run (:attr:`RestToRestEpisode.elapsed_steps`:
+        the time limit leaves :attr:`RestToRestEpisode.steps_left`); the LP bound is then the one from there.
+        """
         base = env.unwrapped
         task: RestToRestTask = base.task
         settings = (task.joint, task.target, task.dt, task.max_steps, as_float_tuple(task.tolerance))
@@ -233,6 +256,7 @@ class RestToRestProblem(Problem):
             initial_state=as_float_tuple(base.state),  # type: ignore[arg-type]
             settings=settings,
             task=task,
+            elapsed_steps=episode_step(env),
         )
 
     def outcome(self, episode: Any, terminated: bool, truncated: bool, info: dict[str, Any]) -> Outcome:
