@@ -1,6 +1,7 @@
 r"""Behaviour cloning and DAgger from the optimal feedback of the env's problem (issue 13, items 3(b), 3(c)).
 
-**The expert.** The optimal *feedback* of the problem, re-solved from the measured state at every decision
+**The expert** (:mod:`agents.guided.experts`; each problem's beside it in ``agents/problems/``).
+The optimal *feedback* of the problem, re-solved from the measured state at every decision
 (never the open-loop optimum: DAgger needs labels at states the optimum never visits):
 
 - rest-to-rest (seed 000): the exact discrete-time optimum :math:`N^*(x)` of the env (the LP of
@@ -107,104 +108,9 @@ import numpy.typing as npt
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from agents.guided import GuidedMethod
-from agents.rollout import decision_period
+from agents.guided.experts import TIMINGS, Expert, make_expert
 
 FloatArray = npt.NDArray[np.float64]
-
-
-# ---------------------------------------------------------------------- the experts
-class Expert:
-    """The optimal feedback of one problem, bound to an env, queried once per decision."""
-
-    def __init__(self, env: gym.Env, timing: str) -> None:
-        """Bind to ``env`` (wrapped: its action repeat is read); ``timing`` is the setting ``expert``."""
-        if timing not in ("decision", "step"):
-            raise ValueError(f"expert timing must be 'decision' or 'step', got {timing!r}")
-        self.env = env
-        self.period = decision_period(env) if timing == "decision" else 1
-        self.queries = 0
-        """Decisions labelled."""
-        self.solves = 0
-        """Optimisation problems solved (LPs, or indirect solves)."""
-        self.failures = 0
-        """Decisions the expert could not label (no label is recorded for them)."""
-        self.seconds = 0.0
-        """Wall time spent in the expert."""
-
-    def start(self) -> None:
-        """A new episode has just been reset."""
-
-    def _action(self) -> float | None:
-        raise NotImplementedError
-
-    def label(self) -> float | None:
-        """The expert's action for the decision starting at the env's current state (``None``: no label)."""
-        started = time.perf_counter()
-        try:
-            action = self._action()
-        finally:
-            self.seconds += time.perf_counter() - started
-        self.queries += 1
-        if action is None:
-            self.failures += 1
-        return action
-
-
-class RestToRestExpert(Expert):
-    """The LP feedback of :mod:`optimal.rest_to_rest_feedback` with each action held for the expert's period."""
-
-    def start(self) -> None:
-        """Bind the LP to the episode's joint and target; controls held for ``period`` env steps."""
-        from agents.problems import problem_of
-        from agents.problems.rest_to_rest import episode_feedback
-
-        self.feedback = episode_feedback(problem_of(self.env).episode(self.env), hold=self.period)
-
-    def _action(self) -> float | None:
-        state = self.env.unwrapped.state
-        decision = self.feedback.decide(state)
-        self.solves += decision.nit
-        if decision.success:
-            return float(decision.action)
-        return math.copysign(1.0, self.feedback.target - float(state[0]))  # as the lp reference policy does
-
-
-class VSAExpert(Expert):
-    """Eq. (31) of seed 001 with the optimum re-solved from the measured state (:mod:`optimal.vsa_feedback`)."""
-
-    def start(self) -> None:
-        """Bind the feedback to the episode's joint, horizon and objective."""
-        from agents.problems import problem_of
-        from optimal.vsa_feedback import FeedbackPolicy
-
-        episode = problem_of(self.env).episode(self.env)
-        self.feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)
-        self.dt = episode.dt * self.period
-
-    def _action(self) -> float | None:
-        base = self.env.unwrapped
-        solves = self.feedback.solves
-        try:
-            # on the last re-solved optimum the feedback reads its tail (Bellman) instead of solving again
-            return float(self.feedback(base.state, base.elapsed_time, self.dt)[0])
-        except RuntimeError:  # the indirect method failed from this state
-            return None
-        finally:
-            self.solves += self.feedback.solves - solves
-
-
-def make_expert(env: gym.Env, timing: str = "decision") -> Expert:
-    """The expert of ``env``'s problem (its :attr:`Problem.expert`; a ``ValueError`` for a problem without one)."""
-    import importlib
-
-    from agents.problems import PROBLEMS, problem_of
-
-    problem = problem_of(env)
-    if problem.expert is None:
-        having = ", ".join(name for name, other in PROBLEMS.items() if other.expert is not None)
-        raise ValueError(f"no optimal feedback expert for the {problem.name} problem; experts exist for {having}")
-    module, name = problem.expert.split(":")
-    return getattr(importlib.import_module(module), name)(env, timing)
 
 
 # ---------------------------------------------------------------------- the dataset
@@ -541,7 +447,7 @@ class _Imitation(GuidedMethod):
         self.dataset = Dataset()
         """The labelled decisions of the last :meth:`pretrain`."""
         s = self.settings
-        if s["expert"] not in ("decision", "step"):
+        if s["expert"] not in TIMINGS:
             raise ValueError(f"setting expert must be 'decision' or 'step', got {s['expert']!r}")
         _check_int("episodes", s["episodes"], 1, 10_000)
         _check_float("action_noise", s["action_noise"], 0.0, 2.0)
@@ -576,7 +482,7 @@ class _Imitation(GuidedMethod):
             raise RuntimeError(f"{method}: the expert labelled no decision ({expert.failures} failures)")
         return {
             "method": method,
-            "expert": type(expert).__name__,
+            "expert": expert.name,
             "expert_queries": expert.queries,
             "expert_seconds": expert.seconds,
             "dataset_size": 0,
@@ -655,7 +561,7 @@ class BehaviourCloning(_Imitation):
         fitted = fit(model, dataset, s, rng, self.out_of_time)
         report = {
             "method": "bc",
-            "expert": type(expert).__name__,
+            "expert": expert.name,
             "expert_period": expert.period,
             "episodes": len(rollouts),
             "expert_queries": expert.queries,
@@ -798,7 +704,7 @@ class DAgger(_Imitation):
             return self._nothing_fitted("dagger", expert, started)
         report = {
             "method": "dagger",
-            "expert": type(expert).__name__,
+            "expert": expert.name,
             "expert_period": expert.period,
             "expert_queries": expert.queries,
             "expert_solves": expert.solves,

@@ -75,9 +75,9 @@ class Problem(ABC):
     """The env keyword arguments of its default disturbance (the benchmark's robustness track; none: no track)."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {"generalisation": ("optimal",), "robustness": ("optimal",)}
     """The reference policies each track scores."""
-    expert: ClassVar[str | None] = None
-    """``"module:Class"`` of the optimal-feedback expert that behaviour cloning and DAgger imitate
-    (an :class:`agents.guided.imitation.Expert`); ``None``: the problem has none."""
+    expert: ClassVar[Callable[..., Any] | None] = None
+    """The optimal-feedback expert that behaviour cloning and DAgger imitate: ``expert(env, problem, period)``
+    builds an :class:`agents.guided.experts.ProblemExpert`; ``None``: the problem has none."""
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "curriculum")
     """The full protocol's guided agents of this problem's presets: ``(algorithm, guided method)`` (:mod:`agents.guided`)."""
     guided_settings: ClassVar[dict[str, Any]] = {}

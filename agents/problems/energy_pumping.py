@@ -19,6 +19,7 @@ import numpy as np
 
 from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.energy_pumping_expert import VSAExpert
 from envs.models.vsa import VariableStiffnessJoint
 from envs.vsa_task import VSATask
 
@@ -124,7 +125,7 @@ class VSAProblem(Problem):
     # scores the expert's own episode: cubic T4 0.9974 (seeds 0, 1), linear T4 0.9993 (seed 0), where the default 10
     # episodes under action noise 0.2 fitted for 200 epochs gave the protocol 0.985-0.994 (2026-12-22, docs/tuning.md).
     guided_settings: ClassVar[dict[str, Any]] = dict(EXACT_CLONE)
-    expert: ClassVar[str | None] = "agents.guided.imitation:VSAExpert"
+    expert = VSAExpert
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset
     springs' torque at the deflection scale is 1.4-5.7 N m for the linear pair)."""

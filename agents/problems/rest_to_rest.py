@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
@@ -19,6 +20,7 @@ import numpy as np
 
 from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.rest_to_rest_expert import RestToRestExpert
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import RestToRestTask
 
@@ -187,7 +189,7 @@ class RestToRestProblem(Problem):
     # PPO's own exploration noise makes settling its optimum, not the optimum's pulse (docs/tuning.md,
     # "Rest-to-rest: a search on the deterministic policy, after PPO"): a row with the search after PPO.
     searched_presets = presets
-    expert = "agents.guided.imitation:RestToRestExpert"
+    expert = staticmethod(partial(RestToRestExpert, feedback=episode_feedback))
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
