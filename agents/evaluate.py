@@ -93,9 +93,19 @@ def load_run(model_path: str | Path) -> dict[str, Any]:
         raise ValueError(f"--model: {config_file} is damaged or not a run's config ({error!r})") from None
     if algo not in ALGOS:
         raise ValueError(f"--model: {config_file} records algo {algo!r}, not one of {', '.join(ALGOS)}")
+    if not isinstance(record["hyperparams"], dict):
+        raise ValueError(f"--model: {config_file} records hyperparams that are not a mapping")
+    # The config is data: its wrappers are registry names (checked here, before anything is loaded).
+    hyperparams = Hyperparams.from_block(_raw_block(record), f"--model: {config_file}: hyperparameters")
     # SB3 model files are pickles: loading one runs the code it holds. Load only runs you made or trust.
     model = load_part(model_path, lambda: algorithm(algo).load_class().load(model_path, device="cpu"))
-    return {"model": model, "run_dir": run_dir, "record": record, "normalizer": _normalizer_beside(model_path)}
+    return {
+        "model": model,
+        "run_dir": run_dir,
+        "record": record,
+        "normalizer": _normalizer_beside(model_path),
+        "hyperparams": hyperparams,
+    }
 
 
 def evaluate_model(
@@ -113,9 +123,8 @@ def evaluate_model(
     record = run["record"]
     env_id = env_id or record["config"]["env_id"]
     kwargs = dict(record["env_kwargs"]) if env_kwargs is None else dict(env_kwargs)
-    hyperparams = Hyperparams.from_block({k: v for k, v in _raw_block(record).items()})
     env = check_env(env_id, kwargs)
-    for wrapper, wrapper_kwargs in hyperparams.env_wrappers:
+    for wrapper, wrapper_kwargs in run["hyperparams"].env_wrappers:
         env = wrapper(env, **wrapper_kwargs)
     _check_spaces(run["model"], env, record["config"]["env_id"], env_id)
     normalize = None
@@ -152,7 +161,5 @@ def _check_spaces(model: Any, env: gym.Env, trained_on: str, env_id: str) -> Non
 def _raw_block(record: dict[str, Any]) -> dict[str, Any]:
     """The hyperparameter block as recorded in config.json (only what builds the env matters here)."""
     block = dict(record["hyperparams"])
-    block.setdefault("n_timesteps", record.get("timesteps", 1))
     # Only the env wrappers are needed to rebuild the evaluation env; model settings may be reprs.
-    keep = {"n_timesteps", "env_wrapper"}
-    return {key: value for key, value in block.items() if key in keep}
+    return {"n_timesteps": 1, "env_wrapper": block.get("env_wrapper")}

@@ -3,10 +3,16 @@
 :class:`ActionRepeat` gives a coarser decision period on the env's exact step; :class:`DiscreteActions`
 lets the agent choose among a few evenly spaced values of a one-dimensional action; :class:`EnergyWarmup`
 pays the final energy first and the task's objective after.
+
+A hyperparameter block, ``--set env_wrapper=...`` and a recorded run name their wrappers by a key of
+:data:`WRAPPERS` (or its zoo name in :data:`WRAPPER_ALIASES`, ``envs.wrappers.ActionRepeat``), with
+literal keyword arguments: :func:`wrappers_from_spec` looks them up there and checks the arguments. A
+wrapper name is data, never a module path to import (issue 27).
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import gymnasium as gym
@@ -22,10 +28,15 @@ class ActionRepeat(gym.Wrapper):
     block: ``env_wrapper: [{envs.wrappers.ActionRepeat: {repeat: 4}}]``.
     """
 
-    def __init__(self, env: gym.Env, repeat: int = 2) -> None:
-        """Wrap ``env``; ``repeat >= 1`` env steps per action."""
+    @staticmethod
+    def check_arguments(repeat: Any = 2) -> None:
+        """``ValueError`` unless ``repeat`` is an integer >= 1."""
         if isinstance(repeat, bool) or not isinstance(repeat, int | np.integer) or repeat < 1:
             raise ValueError(f"repeat must be an integer >= 1, got {repeat!r}")
+
+    def __init__(self, env: gym.Env, repeat: int = 2) -> None:
+        """Wrap ``env``; ``repeat >= 1`` env steps per action."""
+        self.check_arguments(repeat)
         super().__init__(env)
         self.repeat = int(repeat)
 
@@ -53,10 +64,15 @@ class DiscreteActions(gym.ActionWrapper):
     ``env_wrapper: [{envs.wrappers.DiscreteActions: {n: 3}}, {envs.wrappers.ActionRepeat: {repeat: 4}}]``.
     """
 
-    def __init__(self, env: gym.Env, n: int = 3) -> None:
-        """Wrap an env with a one-dimensional ``Box`` action; ``n >= 2`` choices."""
+    @staticmethod
+    def check_arguments(n: Any = 3) -> None:
+        """``ValueError`` unless ``n`` is an integer >= 2."""
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
             raise ValueError(f"n must be an integer >= 2 (the number of action values), got {n!r}")
+
+    def __init__(self, env: gym.Env, n: int = 3) -> None:
+        """Wrap an env with a one-dimensional ``Box`` action; ``n >= 2`` choices."""
+        self.check_arguments(n)
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or space.shape != (1,) or not np.all(np.isfinite([space.low, space.high])):
             raise ValueError(f"DiscreteActions needs a bounded one-dimensional Box action space, got {space!r}")
@@ -98,10 +114,15 @@ class EnergyWarmup(gym.Wrapper):
     progress, it is the plain env.
     """
 
-    def __init__(self, env: gym.Env, until: float = 0.5) -> None:
-        """Wrap a VSA env; ``until`` in ``[0, 1]`` is the fraction of training with the energy reward."""
+    @staticmethod
+    def check_arguments(until: Any = 0.5) -> None:
+        """``ValueError`` unless ``until`` is a number in ``[0, 1]``."""
         if isinstance(until, bool) or not isinstance(until, int | float | np.integer | np.floating) or not 0.0 <= until <= 1.0:
             raise ValueError(f"until must be a fraction of training in [0, 1], got {until!r}")
+
+    def __init__(self, env: gym.Env, until: float = 0.5) -> None:
+        """Wrap a VSA env; ``until`` in ``[0, 1]`` is the fraction of training with the energy reward."""
+        self.check_arguments(until)
         task = getattr(env.unwrapped, "task", None)
         if not hasattr(task, "energy_reach"):
             raise ValueError(f"EnergyWarmup needs a VSA env (VSAEnergyPumping-v0 and its presets), got {env.unwrapped!r}")
@@ -132,3 +153,93 @@ class EnergyWarmup(gym.Wrapper):
             gap = float(task.energy_reach(phi, rate)) - float(task.objective_value(phi, rate))
             reward = float(reward) + (task.reward_gamma * gap if task.reward == "dense" else gap)
         return observation, reward, terminated, truncated, info
+
+
+WRAPPERS: dict[str, type[gym.Wrapper]] = {
+    "ActionRepeat": ActionRepeat,
+    "DiscreteActions": DiscreteActions,
+    "EnergyWarmup": EnergyWarmup,
+    "ClipAction": gym.wrappers.ClipAction,
+}
+"""The env wrappers a hyperparameter block, ``--set`` or a recorded run may name: the allow-list."""
+
+WRAPPER_ALIASES: dict[str, str] = {
+    **{f"envs.wrappers.{name}": name for name in ("ActionRepeat", "DiscreteActions", "EnergyWarmup")},
+    "gymnasium.wrappers.ClipAction": "ClipAction",
+}
+"""The zoo's names of the wrappers (what ``rl_zoo3`` imports), read as the registry keys they stand for.
+
+The committed YAML files and result files use them: ``envs.wrappers.ActionRepeat`` is ``ActionRepeat``.
+"""
+
+_LITERALS = (bool, int, float, str, type(None))
+
+
+def _admissible() -> str:
+    return f"{', '.join(WRAPPERS)} (or their zoo names {', '.join(WRAPPER_ALIASES)})"
+
+
+def wrapper_class(name: Any, where: str = "env_wrapper") -> type[gym.Wrapper]:
+    """The wrapper registered as ``name`` (a key of :data:`WRAPPERS` or a zoo alias); ``ValueError`` naming it otherwise."""
+    key = WRAPPER_ALIASES.get(name, name) if isinstance(name, str) else None
+    if key not in WRAPPERS:
+        raise ValueError(f"{where}: {name!r} is not an env wrapper of this project; admissible: {_admissible()}")
+    return WRAPPERS[key]
+
+
+def wrapper_parameters(wrapper: type[gym.Wrapper]) -> list[str]:
+    """The keyword arguments of ``wrapper`` besides the env."""
+    parameters = inspect.signature(wrapper.__init__).parameters
+    plain = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return [name for name, p in parameters.items() if name not in ("self", "env") and p.kind in plain]
+
+
+def _check_kwargs(name: str, wrapper: type[gym.Wrapper], kwargs: Any, where: str) -> dict[str, Any]:
+    if kwargs is None:
+        return {}
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{where}: the arguments of {name} must be a mapping of name: value, got {kwargs!r}")
+    accepted = wrapper_parameters(wrapper)
+    unknown = [key for key in kwargs if key not in accepted]
+    if unknown:
+        takes = f"it takes {', '.join(accepted)}" if accepted else "it takes none"
+        raise ValueError(f"{where}: {name} takes no argument {', '.join(map(repr, unknown))}; {takes}")
+    for key, value in kwargs.items():
+        if not isinstance(value, _LITERALS):  # a number out of range is the wrapper's own check, below
+            raise ValueError(f"{where}: {name} {key} must be a literal value (a number, a string, true/false), got {value!r}")
+    check = getattr(wrapper, "check_arguments", None)
+    if check is not None:
+        try:
+            check(**kwargs)
+        except ValueError as error:
+            raise ValueError(f"{where}: {name}: {error}") from None
+    return dict(kwargs)
+
+
+def wrappers_from_spec(spec: Any, where: str = "env_wrapper") -> list[tuple[type[gym.Wrapper], dict[str, Any]]]:
+    """The wrappers of a zoo ``env_wrapper`` value, outermost last, each with its checked keyword arguments.
+
+    ``spec`` is what the zoo accepts: a name, a one-entry mapping ``{name: {arg: value}}``, or a list
+    of these; ``None`` or an empty list is no wrapper. Names are keys of :data:`WRAPPERS` or their zoo
+    aliases; arguments are the wrapper's own, with literal values. Anything else is a ``ValueError``
+    naming it and what is admissible (nothing is imported or called but the wrapper's own check).
+    """
+    if spec is None or spec == "" or spec == []:
+        return []
+    items = spec if isinstance(spec, list) else [spec]
+    wrappers: list[tuple[type[gym.Wrapper], dict[str, Any]]] = []
+    for item in items:
+        if isinstance(item, dict):
+            if len(item) != 1:
+                raise ValueError(f"{where}: each entry names one wrapper ({{name: {{argument: value}}}}), got {item!r}")
+            ((name, kwargs),) = item.items()
+        elif isinstance(item, str):
+            name, kwargs = item, None
+        else:
+            raise ValueError(
+                f"{where} must be a wrapper name, {{name: {{argument: value}}}} or a list of these; got {item!r}; "
+                f"admissible names: {_admissible()}"
+            )
+        wrapper = wrapper_class(name, where)
+        wrappers.append((wrapper, _check_kwargs(str(name), wrapper, kwargs, where)))
+    return wrappers

@@ -95,24 +95,30 @@ def decision_period(run: dict[str, Any]) -> int:
 
     Recorded by the trainer as ``decision_period``; for a run recorded before that, the training
     wrappers of its recorded hyperparameters are built around its env and asked (nothing is parsed
-    or assumed).
+    or assumed). The file is data: its wrappers are names of :data:`envs.wrappers.WRAPPERS` (or their
+    zoo aliases) with literal arguments, and any other name is a ``ValueError`` naming it.
     """
     config = run["config"]
     if "decision_period" in config:
-        return int(config["decision_period"])
+        period = config["decision_period"]
+        if isinstance(period, bool) or not isinstance(period, int) or period < 1:
+            raise ValueError(
+                f"the agent result of {run.get('env_id')!r} ({run.get('algo')}, seed {run.get('seed')}): "
+                f"config.decision_period must be an integer >= 1, got {period!r}"
+            )
+        return period
     import gymnasium as gym
 
     import envs
-    from agents.hyperparams import Hyperparams
+    from agents.checks import check_env
     from agents.rollout import decision_period as wrapped_period
+    from envs.wrappers import wrappers_from_spec
 
     gym.register_envs(envs)
-    wrapper_spec = config["hyperparams"].get("env_wrapper")
-    hyperparams = Hyperparams.from_block(
-        {"n_timesteps": 1, "env_wrapper": wrapper_spec} if wrapper_spec else {"n_timesteps": 1}
-    )
-    env = gym.make(run["env_id"], **(run["evaluation"].get("env_kwargs") or {}))
-    for wrapper, kwargs in hyperparams.env_wrappers:
+    where = f"the agent result of {run.get('env_id')!r} ({run.get('algo')}, seed {run.get('seed')}): env_wrapper"
+    wrappers = wrappers_from_spec(config["hyperparams"].get("env_wrapper"), where)
+    env = check_env(run["env_id"], run["evaluation"].get("env_kwargs") or {}, flag="env_id")
+    for wrapper, kwargs in wrappers:
         env = wrapper(env, **kwargs)
     try:
         return wrapped_period(env)
