@@ -110,7 +110,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "logs (with eval/score, 1.0 = optimal), the latest checkpoint, best_model.zip with its normalisation "
             "statistics, and evaluations.json. Ctrl-C saves a checkpoint; --resume continues it. "
             "Security: model files (.zip) and the .pkl files beside them are pickles, and loading one runs the code "
-            "it holds; --resume only runs you made or trust."
+            "it holds; --resume only runs you made or trust. A --hyperparams YAML, --set and config.json are data: "
+            "read with a safe loader and a grammar of literals, wrappers and policy_kwargs names taken from allow-lists; "
+            "nothing in them is imported or evaluated."
         ),
     )
     from agents.algorithms import ALGORITHMS
