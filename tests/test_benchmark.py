@@ -444,7 +444,7 @@ def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
 def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_path, monkeypatch):
     from dataclasses import asdict
 
-    from agents.guided.imitation import DAgger
+    from agents.guided.dagger import DAgger
 
     job = bench.budgeted("ViscoElasticRestToRestA-v0", "ppo", 0, 300.0, guided=(("method", "dagger"),))
     lines: list[str] = []

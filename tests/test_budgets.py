@@ -76,7 +76,7 @@ class Recording(GuidedMethod):
 
 def test_the_trainer_wraps_the_training_envs_and_pretrains_once(tmp_path: Any, monkeypatch: Any) -> None:
     spec = GUIDED["bc"]
-    monkeypatch.setitem(GUIDED, "bc", type(spec)(spec.name, __name__, "Recording", spec.title, spec.help))
+    monkeypatch.setitem(GUIDED, "bc", type(spec)(spec.name, Recording, spec.title, spec.help))
     Recording.wrapped = Recording.pretrained = 0
     run_dir = Trainer(tiny_config(tmp_path, timesteps=64, guided={"method": "bc", "mark": 7})).run()
     assert Recording.wrapped == 2  # n_envs training envs; the evaluation env is the task's own

@@ -11,7 +11,10 @@ import pytest
 
 from agents.algorithms import algorithm as algorithm_spec
 from agents.guided import GuidedContext, guided_method
-from agents.guided.imitation import BehaviourCloning, DAgger, deterministic_actions, make_expert
+from agents.guided.bc import BehaviourCloning
+from agents.guided.dagger import DAgger
+from agents.guided.experts import make_expert
+from agents.guided.fit import deterministic_actions
 from agents.train import TrainConfig, Trainer, make_training_env
 
 VSA = "VSAEnergyPumpingLinearT2-v0"
@@ -321,7 +324,7 @@ def test_the_trainer_gives_pretraining_its_clock(tmp_path: Any, monkeypatch: pyt
 
 
 def test_a_fit_tolerance_stops_the_fit_once_the_whole_datasets_loss_reaches_it(tmp_path: Any) -> None:
-    from agents.guided.imitation import TOLERANCE_EVERY
+    from agents.guided.fit import TOLERANCE_EVERY
 
     settings = {"method": "bc", "episodes": 1, "action_noise": 0.0, "epochs": 5000, "fit_tolerance": 1e-3}
     model, method = fresh_model(tmp_path, VSA, "ppo", settings)

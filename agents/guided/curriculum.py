@@ -30,6 +30,7 @@ evaluation env is not wrapped), so the learning curve is that of true starts.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -37,8 +38,11 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
+from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.guided import GuidedContext, GuidedMethod
+from agents.guided.method import GuidedContext, GuidedMethod
+from agents.problems import problem_of, problem_of_id
+from agents.rollout import run_episodes
 
 EPISODE_CHECKS = 3
 """Resets with different seeds whose episodes must agree for the env to count as having one episode."""
@@ -76,9 +80,6 @@ def optimal_trajectory(env_id: str, env_kwargs: Mapping[str, Any], seed: int, po
     rest-to-rest (the LP, score 1) rather than the continuous one sampled at ``dt``. The episode
     is the one ``reset(seed=seed)`` gives; an env whose episodes differ from reset to reset is refused.
     """
-    from agents.problems import problem_of
-    from agents.rollout import run_episodes
-
     env = gym.make(env_id, **dict(env_kwargs))
     try:
         problem = problem_of(env)
@@ -141,8 +142,6 @@ class StartOnTrajectory(gym.Wrapper):
         index: int,
     ) -> None:
         """Wrap ``env``; ``seed`` and ``index`` (the wrapper's number) seed its generator until a reset gives a seed."""
-        from agents.problems import problem_of
-
         super().__init__(env)
         self.trajectory = trajectory
         self.problem = problem_of(env)
@@ -208,8 +207,6 @@ class StartCurriculum(GuidedMethod):
         self.settings["start"] = _share("start", self.settings["start"], "(0, 1]", lambda x: 0.0 < x <= 1.0)
         self.settings["mix"] = _share("mix", self.settings["mix"], "[0, 1]", lambda x: 0.0 <= x <= 1.0)
         policy = self.settings["policy"]
-        from agents.problems import problem_of_id
-
         problem = problem_of_id(context.env_id, context.env_kwargs)
         references = [name for name, spec in problem.policies.items() if spec.kind == "reference"]
         if policy != "best" and policy not in references:
@@ -225,8 +222,6 @@ class StartCurriculum(GuidedMethod):
     def trajectory(self) -> OptimalTrajectory:
         """The optimal trajectory of the training env's episode (computed once)."""
         if self._trajectory is None:
-            import time
-
             started = time.perf_counter()
             context = self.context
             self._trajectory = optimal_trajectory(context.env_id, context.env_kwargs, context.seed, self.settings["policy"])
@@ -249,8 +244,6 @@ class StartCurriculum(GuidedMethod):
 
     def callback(self) -> Any:
         """Sets the training envs' progress every :data:`PROGRESS_UPDATE_EVERY` steps and logs the schedule."""
-        from stable_baselines3.common.callbacks import BaseCallback
-
         method = self
         steps = self.trajectory.steps
         start, fraction = self.settings["start"], self.settings["fraction"]
