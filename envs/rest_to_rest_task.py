@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from envs.models import validation
 from envs.models.numerics import maximum, sqrt, steps_covering
-from envs.models.visco_elastic import ViscoElasticJoint
+from envs.models.visco_elastic import ViscoElasticJoint, finite_step_violation
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -165,6 +165,21 @@ class GoalBox:
         return self.center + self.half_widths
 
 
+def worst_motion(joint: ViscoElasticJoint, target: float, horizon: float, kick: float) -> list[float]:
+    r"""Bounds on :math:`|r - r_f|, |\phi|, |\dot r|, |\dot\phi|` from rest within ``horizon`` for any :math:`|u| \le 1`.
+
+    See :meth:`RestToRestTask.observation_bound` (``kick`` is the impulse's velocity, 0 without).
+    """
+    gain = joint.u_max / joint.b
+    amplitude = gain * horizon + kick
+    return [
+        abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass) + kick * horizon,
+        amplitude / joint.natural_frequency,
+        joint.u_max * horizon / joint.total_mass + kick,
+        amplitude,
+    ]
+
+
 def in_box(r: Any, phi: Any, v: Any, w: Any, target: Any, half_widths: tuple[float, float, float, float]) -> Any:
     """The goal test ``|r - r_f| <= h_r, |phi| <= h_phi, |r'| <= h_v, |phi'| <= h_w`` on floats or arrays."""
     h_r, h_phi, h_v, h_w = half_widths
@@ -290,17 +305,7 @@ class RestToRestTask:
         worst = np.zeros(4)
         corners = self._corners()
         for joint, target in corners:
-            gain = joint.u_max / joint.b
-            amplitude = gain * horizon + kick
-            worst = np.maximum(
-                worst,
-                [
-                    abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass) + kick * horizon,
-                    amplitude / joint.natural_frequency,
-                    joint.u_max * horizon / joint.total_mass + kick,
-                    amplitude,
-                ],
-            )
+            worst = np.maximum(worst, worst_motion(joint, target, horizon, kick))
         if self.disturbances.model_mismatch > 0.0:
             ratios = [joint.b / joint.total_mass for joint, _ in corners]
             shift = max(ratios) - min(ratios)
@@ -421,7 +426,46 @@ class RestToRestTask:
             state = joint.to_decoupled(validation.finite_vector("initial_state", options["initial_state"], 4))
         elif "initial_decoupled_state" in options:
             state = validation.finite_vector("initial_decoupled_state", options["initial_decoupled_state"], 4)
+        if options:
+            self._check_options_finite(options, target, joint, state)
         return target, joint, state
+
+    def _check_options_finite(
+        self, options: Mapping[str, Any], target: float, joint: ViscoElasticJoint, state: FloatArray
+    ) -> None:
+        """Refuse reset options whose episode's steps would not be finite, naming the option and its range."""
+        if "parameters" in options:
+            reason = episode_joint_violation(self, joint)
+            if reason is not None:
+                remedies = []
+                for name in options["parameters"]:
+                    value = float(getattr(joint, name))
+                    interval = validation.positive_admissible(
+                        lambda x, name=name: _joint_accepted(self, joint, name, x), value
+                    )
+                    if interval is not None and not interval[0] <= value <= interval[1]:
+                        text = validation.interval_text(interval, NUMERIC_ARGUMENTS[name])
+                        remedies.append(f"options['parameters']['{name}'] = {value:.6g} must lie in {text}")
+                advice = "; or ".join(remedies) if remedies else "change the parameters together"
+                raise ValueError(
+                    f"the exact step of the episode would not be finite: {reason}. {advice} (the others as given)"
+                )
+        with np.errstate(all="ignore"):
+            errors = np.abs(np.asarray(self.errors(*(float(v) for v in state), target)))
+            limit = start_error_limit(self, joint if "parameters" in options else None)
+        if not np.all(errors <= limit):
+            widths = limit * self.scales.as_array()
+            given = ", ".join(
+                f"{name}={options[name]!r}"
+                for name in ("target", "initial_state", "initial_decoupled_state")
+                if name in options
+            )
+            raise ValueError(
+                f"reset options {given} start the episode at the errors (r - r_f, phi, r', phi') = "
+                f"{tuple(float(v) for v in state - [target, 0, 0, 0])}, "
+                f"which must lie within +-({widths[0]:.3g} m, {widths[1]:.3g} m, {widths[2]:.3g} m/s, {widths[3]:.3g} m/s) "
+                f"({limit:.3g} natural scales) for every step of the episode to stay finite"
+            )
 
     # ------------------------------------------------------------------ observation and reward
     # The three methods below are written with arithmetic only, on the components of the
@@ -506,7 +550,11 @@ def check_deflection_box(joint: ViscoElasticJoint, target: float, tolerance: Flo
             )
 
 
-def make_rest_to_rest_task(
+class _TooManySteps(ValueError):
+    """More steps than float64 counts exactly: refused like a step that is not finite, with the ranges that fix it."""
+
+
+def _make_task(
     case: str | None = None,
     *,
     m: float | None = None,
@@ -561,6 +609,7 @@ def make_rest_to_rest_task(
     spreads = spread_vector(parameter_spread)
     if not isinstance(observe_parameters, bool | np.bool_):
         raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
+    given_limit = time_limit is not None
     if time_limit is None:
         farthest = max(abs(r_f), *(abs(t) for t in target_range)) if target_range else abs(r_f)
         slowest = joint
@@ -569,7 +618,10 @@ def make_rest_to_rest_task(
         time_limit = DEFAULT_TIME_LIMIT_FACTOR * slowest.rigid_body_time(farthest)
     time_limit = validation.positive("time_limit", time_limit)
     if dt > time_limit:
-        raise ValueError(f"dt must be <= time_limit ({time_limit:g} s), got {dt!r}")
+        which = (
+            "time_limit" if given_limit else "the default time limit (five rigid-body times 2 sqrt((m + b) |target| / u_max))"
+        )
+        raise ValueError(f"dt must be <= {which} = {time_limit:g} s, got {dt!r}")
     if shaping not in ("none", "distance", "time"):
         raise ValueError(f"shaping must be 'none', 'distance' or 'time', got {shaping!r}")
     shaping_weight = validation.non_negative("shaping_weight", shaping_weight)
@@ -578,6 +630,12 @@ def make_rest_to_rest_task(
         raise ValueError(f"shaping_gamma must lie in (0, 1], got {shaping_gamma!r}")
     tolerance = tolerance_vector(tolerance)
     check_deflection_box(joint, r_f, tolerance, time_limit)
+    if not time_limit / dt <= validation.MAX_STEPS:
+        raise _TooManySteps(
+            f"time_limit / dt = {time_limit / dt:.3g} steps exceeds 2^53 (float64 counts steps exactly only up to it): "
+            f"dt = {dt!r} must lie in [{time_limit / validation.MAX_STEPS:.3g}, {time_limit:.3g}] s, or time_limit = "
+            f"{time_limit!r} in [{dt:.3g}, {dt * validation.MAX_STEPS:.3g}] s"
+        )
     disturbances = make_disturbances(force_noise, impulse, model_mismatch, dt, steps_covering(time_limit, dt))
     return RestToRestTask(
         joint=joint,
@@ -631,3 +689,259 @@ def make_disturbances(
     return Disturbances(
         force_noise=noise, impulse=(velocity, (low, high)), model_mismatch=mismatch, impulse_steps=(first, last)
     )
+
+
+# ---------------------------------------------------------------------- finite steps
+NUMERIC_ARGUMENTS: dict[str, str] = {
+    "m": "kg",
+    "b": "kg",
+    "k": "N/m",
+    "d": "N s/m",
+    "u_max": "N",
+    "target": "m",
+    "dt": "s",
+    "time_limit": "s",
+    "force_noise": "N per N",
+}
+"""The numeric arguments of :func:`make_rest_to_rest_task` a refusal for a non-finite step gives the range of."""
+
+
+def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
+    """The corners of the box of joints the task can simulate: randomised ``m, b, k, d``, widened by ``model_mismatch``.
+
+    Each check of :func:`envs.models.visco_elastic.finite_step_violation` is monotone in each parameter, so
+    the corners bound the whole box.
+    """
+    mismatch = task.disturbances.model_mismatch
+    ranges = [
+        ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch)) if spread > 0.0 or mismatch > 0.0 else (1.0,)
+        for spread in task.parameter_spread
+    ]
+    joint = task.joint
+    return [
+        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
+        for f in itertools.product(*ranges)
+    ]
+
+
+def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
+    r"""A bound on the normalised errors (observation entries 0-3, before clipping) over an episode from rest.
+
+    For the task's own joints, the observation bounds of :meth:`RestToRestTask.observation_bound` (proven for
+    any policy from rest, the impulse and the mismatched plants included); for the ``joint`` of reset
+    options, :func:`worst_motion` of its mismatched corners in the task's (nominal) scales, doubled for the
+    shift of the centre of mass under ``model_mismatch``. Times :math:`1 + \sigma z_{max}` for the force
+    noise of standard deviation :math:`\sigma` (a force of at most :math:`(1 + \sigma z_{max})u_{max}`,
+    :math:`z_{max}` = :data:`~envs.models.validation.GAUSSIAN_MAX`; the response is linear in the force).
+    """
+    disturbances = task.disturbances
+    if joint is None:
+        core = float(np.max(task.observation_bound()[:4]))
+    else:
+        horizon = task.max_steps * task.dt
+        kick = 0.0 if disturbances.impulse is None else abs(disturbances.impulse[0])
+        scales = task.scales.as_array()
+        core = max(
+            float(np.max(np.asarray(worst_motion(j, task.target, horizon, kick)) / scales)) for j in _mismatched(task, joint)
+        )
+        core *= 2.0 if disturbances.model_mismatch > 0.0 else 1.0
+    return core * (1.0 + disturbances.force_noise * validation.GAUSSIAN_MAX)
+
+
+def _mismatched(task: RestToRestTask, joint: ViscoElasticJoint) -> list[ViscoElasticJoint]:
+    """The corners of the plants ``model_mismatch`` makes of ``joint`` (``joint`` alone without mismatch)."""
+    spread = task.disturbances.model_mismatch
+    if spread == 0.0:
+        return [joint]
+    factors = ((1.0 - spread, 1.0 + spread),) * 4
+    return [
+        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
+        for f in itertools.product(*factors)
+    ]
+
+
+def start_error_limit(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
+    r"""The largest normalised error to the goal a start set by ``reset(options=...)`` may have in each entry.
+
+    By linearity the state from a start :math:`x_0` is :math:`\Phi(t)x_0` plus the motion from rest. In the
+    normalised errors :math:`e`, the rigid part moves :math:`e_r` by :math:`e_v t/\tau`
+    (:math:`\tau = \sqrt{M|r_f|/u_{max}}`, the nominal time scale) and keeps :math:`e_v`; the deflection's
+    energy norm :math:`\sqrt{\dot\phi^2 + \omega_p^2\phi^2}` never grows without input (damping only removes
+    energy), so :math:`e_\phi, e_w` stay within :math:`(1 + \rho)\max|e_0|`, :math:`\rho` the largest ratio of
+    the simulated joints' :math:`\omega_p` to the nominal :math:`\omega` or back. With the horizon
+    :math:`H` and :func:`reachable_error_bound` :math:`R`, every error stays below
+    :math:`\max|e_0|(2 + H/\tau + 2\rho) + R`, which must not exceed
+    :data:`~envs.models.validation.SQUARE_LIMIT` (the shaped rewards square the errors); and the start's
+    physical coordinates (error times scale) must stay finite. ``joint`` is the episode's joint when reset
+    options set it (the task's joints otherwise).
+    """
+    horizon = task.max_steps * task.dt
+    tau = task.joint.time_scale(task.target)
+    nominal = task.joint.natural_frequency
+    joints = _box_joints(task) if joint is None else _mismatched(task, joint)
+    ratio = max(max(j.natural_frequency / nominal, nominal / j.natural_frequency) for j in joints)
+    room = validation.SQUARE_LIMIT - reachable_error_bound(task, joint)
+    growth = 2.0 + horizon / tau + 2.0 * ratio
+    largest_scale = float(np.max(task.scales.as_array()))
+    return max(0.0, min(room / growth, validation.FLOAT_MAX / (4.0 * largest_scale)))
+
+
+def episode_joint_violation(task: RestToRestTask, joint: ViscoElasticJoint) -> str | None:
+    """Why the steps of an episode of ``task`` with the joint ``joint`` (of reset options) would not be finite, or ``None``."""
+    for plant in _mismatched(task, joint):
+        reason = finite_step_violation(plant, task.dt)
+        if reason is not None:
+            return reason
+    reach = reachable_error_bound(task, joint)
+    if not reach <= validation.SQUARE_LIMIT:
+        return (
+            f"the errors it can reach within the time limit, {reach:.3g} natural scales of the task, exceed "
+            f"{validation.SQUARE_LIMIT:.3g} (the shaped reward squares them)"
+        )
+    return None
+
+
+def finite_task_violation(task: RestToRestTask) -> str | None:
+    """Why the steps of ``task`` (its observations, rewards and states) would not all be finite, or ``None``.
+
+    Every simulated joint (the corners of :func:`_box_joints`) must pass
+    :func:`envs.models.visco_elastic.finite_step_violation`; the natural scales must be normal doubles (the
+    errors are divided by them); the observation bounds must be finite in float32 (the observation space);
+    and the errors reachable from rest (:func:`reachable_error_bound`) must have finite squares (the shaping).
+    """
+    for joint in _box_joints(task):
+        reason = finite_step_violation(joint, task.dt)
+        if reason is not None:
+            suffix = (
+                ""
+                if joint == task.joint
+                else f" (for the simulated joint m={joint.m:.3g}, b={joint.b:.3g}, k={joint.k:.3g}, d={joint.d:.3g})"
+            )
+            return reason + suffix
+    for name, scale in zip(("distance", "deflection", "speed", "deflection rate"), task.scales.as_array(), strict=True):
+        if not validation.FLOAT_TINY <= scale <= validation.FLOAT_MAX:
+            return f"the natural {name} scale {scale:.3g} is not a normal double (the errors are divided by it)"
+    bound = task.observation_bound()
+    if not np.all(bound <= validation.FLOAT32_MAX):
+        return (
+            f"the observation bounds {bound.max():.3g} overflow float32 "
+            "(the largest motion within the time limit, in natural scales)"
+        )
+    reach = reachable_error_bound(task)
+    if not reach <= validation.SQUARE_LIMIT:
+        return (
+            f"the errors reachable within the time limit, {reach:.3g} natural scales, exceed "
+            f"{validation.SQUARE_LIMIT:.3g} (the shaped reward squares them)"
+        )
+    return None
+
+
+def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[RestToRestTask | None, str | None]:
+    """The task of ``arguments`` and ``None``, or ``None`` and why its steps would not be finite (other errors raise)."""
+    try:
+        with np.errstate(all="ignore"):
+            task = _make_task(**arguments)
+    except _TooManySteps as error:
+        return None, str(error).split(":")[0]
+    except (OverflowError, ZeroDivisionError) as error:
+        return None, f"the task's derived quantities overflow or vanish ({error})"
+    with np.errstate(all="ignore"):
+        return task, finite_task_violation(task)
+
+
+def _joint_accepted(task: RestToRestTask, joint: ViscoElasticJoint, name: str, value: float) -> bool:
+    try:
+        with np.errstate(all="ignore"):
+            return episode_joint_violation(task, replace(joint, **{name: value})) is None
+    except (ValueError, OverflowError, ZeroDivisionError):
+        return False
+
+
+def _accepted(arguments: Mapping[str, Any]) -> bool:
+    try:
+        _, reason = _task_or_reason(arguments)
+    except (ValueError, TypeError):
+        return False
+    return reason is None
+
+
+def argument_ranges(
+    arguments: Mapping[str, Any], names: Sequence[str] = tuple(NUMERIC_ARGUMENTS)
+) -> dict[str, tuple[float, float] | None]:
+    """For each numeric argument of ``names``, the range of values :func:`make_rest_to_rest_task` accepts, the others as given.
+
+    ``target`` is given by its magnitude (its sign kept); ``None`` where no value is accepted. Found by
+    :func:`envs.models.validation.positive_admissible` on the constructor's own checks, so a value inside is
+    accepted.
+    """
+    ranges: dict[str, tuple[float, float] | None] = {}
+    for name in names:
+        value = arguments.get(name)
+        sign = -1.0 if name == "target" and isinstance(value, int | float) and value < 0 else 1.0
+        ranges[name] = validation.positive_admissible(
+            lambda x, name=name, sign=sign: _accepted({**arguments, name: sign * x}),
+            abs(float(value)) if isinstance(value, int | float) and not isinstance(value, bool) and value else 1.0,
+        )
+    return ranges
+
+
+def _refusal(arguments: Mapping[str, Any], reason: str) -> ValueError:
+    """A ``ValueError`` with ``reason`` and, for each numeric argument whose change would make the steps finite, its range."""
+    given = {name: arguments.get(name) for name in NUMERIC_ARGUMENTS}
+    names = [name for name, value in given.items() if value is not None]
+    remedies = []
+    for name, interval in argument_ranges(arguments, names).items():
+        value = float(given[name])  # type: ignore[arg-type]
+        magnitude = abs(value)
+        if interval is not None and not interval[0] <= magnitude <= interval[1]:
+            what = f"|{name}|" if name == "target" else name
+            text = validation.interval_text(interval, NUMERIC_ARGUMENTS[name])
+            if interval[0] == 0.0 and name not in ("d", "force_noise"):
+                text = "(0" + text[2:]
+            remedies.append(f"{what} = {value:.6g} must lie in {text}")
+    advice = "; or ".join(remedies) if remedies else "no single one of " + ", ".join(names) + " can be changed to fix it"
+    return ValueError(f"the steps would not be finite in double precision: {reason}. {advice} (the other arguments as given)")
+
+
+def make_rest_to_rest_task(
+    case: str | None = None,
+    *,
+    m: float | None = None,
+    b: float | None = None,
+    k: float | None = None,
+    d: float | None = None,
+    u_max: float = 1.0,
+    target: float | None = None,
+    dt: float = DEFAULT_DT,
+    time_limit: float | None = None,
+    tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
+    shaping: Shaping = "none",
+    shaping_weight: float = 1.0,
+    shaping_gamma: float = 1.0,
+    target_range: tuple[float, float] | None = None,
+    parameter_spread: float | Mapping[str, float] = 0.0,
+    observe_parameters: bool = True,
+    force_noise: float = 0.0,
+    impulse: tuple[float, tuple[float, float]] | None = None,
+    model_mismatch: float = 0.0,
+) -> RestToRestTask:
+    """Build and validate a :class:`RestToRestTask`; explicit parameters override the ``case`` preset.
+
+    Without a case, the parameters default to case A. ``parameter_spread`` is one relative spread
+    for all of ``m, b, k, d`` or a mapping of some of them to their own (the others stay nominal);
+    ``observe_parameters``, ``force_noise``, ``impulse`` and ``model_mismatch`` are documented with
+    :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` (Arguments). A task whose steps would not be
+    finite (:func:`finite_task_violation`) is refused with the range of each argument that would fix it.
+    """
+    arguments = {
+        "case": case, "m": m, "b": b, "k": k, "d": d, "u_max": u_max, "target": target, "dt": dt,
+        "time_limit": time_limit, "tolerance": tolerance, "shaping": shaping, "shaping_weight": shaping_weight,
+        "shaping_gamma": shaping_gamma, "target_range": target_range, "parameter_spread": parameter_spread,
+        "observe_parameters": observe_parameters, "force_noise": force_noise, "impulse": impulse,
+        "model_mismatch": model_mismatch,
+    }  # fmt: skip
+    task, reason = _task_or_reason(arguments)
+    if reason is not None:
+        raise _refusal(arguments, reason)
+    assert task is not None
+    return task

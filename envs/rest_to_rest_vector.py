@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode
 from envs.models.visco_elastic import ZohCoefficients, zoh_step_batch
 from envs.reset_options import rest_to_rest_options
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of
+from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of, copy_seeds
 
 __all__ = ["ViscoElasticRestToRestVectorEnv", "autoreset_mode_of"]
 
@@ -135,12 +135,27 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         return list(self._plants)
 
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Reset every copy; ``seed`` seeds copy ``i`` with ``seed + i``; ``options`` apply to all copies."""
-        if seed is not None:
-            self._rngs = [seeding.np_random(seed + i)[0] for i in range(self.num_envs)]
-        return super().reset(seed=seed, options=options)
+        """Reset every copy; ``seed`` seeds copy ``i`` with ``seed + i`` (or ``seed[i]``, a list); ``options`` apply to all.
+
+        The infos carry, besides the step's keys, ``parameters``: the single env's ``info["parameters"]``
+        (``m, b, k, d, u_max`` of each copy's episode joint) in Gymnasium's layout, a dict of arrays with
+        their ``_key`` masks.
+        """
+        seeds = copy_seeds(seed, self.num_envs)
+        if seeds is not None:
+            self._rngs = [seeding.np_random(value)[0] for value in seeds]
+        observations, infos = super().reset(seed=seed, options=options)
+        parameters: dict[str, Any] = {}
+        for name in ("m", "b", "k", "d", "u_max"):
+            parameters[name] = np.array([getattr(joint, name) for joint in self._joints])
+            parameters[f"_{name}"] = self._all
+        infos["parameters"], infos["_parameters"] = parameters, self._all
+        if self._disturbed:  # the single env's reset info["disturbance"], in the step's flat keys
+            infos["disturbance_force_noise"] = np.zeros(self.num_envs)
+            infos["disturbance_impulse"] = np.zeros(self.num_envs, dtype=bool)
+        return observations, infos
 
     def _copy_rngs(self) -> list[np.random.Generator]:
         if self._rngs is None:

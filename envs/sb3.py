@@ -30,9 +30,10 @@ def _split(infos: dict[str, Any], num_envs: int) -> list[dict[str, Any]]:
         if key.startswith("_") or key in ("final_obs", "final_info"):
             continue
         mask = infos.get(f"_{key}")
+        nested = _split(values, num_envs) if isinstance(values, dict) else None  # e.g. "parameters" at reset
         for i in range(num_envs):
             if mask is None or mask[i]:
-                per_copy[i][key] = values[i]
+                per_copy[i][key] = nested[i] if nested is not None else values[i]
     return per_copy
 
 

@@ -41,6 +41,29 @@ def autoreset_mode_of(value: str | AutoresetMode) -> AutoresetMode:
     return mode
 
 
+def copy_seeds(seed: object, num_envs: int) -> list[int | None] | None:
+    """One seed per copy from ``reset(seed=...)``, as Gymnasium's ``SyncVectorEnv`` reads it; ``None`` for ``None``.
+
+    An integer ``s`` seeds copy ``i`` with ``s + i``; a list (or tuple) of ``num_envs`` integers or ``None``
+    gives each copy its own. Anything else raises ``ValueError`` naming ``seed``.
+    """
+    if seed is None:
+        return None
+
+    def whole(value: object) -> bool:
+        return not isinstance(value, bool) and isinstance(value, int | np.integer) and int(value) >= 0
+
+    if whole(seed):
+        return [int(seed) + i for i in range(num_envs)]  # type: ignore[call-overload]
+    if isinstance(seed, list | tuple):
+        if len(seed) != num_envs or not all(value is None or whole(value) for value in seed):
+            raise ValueError(
+                f"seed must be None, an integer >= 0 or a list of num_envs = {num_envs} integers >= 0 (or None), got {seed!r}"
+            )
+        return [None if value is None else int(value) for value in seed]
+    raise ValueError(f"seed must be None, an integer >= 0 or a list of num_envs = {num_envs} of them, got {seed!r}")
+
+
 class TaskVectorEnv(VectorEnv):
     """``num_envs`` copies of one of our tasks stepped as a batch, with Gymnasium's autoreset.
 
@@ -104,10 +127,12 @@ class TaskVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Reset every copy; ``options`` (as for the single env) apply to all of them."""
-        super().reset(seed=seed)
+        """Reset every copy; ``seed`` as :func:`copy_seeds` reads it; ``options`` (as for the single env) apply to all."""
+        seeds = copy_seeds(seed, self.num_envs)
+        # The batch's own generator (used only to seed unseeded copies) takes the first copy's seed.
+        super().reset(seed=None if seeds is None else seeds[0])
         self._start(np.arange(self.num_envs), options)
         self._autoreset = self._none_done
         self._restart_pending = False

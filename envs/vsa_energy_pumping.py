@@ -14,7 +14,16 @@ from gymnasium import spaces
 from envs.actions import scalar_action
 from envs.models.vsa import SpringProfile, VariableStiffnessJoint
 from envs.reset_options import vsa_initial_state, vsa_start_step
-from envs.vsa_task import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSATask, make_vsa_task
+from envs.vsa_task import (
+    DEFAULT_DT,
+    DEFAULT_FINAL_TIME,
+    Objective,
+    Reward,
+    RewardMeasure,
+    VSATask,
+    check_start,
+    make_vsa_task,
+)
 
 
 class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -302,6 +311,8 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         """
         super().reset(seed=seed)
         state = vsa_initial_state(options, None)  # type: ignore[arg-type]
+        if state is not None:
+            check_start(self.task, state)
         start_step = vsa_start_step(options, self.task.step_range[0])
         self._start_episode(*self.task.sample_episode(self.np_random, state), start_step=start_step)
         self._last_u = 0.0

@@ -18,6 +18,7 @@ from envs.models.vsa import (
     PowerSpring,
     SpringProfile,
     VariableStiffnessJoint,
+    finite_step_violation,
     preset_joint,
 )
 
@@ -339,7 +340,7 @@ _NO_NOISE = np.zeros(0)
 _NO_NOISE.setflags(write=False)
 
 
-def make_vsa_task(
+def _make_task(
     spring: str = "linear",
     *,
     k_soft: float | None = None,
@@ -387,6 +388,12 @@ def make_vsa_task(
         raise ValueError(f"spring must be one of {sorted(SPRING_PRESETS)} (or give soft and stiff profiles), got {spring!r}")
     final_time = validation.positive("final_time", final_time)
     dt = validation.positive("dt", dt)
+    if not final_time / dt <= validation.MAX_STEPS:
+        raise ValueError(
+            f"final_time / dt = {final_time / dt:.3g} steps exceeds 2^53 (float64 counts steps exactly only up to it): "
+            f"dt = {dt!r} must lie in [{final_time / validation.MAX_STEPS:.3g}, {final_time:.3g}] s, or final_time = "
+            f"{final_time!r} in (0, {dt * validation.MAX_STEPS:.3g}] s"
+        )
     whole_steps(final_time, dt)
     initial = np.array(
         [
@@ -410,6 +417,8 @@ def make_vsa_task(
         raise ValueError(f"reward_measure must be 'objective', 'energy' or 'total_energy', got {reward_measure!r}")
     time_range = "None or a pair (low, high) of times in s with 0 < low <= high"
     final_time_range = _range("final_time_range", final_time_range, time_range, lambda low, high: 0.0 < low <= high)
+    if final_time_range is not None and not final_time_range[1] / dt <= validation.MAX_STEPS:
+        raise ValueError(f"final_time_range must end within 2^53 steps dt = {dt:g} s, got {final_time_range!r}")
     if final_time_range is not None:
         low_steps, high_steps = math.ceil(final_time_range[0] / dt - 1e-9), math.floor(final_time_range[1] / dt + 1e-9)
         if low_steps > high_steps:
@@ -487,3 +496,198 @@ def _range(name: str, value: Any, admissible: str, valid: Callable[[float, float
     if not valid(low, high):
         raise ValueError(f"{name} must be {admissible}, got {value!r}")
     return (low, high)
+
+
+# ---------------------------------------------------------------------- finite steps
+NUMERIC_ARGUMENTS: dict[str, str] = {
+    "k_soft": "N m/rad^n",
+    "k_stiff": "N m/rad^n",
+    "inertia": "kg m^2",
+    "final_time": "s",
+    "dt": "s",
+    "initial_deflection": "rad",
+    "initial_rate": "rad/s",
+    "torque_noise": "N m",
+}
+"""The numeric arguments of :func:`make_vsa_task` a refusal for a non-finite step gives the range of."""
+
+
+def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) -> list[VariableStiffnessJoint]:
+    """The corners of the box of plants ``task`` can simulate (``inertia_spread`` and ``model_mismatch``), of ``joint``.
+
+    ``joint`` defaults to the task's; each check of :func:`envs.models.vsa.finite_step_violation` is monotone
+    in the inertia and each constant, so the corners bound the box.
+    """
+    joint = task.joint if joint is None else joint
+    spread, mismatch = task.inertia_spread, task.model_mismatch
+    inertias = {joint.inertia * (1.0 + a) * (1.0 + b) for a in (-spread, spread) for b in (-mismatch, mismatch)}
+    if joint.exact_kind is None or mismatch == 0.0:
+        return [replace(joint, inertia=inertia) for inertia in sorted(inertias)]
+    soft, stiff = joint.soft, joint.stiff
+    assert isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring)
+    return [
+        replace(
+            joint,
+            inertia=inertia,
+            soft=replace(soft, coefficient=soft.coefficient * (1.0 + a)),
+            stiff=replace(stiff, coefficient=stiff.coefficient * (1.0 + b)),
+        )
+        for inertia in sorted(inertias)
+        for a in (-mismatch, mismatch)
+        for b in (-mismatch, mismatch)
+    ]
+
+
+def start_violation(task: VSATask, deflection: float, rate: float, joint: VariableStiffnessJoint | None = None) -> str | None:
+    """Why the first step of ``task`` from ``(deflection, rate)`` would not be finite for some plant, or ``None``.
+
+    Besides :func:`envs.models.vsa.finite_step_violation` on every plant, the rewards divide the energy
+    reached, at most :math:`(c_2/c_1)E_2`, by the initial energy :math:`E_0` (``reward_measure='energy'``):
+    the quotient must stay below :math:`F/4`.
+    """
+    torque = task.torque_noise * validation.GAUSSIAN_MAX
+    for plant in plant_corners(task, joint):
+        reason = finite_step_violation(plant, task.dt, deflection, rate, torque, task.step_range[1] * task.dt)
+        if reason is not None:
+            return reason
+        if plant.exact_kind is not None:
+            with np.errstate(all="ignore"):
+                reach = float(plant.energy(np.array([deflection, rate]), 1.0))
+                ratio = plant.stiff.coefficient / plant.soft.coefficient * reach / task.initial_energy  # type: ignore[attr-defined]
+            if not ratio <= validation.FLOAT_MAX / 4.0:
+                return (
+                    f"the energy one step can reach is {ratio:.3g} times the initial energy {task.initial_energy:.3g} J, "
+                    "which overflows the energy reward"
+                )
+    return None
+
+
+def finite_task_violation(task: VSATask) -> str | None:
+    """Why the first step of ``task`` (its observation and reward) would not be finite, or ``None``.
+
+    The scales (the initial energy :math:`E_0`, the amplitude and the peak rate it gives) are normal doubles, the
+    observations and rewards divide by them; and :func:`start_violation` holds at every start the task draws
+    (its initial state, with the ends of ``initial_rate_range``).
+    """
+    tiny, huge = validation.FLOAT_TINY, validation.FLOAT_MAX
+    rates = [float(task.initial_state[1])] if task.initial_rate_range is None else list(task.initial_rate_range)
+    horizon = task.step_range[1] * task.dt
+    for rate in rates:
+        for plant in plant_corners(task):
+            reason = finite_step_violation(
+                plant, task.dt, float(task.initial_state[0]), rate, task.torque_noise * validation.GAUSSIAN_MAX, horizon
+            )
+            if reason is not None:
+                return reason
+    for name, value in (
+        ("the initial energy E_0 (soft profile)", task.initial_energy),
+        ("the deflection scale (the soft amplitude at E_0)", task.deflection_scale),
+        ("the rate scale sqrt(2 E_0 / inertia)", task.rate_scale),
+    ):
+        if not tiny <= value <= huge:
+            return (
+                f"{name} = {value:.3g} is not a normal double (outside [{tiny:.3g}, {huge:.3g}]); "
+                "the observation divides by it"
+            )
+    for rate in rates:
+        reason = start_violation(task, float(task.initial_state[0]), rate)
+        if reason is not None:
+            return reason
+    return None
+
+
+def _task_or_reason(arguments: dict[str, Any]) -> tuple[VSATask | None, str | None]:
+    try:
+        with np.errstate(all="ignore"):
+            task = _make_task(**arguments)
+            return task, finite_task_violation(task)
+    except (OverflowError, ZeroDivisionError) as error:
+        return None, f"the task's derived quantities overflow or vanish ({error})"
+
+
+def _accepted(arguments: dict[str, Any]) -> bool:
+    try:
+        return _task_or_reason(arguments)[1] is None
+    except (ValueError, TypeError):
+        return False
+
+
+def argument_ranges(
+    arguments: dict[str, Any], names: tuple[str, ...] = tuple(NUMERIC_ARGUMENTS)
+) -> dict[str, tuple[float, float] | None]:
+    """For each numeric argument of ``names``, the magnitudes :func:`make_vsa_task` accepts (sign kept), the others given."""
+    ranges: dict[str, tuple[float, float] | None] = {}
+    for name in names:
+        value = arguments.get(name)
+        number = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else 1.0
+        sign = -1.0 if number < 0 else 1.0
+        ranges[name] = validation.positive_admissible(
+            lambda x, name=name, sign=sign: _accepted({**arguments, name: sign * x}), abs(number) or 1.0
+        )
+    return ranges
+
+
+def make_vsa_task(
+    spring: str = "linear",
+    *,
+    k_soft: float | None = None,
+    k_stiff: float | None = None,
+    soft: SpringProfile | Callable[[FloatArray], Any] | None = None,
+    stiff: SpringProfile | Callable[[FloatArray], Any] | None = None,
+    inertia: float = 1.0,
+    final_time: float = DEFAULT_FINAL_TIME,
+    dt: float = DEFAULT_DT,
+    initial_deflection: float = DEFAULT_INITIAL_STATE[0],
+    initial_rate: float = DEFAULT_INITIAL_STATE[1],
+    objective: Objective = "deflection",
+    reward: Reward = "dense",
+    reward_gamma: float = 1.0,
+    reward_measure: RewardMeasure = "objective",
+    integrator_rtol: float = 1e-10,
+    final_time_range: tuple[float, float] | None = None,
+    inertia_spread: float = 0.0,
+    initial_rate_range: tuple[float, float] | None = None,
+    observe_parameters: bool = True,
+    torque_noise: float = 0.0,
+    model_mismatch: float = 0.0,
+) -> VSATask:
+    r"""Build and validate a :class:`VSATask`.
+
+    ``spring`` selects a preset (``'linear'``: :math:`k\phi`, ``'cubic'``: :math:`c\phi^3`);
+    ``k_soft``/``k_stiff`` override its constants. ``soft`` and ``stiff`` (a
+    :class:`envs.models.vsa.SpringProfile` or a vectorised ``phi -> torque`` function) give any
+    other pair and make the spring ``'custom'``. The randomisation (``final_time_range``,
+    ``inertia_spread``, ``initial_rate_range``, ``observe_parameters``) and the disturbances
+    (``torque_noise``, ``model_mismatch``) are the fields of :class:`VSATask` of those names, all off
+    by default. A task whose first step would not be finite (:func:`finite_task_violation`) is refused
+    with the range of each numeric argument that would fix it.
+    """
+    arguments = dict(locals())
+    task, reason = _task_or_reason(arguments)
+    if reason is None:
+        assert task is not None
+        return task
+    given = {name: arguments[name] for name in NUMERIC_ARGUMENTS if arguments[name] is not None}
+    remedies = []
+    for name, interval in argument_ranges(arguments, tuple(given)).items():
+        value = float(given[name])
+        if interval is not None and not interval[0] <= abs(value) <= interval[1]:
+            what = f"|{name}|" if name in ("initial_deflection", "initial_rate") else name
+            remedies.append(f"{what} = {value:.6g} must lie in {validation.interval_text(interval, NUMERIC_ARGUMENTS[name])}")
+    advice = "; or ".join(remedies) if remedies else "no single one of " + ", ".join(given) + " can be changed to fix it"
+    raise ValueError(f"the steps would not be finite in double precision: {reason}. {advice} (the other arguments as given)")
+
+
+def check_start(task: VSATask, state: npt.ArrayLike, name: str = "options['initial_state']") -> None:
+    """Refuse a start ``(phi, phi')`` set by reset options whose steps would not be finite (:func:`start_violation`)."""
+    deflection, rate = (float(v) for v in np.asarray(state, dtype=np.float64))
+    reason = start_violation(task, deflection, rate)
+    if reason is None:
+        return
+    deflections = validation.positive_admissible(lambda x: start_violation(task, x, rate) is None, abs(deflection) or 1.0)
+    rates = validation.positive_admissible(lambda x: start_violation(task, deflection, x) is None, abs(rate) or 1.0)
+    raise ValueError(
+        f"{name} = ({deflection:.6g}, {rate:.6g}) would not give finite steps: {reason}. |phi| must lie in "
+        f"{validation.interval_text(deflections, 'rad')} at phi' = {rate:.6g}, or |phi'| in "
+        f"{validation.interval_text(rates, 'rad/s')} at phi = {deflection:.6g}"
+    )

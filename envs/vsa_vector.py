@@ -12,8 +12,8 @@ from gymnasium.vector import AutoresetMode
 
 from envs.models.vsa import VariableStiffnessJoint, power_spring_step
 from envs.reset_options import vsa_initial_state, vsa_start_step
-from envs.vector_base import Advance, TaskVectorEnv
-from envs.vsa_task import VSATask, make_vsa_task
+from envs.vector_base import Advance, TaskVectorEnv, copy_seeds
+from envs.vsa_task import VSATask, check_start, make_vsa_task
 
 
 class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
@@ -92,13 +92,13 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
         self._value = task.reward_value(self._deflection, self._rate)
 
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        """Reset every copy (copy ``i`` seeded with ``seed + i`` when the task draws); ``options`` apply to all."""
-        if self.task.draws and (seed is not None or self._rngs is None):
-            if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0):
-                raise ValueError(f"seed must be None or an integer >= 0, got {seed!r}")
-            self._rngs = [seeding.np_random(None if seed is None else int(seed) + i)[0] for i in range(self.num_envs)]
+        """Reset every copy (copy ``i`` seeded with ``seed + i``, or ``seed[i]`` from a list, when the task draws)."""
+        seeds = copy_seeds(seed, self.num_envs)
+        if self.task.draws and (seeds is not None or self._rngs is None):
+            each = seeds if seeds is not None else [None] * self.num_envs
+            self._rngs = [seeding.np_random(value)[0] for value in each]
         return super().reset(seed=seed, options=options)
 
     def _start(self, indices: npt.NDArray[np.intp], options: dict[str, Any] | None) -> None:
@@ -115,6 +115,8 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
                 self._optioned = len(indices) < self.num_envs
         else:
             chosen = None if options is None else vsa_initial_state(options, None)  # type: ignore[arg-type]
+            if chosen is not None:
+                check_start(task, chosen)
             start_step = 0 if options is None else vsa_start_step(options, task.step_range[0])
             self._optioned = self._optioned or chosen is not None or start_step > 0
             for i in indices:

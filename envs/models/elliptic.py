@@ -50,6 +50,9 @@ r""":math:`K(1/2) = \Gamma(1/4)^2/(4\sqrt\pi)`, the quarter period of sn and cn 
 _K_HIGH = 1.8540746569633484
 _K_LOW = 2.0338023529761974e-08
 _INVERSE_K = 0.5393526011883794
+MAX_ARGUMENT = 2.0**27 * _K_HIGH
+"""Largest argument :func:`ellipj_half` reduces exactly (``q * _K_HIGH`` is exact for ``|q| < 2**27``): beyond it
+the reduced argument leaves the first quarter and ``sqrt(1 - sn^2)`` has no real value."""
 _REDUCED = 0.9  # below K/2 = 0.927 with a margin: |u| <= _REDUCED rounds u / K to q = 0 for sure
 _COMPLEMENTARY_MODULUS = 0.7071067811865476  # k' = sqrt(1 - m)
 
