@@ -441,6 +441,12 @@ class Trainer:
             if not checkpoint_ready(directory) or not checkpoint.exists():
                 raise ValueError(f"nothing to resume: no checkpoint at {checkpoint}")
             state = read_state(directory)
+            if self.hyperparams.normalize is not None and not (directory / "vecnormalize.pkl").exists():
+                # resumed without its statistics, the model would see raw observations
+                raise CheckpointError(
+                    f"{directory / 'vecnormalize.pkl'} (the observation normaliser) is missing from the checkpoint; "
+                    f"delete {directory} to train the run again from the start"
+                )
             # Loading a .pkl or .zip runs the code it holds: resume only runs you made or trust.
             if (directory / "vecnormalize.pkl").exists():
                 training_env, statistics = vec_env, directory / "vecnormalize.pkl"

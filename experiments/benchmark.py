@@ -25,7 +25,7 @@ import os
 import subprocess
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +33,7 @@ from agents.algorithms import ALGORITHMS, benchmarked
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import cached_optima
-from experiments.processes import Interrupted, Task, commit_file, run_in_workers
+from experiments.processes import Interrupted, Task, WorkerError, commit_file, run_in_workers
 from experiments.result_files import (
     ERRATA_PREFIX,
     is_complete,
@@ -42,6 +42,7 @@ from experiments.result_files import (
     load_errata,
     load_evaluation,
     load_reference,
+    read_json,
 )
 
 ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
@@ -347,6 +348,7 @@ def reference_result(env_id: str) -> dict[str, Any]:
     problem = problem_of(env)
     result: dict[str, Any] = {"env_id": env_id, "kind": problem.name, **problem.reference(env)}
     env.close()
+    result["optimum_inputs"] = reference_identity(env_id)["optimum_inputs"]
     # The policies' episodes are the preset's nominal one: they reuse the optimum solved above (cached).
     result["policies"] = {
         name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict()
@@ -355,6 +357,48 @@ def reference_result(env_id: str) -> dict[str, Any]:
     }
     result["seconds"] = time.perf_counter() - started
     return result
+
+
+def reference_identity(env_id: str) -> dict[str, Any]:
+    """What a preset's reference file is about: its id, its problem, its step and the inputs of its optimum.
+
+    ``optimum_inputs`` is the problem's description of the nominal episode (:meth:`Problem.episode`: the joint,
+    horizon, initial state, objective or target, step), as text: all the optimum depends on.
+    """
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+
+    env = gym.make(env_id)
+    try:
+        problem = problem_of(env)
+        identity: dict[str, Any] = {"env_id": env_id, "kind": problem.name}
+        task = getattr(env.unwrapped, "task", None)
+        if isinstance(getattr(task, "dt", None), float | int):
+            identity["dt"] = task.dt
+        identity["optimum_inputs"] = repr(problem.episode(env))
+        return identity
+    finally:
+        env.close()
+
+
+def _evaluation_identity(job: EvaluationJob, record: dict[str, Any]) -> dict[str, Any]:
+    """What a track evaluation's file must be about: its job, env, track and policy.
+
+    The job as ``record`` (the file) holds it, with each field the file lacks (one added to
+    :class:`EvaluationJob` after it was written) counted as that field's default.
+    """
+    expected = json.loads(json.dumps(asdict(job), default=_json_default))
+    defaults = {item.name: item.default for item in fields(EvaluationJob) if item.default is not MISSING}
+    recorded = record.get("job")
+    if isinstance(recorded, dict) and all(recorded.get(key, defaults.get(key)) == value for key, value in expected.items()):
+        expected = recorded  # the same job, written with fewer fields
+    return {"job": expected, "env_id": job.env_id, "track": job.track, "policy": job.policy or job.agent}
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def curve_result(problem_name: str, points: int) -> dict[str, Any]:
@@ -372,10 +416,15 @@ def errata_result(problem_name: str) -> dict[str, Any] | None:
 
 
 # ---------------------------------------------------------------------- agents
-def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
-    """Train (or resume) one agent, evaluate its best model, and return the result record."""
+def training_result(job: TrainingJob, runs_dir: str, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Train (or resume) one agent, evaluate its best model, and return the result record.
+
+    A run folder with a checkpoint resumes from it. A checkpoint that is damaged or partial (a part missing
+    or cut short, no normaliser for a run that normalises) cannot be resumed: the unit starts again from
+    scratch, with one warning through ``log`` naming what was wrong (its folder is kept under ``.stale/``).
+    """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from agents.checkpoint import atomic_write_text, checkpoint_ready
+    from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
     from agents.evaluate import evaluate_model
     from agents.train import TrainConfig, Trainer
     from experiments.machine import machine_info, speed_probe
@@ -399,17 +448,32 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         guided=dict(job.guided) or None,
         search=dict(job.search) or None,
     )
+    say = log if log is not None else (lambda message: print(message, flush=True))
     run_dir = Path(runs_dir) / job.name
     identity = job_identity(job)
     if run_dir.exists() and _recorded_identity(run_dir) != identity:
         # another job's run (an older budget, YAML block or guided setting): its checkpoint must not be resumed
-        stale = Path(runs_dir) / ".stale" / f"{job.name}-{time.strftime('%Y%m%dT%H%M%S')}"
-        stale.parent.mkdir(parents=True, exist_ok=True)
-        run_dir.rename(stale)
+        _set_aside(run_dir, job)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
     trainer = Trainer(config, run_dir=run_dir)
-    trainer.run(resume=checkpoint_ready(run_dir / "checkpoint"))
+    checkpoint = run_dir / "checkpoint"
+    resume = checkpoint_ready(checkpoint) or (checkpoint / "state.json").exists()
+    if resume:
+        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+        from agents.algorithms import algorithm as algorithm_spec
+
+        off_policy = issubclass(algorithm_spec(job.algo).load_class(), OffPolicyAlgorithm)
+        problem = checkpoint_problem(checkpoint, trainer.hyperparams.normalize is not None, off_policy)
+        if problem is not None:
+            trainer, resume = _start_again(job, config, run_dir, identity, problem, say), False
+    try:
+        trainer.run(resume=resume)
+    except CheckpointError as error:  # damaged in a way only loading it shows (a pickle cut inside)
+        if not resume:
+            raise
+        _start_again(job, config, run_dir, identity, str(error).split(";")[0], say).run(resume=False)
     summary = json.loads((run_dir / "evaluations.json").read_text())
     evaluation = evaluate_model(
         run_dir / "best_model.zip", episodes=job.test_episodes, seed=job.test_seed, record_trajectory=job.test_episodes <= 10
@@ -435,6 +499,31 @@ def training_result(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
         "run_dir": str(run_dir),
         "machine": machine,
     }
+
+
+def _set_aside(run_dir: Path, job: TrainingJob) -> Path:
+    """Move a run folder that must not be resumed to ``<runs>/.stale/`` (kept, not deleted: it may be inspected)."""
+    stale = run_dir.parent / ".stale" / f"{job.name}-{time.strftime('%Y%m%dT%H%M%S')}-{os.getpid()}"
+    stale.parent.mkdir(parents=True, exist_ok=True)
+    run_dir.rename(stale)
+    return stale
+
+
+def _start_again(
+    job: TrainingJob, config: Any, run_dir: Path, identity: dict[str, Any], problem: str, log: Callable[[str], None]
+) -> Any:
+    """A fresh run folder for ``job`` after its checkpoint was found unusable; one warning names what was wrong."""
+    from agents.checkpoint import atomic_write_text
+    from agents.train import Trainer
+
+    stale = _set_aside(run_dir, job)
+    log(
+        f"warning: {job.name}: its checkpoint cannot be resumed ({problem}); the unit starts again from scratch "
+        f"(the old run folder is kept as {stale})"
+    )
+    run_dir.mkdir(parents=True)
+    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
+    return Trainer(config, run_dir=run_dir)
 
 
 def job_identity(job: TrainingJob) -> dict[str, Any]:
@@ -587,8 +676,43 @@ class BenchmarkRun:
         return self.folder / "evaluations" / f"{job.name}.json"
 
     def pending_evaluations(self) -> list[EvaluationJob]:
-        """The track evaluations without a result file (an agent's waits for its training)."""
-        return [job for job in self.protocol.evaluations if not self._complete(self.evaluation_path(job), load_evaluation)]
+        """The track evaluations without a result file of their job (an agent's waits for its training)."""
+        return [
+            job
+            for job in self.protocol.evaluations
+            if not self._complete(self.evaluation_path(job), load_evaluation)
+            or not self._about(self.evaluation_path(job), _evaluation_identity(job, read_json(self.evaluation_path(job))))
+        ]
+
+    def pending_references(self) -> list[str]:
+        """The presets without a reference file about them (the preset's id, problem, step and optimum's inputs)."""
+        return [
+            env_id
+            for env_id in self.protocol.presets
+            if not self._complete(self.reference_path(env_id), load_reference)
+            or not self._about(self.reference_path(env_id), reference_identity(env_id), optional=("optimum_inputs",))
+        ]
+
+    def _about(self, path: Path, expected: dict[str, Any], optional: tuple[str, ...] = ()) -> bool:
+        """Whether the valid result file ``path`` is about what its name says: each of ``expected``'s fields as recorded.
+
+        A file of another unit copied or renamed onto this one (``references/X-T2.json`` holding the T4 preset)
+        is redone, with one warning naming it and what differs. A key of ``optional`` a file lacks (one written
+        before it was recorded) is not compared.
+        """
+        record = json.loads(path.read_text())
+        for key, value in expected.items():
+            if key not in record and key in optional:
+                continue
+            if record.get(key) != value:
+                if str(path) not in self.warned:
+                    self.warned.add(str(path))
+                    self.log(
+                        f"warning: {path} is not the result of its unit ({key} is {_short(record.get(key))}, "
+                        f"expected {_short(value)}); its unit is redone"
+                    )
+                return False
+        return True
 
     def run_evaluations(self) -> None:
         """Score the tracks' policies (in this process: reference policies and trained models, no training)."""
@@ -618,7 +742,9 @@ class BenchmarkRun:
         return [
             job
             for job in self.protocol.training
-            if not self._complete(self.agent_path(job), load_agent) or not self._same_job(self.agent_path(job), job)
+            if not self._complete(self.agent_path(job), load_agent)
+            or not self._about(self.agent_path(job), {"env_id": job.env_id, "algo": job.algo, "seed": job.seed})
+            or not self._same_job(self.agent_path(job), job)
         ]
 
     def _same_job(self, path: Path, job: TrainingJob) -> bool:
@@ -682,17 +808,15 @@ class BenchmarkRun:
 
     def run_references(self) -> None:
         """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
-        for env_id in self.protocol.presets:
-            path = self.reference_path(env_id)
-            if not self._complete(path, load_reference):
-                self._finished(path, reference_result(env_id), f"optimum of {env_id}")
+        for env_id in self.pending_references():
+            self._finished(self.reference_path(env_id), reference_result(env_id), f"optimum of {env_id}")
         for name in self.protocol.curves:
             path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
             if not self._complete(path, load_curve):
                 self._finished(path, curve_result(name, self.protocol.curve_points), f"{path.stem} curve of {name}")
         for name in self.protocol.errata_problems:
             path = self.errata_path(name)
-            if not self._complete(path, load_errata):
+            if not self._complete(path, load_errata) or not self._about(path, {"problem": name}):
                 errata = errata_result(name)
                 if errata is not None:
                     self._finished(path, errata, f"errata of {name}")
@@ -712,7 +836,7 @@ class BenchmarkRun:
             for job in pending:
                 self.log(f"training {job.name} (budget {job.timesteps or 'of the YAML'}) ...")
                 try:
-                    result = training_result(job, runs_dir)
+                    result = training_result(job, runs_dir)  # its warnings go to stdout, as a worker's do
                 except KeyboardInterrupt as interrupt:
                     raise Interrupted(
                         f"interrupted: {job.name} saved its checkpoint; run the same command again to continue",
@@ -729,22 +853,144 @@ class BenchmarkRun:
             on_start=lambda name, pid: self.log(f"training {name} in worker pid {pid} ..."),
         )
 
+    def connect_ray(self) -> Any:
+        """Connect to the Ray cluster at ``ray_address`` (``'local'``: start one here); a ``ValueError`` if none answers.
+
+        Called before anything is written, so that a bad ``--ray-address`` leaves no folder behind.
+        """
+        return connect_ray(str(self.ray_address), self.jobs)
+
     def _run_on_ray(self, pending: Iterable[TrainingJob], runs_dir: str) -> None:
-        try:
-            import ray
-        except ImportError as error:
-            raise ValueError('--ray-address needs Ray: pip install "elastic-joint-gym[cluster]"') from error
-        if self.ray_address == "local":
-            ray.init(num_cpus=max(1, self.jobs), include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
-        else:  # every node needs this package installed (pip install elastic-joint-gym)
-            ray.init(address=self.ray_address, ignore_reinit_error=True)
-        remote = ray.remote(num_cpus=1)(_remote_training)
-        futures = {remote.remote(job, runs_dir): job for job in pending}
+        """Each unit a Ray task; a lost worker or node is retried, resuming from the unit's checkpoint.
+
+        Ray re-runs a task whose worker process or node died (``max_retries``, :data:`RAY_RETRIES`); the retry
+        runs :func:`training_result` again, which resumes the unit from the checkpoint in its run folder (the
+        run folders must be on a file system every node sees). A unit's file is written once, when its task
+        returns. Ctrl-C (or ``SIGTERM``) cancels the tasks (each running unit saves its checkpoint, as on
+        Ctrl-C of ``ejgym train``), keeps the results of those that finish within the grace period, and
+        raises :class:`Interrupted`. A unit that still fails is reported after the others have finished.
+        """
+        import ray
+
+        self.connect_ray()
+        jobs = list(pending)
+        runs_dir = str(Path(runs_dir).resolve())  # the workers do not run in this folder
+        remote = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(_remote_training)
+        futures = {remote.remote(job, runs_dir): job for job in jobs}
         remaining = list(futures)
-        while remaining:
-            ready, remaining = ray.wait(remaining, num_returns=1)
-            job = futures[ready[0]]
-            self._trained(job, ray.get(ready[0]))
+        failures: list[str] = []
+        try:
+            while remaining:
+                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
+                for future in ready:
+                    self._collect_ray(ray, future, futures[future], failures)
+        except KeyboardInterrupt as interrupt:
+            saved = self._cancel_ray(ray, remaining, futures)
+            raise Interrupted(
+                f"interrupted: the Ray tasks were cancelled, {saved} finished units kept, the running units saved "
+                "their checkpoints; run the same command again to continue",
+                getattr(interrupt, "signum", 2),
+            ) from None
+        finally:
+            ray.shutdown()
+        if failures:
+            raise WorkerError(failures[0] + (f" (and {len(failures) - 1} more units failed)" if len(failures) > 1 else ""))
+
+    def _collect_ray(self, ray: Any, future: Any, job: TrainingJob, failures: list[str]) -> bool:
+        """Write one finished task's result; a task that failed (after its retries) is noted in ``failures``."""
+        from ray import exceptions
+
+        try:
+            result = ray.get(future)
+        except exceptions.TaskCancelledError:
+            return False
+        except exceptions.RayTaskError as error:  # the unit raised (a refusal, a bug): its own message
+            cause = error.as_instanceof_cause() if hasattr(error, "as_instanceof_cause") else error
+            failures.append(f"{job.name} failed in its Ray task: {str(cause).strip().splitlines()[-1]}")
+            return False
+        except exceptions.RayError as error:  # its worker or node was lost more often than it is retried
+            failures.append(f"{job.name}: its Ray worker was lost {RAY_RETRIES + 1} times ({type(error).__name__})")
+            return False
+        self._trained(job, result)
+        return True
+
+    def _cancel_ray(self, ray: Any, remaining: list[Any], futures: dict[Any, TrainingJob]) -> int:
+        """Cancel the tasks not yet collected (a running unit gets a KeyboardInterrupt: it saves its checkpoint)."""
+        import signal
+
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the saving short
+        try:
+            for future in remaining:
+                ray.cancel(future, force=False)
+            saved, failures = 0, []
+            deadline = time.monotonic() + RAY_GRACE_SECONDS
+            while remaining and time.monotonic() < deadline:
+                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
+                for future in ready:
+                    saved += self._collect_ray(ray, future, futures[future], failures)
+            for future in remaining:  # still running after the grace period
+                ray.cancel(future, force=True)
+            return saved
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+RAY_RETRIES = 3
+"""Times a Ray task is run again after its worker process or node died (Ray's ``max_retries``)."""
+
+RAY_GRACE_SECONDS = 60.0
+"""After Ctrl-C, how long the cancelled Ray tasks may take to save their checkpoints."""
+
+RAY_CONNECT_SECONDS = 30.0
+"""How long ``--ray-address`` may take to answer (Ray itself would wait for minutes)."""
+
+
+def connect_ray(address: str, jobs: int) -> Any:
+    """``ray.init`` of ``address`` (``'local'``: a cluster started here with ``jobs`` CPUs), bounded in time.
+
+    A bad address is a ``ValueError`` naming ``--ray-address``: a host that does not resolve, a port nothing
+    listens on, or no Ray answering within :data:`RAY_CONNECT_SECONDS`.
+    """
+    import socket
+    import threading
+
+    try:
+        import ray
+    except ImportError as error:
+        raise ValueError('--ray-address needs Ray: pip install "elastic-joint-gym[cluster]"') from error
+    if ray.is_initialized():
+        return ray
+    if address == "local":
+        ray.init(num_cpus=max(1, jobs), include_dashboard=False, log_to_driver=False)
+        return ray
+    if address != "auto":
+        target = address.removeprefix("ray://")
+        host, _, port = target.rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"--ray-address must be HOST:PORT (port 1-65535), 'auto' or 'local', got {address!r}")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=5.0):
+                pass
+        except OSError as error:
+            raise ValueError(f"--ray-address {address}: no Ray cluster answers there ({error.strerror or error})") from None
+    outcome: list[BaseException | None] = []
+
+    def init() -> None:
+        try:  # every node needs this package installed (pip install elastic-joint-gym)
+            ray.init(address=address, log_to_driver=False)
+            outcome.append(None)
+        except BaseException as error:  # reported in the caller's thread
+            outcome.append(error)
+
+    thread = threading.Thread(target=init, name="ray-init", daemon=True)
+    thread.start()
+    thread.join(RAY_CONNECT_SECONDS)
+    if not outcome:
+        raise ValueError(f"--ray-address {address}: no Ray cluster answered within {RAY_CONNECT_SECONDS:g} s")
+    if outcome[0] is not None:
+        detail = str(outcome[0]).strip().splitlines()[0] if str(outcome[0]).strip() else type(outcome[0]).__name__
+        raise ValueError(f"--ray-address {address}: cannot connect to a Ray cluster ({detail})")
+    return ray
 
 
 def _worker_training(job: TrainingJob, runs_dir: str, optima: dict[Any, Any]) -> dict[str, Any]:

@@ -66,7 +66,8 @@ ERRATA_PREFIX = "errata__"
 """The stem of an errata file is this prefix and the problem's name (e.g. ``errata__rest-to-rest``)."""
 
 META = dict
-"""``meta.json``: the invocations that worked on the results."""
+"""``meta.json``: the invocations that worked on the results (``invocations``: a list of objects, if present;
+``protocol``: a string, if present)."""
 
 
 class ResultFileError(ValueError):
@@ -133,9 +134,30 @@ def check(path: Path, value: Any, schema: Any) -> Any:
     return value
 
 
+def names(path: Path, value: dict[str, Any], *keys: str) -> dict[str, Any]:
+    """``value`` if each of its ``keys`` is a single file name, as ``--run-name`` must be; else :class:`ResultFileError`.
+
+    Names read from a file (an env id, an algorithm, a policy) end up in the paths of figures and run
+    folders: ``../x`` or ``a/b`` must not lead outside the folder the report or the benchmark writes.
+    """
+    for key in keys:
+        name = value.get(key)
+        if name is None:
+            continue
+        if (
+            not isinstance(name, str)
+            or not name.strip()
+            or name in (".", "..")
+            or any(character in name for character in "/\\\0\n\r")
+            or name != name.strip()
+        ):
+            raise ResultFileError(path, f"{key} must be a single name (no '/', '\\', '..' or line break), is {name!r}")
+    return value
+
+
 def load_agent(path: Path) -> dict[str, Any]:
     """One agent's result file, validated."""
-    return check(path, read_json(path), AGENT)
+    return names(path, check(path, read_json(path), AGENT), "env_id", "algo")
 
 
 def _problems() -> dict[str, Any]:
@@ -146,7 +168,7 @@ def _problems() -> dict[str, Any]:
 
 def load_reference(path: Path) -> dict[str, Any]:
     """One preset's reference file, validated against the common schema and its problem's own."""
-    value = check(path, read_json(path), REFERENCE)
+    value = names(path, check(path, read_json(path), REFERENCE), "env_id")
     problems = _problems()
     if value["kind"] not in problems:
         raise ResultFileError(path, f"kind should be one of {', '.join(problems)}, is {value['kind']!r}")
@@ -160,7 +182,7 @@ def load_reference(path: Path) -> dict[str, Any]:
 
 def load_evaluation(path: Path) -> dict[str, Any]:
     """One track evaluation, validated."""
-    return check(path, read_json(path), EVALUATION)
+    return names(path, check(path, read_json(path), EVALUATION), "env_id", "policy", "track")
 
 
 def load_curve(path: Path) -> dict[str, Any]:
@@ -185,7 +207,13 @@ def load_errata(path: Path) -> dict[str, Any]:
 
 def load_meta(path: Path) -> dict[str, Any]:
     """``meta.json``, validated."""
-    return check(path, read_json(path), META)
+    value = check(path, read_json(path), META)
+    for key, schema in (("invocations", [dict]), ("protocol", str)):
+        if key in value:
+            problem = mismatch(value[key], schema, key)
+            if problem is not None and not (key == "invocations" and value[key] == []):
+                raise ResultFileError(path, problem)
+    return value
 
 
 def is_complete(path: Path, loader: Any) -> tuple[bool, str | None]:

@@ -75,11 +75,11 @@ def _overlaps(log: Path) -> list[str]:
 
 @pytest.mark.parametrize("stale", ["fresh", "dead-owner", "empty-from-a-crash"])
 def test_processes_taking_the_lock_at_once_never_hold_it_together(tmp_path, stale):
+    pid, start = _dead_pid()
     for round_ in range(ROUNDS):
         folder = tmp_path / f"round{round_}"
         folder.mkdir()
         if stale == "dead-owner":
-            pid, start = _dead_pid() if round_ == 0 else (pid, start)
             (folder / ".lock").write_text(f"{pid} {start}\n")
         elif stale == "empty-from-a-crash":
             (folder / ".lock").write_text("")
@@ -201,6 +201,15 @@ def test_resume_extends_the_budget_and_releases_its_lock(trained_run, tmp_path):
     assert not (run / ".lock").exists()
 
 
+def test_resume_without_the_normaliser_is_refused_rather_than_run_on_raw_observations(trained_run, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    (run / "checkpoint" / "vecnormalize.pkl").unlink()
+    assert main(["train", "--resume", str(run), "--timesteps", "64", "--no-progress-bar"]) == 2
+    line = one_error_line(capsys)
+    assert "vecnormalize.pkl" in line and "delete" in line, line
+
+
 def test_a_run_being_resumed_is_not_resumed_twice(trained_run, tmp_path, capsys):
     run = tmp_path / "run"
     shutil.copytree(trained_run, run)
@@ -215,3 +224,153 @@ def test_a_run_being_resumed_is_not_resumed_twice(trained_run, tmp_path, capsys)
     finally:
         owner.kill()
         owner.wait()
+
+
+# ---------------------------------------------------------------------- the benchmark's units
+def smoke_command(folder: Path, *extra: str) -> list[str]:
+    return [
+        *("benchmark", "--protocol", "smoke", "--jobs", "1", "--quiet"),
+        *("--results", str(folder / "results"), "--runs", str(folder / "runs"), "--out", str(folder / "report")),
+        *extra,
+    ]
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    """One smoke benchmark, run in this process."""
+    folder = tmp_path_factory.mktemp("smoke")
+    assert main(smoke_command(folder)) == 0
+    return folder
+
+
+def copy_of(smoke: Path, tmp_path: Path) -> Path:
+    for name in ("results", "runs"):
+        shutil.copytree(smoke / name, tmp_path / name)
+    return tmp_path
+
+
+def comparable(path: Path) -> dict:
+    """What does not depend on how the unit got there: the evaluation and the learning curve without clocks."""
+    result = load_agent(path)
+    clocks = ("wall_time", "train_seconds")
+    curve = [{k: v for k, v in entry.items() if k not in clocks} for entry in result["learning_curve"]]
+    evaluation = {k: v for k, v in result["evaluation"].items() if k != "model"}
+    return {"timesteps": result["timesteps"], "evaluation": evaluation, "learning_curve": curve}
+
+
+def warnings_in(out: str) -> list[str]:
+    return [line for line in out.splitlines() if "warning" in line]
+
+
+@pytest.mark.parametrize(
+    "damage, named",
+    [
+        pytest.param(lambda checkpoint: (checkpoint / "model.zip").unlink(), "model.zip", id="model-deleted"),
+        pytest.param(
+            lambda checkpoint: os.truncate(checkpoint / "model.zip", (checkpoint / "model.zip").stat().st_size // 2),
+            "model.zip",
+            id="model-truncated",
+        ),
+        pytest.param(lambda checkpoint: (checkpoint / "vecnormalize.pkl").unlink(), "vecnormalize.pkl", id="no-normaliser"),
+        pytest.param(lambda checkpoint: (checkpoint / "state.json").write_text("{"), "state.json", id="state-cut"),
+    ],
+)
+def test_a_damaged_checkpoint_starts_the_unit_again_with_one_warning(smoke, tmp_path, capsys, damage, named):
+    folder = copy_of(smoke, tmp_path)
+    result = folder / "results" / "smoke" / "agents" / f"{UNITS[0]}.json"
+    result.unlink()  # the unit was stopped before its result: its run folder has a checkpoint to resume
+    checkpoint = folder / "runs" / "smoke" / UNITS[0] / "checkpoint"
+    damage(checkpoint)
+    capsys.readouterr()
+    assert main(smoke_command(folder)) == 0
+    out = capsys.readouterr().out
+    warnings = warnings_in(out)
+    assert len(warnings) == 1 and named in warnings[0] and "from scratch" in warnings[0], out
+    assert comparable(result) == comparable(smoke / "results" / "smoke" / "agents" / f"{UNITS[0]}.json")
+    assert main(smoke_command(folder)) == 0  # and it stays done
+    assert warnings_in(capsys.readouterr().out) == []
+
+
+def test_a_reference_file_of_another_preset_is_redone(smoke, tmp_path, capsys):
+    folder = copy_of(smoke, tmp_path)
+    path = folder / "results" / "smoke" / "references" / f"{PRESET}.json"
+    committed = Path(__file__).resolve().parents[1] / "results" / "full" / "references"
+    shutil.copy(committed / "VSAEnergyPumpingLinearT4-v0.json", path)  # a valid file, of the T = 4 s preset
+    capsys.readouterr()
+    assert main(smoke_command(folder)) == 0
+    warnings = warnings_in(capsys.readouterr().out)
+    assert len(warnings) == 1 and str(path) in warnings[0] and "VSAEnergyPumpingLinearT4-v0" in warnings[0], warnings
+    redone = json.loads(path.read_text())
+    assert redone["env_id"] == PRESET and redone["optimum"]["final_time"] == 2.0
+
+
+def test_a_reference_file_with_the_optimum_of_other_inputs_is_redone(smoke, tmp_path, capsys):
+    folder = copy_of(smoke, tmp_path)
+    path = folder / "results" / "smoke" / "references" / f"{PRESET}.json"
+    record = json.loads(path.read_text())
+    assert "final_time=2.0" in record["optimum_inputs"]
+    record["optimum_inputs"] = record["optimum_inputs"].replace("final_time=2.0", "final_time=4.0")
+    path.write_text(json.dumps(record))
+    capsys.readouterr()
+    assert main(smoke_command(folder)) == 0
+    warnings = warnings_in(capsys.readouterr().out)
+    assert len(warnings) == 1 and str(path) in warnings[0] and "optimum_inputs" in warnings[0], warnings
+    assert "final_time=2.0" in json.loads(path.read_text())["optimum_inputs"]
+
+
+def test_meta_json_of_the_wrong_shape_is_named_by_report_and_started_anew_by_benchmark(smoke, tmp_path, capsys):
+    folder = copy_of(smoke, tmp_path)
+    meta = folder / "results" / "smoke" / "meta.json"
+    meta.write_text(json.dumps({"protocol": "smoke", "invocations": 5}))
+    assert main(["report", str(folder / "results" / "smoke"), "--out", str(folder / "report")]) == 2
+    line = one_error_line(capsys)
+    assert str(meta) in line and "invocations" in line, line
+    assert main(smoke_command(folder)) == 0
+    warnings = warnings_in(capsys.readouterr().out)
+    assert len(warnings) == 1 and str(meta) in warnings[0], warnings
+    invocations = json.loads(meta.read_text())["invocations"]
+    assert isinstance(invocations, list) and len(invocations) == 1
+
+
+def test_a_name_read_from_a_result_file_never_becomes_a_path(smoke, tmp_path, capsys):
+    folder = copy_of(smoke, tmp_path)
+    path = folder / "results" / "smoke" / "agents" / f"{UNITS[0]}.json"
+    record = json.loads(path.read_text())
+    record["env_id"] = "../../escape"
+    path.write_text(json.dumps(record))
+    report = folder / "nested" / "report"
+    assert main(["report", str(folder / "results" / "smoke"), "--out", str(report)]) == 2
+    line = one_error_line(capsys)
+    assert str(path) in line and "env_id" in line, line
+    assert not list(folder.rglob("*escape*"))
+    assert main(smoke_command(folder)) == 0  # the benchmark redoes the unit
+    assert str(path) in "\n".join(warnings_in(capsys.readouterr().out))
+    assert json.loads(path.read_text())["env_id"] == PRESET
+    assert not list(folder.rglob("*escape*"))
+
+
+@pytest.mark.parametrize("flag", ["--results", "--runs", "--out"])
+def test_an_empty_folder_name_is_refused(tmp_path, capsys, flag, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    argv = smoke_command(tmp_path)
+    argv[argv.index(flag) + 1] = ""
+    assert main(argv) == 2
+    assert flag in one_error_line(capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_refused_benchmark_leaves_none_of_the_folders_it_created(tmp_path, capsys):
+    runs = tmp_path / "runs" / "smoke"
+    runs.mkdir(parents=True)
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (runs / ".lock").write_text(f"{owner.pid} {process_start_time(owner.pid)}\n")  # another sweep's run folders
+        assert main(smoke_command(tmp_path)) == 2
+        assert f"pid {owner.pid}" in one_error_line(capsys)
+    finally:
+        owner.kill()
+        owner.wait()
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["runs"]  # no results/, no report/
+    assert main(smoke_command(tmp_path, "--ray-address", "bogus:1")) == 2
+    assert "--ray-address" in one_error_line(capsys)
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["runs"]

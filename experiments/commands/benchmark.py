@@ -27,9 +27,49 @@ def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
     }
 
 
+def _folder(value: str | None, flag: str) -> Path:
+    """``value`` as a folder to create: refused if empty (it would be the current folder) or an existing file."""
+    if value is None or not value.strip():
+        raise ValueError(f"{flag} must name a folder, got an empty string")
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{flag} must be a folder, but {path} is an existing file")
+    return path
+
+
+def _missing_roots(*paths: Path) -> list[Path]:
+    """For each path, the outermost of it and its parents that does not exist yet (what creating it would create)."""
+    roots: list[Path] = []
+    for path in paths:
+        missing = None
+        for candidate in (path, *path.parents):
+            if candidate.exists():
+                break
+            missing = candidate
+        if missing is not None and missing not in roots:
+            roots.append(missing)
+    return roots
+
+
+def _make_folder(path: Path, flag: str) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"{flag}: cannot create the folder {path} ({error.strerror or error})") from None
+
+
+def _remove_if_empty(folder: Path) -> None:
+    """Remove ``folder`` and the folders in it, if no file is in any (what another process put there stays)."""
+    for path in [*sorted(folder.rglob("*"), key=lambda item: len(item.parts), reverse=True), folder]:
+        if path.is_dir():
+            try:
+                path.rmdir()
+            except OSError:
+                pass
+
+
 def run(args: argparse.Namespace) -> int:
     """Run a protocol, then build its report."""
-    from agents.checks import check_out_folder
     from experiments.benchmark import PROTOCOLS, BenchmarkRun
     from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
 
@@ -54,28 +94,40 @@ def run(args: argparse.Namespace) -> int:
         if not chosen:
             raise ValueError(f"--only {' '.join(args.only)} matches none of the protocol's {len(protocol.training)} agents")
         protocol = replace(protocol, training=chosen)
-    results_dir = Path(args.results)
-    out = Path(args.out or f"reports/{name}")
-    check_out_folder(out, "--out")
-    check_out_folder(args.runs, "--runs")
+    results_dir = _folder(args.results, "--results")
+    runs_dir = _folder(args.runs, "--runs")
+    out = _folder(args.out if args.out is not None else f"reports/{name}", "--out")
+    if args.ray_address is not None and not args.ray_address.strip():
+        raise ValueError("--ray-address must be HOST:PORT, 'auto' or 'local', got an empty string")
     started = time.time()
     runner = BenchmarkRun(
         protocol,
         results_dir=results_dir,
-        runs_dir=Path(args.runs),
+        runs_dir=runs_dir,
         jobs=args.jobs,
         ray_address=args.ray_address,
         commit=args.commit,
         log=lambda message: print(f"[{time.time() - started:7.1f} s] {message}", flush=True),
     )
     # One sweep at a time on these results and on these run folders.
-    locks = [FolderLock(runner.folder), FolderLock(runner.runs_dir / protocol.name)]
+    locks = [FolderLock(runner.folder, "another benchmark"), FolderLock(runner.runs_dir / protocol.name, "another benchmark")]
+    created = _missing_roots(out, runner.folder, runner.runs_dir / protocol.name)
     try:
-        for flag, lock in zip(("--results", "--runs"), locks, strict=True):
-            try:
-                lock.acquire()
-            except OSError as error:
-                raise ValueError(f"{flag}: cannot write to {lock.folder} ({error.strerror or error})") from None
+        try:  # a refusal up to here leaves none of the folders it would have created
+            if args.ray_address is not None and not args.no_training:
+                runner.connect_ray()  # before anything is written: a bad address leaves nothing behind
+            _make_folder(out, "--out")
+            for flag, lock in zip(("--results", "--runs"), locks, strict=True):
+                try:
+                    lock.acquire()
+                except OSError as error:
+                    raise ValueError(f"{flag}: cannot write to {lock.folder} ({error.strerror or error})") from None
+        except BaseException:
+            for lock in locks:
+                lock.release()
+            for folder in created:
+                _remove_if_empty(folder)
+            raise
         with sigterm_as_interrupt():
             return _run_locked(runner, name, out, args)
     except WorkerError as error:
@@ -84,6 +136,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for lock in locks:
             lock.release()
+        if args.ray_address is not None and "ray" in sys.modules:
+            import ray
+
+            ray.shutdown()  # connected above, whether or not any unit was left to train
 
 
 def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> int:
@@ -102,7 +158,7 @@ def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> 
             meta = load_meta(meta_path)
         except ResultFileError as error:
             runner.log(f"warning: {error}; its record of earlier invocations is started anew")
-    invocations = meta.get("invocations", [meta] if "command" in meta else [])
+    invocations = meta.get("invocations", [meta] if "command" in meta else [])  # load_meta checked its shape
     write_json(meta_path, {"protocol": name, "invocations": [*invocations, _meta(name, args)]})
     if args.commit:
         runner._commit(meta_path, f"benchmark {name}: started by ejgym {' '.join(getattr(args, 'argv', ['benchmark']))}")
