@@ -109,7 +109,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
        :mod:`optimal`). The default of 1 % of each scale is a trade-off: the looser the box, the
        earlier a policy can arrive; the tighter, the closer the task is to the paper's exact
        rest-to-rest motion and the harder it is to learn. With the default box the best policy
-       (the LP optimum of :mod:`optimal.discrete`) arrives at 9.10, 7.80 and 7.10 s in cases A, B,
+       (the LP optimum of :mod:`optimal.rest_to_rest.discrete`) arrives at 9.10, 7.80 and 7.10 s in cases A, B,
        C at ``dt = 0.05 s`` (9.09, 7.78, 7.06 s at 0.01 s), 1.6 %, 0.9 % and 0.6 % before the
        continuous optima 9.2474, 7.8747 and 7.1407 s of seed 000.
     2. Truncation: the time limit ``time_limit`` (default five rigid-body minimum times,

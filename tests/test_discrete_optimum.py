@@ -12,8 +12,8 @@ from scipy.optimize import linprog
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest import ViscoElasticRestToRestEnv
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
 
 def independent_zoh(joint: ViscoElasticJoint, dt: float) -> tuple[np.ndarray, np.ndarray]:

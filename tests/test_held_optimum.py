@@ -11,7 +11,7 @@ import pytest
 import envs  # noqa: F401
 from envs.rest_to_rest_task import make_rest_to_rest_task
 from envs.wrappers import ActionRepeat
-from optimal.discrete import solve_discrete_rest_to_rest, solve_held_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest, solve_held_rest_to_rest
 
 
 def test_holding_one_step_is_the_env_optimum():
@@ -76,7 +76,7 @@ def test_a_bad_hold_is_refused_by_name(hold):
 
 @pytest.mark.parametrize("case", ["A", "C"])
 def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(case):
-    from optimal.rest_to_rest_feedback import RestToRestFeedback
+    from optimal.rest_to_rest.feedback import RestToRestFeedback
 
     env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
     task = env.unwrapped.task
@@ -95,8 +95,8 @@ def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(c
 
 
 def test_the_held_feedback_from_a_moving_state_matches_a_cold_search():
-    from optimal.discrete import least_inflation
-    from optimal.rest_to_rest_feedback import RestToRestFeedback
+    from optimal.rest_to_rest.discrete import least_inflation
+    from optimal.rest_to_rest.feedback import RestToRestFeedback
 
     task = gym.make("ViscoElasticRestToRestB-v0").unwrapped.task
     feedback = RestToRestFeedback(task, hold=4)
@@ -111,7 +111,7 @@ def test_the_held_feedback_from_a_moving_state_matches_a_cold_search():
 
 
 def test_a_bad_hold_of_the_feedback_is_refused_by_name():
-    from optimal.rest_to_rest_feedback import RestToRestFeedback
+    from optimal.rest_to_rest.feedback import RestToRestFeedback
 
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
     with pytest.raises(ValueError, match="hold must be an integer >= 1"):

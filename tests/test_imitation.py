@@ -123,7 +123,7 @@ def test_the_decision_period_expert_arrives_within_a_decision_of_the_env_optimum
     # the held LP arrives within one decision of the env's own N* dt (9.1 s on preset A), never before it
     assert optimum.lp_time - 1e-9 <= info["time"] <= optimum.lp_time + 4 * env.unwrapped.task.dt + 1e-9
     # and exactly when the best policy deciding every 4 steps does (183 steps on A)
-    from optimal.discrete import solve_held_rest_to_rest
+    from optimal.rest_to_rest.discrete import solve_held_rest_to_rest
 
     assert round(info["time"] / env.unwrapped.task.dt) == solve_held_rest_to_rest(env.unwrapped.task, 4).steps
 

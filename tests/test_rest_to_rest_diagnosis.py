@@ -13,7 +13,7 @@ from agents.problems import problem_of
 from agents.problems.rest_to_rest import episode_feedback
 from envs.wrappers import ActionRepeat
 from experiments.cli import main
-from optimal.rest_to_rest_feedback import earliest_arrivals
+from optimal.rest_to_rest.feedback import earliest_arrivals
 
 HOLD = 4
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.discrete import least_inflation, solve_discrete_rest_to_rest
-from optimal.rest_to_rest_feedback import RestToRestFeedback, benchmark_nominal_episode
+from optimal.rest_to_rest.discrete import least_inflation, solve_discrete_rest_to_rest
+from optimal.rest_to_rest.feedback import RestToRestFeedback, benchmark_nominal_episode
 
 LIMIT = 40
 
@@ -85,7 +85,7 @@ def test_bad_input_is_refused_by_name():
         RestToRestFeedback(task).decide([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="max_steps"):
         RestToRestFeedback(task, max_steps=0)
-    from optimal.discrete import HorizonLPs
+    from optimal.rest_to_rest.discrete import HorizonLPs
 
     for bad in ({"max_steps": 0}, {"max_steps": 2.5}, {"hold": 0}, {"hold": True}):
         arguments = {"max_steps": 10, "hold": 1, **bad}
@@ -132,7 +132,7 @@ def test_horizons_skipped_by_dual_bounds_are_infeasible(hold):
 
 
 def test_the_dual_bound_is_a_lower_bound_and_tight_at_the_lps_own_dual():
-    from optimal.discrete import HorizonLPs, inflation_bound
+    from optimal.rest_to_rest.discrete import HorizonLPs, inflation_bound
 
     task = make_rest_to_rest_task("A", dt=0.2)
     lps = HorizonLPs(task.joint, task.dt, task.goal_box(), task.max_steps)

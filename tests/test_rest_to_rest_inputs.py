@@ -9,8 +9,8 @@ import pytest
 
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.discrete import MAX_LP_STEPS, replay, solve_discrete_rest_to_rest
 from optimal.rest_to_rest import MAX_DECAY, MAX_PHASE, RestToRestProblem, solve_rest_to_rest
+from optimal.rest_to_rest.discrete import MAX_LP_STEPS, replay, solve_discrete_rest_to_rest
 
 
 def test_a_grid_finer_than_the_lp_bound_is_refused_naming_dt():

@@ -15,8 +15,8 @@ from numpy.testing import assert_allclose
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest import ViscoElasticRestToRestEnv
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import RestToRestProblem, solve_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
 # Sect. V of seed 000, as printed: (k, t_f*, alpha*, beta*); m = b = 0.5, d = 1, r_f = 10.
 PAPER = [(0.5, 9.2474, 2.7705, 1.1913), (1.0, 7.8747, 2.4626, 1.1383), (2.0, 7.1407, 2.2591, 1.0959)]

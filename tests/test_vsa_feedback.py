@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from optimal.vsa import PumpingProblem, preset_joint, solve_indirect
-from optimal.vsa_feedback import FeedbackPolicy
+from optimal.vsa.feedback import FeedbackPolicy
 
 
 def simulate(joint, policy_or_actions, final_time, dt, disturb_at=None, kick=0.0):

@@ -26,7 +26,7 @@ from optimal.vsa import (
     solve_indirect,
     solve_pumping,
 )
-from optimal.vsa_direct import direct_curve
+from optimal.vsa.direct import direct_curve
 
 PINNED = {("linear", 2.0): 0.973191938, ("cubic", 2.0): 0.836417826}
 """max |phi(T)| of Sect. 4.4 (docs/vsa_solver.md, Fig. 6 table), 9 digits."""

@@ -2,7 +2,7 @@
 
 References are independent of the code under test: closed forms against ``scipy.integrate.quad`` of
 the defining integrals written here; the time of eq. (18) and the costate against the shared
-model's ``propagate``; the optimum against the direct method of :mod:`optimal.vsa_direct` (which
+model's ``propagate``; the optimum against the direct method of :mod:`optimal.vsa.direct` (which
 uses neither the costate nor eq. (18)) and against the environment.
 """
 
@@ -21,7 +21,7 @@ from scipy import integrate, special
 
 from envs.models.vsa import CallableSpring, PowerSpring, VariableStiffnessJoint, cubic_spring, linear_spring
 from optimal.vsa import IndirectSolver, PumpingProblem, optimal_curve, preset_joint, solve_indirect
-from optimal.vsa_costate import (
+from optimal.vsa.costate import (
     CubicKernel,
     LinearKernel,
     PowerKernel,
@@ -36,7 +36,7 @@ from optimal.vsa_costate import (
     slope_after_interior_switch,
     slope_after_zero_crossing,
 )
-from optimal.vsa_direct import direct_curve, final_states, solve_direct
+from optimal.vsa.direct import direct_curve, final_states, solve_direct
 
 INTERIOR = np.array([-0.999, -0.93, -0.5, -0.05, 0.001, 0.1, 0.37, 0.74, 0.76, 0.9, 0.99, 0.999])
 

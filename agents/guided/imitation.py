@@ -4,12 +4,12 @@ r"""Behaviour cloning and DAgger from the optimal feedback of the env's problem 
 (never the open-loop optimum: DAgger needs labels at states the optimum never visits):
 
 - rest-to-rest (seed 000): the exact discrete-time optimum :math:`N^*(x)` of the env (the LP of
-  :class:`optimal.rest_to_rest_feedback.RestToRestFeedback`, as the ``lp`` reference policy of
+  :class:`optimal.rest_to_rest.feedback.RestToRestFeedback`, as the ``lp`` reference policy of
   :mod:`agents.problems.rest_to_rest`); where the goal box is out of reach of the search it pushes
   towards the target at full force, as that policy does;
 - VSA energy pumping and throwing (seed 001): eq. (31) on the extremal through the measured
   :math:`(\phi, \dot\phi, t)`, one solve of the indirect method over the time left
-  (:class:`optimal.vsa_feedback.FeedbackPolicy`, the ``optimal`` reference policy of a disturbed env;
+  (:class:`optimal.vsa.feedback.FeedbackPolicy`, the ``optimal`` reference policy of a disturbed env;
   the undisturbed env's ``optimal`` policy replays the open loop by counting its calls, which under an
   action repeat plays the sequence ``repeat`` times too slowly -- measured on VSA linear T = 2 s under
   ``ActionRepeat(4)``: :math:`|\phi(T)|` = 0.218 rad against 0.973 -- so it is not used). While the
@@ -34,7 +34,7 @@ that first step. The setting ``expert`` says which optimum answers:
   of it. It is optimal among policies that decide when the learner decides. Measured under
   ``ActionRepeat(4)``: rest-to-rest A arrives at 9.15 s (183 steps, against the env's own
   :math:`N^* dt` = 9.1 s: score 0.9945, the best any policy deciding every 4 steps can do,
-  :func:`optimal.discrete.solve_held_rest_to_rest`), B and C at the env's own 7.80 s and 7.10 s;
+  :func:`optimal.rest_to_rest.discrete.solve_held_rest_to_rest`), B and C at the env's own 7.80 s and 7.10 s;
   56, 48 and 45 LPs for the 46, 39 and 36 decisions (0.1 s an episode).
 - ``"step"``: the optimum at the env's own ``dt``, its first-step action held for the whole
   decision. It is optimal only at the env's ``dt``: held for ``repeat`` steps it is a different,
@@ -151,7 +151,7 @@ class Expert:
 
 
 class RestToRestExpert(Expert):
-    """The LP feedback of :mod:`optimal.rest_to_rest_feedback` with each action held for the expert's period."""
+    """The LP feedback of :mod:`optimal.rest_to_rest.feedback` with each action held for the expert's period."""
 
     def start(self) -> None:
         """Bind the LP to the episode's joint and target; controls held for ``period`` env steps."""
@@ -170,12 +170,12 @@ class RestToRestExpert(Expert):
 
 
 class VSAExpert(Expert):
-    """Eq. (31) of seed 001 with the optimum re-solved from the measured state (:mod:`optimal.vsa_feedback`)."""
+    """Eq. (31) of seed 001 with the optimum re-solved from the measured state (:mod:`optimal.vsa.feedback`)."""
 
     def start(self) -> None:
         """Bind the feedback to the episode's joint, horizon and objective."""
         from agents.problems import problem_of
-        from optimal.vsa_feedback import FeedbackPolicy
+        from optimal.vsa.feedback import FeedbackPolicy
 
         episode = problem_of(self.env).episode(self.env)
         self.feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)

@@ -57,7 +57,7 @@ class VSAFeedbackPolicy:
 
     Privileged: it reads the env's state, time and episode (joint, horizon, objective) as the env reports
     them; each decision is one solve of the indirect method over the time left
-    (:class:`optimal.vsa_feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
+    (:class:`optimal.vsa.feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
     one it follows the optimum from the disturbed state. Its cost per decision is kept in ``decision_seconds``.
     """
 
@@ -71,7 +71,7 @@ class VSAFeedbackPolicy:
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, Any]:
         """The action of the optimum from the env's current state over the time left."""
-        from optimal.vsa_feedback import FeedbackPolicy
+        from optimal.vsa.feedback import FeedbackPolicy
 
         starting = state is None if episode_start is None else bool(np.any(episode_start))
         episode = self.problem.episode(self.env) if starting or self._feedback is None else None

@@ -2,14 +2,14 @@ r"""The errata of seed 001 computed: Table 1's cubic :math:`C(\bar x)` and the e
 
 1. Table 1 prints, for the cubic spring, :math:`C(\bar x) = (F(\bar x; j) - \sqrt{1 - \bar x^4})/(2\bar x^3)`.
    Its own definition after eq. (28), :math:`C = I - 2/(p's)`, gives :math:`F/2 - s/(2\bar x^3)`
-   (:class:`optimal.vsa_closed_forms.CubicKernel`); :func:`table_1_cubic_erratum` evaluates Table 1's
+   (:class:`optimal.vsa.closed_forms.CubicKernel`); :func:`table_1_cubic_erratum` evaluates Table 1's
    formula against eq. (28) by adaptive quadrature of the cubic profile
-   (:class:`optimal.vsa_quadrature.QuadratureKernel`, ``method="adaptive"``) inside ``(0, 1)`` and at 1,
+   (:class:`optimal.vsa.quadrature.QuadratureKernel`, ``method="adaptive"``) inside ``(0, 1)`` and at 1,
    where both give :math:`\Delta/2 = F(1; j)/2` (so Table 1's :math:`\Delta` stands).
 2. Sect. 4.4 gives the energy stored at :math:`T = 4` s as about 26.8 J (linear springs) and 122 J
    (cubic); :func:`energies_erratum` sets them against the optimum of the indirect method
    (:func:`optimal.vsa.solve_indirect`), its re-simulation, the independent direct method
-   (:mod:`optimal.vsa_direct`), the deflections the paper's energies correspond to and the final
+   (:mod:`optimal.vsa.direct`), the deflections the paper's energies correspond to and the final
    times at which the optimal curve reaches them.
 
 Both take about 3 s together (the direct method on the cubic spring is most of it); the benchmark
@@ -51,8 +51,8 @@ def table_1_cubic_erratum() -> dict[str, Any]:
     from scipy import special
 
     from envs.models.vsa import preset_joint
-    from optimal.vsa_closed_forms import CubicKernel
-    from optimal.vsa_quadrature import QuadratureKernel
+    from optimal.vsa.closed_forms import CubicKernel
+    from optimal.vsa.quadrature import QuadratureKernel
 
     profile = preset_joint("cubic").soft
     quadrature = QuadratureKernel(profile, method="adaptive")

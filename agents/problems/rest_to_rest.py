@@ -1,7 +1,7 @@
 r"""The time-optimal rest-to-rest problem of seed 000 as the generic layers see it.
 
 Score of an episode: ``t_lp / t`` with ``t_lp = N* dt`` the discrete-time optimum of the very
-environment from the episode's own start, target and joint (LP, :mod:`optimal.discrete`; 1.0 is
+environment from the episode's own start, target and joint (LP, :mod:`optimal.rest_to_rest.discrete`; 1.0 is
 the best any policy can do there), and ``score_continuous = t_f* / t`` against the certified
 continuous optimum of seed 000 (:mod:`optimal.rest_to_rest`; a goal box lets a policy beat it, so it
 can exceed 1). An episode that never reaches the goal box scores 0 on both.
@@ -65,7 +65,7 @@ class RestToRestOptimum:
     continuous: Any = field(default=None, compare=False, repr=False)
     """The :class:`optimal.rest_to_rest.RestToRestSolution` itself."""
     discrete: Any = field(default=None, compare=False, repr=False)
-    """The :class:`optimal.discrete.DiscreteOptimum` itself."""
+    """The :class:`optimal.rest_to_rest.discrete.DiscreteOptimum` itself."""
 
 
 def _open_loop(env: gym.Env, actions_of: Any) -> Any:
@@ -86,7 +86,7 @@ class LPFeedbackPolicy:
 
     Privileged, like every reference policy: it reads the measured decoupled state of the env it is
     bound to (not the observation) and the episode's joint and target as the env reports them, and
-    plays the first action of an optimal sequence from there (:class:`optimal.rest_to_rest_feedback.
+    plays the first action of an optimal sequence from there (:class:`optimal.rest_to_rest.feedback.
     RestToRestFeedback`, warm-started from its previous decision). On an undisturbed episode it
     arrives in exactly :math:`N^*` steps, as the open-loop LP sequence does; after a disturbance it
     re-plans from where the joint is. Where the goal box cannot be reached within the search
@@ -122,7 +122,7 @@ def episode_feedback(episode: RestToRestEpisode, hold: int = 1) -> Any:
     ``hold``: env steps each decision's action is held for. The ``lp`` reference policy, the guided
     expert and ``ejgym diagnose rest-to-rest`` all use it.
     """
-    from optimal.rest_to_rest_feedback import RestToRestFeedback
+    from optimal.rest_to_rest.feedback import RestToRestFeedback
 
     return RestToRestFeedback(
         episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=hold
@@ -249,8 +249,8 @@ class RestToRestProblem(Problem):
 
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
-        from optimal.discrete import solve_discrete_rest_to_rest
         from optimal.rest_to_rest import solve_rest_to_rest
+        from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
         task, joint = episode.task, episode.joint
         # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,

@@ -9,7 +9,7 @@ with the paper's masses, force bound and distance (Sect. V) but a stiffer, less 
 2. every three-switching extremal of the paper's construction (the roots of its eq. (22) that reach
    the target, :func:`optimal.rest_to_rest.three_switching_extremals`) is rejected by the certificate,
    the fastest of them with the places where :math:`u = -\mathrm{sign}\,\sigma` fails;
-3. the discrete-time LP of the same joint (:func:`optimal.discrete.solve_discrete_rest_to_rest`, a
+3. the discrete-time LP of the same joint (:func:`optimal.rest_to_rest.discrete.solve_discrete_rest_to_rest`, a
    method that knows no switching structure) arrives within a step of the certified time and well
    before the fastest three-switching extremal.
 
@@ -102,8 +102,8 @@ def _solution_record(solution: Any) -> dict[str, Any]:
 def three_switchings_erratum() -> dict[str, Any]:
     """The evidence against "always three switchings" for :data:`ERRATUM_JOINT` (JSON-ready)."""
     from envs.rest_to_rest_task import make_rest_to_rest_task
-    from optimal.discrete import solve_discrete_rest_to_rest
     from optimal.rest_to_rest import solve_rest_to_rest, three_switching_extremals
+    from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
     started = time.perf_counter()
     joint = ViscoElasticJoint(**ERRATUM_JOINT)

@@ -16,7 +16,7 @@ from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indi
 
 DESCRIPTION = (
     "Time the indirect solver of seed 001 (optimal.vsa) for the presets of Sect. 4.4 beside the direct method "
-    "(optimal.vsa_direct) in one run: the median time of one solve over final times spread on (0, 4] s (target "
+    "(optimal.vsa.direct) in one run: the median time of one solve over final times spread on (0, 4] s (target "
     "<= 50 ms), a whole Fig. 6 curve of 200 final times per spring (target <= 10 s), and the direct method's median "
     "on a few of the same final times with the largest relative difference of the optima; with --feedback, the "
     "cost per decision of the re-solving feedback over one episode (and the same episode with reuse along the last "
@@ -38,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--feedback",
         action="store_true",
-        help="also run one episode (T = 2 s, dt = 0.01 s) of the re-solving feedback of optimal.vsa_feedback per spring: "
+        help="also run one episode (T = 2 s, dt = 0.01 s) of the re-solving feedback of optimal.vsa.feedback per spring: "
         "its cost per decision (median, max) and |phi(T)| against the open-loop optimum",
     )
     parser.add_argument("--json", action="store_true", help="print JSON (the default output is JSON too, indented)")
@@ -87,8 +87,8 @@ def bench_spring(spring: str, objective: str, solves: int, curve_points: int, di
 
 
 def bench_feedback(spring: str, objective: str, final_time: float = 2.0, dt: float = 0.01) -> dict[str, Any]:
-    """One episode of :class:`optimal.vsa_feedback.FeedbackPolicy` on the shared model, from the nominal start."""
-    from optimal.vsa_feedback import FeedbackPolicy
+    """One episode of :class:`optimal.vsa.feedback.FeedbackPolicy` on the shared model, from the nominal start."""
+    from optimal.vsa.feedback import FeedbackPolicy
 
     joint = preset_joint(spring)
     optimum = solve_indirect(PumpingProblem(joint, final_time, objective=objective))

@@ -13,12 +13,12 @@ import numpy as np
 
 from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
 from experiments.machine import machine_info
-from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
 DESCRIPTION = (
     "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
-    "side with the direct method (the LP of optimal.discrete on a fine grid with a tight goal box), their ratio "
+    "side with the direct method (the LP of optimal.rest_to_rest.discrete on a fine grid with a tight goal box), their ratio "
     "and the accuracy of each. With --convergence, also the table of N* dt against t_f* for "
     "the env's goal box as dt and the tolerance shrink."
 )
@@ -140,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
     if args.feedback:
-        from optimal.rest_to_rest_feedback import benchmark_episode, benchmark_nominal_episode
+        from optimal.rest_to_rest.feedback import benchmark_episode, benchmark_nominal_episode
 
         out["feedback"] = benchmark_nominal_episode("A", 0.05)
         # after a disturbance the previous decision's bound is lost: the search that the dual bounds speed up

@@ -27,7 +27,7 @@ def diagnose(path: Path, episode_index: int = 0) -> dict[str, Any]:
     from agents.problems import problem_of
     from agents.problems.rest_to_rest import episode_feedback
     from experiments.report_tools import decision_period
-    from optimal.rest_to_rest_feedback import earliest_arrivals
+    from optimal.rest_to_rest.feedback import earliest_arrivals
 
     try:
         run = json.loads(path.read_text())

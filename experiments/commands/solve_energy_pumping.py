@@ -12,8 +12,8 @@ import numpy as np
 
 from envs.models.vsa import DEFAULT_INITIAL_STATE, SPRING_PRESETS, VariableStiffnessJoint, preset_joint
 from optimal.vsa import MAX_GRID_POINTS, METHODS, IndirectDiagnostics, IndirectSolver, PumpingProblem, solve_pumping
-from optimal.vsa_costate import kernel_for
-from optimal.vsa_result import PumpingCurve, PumpingSolution
+from optimal.vsa.costate import kernel_for
+from optimal.vsa.result import PumpingCurve, PumpingSolution
 
 DESCRIPTION = (
     "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "

@@ -8,8 +8,8 @@ import math
 from typing import Any
 
 from envs.rest_to_rest_task import DEFAULT_TOLERANCE, PRESETS, make_rest_to_rest_task
-from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
 DESCRIPTION = (
     "Solve the time-optimal rest-to-rest motion of the two-mass visco-elastic joint (seed 000) and prove it with "

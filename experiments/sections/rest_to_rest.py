@@ -98,7 +98,7 @@ class RestToRestSection(ReportSection):
         return [
             "A score t_lp/t is N*/N for an arrival after N env steps, so it moves in steps. An agent that decides "
             "every few env steps can do no better than the optimum of its own decision period "
-            "(`optimal.discrete.solve_held_rest_to_rest`).",
+            "(`optimal.rest_to_rest.discrete.solve_held_rest_to_rest`).",
             "",
             *parts,
             "",

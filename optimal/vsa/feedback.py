@@ -49,8 +49,8 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.vsa import VariableStiffnessJoint
 from optimal.vsa import IndirectDiagnostics, IndirectSolver, Objective, PumpingSolution
-from optimal.vsa_costate import kernel_for
-from optimal.vsa_problem import validate_objective
+from optimal.vsa.costate import kernel_for
+from optimal.vsa.problem import validate_objective
 
 __all__ = ["Decision", "FeedbackPolicy"]
 

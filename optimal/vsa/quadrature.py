@@ -12,7 +12,7 @@ import numpy.typing as npt
 from scipy import integrate
 
 from envs.models.vsa import SpringProfile
-from optimal.vsa_kernel import ArcKernel, _as_array, _unit_interval
+from optimal.vsa.kernel import ArcKernel, _as_array, _unit_interval
 
 FloatArray = npt.NDArray[np.float64]
 

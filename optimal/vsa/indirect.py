@@ -4,7 +4,7 @@ Each candidate ``label`` traces a continuous curve :math:`(t_L(\psi_0), \phi_L(\
 costate direction; for a final time :math:`T` the solver tabulates the candidates on a grid of :math:`\psi_0`
 (refined at the folds of :math:`t_L`, where two roots could hide between nodes), brackets every root of
 :math:`t_L(\psi_0) = T`, pins the promising ones down by regula falsi and returns the candidate with the
-largest objective that passes its consistency check (:mod:`optimal.vsa_certificate`: the schedule re-simulated
+largest objective that passes its consistency check (:mod:`optimal.vsa.certificate`: the schedule re-simulated
 with the shared model; not a proof of optimality, which the direct method cross-checks).
 """
 
@@ -21,11 +21,11 @@ import numpy.typing as npt
 
 from envs.models import validation
 from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
-from optimal.vsa_certificate import certified_solution, energy_limit_message, failed_solution
-from optimal.vsa_problem import Objective, PumpingProblem
-from optimal.vsa_profiles import ProfilePair
-from optimal.vsa_result import PumpingCurve, PumpingSolution
-from optimal.vsa_walk import Candidates, ExtremalWalk
+from optimal.vsa.certificate import certified_solution, energy_limit_message, failed_solution
+from optimal.vsa.problem import Objective, PumpingProblem
+from optimal.vsa.profiles import ProfilePair
+from optimal.vsa.result import PumpingCurve, PumpingSolution
+from optimal.vsa.walk import Candidates, ExtremalWalk
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -331,7 +331,7 @@ class IndirectSolver:
         return first_failure
 
     def curve(self, final_times: npt.ArrayLike) -> PumpingCurve:
-        """The optimal objective at every final time (Fig. 6), from one table of candidates (:mod:`optimal.vsa_curve`)."""
-        from optimal.vsa_curve import indirect_curve
+        """The optimal objective at every final time (Fig. 6), from one table of candidates (:mod:`optimal.vsa.curve`)."""
+        from optimal.vsa.curve import indirect_curve
 
         return indirect_curve(self, final_times)

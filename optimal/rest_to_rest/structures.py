@@ -8,7 +8,7 @@ the solver starts from:
 - the three-switching law :math:`u = +1, -1, +1, -1` of eq. (17)-(19) in logit coordinates of
   :math:`p = 1/\alpha` and :math:`w = 1/\beta - 1/\alpha` (:meth:`_SolverBase.three_candidate`), with the
   residual of the conditions (22) and its analytic Jacobian, and the coarse scans of the
-  :math:`(\alpha, \beta)` region that seed Newton (:mod:`optimal.rest_to_rest_newton`);
+  :math:`(\alpha, \beta)` region that seed Newton (:mod:`optimal.rest_to_rest.newton`);
 - the single switching at :math:`t_f/2` (the rigid body's, optimal for :math:`d = 0` and a motion
   matching the natural period);
 - the antisymmetric three-switching extremal of the undamped joint, from one scalar equation.

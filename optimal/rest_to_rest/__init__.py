@@ -68,11 +68,11 @@ period (two ultra-short pulse pairs). The strategies, in order, stopping at the 
 
 If nothing certifies, the answer says so (``success=False``).
 
-**Where the parts are.** :mod:`optimal.rest_to_rest_structures` (the candidate structures and the
-scans of (22)), :mod:`optimal.rest_to_rest_newton` (Newton on the switching times),
-:mod:`optimal.rest_to_rest_certificate` (the certificate), :mod:`optimal.rest_to_rest_fallbacks`
+**Where the parts are.** :mod:`optimal.rest_to_rest.structures` (the candidate structures and the
+scans of (22)), :mod:`optimal.rest_to_rest.newton` (Newton on the switching times),
+:mod:`optimal.rest_to_rest.certificate` (the certificate), :mod:`optimal.rest_to_rest.fallbacks`
 (strategies 3, 4, 6 and 7); this module holds the result, the problem, the limits of double precision
-(:mod:`optimal.rest_to_rest_limits`) and the driver.
+(:mod:`optimal.rest_to_rest.limits`) and the driver.
 """
 
 from __future__ import annotations
@@ -87,9 +87,9 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint
-from optimal.rest_to_rest_fallbacks import _Fallbacks
-from optimal.rest_to_rest_limits import MAX_DECAY, MAX_PHASE, check_solvable  # noqa: F401 (re-exported)
-from optimal.rest_to_rest_structures import (  # noqa: F401 (re-exported: tests and callers import them from here)
+from optimal.rest_to_rest.fallbacks import _Fallbacks
+from optimal.rest_to_rest.limits import MAX_DECAY, MAX_PHASE, check_solvable  # noqa: F401 (re-exported)
+from optimal.rest_to_rest.structures import (  # noqa: F401 (re-exported: tests and callers import them from here)
     _SIGN_NOISE,
     RESIDUAL_TOLERANCE,
     ZERO_TOLERANCE,

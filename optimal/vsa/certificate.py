@@ -4,9 +4,9 @@ The switching schedule read off the extremal is re-simulated with the shared mod
 (``VariableStiffnessJoint.propagate``): the walked end state must be reproduced to 1e-7 and the
 end point must lie at the final time to 1e-9 max(1, T), or the answer says ``FAILED``. This is a
 consistency check of the costate walk (its events, jumps and end point agree with the model), not a
-proof of optimality: unlike the rest-to-rest certificate (:mod:`optimal.rest_to_rest_certificate`,
+proof of optimality: unlike the rest-to-rest certificate (:mod:`optimal.rest_to_rest.certificate`,
 which proves Pontryagin's conditions in floating point), it does not show that no other extremal is
-better. That is cross-checked by the independent direct method (:mod:`optimal.vsa_direct`). The
+better. That is cross-checked by the independent direct method (:mod:`optimal.vsa.direct`). The
 module keeps its name (``certified_solution``) for the code that imports it.
 """
 
@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from envs.models.vsa import VariableStiffnessJoint
-from optimal.vsa_result import ArcRecord, IndirectDiagnostics, PumpingSolution
-from optimal.vsa_walk import ENERGY_LIMIT, Event, ExtremalWalk
+from optimal.vsa.result import ArcRecord, IndirectDiagnostics, PumpingSolution
+from optimal.vsa.walk import ENERGY_LIMIT, Event, ExtremalWalk
 
 __all__ = ["certified_solution", "energy_limit_message", "failed_solution"]
 

@@ -37,7 +37,7 @@ from envs.models import validation
 from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from envs.rest_to_rest_task import GoalBox, RestToRestTask
-from optimal.rest_to_rest_limits import check_solvable
+from optimal.rest_to_rest.limits import check_solvable
 
 FloatArray = npt.NDArray[np.float64]
 

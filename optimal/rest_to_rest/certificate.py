@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models.visco_elastic import ViscoElasticJoint
-from optimal.rest_to_rest_structures import _SIGN_NOISE, ZERO_TOLERANCE, _Candidate, _SolverBase
+from optimal.rest_to_rest.structures import _SIGN_NOISE, ZERO_TOLERANCE, _Candidate, _SolverBase
 
 FloatArray = npt.NDArray[np.float64]
 

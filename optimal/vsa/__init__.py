@@ -10,7 +10,7 @@ The method
 ----------
 Pontryagin's principle gives the bang-bang law :math:`u^* = -\mathrm{sgn}(\lambda_2^* x_1^*)`
 (eq. (13)); the costate is written along the deflection, arc by arc, with :math:`I`, :math:`C` and
-:math:`\Delta` of eq. (26)-(29) (:mod:`optimal.vsa_costate`). An extremal is fixed by the initial
+:math:`\Delta` of eq. (26)-(29) (:mod:`optimal.vsa.costate`). An extremal is fixed by the initial
 costate direction, which this module parameterises by the Prüfer angle
 
 .. math::
@@ -25,7 +25,7 @@ the zeros of :math:`\lambda_2` are where :math:`\psi` crosses a multiple of :mat
 :math:`L`-th zero depends continuously on :math:`\psi_0`, and ``label = L`` names it across the
 whole family.
 
-Walking an extremal (:class:`optimal.vsa_walk.ExtremalWalk`, vectorised over many :math:`\psi_0`) visits, per
+Walking an extremal (:class:`optimal.vsa.walk.ExtremalWalk`, vectorised over many :math:`\psi_0`) visits, per
 half-swing between turning points, at most three events (eq. (30)-(40)):
 
 * the zero of :math:`\lambda_2` at :math:`I(\bar x^*) = -r` (30), if it lies ahead: a switching,
@@ -36,7 +36,7 @@ half-swing between turning points, at most three events (eq. (30)-(40)):
   :math:`\lambda'_{20} \ne 0`; a switching with (39)-(40) if :math:`\lambda'_{20} = 0`.
 
 The time between events is eq. (18) in closed form (:meth:`ArcKernel.phase`); the events and their jumps
-are :mod:`optimal.vsa_switching`.
+are :mod:`optimal.vsa.switching`.
 
 Candidates (Sect. 4.4): the terminal condition of (11)-(12) is :math:`\lambda_2(T) = 0`,
 :math:`\lambda_1(T) = \mp1` for the deflection, so a candidate end point is a zero of
@@ -47,19 +47,19 @@ Candidates (Sect. 4.4): the terminal condition of (11)-(12) is :math:`\lambda_2(
 :math:`(t_L(\psi_0), \phi_L(\psi_0))`; for a final time :math:`T` the solver brackets every root of
 :math:`t_L(\psi_0) = T` on a grid of :math:`\psi_0` (refined at the folds of :math:`t_L`, where two
 roots could hide between nodes), pins the promising ones down by regula falsi, and returns the
-candidate with the largest objective (:mod:`optimal.vsa_indirect`). Every answer is re-simulated with the
+candidate with the largest objective (:mod:`optimal.vsa.indirect`). Every answer is re-simulated with the
 shared model (``VariableStiffnessJoint.propagate``), the check the result carries
-(:mod:`optimal.vsa_certificate`): a consistency check of the costate walk (the schedule read off the
+(:mod:`optimal.vsa.certificate`): a consistency check of the costate walk (the schedule read off the
 extremal reproduces the walked end state at the final time), not a proof of optimality like the
-rest-to-rest certificate of :mod:`optimal.rest_to_rest_certificate`; that the chosen candidate is the
+rest-to-rest certificate of :mod:`optimal.rest_to_rest.certificate`; that the chosen candidate is the
 best is cross-checked by the independent direct method (``method="direct"``). The curve of Fig. 6 is
-:mod:`optimal.vsa_curve`.
+:mod:`optimal.vsa.curve`.
 
 One problem, a method, one result
 ---------------------------------
 :func:`solve_pumping` solves a :class:`PumpingProblem` by a method named in :data:`METHODS`:
 ``"indirect"`` (this method, :func:`solve_indirect`) or ``"direct"`` (multi-start over switching
-times, :func:`optimal.vsa_direct.solve_direct`, independent of the costate). Both return a
+times, :func:`optimal.vsa.direct.solve_direct`, independent of the costate). Both return a
 :class:`PumpingSolution` with scipy's ``success``, ``message``, ``nit`` and ``fun``; what only one
 method knows is in ``solution.diagnostics`` (:class:`IndirectDiagnostics` or
 :class:`DirectDiagnostics`).
@@ -71,12 +71,12 @@ from collections.abc import Callable
 from typing import Any
 
 from envs.models.vsa import SPRING_PRESETS, preset_joint
-from optimal.vsa_curve import optimal_curve
-from optimal.vsa_direct import solve_direct
-from optimal.vsa_indirect import DEFAULT_GRID_POINTS, MAX_GRID_POINTS, IndirectSolver
-from optimal.vsa_problem import Objective, PumpingProblem
-from optimal.vsa_result import ArcRecord, DirectDiagnostics, IndirectDiagnostics, PumpingCurve, PumpingSolution
-from optimal.vsa_walk import ENERGY_LIMIT
+from optimal.vsa.curve import optimal_curve
+from optimal.vsa.direct import solve_direct
+from optimal.vsa.indirect import DEFAULT_GRID_POINTS, MAX_GRID_POINTS, IndirectSolver
+from optimal.vsa.problem import Objective, PumpingProblem
+from optimal.vsa.result import ArcRecord, DirectDiagnostics, IndirectDiagnostics, PumpingCurve, PumpingSolution
+from optimal.vsa.walk import ENERGY_LIMIT
 
 __all__ = [
     "ENERGY_LIMIT",
@@ -118,7 +118,7 @@ def solve_pumping(problem: PumpingProblem, method: str = "indirect", **options: 
     """Solve ``problem`` by ``method`` (a key of :data:`METHODS`), passing ``options`` to it.
 
     ``"indirect"`` takes ``grid_points``; ``"direct"`` takes the options of
-    :func:`optimal.vsa_direct.solve_direct` (``max_switches``, ``random_starts``, ``polish``, ``seed``, ...).
+    :func:`optimal.vsa.direct.solve_direct` (``max_switches``, ``random_starts``, ``polish``, ``seed``, ...).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")

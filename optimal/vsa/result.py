@@ -2,7 +2,7 @@ r"""The result types of the VSA solvers: one :class:`PumpingSolution` whatever t
 
 Method-specific diagnostics live in a typed sub-object, :attr:`PumpingSolution.diagnostics`:
 :class:`IndirectDiagnostics` (the costate of the extremal, its re-simulation check, its arcs) for the indirect method of
-:mod:`optimal.vsa_indirect`, :class:`DirectDiagnostics` for the direct method of :mod:`optimal.vsa_direct`, or
+:mod:`optimal.vsa.indirect`, :class:`DirectDiagnostics` for the direct method of :mod:`optimal.vsa.direct`, or
 ``None`` when no candidate was found.
 """
 
@@ -85,7 +85,7 @@ class DirectDiagnostics:
 
 @dataclass(frozen=True)
 class PumpingSolution:
-    """The optimum of a :class:`optimal.vsa_problem.PumpingProblem` by any method, re-simulated with the shared model."""
+    """The optimum of a :class:`optimal.vsa.problem.PumpingProblem` by any method, re-simulated with the shared model."""
 
     success: bool
     """True when the method found an answer that passes its checks (see ``message``; a check, not a proof of optimality)."""

@@ -8,7 +8,7 @@ r"""The fallback strategies of the rest-to-rest solver, for joints where three s
   is violated;
 - :meth:`_Fallbacks.two_switching`: the reduced two-switching control of an extremely overdamped joint.
 
-Every answer they produce is certified by :mod:`optimal.rest_to_rest_certificate` or rejected.
+Every answer they produce is certified by :mod:`optimal.rest_to_rest.certificate` or rejected.
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models.numerics import steps_covering
-from optimal.discrete import box_inflation_lp
-from optimal.rest_to_rest_certificate import _Certificate
-from optimal.rest_to_rest_newton import _Newton
-from optimal.rest_to_rest_structures import _alternating, _Candidate
+from optimal.rest_to_rest.certificate import _Certificate
+from optimal.rest_to_rest.discrete import box_inflation_lp
+from optimal.rest_to_rest.newton import _Newton
+from optimal.rest_to_rest.structures import _alternating, _Candidate
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -4,7 +4,7 @@ An extremal is fixed by its initial costate direction, the Prüfer angle
 :math:`\psi_0 = \operatorname{atan2}(\lambda_2(0), t_s\lambda_1(0))` (see :mod:`optimal.vsa`). The walk
 starts every extremal on its first arc (:meth:`ExtremalWalk.start`: eq. (26), (28) inverted at the
 initial state), then repeatedly finds the next event and applies its jump
-(:mod:`optimal.vsa_switching`, eq. (29)-(40)); the time between events is eq. (18) in closed form.
+(:mod:`optimal.vsa.switching`, eq. (29)-(40)); the time between events is eq. (18) in closed form.
 It records the candidate end points it meets: zeros of :math:`\lambda_2` left by a soft arc (the
 deflection), or zeros of :math:`\dot\lambda_2` (the link velocity), each with its Sturm ``label``.
 """
@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from optimal.vsa_costate import arc_costate
-from optimal.vsa_problem import Objective
-from optimal.vsa_profiles import ProfilePair
-from optimal.vsa_switching import (
+from optimal.vsa.costate import arc_costate
+from optimal.vsa.problem import Objective
+from optimal.vsa.profiles import ProfilePair
+from optimal.vsa.switching import (
     CROSS,
     TURN,
     ZERO,

@@ -12,7 +12,7 @@ Per half-swing between turning points an extremal meets at most three events (Se
 
 Every function works on a batch of extremals (:class:`WalkState`, one entry per initial costate
 direction) and changes only the entries selected by a mask, so that the walk of
-:mod:`optimal.vsa_walk` stays vectorised.
+:mod:`optimal.vsa.walk` stays vectorised.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import numpy.typing as npt
 
-from optimal.vsa_profiles import ProfilePair
+from optimal.vsa.profiles import ProfilePair
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

@@ -6,8 +6,8 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models.vsa import PowerSpring, SpringProfile, VariableStiffnessJoint
-from optimal.vsa_costate import kernel_for
-from optimal.vsa_kernel import ArcKernel
+from optimal.vsa.costate import kernel_for
+from optimal.vsa.kernel import ArcKernel
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -75,9 +75,9 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models.vsa import PowerSpring, SpringProfile
-from optimal.vsa_closed_forms import CubicKernel, LinearKernel, PowerKernel, power_turning_jump
-from optimal.vsa_kernel import ArcKernel, _as_array
-from optimal.vsa_quadrature import QuadratureKernel
+from optimal.vsa.closed_forms import CubicKernel, LinearKernel, PowerKernel, power_turning_jump
+from optimal.vsa.kernel import ArcKernel, _as_array
+from optimal.vsa.quadrature import QuadratureKernel
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -13,12 +13,12 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
-from optimal.vsa_certificate import energy_limit_message
-from optimal.vsa_problem import Objective
-from optimal.vsa_result import PumpingCurve
+from optimal.vsa.certificate import energy_limit_message
+from optimal.vsa.problem import Objective
+from optimal.vsa.result import PumpingCurve
 
 if TYPE_CHECKING:
-    from optimal.vsa_indirect import IndirectSolver
+    from optimal.vsa.indirect import IndirectSolver
 
 __all__ = ["indirect_curve", "optimal_curve"]
 
@@ -88,7 +88,7 @@ def optimal_curve(
     grid_points: int | None = None,
 ) -> PumpingCurve:
     r"""Max :math:`|\phi(T)|` (or :math:`|\dot\phi(T)|`) over ``final_times``: Fig. 6 of seed 001."""
-    from optimal.vsa_indirect import DEFAULT_GRID_POINTS, IndirectSolver
+    from optimal.vsa.indirect import DEFAULT_GRID_POINTS, IndirectSolver
 
     points = DEFAULT_GRID_POINTS if grid_points is None else grid_points
     return IndirectSolver(joint, initial_state, objective, grid_points=points).curve(final_times)

@@ -1,7 +1,7 @@
 r"""A direct method for the VSA problem of seed 001: switching times, many random starts, the shared model.
 
 Independent of the indirect method of :mod:`optimal.vsa` (it uses neither the costate nor
-eq. (18) nor :mod:`optimal.vsa_costate`): the control is parameterised as bang-bang with a first
+eq. (18) nor :mod:`optimal.vsa.costate`): the control is parameterised as bang-bang with a first
 sign :math:`u_0 \in \{-1, +1\}` and :math:`N` switching times :math:`0 \le t_1 \le \dots \le t_N \le T`,
 the final state is computed with ``VariableStiffnessJoint.propagate`` (exact for the linear and
 cubic pairs, DOP853 otherwise), and :math:`|\phi(T)|` (or :math:`|\dot\phi(T)|`) is maximised by
@@ -40,8 +40,8 @@ import numpy.typing as npt
 from scipy import optimize
 
 from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
-from optimal.vsa_problem import PumpingProblem
-from optimal.vsa_result import DirectDiagnostics, PumpingSolution
+from optimal.vsa.problem import PumpingProblem
+from optimal.vsa.result import DirectDiagnostics, PumpingSolution
 
 FloatArray = npt.NDArray[np.float64]
 

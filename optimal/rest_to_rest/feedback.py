@@ -2,7 +2,7 @@ r"""Optimal feedback for the rest-to-rest environment: the exact discrete-time o
 
 At every decision the controller computes :math:`N^*(x)`, the least number of steps of the
 environment's zero-order hold after which the state can be in its goal box, and the first action of
-a control sequence that achieves it (the box-inflation LP of :mod:`optimal.discrete`, which lands
+a control sequence that achieves it (the box-inflation LP of :mod:`optimal.rest_to_rest.discrete`, which lands
 deepest inside the box). Re-solved at every decision from the measured state (receding horizon),
 this is the Bellman-optimal policy of the environment: on a nominal episode from rest it arrives in
 exactly :math:`N^*` steps, and after a disturbance it re-plans from where the joint is.
@@ -19,7 +19,7 @@ cover the distance to the box with the speed and the full acceleration), and the
 action in between (an action repeat, as :class:`envs.wrappers.ActionRepeat` plays it: the goal box
 is still checked after every env step). :math:`N^*_h(x)` is then the least number of env steps to
 the box over sequences held on blocks of ``h`` steps from now (the LP on block sums,
-:func:`optimal.discrete.least_inflation`); the rigid-body bound and, from rest, the env's own
+:func:`optimal.rest_to_rest.discrete.least_inflation`); the rigid-body bound and, from rest, the env's own
 :math:`N^*` stay lower bounds, and the search goes up from them. ``decide`` must then be called
 once per decision, every ``h`` env steps.
 
@@ -35,7 +35,7 @@ usually decides (with held controls the prediction is ``h`` steps ahead and the 
 
 **Dual bounds.** That upward search crosses every horizon between :math:`n_{lo}(x)` (a rigid-body
 bound, some 50 steps below :math:`N^*` early in an episode of case A at 0.05 s) and :math:`N^*`, and
-each is infeasible. Most are proved so without an LP (:class:`optimal.discrete.HorizonLPs`): the least
+each is infeasible. Most are proved so without an LP (:class:`optimal.rest_to_rest.discrete.HorizonLPs`): the least
 inflation is :math:`s^*(N) = \min_{|u| \le 1} \|C_N u + o_N(x)\|_\infty \ge y^\top o_N(x) - \|C_N^\top y\|_1` for every
 :math:`\|y\|_1 \le 1` (weak duality), so the dual vector of an LP solved earlier (at this horizon or the
 one below, from an earlier state) proves :math:`s^*(N) > 1` at the cost of a matrix-vector product
@@ -58,7 +58,7 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from envs.rest_to_rest_task import RestToRestTask
-from optimal.discrete import MAX_LP_STEPS, HorizonLPs, check_lp_steps, solve_discrete_rest_to_rest
+from optimal.rest_to_rest.discrete import MAX_LP_STEPS, HorizonLPs, check_lp_steps, solve_discrete_rest_to_rest
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -92,7 +92,8 @@ class FeedbackDecision:
     solve_time: float = field(default=0.0, compare=False)
     """Wall-clock time of the decision in s."""
     skipped: int = 0
-    """Horizons below :math:`N^*` proved infeasible by a dual bound instead of an LP (:class:`optimal.discrete.HorizonLPs`)."""
+    """Horizons below :math:`N^*` proved infeasible by a dual bound instead of an LP
+    (:class:`optimal.rest_to_rest.discrete.HorizonLPs`)."""
 
 
 class RestToRestFeedback:
@@ -200,7 +201,7 @@ class RestToRestFeedback:
         """The first feasible N from ``low`` up (exact when ``low`` is a lower bound on N*).
 
         A horizon that a dual direction of an earlier LP proves infeasible is passed without an LP
-        (:meth:`optimal.discrete.HorizonLPs.proved_infeasible`): after a disturbance most of the
+        (:meth:`optimal.rest_to_rest.discrete.HorizonLPs.proved_infeasible`): after a disturbance most of the
         horizons between the rigid-body bound and :math:`N^*` are, at a matrix-vector product each.
         """
         if self._lps is None:

@@ -1,8 +1,8 @@
 r"""The interface of the costate functions of one spring profile along an arc: :class:`ArcKernel`.
 
 The functions (:math:`I`, :math:`C`, :math:`\Delta`, the phase :math:`\Theta` of eq. (18) and their inverses)
-are defined and derived in :mod:`optimal.vsa_costate`; the closed forms of Table 1 of seed 001 are in
-:mod:`optimal.vsa_closed_forms`, the quadrature for any other profile in :mod:`optimal.vsa_quadrature`.
+are defined and derived in :mod:`optimal.vsa.costate`; the closed forms of Table 1 of seed 001 are in
+:mod:`optimal.vsa.closed_forms`, the quadrature for any other profile in :mod:`optimal.vsa.quadrature`.
 """
 
 from __future__ import annotations

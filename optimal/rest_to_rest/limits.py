@@ -1,7 +1,7 @@
 r"""What double precision can solve: the limits on the stiffness and the damping of the rest-to-rest problem.
 
 Used by the certified solver (:class:`optimal.rest_to_rest.RestToRestProblem`) and the env's discrete
-optimum (:func:`optimal.discrete.solve_discrete_rest_to_rest`); see ``docs/rest_to_rest_solver.md``.
+optimum (:func:`optimal.rest_to_rest.discrete.solve_discrete_rest_to_rest`); see ``docs/rest_to_rest_solver.md``.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from envs.models.visco_elastic import ViscoElasticJoint
-from optimal.rest_to_rest_structures import RESIDUAL_TOLERANCE
+from optimal.rest_to_rest.structures import RESIDUAL_TOLERANCE
 
 MAX_PHASE = RESIDUAL_TOLERANCE / np.finfo(float).eps
 r"""Largest :math:`\omega t_R` (rad, :math:`t_R = 2T` the rigid-body time) the solver accepts, about 4.5e6.

@@ -3,7 +3,7 @@ r"""Newton's method on the switching times of the rest-to-rest problem (seed 000
 - :meth:`_Newton.newton_three`: damped Newton on the two conditions (22),
   :math:`\phi(t_f) = \dot\phi(t_f) = 0`, of the three-switching law in logit coordinates (the rigid
   body's conditions hold for every admissible :math:`(\alpha, \beta)` by eq. (24)-(27)), with the
-  analytic Jacobian of :mod:`optimal.rest_to_rest_structures`;
+  analytic Jacobian of :mod:`optimal.rest_to_rest.structures`;
 - :meth:`_Newton.levenberg_marquardt_three`: the same equations by Levenberg-Marquardt, where Newton's
   steps are too poorly conditioned (strongly overdamped joints);
 - :meth:`_Newton.newton_general`: Newton on the square system of any number of switchings,
@@ -18,7 +18,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from optimal.rest_to_rest_structures import _Candidate, _SolverBase
+from optimal.rest_to_rest.structures import _Candidate, _SolverBase
 
 FloatArray = npt.NDArray[np.float64]
 

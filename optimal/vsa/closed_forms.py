@@ -4,7 +4,7 @@ For :math:`\tau = c\phi^n` the normalised functions do not depend on the amplitu
 :math:`sI = \bar x`, :math:`C = -s/\bar x`, :math:`\Delta = 0`, :math:`\Theta = \arcsin\bar x`; cubic:
 :math:`sI = (\bar x + sF)/2`, :math:`C = F/2 - s/(2\bar x^3)` (not Table 1's :math:`(F - s)/(2\bar x^3)`),
 :math:`\Delta = K(-1)`, :math:`\Theta = F(\bar x; j)`; any odd :math:`n` by Gauss hypergeometric functions
-(the derivation and the remarks on Table 1 are in :mod:`optimal.vsa_costate`).
+(the derivation and the remarks on Table 1 are in :mod:`optimal.vsa.costate`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import special
 
-from optimal.vsa_kernel import ArcKernel, _as_array, _unit_interval
+from optimal.vsa.kernel import ArcKernel, _as_array, _unit_interval
 
 FloatArray = npt.NDArray[np.float64]
 
