@@ -48,9 +48,10 @@ import numpy.typing as npt
 
 from envs.models import validation
 from envs.models.vsa import VariableStiffnessJoint
-from optimal.vsa import IndirectDiagnostics, IndirectSolver, Objective, PumpingSolution
 from optimal.vsa.costate import kernel_for
-from optimal.vsa.problem import validate_objective
+from optimal.vsa.indirect import IndirectSolver
+from optimal.vsa.problem import Objective, validate_objective
+from optimal.vsa.result import IndirectDiagnostics, PumpingSolution
 
 __all__ = ["Decision", "FeedbackPolicy"]
 
