@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
+from envs.models.goal_box import Discretisation, GoalBox, in_box
 from envs.models.numerics import maximum, sqrt, steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint
 
@@ -133,44 +134,6 @@ class Scales:
         return np.array([self.distance, self.deflection, self.speed, self.deflection_rate])
 
 
-@dataclass(frozen=True)
-class GoalBox:
-    """The goal set: the box ``|x - center| <= half_widths`` in the decoupled state ``(r, phi, r', phi')``.
-
-    The centre is rest at the target, ``(r_f, 0, 0, 0)``; the test itself is :func:`in_box`, the one
-    definition of the goal set that the environments, the LP and the scoring all use.
-    """
-
-    center: FloatArray
-    half_widths: FloatArray
-
-    def __post_init__(self) -> None:
-        """Check that the centre is a rest state."""
-        if np.any(np.asarray(self.center)[1:] != 0.0):
-            raise ValueError(f"the goal box is centred on a rest state (r_f, 0, 0, 0), got {self.center!r}")
-
-    def contains(self, state: npt.ArrayLike) -> npt.NDArray[np.bool_]:
-        """Whether states ``(..., 4)`` lie in the box (boundary included)."""
-        x = np.asarray(state)
-        return in_box(x[..., 0], x[..., 1], x[..., 2], x[..., 3], self.center[0], tuple(self.half_widths))
-
-    @property
-    def lower(self) -> FloatArray:
-        """Lower corner of the box."""
-        return self.center - self.half_widths
-
-    @property
-    def upper(self) -> FloatArray:
-        """Upper corner of the box."""
-        return self.center + self.half_widths
-
-
-def in_box(r: Any, phi: Any, v: Any, w: Any, target: Any, half_widths: tuple[float, float, float, float]) -> Any:
-    """The goal test ``|r - r_f| <= h_r, |phi| <= h_phi, |r'| <= h_v, |phi'| <= h_w`` on floats or arrays."""
-    h_r, h_phi, h_v, h_w = half_widths
-    return (abs(r - target) <= h_r) & (abs(phi) <= h_phi) & (abs(v) <= h_v) & (abs(w) <= h_w)
-
-
 def tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
     """Four goal-box tolerances (fractions of the scales) from one number or four, validated."""
     values = np.atleast_1d(np.asarray(tolerance, dtype=np.float64)) if not isinstance(tolerance, str) else None
@@ -264,6 +227,10 @@ class RestToRestTask:
         """The goal set for ``target`` (the nominal one by default): rest at ``r_f``, joint undeformed."""
         r_f = self.target if target is None else float(target)
         return GoalBox(center=np.array([r_f, 0.0, 0.0, 0.0]), half_widths=self.tolerance * self.scales.as_array())
+
+    def discretisation(self, target: float | None = None) -> Discretisation:
+        """What the discrete-time solvers need of this task: its step, the goal set for ``target``, its time limit."""
+        return Discretisation(dt=self.dt, goal_box=self.goal_box(target), max_steps=self.max_steps)
 
     def observation_bound(self) -> FloatArray:
         r"""Bounds on the observation, guaranteed from rest within the time limit.

@@ -12,8 +12,13 @@ from scipy.optimize import linprog
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest import ViscoElasticRestToRestEnv
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.rest_to_rest import solve_rest_to_rest
+from optimal.rest_to_rest import RestToRestProblem, solve_rest_to_rest
 from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
+
+
+def lp_problem(task):  # type: ignore[no-untyped-def]
+    """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
+    return RestToRestProblem(task.joint, task.target, task.discretisation())
 
 
 def independent_zoh(joint: ViscoElasticJoint, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +62,7 @@ CASES = [("A", 0.05), ("B", 0.05), ("C", 0.05), ("A", 0.02), ("C", 0.1)]
 @pytest.mark.parametrize(("case", "dt"), CASES)
 def test_replay_through_the_env_reaches_the_goal_in_exactly_n_star_steps(case, dt):
     task = make_rest_to_rest_task(case, dt=dt)
-    optimum = solve_discrete_rest_to_rest(task)
+    optimum = solve_discrete_rest_to_rest(lp_problem(task))
     assert optimum.success, optimum.message
     assert optimum.final_time == pytest.approx(optimum.steps * dt)
     actions = optimum.env_actions()
@@ -70,7 +75,7 @@ def test_replay_through_the_env_reaches_the_goal_in_exactly_n_star_steps(case, d
 @pytest.mark.parametrize(("case", "dt"), CASES[:3])
 def test_one_step_fewer_is_infeasible(case, dt):
     task = make_rest_to_rest_task(case, dt=dt)
-    optimum = solve_discrete_rest_to_rest(task)
+    optimum = solve_discrete_rest_to_rest(lp_problem(task))
     box = task.goal_box()
     assert optimum.inflation <= 1.0 < optimum.inflation_below
     assert not independently_feasible(task.joint, dt, optimum.steps - 1, np.zeros(4), box)
@@ -86,7 +91,7 @@ def test_random_joint_replay_and_infeasibility():
         rigid = ViscoElasticJoint(**joint_kwargs).rigid_body_time(target)
         dt = rigid / 120
         task = make_rest_to_rest_task(**joint_kwargs, target=target, dt=dt)
-        optimum = solve_discrete_rest_to_rest(task)
+        optimum = solve_discrete_rest_to_rest(lp_problem(task))
         assert optimum.success, optimum.message
         env = ViscoElasticRestToRestEnv(**joint_kwargs, target=target, dt=dt)
         steps, terminated = replay_in_env(env, optimum.env_actions())
@@ -97,7 +102,7 @@ def test_random_joint_replay_and_infeasibility():
 def test_from_a_moving_initial_state_the_search_goes_upward():
     task = make_rest_to_rest_task("B", dt=0.05)
     initial = np.array([1.0, 0.5, 0.8, -0.3])
-    optimum = solve_discrete_rest_to_rest(task, initial_state=initial)
+    optimum = solve_discrete_rest_to_rest(lp_problem(task), initial_state=initial)
     assert optimum.success and not optimum.monotone
     env = ViscoElasticRestToRestEnv(case="B", dt=0.05)
     steps, terminated = replay_in_env(env, optimum.env_actions(), options={"initial_decoupled_state": initial})
@@ -108,31 +113,31 @@ def test_from_a_moving_initial_state_the_search_goes_upward():
 
 def test_n_star_dt_converges_to_the_continuous_optimum():
     """With a tight box, N* dt is within about a step of t_f* (the box and the grid both shrink)."""
-    continuous = solve_rest_to_rest(ViscoElasticJoint(k=2.0), 10.0).final_time
+    continuous = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=2.0), 10.0)).final_time
     errors = []
     for dt in (0.05, 0.02, 0.01):
-        optimum = solve_discrete_rest_to_rest(make_rest_to_rest_task("C", dt=dt, tolerance=1e-4))
+        optimum = solve_discrete_rest_to_rest(lp_problem(make_rest_to_rest_task("C", dt=dt, tolerance=1e-4)))
         errors.append(abs(optimum.final_time - continuous))
         assert errors[-1] <= 1.5 * dt
     # The loose default box lets the discrete optimum arrive early, never later than t_f* + dt.
-    loose = solve_discrete_rest_to_rest(make_rest_to_rest_task("C", dt=0.01))
+    loose = solve_discrete_rest_to_rest(lp_problem(make_rest_to_rest_task("C", dt=0.01)))
     assert loose.final_time <= continuous + 0.01
 
 
 def test_unreachable_within_the_step_limit_says_so():
     task = make_rest_to_rest_task("A", dt=0.05)
-    optimum = solve_discrete_rest_to_rest(task, max_steps=50)
+    optimum = solve_discrete_rest_to_rest(lp_problem(task), max_steps=50)
     assert not optimum.success and optimum.steps == 0 and "not reachable" in optimum.message
     assert math.isnan(optimum.final_time)
 
 
 def test_bad_input_raises_value_error():
     task = make_rest_to_rest_task("A")
-    with pytest.raises(ValueError, match="task"):
+    with pytest.raises(ValueError, match="problem"):
         solve_discrete_rest_to_rest("A")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="max_steps"):
-        solve_discrete_rest_to_rest(task, max_steps=0)
+        solve_discrete_rest_to_rest(lp_problem(task), max_steps=0)
     with pytest.raises(ValueError, match="initial_state"):
-        solve_discrete_rest_to_rest(task, initial_state=[0.0, 1.0])
+        solve_discrete_rest_to_rest(lp_problem(task), initial_state=[0.0, 1.0])
     with pytest.raises(ValueError, match="target"):
-        solve_discrete_rest_to_rest(task, target=0.0)
+        solve_discrete_rest_to_rest(RestToRestProblem(task.joint, 0.0, task.discretisation(0.0)))

@@ -17,7 +17,7 @@ from envs.models.visco_elastic import ViscoElasticJoint
 from experiments.benchmark import BenchmarkRun, Protocol
 from experiments.cli import main
 from experiments.report import build_report
-from optimal.rest_to_rest import solve_rest_to_rest, three_switching_extremals
+from optimal.rest_to_rest import RestToRestProblem, solve_rest_to_rest, three_switching_extremals
 
 ERRATA_PROBLEMS = ("rest-to-rest", "energy-pumping", "throwing")
 PAPER_ENERGIES = {"linear": 26.8, "cubic": 122.0}  # seed 001, Sect. 4.4, as printed
@@ -84,7 +84,7 @@ def minus_u_sigma(joint, costate, switching_times, signs, final_time, points=400
 def test_the_errata_joint_has_a_certified_optimum_with_at_least_five_switchings():
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
     assert joint.eigenvalue_case == "complex"  # where Theorem 1 of seed 000 bounds nothing
-    solution = solve_rest_to_rest(joint, ERRATUM_TARGET)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))
     assert solution.success and solution.certified, solution.message
     assert solution.switching_times.size >= 5
     # Independently: the control reaches the target at rest (scipy's expm), sigma vanishes at the switching times
@@ -101,8 +101,8 @@ def test_the_errata_joint_has_a_certified_optimum_with_at_least_five_switchings(
 
 def test_every_three_switching_extremal_is_rejected_and_the_fastest_fails_the_sign_condition_independently():
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
-    optimum = solve_rest_to_rest(joint, ERRATUM_TARGET)
-    extremals = three_switching_extremals(joint, ERRATUM_TARGET)
+    optimum = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))
+    extremals = three_switching_extremals(RestToRestProblem(joint, ERRATUM_TARGET))
     assert extremals and not any(extremal.certified or extremal.success for extremal in extremals)
     assert [e.final_time for e in extremals] == sorted(e.final_time for e in extremals)
     best = extremals[0]
@@ -129,7 +129,7 @@ def test_the_errata_file_of_seed_000_holds_the_optimum_the_rejected_candidate_an
     assert data["problem"] == "rest-to-rest"
     erratum = data["three_switchings"]
     optimum, best, lp = erratum["optimum"], erratum["three_switching"]["best"], erratum["lp"]
-    solution = solve_rest_to_rest(ViscoElasticJoint(**erratum["joint"]), erratum["target"])
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(**erratum["joint"]), erratum["target"]))
     assert optimum["final_time"] == solution.final_time and optimum["certified"]
     assert optimum["switchings"] >= 5 and optimum["switching_function"]["violations"] == []
     assert optimum["switching_function"]["sign_changes"] == optimum["switchings"]
@@ -262,6 +262,6 @@ def test_the_vsa_check_is_named_a_consistency_check_not_a_certificate(capsys):
 )
 def test_three_switching_extremals_refuses_bad_options_by_name(kwargs, name):
     with pytest.raises(ValueError, match=f"^{name} must be"):
-        three_switching_extremals(ViscoElasticJoint(**ERRATUM_JOINT), ERRATUM_TARGET, **kwargs)
+        three_switching_extremals(RestToRestProblem(ViscoElasticJoint(**ERRATUM_JOINT), ERRATUM_TARGET), **kwargs)
     with pytest.raises(ValueError, match="target"):
-        three_switching_extremals(ViscoElasticJoint(**ERRATUM_JOINT), 0.0)
+        three_switching_extremals(RestToRestProblem(ViscoElasticJoint(**ERRATUM_JOINT), 0.0))

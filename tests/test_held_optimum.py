@@ -11,12 +11,18 @@ import pytest
 import envs  # noqa: F401
 from envs.rest_to_rest_task import make_rest_to_rest_task
 from envs.wrappers import ActionRepeat
+from optimal.rest_to_rest import RestToRestProblem
 from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest, solve_held_rest_to_rest
+
+
+def lp_problem(task):  # type: ignore[no-untyped-def]
+    """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
+    return RestToRestProblem(task.joint, task.target, task.discretisation())
 
 
 def test_holding_one_step_is_the_env_optimum():
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
-    held, unheld = solve_held_rest_to_rest(task, 1), solve_discrete_rest_to_rest(task)
+    held, unheld = solve_held_rest_to_rest(lp_problem(task), 1), solve_discrete_rest_to_rest(lp_problem(task))
     assert held.steps == unheld.steps == 182
 
 
@@ -24,8 +30,8 @@ def test_holding_one_step_is_the_env_optimum():
 def test_the_held_optimum_plays_in_the_env_under_the_action_repeat(case):
     env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
     task = env.unwrapped.task
-    held = solve_held_rest_to_rest(task, 4)
-    assert held.success and held.steps >= solve_discrete_rest_to_rest(task).steps
+    held = solve_held_rest_to_rest(lp_problem(task), 4)
+    assert held.success and held.steps >= solve_discrete_rest_to_rest(lp_problem(task)).steps
     env.reset(seed=0)
     decisions = held.controls[::4]
     played = 0
@@ -45,7 +51,7 @@ def test_against_an_exhaustive_search_of_bang_bang_held_controls():
     # no LP-feasible N below it may exist
     task = make_rest_to_rest_task(m=1.0, b=1.0, k=1.0, d=1.0, target=1.0, dt=0.25, tolerance=0.2)
     hold = 2
-    held = solve_held_rest_to_rest(task, hold)
+    held = solve_held_rest_to_rest(lp_problem(task), hold)
     assert held.success
     best = None
     for decisions in range(1, held.steps // hold + 3):
@@ -71,7 +77,7 @@ def test_against_an_exhaustive_search_of_bang_bang_held_controls():
 def test_a_bad_hold_is_refused_by_name(hold):
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
     with pytest.raises(ValueError, match="hold must be an integer >= 1"):
-        solve_held_rest_to_rest(task, hold)
+        solve_held_rest_to_rest(lp_problem(task), hold)
 
 
 @pytest.mark.parametrize("case", ["A", "C"])
@@ -80,7 +86,7 @@ def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(c
 
     env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
     task = env.unwrapped.task
-    feedback = RestToRestFeedback(task, hold=4)
+    feedback = RestToRestFeedback(lp_problem(task), hold=4)
     env.reset(seed=0)
     warm = []
     while True:
@@ -90,7 +96,7 @@ def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(c
         if terminated or truncated:
             break
     assert terminated
-    assert round(info["time"] / task.dt) == solve_held_rest_to_rest(task, 4).steps
+    assert round(info["time"] / task.dt) == solve_held_rest_to_rest(lp_problem(task), 4).steps
     assert all(warm[1:])  # nominal: every later decision is the predicted state, one LP each
 
 
@@ -99,7 +105,7 @@ def test_the_held_feedback_from_a_moving_state_matches_a_cold_search():
     from optimal.rest_to_rest.feedback import RestToRestFeedback
 
     task = gym.make("ViscoElasticRestToRestB-v0").unwrapped.task
-    feedback = RestToRestFeedback(task, hold=4)
+    feedback = RestToRestFeedback(lp_problem(task), hold=4)
     state = np.array([3.0, 0.2, 1.0, -0.3])
     decision = feedback.decide(state)
     box = task.goal_box(None)
@@ -115,4 +121,4 @@ def test_a_bad_hold_of_the_feedback_is_refused_by_name():
 
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
     with pytest.raises(ValueError, match="hold must be an integer >= 1"):
-        RestToRestFeedback(task, hold=0)
+        RestToRestFeedback(lp_problem(task), hold=0)

@@ -123,9 +123,11 @@ def test_the_decision_period_expert_arrives_within_a_decision_of_the_env_optimum
     # the held LP arrives within one decision of the env's own N* dt (9.1 s on preset A), never before it
     assert optimum.lp_time - 1e-9 <= info["time"] <= optimum.lp_time + 4 * env.unwrapped.task.dt + 1e-9
     # and exactly when the best policy deciding every 4 steps does (183 steps on A)
-    from optimal.rest_to_rest.discrete import solve_held_rest_to_rest
+    from optimal.rest_to_rest import RestToRestProblem, solve_held_rest_to_rest
 
-    assert round(info["time"] / env.unwrapped.task.dt) == solve_held_rest_to_rest(env.unwrapped.task, 4).steps
+    task = env.unwrapped.task
+    held = solve_held_rest_to_rest(RestToRestProblem(task.joint, task.target, task.discretisation()), 4)
+    assert round(info["time"] / task.dt) == held.steps
 
 
 def test_dagger_labels_states_the_expert_never_visits(tmp_path: Any) -> None:

@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from envs.rest_to_rest_task import make_rest_to_rest_task
+from experiments.commands.bench_rest_to_rest import benchmark_nominal_episode
+from optimal.rest_to_rest import RestToRestProblem
 from optimal.rest_to_rest.discrete import least_inflation, solve_discrete_rest_to_rest
-from optimal.rest_to_rest.feedback import RestToRestFeedback, benchmark_nominal_episode
+from optimal.rest_to_rest.feedback import RestToRestFeedback
+
+
+def lp_problem(task):  # type: ignore[no-untyped-def]
+    """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
+    return RestToRestProblem(task.joint, task.target, task.discretisation())
 
 LIMIT = 40
 
@@ -31,20 +38,21 @@ def test_n_star_from_any_state_matches_an_exhaustive_search(case):
         state = rng.uniform(-0.6, 0.6, 4) * scales + np.array([0.5 * task.target, 0, 0, 0])
         expected, feasible = exhaustive_least_steps(task, state)
         assert feasible  # the sampled states can all reach the box within LIMIT steps
-        feedback = RestToRestFeedback(task, max_steps=LIMIT)
+        feedback = RestToRestFeedback(lp_problem(task), max_steps=LIMIT)
         decision = feedback.decide(state)
         assert decision.steps == expected
         assert not decision.warm and decision.success
         assert 1 <= feedback.lower_bound(state) <= expected
         assert len(decision.controls) == expected and -1.0 <= decision.action <= 1.0
     # From rest the first decision is the env's discrete optimum (bisection is valid there).
-    decision = RestToRestFeedback(task, max_steps=LIMIT).decide(np.zeros(4))
-    assert decision.steps == solve_discrete_rest_to_rest(task).steps == exhaustive_least_steps(task, np.zeros(4))[0]
+    decision = RestToRestFeedback(lp_problem(task), max_steps=LIMIT).decide(np.zeros(4))
+    optimum = solve_discrete_rest_to_rest(lp_problem(task))
+    assert decision.steps == optimum.steps == exhaustive_least_steps(task, np.zeros(4))[0]
 
 
 def test_warm_decisions_agree_with_cold_ones_along_a_nominal_episode():
     task = make_rest_to_rest_task("A", dt=0.2)
-    feedback = RestToRestFeedback(task)
+    feedback = RestToRestFeedback(lp_problem(task))
     state = np.zeros(4)
     first = feedback.decide(state)
     steps = first.steps
@@ -57,19 +65,19 @@ def test_warm_decisions_agree_with_cold_ones_along_a_nominal_episode():
         decision = feedback.decide(state)
         assert decision.warm and decision.steps == steps - k
         if k in (1, steps // 2, steps - 2):
-            cold = RestToRestFeedback(task).decide(state)
+            cold = RestToRestFeedback(lp_problem(task)).decide(state)
             assert not cold.warm and cold.steps == decision.steps
         action = decision.action
 
 
 def test_a_disturbed_state_is_replanned_cold():
     task = make_rest_to_rest_task("A", dt=0.2)
-    feedback = RestToRestFeedback(task)
+    feedback = RestToRestFeedback(lp_problem(task))
     feedback.decide(np.zeros(4))
     pushed = np.array([0.3, 0.02, 0.4, -0.05])  # not where the first action leads
     decision = feedback.decide(pushed)
     assert not decision.warm and decision.success
-    assert decision.steps == RestToRestFeedback(task).decide(pushed).steps
+    assert decision.steps == RestToRestFeedback(lp_problem(task)).decide(pushed).steps
 
 
 def test_a_nominal_episode_arrives_in_exactly_n_star_steps():
@@ -82,9 +90,9 @@ def test_a_nominal_episode_arrives_in_exactly_n_star_steps():
 def test_bad_input_is_refused_by_name():
     task = make_rest_to_rest_task("A")
     with pytest.raises(ValueError, match="state"):
-        RestToRestFeedback(task).decide([0.0, np.nan, 0.0, 0.0])
+        RestToRestFeedback(lp_problem(task)).decide([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="max_steps"):
-        RestToRestFeedback(task, max_steps=0)
+        RestToRestFeedback(lp_problem(task), max_steps=0)
     from optimal.rest_to_rest.discrete import HorizonLPs
 
     for bad in ({"max_steps": 0}, {"max_steps": 2.5}, {"hold": 0}, {"hold": True}):
@@ -119,7 +127,7 @@ def test_horizons_skipped_by_dual_bounds_are_infeasible(hold):
     task = make_rest_to_rest_task("C", dt=0.5)
     scales = task.scales.as_array()
     rng = np.random.default_rng(11)
-    feedback = RestToRestFeedback(task, max_steps=LIMIT, hold=hold)
+    feedback = RestToRestFeedback(lp_problem(task), max_steps=LIMIT, hold=hold)
     skipped = 0
     for _ in range(10):
         state = rng.uniform(-0.6, 0.6, 4) * scales + np.array([rng.uniform(0.2, 0.8) * task.target, 0, 0, 0])

@@ -13,11 +13,16 @@ from optimal.rest_to_rest import MAX_DECAY, MAX_PHASE, RestToRestProblem, solve_
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS, replay, solve_discrete_rest_to_rest
 
 
+def lp_problem(task):  # type: ignore[no-untyped-def]
+    """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
+    return RestToRestProblem(task.joint, task.target, task.discretisation())
+
+
 def test_a_grid_finer_than_the_lp_bound_is_refused_naming_dt():
     """dt = 1e-9 s would need 6.3e9 steps (188 GiB of constraints): refused before anything is allocated."""
     task = make_rest_to_rest_task("A", dt=1e-9)
     with pytest.raises(ValueError, match=r"dt = 1e-09 s needs \d+ steps.*bounded to 10000 steps: dt must be >= 0.000632"):
-        solve_discrete_rest_to_rest(task)
+        solve_discrete_rest_to_rest(lp_problem(task))
     # The bound itself: the least dt the message admits is accepted (case A at 0.001 s: ~9250 steps).
     assert 9.25 / 0.001 < MAX_LP_STEPS
 
@@ -34,7 +39,7 @@ def test_cli_dt_too_fine_is_one_line_exit_2(capsys):
 def test_parameters_beyond_double_precision_are_refused_by_name(name, value):
     joint = ViscoElasticJoint(m=0.5, b=0.5, **{"k": 1.0, "d": 1.0, name: value})
     with pytest.raises(ValueError, match=rf"^{name} = .* {name} must lie in [\[(]0, [0-9.e+]+\] N"):
-        solve_rest_to_rest(joint, 10.0)
+        solve_rest_to_rest(RestToRestProblem(joint, 10.0))
 
 
 def test_the_precision_limits_follow_from_the_residual_tolerance_and_eps():
@@ -54,7 +59,7 @@ def test_the_precision_limits_follow_from_the_residual_tolerance_and_eps():
 
 def test_a_stiff_lightly_damped_joint_in_range_answers_quickly_and_honestly():
     """k = 1e8, d = 1 (omega T = 6e4) took over 15 minutes in the LP guess (3e5-step LPs); now bounded."""
-    solution = solve_rest_to_rest(ViscoElasticJoint(m=0.5, b=0.5, k=1e8, d=1.0), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=1e8, d=1.0), 10.0))
     assert solution.solve_time < 60.0
     assert solution.success == solution.certified
     if not solution.success:
@@ -69,12 +74,12 @@ def test_stiff_undamped_joint_is_certified_and_the_env_optimum_exists():
     inside a step leaves a deflection oscillation far larger than the 1 % box.
     """
     task = make_rest_to_rest_task("A", k=1e6, d=0.0)
-    solution = solve_rest_to_rest(task.joint, task.target)
+    solution = solve_rest_to_rest(RestToRestProblem(task.joint, task.target))
     assert solution.success and solution.certified, solution.message
     assert solution.final_time >= task.joint.rigid_body_time(task.target)
-    discrete = solve_discrete_rest_to_rest(task)
+    discrete = solve_discrete_rest_to_rest(lp_problem(task))
     assert discrete.success and discrete.steps == 126, discrete.message
-    first, _ = replay(task, task.joint, np.zeros(4), solution.env_actions(task.dt), task.target)
+    first, _ = replay(task.discretisation(), task.joint, np.zeros(4), solution.env_actions(task.dt))
     assert first == 0  # the step-mean replay never enters the box: not a solver failure
 
 
@@ -90,8 +95,8 @@ def test_a_goal_box_larger_than_the_reachable_deflection_is_refused():
 
 
 def test_every_result_type_has_scipys_fields():
-    solution = solve_rest_to_rest(ViscoElasticJoint(), 10.0)
-    discrete = solve_discrete_rest_to_rest(make_rest_to_rest_task("A"))
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(), 10.0))
+    discrete = solve_discrete_rest_to_rest(lp_problem(make_rest_to_rest_task("A")))
     for result in (solution, discrete):
         assert isinstance(result.success, bool) and isinstance(result.message, str) and isinstance(result.nit, int)
         assert result.fun == result.final_time
@@ -102,4 +107,4 @@ def test_the_env_optimum_refuses_the_same_parameters_by_name(name, value):
     """The LP used to fail inside linprog ("A_ub must not contain values inf, nan") for d = 1e300."""
     task = make_rest_to_rest_task("A", **{name: value})
     with pytest.raises(ValueError, match=rf"^{name} = .* {name} must lie in"):
-        solve_discrete_rest_to_rest(task)
+        solve_discrete_rest_to_rest(lp_problem(task))

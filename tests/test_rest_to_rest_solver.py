@@ -18,6 +18,11 @@ from envs.rest_to_rest_task import make_rest_to_rest_task
 from optimal.rest_to_rest import RestToRestProblem, solve_rest_to_rest
 from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
 
+
+def lp_problem(task):  # type: ignore[no-untyped-def]
+    """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
+    return RestToRestProblem(task.joint, task.target, task.discretisation())
+
 # Sect. V of seed 000, as printed: (k, t_f*, alpha*, beta*); m = b = 0.5, d = 1, r_f = 10.
 PAPER = [(0.5, 9.2474, 2.7705, 1.1913), (1.0, 7.8747, 2.4626, 1.1383), (2.0, 7.1407, 2.2591, 1.0959)]
 
@@ -54,7 +59,7 @@ def scales(joint: ViscoElasticJoint, target: float) -> np.ndarray:
 # ---------------------------------------------------------------------- Sect. V of seed 000
 @pytest.mark.parametrize(("k", "final_time", "alpha", "beta"), PAPER)
 def test_paper_cases_reproduce_the_printed_digits(k, final_time, alpha, beta):
-    solution = solve_rest_to_rest(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
     print(f"k={k}: t_f*={solution.final_time:.9f} alpha*={solution.alpha:.9f} beta*={solution.beta:.9f}")
     assert solution.success and solution.certified
     assert solution.structure == "three-switching"
@@ -67,7 +72,7 @@ def test_paper_cases_reproduce_the_printed_digits(k, final_time, alpha, beta):
 @pytest.mark.parametrize("k", [0.5, 1.0, 2.0])
 def test_paper_cases_satisfy_eq_17_to_19(k):
     """Switching times and final time are the closed forms (17)-(19) of the solved alpha, beta."""
-    s = solve_rest_to_rest(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0)
+    s = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
     a, b = s.alpha, s.beta
     tf = 2 * a * math.sqrt(b / (a * b * (a + 4) + 4 * a * (2 - a) - 8 * b)) * math.sqrt(1.0 * 10.0)
     assert_allclose(s.final_time, tf, rtol=1e-13)
@@ -100,7 +105,7 @@ def check_certificate_independently(solution, grid_points: int = 20001) -> None:
 
 @pytest.mark.parametrize("k", [0.5, 1.0, 2.0])
 def test_paper_cases_certificate_holds_independently(k):
-    solution = solve_rest_to_rest(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
     assert solution.residual <= 1e-9
     assert solution.certificate_margin > 1e-3
     check_certificate_independently(solution)
@@ -114,19 +119,20 @@ def test_paper_cases_certificate_holds_independently(k):
 
 def test_a_wrong_switching_time_is_not_certified():
     """The certificate can fail: the paper's rounded alpha, beta do not reach the target to 1e-9."""
-    from optimal.rest_to_rest import _Candidate, _Solver
+    from optimal.rest_to_rest.certificate import certify, judge
+    from optimal.rest_to_rest.structures import Candidate, normalised_residual
 
-    solver = _Solver(RestToRestProblem(ViscoElasticJoint(k=0.5), 10.0), 7)
+    problem = RestToRestProblem(ViscoElasticJoint(k=0.5), 10.0)
     a, b = 2.7705, 1.1913
     tf = 2 * a * math.sqrt(b / (a * b * (a + 4) + 4 * a * (2 - a) - 8 * b)) * math.sqrt(10.0)
     times = np.array([tf / a, tf / b, (2 * a + a * b - 2 * b) / (2 * a * b) * tf])
-    candidate = _Candidate(np.array([1.0, -1, 1, -1]), times, tf, 0, "three-switching", a, b)
-    assert solver.normalised_residual(candidate) > 1e-6
-    assert solver.accept(candidate) is None
+    candidate = Candidate(np.array([1.0, -1, 1, -1]), times, tf, "three-switching", a, b)
+    assert normalised_residual(problem, candidate) > 1e-6
+    assert isinstance(judge(problem, candidate), str)  # rejected, with the reason
     # And a costate with a sign violation on an arc is rejected.
-    good = solve_rest_to_rest(ViscoElasticJoint(k=0.5), 10.0)
-    exact = _Candidate(np.array([1.0, -1, 1, -1]), good.switching_times, good.final_time, 0, "three-switching")
-    ok, *_ = solver.certify(exact, -good.costate)
+    good = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=0.5), 10.0))
+    exact = Candidate(np.array([1.0, -1, 1, -1]), good.switching_times, good.final_time, "three-switching")
+    ok, *_ = certify(problem.joint, exact, -good.costate)
     assert not ok
 
 
@@ -134,7 +140,7 @@ def test_a_wrong_switching_time_is_not_certified():
 def test_undamped_motion_matching_the_natural_period_has_one_switching_at_half_time():
     # m = b = 1, r_f = 1: t_f = 2 sqrt(2) for the rigid body; omega t_f / 2 = 2 pi needs k = mu omega^2 = pi^2.
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2, d=0.0)
-    solution = solve_rest_to_rest(joint, 1.0)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
     assert solution.success and solution.certified
     assert solution.structure == "single-switching"
     assert_allclose(solution.final_time, 2 * math.sqrt(2), rtol=1e-14)
@@ -146,7 +152,7 @@ def test_undamped_motion_matching_the_natural_period_has_one_switching_at_half_t
 @pytest.mark.parametrize("detuning", [1e-3, -1e-3, 0.05, -0.05, 0.3])
 def test_undamped_motion_near_the_natural_period_is_antisymmetric(detuning):
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + detuning), d=0.0)
-    solution = solve_rest_to_rest(joint, 1.0)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
     assert solution.success and solution.certified, solution.message
     assert solution.switching_times.size == 3
     tf = solution.final_time
@@ -159,7 +165,7 @@ def test_undamped_motion_near_the_natural_period_is_antisymmetric(detuning):
 
 def test_solution_is_continuous_at_the_matched_undamped_motion():
     times = [
-        solve_rest_to_rest(ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + e), d=0.0), 1.0).final_time
+        solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + e), d=0.0), 1.0)).final_time
         for e in (-1e-4, 1e-4)
     ]
     assert_allclose(times, 2 * math.sqrt(2), rtol=1e-6)
@@ -170,7 +176,7 @@ def test_lightly_damped_stiff_joint_needs_more_than_three_switchings():
     joint = ViscoElasticJoint(
         m=0.3364264384633264, b=2.9245122969003843, k=20.22121207140758, d=0.159885254851274, u_max=6.63004781924794
     )
-    solution = solve_rest_to_rest(joint, 92.41557210107459)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, 92.41557210107459))
     assert solution.success and solution.certified
     assert solution.switching_times.size == 5
     assert solution.alpha is None
@@ -181,7 +187,7 @@ def test_lightly_damped_stiff_joint_needs_more_than_three_switchings():
 @pytest.mark.parametrize("k", [0.5, 2.0])
 def test_negative_target_mirrors_the_control(k):
     joint = ViscoElasticJoint(k=k)
-    forward, backward = solve_rest_to_rest(joint, 10.0), solve_rest_to_rest(joint, -10.0)
+    forward, backward = solve_rest_to_rest(RestToRestProblem(joint, 10.0)), solve_rest_to_rest(RestToRestProblem(joint, -10.0))
     assert backward.success and backward.certified
     assert_allclose(backward.final_time, forward.final_time, rtol=1e-14)
     assert_allclose(backward.switching_times, forward.switching_times, rtol=1e-14)
@@ -194,10 +200,10 @@ def test_negative_target_mirrors_the_control(k):
 
 def test_scale_invariance_in_time():
     """The problem depends on omega T and zeta T only (T = sqrt(M r_f / u_max))."""
-    base = solve_rest_to_rest(ViscoElasticJoint(k=2.0), 10.0)
+    base = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=2.0), 10.0))
     # Scaling all masses, stiffness and damping by c^2, c^2, c^2... : t -> c t with u_max fixed and r_f -> r_f.
     c = 3.0
-    scaled = solve_rest_to_rest(ViscoElasticJoint(m=0.5 * c**2, b=0.5 * c**2, k=2.0, d=1.0 * c), 10.0)
+    scaled = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5 * c**2, b=0.5 * c**2, k=2.0, d=1.0 * c), 10.0))
     assert_allclose(scaled.final_time, c * base.final_time, rtol=1e-10)
     assert_allclose(scaled.alpha, base.alpha, rtol=1e-9)
 
@@ -213,20 +219,21 @@ def test_scale_invariance_in_time():
 )
 def test_bad_input_raises_value_error_naming_the_parameter(kwargs, name):
     arguments = {"joint": ViscoElasticJoint(), "target": 10.0, **kwargs}
+    options = {"max_switchings": arguments.pop("max_switchings")} if "max_switchings" in arguments else {}
     with pytest.raises(ValueError, match=name):
-        solve_rest_to_rest(**arguments)
+        solve_rest_to_rest(RestToRestProblem(**arguments), **options)
 
 
 def test_bad_joint_parameters_raise_value_error():
     with pytest.raises(ValueError, match="k"):
-        solve_rest_to_rest(ViscoElasticJoint(k=-1.0), 1.0)
+        solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=-1.0), 1.0))
     with pytest.raises(ValueError, match="joint"):
         RestToRestProblem("not a joint", 1.0)  # type: ignore[arg-type]
 
 
 # ---------------------------------------------------------------------- the result object
 def test_sample_starts_and_ends_at_rest_and_control_is_bang_bang():
-    solution = solve_rest_to_rest(ViscoElasticJoint(k=1.0), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=1.0), 10.0))
     _, x, u = solution.sample(1001)
     assert_allclose(x[0], 0.0, atol=0)
     assert_allclose(x[-1], [10.0, 0, 0, 0], atol=1e-9)
@@ -238,7 +245,7 @@ def test_sample_starts_and_ends_at_rest_and_control_is_bang_bang():
 
 
 def test_env_actions_are_the_step_means_of_the_control():
-    solution = solve_rest_to_rest(ViscoElasticJoint(k=2.0), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=2.0), 10.0))
     dt = 0.05
     actions = solution.env_actions(dt)
     assert actions.dtype == np.float32 and actions.shape == (math.ceil(solution.final_time / dt), 1)
@@ -249,7 +256,7 @@ def test_env_actions_are_the_step_means_of_the_control():
 
 def test_open_loop_policy_reaches_the_goal_box_in_the_env():
     """At a fine step the continuous optimum, executed as step means, ends in the env's goal box."""
-    solution = solve_rest_to_rest(ViscoElasticJoint(k=0.5), 10.0)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=0.5), 10.0))
     env = ViscoElasticRestToRestEnv(case="A", dt=0.005)
     env.reset(seed=0)
     terminated = False
@@ -268,8 +275,8 @@ def test_open_loop_policy_reaches_the_goal_box_in_the_env():
 @pytest.mark.parametrize("case", ["A", "B", "C"])
 def test_paper_cases_agree_with_the_lp_on_a_fine_grid(case):
     task = make_rest_to_rest_task(case, dt=0.01, tolerance=1e-4)
-    solution = solve_rest_to_rest(task.joint, task.target)
-    discrete = solve_discrete_rest_to_rest(task)
+    solution = solve_rest_to_rest(RestToRestProblem(task.joint, task.target))
+    discrete = solve_discrete_rest_to_rest(lp_problem(task))
     assert discrete.success
     # The LP's resolution is dt; the 1e-4 box lets it arrive at most a fraction of a step early.
     assert abs(discrete.final_time - solution.final_time) <= 2 * task.dt
@@ -289,13 +296,13 @@ def random_joint(rng: np.random.Generator) -> tuple[ViscoElasticJoint, float]:
 @pytest.mark.parametrize("seed", range(4))
 def test_random_parameters_agree_with_the_lp(seed):
     joint, target = random_joint(np.random.default_rng(seed))
-    solution = solve_rest_to_rest(joint, target)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, target))
     assert solution.success and solution.certified, solution.message
     dt = solution.final_time / 400
     task = make_rest_to_rest_task(
         m=joint.m, b=joint.b, k=joint.k, d=joint.d, u_max=joint.u_max, target=target, dt=dt, tolerance=1e-5
     )
-    discrete = solve_discrete_rest_to_rest(task)
+    discrete = solve_discrete_rest_to_rest(lp_problem(task))
     assert discrete.success
     assert abs(discrete.final_time - solution.final_time) <= 3 * dt, (discrete.final_time, solution.final_time)
 
@@ -318,7 +325,7 @@ joints = st.builds(
 
 
 def check_answer(joint: ViscoElasticJoint, target: float) -> None:
-    solution = solve_rest_to_rest(joint, target)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, target))
     if not solution.success:
         assert not solution.certified
         assert solution.message.startswith("no certified solution")
@@ -380,13 +387,14 @@ def test_cli_solve_with_dt_adds_the_discrete_optimum(capsys):
     assert main(["solve", "rest-to-rest", "--case", "C", "--dt", "0.05", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     task = make_rest_to_rest_task("C", dt=0.05)
-    assert out["discrete_steps"] == solve_discrete_rest_to_rest(task).steps
+    assert out["discrete_steps"] == solve_discrete_rest_to_rest(lp_problem(task)).steps
     assert out["discrete_final_time"] == pytest.approx(out["discrete_steps"] * 0.05)
     # Explicit parameters override the preset; --u-max scales time by 1/sqrt(u_max).
     assert main(["solve", "rest-to-rest", "--case", "C", "--k", "0.5", "--u-max", "4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["parameters"]["k"] == 0.5 and out["parameters"]["u_max"] == 4.0
-    assert out["final_time"] == pytest.approx(solve_rest_to_rest(ViscoElasticJoint(k=0.5, u_max=4.0), 10.0).final_time)
+    expected = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=0.5, u_max=4.0), 10.0)).final_time
+    assert out["final_time"] == pytest.approx(expected)
 
 
 def test_cli_solve_text_summary(capsys):
@@ -434,7 +442,7 @@ def test_cli_bench_reports_both_methods(capsys):
 def test_lightly_damped_joint_near_the_matched_motion_has_five_switchings():
     """Two ultra-short pulse pairs around t_f/7 and 6 t_f/7 correct the single switching for a little damping."""
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + 1e-7), d=1e-3)
-    solution = solve_rest_to_rest(joint, 1.0)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
     assert solution.success and solution.certified, solution.message
     assert solution.switching_times.size == 5
     assert_allclose(solution.switching_times[2], solution.final_time / 2, rtol=1e-6)
@@ -447,7 +455,7 @@ def test_lightly_damped_joint_near_the_matched_motion_has_five_switchings():
 def test_strongly_overdamped_joint_is_followed_by_continuation():
     """Damping ratio ~1000: the exact optimum is a long motion (t_f ~ 35 T) that cancels the spring's creep."""
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=1.0, d=1401.4856403117374)
-    solution = solve_rest_to_rest(joint, -0.5)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, -0.5))
     assert solution.success and solution.certified, solution.message
     assert solution.switching_times.size == 3 and solution.final_time > 20 * math.sqrt(2 * 0.5)
     check_certificate_independently(solution)
@@ -455,14 +463,15 @@ def test_strongly_overdamped_joint_is_followed_by_continuation():
 
 def test_a_solver_whose_certificates_all_fail_says_so(monkeypatch):
     """If no candidate certifies, the answer is success=False, never an uncertified 'certified' one."""
-    from optimal import rest_to_rest
+    from optimal.rest_to_rest import certificate, solver
+    from optimal.rest_to_rest.certificate import Verdict
 
-    def never(self, candidate, costate):
-        return False, -math.inf, 0.0, np.zeros(candidate.times.size), "forced failure"
+    def never(joint, candidate, costate):
+        return Verdict(False, -math.inf, 0.0, np.zeros(candidate.times.size), "forced failure")
 
-    monkeypatch.setattr(rest_to_rest._Solver, "certify", never)
-    monkeypatch.setattr(rest_to_rest._Solver, "lp_guess", lambda self, per_horizon=300: None)
-    solution = solve_rest_to_rest(ViscoElasticJoint(k=2.0), 10.0)
+    monkeypatch.setattr(certificate, "certify", never)
+    monkeypatch.setattr(solver, "lp_guess", lambda problem, per_horizon=300: None)
+    solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=2.0), 10.0))
     assert not solution.success and not solution.certified
     assert solution.message.startswith("no certified solution found") and "forced failure" in solution.message
     assert solution.structure.startswith("failed")

@@ -122,11 +122,10 @@ def episode_feedback(episode: RestToRestEpisode, hold: int = 1) -> Any:
     ``hold``: env steps each decision's action is held for. The ``lp`` reference policy, the guided
     expert and ``ejgym diagnose rest-to-rest`` all use it.
     """
-    from optimal.rest_to_rest.feedback import RestToRestFeedback
+    from optimal.rest_to_rest import RestToRestFeedback, RestToRestProblem
 
-    return RestToRestFeedback(
-        episode.task, joint=episode.joint, target=episode.target, max_steps=_search_horizon(episode), hold=hold
-    )
+    problem = RestToRestProblem(episode.joint, episode.target, episode.task.discretisation(episode.target))
+    return RestToRestFeedback(problem, max_steps=_search_horizon(episode), hold=hold)
 
 
 def _search_horizon(episode: RestToRestEpisode) -> int:
@@ -249,19 +248,17 @@ class RestToRestProblem(Problem):
 
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
-        from optimal.rest_to_rest import solve_rest_to_rest
-        from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
+        from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
         task, joint = episode.task, episode.joint
         # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,
         # but the bound is still reported): search up to 20 rigid-body times too.
         horizon = _search_horizon(episode)
-        discrete = solve_discrete_rest_to_rest(
-            task, initial_state=np.asarray(episode.initial_state), target=episode.target, joint=joint, max_steps=horizon
-        )
+        problem = RestToRestProblem(joint, episode.target, task.discretisation(episode.target))
+        discrete = solve_discrete_rest_to_rest(problem, initial_state=np.asarray(episode.initial_state), max_steps=horizon)
         if not discrete.success:
             raise RuntimeError(f"no discrete-time optimum for this episode: {discrete.message}")
-        continuous = solve_rest_to_rest(joint, episode.target)
+        continuous = solve_rest_to_rest(RestToRestProblem(joint, episode.target))
         return RestToRestOptimum(
             lp_steps=discrete.steps,
             lp_time=discrete.final_time,

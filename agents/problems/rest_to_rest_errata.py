@@ -102,15 +102,19 @@ def _solution_record(solution: Any) -> dict[str, Any]:
 def three_switchings_erratum() -> dict[str, Any]:
     """The evidence against "always three switchings" for :data:`ERRATUM_JOINT` (JSON-ready)."""
     from envs.rest_to_rest_task import make_rest_to_rest_task
-    from optimal.rest_to_rest import solve_rest_to_rest, three_switching_extremals
-    from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
+    from optimal.rest_to_rest import (
+        RestToRestProblem,
+        solve_discrete_rest_to_rest,
+        solve_rest_to_rest,
+        three_switching_extremals,
+    )
 
     started = time.perf_counter()
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
-    optimum = solve_rest_to_rest(joint, ERRATUM_TARGET)
-    extremals = three_switching_extremals(joint, ERRATUM_TARGET)
+    optimum = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))
+    extremals = three_switching_extremals(RestToRestProblem(joint, ERRATUM_TARGET))
     task = make_rest_to_rest_task(**ERRATUM_JOINT, target=ERRATUM_TARGET, dt=LP_DT, tolerance=LP_TOLERANCE)
-    discrete = solve_discrete_rest_to_rest(task)
+    discrete = solve_discrete_rest_to_rest(RestToRestProblem(task.joint, task.target, task.discretisation()))
     best = extremals[0] if extremals else None
     return {
         "claim": PAPER_CLAIM,

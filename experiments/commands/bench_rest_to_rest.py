@@ -9,12 +9,13 @@ import time
 from datetime import UTC, datetime
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
+import envs  # noqa: F401 (registers the ids)
 from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
 from experiments.machine import machine_info
-from optimal.rest_to_rest import solve_rest_to_rest
-from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
+from optimal.rest_to_rest import RestToRestFeedback, RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
 DESCRIPTION = (
     "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
@@ -80,7 +81,7 @@ def _sweep(count: int, seed: int) -> dict[str, Any]:
         u_max = float(10 ** rng.uniform(-1, 1))
         target = float(10 ** rng.uniform(-3, 3) * (1 if rng.random() < 0.7 else -1))
         joint = ViscoElasticJoint(m=float(m), b=float(b), k=float(k), d=d, u_max=u_max)
-        solution = solve_rest_to_rest(joint, target)
+        solution = solve_rest_to_rest(RestToRestProblem(joint, target))
         times.append(solution.solve_time)
         if solution.success and solution.certified and solution.residual <= 1e-9:
             key = f"{solution.switching_times.size} ({solution.structure})"
@@ -104,10 +105,12 @@ def run(args: argparse.Namespace) -> int:
     cases: dict[str, Any] = {}
     for case in sorted(PRESETS):
         task = make_rest_to_rest_task(case)
-        solve_rest_to_rest(task.joint, task.target)  # warm-up (imports, caches)
-        solution, times = _timed(lambda task=task: solve_rest_to_rest(task.joint, task.target), args.repeats)
+        problem = RestToRestProblem(task.joint, task.target)
+        solve_rest_to_rest(problem)  # warm-up (imports, caches)
+        solution, times = _timed(lambda problem=problem: solve_rest_to_rest(problem), args.repeats)
         lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
-        discrete, lp_times = _timed(lambda lp_task=lp_task: solve_discrete_rest_to_rest(lp_task), args.lp_repeats)
+        lp_problem = RestToRestProblem(lp_task.joint, lp_task.target, lp_task.discretisation())
+        discrete, lp_times = _timed(lambda lp_problem=lp_problem: solve_discrete_rest_to_rest(lp_problem), args.lp_repeats)
         solver_median, lp_median = statistics.median(times), statistics.median(lp_times)
         cases[case] = {
             "semi_analytic": {
@@ -140,8 +143,6 @@ def run(args: argparse.Namespace) -> int:
     if args.sweep > 0:
         out["sweep"] = _sweep(args.sweep, args.seed)
     if args.feedback:
-        from optimal.rest_to_rest.feedback import benchmark_episode, benchmark_nominal_episode
-
         out["feedback"] = benchmark_nominal_episode("A", 0.05)
         # after a disturbance the previous decision's bound is lost: the search that the dual bounds speed up
         out["feedback_force_noise_0.1"] = benchmark_episode("A", 0.05, seed=0, force_noise=0.1)
@@ -149,10 +150,13 @@ def run(args: argparse.Namespace) -> int:
         table = []
         for case in sorted(PRESETS):
             task = make_rest_to_rest_task(case)
-            continuous = solve_rest_to_rest(task.joint, task.target).final_time
+            continuous = solve_rest_to_rest(RestToRestProblem(task.joint, task.target)).final_time
             for tolerance in CONVERGENCE_TOLERANCES:
                 for dt in CONVERGENCE_DTS:
-                    discrete = solve_discrete_rest_to_rest(make_rest_to_rest_task(case, dt=dt, tolerance=tolerance))
+                    grid_task = make_rest_to_rest_task(case, dt=dt, tolerance=tolerance)
+                    discrete = solve_discrete_rest_to_rest(
+                        RestToRestProblem(grid_task.joint, grid_task.target, grid_task.discretisation())
+                    )
                     table.append(
                         {
                             "case": case,
@@ -206,3 +210,47 @@ def run(args: argparse.Namespace) -> int:
                 f"{row['difference_s']:>+14.4f}{row['difference_in_steps']:>+8.2f}"
             )
     return 0
+
+
+def benchmark_nominal_episode(case: str = "A", dt: float = 0.05) -> dict[str, float]:
+    """:func:`benchmark_episode` on the nominal episode of ``case`` (no disturbance)."""
+    return benchmark_episode(case, dt)
+
+
+def benchmark_episode(case: str = "A", dt: float = 0.05, seed: int = 0, **env_kwargs: object) -> dict[str, float]:
+    """Run the LP feedback (:class:`optimal.rest_to_rest.RestToRestFeedback`) on one episode of ``case`` at ``dt``.
+
+    ``env_kwargs`` go to the env (e.g. ``force_noise=0.1``).
+
+    Returns the number of decisions, the step at which the env terminated (-1 if it did not), :math:`N^*`
+    of the first decision, the median, maximum and total decision times in s, the LPs solved and the
+    horizons the dual bounds passed without one.
+    """
+    env = gym.make(f"ViscoElasticRestToRest{case.upper()}-v0", dt=dt, **env_kwargs)
+    env.reset(seed=seed)
+    base = env.unwrapped
+    problem = RestToRestProblem(base.episode_joint, base.episode_target, base.task.discretisation(base.episode_target))
+    feedback = RestToRestFeedback(problem)
+    state = base.state
+    times, first_steps, terminated, count, lps, skipped = [], None, False, 0, 0, 0
+    while not terminated:
+        decision = feedback.decide(state)
+        times.append(decision.solve_time)
+        lps, skipped = lps + decision.nit, skipped + decision.skipped
+        first_steps = decision.steps if first_steps is None else first_steps
+        _, _, terminated, truncated, info = env.step(np.array([decision.action], dtype=np.float32))
+        count += 1
+        if truncated:
+            break
+        state = info["state"]
+    env.close()
+    return {
+        "decisions": len(times),
+        "terminated_at_step": count if terminated else -1,
+        "steps_from_rest": float(first_steps or 0),
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+        "total_s": sum(times),
+        "linear_programs": lps,
+        "skipped_by_dual_bounds": skipped,
+    }

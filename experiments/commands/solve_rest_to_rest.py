@@ -8,8 +8,7 @@ import math
 from typing import Any
 
 from envs.rest_to_rest_task import DEFAULT_TOLERANCE, PRESETS, make_rest_to_rest_task
-from optimal.rest_to_rest import solve_rest_to_rest
-from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest
+from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
 DESCRIPTION = (
     "Solve the time-optimal rest-to-rest motion of the two-mass visco-elastic joint (seed 000) and prove it with "
@@ -49,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         dt=args.dt if args.dt is not None else 0.05, tolerance=args.tolerance,
     )  # fmt: skip
     joint = task.joint
-    solution = solve_rest_to_rest(joint, task.target)
+    solution = solve_rest_to_rest(RestToRestProblem(joint, task.target))
     out: dict[str, Any] = {
         "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": task.target},
         "eigenvalue_case": joint.eigenvalue_case,
@@ -71,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         "solve_time_s": solution.solve_time,
     }
     if args.dt is not None:
-        discrete = solve_discrete_rest_to_rest(task)
+        discrete = solve_discrete_rest_to_rest(RestToRestProblem(joint, task.target, task.discretisation()))
         out.update(
             {
                 "dt": task.dt,

@@ -1,8 +1,8 @@
 r"""The discrete-time optimum of the rest-to-rest environment: the least number of steps to its goal box.
 
-The environment :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` holds the force constant over
-each step of ``dt`` (the exact zero-order hold of the shared model, :meth:`ViscoElasticJoint.zoh`)
-and terminates when the state enters the goal box of :meth:`envs.rest_to_rest_task.RestToRestTask.goal_box`.
+The environment holds the force constant over each step of ``dt`` (the exact zero-order hold of the
+shared model, :meth:`ViscoElasticJoint.zoh`) and terminates when the state enters its goal box: the
+problem's grid (:class:`envs.models.goal_box.Discretisation`, ``task.discretisation()``).
 After :math:`N` steps from :math:`x_0`,
 
 .. math::
@@ -34,10 +34,10 @@ import numpy.typing as npt
 from scipy.optimize import OptimizeResult, linprog
 
 from envs.models import validation
+from envs.models.goal_box import Discretisation, GoalBox
 from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
-from envs.rest_to_rest_task import GoalBox, RestToRestTask
-from optimal.rest_to_rest.limits import check_solvable
+from optimal.rest_to_rest.problem import RestToRestProblem
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -255,48 +255,53 @@ class HorizonLPs:
 
 
 def replay(
-    task: RestToRestTask,
-    joint: ViscoElasticJoint,
-    initial_state: FloatArray,
-    controls: npt.ArrayLike,
-    target: float,
+    grid: Discretisation, joint: ViscoElasticJoint, initial_state: FloatArray, controls: npt.ArrayLike
 ) -> tuple[int, FloatArray]:
     """Step the float32-rounded controls exactly as the environment does (:func:`zoh_step` on floats, its goal test).
 
-    Returns ``(first step in the goal box or 0, final state)``.
+    Returns ``(first step in the goal box of grid or 0, final state)``.
     """
-    coefficients = joint.zoh(task.dt)
+    coefficients = joint.zoh(grid.dt)
     r, phi, v, w = (float(value) for value in initial_state)
     first = 0
     for k, u in enumerate(np.asarray(controls, dtype=np.float32).reshape(-1)):
         u = min(1.0, max(-1.0, float(u)))
         r, phi, v, w = zoh_step(r, phi, v, w, u, coefficients)
-        if first == 0 and bool(task.in_goal(r, phi, v, w, target)):
+        if first == 0 and bool(grid.in_goal(r, phi, v, w)):
             first = k + 1
     return first, np.array([r, phi, v, w])
 
 
+def _failed(grid: Discretisation, state: FloatArray, message: str, nit: int, monotone: bool, start: float) -> DiscreteOptimum:
+    """The answer when no ``N`` within the limit reaches the box."""
+    return DiscreteOptimum(
+        0, grid.dt, math.nan, np.zeros(0), math.nan, math.nan, state, 0, False, message, nit, monotone,
+        time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def _search_limit(problem: RestToRestProblem, max_steps: int | None) -> int:
+    """The largest ``N`` tried: ``max_steps`` or the grid's time limit."""
+    limit = problem.require_grid().max_steps if max_steps is None else int(max_steps)
+    if limit < 1:
+        raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+    return limit
+
+
 def solve_discrete_rest_to_rest(
-    task: RestToRestTask,
-    *,
-    initial_state: npt.ArrayLike | None = None,
-    target: float | None = None,
-    joint: ViscoElasticJoint | None = None,
-    max_steps: int | None = None,
+    problem: RestToRestProblem, *, initial_state: npt.ArrayLike | None = None, max_steps: int | None = None
 ) -> DiscreteOptimum:
-    r"""The least number of steps :math:`N^*` of ``task``'s environment to its goal box, by LP feasibility.
+    r"""The least number of steps :math:`N^*` of the environment to its goal box, by LP feasibility (method ``"discrete"``).
 
     Parameters
     ----------
-    task
-        The rest-to-rest task (``make_rest_to_rest_task(...)`` or ``env.unwrapped.task``): its joint,
-        ``dt`` and goal box.
+    problem
+        The joint, the target and the grid (``RestToRestProblem(joint, target, task.discretisation(target))``):
+        the env's ``dt``, goal box and time limit.
     initial_state
         Decoupled initial state ``(r, phi, r', phi')``; default at rest at the origin (the env's reset).
-    target, joint
-        Override the task's nominal target and joint (e.g. those of a randomised episode).
     max_steps
-        Largest ``N`` tried (default: the task's time limit in steps).
+        Largest ``N`` tried (default: the grid's time limit in steps).
 
     Returns
     -------
@@ -305,39 +310,30 @@ def solve_discrete_rest_to_rest(
         does not land in it at step ``N*``.
     """
     start = time.perf_counter()
-    if not isinstance(task, RestToRestTask):
-        raise ValueError(f"task must be a RestToRestTask (make_rest_to_rest_task), got {type(task).__name__}")
-    joint = task.joint if joint is None else joint
-    if not isinstance(joint, ViscoElasticJoint):
-        raise ValueError(f"joint must be a ViscoElasticJoint, got {type(joint).__name__}")
-    box = task.goal_box(None if target is None else validation.nonzero("target", target))
+    if not isinstance(problem, RestToRestProblem):
+        raise ValueError(f"problem must be a RestToRestProblem with a grid, got {type(problem).__name__}")
+    grid, joint = problem.require_grid(), problem.joint
     x0 = np.zeros(4) if initial_state is None else validation.finite_vector("initial_state", initial_state, 4)
-    limit = task.max_steps if max_steps is None else int(max_steps)
-    if limit < 1:
-        raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
-    check_solvable(joint, float(box.center[0]))
-    search = _InflationSearch(joint, task.dt, x0, box)
+    limit = _search_limit(problem, max_steps)
+    search = _InflationSearch(joint, grid.dt, x0, grid.goal_box)
     best = search.least_steps(limit)
     if best is None:
-        return DiscreteOptimum(
-            0, task.dt, math.nan, np.zeros(0), math.nan, math.nan, x0, 0, False,
-            f"the goal box is not reachable within {limit} steps ({limit * task.dt:g} s)",
-            search.nit, search.monotone, time.perf_counter() - start,
-        )  # fmt: skip
+        message = f"the goal box is not reachable within {limit} steps ({limit * grid.dt:g} s)"
+        return _failed(grid, x0, message, search.nit, search.monotone, start)
     below = search.inflation(best - 1) if best > 1 else math.inf
     value, controls = search.cache[best]
     assert controls is not None
-    first, final_state = replay(task, joint, x0, controls, float(box.center[0]))
+    first, final_state = replay(grid, joint, x0, controls)
     message = (
-        f"N* = {best} steps ({best * task.dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
+        f"N* = {best} steps ({best * grid.dt:.6g} s): the box is reached with inflation {value:.4f} <= 1; "
         f"{best - 1} steps need inflation {below:.4f} > 1"
     )
     if first != best:
         message += f"; but the float32 replay enters the box at step {first} (0 = never)"
     return DiscreteOptimum(
         steps=best,
-        dt=task.dt,
-        final_time=best * task.dt,
+        dt=grid.dt,
+        final_time=best * grid.dt,
         controls=controls,
         inflation=value,
         inflation_below=below,
@@ -388,8 +384,8 @@ class _InflationSearch:
         return high
 
 
-def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int | None = None) -> DiscreteOptimum:
-    r"""The least number of env steps to the goal box from rest when each control is held for ``hold`` steps.
+def solve_held_rest_to_rest(problem: RestToRestProblem, hold: int, *, max_steps: int | None = None) -> DiscreteOptimum:
+    r"""The least number of env steps to the goal box from rest, each control held for ``hold`` steps (method ``"held"``).
 
     The optimum of a policy that decides every ``hold`` env steps (an action repeat of ``hold``, as
     :class:`envs.wrappers.ActionRepeat` plays it: the goal box is still checked after every env
@@ -407,27 +403,27 @@ def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int |
     with :math:`s^* \le 1`. ``controls`` holds the ``N`` per-step controls (each block repeated);
     ``inflation_below`` is :math:`s^*` at :math:`N - 1` with the same holding (``inf`` for
     :math:`N = N^*`, where the unheld optimum is already the proof). Returns
-    ``solve_discrete_rest_to_rest(task)`` itself for ``hold = 1``.
+    ``solve_discrete_rest_to_rest(problem)`` itself for ``hold = 1``.
     """
     start = time.perf_counter()
     if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
         raise ValueError(f"hold must be an integer >= 1 (env steps per decision), got {hold!r}")
     hold = int(hold)
-    unheld = solve_discrete_rest_to_rest(task, max_steps=max_steps)
+    unheld = solve_discrete_rest_to_rest(problem, max_steps=max_steps)
     if hold == 1 or not unheld.success:
         return unheld
-    joint, box = task.joint, task.goal_box(None)
-    limit = task.max_steps if max_steps is None else int(max_steps)
+    grid, joint = problem.require_grid(), problem.joint
+    limit = _search_limit(problem, max_steps)
     nit, previous = unheld.nit, math.inf
     for steps in range(unheld.steps, limit + 1):
-        value, controls = least_inflation(joint, task.dt, steps, np.zeros(4), box, hold)
+        value, controls = least_inflation(joint, grid.dt, steps, np.zeros(4), grid.goal_box, hold)
         nit += 1
         if value <= 1.0 and controls is not None:
-            first, final_state = replay(task, joint, np.zeros(4), controls, float(box.center[0]))
+            first, final_state = replay(grid, joint, np.zeros(4), controls)
             return DiscreteOptimum(
                 steps=steps,
-                dt=task.dt,
-                final_time=steps * task.dt,
+                dt=grid.dt,
+                final_time=steps * grid.dt,
                 controls=controls,
                 inflation=value,
                 inflation_below=previous,
@@ -435,7 +431,7 @@ def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int |
                 replay_steps=first,
                 success=first == steps,
                 message=(
-                    f"N*_{hold} = {steps} steps ({steps * task.dt:.6g} s) with each control held for {hold} steps "
+                    f"N*_{hold} = {steps} steps ({steps * grid.dt:.6g} s) with each control held for {hold} steps "
                     f"(inflation {value:.4f}); the env's own optimum is N* = {unheld.steps}"
                 ),
                 nit=nit,
@@ -443,8 +439,5 @@ def solve_held_rest_to_rest(task: RestToRestTask, hold: int, *, max_steps: int |
                 solve_time=time.perf_counter() - start,
             )
         previous = value
-    return DiscreteOptimum(
-        0, task.dt, math.nan, np.zeros(0), math.nan, math.nan, np.zeros(4), 0, False,
-        f"the goal box is not reachable within {limit} steps with controls held for {hold} steps",
-        nit, False, time.perf_counter() - start,
-    )  # fmt: skip
+    message = f"the goal box is not reachable within {limit} steps with controls held for {hold} steps"
+    return _failed(grid, np.zeros(4), message, nit, False, start)

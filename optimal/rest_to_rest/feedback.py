@@ -47,7 +47,6 @@ case A under force noise of 0.1 solves about 200 LPs instead of 10 000 (0.7 s in
 from __future__ import annotations
 
 import math
-import statistics
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -55,10 +54,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from envs.models import validation
-from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
-from envs.rest_to_rest_task import RestToRestTask
+from envs.models.validation import finite_vector
+from envs.models.visco_elastic import zoh_step
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS, HorizonLPs, check_lp_steps, solve_discrete_rest_to_rest
+from optimal.rest_to_rest.problem import RestToRestProblem
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,40 +100,29 @@ class RestToRestFeedback:
 
     Parameters
     ----------
-    task
-        The environment's task (``env.unwrapped.task``): ``dt``, goal box, time limit.
-    joint, target
-        The episode's joint and target (default: the task's nominal ones).
+    problem
+        The episode's joint, target and grid (``RestToRestProblem(joint, target, task.discretisation(target))``):
+        the env's ``dt``, goal box and time limit.
     max_steps
-        Largest :math:`N` searched (default: the task's time limit in steps).
+        Largest :math:`N` searched (default: the grid's time limit in steps).
     hold
         Env steps each decision's action is held for (1: a decision every step).
     """
 
-    def __init__(
-        self,
-        task: RestToRestTask,
-        *,
-        joint: ViscoElasticJoint | None = None,
-        target: float | None = None,
-        max_steps: int | None = None,
-        hold: int = 1,
-    ) -> None:
+    def __init__(self, problem: RestToRestProblem, *, max_steps: int | None = None, hold: int = 1) -> None:
         """Bind to the episode; the first decision is a cold one."""
         if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
             raise ValueError(f"hold must be an integer >= 1 (env steps per decision), got {hold!r}")
         self.hold = int(hold)
-        if not isinstance(task, RestToRestTask):
-            raise ValueError(f"task must be a RestToRestTask, got {type(task).__name__}")
-        self.task = task
-        self.joint = task.joint if joint is None else joint
-        self.target = task.target if target is None else validation.nonzero("target", target)
-        self.box = task.goal_box(self.target)
-        self.max_steps = task.max_steps if max_steps is None else int(max_steps)
+        if not isinstance(problem, RestToRestProblem):
+            raise ValueError(f"problem must be a RestToRestProblem with a grid, got {type(problem).__name__}")
+        self.problem, self.grid = problem, problem.require_grid()
+        self.joint, self.target, self.box, self.dt = problem.joint, problem.target, self.grid.goal_box, self.grid.dt
+        self.max_steps = self.grid.max_steps if max_steps is None else int(max_steps)
         if self.max_steps < 1:
             raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
-        self._zoh = self.joint.zoh(task.dt)
-        self._scales = self.joint.scales(self.target)
+        self._zoh = self.joint.zoh(self.dt)
+        self._scales = problem.scales
         self._predicted: FloatArray | None = None
         self._previous_steps = 0
         self._lps: HorizonLPs | None = None  # built at the first search (a limit beyond the LP grid fails there)
@@ -151,12 +139,12 @@ class RestToRestFeedback:
         bound = max(0.0, (speed - half[2]) / accel)  # bring |r'| into the box at full force
         if gap > 0.0:  # cover the gap: gap <= |r'| t + a t^2 / 2
             bound = max(bound, (math.sqrt(speed * speed + 2.0 * accel * gap) - speed) / accel)
-        return max(1, math.floor(bound / self.task.dt * (1.0 - 1e-12)))
+        return max(1, math.floor(bound / self.dt * (1.0 - 1e-12)))
 
     def decide(self, state: npt.ArrayLike) -> FeedbackDecision:
         """The optimal decision from the decoupled state ``(r, phi, r', phi')``."""
         start = time.perf_counter()
-        x = validation.finite_vector("state", state, 4)
+        x = finite_vector("state", state, 4)
         skipped_before = self._lps.skipped if self._lps is not None else 0
         warm = (
             self._predicted is not None
@@ -179,17 +167,17 @@ class RestToRestFeedback:
             predicted = zoh_step(*predicted, min(1.0, max(-1.0, action)), self._zoh)
         self._predicted = np.array(predicted)
         self._previous_steps = steps
-        message = f"N* = {steps} steps ({steps * self.task.dt:.6g} s), inflation {value:.4f}" + (
+        message = f"N* = {steps} steps ({steps * self.dt:.6g} s), inflation {value:.4f}" + (
             f" (warm: the previous decision bounds N* >= N_prev - {self.hold})" if warm else ""
         )
-        return FeedbackDecision(steps, action, controls, value, warm, True, message, nit, steps * self.task.dt,
+        return FeedbackDecision(steps, action, controls, value, warm, True, message, nit, steps * self.dt,
                                 time.perf_counter() - start, self._skipped_since(skipped_before))  # fmt: skip
 
     def _skipped_since(self, before: int) -> int:
         return (self._lps.skipped if self._lps is not None else 0) - before
 
     def _from_rest(self) -> tuple[int, float, FloatArray, int]:
-        optimum = solve_discrete_rest_to_rest(self.task, target=self.target, joint=self.joint, max_steps=self.max_steps)
+        optimum = solve_discrete_rest_to_rest(self.problem, max_steps=self.max_steps)
         if optimum.steps == 0:
             return 0, math.nan, np.zeros(0), optimum.nit
         if self.hold > 1:  # the env's own N* bounds the held one from below
@@ -205,10 +193,10 @@ class RestToRestFeedback:
         horizons between the rigid-body bound and :math:`N^*` are, at a matrix-vector product each.
         """
         if self._lps is None:
-            self._lps = HorizonLPs(self.joint, self.task.dt, self.box, min(self.max_steps, MAX_LP_STEPS), self.hold)
+            self._lps = HorizonLPs(self.joint, self.dt, self.box, min(self.max_steps, MAX_LP_STEPS), self.hold)
         nit = 0
         for steps in range(max(1, low), self.max_steps + 1):
-            check_lp_steps(steps, self.task.dt)  # beyond the LP grid: the error names dt and its range
+            check_lp_steps(steps, self.dt)  # beyond the LP grid: the error names dt and its range
             if self._lps.proved_infeasible(steps, x):
                 continue
             nit += 1
@@ -234,48 +222,3 @@ def earliest_arrivals(feedback: RestToRestFeedback, states: Sequence[npt.ArrayLi
         decision = feedback.decide(state)
         arrivals.append(k * feedback.hold + decision.steps if decision.success else None)
     return arrivals
-
-
-def benchmark_nominal_episode(case: str = "A", dt: float = 0.05) -> dict[str, float]:
-    """:func:`benchmark_episode` on the nominal episode of ``case`` (no disturbance)."""
-    return benchmark_episode(case, dt)
-
-
-def benchmark_episode(case: str = "A", dt: float = 0.05, seed: int = 0, **env_kwargs: object) -> dict[str, float]:
-    """Run the feedback on one episode of ``case`` at ``dt`` in the env (``env_kwargs``: e.g. ``force_noise=0.1``).
-
-    Returns the number of decisions, the step at which the env terminated (-1 if it did not), :math:`N^*`
-    of the first decision, the median, maximum and total decision times in s, the LPs solved and the
-    horizons the dual bounds passed without one.
-    """
-    import gymnasium as gym
-
-    import envs  # noqa: F401 (registers the ids)
-
-    env = gym.make(f"ViscoElasticRestToRest{case.upper()}-v0", dt=dt, **env_kwargs)
-    env.reset(seed=seed)
-    base = env.unwrapped
-    feedback = RestToRestFeedback(base.task, joint=base.episode_joint, target=base.episode_target)
-    state = base.state
-    times, first_steps, terminated, count, lps, skipped = [], None, False, 0, 0, 0
-    while not terminated:
-        decision = feedback.decide(state)
-        times.append(decision.solve_time)
-        lps, skipped = lps + decision.nit, skipped + decision.skipped
-        first_steps = decision.steps if first_steps is None else first_steps
-        _, _, terminated, truncated, info = env.step(np.array([decision.action], dtype=np.float32))
-        count += 1
-        if truncated:
-            break
-        state = info["state"]
-    env.close()
-    return {
-        "decisions": len(times),
-        "terminated_at_step": count if terminated else -1,
-        "steps_from_rest": float(first_steps or 0),
-        "median_s": statistics.median(times),
-        "max_s": max(times),
-        "total_s": sum(times),
-        "linear_programs": lps,
-        "skipped_by_dual_bounds": skipped,
-    }

@@ -1,6 +1,6 @@
-r"""What double precision can solve: the limits on the stiffness and the damping of the rest-to-rest problem.
+r"""What double precision can solve: the tolerances of a certified answer and the limits on the stiffness and damping.
 
-Used by the certified solver (:class:`optimal.rest_to_rest.RestToRestProblem`) and the env's discrete
+Used by the certified solver (:class:`optimal.rest_to_rest.problem.RestToRestProblem`) and the env's discrete
 optimum (:func:`optimal.rest_to_rest.discrete.solve_discrete_rest_to_rest`); see ``docs/rest_to_rest_solver.md``.
 """
 
@@ -11,7 +11,14 @@ import math
 import numpy as np
 
 from envs.models.visco_elastic import ViscoElasticJoint
-from optimal.rest_to_rest.structures import RESIDUAL_TOLERANCE
+
+RESIDUAL_TOLERANCE = 1e-9
+"""Largest normalised boundary-condition residual of a certified answer."""
+ZERO_TOLERANCE = 1e-9
+"""Largest :math:`|\\sigma(t_i)|` and :math:`|H(t_f)|` (with :math:`|\\sigma(t_f)| = 1`) of a certified answer
+(or 64 ulps of the sum of the magnitudes of the terms of :math:`\\sigma(t_i)`, if larger: round-off)."""
+SIGN_NOISE = 1e-12
+"""Values of :math:`|\\sigma|` below this are round-off: a wrong sign there is not evidence."""
 
 MAX_PHASE = RESIDUAL_TOLERANCE / np.finfo(float).eps
 r"""Largest :math:`\omega t_R` (rad, :math:`t_R = 2T` the rigid-body time) the solver accepts, about 4.5e6.
