@@ -59,7 +59,7 @@ class VSAFeedbackPolicy(BoundPolicy):
 
     Privileged: it reads the env's state, time and episode (joint, horizon, objective) as the env reports
     them; each decision is one solve of the indirect method over the time left
-    (:class:`optimal.vsa_feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
+    (:class:`optimal.vsa.feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
     one it follows the optimum from the disturbed state. Its cost per decision is kept in ``decision_seconds``.
     The episode and its clock are the env's (:class:`agents.policies.BoundPolicy`), not the caller's ``state``.
     """
@@ -74,7 +74,7 @@ class VSAFeedbackPolicy(BoundPolicy):
 
     def begin(self, step: int) -> None:
         """A feedback for the episode the env is in (for the rest of it, from ``step`` on)."""
-        from optimal.vsa_feedback import FeedbackPolicy
+        from optimal.vsa.feedback import FeedbackPolicy
 
         episode = self.problem.episode(self.env)
         self._feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)

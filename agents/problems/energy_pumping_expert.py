@@ -1,7 +1,7 @@
 r"""The VSA problems' expert for behaviour cloning and DAgger (:mod:`agents.guided.experts`).
 
 Eq. (31) of seed 001 on the extremal through the measured :math:`(\phi, \dot\phi, t)`: one solve of
-the indirect method over the time left (:class:`optimal.vsa_feedback.FeedbackPolicy`), its action
+the indirect method over the time left (:class:`optimal.vsa.feedback.FeedbackPolicy`), its action
 taken for a step of ``period * dt`` (the sign that holds for most of it). While the state stays on
 the last re-solved optimum the feedback reads that optimum's tail instead of solving again (Bellman:
 the same action). Energy pumping and throwing share it: the episode says the objective.
@@ -13,11 +13,11 @@ from typing import Any
 
 import gymnasium as gym
 
-from optimal.vsa_feedback import FeedbackPolicy
+from optimal.vsa.feedback import FeedbackPolicy
 
 
 class VSAExpert:
-    """Eq. (31) of seed 001 with the optimum re-solved from the measured state (:mod:`optimal.vsa_feedback`)."""
+    """Eq. (31) of seed 001 with the optimum re-solved from the measured state (:mod:`optimal.vsa.feedback`)."""
 
     def __init__(self, env: gym.Env, problem: Any, period: int) -> None:
         """Bind to ``env``, an env of ``problem``, deciding every ``period`` env steps."""

@@ -1,7 +1,7 @@
 """The rest-to-rest problem's expert for behaviour cloning and DAgger (:mod:`agents.guided.experts`).
 
 The exact discrete-time optimum :math:`N^*(x)` of the env re-solved from its measured state at every
-decision: the LP feedback of :mod:`optimal.rest_to_rest_feedback`, as the ``lp`` reference policy
+decision: the LP feedback of :mod:`optimal.rest_to_rest.feedback`, as the ``lp`` reference policy
 plays it, with each control held for the expert's period (the LP on block sums of the env's own
 columns, the goal box checked at every env step). Where the goal box is out of reach of the search
 it pushes towards the target at full force, as that policy does.
@@ -17,7 +17,7 @@ import gymnasium as gym
 
 
 class RestToRestExpert:
-    """The LP feedback of :mod:`optimal.rest_to_rest_feedback` with each action held for ``period`` env steps."""
+    """The LP feedback of :mod:`optimal.rest_to_rest.feedback` with each action held for ``period`` env steps."""
 
     def __init__(self, env: gym.Env, problem: Any, period: int, feedback: Callable[..., Any]) -> None:
         """Bind to ``env``; ``feedback(episode, hold=period)`` is the LP feedback of one of ``problem``'s episodes."""
