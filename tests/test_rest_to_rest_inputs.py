@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -104,7 +105,14 @@ def test_every_result_type_has_scipys_fields():
 
 @pytest.mark.parametrize(("name", "value"), [("k", 1e300), ("d", 1e300)])
 def test_the_env_optimum_refuses_the_same_parameters_by_name(name, value):
-    """The LP used to fail inside linprog ("A_ub must not contain values inf, nan") for d = 1e300."""
-    task = make_rest_to_rest_task("A", **{name: value})
+    """The LP used to fail inside linprog ("A_ub must not contain values inf, nan") for d = 1e300.
+
+    The env now refuses such a joint itself (its steps would not be finite); the solver, given the joint
+    directly on a valid task's grid, refuses it by name as well.
+    """
+    with pytest.raises(ValueError, match=rf"{name} = 1e\+300 must lie in"):
+        make_rest_to_rest_task("A", **{name: value})
+    task = make_rest_to_rest_task("A")
+    joint = ViscoElasticJoint(**{**dataclasses.asdict(task.joint), name: value})
     with pytest.raises(ValueError, match=rf"^{name} = .* {name} must lie in"):
-        solve_discrete_rest_to_rest(lp_problem(task))
+        solve_discrete_rest_to_rest(RestToRestProblem(joint, task.target, task.discretisation()))
