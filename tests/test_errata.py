@@ -12,7 +12,7 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 from scipy import integrate, special
 
-from agents.problems.rest_to_rest_errata import ERRATUM_JOINT, ERRATUM_TARGET
+from agents.problems.rest_to_rest.errata import ERRATUM_JOINT, ERRATUM_TARGET
 from envs.models.visco_elastic import ViscoElasticJoint
 from experiments.benchmark import BenchmarkRun, Protocol
 from experiments.cli import main

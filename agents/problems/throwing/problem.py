@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from agents.problems.base import EXACT_CLONE
-from agents.problems.energy_pumping import VSAProblem
+from agents.problems.energy_pumping.problem import VSAProblem
 
 if TYPE_CHECKING:
     from agents.rollout import EpisodeRecord

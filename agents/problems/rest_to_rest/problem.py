@@ -20,7 +20,7 @@ import numpy as np
 
 from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
-from agents.problems.rest_to_rest_expert import RestToRestExpert
+from agents.problems.rest_to_rest.expert import RestToRestExpert
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import RestToRestTask
 
@@ -336,8 +336,8 @@ class RestToRestProblem(Problem):
     """What the report reads of the errata file."""
 
     def errata(self) -> dict[str, Any]:
-        """Seed 000's "always three switchings" against a lightly damped joint (:mod:`agents.problems.rest_to_rest_errata`)."""
-        from agents.problems.rest_to_rest_errata import three_switchings_erratum
+        """Seed 000's "always three switchings" against a lightly damped joint (:mod:`agents.problems.rest_to_rest.errata`)."""
+        from agents.problems.rest_to_rest.errata import three_switchings_erratum
 
         return {"three_switchings": three_switchings_erratum()}
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from agents.policies import BoundPolicy, episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
-from agents.problems.energy_pumping_expert import VSAExpert
+from agents.problems.energy_pumping.expert import VSAExpert
 from envs.models.vsa import VariableStiffnessJoint
 from envs.vsa_task import VSATask
 
@@ -275,8 +275,8 @@ class VSAProblem(Problem):
     """What the report reads of the errata file."""
 
     def errata(self) -> dict[str, Any] | None:
-        """Seed 001's Table 1 cubic ``C(x)`` and Sect. 4.4's energies (:mod:`agents.problems.energy_pumping_errata`)."""
-        from agents.problems.energy_pumping_errata import seed_001_errata
+        """Seed 001's Table 1 cubic ``C(x)`` and Sect. 4.4's energies (:mod:`agents.problems.energy_pumping.errata`)."""
+        from agents.problems.energy_pumping.errata import seed_001_errata
 
         return seed_001_errata()
 
