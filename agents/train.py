@@ -32,7 +32,6 @@ import envs  # noqa: F401  (registers the ids)
 from agents.algorithms import algorithm as algorithm_spec
 from agents.checkpoint import (
     CheckpointError,
-    FolderLock,
     TrainingInterrupted,
     atomic_save,
     atomic_write_text,
@@ -51,6 +50,7 @@ from agents.checks import (
 )
 from agents.episode_sets import VALIDATION_SEED
 from agents.hyperparams import ALGOS, Hyperparams, load_hyperparams
+from agents.locks import FolderLock
 from agents.rollout import EpisodeRecord, decision_period, run_episodes
 from agents.scoring import score_episodes
 
@@ -685,7 +685,7 @@ _DISPLAY = ("progress_bar", "verbose", "torch_threads", "device")
 def train(config: TrainConfig, resume_dir: str | Path | None = None, scorer: Scorer | None = None) -> Path:
     """Train one agent into a new run folder (or resume the run in ``resume_dir``); returns the run folder.
 
-    The run folder is held with a :class:`agents.checkpoint.FolderLock` while it trains: a second
+    The run folder is held with a :class:`agents.locks.FolderLock` while it trains: a second
     ``train --resume`` of the same run, or a training into it, is refused while the first one lives. A new
     run refuses an existing folder (``--run-name`` of an earlier run: continue that with ``--resume``). A
     resumed run keeps its recorded settings; ``config.timesteps`` extends its budget, and a setting of

@@ -30,7 +30,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from agents.checkpoint import FolderLock, pid_alive
+from agents.locks import FolderLock, pid_alive
 
 GRACE_SECONDS = 60.0
 """How long an interrupted worker may take to save its checkpoint before it is killed."""

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.checkpoint import FolderLock, process_start_time
+from agents.locks import FolderLock, process_start_time
 from experiments.cli import main
 from experiments.result_files import load_agent
 
