@@ -19,7 +19,8 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.goal_box import Discretisation, GoalBox, in_box
 from envs.models.numerics import maximum, sqrt, steps_covering
-from envs.models.visco_elastic import ViscoElasticJoint, finite_step_violation
+from envs.models.visco_elastic import ViscoElasticJoint
+from envs.models.visco_elastic_limits import finite_step_violation
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -676,7 +677,7 @@ NUMERIC_ARGUMENTS: dict[str, str] = {
 def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
     """The corners of the box of joints the task can simulate: randomised ``m, b, k, d``, widened by ``model_mismatch``.
 
-    Each check of :func:`envs.models.visco_elastic.finite_step_violation` is monotone in each parameter, so
+    Each check of :func:`envs.models.visco_elastic_limits.finite_step_violation` is monotone in each parameter, so
     the corners bound the whole box.
     """
     mismatch = task.disturbances.model_mismatch
@@ -772,7 +773,7 @@ def finite_task_violation(task: RestToRestTask) -> str | None:
     """Why the steps of ``task`` (its observations, rewards and states) would not all be finite, or ``None``.
 
     Every simulated joint (the corners of :func:`_box_joints`) must pass
-    :func:`envs.models.visco_elastic.finite_step_violation`; the natural scales must be normal doubles (the
+    :func:`envs.models.visco_elastic_limits.finite_step_violation`; the natural scales must be normal doubles (the
     errors are divided by them); the observation bounds must be finite in float32 (the observation space);
     and the errors reachable from rest (:func:`reachable_error_bound`) must have finite squares (the shaping).
     """

@@ -18,9 +18,9 @@ from envs.models.vsa import (
     PowerSpring,
     SpringProfile,
     VariableStiffnessJoint,
-    finite_step_violation,
     preset_joint,
 )
+from envs.models.vsa_limits import finite_step_violation
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -515,7 +515,7 @@ NUMERIC_ARGUMENTS: dict[str, str] = {
 def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) -> list[VariableStiffnessJoint]:
     """The corners of the box of plants ``task`` can simulate (``inertia_spread`` and ``model_mismatch``), of ``joint``.
 
-    ``joint`` defaults to the task's; each check of :func:`envs.models.vsa.finite_step_violation` is monotone
+    ``joint`` defaults to the task's; each check of :func:`envs.models.vsa_limits.finite_step_violation` is monotone
     in the inertia and each constant, so the corners bound the box.
     """
     joint = task.joint if joint is None else joint
@@ -541,7 +541,7 @@ def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) ->
 def start_violation(task: VSATask, deflection: float, rate: float, joint: VariableStiffnessJoint | None = None) -> str | None:
     """Why the first step of ``task`` from ``(deflection, rate)`` would not be finite for some plant, or ``None``.
 
-    Besides :func:`envs.models.vsa.finite_step_violation` on every plant, the rewards divide the energy
+    Besides :func:`envs.models.vsa_limits.finite_step_violation` on every plant, the rewards divide the energy
     reached, at most :math:`(c_2/c_1)E_2`, by the initial energy :math:`E_0` (``reward_measure='energy'``):
     the quotient must stay below :math:`F/4`.
     """

@@ -10,7 +10,8 @@ import numpy.typing as npt
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
-from envs.models.vsa import VariableStiffnessJoint, power_spring_step
+from envs.models.vsa import VariableStiffnessJoint
+from envs.models.vsa_steps import power_spring_step
 from envs.reset_options import vsa_initial_state, vsa_start_step
 from envs.vector_base import Advance, TaskVectorEnv, copy_seeds
 from envs.vsa_task import VSATask, check_start, make_vsa_task

@@ -2,7 +2,7 @@ r"""The Jacobi elliptic functions for the one parameter :math:`m = 1/2`, fast on
 
 The pure cubic spring of seed 001 makes the deflection a quartic oscillator,
 :math:`\ddot\phi = -a\phi^3`, whose motion is :math:`\phi = A\,\mathrm{cn}(s_0 + A\sqrt a\,t \mid 1/2)`
-(:func:`envs.models.vsa._quartic_step`): the elliptic parameter never changes. The general routine
+(:func:`envs.models.vsa_steps.quartic_step`): the elliptic parameter never changes. The general routine
 ``scipy.special.ellipj`` (an AGM and a descending Landen recurrence with one ``arcsin`` per step) is
 most of the cost of a step of the vector environment; for the single parameter 1/2 a reduction by the
 quarter period and one short polynomial do the same job at a fraction of the cost, with the same

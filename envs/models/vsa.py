@@ -23,7 +23,6 @@ argument of the joint.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,13 +33,9 @@ import numpy.typing as npt
 from scipy import integrate
 
 from envs.models import numerics, validation
-from envs.models.elliptic import MAX_ARGUMENT, ellipj_half
-from envs.models.numerics import sqrt
+from envs.models.vsa_steps import harmonic_step, power_spring_step, quartic_step
 
 FloatArray = npt.NDArray[np.float64]
-
-# The parameter m of the Jacobi functions that solve the quartic oscillator.
-_QUARTIC_PARAMETER = 0.5
 
 # Doublings of the bracket of V(A) = E from A = 1 rad (2^200 rad: beyond any energy a double can hold for a profile
 # that grows at least linearly, as a strictly increasing odd torque does).
@@ -364,9 +359,9 @@ class VariableStiffnessJoint:
         """
         kind = self.exact_kind
         if kind == "linear":
-            return _harmonic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
+            return harmonic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
         if kind == "cubic":
-            return _quartic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
+            return quartic_step(deflection, rate, self.blended_constant(u) / self.inertia, duration)
         result = self._integrate(np.stack([deflection, rate], axis=-1), np.asarray(u, dtype=np.float64), float(duration))
         return result[..., 0], result[..., 1]
 
@@ -443,156 +438,3 @@ def preset_joint(
     soft = make(validation.positive("k_soft", soft_default if k_soft is None else k_soft))
     stiff = make(validation.positive("k_stiff", stiff_default if k_stiff is None else k_stiff))
     return VariableStiffnessJoint(inertia=validation.positive("inertia", inertia), soft=soft, stiff=stiff, rtol=rtol)
-
-
-def power_spring_step(kind, deflection, rate, u, duration, soft_coefficient, stiff_coefficient, inertia, torque=None):  # type: ignore[no-untyped-def]
-    r"""The exact step of :meth:`VariableStiffnessJoint.propagate_components` from the constants themselves.
-
-    ``soft_coefficient``, ``stiff_coefficient`` and ``inertia`` may be arrays (one joint per copy of
-    a vector environment): the operations are those of the joint's own step, in the same order, so
-    each entry is bit-for-bit the step of a joint with those constants. ``torque`` (N m, constant
-    over the step) adds :math:`\tau_d` to the link (:meth:`VariableStiffnessJoint.propagate_disturbed`);
-    exact for ``kind='linear'`` only.
-    """
-    blended = 0.5 * (1.0 + u) * stiff_coefficient + 0.5 * (1.0 - u) * soft_coefficient
-    if torque is None:
-        step = _harmonic_step if kind == "linear" else _quartic_step
-        return step(deflection, rate, blended / inertia, duration)
-    if kind != "linear":
-        raise ValueError("a constant extra torque has a closed-form step only for linear springs; integrate otherwise")
-    shift = torque / blended  # phi - phi_e with the shifted equilibrium phi_e = -torque / k_u
-    phi, rate = _harmonic_step(deflection + shift, rate, blended / inertia, duration)
-    return phi - shift, rate
-
-
-def _harmonic_step(phi, rate, omega_squared, duration):  # type: ignore[no-untyped-def]
-    r"""Exact motion of :math:`\ddot\phi = -\omega^2\phi` over ``duration`` (floats or arrays)."""
-    omega = sqrt(omega_squared)
-    angle = omega * duration
-    cosine, sine = np.cos(angle), np.sin(angle)
-    return phi * cosine + rate * sine / omega, rate * cosine - phi * omega * sine
-
-
-def _quartic_step(phi, rate, a, duration):  # type: ignore[no-untyped-def]
-    r"""Exact motion of :math:`\ddot\phi = -a\phi^3` over ``duration`` (floats or arrays).
-
-    With :math:`e = \dot\phi^2/2 + a\phi^4/4`, amplitude :math:`A = (4e/a)^{1/4}` and
-    :math:`w = A\sqrt a`, the solution is :math:`\phi = A\,\mathrm{cn}(s_0 + w t)` with
-    :math:`\dot\phi = -A w\,\mathrm{sn}\,\mathrm{dn}` (parameter :math:`m = 1/2`). The phase
-    :math:`s_0` is never computed: :math:`\mathrm{cn}\,s_0 = \phi/A`,
-    :math:`\mathrm{dn}\,s_0 = \sqrt{(1 + \mathrm{cn}^2 s_0)/2}` and
-    :math:`\mathrm{sn}\,s_0 = -\dot\phi/(A w\,\mathrm{dn}\,s_0)` come from the state directly
-    (no square root of a difference, so no loss of accuracy at the turning points), and the addition
-    theorems of the Jacobi functions advance them by :math:`w t`: a step costs one evaluation of
-    :func:`envs.models.elliptic.ellipj_half` (the Jacobi functions for this one parameter, the same
-    operations on floats and arrays) and no inverse elliptic function. The state at rest stays at rest.
-    """
-    m = _QUARTIC_PARAMETER
-    phi2 = phi * phi
-    amplitude = sqrt(sqrt(2.0 * rate * rate / a + phi2 * phi2))
-    # At rest, cn0 = sn0 = 0 make both numerators below exactly 0; the 1 only avoids 0/0.
-    amplitude = amplitude + (amplitude == 0.0)
-    frequency = amplitude * sqrt(a)
-    cn0 = phi / amplitude
-    dn0 = sqrt(0.5 * (1.0 + cn0 * cn0))  # dn^2 = 1 - m sn^2 = (1 + cn^2) / 2 for m = 1/2
-    sn0 = -rate / (amplitude * frequency * dn0)
-    sn_t, cn_t, dn_t = ellipj_half(frequency * duration)
-    # The addition theorems over the common denominator 1 - m sn0^2 sn_t^2.
-    product = sn0 * sn_t
-    cosines = cn0 * cn_t
-    deltas = dn0 * dn_t
-    scale = amplitude / (1.0 - m * product * product)
-    cn_numerator = cosines - product * deltas
-    sn_numerator = sn0 * cn_t * dn_t + sn_t * cn0 * dn0
-    dn_numerator = deltas - m * product * cosines
-    return scale * cn_numerator, -(frequency * scale) * (sn_numerator * dn_numerator) * (scale / amplitude)
-
-
-def finite_step_violation(
-    joint: VariableStiffnessJoint, dt: float, deflection: float, rate: float, torque: float = 0.0, horizon: float = 0.0
-) -> str | None:
-    r"""Why one exact step of ``joint`` over ``dt`` from ``(deflection, rate)`` would not be finite, or ``None``.
-
-    Derived for two power springs :math:`c_i\phi^n` (the exact kinds; a general pair is integrated, and only its
-    energies are checked). At constant ``u`` the step conserves :math:`E_u = M\dot\phi^2/2 + V_u(\phi)` (eq. (15));
-    a change of ``u`` multiplies no profile's energy by more than :math:`c_2/c_1` (:math:`V_1 \le V_u \le V_2 =
-    (c_2/c_1)V_1`), so after the step every profile's energy is at most
-    :math:`E^* = (c_2/c_1)E_2(\phi_0, \dot\phi_0)`. A constant torque :math:`\tau` (the torque noise, at most
-    ``torque`` in magnitude) moves the equilibrium to :math:`\phi_\tau = (\tau/c_1)^{1/n}` at most, and the energy
-    about it to at most :math:`4E + 6V_2(\phi_\tau)` (:math:`(a + b)^2 \le 2a^2 + 2b^2`, twice). The step and
-    the rewards then form, and must keep finite:
-
-    1. the squared frequencies :math:`c_i/M` (normal doubles: the step divides by their roots);
-    2. :math:`E^* \le F/4` (sums and differences of two energies), the powers
-       :math:`\phi^{n+1} \le (n+1)E^*/c_1` and :math:`\dot\phi^2 \le 2E^*/M` (at most :math:`F/2`);
-    3. the phase of the step: :math:`\sqrt{c_2/M}\,dt` (linear) or :math:`A\sqrt{c_2/M}\,dt` with the amplitude
-       :math:`A = (4E^*/c_1)^{1/4}` (cubic, the argument of the Jacobi functions, at most
-       :data:`envs.models.elliptic.MAX_ARGUMENT`, where their argument reduction stays exact).
-
-    For two linear springs the bound holds over the whole ``horizon`` (s, at least ``dt``): the stiff energy
-    :math:`W = M\dot\phi^2/2 + c_2\phi^2/2` depends on the state alone (it does not jump when ``u`` switches),
-    and :math:`\dot W = \dot\phi(\tau_2 - \tau_u - \tau_d) \le |\dot\phi|c_2|\phi| + \tau|\dot\phi|
-    \le 2\omega_2 W + \tau\sqrt{2W/M}` (:math:`\omega_2 = \sqrt{c_2/M}`), so by Gronwall
-    :math:`\sqrt{W(t)} \le (\sqrt{W_0} + \tau t/\sqrt{2M})e^{\omega_2 t}`, which replaces :math:`E^*` when smaller. A
-    sufficient bound: it ignores that a pump needs a quarter oscillation. For the cubic springs the energy can
-    grow without bound within a finite time (the optimum of seed 001 says when); there only the step from
-    the given state is checked.
-
-    :math:`F` is :data:`~envs.models.validation.FLOAT_MAX`.
-    """
-    huge, tiny = validation.FLOAT_MAX, validation.FLOAT_TINY
-    inertia = joint.inertia
-    with np.errstate(all="ignore"):
-        stiff_energy = 0.5 * inertia * rate * rate + float(joint.stiff.potential(abs(float(deflection))))
-    if not stiff_energy <= huge:
-        start = f"({deflection:.3g} rad, {rate:.3g} rad/s)"
-        return f"the start (phi, phi') = {start} stores an energy {stiff_energy:.3g} J that overflows"
-    if joint.exact_kind is None:
-        return None
-    soft_constant, stiff_constant = joint.soft.coefficient, joint.stiff.coefficient  # type: ignore[attr-defined]
-    exponent = joint.soft.exponent  # type: ignore[attr-defined]
-    for name, constant in (("k_soft", soft_constant), ("k_stiff", stiff_constant)):
-        squared_frequency = constant / inertia
-        if not tiny <= squared_frequency <= huge:
-            return (
-                f"the squared frequency {name} / inertia = {squared_frequency:.3g} is not a normal double "
-                f"(outside [{tiny:.3g}, {huge:.3g}]); the step divides by its root"
-            )
-    ratio = stiff_constant / soft_constant
-    energy = stiff_energy
-    if torque > 0.0:
-        offset = (torque / soft_constant) ** (1.0 / exponent) if torque / soft_constant <= huge else math.inf
-        with np.errstate(all="ignore"):
-            energy = 4.0 * stiff_energy + 6.0 * float(joint.stiff.potential(offset))
-    bound = ratio * energy
-    if exponent == 1:
-        duration = max(horizon, dt)
-        growth = math.sqrt(stiff_constant / inertia) * duration
-        root = math.sqrt(stiff_energy) + torque * duration / math.sqrt(2.0 * inertia)
-        amplitude = root * math.exp(growth) if growth <= math.log(huge) else math.inf  # sqrt(W) at the end
-        episode_bound = amplitude * amplitude
-        if horizon > dt:
-            bound = episode_bound  # every step of the episode, not just the first
-        else:
-            bound = min(bound, episode_bound)
-    if not (
-        bound <= huge / 4.0
-        and (exponent + 1) * (bound / soft_constant) <= huge / 2.0
-        and 2.0 * (bound / inertia) <= huge / 2.0
-    ):
-        return (
-            f"the energy the steps can reach, {bound:.3g} J from the start (phi, phi') = "
-            f"({deflection:.3g} rad, {rate:.3g} rad/s), makes phi^{exponent + 1} or phi'^2 overflow "
-            f"(at most {huge / 4.0:.3g} J, {huge / 2.0:.3g} for (n + 1) E / k_soft and 2 E / inertia)"
-        )
-    frequency = math.sqrt(stiff_constant / inertia)
-    if exponent > 1:
-        frequency *= (4.0 * bound / soft_constant) ** 0.25
-        if not frequency * dt <= MAX_ARGUMENT:
-            return (
-                f"the argument of the Jacobi functions over one step, A sqrt(k_stiff / inertia) dt = {frequency * dt:.3g}, "
-                f"exceeds {MAX_ARGUMENT:.3g}, beyond which their argument reduction is not exact"
-            )
-    if not frequency * dt <= huge:
-        return f"the phase of one step, {frequency * dt:.3g} rad, overflows"
-    return None
