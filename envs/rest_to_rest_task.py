@@ -8,10 +8,9 @@ version and the solvers of :mod:`optimal` (the discrete-time optimum reaches the
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,94 +19,29 @@ from envs.models import validation
 from envs.models.goal_box import Discretisation, GoalBox, in_box
 from envs.models.numerics import maximum, sqrt, steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint
-from envs.models.visco_elastic_limits import finite_step_violation
+from envs.rest_to_rest_config import (
+    DEFAULT_DT,
+    DEFAULT_TIME_LIMIT_FACTOR,
+    DEFAULT_TOLERANCE,
+    NO_SPREAD,
+    PRESETS,
+    RANDOMISED_PARAMETERS,
+    Shaping,
+    spread_vector,
+    tolerance_vector,
+)
+from envs.rest_to_rest_disturbances import Disturbances, EpisodeDisturbance, make_disturbances
+from envs.rest_to_rest_limits import (
+    NUMERIC_ARGUMENTS,
+    check_deflection_box,
+    episode_joint_violation,
+    finite_task_violation,
+    joint_accepted,
+    start_error_limit,
+    worst_motion,
+)
 
 FloatArray = npt.NDArray[np.float64]
-
-PRESETS: dict[str, dict[str, float]] = {
-    # Sect. V of seed 000: m = b = 0.5 kg, d = 1 N s/m, r_f = 10 m.
-    "A": {"m": 0.5, "b": 0.5, "k": 0.5, "d": 1.0, "target": 10.0},  # real distinct eigenvalues
-    "B": {"m": 0.5, "b": 0.5, "k": 1.0, "d": 1.0, "target": 10.0},  # coincident eigenvalues
-    "C": {"m": 0.5, "b": 0.5, "k": 2.0, "d": 1.0, "target": 10.0},  # complex eigenvalues
-}
-"""The three cases of Sect. V of seed 000 (``case="A"``, ``"B"``, ``"C"``)."""
-
-DEFAULT_DT = 0.05
-"""Default control period in s: 1/185 of the optimal time of case A and 1/44 of the natural period
-of case C, short enough for the bang-bang optimum to be approached closely (the discrete-time
-optimum of the environment is within a few per cent of the continuous one) and long enough to keep
-episodes at a few hundred steps for learning."""
-
-DEFAULT_TOLERANCE = 0.01
-"""Default half-width of the goal box, as a fraction of each natural scale (see :class:`Scales`)."""
-
-DEFAULT_TIME_LIMIT_FACTOR = 5.0
-"""Default time limit in units of the rigid-body minimum time :math:`2\\sqrt{M|r_f|/u_{max}}`
-(31.6 s for the presets, 3.4 times the optimum of case A): room for a poor policy to still arrive."""
-
-Shaping = Literal["none", "distance", "time"]
-
-RANDOMISED_PARAMETERS = ("m", "b", "k", "d")
-"""The joint parameters ``parameter_spread`` may randomise, in the order of their factors and observation entries."""
-
-NO_SPREAD = (0.0, 0.0, 0.0, 0.0)
-
-
-def spread_vector(parameter_spread: float | Mapping[str, float]) -> tuple[float, float, float, float]:
-    """Relative spreads of ``(m, b, k, d)`` from one number (all four) or a mapping, each in ``[0, 1)``."""
-    if isinstance(parameter_spread, Mapping):
-        unknown = [name for name in parameter_spread if name not in RANDOMISED_PARAMETERS]
-        if unknown:
-            raise ValueError(
-                f"unknown name(s) {', '.join(sorted(map(repr, unknown)))} in parameter_spread; "
-                f"expected any of {', '.join(RANDOMISED_PARAMETERS)} (relative spreads in [0, 1))"
-            )
-        named = {name: parameter_spread.get(name, 0.0) for name in RANDOMISED_PARAMETERS}
-        spreads = [validation.non_negative(f"parameter_spread['{name}']", value) for name, value in named.items()]
-        names = [f"parameter_spread['{name}']" for name in RANDOMISED_PARAMETERS]
-    else:
-        spreads = [validation.non_negative("parameter_spread", parameter_spread)] * 4
-        names = ["parameter_spread"] * 4
-    for name, spread in zip(names, spreads, strict=True):
-        if spread >= 1.0:
-            raise ValueError(f"{name} must lie in [0, 1) (a relative spread), got {spread!r}")
-    return (spreads[0], spreads[1], spreads[2], spreads[3])
-
-
-@dataclass(frozen=True)
-class Disturbances:
-    r"""The disturbances of the rest-to-rest task (all off by default); see :func:`make_rest_to_rest_task`.
-
-    Each episode draws its own from the environment's ``np_random``, after its target and joint:
-    first the impulse's step, then the mismatch factors; the force noise is drawn at every step.
-    """
-
-    force_noise: float = 0.0
-    """Standard deviation of the additive Gaussian force noise, as a fraction of ``u_max`` (0: off)."""
-    impulse: tuple[float, tuple[float, float]] | None = None
-    r"""``(velocity, (t_low, t_high))``: a kick of ``velocity`` m/s to the motor speed :math:`\dot\theta` at a
-    time drawn uniformly from the step times :math:`j\,dt` in ``[t_low, t_high]`` s (``None``: off)."""
-    model_mismatch: float = 0.0
-    """Relative perturbation ``s`` of the plant's ``m, b, k, d``, each by a factor drawn in ``[1 - s, 1 + s]``."""
-    impulse_steps: tuple[int, int] = (0, 0)
-    """The first and last step index ``j`` the impulse may fire at (derived from ``impulse`` and ``dt``)."""
-
-    @property
-    def active(self) -> bool:
-        """Whether any disturbance is on."""
-        return self.force_noise > 0.0 or self.impulse is not None or self.model_mismatch > 0.0
-
-
-@dataclass(frozen=True)
-class EpisodeDisturbance:
-    """What one episode's disturbances drew: the plant and the impulse (drawn by :meth:`RestToRestTask.sample_disturbance`)."""
-
-    plant_joint: ViscoElasticJoint
-    """The joint that is simulated (the episode's joint unless ``model_mismatch`` perturbs it)."""
-    impulse_step: int
-    """Step index ``j`` whose start (time ``j dt``) receives the kick; ``-1`` without impulse."""
-    impulse_velocity: float
-    """The kick to the motor speed in m/s (0 without impulse)."""
 
 
 @dataclass(frozen=True)
@@ -133,34 +67,6 @@ class Scales:
     def as_array(self) -> FloatArray:
         """``(distance, deflection, speed, deflection_rate)``, in the order of the decoupled state."""
         return np.array([self.distance, self.deflection, self.speed, self.deflection_rate])
-
-
-def worst_motion(joint: ViscoElasticJoint, target: float, horizon: float, kick: float) -> list[float]:
-    r"""Bounds on :math:`|r - r_f|, |\phi|, |\dot r|, |\dot\phi|` from rest within ``horizon`` for any :math:`|u| \le 1`.
-
-    See :meth:`RestToRestTask.observation_bound` (``kick`` is the impulse's velocity, 0 without).
-    """
-    gain = joint.u_max / joint.b
-    amplitude = gain * horizon + kick
-    return [
-        abs(target) + joint.u_max * horizon**2 / (2.0 * joint.total_mass) + kick * horizon,
-        amplitude / joint.natural_frequency,
-        joint.u_max * horizon / joint.total_mass + kick,
-        amplitude,
-    ]
-
-
-def tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
-    """Four goal-box tolerances (fractions of the scales) from one number or four, validated."""
-    values = np.atleast_1d(np.asarray(tolerance, dtype=np.float64)) if not isinstance(tolerance, str) else None
-    if values is None or values.shape not in ((1,), (4,)) or not np.all(np.isfinite(values)):
-        raise ValueError(f"tolerance must be a number or 4 numbers in (0, 1), got {tolerance!r}")
-    values = np.broadcast_to(values, (4,)).copy()
-    if np.any(values <= 0.0) or np.any(values >= 1.0):
-        raise ValueError(
-            f"tolerance must lie in the open interval (0, 1) (fractions of the natural scales), got {tolerance!r}"
-        )
-    return values
 
 
 @dataclass(frozen=True)
@@ -408,9 +314,7 @@ class RestToRestTask:
                 remedies = []
                 for name in options["parameters"]:
                     value = float(getattr(joint, name))
-                    interval = validation.positive_admissible(
-                        lambda x, name=name: _joint_accepted(self, joint, name, x), value
-                    )
+                    interval = validation.positive_admissible(lambda x, name=name: joint_accepted(self, joint, name, x), value)
                     if interval is not None and not interval[0] <= value <= interval[1]:
                         text = validation.interval_text(interval, NUMERIC_ARGUMENTS[name])
                         remedies.append(f"options['parameters']['{name}'] = {value:.6g} must lie in {text}")
@@ -488,34 +392,6 @@ class RestToRestTask:
         rigid = self._time_scale * (side * e_v + 2.0 * sqrt(side * e_r + 0.5 * e_v * e_v))  # type: ignore[attr-defined]
         deflection = sqrt(e_phi * e_phi + e_w * e_w) * self._inverse_frequency  # type: ignore[attr-defined]
         return -self.shaping_weight * maximum(rigid, deflection)
-
-
-def check_deflection_box(joint: ViscoElasticJoint, target: float, tolerance: FloatArray, time_limit: float) -> None:
-    r"""Refuse a goal box whose deflection half-widths exceed every deflection reachable within the time limit.
-
-    From rest, with :math:`|u| \le 1`, the deflection energy :math:`e = (\dot\phi^2 + \omega^2\phi^2)/2` obeys
-    :math:`\dot e \le g|\dot\phi| \le g\sqrt{2e}` (:math:`g = u_{max}/b`; damping only removes energy), so
-    within :math:`t \le H` (the time limit) :math:`|\dot\phi| \le gH` and
-    :math:`|\phi| \le \min(gH/\omega,\ gH^2/2)`. A half-width ``tolerance * scale`` above that bound makes that
-    part of the goal test vacuous: for a soft spring (:math:`\omega H \ll 1`) the static deflection
-    :math:`g/\omega^2`, the scale of the box, is far larger than any deflection the motion can build, the
-    task silently becomes the rigid body's, and scores against the elastic optimum become meaningless
-    (e.g. ``k=1e-6``: box 5e3 m for deflections below 1e3 m). Such a task is refused, not warned about:
-    a benchmark whose goal test cannot fail is not the task it claims to be; a smaller ``tolerance``
-    (as the message says) or a stiffer joint makes it one.
-    """
-    g, omega = joint.deflection_gain, joint.natural_frequency
-    reachable = {"deflection": min(g * time_limit / omega, 0.5 * g * time_limit**2), "deflection_rate": g * time_limit}
-    scales = dict(zip(("deflection", "deflection_rate"), joint.scales(target)[1:4:2], strict=True))
-    for index, name in ((1, "deflection"), (3, "deflection_rate")):
-        half_width = tolerance[index] * scales[name]
-        if half_width > reachable[name]:
-            raise ValueError(
-                f"tolerance = {tolerance[index]:g} gives a {name} half-width of {half_width:.3g} (k = {joint.k:g} N/m), "
-                f"larger than any {name} reachable from rest within the time limit {time_limit:.3g} s "
-                f"({reachable[name]:.3g}): the goal test would not bound it; tolerance must be < "
-                f"{reachable[name] / scales[name]:.3g} for this joint (or k larger)"
-            )
 
 
 class _TooManySteps(ValueError):
@@ -621,189 +497,6 @@ def _make_task(
     )
 
 
-def make_disturbances(
-    force_noise: float, impulse: tuple[float, tuple[float, float]] | None, model_mismatch: float, dt: float, max_steps: int
-) -> Disturbances:
-    """Validate the disturbance arguments (ranges in the messages) and find the impulse's admissible steps.
-
-    The impulse fires at the start of step ``j`` (time ``j dt``), ``j`` drawn uniformly from the
-    integers with ``t_low <= j dt <= t_high`` and ``j < max_steps`` (a step that exists); the window
-    must contain at least one.
-    """
-    noise = validation.non_negative("force_noise", force_noise)
-    mismatch = validation.non_negative("model_mismatch", model_mismatch)
-    if mismatch >= 1.0:
-        raise ValueError(f"model_mismatch must lie in [0, 1) (a relative perturbation), got {mismatch!r}")
-    if impulse is None:
-        return Disturbances(force_noise=noise, model_mismatch=mismatch)
-    if isinstance(impulse, str | bytes) or not isinstance(impulse, Sequence) or len(impulse) != 2:
-        raise ValueError(f"impulse must be None or (velocity in m/s, (t_low, t_high) in s), got {impulse!r}")
-    velocity = validation.nonzero("impulse velocity (impulse[0], m/s)", impulse[0])
-    window = impulse[1]
-    if isinstance(window, str | bytes) or not isinstance(window, Sequence) or len(window) != 2:
-        raise ValueError(f"impulse[1] must be a time window (t_low, t_high) in s, got {window!r}")
-    low = validation.non_negative("impulse window start (impulse[1][0], s)", window[0])
-    high = validation.non_negative("impulse window end (impulse[1][1], s)", window[1])
-    horizon = (max_steps - 1) * dt
-    if not low <= high:
-        raise ValueError(f"impulse window (t_low, t_high) must have 0 <= t_low <= t_high, got {window!r}")
-    first = max(0, math.ceil(low / dt - 1e-9))
-    last = min(max_steps - 1, math.floor(high / dt + 1e-9))
-    if first > last:
-        raise ValueError(
-            f"impulse window {window!r} contains no step time j * dt (dt = {dt:g} s) in [0, {horizon:.6g}] s, "
-            "the last step's start before the time limit: widen it or move it into the episode"
-        )
-    return Disturbances(
-        force_noise=noise, impulse=(velocity, (low, high)), model_mismatch=mismatch, impulse_steps=(first, last)
-    )
-
-
-# ---------------------------------------------------------------------- finite steps
-NUMERIC_ARGUMENTS: dict[str, str] = {
-    "m": "kg",
-    "b": "kg",
-    "k": "N/m",
-    "d": "N s/m",
-    "u_max": "N",
-    "target": "m",
-    "dt": "s",
-    "time_limit": "s",
-    "force_noise": "N per N",
-}
-"""The numeric arguments of :func:`make_rest_to_rest_task` a refusal for a non-finite step gives the range of."""
-
-
-def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
-    """The corners of the box of joints the task can simulate: randomised ``m, b, k, d``, widened by ``model_mismatch``.
-
-    Each check of :func:`envs.models.visco_elastic_limits.finite_step_violation` is monotone in each parameter, so
-    the corners bound the whole box.
-    """
-    mismatch = task.disturbances.model_mismatch
-    ranges = [
-        ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch)) if spread > 0.0 or mismatch > 0.0 else (1.0,)
-        for spread in task.parameter_spread
-    ]
-    joint = task.joint
-    return [
-        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
-        for f in itertools.product(*ranges)
-    ]
-
-
-def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
-    r"""A bound on the normalised errors (observation entries 0-3, before clipping) over an episode from rest.
-
-    For the task's own joints, the observation bounds of :meth:`RestToRestTask.observation_bound` (proven for
-    any policy from rest, the impulse and the mismatched plants included); for the ``joint`` of reset
-    options, :func:`worst_motion` of its mismatched corners in the task's (nominal) scales, doubled for the
-    shift of the centre of mass under ``model_mismatch``. Times :math:`1 + \sigma z_{max}` for the force
-    noise of standard deviation :math:`\sigma` (a force of at most :math:`(1 + \sigma z_{max})u_{max}`,
-    :math:`z_{max}` = :data:`~envs.models.validation.GAUSSIAN_MAX`; the response is linear in the force).
-    """
-    disturbances = task.disturbances
-    if joint is None:
-        core = float(np.max(task.observation_bound()[:4]))
-    else:
-        horizon = task.max_steps * task.dt
-        kick = 0.0 if disturbances.impulse is None else abs(disturbances.impulse[0])
-        scales = task.scales.as_array()
-        core = max(
-            float(np.max(np.asarray(worst_motion(j, task.target, horizon, kick)) / scales)) for j in _mismatched(task, joint)
-        )
-        core *= 2.0 if disturbances.model_mismatch > 0.0 else 1.0
-    return core * (1.0 + disturbances.force_noise * validation.GAUSSIAN_MAX)
-
-
-def _mismatched(task: RestToRestTask, joint: ViscoElasticJoint) -> list[ViscoElasticJoint]:
-    """The corners of the plants ``model_mismatch`` makes of ``joint`` (``joint`` alone without mismatch)."""
-    spread = task.disturbances.model_mismatch
-    if spread == 0.0:
-        return [joint]
-    factors = ((1.0 - spread, 1.0 + spread),) * 4
-    return [
-        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
-        for f in itertools.product(*factors)
-    ]
-
-
-def start_error_limit(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
-    r"""The largest normalised error to the goal a start set by ``reset(options=...)`` may have in each entry.
-
-    By linearity the state from a start :math:`x_0` is :math:`\Phi(t)x_0` plus the motion from rest. In the
-    normalised errors :math:`e`, the rigid part moves :math:`e_r` by :math:`e_v t/\tau`
-    (:math:`\tau = \sqrt{M|r_f|/u_{max}}`, the nominal time scale) and keeps :math:`e_v`; the deflection's
-    energy norm :math:`\sqrt{\dot\phi^2 + \omega_p^2\phi^2}` never grows without input (damping only removes
-    energy), so :math:`e_\phi, e_w` stay within :math:`(1 + \rho)\max|e_0|`, :math:`\rho` the largest ratio of
-    the simulated joints' :math:`\omega_p` to the nominal :math:`\omega` or back. With the horizon
-    :math:`H` and :func:`reachable_error_bound` :math:`R`, every error stays below
-    :math:`\max|e_0|(2 + H/\tau + 2\rho) + R`, which must not exceed
-    :data:`~envs.models.validation.SQUARE_LIMIT` (the shaped rewards square the errors); and the start's
-    physical coordinates (error times scale) must stay finite. ``joint`` is the episode's joint when reset
-    options set it (the task's joints otherwise).
-    """
-    horizon = task.max_steps * task.dt
-    tau = task.joint.time_scale(task.target)
-    nominal = task.joint.natural_frequency
-    joints = _box_joints(task) if joint is None else _mismatched(task, joint)
-    ratio = max(max(j.natural_frequency / nominal, nominal / j.natural_frequency) for j in joints)
-    room = validation.SQUARE_LIMIT - reachable_error_bound(task, joint)
-    growth = 2.0 + horizon / tau + 2.0 * ratio
-    largest_scale = float(np.max(task.scales.as_array()))
-    return max(0.0, min(room / growth, validation.FLOAT_MAX / (4.0 * largest_scale)))
-
-
-def episode_joint_violation(task: RestToRestTask, joint: ViscoElasticJoint) -> str | None:
-    """Why the steps of an episode of ``task`` with the joint ``joint`` (of reset options) would not be finite, or ``None``."""
-    for plant in _mismatched(task, joint):
-        reason = finite_step_violation(plant, task.dt)
-        if reason is not None:
-            return reason
-    reach = reachable_error_bound(task, joint)
-    if not reach <= validation.SQUARE_LIMIT:
-        return (
-            f"the errors it can reach within the time limit, {reach:.3g} natural scales of the task, exceed "
-            f"{validation.SQUARE_LIMIT:.3g} (the shaped reward squares them)"
-        )
-    return None
-
-
-def finite_task_violation(task: RestToRestTask) -> str | None:
-    """Why the steps of ``task`` (its observations, rewards and states) would not all be finite, or ``None``.
-
-    Every simulated joint (the corners of :func:`_box_joints`) must pass
-    :func:`envs.models.visco_elastic_limits.finite_step_violation`; the natural scales must be normal doubles (the
-    errors are divided by them); the observation bounds must be finite in float32 (the observation space);
-    and the errors reachable from rest (:func:`reachable_error_bound`) must have finite squares (the shaping).
-    """
-    for joint in _box_joints(task):
-        reason = finite_step_violation(joint, task.dt)
-        if reason is not None:
-            suffix = (
-                ""
-                if joint == task.joint
-                else f" (for the simulated joint m={joint.m:.3g}, b={joint.b:.3g}, k={joint.k:.3g}, d={joint.d:.3g})"
-            )
-            return reason + suffix
-    for name, scale in zip(("distance", "deflection", "speed", "deflection rate"), task.scales.as_array(), strict=True):
-        if not validation.FLOAT_TINY <= scale <= validation.FLOAT_MAX:
-            return f"the natural {name} scale {scale:.3g} is not a normal double (the errors are divided by it)"
-    bound = task.observation_bound()
-    if not np.all(bound <= validation.FLOAT32_MAX):
-        return (
-            f"the observation bounds {bound.max():.3g} overflow float32 "
-            "(the largest motion within the time limit, in natural scales)"
-        )
-    reach = reachable_error_bound(task)
-    if not reach <= validation.SQUARE_LIMIT:
-        return (
-            f"the errors reachable within the time limit, {reach:.3g} natural scales, exceed "
-            f"{validation.SQUARE_LIMIT:.3g} (the shaped reward squares them)"
-        )
-    return None
-
-
 def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[RestToRestTask | None, str | None]:
     """The task of ``arguments`` and ``None``, or ``None`` and why its steps would not be finite (other errors raise)."""
     try:
@@ -815,14 +508,6 @@ def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[RestToRestTask | None
         return None, f"the task's derived quantities overflow or vanish ({error})"
     with np.errstate(all="ignore"):
         return task, finite_task_violation(task)
-
-
-def _joint_accepted(task: RestToRestTask, joint: ViscoElasticJoint, name: str, value: float) -> bool:
-    try:
-        with np.errstate(all="ignore"):
-            return episode_joint_violation(task, replace(joint, **{name: value})) is None
-    except (ValueError, OverflowError, ZeroDivisionError):
-        return False
 
 
 def _accepted(arguments: Mapping[str, Any]) -> bool:
