@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import inspect
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -13,14 +14,10 @@ from gymnasium import spaces
 from envs.actions import scalar_action
 from envs.models.visco_elastic import zoh_step
 from envs.reset_options import rest_to_rest_options
-from envs.rest_to_rest_task import (
-    DEFAULT_DT,
-    DEFAULT_TOLERANCE,
-    EpisodeDisturbance,
-    RestToRestTask,
-    Shaping,
-    make_rest_to_rest_task,
-)
+from envs.rest_to_rest_config import RestToRestConfig
+from envs.rest_to_rest_disturbances import EpisodeDisturbance
+from envs.rest_to_rest_task import RestToRestTask, build_rest_to_rest_task
+from envs.task_config import constructor_signature
 
 
 class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -188,52 +185,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
-    def __init__(
-        self,
-        case: str | None = None,
-        *,
-        m: float | None = None,
-        b: float | None = None,
-        k: float | None = None,
-        d: float | None = None,
-        u_max: float = 1.0,
-        target: float | None = None,
-        dt: float = DEFAULT_DT,
-        time_limit: float | None = None,
-        tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
-        shaping: Shaping = "none",
-        shaping_weight: float = 1.0,
-        shaping_gamma: float = 1.0,
-        target_range: tuple[float, float] | None = None,
-        parameter_spread: float | Mapping[str, float] = 0.0,
-        observe_parameters: bool = True,
-        force_noise: float = 0.0,
-        impulse: tuple[float, tuple[float, float]] | None = None,
-        model_mismatch: float = 0.0,
-        render_mode: str | None = None,
-    ) -> None:
-        """Build the task (see the class docstring for the arguments)."""
-        self.task: RestToRestTask = make_rest_to_rest_task(
-            case,
-            m=m,
-            b=b,
-            k=k,
-            d=d,
-            u_max=u_max,
-            target=target,
-            dt=dt,
-            time_limit=time_limit,
-            tolerance=tolerance,
-            shaping=shaping,
-            shaping_weight=shaping_weight,
-            shaping_gamma=shaping_gamma,
-            target_range=target_range,
-            parameter_spread=parameter_spread,
-            observe_parameters=observe_parameters,
-            force_noise=force_noise,
-            impulse=impulse,
-            model_mismatch=model_mismatch,
-        )
+    def __init__(self, case: str | None = None, *, render_mode: str | None = None, **task_arguments: Any) -> None:
+        """Build the task: ``case`` and ``task_arguments`` are the fields of :class:`RestToRestConfig` (class docstring)."""
+        self.config = RestToRestConfig(case=case, **task_arguments)
+        """The arguments as given (the task holds them checked and resolved)."""
+        self.task: RestToRestTask = build_rest_to_rest_task(self.config)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -293,7 +249,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         )
         self._set_episode(target, joint, state, disturbance)
         info = self._info(bool(self.task.in_goal(*self._reported(), target)))
-        info["parameters"] = {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+        info["parameters"] = joint.parameters()
         if self._disturbed:
             info["disturbance"] = {"force_noise": 0.0, "impulse": False}
         if self.render_mode == "human":
@@ -384,3 +340,9 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+# The keywords and defaults of the constructor are the fields of RestToRestConfig, shown as such to introspection.
+ViscoElasticRestToRestEnv.__signature__ = constructor_signature(  # type: ignore[attr-defined]
+    RestToRestConfig, "case", inspect.Parameter("render_mode", inspect.Parameter.KEYWORD_ONLY, default=None)
+)

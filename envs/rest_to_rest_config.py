@@ -1,8 +1,9 @@
-r"""The arguments of the rest-to-rest task of seed 000: presets, defaults and the checks of the composite ones."""
+r"""The arguments of the rest-to-rest task of seed 000: presets, defaults, :class:`RestToRestConfig`, composite checks."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -75,3 +76,59 @@ def tolerance_vector(tolerance: float | Sequence[float]) -> FloatArray:
             f"tolerance must lie in the open interval (0, 1) (fractions of the natural scales), got {tolerance!r}"
         )
     return values
+
+
+@dataclass(frozen=True, kw_only=True)
+class RestToRestConfig:
+    """The arguments of the rest-to-rest task as given (SI units), shared by the environments and the task builder.
+
+    :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`, its vector version and
+    :func:`envs.rest_to_rest_task.make_rest_to_rest_task` take these fields as keyword arguments (``case`` also
+    positionally); each is checked, with its admissible range in the message, when the task is built. Explicit
+    ``m, b, k, d, target`` override the ``case`` preset.
+    """
+
+    case: str | None = None
+    """Preset of Sect. V of seed 000 (:data:`PRESETS`): ``"A"``, ``"B"`` or ``"C"``, any case of letter; ``None``: A."""
+    m: float | None = None
+    """Link mass in kg, > 0 (``None``: the case's, 0.5 kg)."""
+    b: float | None = None
+    """Motor mass in kg, > 0 (``None``: the case's, 0.5 kg)."""
+    k: float | None = None
+    """Spring stiffness in N/m, > 0 (``None``: the case's, 0.5, 1 or 2 N/m)."""
+    d: float | None = None
+    """Damping in N s/m, >= 0 (``None``: the case's, 1 N s/m)."""
+    u_max: float = 1.0
+    """Force bound in N, > 0: the action 1 is the force ``u_max`` on the motor."""
+    target: float | None = None
+    """Displacement :math:`r_f` of the centre of mass in m, nonzero (``None``: the case's, 10 m)."""
+    dt: float = DEFAULT_DT
+    """Control period in s, > 0 and at most the time limit (:data:`DEFAULT_DT`)."""
+    time_limit: float | None = None
+    """Truncation time in s, > 0 (``None``: :data:`DEFAULT_TIME_LIMIT_FACTOR` rigid-body minimum times of the
+    slowest, farthest episode)."""
+    tolerance: float | Sequence[float] = DEFAULT_TOLERANCE
+    """Goal-box half-widths as fractions in (0, 1) of the natural scales: one number, or four (distance,
+    deflection, speed, deflection rate)."""
+    shaping: Shaping = "none"
+    """Potential-based shaping: ``"none"``, ``"distance"`` (minus the normalised distance to the goal) or
+    ``"time"`` (minus a lower estimate of the time to go)."""
+    shaping_weight: float = 1.0
+    """Weight of the shaping potential, >= 0 (s per unit of normalised distance, or s per s)."""
+    shaping_gamma: float = 1.0
+    """Discount of the shaping term, in (0, 1]; the agent's ``gamma`` keeps its optimal policy."""
+    target_range: tuple[float, float] | None = None
+    """``(low, high)`` in m on one side of 0: each episode draws :math:`r_f` uniformly in it (``None``: the target)."""
+    parameter_spread: float | Mapping[str, float] = 0.0
+    """Relative spread in [0, 1) for all of ``m, b, k, d``, or a mapping of some of them to their own: each episode
+    draws each uniformly in ``nominal * [1 - spread, 1 + spread]`` (0: nominal)."""
+    observe_parameters: bool = True
+    """Whether the observation carries the randomised quantities (``False``: a partially observed task)."""
+    force_noise: float = 0.0
+    """Standard deviation, >= 0, of a Gaussian force added to the motor's at every step, as a fraction of ``u_max``
+    (N per N; 0: off)."""
+    impulse: tuple[float, tuple[float, float]] | None = None
+    """``(velocity, (t_low, t_high))``: a kick of ``velocity`` m/s (nonzero) to the motor speed once per episode, at a
+    step time drawn uniformly in ``[t_low, t_high]`` s (``None``: off)."""
+    model_mismatch: float = 0.0
+    """Relative spread in [0, 1) of the simulated plant's ``m, b, k, d`` around the episode's joint (0: off)."""

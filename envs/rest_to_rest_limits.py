@@ -89,10 +89,7 @@ def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
         for spread in task.parameter_spread
     ]
     joint = task.joint
-    return [
-        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
-        for f in itertools.product(*ranges)
-    ]
+    return [joint.scaled(f) for f in itertools.product(*ranges)]
 
 
 def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
@@ -125,10 +122,7 @@ def _mismatched(task: RestToRestTask, joint: ViscoElasticJoint) -> list[ViscoEla
     if spread == 0.0:
         return [joint]
     factors = ((1.0 - spread, 1.0 + spread),) * 4
-    return [
-        replace(joint, m=joint.m * f[0], b=joint.b * f[1], k=joint.k * f[2], d=joint.d * f[3])
-        for f in itertools.product(*factors)
-    ]
+    return [joint.scaled(f) for f in itertools.product(*factors)]
 
 
 def start_error_limit(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:

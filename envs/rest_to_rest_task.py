@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from envs import rest_to_rest_episodes as episodes
 from envs.models import validation
 from envs.models.goal_box import Discretisation, GoalBox, in_box
 from envs.models.numerics import maximum, sqrt, steps_covering
@@ -26,6 +27,7 @@ from envs.rest_to_rest_config import (
     NO_SPREAD,
     PRESETS,
     RANDOMISED_PARAMETERS,
+    RestToRestConfig,
     Shaping,
     spread_vector,
     tolerance_vector,
@@ -36,10 +38,40 @@ from envs.rest_to_rest_limits import (
     check_deflection_box,
     episode_joint_violation,
     finite_task_violation,
-    joint_accepted,
+    reachable_error_bound,
     start_error_limit,
     worst_motion,
 )
+from envs.task_config import config_arguments
+
+__all__ = [  # the task and its builder, and the names of its parts that were defined here before the split
+    "DEFAULT_DT",
+    "DEFAULT_TIME_LIMIT_FACTOR",
+    "DEFAULT_TOLERANCE",
+    "NUMERIC_ARGUMENTS",
+    "PRESETS",
+    "RANDOMISED_PARAMETERS",
+    "Discretisation",
+    "Disturbances",
+    "EpisodeDisturbance",
+    "GoalBox",
+    "RestToRestConfig",
+    "RestToRestTask",
+    "Scales",
+    "Shaping",
+    "argument_ranges",
+    "build_rest_to_rest_task",
+    "check_deflection_box",
+    "episode_joint_violation",
+    "finite_task_violation",
+    "make_disturbances",
+    "make_rest_to_rest_task",
+    "reachable_error_bound",
+    "spread_vector",
+    "start_error_limit",
+    "tolerance_vector",
+    "worst_motion",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -207,137 +239,28 @@ class RestToRestTask:
         ]
         corners = []
         for factors in itertools.product(*ranges):
-            joint = replace(self.joint, m=self.joint.m * factors[0], b=self.joint.b * factors[1], k=self.joint.k * factors[2])
+            joint = self.joint.scaled((*factors, 1.0))
             corners += [(joint, t) for t in targets]
         return corners
 
     # ------------------------------------------------------------------ episodes
     def sample_episode(self, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
-        """Draw an episode's target and joint (the nominal ones when nothing is randomised)."""
-        target = self.target
-        if self.target_range is not None:
-            target = float(rng.uniform(*self.target_range))
-        joint = self.joint
-        spreads = self.parameter_spread
-        if any(spreads):
-            if spreads[0] == spreads[1] == spreads[2] == spreads[3]:  # the one-number form, drawn as ever
-                factors = rng.uniform(1.0 - spreads[0], 1.0 + spreads[0], size=4)
-            else:  # a spread of 0 gives the factor 1 + 0 * U = 1 exactly
-                factors = rng.uniform(1.0 - np.asarray(spreads), 1.0 + np.asarray(spreads))
-            joint = replace(
-                joint, m=joint.m * factors[0], b=joint.b * factors[1], k=joint.k * factors[2], d=joint.d * factors[3]
-            )
-        return target, joint
+        """Draw an episode's target and joint (:func:`envs.rest_to_rest_episodes.sample_episode`)."""
+        return episodes.sample_episode(self, rng)
 
     def episode_extras(self, target: float, joint: ViscoElasticJoint) -> FloatArray:
-        """The observed randomised quantities of an episode (:attr:`extra_names`), normalised by their nominal values."""
-        extras: list[float] = []
-        if not self.observe_parameters:
-            return np.asarray(extras, dtype=np.float64)
-        if self.target_range is not None:
-            extras.append(target / abs(self.target))
-        nominal = self.joint
-        ratios = (
-            joint.m / nominal.m,
-            joint.b / nominal.b,
-            joint.k / nominal.k,
-            joint.d / nominal.d if nominal.d > 0 else joint.d,
-        )
-        extras += [ratio for ratio, spread in zip(ratios, self.parameter_spread, strict=True) if spread > 0.0]
-        return np.asarray(extras, dtype=np.float64)
+        """The observed randomised quantities of an episode (:func:`envs.rest_to_rest_episodes.episode_extras`)."""
+        return episodes.episode_extras(self, target, joint)
 
     def sample_disturbance(self, joint: ViscoElasticJoint, rng: np.random.Generator) -> EpisodeDisturbance:
-        """Draw an episode's impulse step, then its plant (``joint`` perturbed by ``model_mismatch``).
-
-        Nothing is drawn for a disturbance that is off, so that the draws of the others (and of an
-        undisturbed task) stay the same.
-        """
-        disturbances = self.disturbances
-        step, velocity = -1, 0.0
-        if disturbances.impulse is not None:
-            low, high = disturbances.impulse_steps
-            step = int(rng.integers(low, high + 1))
-            velocity = disturbances.impulse[0]
-        plant = joint
-        spread = disturbances.model_mismatch
-        if spread > 0.0:
-            factors = rng.uniform(1.0 - spread, 1.0 + spread, size=4)
-            plant = replace(
-                joint, m=joint.m * factors[0], b=joint.b * factors[1], k=joint.k * factors[2], d=joint.d * factors[3]
-            )
-        return EpisodeDisturbance(plant_joint=plant, impulse_step=step, impulse_velocity=velocity)
+        """Draw an episode's impulse step, then its plant (:func:`envs.rest_to_rest_episodes.sample_disturbance`)."""
+        return episodes.sample_disturbance(self, joint, rng)
 
     def episode_options(
         self, options: Mapping[str, Any] | None, rng: np.random.Generator
     ) -> tuple[float, ViscoElasticJoint, FloatArray]:
-        """Resolve ``reset(options=...)`` into ``(target, joint, initial decoupled state)``.
-
-        Recognised keys: ``target`` (m), ``parameters`` (a mapping of ``m, b, k, d, u_max``
-        overriding the episode's joint), ``initial_state`` (physical ``(q, theta, q', theta')``) or
-        ``initial_decoupled_state`` (``(r, phi, r', phi')``). Anything not given is drawn as in
-        :meth:`sample_episode` (or nominal).
-        """
-        options = dict(options or {})
-        unknown = set(options) - {"target", "parameters", "initial_state", "initial_decoupled_state"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset option(s) {sorted(unknown)}; "
-                "expected target, parameters, initial_state, initial_decoupled_state"
-            )
-        target, joint = self.sample_episode(rng)
-        if "target" in options:
-            target = validation.nonzero("target", options["target"])
-        if "parameters" in options:
-            parameters = dict(options["parameters"])
-            bad = set(parameters) - {"m", "b", "k", "d", "u_max"}
-            if bad:
-                raise ValueError(f"unknown parameter(s) {sorted(bad)} in reset options; expected m, b, k, d, u_max")
-            joint = replace(joint, **parameters)
-        if "initial_state" in options and "initial_decoupled_state" in options:
-            raise ValueError("give initial_state or initial_decoupled_state, not both")
-        state = np.zeros(4)
-        if "initial_state" in options:
-            state = joint.to_decoupled(validation.finite_vector("initial_state", options["initial_state"], 4))
-        elif "initial_decoupled_state" in options:
-            state = validation.finite_vector("initial_decoupled_state", options["initial_decoupled_state"], 4)
-        if options:
-            self._check_options_finite(options, target, joint, state)
-        return target, joint, state
-
-    def _check_options_finite(
-        self, options: Mapping[str, Any], target: float, joint: ViscoElasticJoint, state: FloatArray
-    ) -> None:
-        """Refuse reset options whose episode's steps would not be finite, naming the option and its range."""
-        if "parameters" in options:
-            reason = episode_joint_violation(self, joint)
-            if reason is not None:
-                remedies = []
-                for name in options["parameters"]:
-                    value = float(getattr(joint, name))
-                    interval = validation.positive_admissible(lambda x, name=name: joint_accepted(self, joint, name, x), value)
-                    if interval is not None and not interval[0] <= value <= interval[1]:
-                        text = validation.interval_text(interval, NUMERIC_ARGUMENTS[name])
-                        remedies.append(f"options['parameters']['{name}'] = {value:.6g} must lie in {text}")
-                advice = "; or ".join(remedies) if remedies else "change the parameters together"
-                raise ValueError(
-                    f"the exact step of the episode would not be finite: {reason}. {advice} (the others as given)"
-                )
-        with np.errstate(all="ignore"):
-            errors = np.abs(np.asarray(self.errors(*(float(v) for v in state), target)))
-            limit = start_error_limit(self, joint if "parameters" in options else None)
-        if not np.all(errors <= limit):
-            widths = limit * self.scales.as_array()
-            given = ", ".join(
-                f"{name}={options[name]!r}"
-                for name in ("target", "initial_state", "initial_decoupled_state")
-                if name in options
-            )
-            raise ValueError(
-                f"reset options {given} start the episode at the errors (r - r_f, phi, r', phi') = "
-                f"{tuple(float(v) for v in state - [target, 0, 0, 0])}, "
-                f"which must lie within +-({widths[0]:.3g} m, {widths[1]:.3g} m, {widths[2]:.3g} m/s, {widths[3]:.3g} m/s) "
-                f"({limit:.3g} natural scales) for every step of the episode to stay finite"
-            )
+        """Resolve ``reset(options=...)`` into ``(target, joint, initial decoupled state)`` (see the function)."""
+        return episodes.episode_options(self, options, rng)
 
     # ------------------------------------------------------------------ observation and reward
     # The three methods below are written with arithmetic only, on the components of the
@@ -398,35 +321,9 @@ class _TooManySteps(ValueError):
     """More steps than float64 counts exactly: refused like a step that is not finite, with the ranges that fix it."""
 
 
-def _make_task(
-    case: str | None = None,
-    *,
-    m: float | None = None,
-    b: float | None = None,
-    k: float | None = None,
-    d: float | None = None,
-    u_max: float = 1.0,
-    target: float | None = None,
-    dt: float = DEFAULT_DT,
-    time_limit: float | None = None,
-    tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
-    shaping: Shaping = "none",
-    shaping_weight: float = 1.0,
-    shaping_gamma: float = 1.0,
-    target_range: tuple[float, float] | None = None,
-    parameter_spread: float | Mapping[str, float] = 0.0,
-    observe_parameters: bool = True,
-    force_noise: float = 0.0,
-    impulse: tuple[float, tuple[float, float]] | None = None,
-    model_mismatch: float = 0.0,
-) -> RestToRestTask:
-    """Build and validate a :class:`RestToRestTask`; explicit parameters override the ``case`` preset.
-
-    Without a case, the parameters default to case A. ``parameter_spread`` is one relative spread
-    for all of ``m, b, k, d`` or a mapping of some of them to their own (the others stay nominal);
-    ``observe_parameters``, ``force_noise``, ``impulse`` and ``model_mismatch`` are documented with
-    :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` (Arguments).
-    """
+def _preset_joint(config: RestToRestConfig) -> tuple[ViscoElasticJoint, float]:
+    """The nominal joint and target of ``config``: its explicit values over its ``case`` preset (A without a case)."""
+    case = config.case
     if case is None:
         preset = PRESETS["A"]
     elif isinstance(case, str) and case.upper() in PRESETS:
@@ -434,45 +331,77 @@ def _make_task(
     else:
         raise ValueError(f"case must be one of {sorted(PRESETS)} or None, got {case!r}")
     joint = ViscoElasticJoint(
-        m=preset["m"] if m is None else m,
-        b=preset["b"] if b is None else b,
-        k=preset["k"] if k is None else k,
-        d=preset["d"] if d is None else d,
-        u_max=u_max,
+        m=preset["m"] if config.m is None else config.m,
+        b=preset["b"] if config.b is None else config.b,
+        k=preset["k"] if config.k is None else config.k,
+        d=preset["d"] if config.d is None else config.d,
+        u_max=config.u_max,
     )
-    r_f = validation.nonzero("target", preset["target"] if target is None else target)
-    dt = validation.positive("dt", dt)
-    if target_range is not None:
-        if len(target_range) != 2:
-            raise ValueError(f"target_range must be a pair (low, high), got {target_range!r}")
-        low = validation.nonzero("target_range[0]", target_range[0])
-        high = validation.nonzero("target_range[1]", target_range[1])
-        if not low < high or low * high <= 0.0:
-            raise ValueError(f"target_range must satisfy low < high on one side of 0 (0 is excluded), got {target_range!r}")
-        target_range = (low, high)
-    spreads = spread_vector(parameter_spread)
-    if not isinstance(observe_parameters, bool | np.bool_):
-        raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
-    given_limit = time_limit is not None
+    return joint, validation.nonzero("target", preset["target"] if config.target is None else config.target)
+
+
+def _target_range(target_range: Any) -> tuple[float, float] | None:
+    """``target_range`` checked: ``None`` or ``(low, high)`` with ``low < high`` on one side of 0."""
+    if target_range is None:
+        return None
+    if len(target_range) != 2:
+        raise ValueError(f"target_range must be a pair (low, high), got {target_range!r}")
+    low = validation.nonzero("target_range[0]", target_range[0])
+    high = validation.nonzero("target_range[1]", target_range[1])
+    if not low < high or low * high <= 0.0:
+        raise ValueError(f"target_range must satisfy low < high on one side of 0 (0 is excluded), got {target_range!r}")
+    return (low, high)
+
+
+def _time_limit(
+    config: RestToRestConfig,
+    joint: ViscoElasticJoint,
+    r_f: float,
+    target_range: tuple[float, float] | None,
+    spreads: Any,
+    dt: float,
+) -> float:
+    """The time limit given, or the default of the slowest, farthest episode; at least ``dt``."""
+    time_limit = config.time_limit
     if time_limit is None:
         farthest = max(abs(r_f), *(abs(t) for t in target_range)) if target_range else abs(r_f)
         slowest = joint
         if spreads[0] > 0.0 or spreads[1] > 0.0:
-            slowest = replace(joint, m=joint.m * (1 + spreads[0]), b=joint.b * (1 + spreads[1]))
+            slowest = joint.scaled((1 + spreads[0], 1 + spreads[1], 1.0, 1.0))
         time_limit = DEFAULT_TIME_LIMIT_FACTOR * slowest.rigid_body_time(farthest)
     time_limit = validation.positive("time_limit", time_limit)
     if dt > time_limit:
         which = (
-            "time_limit" if given_limit else "the default time limit (five rigid-body times 2 sqrt((m + b) |target| / u_max))"
+            "time_limit"
+            if config.time_limit is not None
+            else "the default time limit (five rigid-body times 2 sqrt((m + b) |target| / u_max))"
         )
         raise ValueError(f"dt must be <= {which} = {time_limit:g} s, got {dt!r}")
-    if shaping not in ("none", "distance", "time"):
-        raise ValueError(f"shaping must be 'none', 'distance' or 'time', got {shaping!r}")
-    shaping_weight = validation.non_negative("shaping_weight", shaping_weight)
-    shaping_gamma = validation.real_number("shaping_gamma", shaping_gamma)
-    if not 0.0 < shaping_gamma <= 1.0:
-        raise ValueError(f"shaping_gamma must lie in (0, 1], got {shaping_gamma!r}")
-    tolerance = tolerance_vector(tolerance)
+    return time_limit
+
+
+def _shaping(config: RestToRestConfig) -> tuple[Shaping, float, float]:
+    """``(shaping, shaping_weight, shaping_gamma)`` checked."""
+    if config.shaping not in ("none", "distance", "time"):
+        raise ValueError(f"shaping must be 'none', 'distance' or 'time', got {config.shaping!r}")
+    weight = validation.non_negative("shaping_weight", config.shaping_weight)
+    gamma = validation.real_number("shaping_gamma", config.shaping_gamma)
+    if not 0.0 < gamma <= 1.0:
+        raise ValueError(f"shaping_gamma must lie in (0, 1], got {gamma!r}")
+    return config.shaping, weight, gamma
+
+
+def _make_task(config: RestToRestConfig) -> RestToRestTask:
+    """Build and validate the :class:`RestToRestTask` of ``config``, each argument in turn (the first bad one named)."""
+    joint, r_f = _preset_joint(config)
+    dt = validation.positive("dt", config.dt)
+    target_range = _target_range(config.target_range)
+    spreads = spread_vector(config.parameter_spread)
+    if not isinstance(config.observe_parameters, bool | np.bool_):
+        raise ValueError(f"observe_parameters must be True or False, got {config.observe_parameters!r}")
+    time_limit = _time_limit(config, joint, r_f, target_range, spreads, dt)
+    shaping, shaping_weight, shaping_gamma = _shaping(config)
+    tolerance = tolerance_vector(config.tolerance)
     check_deflection_box(joint, r_f, tolerance, time_limit)
     if not time_limit / dt <= validation.MAX_STEPS:
         raise _TooManySteps(
@@ -480,7 +409,9 @@ def _make_task(
             f"dt = {dt!r} must lie in [{time_limit / validation.MAX_STEPS:.3g}, {time_limit:.3g}] s, or time_limit = "
             f"{time_limit!r} in [{dt:.3g}, {dt * validation.MAX_STEPS:.3g}] s"
         )
-    disturbances = make_disturbances(force_noise, impulse, model_mismatch, dt, steps_covering(time_limit, dt))
+    disturbances = make_disturbances(
+        config.force_noise, config.impulse, config.model_mismatch, dt, steps_covering(time_limit, dt)
+    )
     return RestToRestTask(
         joint=joint,
         target=r_f,
@@ -492,16 +423,17 @@ def _make_task(
         shaping_gamma=shaping_gamma,
         target_range=target_range,
         parameter_spread=spreads,
-        observe_parameters=bool(observe_parameters),
+        observe_parameters=bool(config.observe_parameters),
         disturbances=disturbances,
     )
 
 
 def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[RestToRestTask | None, str | None]:
     """The task of ``arguments`` and ``None``, or ``None`` and why its steps would not be finite (other errors raise)."""
+    config = RestToRestConfig(**arguments)
     try:
         with np.errstate(all="ignore"):
-            task = _make_task(**arguments)
+            task = _make_task(config)
     except _TooManySteps as error:
         return None, str(error).split(":")[0]
     except (OverflowError, ZeroDivisionError) as error:
@@ -523,7 +455,8 @@ def argument_ranges(
 ) -> dict[str, tuple[float, float] | None]:
     """For each numeric argument of ``names``, the range of values :func:`make_rest_to_rest_task` accepts, the others as given.
 
-    ``target`` is given by its magnitude (its sign kept); ``None`` where no value is accepted. Found by
+    ``arguments`` are keyword arguments of :class:`RestToRestConfig` (the others at their defaults). ``target`` is
+    given by its magnitude (its sign kept); ``None`` where no value is accepted. Found by
     :func:`envs.models.validation.positive_admissible` on the constructor's own checks, so a value inside is
     accepted.
     """
@@ -556,45 +489,24 @@ def _refusal(arguments: Mapping[str, Any], reason: str) -> ValueError:
     return ValueError(f"the steps would not be finite in double precision: {reason}. {advice} (the other arguments as given)")
 
 
-def make_rest_to_rest_task(
-    case: str | None = None,
-    *,
-    m: float | None = None,
-    b: float | None = None,
-    k: float | None = None,
-    d: float | None = None,
-    u_max: float = 1.0,
-    target: float | None = None,
-    dt: float = DEFAULT_DT,
-    time_limit: float | None = None,
-    tolerance: float | Sequence[float] = DEFAULT_TOLERANCE,
-    shaping: Shaping = "none",
-    shaping_weight: float = 1.0,
-    shaping_gamma: float = 1.0,
-    target_range: tuple[float, float] | None = None,
-    parameter_spread: float | Mapping[str, float] = 0.0,
-    observe_parameters: bool = True,
-    force_noise: float = 0.0,
-    impulse: tuple[float, tuple[float, float]] | None = None,
-    model_mismatch: float = 0.0,
-) -> RestToRestTask:
-    """Build and validate a :class:`RestToRestTask`; explicit parameters override the ``case`` preset.
+def build_rest_to_rest_task(config: RestToRestConfig) -> RestToRestTask:
+    """Build and validate the :class:`RestToRestTask` of ``config``.
 
-    Without a case, the parameters default to case A. ``parameter_spread`` is one relative spread
-    for all of ``m, b, k, d`` or a mapping of some of them to their own (the others stay nominal);
-    ``observe_parameters``, ``force_noise``, ``impulse`` and ``model_mismatch`` are documented with
-    :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv` (Arguments). A task whose steps would not be
-    finite (:func:`finite_task_violation`) is refused with the range of each argument that would fix it.
+    A task whose steps would not be finite (:func:`envs.rest_to_rest_limits.finite_task_violation`) is refused
+    with the range of each numeric argument that would fix it; any other bad value raises ``ValueError`` naming it.
     """
-    arguments = {
-        "case": case, "m": m, "b": b, "k": k, "d": d, "u_max": u_max, "target": target, "dt": dt,
-        "time_limit": time_limit, "tolerance": tolerance, "shaping": shaping, "shaping_weight": shaping_weight,
-        "shaping_gamma": shaping_gamma, "target_range": target_range, "parameter_spread": parameter_spread,
-        "observe_parameters": observe_parameters, "force_noise": force_noise, "impulse": impulse,
-        "model_mismatch": model_mismatch,
-    }  # fmt: skip
+    arguments = config_arguments(config)
     task, reason = _task_or_reason(arguments)
     if reason is not None:
         raise _refusal(arguments, reason)
     assert task is not None
     return task
+
+
+def make_rest_to_rest_task(case: str | None = None, **arguments: Any) -> RestToRestTask:
+    """Build and validate a :class:`RestToRestTask`: ``case`` and ``arguments`` are the fields of :class:`RestToRestConfig`.
+
+    Explicit parameters override the ``case`` preset; without a case, they default to case A. An unknown keyword
+    raises ``TypeError`` (as a constructor does); see :func:`build_rest_to_rest_task` for the checks.
+    """
+    return build_rest_to_rest_task(RestToRestConfig(case=case, **arguments))

@@ -31,7 +31,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -42,6 +42,9 @@ from envs.models import validation
 FloatArray = npt.NDArray[np.float64]
 
 EigenvalueCase = Literal["real-distinct", "coincident", "complex"]
+
+PARAMETER_NAMES: tuple[str, ...] = ("m", "b", "k", "d", "u_max")
+"""The parameters of :class:`ViscoElasticJoint`, in the order of its fields (and of ``info["parameters"]``)."""
 
 # Below this |kappa * t| the hyperbolic/trigonometric closed forms lose accuracy to cancellation;
 # the power series in z = kappa^2 t^2 is used instead (it converges quickly for |z| < 1).
@@ -127,6 +130,34 @@ class ViscoElasticJoint:
         zeta, omega = self.damping_rate, self.natural_frequency
         root = np.sqrt(complex((zeta - omega) * (zeta + omega)))
         return np.array([0.0, 0.0, -zeta + root, -zeta - root], dtype=np.complex128)
+
+    @property
+    def damped_frequency(self) -> float:
+        r"""Angular frequency :math:`\sqrt{\omega^2 - \zeta^2}` in rad/s of the free oscillation (complex case; 0 otherwise).
+
+        Formed as :math:`\sqrt{(\omega - \zeta)(\omega + \zeta)}`, the imaginary part of :attr:`eigenvalues`.
+        """
+        zeta, omega = self.damping_rate, self.natural_frequency
+        return math.sqrt(max((omega - zeta) * (omega + zeta), 0.0))
+
+    @property
+    def decay_rates(self) -> tuple[float, float]:
+        r"""The real case's decay rates ``(slow, fast)`` in 1/s: :math:`\omega^2/(\zeta + \kappa)` and :math:`\zeta + \kappa`.
+
+        :math:`\kappa = \sqrt{(\zeta - \omega)(\zeta + \omega)}` (0 unless :math:`\zeta > \omega`), so that
+        ``-slow`` and ``-fast`` are the nonzero :attr:`eigenvalues`; the slow one is formed without cancellation.
+        """
+        zeta, omega = self.damping_rate, self.natural_frequency
+        fast = zeta + math.sqrt(max((zeta - omega) * (zeta + omega), 0.0))
+        return omega * omega / fast, fast
+
+    def parameters(self) -> dict[str, float]:
+        """The parameters by name (:data:`PARAMETER_NAMES`), as ``info["parameters"]`` carries them."""
+        return {name: getattr(self, name) for name in PARAMETER_NAMES}
+
+    def scaled(self, factors: Sequence[float]) -> ViscoElasticJoint:
+        """The joint with ``m, b, k, d`` multiplied by the four ``factors`` (a randomised or mismatched joint)."""
+        return replace(self, m=self.m * factors[0], b=self.b * factors[1], k=self.k * factors[2], d=self.d * factors[3])
 
     @property
     def static_deflection(self) -> float:
