@@ -3,29 +3,28 @@
 They can be passed wherever an SB3 model is expected (``evaluate_policy``, our ``evaluate``):
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``.
 
-A free-standing :class:`OpenLoopPolicy` needs the time since the episode began, which the
-rest-to-rest observation does not contain: like a recurrent SB3 policy, it keeps it in ``state``
+A free-standing :class:`OpenLoopPolicy` needs the time since the episode began, which an
+observation need not contain: like a recurrent SB3 policy, it keeps it in ``state``
 (one step counter per copy), reset where ``episode_start`` is true. ``evaluate_policy`` passes both
 back in; a hand-written loop must do the same::
 
     state, start = None, np.ones(1, dtype=bool)
     action, state = policy.predict(obs, state=state, episode_start=start)
 
-A policy bound to an environment (:class:`BoundPolicy`: every reference policy of
-:mod:`agents.reference`) needs neither: it reads the episode and its clock from the environment
+A policy bound to an environment (:class:`BoundPolicy`: every reference policy of the problems,
+:mod:`agents.problems`) needs neither: it reads the episode and its clock from the environment
 itself, so the usual ``action, _ = policy.predict(obs)`` loop gets the same actions.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
-
-from envs.models.visco_elastic import ViscoElasticJoint
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -177,34 +176,45 @@ def per_step_mean(switching_times: npt.ArrayLike, signs: npt.ArrayLike, final_ti
     return np.diff(primitive) / dt
 
 
-def rigid_body_policy(joint: ViscoElasticJoint, target: float, dt: float) -> OpenLoopPolicy:
-    r"""The rigid-body time-optimal bang-bang, blind to the spring: one switch at :math:`t_r/2`.
-
-    :math:`t_r = 2\sqrt{M|r_f|/u_{max}}` (Sect. III of seed 000); full force towards the target,
-    then full force back, then zero force. Executed at the env's ``dt`` with the per-step mean of
-    the bang-bang. A baseline for scale: it leaves the joint oscillating unless the motion matches
-    its natural period.
-    """
-    final_time = joint.rigid_body_time(target)
-    sign = 1.0 if target > 0 else -1.0
-    return OpenLoopPolicy(per_step_mean([final_time / 2.0], [sign, -sign], final_time, dt), after=0.0, observation_size=None)
-
-
 def constant_policy(value: float, observation_size: int) -> FeedbackPolicy:
-    """Always the same action (e.g. ``u = +1``: never switch the VSA, stay stiff)."""
+    """Always the same action."""
     if not -1.0 <= value <= 1.0:
         raise ValueError(f"value must lie in [-1, 1], got {value!r}")
     return FeedbackPolicy(lambda obs: np.full(obs.shape[0], value), observation_size, name=f"constant {value:+g}")
 
 
-def stiff_when_moving_outward_policy(observation_size: int = 3) -> FeedbackPolicy:
-    r"""A naive VSA rule: stiff (``u = +1``) while :math:`|\phi|` grows, soft while it shrinks.
+class EpisodeOptimumPolicy(BoundPolicy):
+    """Replay, open loop, a per-step action sequence computed for the episode the bound env is in.
 
-    The observation of ``VSAEnergyPumping-v0`` starts with :math:`\phi` and :math:`\dot\phi`
-    (normalised, same signs); :math:`d|\phi|/dt = \operatorname{sign}(\phi)\dot\phi`, so the rule is
-    ``u = +1`` where :math:`\phi\dot\phi \ge 0` (including the start at :math:`\phi = 0`), else ``-1``.
-    ``observation_size``: 3, or more where a randomised family observes its episode's parameters after them.
+    The sequence is computed when the env starts an episode (:class:`agents.policies.BoundPolicy`
+    tells it from the env, whatever the caller passes as ``state``) and indexed by the env's own step
+    count: the same actions in ``evaluate``'s loop and in a plain ``action, _ = policy.predict(obs)``
+    loop. First asked mid-episode, it computes the sequence of the rest of the episode (from the
+    current state over the time left, :meth:`agents.problems.Problem.episode`); a sequence that exists
+    only from the episode's start refuses that.
     """
-    return FeedbackPolicy(
-        lambda obs: np.where(obs[:, 0] * obs[:, 1] >= 0.0, 1.0, -1.0), observation_size, name="stiff when moving outward"
-    )
+
+    def __init__(self, env: gym.Env, problem: Any, actions: Callable[[gym.Env, Hashable], npt.ArrayLike]) -> None:
+        """Bind to ``env`` (the very environment the policy will act in); ``actions(env, episode)`` gives the sequence."""
+        super().__init__(env)
+        self.problem = problem
+        self.actions = actions
+        self._open_loop: OpenLoopPolicy | None = None
+        self._origin = 0
+        """The env's step the sequence starts at (0 unless the policy was first asked mid-episode)."""
+
+    def episode_actions(self) -> npt.NDArray[np.float64]:
+        """The per-step actions of the episode the env is in, from its current step on."""
+        episode = self.problem.episode(self.env)
+        return np.asarray(self.actions(self.env, episode), dtype=np.float64).reshape(-1)
+
+    def begin(self, step: int) -> None:
+        """Compute the sequence of the episode the env is in (of the rest of it, from ``step`` on)."""
+        self._open_loop = OpenLoopPolicy(np.clip(self.episode_actions(), -1.0, 1.0), after=0.0)
+        self._origin = step
+
+    def act(self, step: int) -> float:
+        """The sequence's action at ``step`` (0 after its end)."""
+        assert self._open_loop is not None
+        index = step - self._origin
+        return float(self._open_loop.actions[index]) if index < len(self._open_loop) else self._open_loop.after

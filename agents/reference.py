@@ -1,64 +1,26 @@
 """The reference and baseline policies of every problem, by name, with stable-baselines3's ``predict``.
 
 Each problem (:mod:`agents.problems`) offers its own; ``optimal`` is the optimum of every problem,
-the other names are a problem's own (``lp`` and ``rigid`` for rest-to-rest, ``stiff`` and
-``outward`` for the VSA). Reference policies are *privileged*: bound to an environment, they read
-the episode the environment reports at every episode start (randomised episodes included) and
-replay that episode's optimum open loop, at the environment's ``dt``. They read the episode's start
+the other names are each problem's own (its package under :mod:`agents.problems`). Reference
+policies are *privileged*: bound to an environment, they read the episode the environment reports
+at every episode start (randomised episodes included) and play that episode's optimum. They read the episode's start
 and clock from the environment, not from the ``state`` a caller passes: a plain
 ``action, _ = policy.predict(obs)`` loop gets the actions ``ejgym evaluate`` gets.
 
-The baselines that are neither learned nor optimal live in :mod:`agents.policies`.
+The building blocks of every problem's policies (open-loop sequences, policies bound to an env,
+the replay of an episode's optimum: :class:`EpisodeOptimumPolicy`) live in :mod:`agents.policies`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-import numpy.typing as npt
 
-from agents.policies import BoundPolicy, OpenLoopPolicy
-from agents.problems import PROBLEMS, Problem, policy_names, problem_of
+from agents.policies import EpisodeOptimumPolicy
+from agents.problems import PROBLEMS, policy_names, problem_of
 
-
-class EpisodeOptimumPolicy(BoundPolicy):
-    """Replay, open loop, a per-step action sequence computed for the episode the bound env is in.
-
-    The sequence is computed when the env starts an episode (:class:`agents.policies.BoundPolicy`
-    tells it from the env, whatever the caller passes as ``state``) and indexed by the env's own step
-    count: the same actions in ``evaluate``'s loop and in a plain ``action, _ = policy.predict(obs)``
-    loop. First asked mid-episode, it computes the sequence of the rest of the episode (from the
-    current state over the time left, :meth:`agents.problems.Problem.episode`); a sequence that exists
-    only from the episode's start refuses that.
-    """
-
-    def __init__(self, env: gym.Env, problem: Problem, actions: Callable[[gym.Env, Hashable], npt.ArrayLike]) -> None:
-        """Bind to ``env`` (the very environment the policy will act in); ``actions(env, episode)`` gives the sequence."""
-        super().__init__(env)
-        self.problem = problem
-        self.actions = actions
-        self._open_loop: OpenLoopPolicy | None = None
-        self._origin = 0
-        """The env's step the sequence starts at (0 unless the policy was first asked mid-episode)."""
-
-    def episode_actions(self) -> npt.NDArray[np.float64]:
-        """The per-step actions of the episode the env is in, from its current step on."""
-        episode = self.problem.episode(self.env)
-        return np.asarray(self.actions(self.env, episode), dtype=np.float64).reshape(-1)
-
-    def begin(self, step: int) -> None:
-        """Compute the sequence of the episode the env is in (of the rest of it, from ``step`` on)."""
-        self._open_loop = OpenLoopPolicy(np.clip(self.episode_actions(), -1.0, 1.0), after=0.0)
-        self._origin = step
-
-    def act(self, step: int) -> float:
-        """The sequence's action at ``step`` (0 after its end)."""
-        assert self._open_loop is not None
-        index = step - self._origin
-        return float(self._open_loop.actions[index]) if index < len(self._open_loop) else self._open_loop.after
+__all__ = ["EpisodeOptimumPolicy", "all_policy_names", "make_policy", "policy_help"]
 
 
 def all_policy_names() -> tuple[str, ...]:

@@ -2,56 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.problems import problem_of
+from agents.problems.records import EpisodeRecord
 
-
-@dataclass
-class EpisodeRecord:
-    """One evaluation episode: its outcome in physical units, enough to score it against its own optimum."""
-
-    episode: int
-    seed: int
-    task: str
-    """The name of the episode's problem (:mod:`agents.problems`), e.g. ``'rest-to-rest'``."""
-    steps: int
-    time: float
-    """Time at the end of the episode in s (arrival time when ``success``)."""
-    episode_return: float
-    success: bool
-    """Whether the episode did what its task asks (reached the goal box, ran to its final time)."""
-    final_state: list[float]
-    outcome: dict[str, Any] = field(default_factory=dict)
-    """The problem's own fields (e.g. ``target`` and ``parameters``, or ``deflection``), JSON-ready."""
-    actions: list[float] = field(default_factory=list)
-    """The actions taken, when recorded."""
-    states: list[list[float]] = field(default_factory=list)
-    """The states (``info["state"]``) from the reset to the end, when recorded."""
-    episode_spec: Hashable = field(default=None, repr=False)
-    """The episode as its problem sees it (:meth:`Problem.episode`): what its optimum is computed from.
-    Not written to the result files."""
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain dict for JSON: the generic fields with the problem's own fields beside them."""
-        return {
-            "episode": self.episode,
-            "seed": self.seed,
-            "task": self.task,
-            "steps": self.steps,
-            "time": self.time,
-            "episode_return": self.episode_return,
-            "success": self.success,
-            "final_state": self.final_state,
-            **self.outcome,
-            "actions": self.actions,
-            "states": self.states,
-        }
+__all__ = ["EpisodeRecord", "applied_action", "decision_period", "run_episodes"]
 
 
 def run_episodes(
@@ -70,8 +31,6 @@ def run_episodes(
     e.g. ``VecNormalize.normalize_obs``), the recurrent ``state`` it returned last and the
     ``episode_start`` flag, as in ``evaluate_policy``.
     """
-    from agents.problems import problem_of
-
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
     problem = problem_of(env)

@@ -15,7 +15,9 @@ import envs
 from agents.algorithms import ALGORITHMS
 from agents.hyperparams import HYPERPARAMS_DIR, Hyperparams, load_hyperparams
 from agents.metrics import bootstrap_interval, interquartile_mean, summarize
-from agents.policies import OpenLoopPolicy, constant_policy, per_step_mean, rigid_body_policy, stiff_when_moving_outward_policy
+from agents.policies import OpenLoopPolicy, constant_policy, per_step_mean
+from agents.problems.energy_pumping.policies import stiff_when_moving_outward_policy
+from agents.problems.rest_to_rest.policies import rigid_body_policy
 from agents.rollout import run_episodes
 from agents.train import TrainConfig, Trainer
 

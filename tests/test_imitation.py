@@ -417,9 +417,9 @@ def test_the_clones_observation_statistics_stay_frozen_through_rl_and_a_save(tmp
 
 def test_the_rest_to_rest_clone_fitted_to_its_tolerance_replays_the_held_optimum(tmp_path: Any) -> None:
     """Case C seed 1: with 2000 epochs its fit stopped at 2e-6 and the clone never arrived (2026-12-21)."""
-    from agents.problems.rest_to_rest import RestToRestProblem
+    from agents.problems.rest_to_rest import RestToRest
 
-    guided = {"method": "bc", **RestToRestProblem.guided_settings}
+    guided = {"method": "bc", **RestToRest.guided_settings}
     trainer = Trainer(
         TrainConfig(
             algo="ppo",

@@ -1,26 +1,39 @@
 """The registry of problems: the generic layers iterate over it and look environments up in it.
 
-A new problem is a module under ``agents/problems/`` defining a :class:`Problem` instance
-``PROBLEM``, plus its name in :data:`PROBLEM_MODULES` (and its env ids in ``envs/__init__.py``,
-its report part in ``experiments/sections/``, its hyperparameter blocks in ``agents/hyperparams/``).
+A problem is a package under ``agents/problems/`` (its :class:`Problem`, episode, policies, expert,
+errata: everything it means to the agents layer) whose instance is registered here, by
+:func:`register_problem` (below, for this project's own; a test or a plug-in calls it the same way).
+Its environments are registered with Gymnasium and meet the env contract
+(:mod:`envs.contract`); its report part is a section in ``experiments/sections/``, its
+hyperparameter blocks are in ``agents/hyperparams/``.
 """
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 import gymnasium as gym
 
+from agents.problems import energy_pumping, rest_to_rest, throwing
 from agents.problems.base import Outcome, PolicySpec, Problem
+from agents.problems.records import EpisodeRecord
 
-__all__ = ["PROBLEMS", "Outcome", "PolicySpec", "Problem", "policy_names", "problem", "problem_of", "problem_of_id"]
-
-PROBLEM_MODULES = ("rest_to_rest", "energy_pumping", "throwing")
-"""The problem modules, in the order of the benchmark and the report."""
+__all__ = [
+    "PROBLEMS",
+    "EpisodeRecord",
+    "Outcome",
+    "PolicySpec",
+    "Problem",
+    "policy_names",
+    "problem",
+    "problem_of",
+    "problem_of_id",
+    "register_problem",
+    "unregister_problem",
+]
 
 PROBLEMS: dict[str, Problem] = {}
-"""Every registered problem by name."""
+"""Every registered problem by name, in the order of the benchmark and the report."""
 
 
 def register_problem(instance: Problem) -> Problem:
@@ -31,8 +44,13 @@ def register_problem(instance: Problem) -> Problem:
     return instance
 
 
-for _module in PROBLEM_MODULES:
-    register_problem(importlib.import_module(f"agents.problems.{_module}").PROBLEM)
+def unregister_problem(name: str) -> None:
+    """Remove a problem from the registry (a test's own problem, once the test is done)."""
+    PROBLEMS.pop(name, None)
+
+
+for _problem in (rest_to_rest.PROBLEM, energy_pumping.PROBLEM, throwing.PROBLEM):
+    register_problem(_problem)
 
 
 def problem(name: str) -> Problem:

@@ -12,13 +12,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
 import numpy as np
 
-if TYPE_CHECKING:
-    from agents.rollout import EpisodeRecord
+from agents.problems.records import EpisodeRecord
 
 PolicyKind = Literal["reference", "baseline"]
 

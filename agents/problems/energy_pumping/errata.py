@@ -22,6 +22,13 @@ import time
 from typing import Any
 
 import numpy as np
+from scipy import special
+from scipy.optimize import brentq
+
+from envs.models.vsa import preset_joint
+from optimal.vsa import PumpingProblem, optimal_curve, solve_indirect, solve_pumping
+from optimal.vsa.closed_forms import CubicKernel
+from optimal.vsa.quadrature import QuadratureKernel
 
 TABLE_1_POINTS = (0.3, 0.6, 0.9)
 r"""Normalised deflections :math:`\bar x` inside ``(0, 1)`` at which the two forms of :math:`C` are compared."""
@@ -41,19 +48,11 @@ deflections of the paper's energies (one table of the indirect method, about 0.1
 
 def table_1_formula(x: float) -> float:
     r"""Table 1's cubic entry as printed: :math:`(F(\bar x; j) - \sqrt{1 - \bar x^4})/(2\bar x^3)`."""
-    from scipy import special
-
     return float((special.ellipkinc(np.arcsin(x), -1.0) - np.sqrt(1.0 - x**4)) / (2.0 * x**3))
 
 
 def table_1_cubic_erratum() -> dict[str, Any]:
     r"""Table 1's cubic :math:`C(\bar x)` against eq. (28) by quadrature and the closed form, inside (0, 1) and at 1."""
-    from scipy import special
-
-    from envs.models.vsa import preset_joint
-    from optimal.vsa.closed_forms import CubicKernel
-    from optimal.vsa.quadrature import QuadratureKernel
-
     profile = preset_joint("cubic").soft
     quadrature = QuadratureKernel(profile, method="adaptive")
     closed = CubicKernel()
@@ -83,8 +82,6 @@ def table_1_cubic_erratum() -> dict[str, Any]:
 
 def _deflection_of_energy(profile: Any, energy: float, upper: float) -> float:
     """The deflection at which ``profile`` stores ``energy`` (J), on ``(0, upper)``."""
-    from scipy.optimize import brentq
-
     return float(brentq(lambda q: float(profile.potential(q)) - energy, 0.0, upper, xtol=1e-14, rtol=1e-14))
 
 
@@ -99,9 +96,6 @@ def _time_reaching(final_times: np.ndarray, values: np.ndarray, level: float) ->
 
 def energies_erratum() -> dict[str, Any]:
     """Sect. 4.4's energies at T = 4 s against the optimum, with the evidence that the optimum is right."""
-    from envs.models.vsa import preset_joint
-    from optimal.vsa import PumpingProblem, optimal_curve, solve_indirect, solve_pumping
-
     springs = {}
     for spring, paper in PAPER_ENERGIES.items():
         joint = preset_joint(spring)

@@ -11,92 +11,23 @@ objective.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from agents.policies import BoundPolicy, episode_step
+from agents.policies import episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.energy_pumping.episode import PumpingEpisode
+from agents.problems.energy_pumping.errata import seed_001_errata
 from agents.problems.energy_pumping.expert import VSAExpert
-from envs.models.vsa import VariableStiffnessJoint
+from agents.problems.energy_pumping.policies import VSAFeedbackPolicy, open_loop, outward, stiff
+from agents.problems.records import EpisodeRecord
+from envs.models.vsa import preset_joint
 from envs.vsa_task import VSATask
+from optimal.vsa import PumpingProblem, optimal_curve, solve_indirect
 
-if TYPE_CHECKING:
-    from agents.rollout import EpisodeRecord
-
-
-@dataclass(frozen=True)
-class PumpingEpisode:
-    """All the optimum of one VSA episode depends on (hashable: the cache key)."""
-
-    joint: VariableStiffnessJoint
-    """Inertia and the soft and stiff profiles."""
-    final_time: float
-    """:math:`T` in s (the time left when the episode was taken mid-way)."""
-    initial_state: tuple[float, float]
-    r""":math:`(\phi, \dot\phi)` at the reset (the current state when taken mid-way)."""
-    objective: str
-    """``'deflection'`` or ``'link_velocity'``."""
-    dt: float
-    """The env's step in s."""
-    steps: int
-    """Steps of the episode (those left when taken mid-way)."""
-
-
-def _open_loop(env: gym.Env, problem: VSAProblem) -> Any:
-    from agents.reference import EpisodeOptimumPolicy
-
-    def actions(_: gym.Env, episode: PumpingEpisode) -> np.ndarray:
-        return problem.optimum(episode).env_actions(episode.dt, episode.steps).reshape(-1).astype(np.float64)
-
-    return EpisodeOptimumPolicy(env, problem, actions)
-
-
-class VSAFeedbackPolicy(BoundPolicy):
-    r"""The optimum of seed 001 re-solved from the measured :math:`(\phi, \dot\phi, t)` at every decision.
-
-    Privileged: it reads the env's state, time and episode (joint, horizon, objective) as the env reports
-    them; each decision is one solve of the indirect method over the time left
-    (:class:`optimal.vsa.feedback.FeedbackPolicy`). Without disturbances it plays the open-loop optimum; after
-    one it follows the optimum from the disturbed state. Its cost per decision is kept in ``decision_seconds``.
-    The episode and its clock are the env's (:class:`agents.policies.BoundPolicy`), not the caller's ``state``.
-    """
-
-    def __init__(self, env: gym.Env, problem: VSAProblem) -> None:
-        """Bind to ``env``."""
-        super().__init__(env)
-        self.problem = problem
-        self._feedback: Any = None
-        self._origin, self._dt = 0, 0.0
-        self.decision_seconds: list[float] = []
-
-    def begin(self, step: int) -> None:
-        """A feedback for the episode the env is in (for the rest of it, from ``step`` on)."""
-        from optimal.vsa.feedback import FeedbackPolicy
-
-        episode = self.problem.episode(self.env)
-        self._feedback = FeedbackPolicy(episode.joint, episode.final_time, episode.objective)
-        self._origin, self._dt = step, episode.dt
-
-    def act(self, step: int) -> float:
-        """The action of the optimum from the env's current state over the time left."""
-        action = self._feedback(self.env.unwrapped.state, (step - self._origin) * self._dt, self._dt)
-        self.decision_seconds = self._feedback.decision_seconds
-        return float(np.asarray(action).reshape(-1)[0])
-
-
-def _stiff(env: gym.Env) -> Any:
-    from agents.policies import constant_policy
-
-    return constant_policy(1.0, int(env.observation_space.shape[0]))  # 3, or more with a family's parameters
-
-
-def _outward(env: gym.Env) -> Any:
-    from agents.policies import stiff_when_moving_outward_policy
-
-    return stiff_when_moving_outward_policy(int(env.observation_space.shape[0]))
+__all__ = ["PROBLEM", "PumpingEpisode", "VSAProblem"]
 
 
 class VSAProblem(Problem):
@@ -155,17 +86,17 @@ class VSAProblem(Problem):
                 "reference",
                 "the optimum of seed 001's indirect method: open loop (each step holding the sign that holds for most "
                 "of it), or re-solved at every decision when the env is disturbed",
-                lambda env: VSAFeedbackPolicy(env, self) if env.unwrapped.task.disturbed else _open_loop(env, self),
+                lambda env: VSAFeedbackPolicy(env, self) if env.unwrapped.task.disturbed else open_loop(env, self),
             ),
             "open-loop": PolicySpec(
                 "open-loop",
                 "reference",
                 "the optimum of the episode's start played open loop, disturbed or not",
-                lambda env: _open_loop(env, self),
+                lambda env: open_loop(env, self),
                 in_references=False,
             ),
-            "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", _stiff),
-            "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", _outward),
+            "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", stiff),
+            "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", outward),
         }
 
     def handles(self, env: gym.Env) -> bool:
@@ -216,8 +147,6 @@ class VSAProblem(Problem):
 
     def solve(self, episode: Any) -> Any:
         """The indirect method of seed 001 (a :class:`optimal.vsa.PumpingSolution`)."""
-        from optimal.vsa import PumpingProblem, solve_indirect
-
         problem = PumpingProblem(episode.joint, episode.final_time, episode.initial_state, episode.objective)
         solution = solve_indirect(problem)
         if not solution.success:
@@ -255,8 +184,6 @@ class VSAProblem(Problem):
 
     def curve(self, points: int) -> dict[str, Any]:
         """The optimum on ``points`` final times in ``(0, 4]`` s for the paper's linear and cubic springs (Fig. 6)."""
-        from optimal.vsa import optimal_curve, preset_joint
-
         times = np.linspace(self.curve_horizon / points, self.curve_horizon, points)
         curves: dict[str, Any] = {"final_times": times, "objective": self.objective}
         for spring in ("linear", "cubic"):
@@ -276,8 +203,6 @@ class VSAProblem(Problem):
 
     def errata(self) -> dict[str, Any] | None:
         """Seed 001's Table 1 cubic ``C(x)`` and Sect. 4.4's energies (:mod:`agents.problems.energy_pumping.errata`)."""
-        from agents.problems.energy_pumping.errata import seed_001_errata
-
         return seed_001_errata()
 
     def reference(self, env: gym.Env) -> dict[str, Any]:

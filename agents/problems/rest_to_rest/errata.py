@@ -26,6 +26,13 @@ from typing import Any
 import numpy as np
 
 from envs.models.visco_elastic import ViscoElasticJoint
+from envs.rest_to_rest_task import make_rest_to_rest_task
+from optimal.rest_to_rest import (
+    RestToRestProblem,
+    solve_discrete_rest_to_rest,
+    solve_rest_to_rest,
+    three_switching_extremals,
+)
 
 ERRATUM_JOINT = {"m": 0.5, "b": 0.5, "k": 10.0, "d": 0.3, "u_max": 1.0}
 """The joint of the erratum: Sect. V's masses and force bound, ``k = 10 N/m`` (the paper: 0.5-2) and
@@ -101,14 +108,6 @@ def _solution_record(solution: Any) -> dict[str, Any]:
 
 def three_switchings_erratum() -> dict[str, Any]:
     """The evidence against "always three switchings" for :data:`ERRATUM_JOINT` (JSON-ready)."""
-    from envs.rest_to_rest_task import make_rest_to_rest_task
-    from optimal.rest_to_rest import (
-        RestToRestProblem,
-        solve_discrete_rest_to_rest,
-        solve_rest_to_rest,
-        three_switching_extremals,
-    )
-
     started = time.perf_counter()
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
     optimum = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))

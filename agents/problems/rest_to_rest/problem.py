@@ -11,158 +11,40 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from functools import partial
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from agents.policies import BoundPolicy, episode_step
+from agents.policies import episode_step
 from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.records import EpisodeRecord
+from agents.problems.rest_to_rest.episode import RestToRestEpisode, RestToRestOptimum
+from agents.problems.rest_to_rest.errata import three_switchings_erratum
 from agents.problems.rest_to_rest.expert import RestToRestExpert
+from agents.problems.rest_to_rest.policies import (
+    LPFeedbackPolicy,
+    continuous_actions,
+    episode_feedback,
+    lp_actions,
+    open_loop,
+    rigid_actions,
+    search_horizon,
+)
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import RestToRestTask
+from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
-if TYPE_CHECKING:
-    from agents.rollout import EpisodeRecord
-
-
-@dataclass(frozen=True)
-class RestToRestEpisode:
-    """All the optimum of one rest-to-rest episode depends on (hashable: the cache key)."""
-
-    joint: ViscoElasticJoint
-    """The episode's own joint (randomised or nominal)."""
-    target: float
-    """The episode's own displacement :math:`r_f` in m."""
-    initial_state: tuple[float, float, float, float]
-    """Decoupled state ``(r, phi, r', phi')`` at the reset (the current state when taken mid-way)."""
-    settings: tuple[Any, ...]
-    """What of the task defines the goal box and the clock: nominal joint and target (the box's
-    scales), ``dt``, the time limit in steps and the tolerance."""
-    task: RestToRestTask = field(compare=False, repr=False)
-    """The environment's task, for the solvers (compared through ``settings``)."""
-    elapsed_steps: int = 0
-    """Steps of the env's clock already run when the episode was taken (0 at the reset): taken mid-way,
-    :attr:`initial_state` is the current state and the time limit leaves :attr:`steps_left` steps."""
-
-    @property
-    def steps_left(self) -> int:
-        """Steps before the env's time limit truncates the episode."""
-        return int(self.task.max_steps) - self.elapsed_steps
-
-    @property
-    def parameters(self) -> dict[str, float]:
-        """The joint as plain numbers, for the result files."""
-        joint = self.joint
-        return {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+__all__ = ["PROBLEM", "RestToRest", "RestToRestEpisode", "RestToRestOptimum", "episode_feedback"]
 
 
-@dataclass(frozen=True)
-class RestToRestOptimum:
-    """The two yardsticks of one episode."""
+class RestToRest(Problem):
+    """Seed 000: move a visco-elastic two-mass joint from rest to rest in minimum time.
 
-    lp_steps: int
-    """:math:`N^*`, least env steps to the goal box."""
-    lp_time: float
-    """:math:`N^* dt` in s."""
-    lp_controls: np.ndarray = field(compare=False, repr=False)
-    """The LP's optimal control sequence (one action per step)."""
-    continuous_time: float = math.nan
-    """Certified :math:`t_f^*` of seed 000 in s (NaN when the solver could not certify)."""
-    certified: bool = False
-    """Whether the continuous optimum carries its certificate."""
-    continuous: Any = field(default=None, compare=False, repr=False)
-    """The :class:`optimal.rest_to_rest.RestToRestSolution` itself."""
-    discrete: Any = field(default=None, compare=False, repr=False)
-    """The :class:`optimal.rest_to_rest.discrete.DiscreteOptimum` itself."""
-
-
-def _open_loop(env: gym.Env, actions_of: Any) -> Any:
-    from agents.reference import EpisodeOptimumPolicy
-
-    return EpisodeOptimumPolicy(env, PROBLEM, actions_of)
-
-
-def _from_the_start(policy: str, episode: RestToRestEpisode) -> None:
-    """Refuse an episode taken mid-way for a sequence that exists only from the episode's start, at rest."""
-    if episode.elapsed_steps:
-        raise ValueError(
-            f"the {policy!r} policy plays a sequence from the episode's start at rest, but it was first asked at step "
-            f"{episode.elapsed_steps} (t = {episode.elapsed_steps * episode.task.dt:g} s) of an episode it did not see "
-            "begin; ask it from the reset on (or use 'lp' or 'lp-open-loop', which start from any state)"
-        )
-
-
-def _continuous_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
-    _from_the_start("optimal", episode)
-    optimum = PROBLEM.optimum(episode)
-    if not optimum.certified:
-        raise RuntimeError(f"no certified optimum for this episode: {optimum.continuous.message}")
-    return optimum.continuous.env_actions(episode.task.dt).reshape(-1).astype(np.float64)
-
-
-class LPFeedbackPolicy(BoundPolicy):
-    r"""The exact discrete-time optimum of the env as a feedback: :math:`N^*(x)` re-solved at every decision.
-
-    Privileged, like every reference policy: it reads the measured decoupled state of the env it is
-    bound to (not the observation) and the episode's joint and target as the env reports them, and
-    plays the first action of an optimal sequence from there (:class:`optimal.rest_to_rest.feedback.
-    RestToRestFeedback`, warm-started from its previous decision). On an undisturbed episode it
-    arrives in exactly :math:`N^*` steps, as the open-loop LP sequence does; after a disturbance it
-    re-plans from where the joint is. Where the goal box cannot be reached within the search
-    horizon it pushes towards the target at full force. The episode is the env's
-    (:class:`agents.policies.BoundPolicy`), not the caller's ``state``.
+    (The agents' side of the problem; :class:`optimal.rest_to_rest.RestToRestProblem` is the solvers' statement
+    of one instance of it.)
     """
-
-    def __init__(self, env: gym.Env) -> None:
-        """Bind to ``env``."""
-        super().__init__(env)
-        self._feedback: Any = None
-        self.decisions: list[Any] = []
-        """The decisions of the current episode (:class:`FeedbackDecision`, with their cost)."""
-
-    def begin(self, step: int) -> None:
-        """The LP feedback of the episode the env is in."""
-        self._feedback = episode_feedback(PROBLEM.episode(self.env))
-        self.decisions = []
-
-    def act(self, step: int) -> float:
-        """The optimal action from the env's current state."""
-        state = self.env.unwrapped.state
-        decision = self._feedback.decide(state)
-        self.decisions.append(decision)
-        return float(decision.action) if decision.success else math.copysign(1.0, self._feedback.target - state[0])
-
-
-def episode_feedback(episode: RestToRestEpisode, hold: int = 1) -> Any:
-    """The LP feedback of one episode (its joint, target and goal box), searching :func:`_search_horizon` steps.
-
-    ``hold``: env steps each decision's action is held for. The ``lp`` reference policy, the guided
-    expert and ``ejgym diagnose rest-to-rest`` all use it.
-    """
-    from optimal.rest_to_rest import RestToRestFeedback, RestToRestProblem
-
-    problem = RestToRestProblem(episode.joint, episode.target, episode.task.discretisation(episode.target))
-    return RestToRestFeedback(problem, max_steps=_search_horizon(episode), hold=hold)
-
-
-def _search_horizon(episode: RestToRestEpisode) -> int:
-    """How far the LP searches: the env's time limit, or 20 rigid-body times if longer (the bound may lie past it)."""
-    task = episode.task
-    return max(task.max_steps, math.ceil(20.0 * episode.joint.rigid_body_time(episode.target) / task.dt))
-
-
-def _rigid_actions(env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
-    from agents.policies import rigid_body_policy
-
-    _from_the_start("rigid", episode)
-    return rigid_body_policy(episode.joint, episode.target, episode.task.dt).actions
-
-
-class RestToRestProblem(Problem):
-    """Seed 000: move a visco-elastic two-mass joint from rest to rest in minimum time."""
 
     name = "rest-to-rest"
     title = "Rest-to-rest (seed 000)"
@@ -215,26 +97,26 @@ class RestToRestProblem(Problem):
                 "optimal",
                 "reference",
                 "the certified continuous optimum of seed 000, the mean of u* over each step",
-                lambda env: _open_loop(env, _continuous_actions),
+                lambda env: open_loop(env, self, continuous_actions),
             ),
             "lp": PolicySpec(
                 "lp",
                 "reference",
                 "the exact discrete-time optimum of the env (LP), re-solved from the measured state at every decision",
-                LPFeedbackPolicy,
+                lambda env: LPFeedbackPolicy(env, self),
             ),
             "lp-open-loop": PolicySpec(
                 "lp-open-loop",
                 "reference",
                 "the LP's optimal sequence from the episode's start, played open loop",
-                lambda env: _open_loop(env, lambda _, episode: PROBLEM.optimum(episode).lp_controls),
+                lambda env: open_loop(env, self, lp_actions),
                 in_references=False,
             ),
             "rigid": PolicySpec(
                 "rigid",
                 "baseline",
                 "rigid-body bang-bang, one switch at half time, blind to the spring",
-                lambda env: _open_loop(env, _rigid_actions),
+                lambda env: open_loop(env, self, rigid_actions),
             ),
         }
 
@@ -274,12 +156,10 @@ class RestToRestProblem(Problem):
 
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
-        from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
-
         task, joint = episode.task, episode.joint
         # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,
         # but the bound is still reported): search up to 20 rigid-body times too.
-        horizon = _search_horizon(episode)
+        horizon = search_horizon(episode)
         problem = RestToRestProblem(joint, episode.target, task.discretisation(episode.target))
         discrete = solve_discrete_rest_to_rest(problem, initial_state=np.asarray(episode.initial_state), max_steps=horizon)
         if not discrete.success:
@@ -337,8 +217,6 @@ class RestToRestProblem(Problem):
 
     def errata(self) -> dict[str, Any]:
         """Seed 000's "always three switchings" against a lightly damped joint (:mod:`agents.problems.rest_to_rest.errata`)."""
-        from agents.problems.rest_to_rest.errata import three_switchings_erratum
-
         return {"three_switchings": three_switchings_erratum()}
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
@@ -383,4 +261,4 @@ def _case_title(joint: ViscoElasticJoint) -> str:
     return f"k = {joint.k:g} N/m, d = {joint.d:g} N s/m, {_EIGENVALUES[joint.eigenvalue_case]}"
 
 
-PROBLEM = RestToRestProblem()
+PROBLEM = RestToRest()

@@ -7,13 +7,11 @@ The same VSA environment with ``objective="link_velocity"``; the optimum is the 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 from agents.problems.base import EXACT_CLONE
 from agents.problems.energy_pumping.problem import VSAProblem
-
-if TYPE_CHECKING:
-    from agents.rollout import EpisodeRecord
+from agents.problems.records import EpisodeRecord
 
 
 class ThrowingProblem(VSAProblem):
