@@ -12,6 +12,7 @@ required, others allowed), or a one-item list ``[schema]``: a non-empty list who
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -225,3 +226,23 @@ def is_complete(path: Path, loader: Any) -> tuple[bool, str | None]:
     except ResultFileError as error:
         return False, str(error)
     return True, None
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` atomically (a half-written file must not count as a finished unit)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial")
+    partial.write_text(json.dumps(data, indent=1, default=_json_default))
+    os.replace(partial, path)
+
+
+def _json_default(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple):
+        return list(value)
+    return str(value)

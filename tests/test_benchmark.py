@@ -8,9 +8,12 @@ import re
 import pytest
 
 from experiments import benchmark as bench
-from experiments.benchmark import BenchmarkRun, Protocol, TrainingJob
+from experiments import orchestration, units
+from experiments.benchmark import Protocol, TrainingJob
 from experiments.cli import main
+from experiments.orchestration import BenchmarkRun
 from experiments.report import build_report
+from experiments.result_files import _json_default
 
 
 def tiny_protocol(name: str = "tiny") -> Protocol:
@@ -162,9 +165,9 @@ def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("a finished unit was redone")
 
-    monkeypatch.setattr(bench, "training_result", forbidden)
-    monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "curve_result", forbidden)
+    monkeypatch.setattr(orchestration, "training_result", forbidden)
+    monkeypatch.setattr(orchestration, "reference_result", forbidden)
+    monkeypatch.setattr(orchestration, "curve_result", forbidden)
     runner = finished["runner"]
     rerun = BenchmarkRun(runner.protocol, runner.results_dir, runner.runs_dir, log=lambda _: None)
     assert rerun.pending_training() == []
@@ -206,9 +209,9 @@ def test_a_rerun_of_the_full_command_on_finished_runs_does_no_training(finished,
     monkeypatch.setitem(
         bench.PROTOCOLS, "full", lambda: Protocol("tiny", runner.protocol.training, 4, runner.protocol.presets)
     )
-    monkeypatch.setattr(bench, "training_result", forbidden)
-    monkeypatch.setattr(bench, "reference_result", forbidden)
-    monkeypatch.setattr(bench, "curve_result", forbidden)
+    monkeypatch.setattr(orchestration, "training_result", forbidden)
+    monkeypatch.setattr(orchestration, "reference_result", forbidden)
+    monkeypatch.setattr(orchestration, "curve_result", forbidden)
     arguments = ["benchmark", "--full", "--results", str(runner.results_dir), "--runs", str(runner.runs_dir)]
     assert main([*arguments, "--out", str(tmp_path / "report"), "--quiet"]) == 0
     assert "2 of 2 training runs already finished; 0 to go" in capsys.readouterr().out
@@ -256,7 +259,7 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     for job in guided:  # every problem's guided settings are its method's, in range (the method checks them by name)
         context = GuidedContext(job.env_id, {}, job.seed, 64, lambda: None)  # type: ignore[arg-type,return-value]
         method = guided_method(dict(job.guided), context)
-        assert method.settings == bench.current_guided_settings(job)
+        assert method.settings == units.current_guided_settings(job)
     families = {family for problem in PROBLEMS.values() for family in problem.families}
     tracks = [job for job in protocol.training if job not in presets and not job.guided]
     assert {job.env_id for job in tracks if not job.tag} == families
@@ -323,7 +326,7 @@ def test_commit_mode_commits_each_result_file_alone_and_waits_for_a_busy_index(t
     lock = tmp_path / ".git" / "index.lock"
     lock.write_text("")  # another git command is running ...
     threading.Timer(1.5, lock.unlink).start()  # ... and finishes a moment later
-    monkeypatch.setattr(bench, "training_result", lambda job, runs_dir: {"env_id": job.env_id, "seed": job.seed})
+    monkeypatch.setattr(orchestration, "training_result", lambda job, runs_dir: {"env_id": job.env_id, "seed": job.seed})
     protocol = Protocol("commits", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32),), 2, presets=())
     runner = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", commit=True, log=lambda _: None)
     runner.run_training()
@@ -343,7 +346,7 @@ def test_the_benchmark_command_commits_its_meta_file(tmp_path, monkeypatch, caps
     subprocess.run(["git", "-C", str(tmp_path), "config", "user.name", "test"], check=True)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: Protocol("empty", (), 2, presets=()))
-    monkeypatch.setattr(bench, "curve_result", lambda problem, points: {"final_times": []})
+    monkeypatch.setattr(orchestration, "curve_result", lambda problem, points: {"final_times": []})
     assert main(["benchmark", "--full", "--commit", "--quiet", "--out", "report"]) == 0
     log = subprocess.run(["git", "log", "--name-only", "--format=%s"], capture_output=True, text=True, check=True).stdout
     assert "results/empty/meta.json" in log and "results/empty/references/fig6.json" in log
@@ -363,7 +366,7 @@ def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, 
 
     protocol = Protocol("tiny", runner.protocol.training, 4, runner.protocol.presets)
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: protocol)
-    monkeypatch.setattr(bench, "training_result", record)
+    monkeypatch.setattr(orchestration, "training_result", record)
     results = tmp_path / "results"
     shutil.copytree(runner.results_dir, results)  # the references are done: only the agents are at stake
     for job in protocol.training:
@@ -451,9 +454,9 @@ def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_pat
     runner = BenchmarkRun(Protocol("g", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
     record = {
-        "job": json.loads(json.dumps(asdict(job), default=bench._json_default)),
-        "config": {"hyperparams": bench.current_hyperparameters(job)},
-        "guided_settings": bench.current_guided_settings(job),
+        "job": json.loads(json.dumps(asdict(job), default=_json_default)),
+        "config": {"hyperparams": units.current_hyperparameters(job)},
+        "guided_settings": units.current_guided_settings(job),
     }
     path.write_text(json.dumps(record))
     assert runner._same_job(path, job)
@@ -473,16 +476,16 @@ def test_a_run_folder_of_another_job_is_moved_aside_not_resumed(tmp_path):
 
     job = TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 64, 32, overrides=TINY)
     runs = tmp_path / "runs"
-    first = bench.training_result(job, str(runs))
-    assert json.loads((runs / job.name / "job.json").read_text()) == bench.job_identity(job)
-    again = bench.training_result(job, str(runs))  # the same job: its finished run is resumed, nothing retrained
+    first = units.training_result(job, str(runs))
+    assert json.loads((runs / job.name / "job.json").read_text()) == units.job_identity(job)
+    again = units.training_result(job, str(runs))  # the same job: its finished run is resumed, nothing retrained
     assert again["timesteps"] == first["timesteps"] and not (runs / ".stale").exists()
     changed = replace(job, overrides=(*TINY, ("learning_rate", 0.123)))
-    result = bench.training_result(changed, str(runs))
+    result = units.training_result(changed, str(runs))
     assert result["config"]["hyperparams"]["learning_rate"] == 0.123  # trained under the new job ...
     stale = list((runs / ".stale").iterdir())
     assert len(stale) == 1 and stale[0].name.startswith(job.name)  # ... and the old run kept aside
-    assert json.loads((stale[0] / "job.json").read_text()) == bench.job_identity(job)
+    assert json.loads((stale[0] / "job.json").read_text()) == units.job_identity(job)
 
 
 def test_each_unit_records_the_machine_and_its_speed_probe(finished):
@@ -566,8 +569,8 @@ def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path
     runner = BenchmarkRun(Protocol("s", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
     record = {
-        "job": json.loads(json.dumps(asdict(job), default=bench._json_default)),
-        "config": {"hyperparams": bench.current_hyperparameters(job)},
+        "job": json.loads(json.dumps(asdict(job), default=_json_default)),
+        "config": {"hyperparams": units.current_hyperparameters(job)},
         "guided_settings": None,
     }
     path.write_text(json.dumps(record))
@@ -587,7 +590,7 @@ def test_a_searched_unit_records_its_search_and_counts_as_pure_rl(tmp_path):
     job = TrainingJob(
         "VSAEnergyPumpingLinearT2-v0", "ppo", 0, bench.STEP_CAP, 32, overrides=TINY, wall_clock_budget=6.0, search=settings
     )
-    result = bench.training_result(job, str(tmp_path / "runs"))
+    result = units.training_result(job, str(tmp_path / "runs"))
     assert result["kind"] == "agent" and dict(result["job"]["search"]) == dict(settings)
     assert result["search"]["candidates"] >= 1 and result["search"]["score"] >= result["search"]["score_before"]
     assert (tmp_path / "runs" / "VSAEnergyPumpingLinearT2-v0__ppo__0__search" / "search.json").exists()

@@ -14,8 +14,9 @@ from scipy import integrate, special
 
 from agents.problems.rest_to_rest.errata import ERRATUM_JOINT, ERRATUM_TARGET
 from envs.models.visco_elastic import ViscoElasticJoint
-from experiments.benchmark import BenchmarkRun, Protocol
+from experiments.benchmark import Protocol
 from experiments.cli import main
+from experiments.orchestration import BenchmarkRun
 from experiments.report import build_report
 from optimal.rest_to_rest import RestToRestProblem, solve_rest_to_rest, three_switching_extremals
 

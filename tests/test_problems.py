@@ -229,7 +229,7 @@ class _CartPoleEnv(gym.Wrapper):
 
 def test_a_problem_registered_from_outside_runs_through_the_generic_layers(monkeypatch):
     """No edit to rollout, scoring or the references: a new problem is one object in the registry."""
-    from experiments.benchmark import reference_result
+    from experiments.units import reference_result
 
     problem = _BalanceProblem()
     monkeypatch.setitem(registry.PROBLEMS, problem.name, problem)

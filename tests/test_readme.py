@@ -24,7 +24,8 @@ def test_every_unit_of_the_full_protocol_has_a_result_trained_under_its_current_
     The benchmark redoes a stale unit when it is run again; until then the README and the report would show a
     number that the code no longer produces, so a change that makes units stale lands with their reruns.
     """
-    from experiments.benchmark import BenchmarkRun, full_protocol
+    from experiments.benchmark import full_protocol
+    from experiments.orchestration import BenchmarkRun
 
     messages: list[str] = []
     run = BenchmarkRun(full_protocol(), ROOT / "results", ROOT / "runs", log=messages.append)

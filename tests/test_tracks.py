@@ -8,7 +8,8 @@ import pytest
 
 from agents.episode_sets import HELD_OUT_SEED
 from experiments import benchmark as bench
-from experiments.benchmark import BenchmarkRun, EvaluationJob, Protocol, TrainingJob
+from experiments.benchmark import EvaluationJob, Protocol, TrainingJob
+from experiments.orchestration import BenchmarkRun
 from experiments.report import build_report, load_results
 from tests.test_benchmark import shrink
 
@@ -197,7 +198,7 @@ def test_no_training_scores_the_references_and_trains_nothing(tmp_path, monkeypa
         evaluations=(job,),
     )
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: protocol)
-    monkeypatch.setattr(bench, "training_result", forbidden)
+    monkeypatch.setattr("experiments.orchestration.training_result", forbidden)
     arguments = [
         "benchmark",
         "--full",

@@ -70,7 +70,8 @@ def _remove_if_empty(folder: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run a protocol, then build its report."""
-    from experiments.benchmark import PROTOCOLS, BenchmarkRun
+    from experiments.benchmark import PROTOCOLS
+    from experiments.orchestration import BenchmarkRun
     from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
 
     if args.protocol is not None:  # hidden: the fault tests' tiny protocol
@@ -144,9 +145,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> int:
     """The sweep, while this process holds the results folder's lock."""
-    from experiments.benchmark import write_json
     from experiments.report import build_report
-    from experiments.result_files import ResultFileError, load_meta
+    from experiments.result_files import ResultFileError, load_meta, write_json
 
     protocol = runner.protocol
     runner.log(f"benchmark '{name}': {len(protocol.presets)} presets to solve, {len(protocol.training)} agents to train")

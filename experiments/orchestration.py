@@ -1,0 +1,340 @@
+"""The sweep of one benchmark protocol: which units are done, running the rest (in processes or on Ray), git commits."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from agents.problems import PROBLEMS
+from agents.problems.base import cached_optima
+from experiments.benchmark import EvaluationJob, Protocol, TrainingJob
+from experiments.processes import Interrupted, Task, WorkerError, commit_file, run_in_workers
+from experiments.ray_cluster import RAY_GRACE_SECONDS, RAY_RETRIES, connect_ray
+from experiments.result_files import (
+    ERRATA_PREFIX,
+    _json_default,
+    is_complete,
+    load_agent,
+    load_curve,
+    load_errata,
+    load_evaluation,
+    load_reference,
+    read_json,
+    write_json,
+)
+from experiments.units import (
+    _evaluation_identity,
+    _remote_training,
+    _short,
+    _worker_training,
+    current_guided_settings,
+    current_hyperparameters,
+    curve_result,
+    errata_result,
+    evaluation_result,
+    reference_identity,
+    reference_result,
+    training_result,
+    worst_episodes_result,
+)
+
+
+@dataclass
+class BenchmarkRun:
+    """Drive one protocol: which units are done, run the rest (in parallel), optionally commit the files."""
+
+    protocol: Protocol
+    results_dir: Path
+    runs_dir: Path
+    jobs: int = 1
+    ray_address: str | None = None
+    commit: bool = False
+    log: Callable[[str], None] = print
+    done: list[str] = field(default_factory=list)
+    warned: set[str] = field(default_factory=set)
+
+    @property
+    def folder(self) -> Path:
+        """``<results>/<protocol>/``."""
+        return self.results_dir / self.protocol.name
+
+    def reference_path(self, env_id: str) -> Path:
+        """Result file of one preset's optimum and reference policies."""
+        return self.folder / "references" / f"{env_id}.json"
+
+    def errata_path(self, problem_name: str) -> Path:
+        """Result file of one problem's errata."""
+        return self.folder / "references" / f"{ERRATA_PREFIX}{problem_name}.json"
+
+    def agent_path(self, job: TrainingJob) -> Path:
+        """Result file of one trained agent."""
+        return self.folder / "agents" / f"{job.name}.json"
+
+    def evaluation_path(self, job: EvaluationJob) -> Path:
+        """Result file of one track evaluation."""
+        return self.folder / "evaluations" / f"{job.name}.json"
+
+    def pending_evaluations(self) -> list[EvaluationJob]:
+        """The track evaluations without a result file of their job (an agent's waits for its training)."""
+        return [
+            job
+            for job in self.protocol.evaluations
+            if not self._complete(self.evaluation_path(job), load_evaluation)
+            or not self._about(self.evaluation_path(job), _evaluation_identity(job, read_json(self.evaluation_path(job))))
+        ]
+
+    def pending_references(self) -> list[str]:
+        """The presets without a reference file about them (the preset's id, problem, step and optimum's inputs)."""
+        return [
+            env_id
+            for env_id in self.protocol.presets
+            if not self._complete(self.reference_path(env_id), load_reference)
+            or not self._about(self.reference_path(env_id), reference_identity(env_id), optional=("optimum_inputs",))
+        ]
+
+    def _about(self, path: Path, expected: dict[str, Any], optional: tuple[str, ...] = ()) -> bool:
+        """Whether the valid result file ``path`` is about what its name says: each of ``expected``'s fields as recorded.
+
+        A file of another unit copied or renamed onto this one (``references/X-T2.json`` holding the T4 preset)
+        is redone, with one warning naming it and what differs. A key of ``optional`` a file lacks (one written
+        before it was recorded) is not compared.
+        """
+        record = json.loads(path.read_text())
+        for key, value in expected.items():
+            if key not in record and key in optional:
+                continue
+            if record.get(key) != value:
+                if str(path) not in self.warned:
+                    self.warned.add(str(path))
+                    self.log(
+                        f"warning: {path} is not the result of its unit ({key} is {_short(record.get(key))}, "
+                        f"expected {_short(value)}); its unit is redone"
+                    )
+                return False
+        return True
+
+    def run_evaluations(self) -> None:
+        """Score the tracks' policies (in this process: reference policies and trained models, no training)."""
+        pending = self.pending_evaluations()
+        if not pending:
+            return
+        runs_dir = self.runs_dir / self.protocol.name
+        self.log(
+            f"{len(self.protocol.evaluations) - len(pending)} of {len(self.protocol.evaluations)} track evaluations finished"
+        )
+        for job in pending:
+            if job.agent is not None and not (runs_dir / job.agent / "best_model.zip").exists():
+                self.log(f"skipped: {job.name} (no trained model {job.agent} in {runs_dir})")
+                continue
+            if job.worst:
+                agent_file = self.folder / "agents" / f"{job.agent}.json"
+                if not self._complete(agent_file, load_agent):
+                    self.log(f"skipped: {job.name} (no result file {agent_file})")
+                    continue
+                result = worst_episodes_result(job, str(runs_dir), load_agent(agent_file))
+            else:
+                result = evaluation_result(job, str(runs_dir))
+            self._finished(self.evaluation_path(job), result, job.name)
+
+    def pending_training(self) -> list[TrainingJob]:
+        """The training jobs without a result file, or whose file was trained under another job (redone)."""
+        return [
+            job
+            for job in self.protocol.training
+            if not self._complete(self.agent_path(job), load_agent)
+            or not self._about(self.agent_path(job), {"env_id": job.env_id, "algo": job.algo, "seed": job.seed})
+            or not self._same_job(self.agent_path(job), job)
+        ]
+
+    def _same_job(self, path: Path, job: TrainingJob) -> bool:
+        """Whether the agent in ``path`` was trained under ``job`` (a field its file lacks counts as its default).
+
+        A protocol that changes a unit's budget or settings keeps its name: the unit is trained again rather
+        than its old file standing for the new job.
+        """
+        record = json.loads(path.read_text())
+        recorded = record.get("job", {})
+        expected = json.loads(json.dumps(asdict(job), default=_json_default))
+        defaults = json.loads(json.dumps(asdict(TrainingJob(job.env_id, job.algo, job.seed, None, 0)), default=_json_default))
+        differing = [key for key, value in expected.items() if recorded.get(key, defaults[key]) != value]
+        if record.get("config", {}).get("hyperparams") != current_hyperparameters(job):
+            differing.append("hyperparameters (the YAML block)")
+        if record.get("guided_settings") != current_guided_settings(job):
+            differing.append("the guided method's settings")
+        if differing and str(path) not in self.warned:
+            self.warned.add(str(path))
+            self.log(f"redone: {path.name} was trained under another job ({', '.join(differing)} differ)")
+        return not differing
+
+    def _complete(self, path: Path, loader: Callable[[Path], Any]) -> bool:
+        """Whether ``path`` is a valid result file; a damaged one is redone, with one warning naming it."""
+        complete, problem = is_complete(path, loader)
+        if problem is not None and str(path) not in self.warned:
+            self.warned.add(str(path))
+            self.log(f"warning: {problem}; its unit is redone")
+        return complete
+
+    def _finished(self, path: Path, data: Any, label: str) -> None:
+        write_json(path, data)
+        self.done.append(str(path))
+        finished = len(self.protocol.training) - len(self.pending_training())
+        self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
+        if self.commit:
+            self._commit(path, f"benchmark {self.protocol.name}: {label}")
+
+    def _trained(self, job: TrainingJob, result: dict[str, Any]) -> None:
+        """Write a trained agent's file; the evaluations of the agent it replaces are stale: removed, to be redone."""
+        stale = [
+            self.evaluation_path(evaluation)
+            for evaluation in self.protocol.evaluations
+            if evaluation.agent == job.name and self.evaluation_path(evaluation).exists()
+        ]
+        for path in stale:
+            path.unlink()
+            self.log(f"removed: {path.name} (an evaluation of the agent {job.name} trained before)")
+            if self.commit:
+                tracked = subprocess.run(["git", "ls-files", "--error-unmatch", "--", str(path)], capture_output=True)
+                if tracked.returncode == 0:
+                    subprocess.run(["git", "rm", "-q", "--cached", "--", str(path)], capture_output=True)
+                    message = f"benchmark {self.protocol.name}: {path.stem} is stale (its agent was trained again)"
+                    subprocess.run(["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True)
+        self._finished(self.agent_path(job), result, job.name)
+
+    def _commit(self, path: Path, message: str) -> None:
+        """Commit one file and only it (:func:`experiments.processes.commit_file`); a failure is only logged."""
+        if not commit_file(path, message):
+            self.log(f"warning: could not commit {path}; it stays in the work tree")
+
+    def run_references(self) -> None:
+        """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
+        for env_id in self.pending_references():
+            self._finished(self.reference_path(env_id), reference_result(env_id), f"optimum of {env_id}")
+        for name in self.protocol.curves:
+            path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
+            if not self._complete(path, load_curve):
+                self._finished(path, curve_result(name, self.protocol.curve_points), f"{path.stem} curve of {name}")
+        for name in self.protocol.errata_problems:
+            path = self.errata_path(name)
+            if not self._complete(path, load_errata) or not self._about(path, {"problem": name}):
+                errata = errata_result(name)
+                if errata is not None:
+                    self._finished(path, errata, f"errata of {name}")
+
+    def run_training(self) -> None:
+        """Train every pending agent, ``jobs`` at a time (processes, or Ray tasks with ``ray_address``)."""
+        pending = self.pending_training()
+        total = len(self.protocol.training)
+        self.log(f"{total - len(pending)} of {total} training runs already finished; {len(pending)} to go")
+        if not pending:
+            return
+        runs_dir = str(self.runs_dir / self.protocol.name)
+        if self.ray_address is not None:
+            self._run_on_ray(pending, runs_dir)
+            return
+        if self.jobs <= 1:
+            for job in pending:
+                self.log(f"training {job.name} (budget {job.timesteps or 'of the YAML'}) ...")
+                try:
+                    result = training_result(job, runs_dir)  # its warnings go to stdout, as a worker's do
+                except KeyboardInterrupt as interrupt:
+                    raise Interrupted(
+                        f"interrupted: {job.name} saved its checkpoint; run the same command again to continue",
+                        getattr(interrupt, "signum", 2),
+                    ) from None
+                self._trained(job, result)
+            return
+        # Each unit in a fresh spawned process that dies with this one and stops on Ctrl-C (experiments.processes).
+        jobs, optima = {job.name: job for job in pending}, cached_optima()  # one solve per preset per benchmark
+        run_in_workers(
+            [Task(job.name, _worker_training, (job, runs_dir, optima)) for job in pending],
+            self.jobs,
+            on_result=lambda name, result: self._trained(jobs[name], result),
+            on_start=lambda name, pid: self.log(f"training {name} in worker pid {pid} ..."),
+        )
+
+    def connect_ray(self) -> Any:
+        """Connect to the Ray cluster at ``ray_address`` (``'local'``: start one here); a ``ValueError`` if none answers.
+
+        Called before anything is written, so that a bad ``--ray-address`` leaves no folder behind.
+        """
+        return connect_ray(str(self.ray_address), self.jobs)
+
+    def _run_on_ray(self, pending: Iterable[TrainingJob], runs_dir: str) -> None:
+        """Each unit a Ray task; a lost worker or node is retried, resuming from the unit's checkpoint.
+
+        Ray re-runs a task whose worker process or node died (``max_retries``, :data:`RAY_RETRIES`); the retry
+        runs :func:`training_result` again, which resumes the unit from the checkpoint in its run folder (the
+        run folders must be on a file system every node sees). A unit's file is written once, when its task
+        returns. Ctrl-C (or ``SIGTERM``) cancels the tasks (each running unit saves its checkpoint, as on
+        Ctrl-C of ``ejgym train``), keeps the results of those that finish within the grace period, and
+        raises :class:`Interrupted`. A unit that still fails is reported after the others have finished.
+        """
+        import ray
+
+        self.connect_ray()
+        jobs = list(pending)
+        runs_dir = str(Path(runs_dir).resolve())  # the workers do not run in this folder
+        remote = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(_remote_training)
+        futures = {remote.remote(job, runs_dir): job for job in jobs}
+        remaining = list(futures)
+        failures: list[str] = []
+        try:
+            while remaining:
+                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
+                for future in ready:
+                    self._collect_ray(ray, future, futures[future], failures)
+        except KeyboardInterrupt as interrupt:
+            saved = self._cancel_ray(ray, remaining, futures)
+            raise Interrupted(
+                f"interrupted: the Ray tasks were cancelled, {saved} finished units kept, the running units saved "
+                "their checkpoints; run the same command again to continue",
+                getattr(interrupt, "signum", 2),
+            ) from None
+        finally:
+            ray.shutdown()
+        if failures:
+            raise WorkerError(failures[0] + (f" (and {len(failures) - 1} more units failed)" if len(failures) > 1 else ""))
+
+    def _collect_ray(self, ray: Any, future: Any, job: TrainingJob, failures: list[str]) -> bool:
+        """Write one finished task's result; a task that failed (after its retries) is noted in ``failures``."""
+        from ray import exceptions
+
+        try:
+            result = ray.get(future)
+        except exceptions.TaskCancelledError:
+            return False
+        except exceptions.RayTaskError as error:  # the unit raised (a refusal, a bug): its own message
+            cause = error.as_instanceof_cause() if hasattr(error, "as_instanceof_cause") else error
+            failures.append(f"{job.name} failed in its Ray task: {str(cause).strip().splitlines()[-1]}")
+            return False
+        except exceptions.RayError as error:  # its worker or node was lost more often than it is retried
+            failures.append(f"{job.name}: its Ray worker was lost {RAY_RETRIES + 1} times ({type(error).__name__})")
+            return False
+        self._trained(job, result)
+        return True
+
+    def _cancel_ray(self, ray: Any, remaining: list[Any], futures: dict[Any, TrainingJob]) -> int:
+        """Cancel the tasks not yet collected (a running unit gets a KeyboardInterrupt: it saves its checkpoint)."""
+        import signal
+
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the saving short
+        try:
+            for future in remaining:
+                ray.cancel(future, force=False)
+            saved, failures = 0, []
+            deadline = time.monotonic() + RAY_GRACE_SECONDS
+            while remaining and time.monotonic() < deadline:
+                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
+                for future in ready:
+                    saved += self._collect_ray(ray, future, futures[future], failures)
+            for future in remaining:  # still running after the grace period
+                ray.cancel(future, force=True)
+            return saved
+        finally:
+            signal.signal(signal.SIGINT, previous)
+

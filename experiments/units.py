@@ -1,0 +1,345 @@
+"""What one unit of the benchmark computes: a preset's reference, a curve, errata, a trained agent, an evaluation.
+
+Each function returns the record its result file holds (:mod:`experiments.result_files`); the sweep
+(:class:`experiments.orchestration.BenchmarkRun`) decides which units to run and writes the files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import MISSING, asdict, fields
+from pathlib import Path
+from typing import Any
+
+from agents.problems import PROBLEMS, problem_of, problem_of_id
+from experiments.benchmark import EvaluationJob, TrainingJob
+from experiments.result_files import _json_default
+
+
+# ---------------------------------------------------------------------- references
+def reference_result(env_id: str) -> dict[str, Any]:
+    """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    from agents.evaluate import evaluate_named_policy
+
+    started = time.perf_counter()
+    env = gym.make(env_id)
+    problem = problem_of(env)
+    result: dict[str, Any] = {"env_id": env_id, "kind": problem.name, **problem.reference(env)}
+    env.close()
+    result["optimum_inputs"] = reference_identity(env_id)["optimum_inputs"]
+    # The policies' episodes are the preset's nominal one: they reuse the optimum solved above (cached).
+    result["policies"] = {
+        name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict()
+        for name, spec in problem.policies.items()
+        if spec.in_references
+    }
+    result["seconds"] = time.perf_counter() - started
+    return result
+
+
+def reference_identity(env_id: str) -> dict[str, Any]:
+    """What a preset's reference file is about: its id, its problem, its step and the inputs of its optimum.
+
+    ``optimum_inputs`` is the problem's description of the nominal episode (:meth:`Problem.episode`: the joint,
+    horizon, initial state, objective or target, step), as text: all the optimum depends on.
+    """
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+
+    env = gym.make(env_id)
+    try:
+        problem = problem_of(env)
+        identity: dict[str, Any] = {"env_id": env_id, "kind": problem.name}
+        task = getattr(env.unwrapped, "task", None)
+        if isinstance(getattr(task, "dt", None), float | int):
+            identity["dt"] = task.dt
+        identity["optimum_inputs"] = repr(problem.episode(env))
+        return identity
+    finally:
+        env.close()
+
+
+def _evaluation_identity(job: EvaluationJob, record: dict[str, Any]) -> dict[str, Any]:
+    """What a track evaluation's file must be about: its job, env, track and policy.
+
+    The job as ``record`` (the file) holds it, with each field the file lacks (one added to
+    :class:`EvaluationJob` after it was written) counted as that field's default.
+    """
+    expected = json.loads(json.dumps(asdict(job), default=_json_default))
+    defaults = {item.name: item.default for item in fields(EvaluationJob) if item.default is not MISSING}
+    recorded = record.get("job")
+    if isinstance(recorded, dict) and all(recorded.get(key, defaults.get(key)) == value for key, value in expected.items()):
+        expected = recorded  # the same job, written with fewer fields
+    return {"job": expected, "env_id": job.env_id, "track": job.track, "policy": job.policy or job.agent}
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def curve_result(problem_name: str, points: int) -> dict[str, Any]:
+    """The optimal curve of one problem (e.g. Fig. 6 of seed 001) on ``points`` final times."""
+    return PROBLEMS[problem_name].curve(points)
+
+
+def errata_result(problem_name: str) -> dict[str, Any] | None:
+    """The errata of one problem's paper with their evidence (``None``: the problem states none)."""
+    started = time.perf_counter()
+    errata = PROBLEMS[problem_name].errata()
+    if errata is None:
+        return None
+    return {"problem": problem_name, "title": PROBLEMS[problem_name].title, **errata, "seconds": time.perf_counter() - started}
+
+
+# ---------------------------------------------------------------------- agents
+def training_result(job: TrainingJob, runs_dir: str, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Train (or resume) one agent, evaluate its best model, and return the result record.
+
+    A run folder with a checkpoint resumes from it. A checkpoint that is damaged or partial (a part missing
+    or cut short, no normaliser for a run that normalises) cannot be resumed: the unit starts again from
+    scratch, with one warning through ``log`` naming what was wrong (its folder is kept under ``.stale/``).
+    """
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
+    from agents.evaluate import evaluate_model
+    from agents.train import TrainConfig, Trainer
+    from experiments.machine import machine_info, speed_probe
+
+    machine = machine_info(speed=speed_probe())  # what the wall-clock budget buys on this machine, now
+
+    config = TrainConfig(
+        algo=job.algo,
+        env_id=job.env_id,
+        seed=job.seed,
+        timesteps=job.timesteps,
+        out=runs_dir,
+        run_name=job.name,
+        eval_freq=job.eval_freq,
+        eval_episodes=job.eval_episodes,
+        overrides=dict(job.overrides),
+        env_kwargs=dict(job.env_kwargs),
+        progress_bar=False,
+        torch_threads=1,
+        wall_clock_budget=job.wall_clock_budget,
+        guided=dict(job.guided) or None,
+        search=dict(job.search) or None,
+    )
+    say = log if log is not None else (lambda message: print(message, flush=True))
+    run_dir = Path(runs_dir) / job.name
+    identity = job_identity(job)
+    if run_dir.exists() and _recorded_identity(run_dir) != identity:
+        # another job's run (an older budget, YAML block or guided setting): its checkpoint must not be resumed
+        _set_aside(run_dir, job)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
+    trainer = Trainer(config, run_dir=run_dir)
+    checkpoint = run_dir / "checkpoint"
+    resume = checkpoint_ready(checkpoint) or (checkpoint / "state.json").exists()
+    if resume:
+        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+        from agents.algorithms import algorithm as algorithm_spec
+
+        off_policy = issubclass(algorithm_spec(job.algo).load_class(), OffPolicyAlgorithm)
+        problem = checkpoint_problem(checkpoint, trainer.hyperparams.normalize is not None, off_policy)
+        if problem is not None:
+            trainer, resume = _start_again(job, config, run_dir, identity, problem, say), False
+    try:
+        trainer.run(resume=resume)
+    except CheckpointError as error:  # damaged in a way only loading it shows (a pickle cut inside)
+        if not resume:
+            raise
+        _start_again(job, config, run_dir, identity, str(error).split(";")[0], say).run(resume=False)
+    summary = json.loads((run_dir / "evaluations.json").read_text())
+    evaluation = evaluate_model(
+        run_dir / "best_model.zip", episodes=job.test_episodes, seed=job.test_seed, record_trajectory=job.test_episodes <= 10
+    )
+    record = json.loads((run_dir / "config.json").read_text())
+    return {
+        "job": asdict(job),
+        "env_id": job.env_id,
+        "algo": job.algo,
+        "seed": job.seed,
+        "timesteps": summary["timesteps"],
+        "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
+        "stopped_by": summary.get("stopped_by", "timesteps"),
+        "gradient_seconds": summary.get("gradient_seconds"),
+        "wall_clock_budget": job.wall_clock_budget,
+        "kind": "guided" if job.guided else "agent",
+        "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
+        "guided_settings": current_guided_settings(job),
+        "search": json.loads((run_dir / "search.json").read_text()) if (run_dir / "search.json").exists() else None,
+        "learning_curve": summary["evaluations"],
+        "evaluation": evaluation.as_dict(),
+        "config": record,
+        "run_dir": str(run_dir),
+        "machine": machine,
+    }
+
+
+def _set_aside(run_dir: Path, job: TrainingJob) -> Path:
+    """Move a run folder that must not be resumed to ``<runs>/.stale/`` (kept, not deleted: it may be inspected)."""
+    stale = run_dir.parent / ".stale" / f"{job.name}-{time.strftime('%Y%m%dT%H%M%S')}-{os.getpid()}"
+    stale.parent.mkdir(parents=True, exist_ok=True)
+    run_dir.rename(stale)
+    return stale
+
+
+def _start_again(
+    job: TrainingJob, config: Any, run_dir: Path, identity: dict[str, Any], problem: str, log: Callable[[str], None]
+) -> Any:
+    """A fresh run folder for ``job`` after its checkpoint was found unusable; one warning names what was wrong."""
+    from agents.checkpoint import atomic_write_text
+    from agents.train import Trainer
+
+    stale = _set_aside(run_dir, job)
+    log(
+        f"warning: {job.name}: its checkpoint cannot be resumed ({problem}); the unit starts again from scratch "
+        f"(the old run folder is kept as {stale})"
+    )
+    run_dir.mkdir(parents=True)
+    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
+    return Trainer(config, run_dir=run_dir)
+
+
+def job_identity(job: TrainingJob) -> dict[str, Any]:
+    """What a run folder must have been started for to be resumed by ``job``.
+
+    Its fields, its YAML block and its guided method's effective settings.
+    """
+    return json.loads(
+        json.dumps(
+            {
+                "job": asdict(job),
+                "hyperparams": current_hyperparameters(job),
+                "guided_settings": current_guided_settings(job),
+            },
+            default=_json_default,
+        )
+    )
+
+
+def _recorded_identity(run_dir: Path) -> Any:
+    try:
+        return json.loads((run_dir / "job.json").read_text())
+    except (OSError, ValueError):
+        return None  # a run from before job.json was written, or a damaged one: not resumed
+
+
+def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:
+    """The settings ``job``'s guided method would train with now (its defaults and the job's), JSON-ready; ``None``: pure RL.
+
+    Recorded with each guided agent: a changed default of the method (a new setting, another value)
+    makes the benchmark train the unit again, as a changed YAML block does.
+    """
+    if not job.guided:
+        return None
+    from agents.guided import GUIDED
+
+    settings = dict(job.guided)
+    method = GUIDED[settings.pop("method")].load_class()
+    return json.loads(json.dumps({**method.settings_defaults, **settings}, default=str))
+
+
+def current_hyperparameters(job: TrainingJob) -> dict[str, Any]:
+    """The hyperparameters ``job`` would train with now (its YAML block and overrides), as ``config.json`` records them."""
+    from agents.hyperparams import load_hyperparams
+
+    block = load_hyperparams(job.algo, job.env_id)
+    block.update(dict(job.overrides))
+    recorded = {key: repr(value) if callable(value) else value for key, value in block.items()}
+    return json.loads(json.dumps(recorded, default=str))
+
+
+def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
+    return training_result(job, runs_dir)
+
+
+def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, Any]) -> dict[str, Any]:
+    """The agent's ``job.worst`` lowest-scoring held-out episodes replayed with trajectories, and the optimum's.
+
+    ``agent`` is the agent's result file (its per-episode scores). Each episode is replayed by its seed
+    (the policy is deterministic and the episode is drawn from the seed, so it is the scored episode);
+    the reference policy, the first of the problem's generalisation track, runs the same seeds.
+    """
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    started = time.perf_counter()
+    episodes = sorted(agent["evaluation"]["episodes"], key=lambda episode: episode["score"])[: job.worst]
+    seeds = [int(episode["seed"]) for episode in episodes]
+    model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+    kwargs = dict(job.env_kwargs)
+    policy = problem_of_id(job.env_id, kwargs).track_policies["generalisation"][0]
+    replays, optima = [], []
+    for seed in seeds:
+        replay = evaluate_model(model, 1, seed, env_id=job.env_id, env_kwargs=kwargs, record_trajectory=True).as_dict()
+        optimum = evaluate_named_policy(policy, job.env_id, kwargs, 1, seed, record_trajectory=True)
+        replays.append(replay)
+        optima.append(optimum.as_dict())
+    evaluation = dict(replays[0])
+    evaluation["episodes"] = [episode for replay in replays for episode in replay["episodes"]]
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": str(job.agent),
+        "kind": "worst",
+        "algo": agent["algo"],
+        "decision_period": int(agent["config"].get("decision_period", 1)),
+        "reference_policy": policy,
+        "evaluation": evaluation,
+        "optimum": [episode for optimum in optima for episode in optimum["episodes"]],
+        "seconds": time.perf_counter() - started,
+    }
+
+
+def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
+    """Score a reference policy or a trained agent on the job's episodes (each against its own optimum)."""
+    from agents.evaluate import evaluate_model, evaluate_named_policy
+
+    kwargs = dict(job.env_kwargs)
+    started = time.perf_counter()
+    if job.policy is not None:
+        evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=job.episodes, seed=job.seed)
+    else:
+        model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+        evaluation = evaluate_model(model, episodes=job.episodes, seed=job.seed, env_id=job.env_id, env_kwargs=kwargs)
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": job.policy or job.agent,
+        "kind": "agent" if job.policy is None else "policy",
+        "evaluation": evaluation.as_dict(),
+        "seconds": time.perf_counter() - started,
+    }
+
+
+def _worker_training(job: TrainingJob, runs_dir: str, optima: dict[Any, Any]) -> dict[str, Any]:
+    _worker_start(optima)
+    return training_result(job, runs_dir)
+
+
+def _worker_start(optima: dict[Any, Any]) -> None:
+    """A worker: one thread, and the optima the main process solved (one solve per preset per benchmark)."""
+    from agents.problems.base import seed_optima
+
+    _one_thread()
+    seed_optima(optima)
+
+
+def _one_thread() -> None:
+    # One torch (and BLAS) thread per job: two jobs on two cores must not oversubscribe them.
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["MKL_NUM_THREADS"] = "1"
+    import torch
+
+    torch.set_num_threads(1)
