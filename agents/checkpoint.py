@@ -23,6 +23,7 @@ import pickle
 import shutil
 import zipfile
 from collections.abc import Callable
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -160,3 +161,20 @@ def _whole_zip(path: Path) -> bool:
             return archive.testzip() is None
     except (OSError, zipfile.BadZipFile, ValueError, EOFError):
         return False
+
+
+def recorded_train_seconds(run_dir: Path, state: dict[str, Any]) -> float:
+    """The wall-clock seconds a run spent up to its checkpoint (``state``, read from ``run_dir/checkpoint``).
+
+    A checkpoint from before the wall-clock was recorded: the finished run's own record
+    (``evaluations.json`` at the same step), else the span from the run's creation to the checkpoint.
+    """
+    if "train_seconds" in state:
+        return float(state["train_seconds"])
+    record = run_dir / "evaluations.json"
+    if record.exists():
+        summary = json.loads(record.read_text())
+        if summary.get("timesteps") == state["num_timesteps"] and "train_seconds" in summary:
+            return float(summary["train_seconds"])
+    created = datetime.fromisoformat(json.loads((run_dir / "config.json").read_text())["created"])
+    return max(0.0, (run_dir / "checkpoint" / STATE).stat().st_mtime - created.timestamp())

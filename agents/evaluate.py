@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
 from agents.algorithms import algorithm
@@ -18,6 +20,9 @@ from agents.hyperparams import ALGOS, Hyperparams
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
 from agents.scoring import score_episodes, summarize_episodes
+
+Scorer = Callable[[list[EpisodeRecord]], list[dict[str, Any]]]
+"""Scores a list of episodes (default: :func:`agents.scoring.score_episodes`, each against its own optimum)."""
 
 
 @dataclass
@@ -163,3 +168,18 @@ def _raw_block(record: dict[str, Any]) -> dict[str, Any]:
     block = dict(record["hyperparams"])
     # Only the env wrappers are needed to rebuild the evaluation env; model settings may be reprs.
     return {"n_timesteps": 1, "env_wrapper": block.get("env_wrapper")}
+
+
+def validation_summary(records: list[EpisodeRecord], scorer: Scorer) -> dict[str, float]:
+    """Success rate, mean time and return, and median score (by ``scorer``) of a policy's validation episodes.
+
+    The validation episodes of a training run are the ones that choose its best model.
+    """
+    summary = {
+        "success_rate": float(np.mean([r.success for r in records])),
+        "time": float(np.mean([r.time for r in records])),
+        "return": float(np.mean([r.episode_return for r in records])),
+    }
+    scores = scorer(records)
+    summary["score"] = float(np.median([s["score"] for s in scores]))
+    return summary

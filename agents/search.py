@@ -21,10 +21,20 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+from agents.checkpoint import load_part
+from agents.rollout import run_episodes
+
+Normalize = Callable[[np.ndarray], np.ndarray]
+"""An observation normalisation (a frozen ``VecNormalize.normalize_obs``)."""
 
 SEARCH_ALGORITHM = "ppo"
 """The algorithm whose policy the search knows (an actor-critic policy with a linear ``action_net``)."""
@@ -61,8 +71,6 @@ class _LayerPolicy:
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, Any]:
-        import torch
-
         policy = self.policy
         obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(1, -1)
         with torch.no_grad():
@@ -75,9 +83,6 @@ class _LayerPolicy:
 
 def output_layer(model: Any) -> Any:
     """The actor's output layer of ``model`` (PPO's ``policy.action_net``); a ``ValueError`` for other policies."""
-    import torch
-    from stable_baselines3.common.policies import ActorCriticPolicy
-
     policy = getattr(model, "policy", None)
     layer = getattr(policy, "action_net", None)
     if not isinstance(policy, ActorCriticPolicy) or not isinstance(layer, torch.nn.Linear) or policy.use_sde:
@@ -101,8 +106,6 @@ def search_output_layer(
     the report: the score before and after, the candidates scored, the rounds, the improvements
     ``[(candidates so far, score), ...]`` and the seconds spent.
     """
-    import torch
-
     settings = check_search(settings)
     layer = output_layer(model)
     space = model.action_space
@@ -153,14 +156,30 @@ def validation_scorer(
     env: gym.Env,
     episodes: int,
     seed: int,
-    normalize: Callable[[np.ndarray], np.ndarray] | None,
+    normalize: Normalize | None,
     scorer: Callable[[Sequence[Any]], list[dict[str, Any]]],
 ) -> Callable[[Any], float]:
     """``score(policy)``: the median score of ``policy``'s deterministic episodes of ``env`` (seeds ``seed, ...``)."""
-    from agents.rollout import run_episodes
 
     def score(policy: Any) -> float:
         records = run_episodes(policy, env, episodes, seed=seed, normalize_observation=normalize)
         return float(np.median([entry["score"] for entry in scorer(records)]))
 
     return score
+
+
+def load_best_model(
+    run_dir: Path, algorithm: type, device: str, make_env: Callable[[], gym.Env]
+) -> tuple[Any, Normalize | None]:
+    """The run's best model (``best_model.zip``) and its frozen observation normalisation (``best_vecnormalize.pkl``).
+
+    ``make_env`` makes one plain env that holds the statistics. The search starts from these, after RL.
+    """
+    best_path, statistics_path = run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl"
+    model = load_part(best_path, lambda: algorithm.load(best_path, device=device))
+    if not statistics_path.exists():
+        return model, None
+    holder = DummyVecEnv([make_env])
+    normalizer = load_part(statistics_path, lambda: VecNormalize.load(str(statistics_path), holder))
+    normalizer.training = False
+    return model, normalizer.normalize_obs

@@ -278,7 +278,7 @@ def test_tolerance_curriculum_tightens_the_training_goal_box(tmp_path):
     trainer.run()  # and a training with the curriculum runs through
     with pytest.raises(ValueError, match="curriculum"):
         tiny("ppo", "ViscoElasticRestToRestA-v0", tmp_path, curriculum={"fraction": 0.5})
-    with pytest.raises(ValueError, match="rest-to-rest"):
+    with pytest.raises(ValueError, match="tolerance curriculum needs an env with set_tolerance"):
         Trainer(tiny("ppo", "VSAEnergyPumpingLinearT2-v0", tmp_path, curriculum={"tolerance_start": 0.2})).run()
 
 
