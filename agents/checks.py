@@ -16,7 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 
-import envs  # noqa: F401  (registers the ids)
+import envs  # registers the ids; ENV_IDS lists them
 
 
 def _integer(low: int) -> Callable[[Any], bool]:
@@ -153,7 +153,7 @@ NORMALIZE_SETTINGS: dict[str, tuple[Callable[[Any], bool], str]] = {
 def registered_env(env_id: str, flag: str = "--env") -> gym.envs.registration.EnvSpec:
     """The spec of a registered id; ``ValueError`` listing the ids of this package otherwise."""
     if not isinstance(env_id, str) or env_id not in gym.registry:
-        ours = sorted(key for key in gym.registry if key.startswith(("ViscoElastic", "VSA")))
+        ours = sorted(envs.ENV_IDS)
         raise ValueError(f"{flag} must be a registered env id, one of {', '.join(ours)}; got {env_id!r}")
     return gym.spec(env_id)
 

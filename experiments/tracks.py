@@ -17,7 +17,7 @@ import numpy as np
 from agents.algorithms import ALGORITHMS
 from agents.metrics import summarize
 from experiments.report_tools import algorithm_title, pyplot, save_figure, seeds_text
-from experiments.sections import SECTIONS
+from experiments.sections import SECTIONS, ReportSection
 
 TRACKS = {
     "generalisation": "Generalisation: randomised families, held-out episodes",
@@ -92,7 +92,7 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
             kind = _kind_of(results, env_id)
             _figure(env_id, _order(rows), SECTIONS.get(kind) if kind else None, folder / name, title)
             lines += [f"![{track} {env_id}](figures/{name})", ""]
-            lines += _worst(rows)
+            lines += _worst(rows, SECTIONS.get(kind) if kind else None)
             lines += _worst_figure(results, env_id, rows, SECTIONS.get(kind) if kind else None, folder)
     return lines
 
@@ -148,8 +148,8 @@ def _kind_of(results: dict[str, Any], env_id: str) -> str | None:
     return None
 
 
-def _worst(rows: list[dict[str, Any]]) -> list[str]:
-    """The three worst episodes of the best agent, with what made them hard."""
+def _worst(rows: list[dict[str, Any]], section: ReportSection | None) -> list[str]:
+    """The three worst episodes of the best agent, with what made them hard (as the problem's section states it)."""
     agents = [row for row in rows if row["kind"] == "agent"]
     if not agents:
         return []
@@ -157,14 +157,11 @@ def _worst(rows: list[dict[str, Any]]) -> list[str]:
     worst = sorted(best["episodes"], key=lambda e: e["score"])[:3]
     lines = [f"Worst episodes of {best['label']}:", ""]
     for episode in worst:
-        parameters = episode.get("parameters") or {}
-        described = ", ".join(f"{k} = {v:.3g}" for k, v in parameters.items() if k != "u_max")
-        target = f", target {episode['target']:.3g} m" if "target" in episode else ""
+        described = section.episode_text(episode) if section is not None else ""
         run = episode.get("run")
         agent = f" (agent seed {str(run).rsplit('__', 1)[-1]})" if run is not None else ""
         lines.append(
-            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{target}"
-            f"{'; ' + described if described else ''}"
+            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{described}"
         )
     return [*lines, ""]
 

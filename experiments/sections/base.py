@@ -124,3 +124,13 @@ class ReportSection(ABC):
 
     optimum_label: ClassVar[str] = "the optimum"
     """How the summary names the reference policy it compares with."""
+
+    def episode_text(self, episode: dict[str, Any]) -> str:
+        """What of one held-out episode (a result file's episode) the tracks' worst-episode lines state.
+
+        Appended to the line after its score, starting with its own separator; by default the episode's
+        ``parameters`` (``'; k = 0.5, d = 1'``), or nothing.
+        """
+        parameters = episode.get("parameters") or {}
+        described = ", ".join(f"{k} = {v:.3g}" for k, v in parameters.items())
+        return f"; {described}" if described else ""

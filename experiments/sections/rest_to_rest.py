@@ -36,6 +36,13 @@ class RestToRestSection(ReportSection):
     family_axis = ("k (N/m)", {"real eigenvalues": "o", "coincident eigenvalues": "s", "complex eigenvalues": "^"})
     """The randomised parameter the tracks' scatter plots use, and the marker of each eigenvalue regime."""
 
+    def episode_text(self, episode: dict[str, Any]) -> str:
+        """The episode's target in m and its joint's parameters but the force bound (``', target 10 m; k = 0.5, ...'``)."""
+        parameters = episode.get("parameters") or {}
+        described = ", ".join(f"{k} = {v:.3g}" for k, v in parameters.items() if k != "u_max")
+        target = f", target {episode['target']:.3g} m" if "target" in episode else ""
+        return f"{target}{'; ' + described if described else ''}"
+
     def family_value(self, episode: dict[str, Any]) -> float | None:
         """The episode's stiffness."""
         parameters = episode.get("parameters")
