@@ -17,6 +17,9 @@ from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of, copy_see
 
 __all__ = ["ViscoElasticRestToRestVectorEnv", "autoreset_mode_of"]
 
+_ONE = np.asarray(1.0)  # 0-d: a faster ufunc operand than the float
+_FEW = 8  # up to this many copies at the target distance, the rest of the goal test is done copy by copy
+
 
 class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     """``num_envs`` copies of :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`, stepped as one batch.
@@ -64,9 +67,13 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         # Rows r, phi, r', phi': each a contiguous array of the copies; a step writes the other buffer.
         self._state = np.zeros((4, n))
         self._next_state = np.zeros((4, n))
+        # The same rows as tuples of views, made once: unpacking a (4, n) array makes four views each time.
+        self._rows = tuple(self._state)
+        self._next_rows = tuple(self._next_state)
         self._work = np.zeros(n)
         self._targets = np.full(n, task.target)
         self._errors = np.zeros((4, n))  # the task's errors (r - r_f, phi, r', phi') / scales
+        self._error_rows = tuple(self._errors)
         self._distance = np.zeros(n)
         # Step counts as floats (exact integers): steps * dt is then one float multiply, as in the single env.
         self._steps = np.zeros(n)
@@ -83,6 +90,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._plants = [task.joint] * n  # the simulated joints (the episode joints unless mismatched)
         self._shift = np.zeros(n)  # r_episode = r_plant + shift * phi (and the same for the speeds)
         self._reported = np.zeros((4, n))  # the state in the episode joints' coordinates, if mismatched
+        self._reported_rows = tuple(self._reported)
         self._impulse_steps = np.full(n, -1.0)
         self._kick = np.zeros((2, n))  # the impulse's change of r' and phi'
         self._u_max = np.full(n, task.joint.u_max)
@@ -93,6 +101,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._success = np.zeros(n, dtype=bool)
         self._potential: Any = 0.0
         self._clip = False
+        self._width = self.single_observation_space.shape[0]
         self._rewards = np.full(n, -task.dt)  # copied for every step's rewards
 
     def _set_task_constants(self) -> None:
@@ -101,6 +110,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         # 0-d arrays rather than floats: faster as ufunc operands, the same bits.
         self._half_widths = tuple(np.asarray(v) for v in task.goal_box().half_widths)
         self._other_half_widths = task.goal_box().half_widths[1:, None]  # phi, r', phi' (a column)
+        self._other_half_width_floats = tuple(float(v) for v in task.goal_box().half_widths[1:])
         self._inverse_scales = tuple(np.asarray(v) for v in 1.0 / task.scales.as_array())
         self._max_steps = task.max_steps
         self._dt = np.asarray(task.dt)
@@ -223,40 +233,58 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             self._set_zoh()
         self._success = self._evaluate()
         if task.shaping != "none":
-            self._potential = task.shaping_potential(tuple(self._errors))
+            self._potential = task.shaping_potential(self._error_rows)
 
     def _evaluate(self) -> npt.NDArray[np.bool_]:
         """The task's errors into ``self._errors`` and its goal test, with the task's operations, row by row.
 
         Rows times floats rather than whole arrays times arrays of constants (twice the memory traffic).
+        Sets ``self._any_inside``: whether some copy ended in the goal box.
         """
-        state, errors, distance = self._reported_state(), self._errors, self._distance
-        multiply = np.multiply
+        r, phi, v, w = self._reported_rows_now()
+        e_r, e_phi, e_v, e_w = self._error_rows
+        distance, multiply = self._distance, np.multiply
         s_r, s_phi, s_v, s_w = self._inverse_scales
-        np.subtract(state[0], self._targets, distance)  # r - r_f
-        multiply(distance, s_r, errors[0])
-        multiply(state[1], s_phi, errors[1])
-        multiply(state[2], s_v, errors[2])
-        multiply(state[3], s_w, errors[3])
+        np.subtract(r, self._targets, distance)  # r - r_f
+        multiply(distance, s_r, e_r)
+        multiply(phi, s_phi, e_phi)
+        multiply(v, s_v, e_v)
+        multiply(w, s_w, e_w)
         np.abs(distance, distance)
         inside = np.less_equal(distance, self._half_widths[0])
-        self._any_inside = bool(np.count_nonzero(inside))
-        if not self._any_inside:  # most steps: no copy is at the target distance, so none is in the box
+        if not np.count_nonzero(inside):  # most steps: no copy is at the target distance, so none is in the box
+            self._any_inside = False
             return inside
         # The other three conditions only for the few copies at the target distance.
-        near = np.flatnonzero(inside)
-        inside[near] = np.logical_and.reduce(np.abs(state[1:, near]) <= self._other_half_widths, axis=0)
+        near = inside.nonzero()[0]
+        if len(near) <= _FEW:  # one float test per copy beats five NumPy calls on fancy-indexed rows
+            h_phi, h_v, h_w = self._other_half_width_floats
+            for i in near.tolist():
+                if not (abs(phi[i]) <= h_phi and abs(v[i]) <= h_v and abs(w[i]) <= h_w):
+                    inside[i] = False
+        else:
+            state = self._reported_state()
+            inside[near] = np.logical_and.reduce(np.abs(state[1:, near]) <= self._other_half_widths, axis=0)
+        self._any_inside = bool(np.count_nonzero(inside))
         return inside
 
     def _reported_state(self) -> npt.NDArray[np.float64]:
-        """The state rows in the episode joints' coordinates: the plant's own unless ``model_mismatch``."""
+        """The state rows in the episode joints' coordinates: the plant's own unless ``model_mismatch``.
+
+        Up to date after :meth:`_reported_rows_now` (which :meth:`_evaluate` calls first).
+        """
+        return self._reported if self._mismatched else self._state
+
+    def _reported_rows_now(self) -> tuple[npt.NDArray[np.float64], ...]:
+        """Compute the reported state (if ``model_mismatch``) and return its rows."""
         if not self._mismatched:
-            return self._state
-        state, reported = self._state, self._reported
-        reported[1] = state[1]
-        reported[3] = state[3]
-        np.add(state[0], np.multiply(self._shift, state[1]), reported[0])
-        np.add(state[2], np.multiply(self._shift, state[3]), reported[2])
+            return self._rows
+        r, phi, v, w = self._rows
+        reported = self._reported_rows
+        reported[1][...] = phi
+        reported[3][...] = w
+        np.add(r, np.multiply(self._shift, phi), reported[0])
+        np.add(v, np.multiply(self._shift, w), reported[2])
         return reported
 
     def _disturb(self, u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -289,9 +317,11 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         task = self.task
         if self._disturbed:
             u = self._disturb(u)
-        zoh_step_batch(self._state, u, self._zoh, self._next_state, self._work)
+        # Tuples of row views (what zoh_step_batch unpacks the (4, n) arrays into), made once.
+        zoh_step_batch(self._rows, u, self._zoh, self._next_rows, self._work)  # type: ignore[arg-type]
         self._state, self._next_state = self._next_state, self._state
-        self._steps += 1
+        self._rows, self._next_rows = self._next_rows, self._rows
+        np.add(self._steps, _ONE, self._steps)
         self._oldest += 1
         terminated = self._evaluate()
         if self._oldest >= self._max_steps:
@@ -302,7 +332,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._maybe_ended = self._any_inside or self._oldest >= self._max_steps
         rewards = self._rewards.copy()
         if task.shaping != "none":
-            potential = task.shaping_potential(tuple(self._errors))
+            potential = task.shaping_potential(self._error_rows)
             after = np.where(terminated, 0.0, potential)
             rewards += task.shaping_gamma * after - self._potential
             self._potential = potential
@@ -310,7 +340,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         return rewards, terminated, truncated
 
     def _observe(self) -> npt.NDArray[np.float32]:
-        width = self.single_observation_space.shape[0]
+        width = self._width
         if width == 4:
             observation = self._errors.T.astype(np.float32)
         else:

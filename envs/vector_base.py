@@ -151,11 +151,12 @@ class TaskVectorEnv(VectorEnv):
             rewards[indices] = 0.0
             terminated[indices] = False
             truncated[indices] = False
-        # _advance may set _maybe_ended = False when it knows that no copy ended (saving two reductions).
+        # _advance may set _maybe_ended = False when it knows that no copy ended (saving an `or` and a count).
         done = terminated | truncated if self._maybe_ended or restarting is None else self._none_done
         observations = self._observe()
         infos = self._infos()
-        if restarting is None and done.any():  # same-step autoreset
+        # np.count_nonzero rather than done.any(): a few microseconds less (any goes through Python).
+        if restarting is None and np.count_nonzero(done):  # same-step autoreset
             indices = np.flatnonzero(done)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in indices:
@@ -169,5 +170,5 @@ class TaskVectorEnv(VectorEnv):
             infos = self._infos()
             infos.update(final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done)
         self._autoreset = done
-        self._restart_pending = done is not self._none_done and bool(done.any())
+        self._restart_pending = done is not self._none_done and bool(np.count_nonzero(done))
         return observations, rewards, terminated, truncated, infos
