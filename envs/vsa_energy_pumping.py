@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import inspect
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -12,18 +12,12 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from envs.actions import scalar_action
-from envs.models.vsa import SpringProfile, VariableStiffnessJoint
+from envs.models.vsa import VariableStiffnessJoint
 from envs.reset_options import vsa_initial_state, vsa_start_step
-from envs.vsa_task import (
-    DEFAULT_DT,
-    DEFAULT_FINAL_TIME,
-    Objective,
-    Reward,
-    RewardMeasure,
-    VSATask,
-    check_start,
-    make_vsa_task,
-)
+from envs.task_config import constructor_signature
+from envs.vsa_config import VSAConfig
+from envs.vsa_limits import check_start
+from envs.vsa_task import VSATask, build_vsa_task
 
 
 class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -215,56 +209,11 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(
-        self,
-        spring: str = "linear",
-        *,
-        k_soft: float | None = None,
-        k_stiff: float | None = None,
-        soft: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
-        stiff: SpringProfile | Callable[[npt.NDArray[np.float64]], Any] | None = None,
-        inertia: float = 1.0,
-        final_time: float = DEFAULT_FINAL_TIME,
-        dt: float = DEFAULT_DT,
-        initial_deflection: float = 0.0,
-        initial_rate: float = 1.0,
-        objective: Objective = "deflection",
-        reward: Reward = "dense",
-        reward_gamma: float = 1.0,
-        reward_measure: RewardMeasure = "objective",
-        integrator_rtol: float = 1e-10,
-        final_time_range: tuple[float, float] | None = None,
-        inertia_spread: float = 0.0,
-        initial_rate_range: tuple[float, float] | None = None,
-        observe_parameters: bool = True,
-        torque_noise: float = 0.0,
-        model_mismatch: float = 0.0,
-        render_mode: str | None = None,
-    ) -> None:
-        """Build the task (see the class docstring for the arguments)."""
-        self.task: VSATask = make_vsa_task(
-            spring,
-            k_soft=k_soft,
-            k_stiff=k_stiff,
-            soft=soft,
-            stiff=stiff,
-            inertia=inertia,
-            final_time=final_time,
-            dt=dt,
-            initial_deflection=initial_deflection,
-            initial_rate=initial_rate,
-            objective=objective,
-            reward=reward,
-            reward_gamma=reward_gamma,
-            reward_measure=reward_measure,
-            integrator_rtol=integrator_rtol,
-            final_time_range=final_time_range,
-            inertia_spread=inertia_spread,
-            initial_rate_range=initial_rate_range,
-            observe_parameters=observe_parameters,
-            torque_noise=torque_noise,
-            model_mismatch=model_mismatch,
-        )
+    def __init__(self, spring: str = "linear", *, render_mode: str | None = None, **task_arguments: Any) -> None:
+        """Build the task: ``spring`` and ``task_arguments`` are the fields of :class:`VSAConfig` (class docstring)."""
+        self.config = VSAConfig(spring=spring, **task_arguments)
+        """The arguments as given (the task holds them checked and resolved)."""
+        self.task: VSATask = build_vsa_task(self.config)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -393,3 +342,9 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+# The keywords and defaults of the constructor are the fields of VSAConfig, shown as such to introspection.
+VSAEnergyPumpingEnv.__signature__ = constructor_signature(  # type: ignore[attr-defined]
+    VSAConfig, "spring", inspect.Parameter("render_mode", inspect.Parameter.KEYWORD_ONLY, default=None)
+)

@@ -3,9 +3,9 @@ r"""The energy-pumping task of seed 001 (Sect. 4.4) as data: springs, horizon, s
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -13,23 +13,36 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.numerics import whole_steps
 from envs.models.vsa import (
-    DEFAULT_INITIAL_STATE,
     SPRING_PRESETS,
-    PowerSpring,
-    SpringProfile,
     VariableStiffnessJoint,
     preset_joint,
 )
-from envs.models.vsa_limits import finite_step_violation
+from envs.task_config import config_arguments
+from envs.vsa_config import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSAConfig
+from envs.vsa_limits import NUMERIC_ARGUMENTS, check_start, finite_task_violation, plant_corners, start_violation
+
+__all__ = [  # the task and its builder, and the names of its parts that were defined here before the split
+    "DEFAULT_DT",
+    "DEFAULT_FINAL_TIME",
+    "INERTIA_OBSERVATION_HIGH",
+    "NUMERIC_ARGUMENTS",
+    "OBSERVATION_BOUND",
+    "RANDOMISED_OBSERVATION_BOUND",
+    "Objective",
+    "Reward",
+    "RewardMeasure",
+    "VSAConfig",
+    "VSATask",
+    "argument_ranges",
+    "build_vsa_task",
+    "check_start",
+    "finite_task_violation",
+    "make_vsa_task",
+    "plant_corners",
+    "start_violation",
+]
 
 FloatArray = npt.NDArray[np.float64]
-
-DEFAULT_DT = 0.01
-"""Default control period in s: 200 steps over the default horizon, 1/44 of the soft linear
-spring's period; a switching instant inside a step is approximated by a blended stiffness."""
-
-DEFAULT_FINAL_TIME = 2.0
-"""Default horizon in s (the paper's Fig. 7 uses 2 s; Fig. 6 spans (0, 4] s)."""
 
 OBSERVATION_BOUND = 100.0
 """Deflection and rate observations are clipped to +-100 scales (documented; the optimum at
@@ -42,10 +55,6 @@ RANDOMISED_OBSERVATION_BOUND = 1000.0
 
 INERTIA_OBSERVATION_HIGH = 2.0
 r"""Upper bound of the observed inertia ratio :math:`M/M_{nom} \in [1 - s, 1 + s]`, ``s < 1``."""
-
-Objective = Literal["deflection", "link_velocity"]
-Reward = Literal["dense", "terminal"]
-RewardMeasure = Literal["objective", "energy", "total_energy"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +141,7 @@ class VSATask:
             object.__setattr__(self, "step_range", (math.ceil(low / self.dt - 1e-9), math.floor(high / self.dt + 1e-9)))
         energy = float(self.joint.energy(self.initial_state, -1.0))
         object.__setattr__(self, "deflection_scale", float(self.joint.soft.amplitude(energy)))
-        object.__setattr__(self, "rate_scale", math.sqrt(2.0 * energy / self.joint.inertia))
+        object.__setattr__(self, "rate_scale", self.joint.peak_rate(energy))
         object.__setattr__(self, "initial_energy", energy)
 
     def _key(self) -> tuple[Any, ...]:
@@ -190,7 +199,7 @@ class VSATask:
             if self.objective == "deflection":
                 reach = reach + profile.amplitude(energy) / self.deflection_scale
             else:
-                reach = reach + np.sqrt(2.0 * energy / joint.inertia) / self.rate_scale
+                reach = reach + joint.peak_rate(energy) / self.rate_scale
         return 0.5 * reach
 
     # ------------------------------------------------------------------ randomised episodes, disturbances
@@ -253,14 +262,7 @@ class VSATask:
         plant = joint
         if self.model_mismatch > 0.0:
             factors = rng.uniform(1.0 - self.model_mismatch, 1.0 + self.model_mismatch, size=3)
-            soft, stiff = joint.soft, joint.stiff
-            assert isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring)  # checked by make_vsa_task
-            plant = replace(
-                joint,
-                inertia=joint.inertia * float(factors[0]),
-                soft=replace(soft, coefficient=soft.coefficient * float(factors[1])),
-                stiff=replace(stiff, coefficient=stiff.coefficient * float(factors[2])),
-            )
+            plant = joint.perturbed(float(factors[0]), float(factors[1]), float(factors[2]))  # power springs: checked
         noise = rng.normal(0.0, self.torque_noise, size=steps) if self.torque_noise > 0.0 else _NO_NOISE
         if initial_state is not None:
             state = np.asarray(initial_state, dtype=np.float64)
@@ -340,54 +342,25 @@ _NO_NOISE = np.zeros(0)
 _NO_NOISE.setflags(write=False)
 
 
-def _make_task(
-    spring: str = "linear",
-    *,
-    k_soft: float | None = None,
-    k_stiff: float | None = None,
-    soft: SpringProfile | Callable[[FloatArray], Any] | None = None,
-    stiff: SpringProfile | Callable[[FloatArray], Any] | None = None,
-    inertia: float = 1.0,
-    final_time: float = DEFAULT_FINAL_TIME,
-    dt: float = DEFAULT_DT,
-    initial_deflection: float = DEFAULT_INITIAL_STATE[0],
-    initial_rate: float = DEFAULT_INITIAL_STATE[1],
-    objective: Objective = "deflection",
-    reward: Reward = "dense",
-    reward_gamma: float = 1.0,
-    reward_measure: RewardMeasure = "objective",
-    integrator_rtol: float = 1e-10,
-    final_time_range: tuple[float, float] | None = None,
-    inertia_spread: float = 0.0,
-    initial_rate_range: tuple[float, float] | None = None,
-    observe_parameters: bool = True,
-    torque_noise: float = 0.0,
-    model_mismatch: float = 0.0,
-) -> VSATask:
-    r"""Build and validate a :class:`VSATask`.
-
-    ``spring`` selects a preset (``'linear'``: :math:`k\phi`, ``'cubic'``: :math:`c\phi^3`);
-    ``k_soft``/``k_stiff`` override its constants. ``soft`` and ``stiff`` (a
-    :class:`envs.models.vsa.SpringProfile` or a vectorised ``phi -> torque`` function) give any
-    other pair and make the spring ``'custom'``. The randomisation (``final_time_range``,
-    ``inertia_spread``, ``initial_rate_range``, ``observe_parameters``) and the disturbances
-    (``torque_noise``, ``model_mismatch``) are the fields of :class:`VSATask` of those names, all off
-    by default.
-    """
+def _joint(config: VSAConfig) -> tuple[str, VariableStiffnessJoint]:
+    """The spring kind (a preset's name or ``'custom'``) and the joint of ``config``."""
+    soft, stiff = config.soft, config.stiff
     if soft is not None or stiff is not None:
         if soft is None or stiff is None:
             raise ValueError("give both soft and stiff profiles, or neither (and a spring preset)")
-        if k_soft is not None or k_stiff is not None:
+        if config.k_soft is not None or config.k_stiff is not None:
             raise ValueError("k_soft/k_stiff set the constants of a preset; they cannot be combined with soft/stiff profiles")
-        kind = "custom"
-        joint = VariableStiffnessJoint(inertia=inertia, soft=soft, stiff=stiff, rtol=integrator_rtol)
-    elif spring in SPRING_PRESETS:
-        kind = spring
-        joint = preset_joint(spring, k_soft, k_stiff, inertia, rtol=integrator_rtol)
-    else:
-        raise ValueError(f"spring must be one of {sorted(SPRING_PRESETS)} (or give soft and stiff profiles), got {spring!r}")
-    final_time = validation.positive("final_time", final_time)
-    dt = validation.positive("dt", dt)
+        return "custom", VariableStiffnessJoint(inertia=config.inertia, soft=soft, stiff=stiff, rtol=config.integrator_rtol)
+    spring = config.spring
+    if spring in SPRING_PRESETS:
+        return spring, preset_joint(spring, config.k_soft, config.k_stiff, config.inertia, rtol=config.integrator_rtol)
+    raise ValueError(f"spring must be one of {sorted(SPRING_PRESETS)} (or give soft and stiff profiles), got {spring!r}")
+
+
+def _horizon(config: VSAConfig) -> tuple[float, float]:
+    """``(final_time, dt)`` checked: positive, a whole number of steps, at most 2^53 of them."""
+    final_time = validation.positive("final_time", config.final_time)
+    dt = validation.positive("dt", config.dt)
     if not final_time / dt <= validation.MAX_STEPS:
         raise ValueError(
             f"final_time / dt = {final_time / dt:.3g} steps exceeds 2^53 (float64 counts steps exactly only up to it): "
@@ -395,10 +368,15 @@ def _make_task(
             f"{final_time!r} in (0, {dt * validation.MAX_STEPS:.3g}] s"
         )
     whole_steps(final_time, dt)
+    return final_time, dt
+
+
+def _start(config: VSAConfig) -> FloatArray:
+    """``(initial_deflection, initial_rate)`` checked: real numbers, not both 0."""
     initial = np.array(
         [
-            validation.real_number("initial_deflection", initial_deflection),
-            validation.real_number("initial_rate", initial_rate),
+            validation.real_number("initial_deflection", config.initial_deflection),
+            validation.real_number("initial_rate", config.initial_rate),
         ]
     )
     if np.all(initial == 0.0):
@@ -406,17 +384,27 @@ def _make_task(
             "initial_deflection and initial_rate must not both be 0: at rest at zero deflection the spring "
             "exerts no torque whatever its stiffness, so no energy can be pumped"
         )
-    if objective not in ("deflection", "link_velocity"):
-        raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {objective!r}")
-    if reward not in ("dense", "terminal"):
-        raise ValueError(f"reward must be 'dense' or 'terminal', got {reward!r}")
-    reward_gamma = validation.real_number("reward_gamma", reward_gamma)
+    return initial
+
+
+def _rewards(config: VSAConfig) -> float:
+    """Check ``objective``, ``reward`` and ``reward_measure``; ``reward_gamma`` as a float in (0, 1]."""
+    if config.objective not in ("deflection", "link_velocity"):
+        raise ValueError(f"objective must be 'deflection' or 'link_velocity', got {config.objective!r}")
+    if config.reward not in ("dense", "terminal"):
+        raise ValueError(f"reward must be 'dense' or 'terminal', got {config.reward!r}")
+    reward_gamma = validation.real_number("reward_gamma", config.reward_gamma)
     if not 0.0 < reward_gamma <= 1.0:
         raise ValueError(f"reward_gamma must lie in (0, 1], got {reward_gamma!r}")
-    if reward_measure not in ("objective", "energy", "total_energy"):
-        raise ValueError(f"reward_measure must be 'objective', 'energy' or 'total_energy', got {reward_measure!r}")
+    if config.reward_measure not in ("objective", "energy", "total_energy"):
+        raise ValueError(f"reward_measure must be 'objective', 'energy' or 'total_energy', got {config.reward_measure!r}")
+    return reward_gamma
+
+
+def _final_time_range(config: VSAConfig, dt: float) -> tuple[float, float] | None:
+    """``final_time_range`` checked: ``None``, or a range of times holding a whole number of steps ``dt``."""
     time_range = "None or a pair (low, high) of times in s with 0 < low <= high"
-    final_time_range = _range("final_time_range", final_time_range, time_range, lambda low, high: 0.0 < low <= high)
+    final_time_range = _range("final_time_range", config.final_time_range, time_range, lambda low, high: 0.0 < low <= high)
     if final_time_range is not None and not final_time_range[1] / dt <= validation.MAX_STEPS:
         raise ValueError(f"final_time_range must end within 2^53 steps dt = {dt:g} s, got {final_time_range!r}")
     if final_time_range is not None:
@@ -426,20 +414,24 @@ def _make_task(
                 f"final_time_range must be {time_range} containing a whole number of steps dt = {dt:g} s "
                 f"(low <= N dt <= high), got {final_time_range!r}"
             )
-    inertia_spread = _number("inertia_spread", inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
+    return final_time_range
+
+
+def _initial_rate_range(config: VSAConfig, initial: FloatArray) -> tuple[float, float] | None:
+    """``initial_rate_range`` checked: ``None`` or ``low < high``, excluding 0 when the deflection starts at 0."""
     rate_range = "None or a pair (low, high) of rates in rad/s with low < high"
     if initial[0] == 0.0:
         rate_range += ", on one side of 0 when initial_deflection is 0 (at rest at zero deflection nothing can be pumped)"
-    initial_rate_range = _range(
+    return _range(
         "initial_rate_range",
-        initial_rate_range,
+        config.initial_rate_range,
         rate_range,
         lambda low, high: low < high and (initial[0] != 0.0 or not low <= 0.0 <= high),
     )
-    if not isinstance(observe_parameters, bool | np.bool_):
-        raise ValueError(f"observe_parameters must be True or False, got {observe_parameters!r}")
-    torque_noise = _number("torque_noise", torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
-    limit = 1.0
+
+
+def _model_mismatch(config: VSAConfig, joint: VariableStiffnessJoint) -> float:
+    """``model_mismatch`` checked: below the spread that keeps the perturbed soft constant under the stiff one."""
     if joint.exact_kind is not None:
         ratio = joint.stiff.coefficient / joint.soft.coefficient  # type: ignore[attr-defined]
         # The plant must keep a soft profile softer than the stiff one: (1 + s) c_1 < (1 - s) c_2.
@@ -448,23 +440,42 @@ def _make_task(
     else:
         admissible = "{0} for custom profiles (it perturbs the spring constants of a linear or cubic preset)"
         limit = 0.0
-    model_mismatch = _number("model_mismatch", model_mismatch, admissible, lambda x: x == 0.0 or 0.0 <= x < limit)
+    return _number("model_mismatch", config.model_mismatch, admissible, lambda x: x == 0.0 or 0.0 <= x < limit)
+
+
+def _make_task(config: VSAConfig) -> VSATask:
+    r"""Build and validate the :class:`VSATask` of ``config``, each argument in turn (the first bad one named).
+
+    ``spring`` selects a preset (``'linear'``: :math:`k\phi`, ``'cubic'``: :math:`c\phi^3`);
+    ``k_soft``/``k_stiff`` override its constants. ``soft`` and ``stiff`` give any other pair and make the
+    spring ``'custom'``.
+    """
+    kind, joint = _joint(config)
+    final_time, dt = _horizon(config)
+    initial = _start(config)
+    reward_gamma = _rewards(config)
+    final_time_range = _final_time_range(config, dt)
+    inertia_spread = _number("inertia_spread", config.inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
+    initial_rate_range = _initial_rate_range(config, initial)
+    if not isinstance(config.observe_parameters, bool | np.bool_):
+        raise ValueError(f"observe_parameters must be True or False, got {config.observe_parameters!r}")
+    torque_noise = _number("torque_noise", config.torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
     return VSATask(
         joint=joint,
         spring=kind,
         final_time=final_time,
         dt=dt,
         initial_state=initial,
-        objective=objective,
-        reward=reward,
+        objective=config.objective,
+        reward=config.reward,
         reward_gamma=reward_gamma,
-        reward_measure=reward_measure,
+        reward_measure=config.reward_measure,
         final_time_range=final_time_range,
         inertia_spread=inertia_spread,
         initial_rate_range=initial_rate_range,
-        observe_parameters=bool(observe_parameters),
+        observe_parameters=bool(config.observe_parameters),
         torque_noise=torque_noise,
-        model_mismatch=model_mismatch,
+        model_mismatch=_model_mismatch(config, joint),
     )
 
 
@@ -498,114 +509,17 @@ def _range(name: str, value: Any, admissible: str, valid: Callable[[float, float
     return (low, high)
 
 
-# ---------------------------------------------------------------------- finite steps
-NUMERIC_ARGUMENTS: dict[str, str] = {
-    "k_soft": "N m/rad^n",
-    "k_stiff": "N m/rad^n",
-    "inertia": "kg m^2",
-    "final_time": "s",
-    "dt": "s",
-    "initial_deflection": "rad",
-    "initial_rate": "rad/s",
-    "torque_noise": "N m",
-}
-"""The numeric arguments of :func:`make_vsa_task` a refusal for a non-finite step gives the range of."""
-
-
-def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) -> list[VariableStiffnessJoint]:
-    """The corners of the box of plants ``task`` can simulate (``inertia_spread`` and ``model_mismatch``), of ``joint``.
-
-    ``joint`` defaults to the task's; each check of :func:`envs.models.vsa_limits.finite_step_violation` is monotone
-    in the inertia and each constant, so the corners bound the box.
-    """
-    joint = task.joint if joint is None else joint
-    spread, mismatch = task.inertia_spread, task.model_mismatch
-    inertias = {joint.inertia * (1.0 + a) * (1.0 + b) for a in (-spread, spread) for b in (-mismatch, mismatch)}
-    if joint.exact_kind is None or mismatch == 0.0:
-        return [replace(joint, inertia=inertia) for inertia in sorted(inertias)]
-    soft, stiff = joint.soft, joint.stiff
-    assert isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring)
-    return [
-        replace(
-            joint,
-            inertia=inertia,
-            soft=replace(soft, coefficient=soft.coefficient * (1.0 + a)),
-            stiff=replace(stiff, coefficient=stiff.coefficient * (1.0 + b)),
-        )
-        for inertia in sorted(inertias)
-        for a in (-mismatch, mismatch)
-        for b in (-mismatch, mismatch)
-    ]
-
-
-def start_violation(task: VSATask, deflection: float, rate: float, joint: VariableStiffnessJoint | None = None) -> str | None:
-    """Why the first step of ``task`` from ``(deflection, rate)`` would not be finite for some plant, or ``None``.
-
-    Besides :func:`envs.models.vsa_limits.finite_step_violation` on every plant, the rewards divide the energy
-    reached, at most :math:`(c_2/c_1)E_2`, by the initial energy :math:`E_0` (``reward_measure='energy'``):
-    the quotient must stay below :math:`F/4`.
-    """
-    torque = task.torque_noise * validation.GAUSSIAN_MAX
-    for plant in plant_corners(task, joint):
-        reason = finite_step_violation(plant, task.dt, deflection, rate, torque, task.step_range[1] * task.dt)
-        if reason is not None:
-            return reason
-        if plant.exact_kind is not None:
-            with np.errstate(all="ignore"):
-                reach = float(plant.energy(np.array([deflection, rate]), 1.0))
-                ratio = plant.stiff.coefficient / plant.soft.coefficient * reach / task.initial_energy  # type: ignore[attr-defined]
-            if not ratio <= validation.FLOAT_MAX / 4.0:
-                return (
-                    f"the energy one step can reach is {ratio:.3g} times the initial energy {task.initial_energy:.3g} J, "
-                    "which overflows the energy reward"
-                )
-    return None
-
-
-def finite_task_violation(task: VSATask) -> str | None:
-    """Why the first step of ``task`` (its observation and reward) would not be finite, or ``None``.
-
-    The scales (the initial energy :math:`E_0`, the amplitude and the peak rate it gives) are normal doubles, the
-    observations and rewards divide by them; and :func:`start_violation` holds at every start the task draws
-    (its initial state, with the ends of ``initial_rate_range``).
-    """
-    tiny, huge = validation.FLOAT_TINY, validation.FLOAT_MAX
-    rates = [float(task.initial_state[1])] if task.initial_rate_range is None else list(task.initial_rate_range)
-    horizon = task.step_range[1] * task.dt
-    for rate in rates:
-        for plant in plant_corners(task):
-            reason = finite_step_violation(
-                plant, task.dt, float(task.initial_state[0]), rate, task.torque_noise * validation.GAUSSIAN_MAX, horizon
-            )
-            if reason is not None:
-                return reason
-    for name, value in (
-        ("the initial energy E_0 (soft profile)", task.initial_energy),
-        ("the deflection scale (the soft amplitude at E_0)", task.deflection_scale),
-        ("the rate scale sqrt(2 E_0 / inertia)", task.rate_scale),
-    ):
-        if not tiny <= value <= huge:
-            return (
-                f"{name} = {value:.3g} is not a normal double (outside [{tiny:.3g}, {huge:.3g}]); "
-                "the observation divides by it"
-            )
-    for rate in rates:
-        reason = start_violation(task, float(task.initial_state[0]), rate)
-        if reason is not None:
-            return reason
-    return None
-
-
-def _task_or_reason(arguments: dict[str, Any]) -> tuple[VSATask | None, str | None]:
+def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[VSATask | None, str | None]:
+    config = VSAConfig(**arguments)
     try:
         with np.errstate(all="ignore"):
-            task = _make_task(**arguments)
+            task = _make_task(config)
             return task, finite_task_violation(task)
     except (OverflowError, ZeroDivisionError) as error:
         return None, f"the task's derived quantities overflow or vanish ({error})"
 
 
-def _accepted(arguments: dict[str, Any]) -> bool:
+def _accepted(arguments: Mapping[str, Any]) -> bool:
     try:
         return _task_or_reason(arguments)[1] is None
     except (ValueError, TypeError):
@@ -613,9 +527,13 @@ def _accepted(arguments: dict[str, Any]) -> bool:
 
 
 def argument_ranges(
-    arguments: dict[str, Any], names: tuple[str, ...] = tuple(NUMERIC_ARGUMENTS)
+    arguments: Mapping[str, Any], names: tuple[str, ...] = tuple(NUMERIC_ARGUMENTS)
 ) -> dict[str, tuple[float, float] | None]:
-    """For each numeric argument of ``names``, the magnitudes :func:`make_vsa_task` accepts (sign kept), the others given."""
+    """For each numeric argument of ``names``, the magnitudes :func:`make_vsa_task` accepts (sign kept), the others given.
+
+    ``arguments`` are keyword arguments of :class:`VSAConfig`; those not given take its defaults.
+    """
+    arguments = {**config_arguments(VSAConfig()), **arguments}
     ranges: dict[str, tuple[float, float] | None] = {}
     for name in names:
         value = arguments.get(name)
@@ -627,42 +545,13 @@ def argument_ranges(
     return ranges
 
 
-def make_vsa_task(
-    spring: str = "linear",
-    *,
-    k_soft: float | None = None,
-    k_stiff: float | None = None,
-    soft: SpringProfile | Callable[[FloatArray], Any] | None = None,
-    stiff: SpringProfile | Callable[[FloatArray], Any] | None = None,
-    inertia: float = 1.0,
-    final_time: float = DEFAULT_FINAL_TIME,
-    dt: float = DEFAULT_DT,
-    initial_deflection: float = DEFAULT_INITIAL_STATE[0],
-    initial_rate: float = DEFAULT_INITIAL_STATE[1],
-    objective: Objective = "deflection",
-    reward: Reward = "dense",
-    reward_gamma: float = 1.0,
-    reward_measure: RewardMeasure = "objective",
-    integrator_rtol: float = 1e-10,
-    final_time_range: tuple[float, float] | None = None,
-    inertia_spread: float = 0.0,
-    initial_rate_range: tuple[float, float] | None = None,
-    observe_parameters: bool = True,
-    torque_noise: float = 0.0,
-    model_mismatch: float = 0.0,
-) -> VSATask:
-    r"""Build and validate a :class:`VSATask`.
+def build_vsa_task(config: VSAConfig) -> VSATask:
+    """Build and validate the :class:`VSATask` of ``config``.
 
-    ``spring`` selects a preset (``'linear'``: :math:`k\phi`, ``'cubic'``: :math:`c\phi^3`);
-    ``k_soft``/``k_stiff`` override its constants. ``soft`` and ``stiff`` (a
-    :class:`envs.models.vsa.SpringProfile` or a vectorised ``phi -> torque`` function) give any
-    other pair and make the spring ``'custom'``. The randomisation (``final_time_range``,
-    ``inertia_spread``, ``initial_rate_range``, ``observe_parameters``) and the disturbances
-    (``torque_noise``, ``model_mismatch``) are the fields of :class:`VSATask` of those names, all off
-    by default. A task whose first step would not be finite (:func:`finite_task_violation`) is refused
-    with the range of each numeric argument that would fix it.
+    A task whose first step would not be finite (:func:`envs.vsa_limits.finite_task_violation`) is refused with the
+    range of each numeric argument that would fix it; any other bad value raises ``ValueError`` naming it.
     """
-    arguments = dict(locals())
+    arguments = config_arguments(config)
     task, reason = _task_or_reason(arguments)
     if reason is None:
         assert task is not None
@@ -678,16 +567,9 @@ def make_vsa_task(
     raise ValueError(f"the steps would not be finite in double precision: {reason}. {advice} (the other arguments as given)")
 
 
-def check_start(task: VSATask, state: npt.ArrayLike, name: str = "options['initial_state']") -> None:
-    """Refuse a start ``(phi, phi')`` set by reset options whose steps would not be finite (:func:`start_violation`)."""
-    deflection, rate = (float(v) for v in np.asarray(state, dtype=np.float64))
-    reason = start_violation(task, deflection, rate)
-    if reason is None:
-        return
-    deflections = validation.positive_admissible(lambda x: start_violation(task, x, rate) is None, abs(deflection) or 1.0)
-    rates = validation.positive_admissible(lambda x: start_violation(task, deflection, x) is None, abs(rate) or 1.0)
-    raise ValueError(
-        f"{name} = ({deflection:.6g}, {rate:.6g}) would not give finite steps: {reason}. |phi| must lie in "
-        f"{validation.interval_text(deflections, 'rad')} at phi' = {rate:.6g}, or |phi'| in "
-        f"{validation.interval_text(rates, 'rad/s')} at phi = {deflection:.6g}"
-    )
+def make_vsa_task(spring: str = "linear", **arguments: Any) -> VSATask:
+    """Build and validate a :class:`VSATask`: ``spring`` and ``arguments`` are the fields of :class:`VSAConfig`.
+
+    An unknown keyword raises ``TypeError`` (as a constructor does); see :func:`build_vsa_task` for the checks.
+    """
+    return build_vsa_task(VSAConfig(spring=spring, **arguments))

@@ -227,7 +227,7 @@ def test_vsa_parameters_are_either_refused_by_name_or_give_finite_steps(spring, 
 
 def test_vsa_values_outside_the_stated_range_of_k_stiff_are_refused_and_inside_accepted():
     arguments = {"spring": "linear"}
-    low, high = vsa_task.argument_ranges({**vsa_task.make_vsa_task.__kwdefaults__, **arguments}, ("k_stiff",))["k_stiff"]
+    low, high = vsa_task.argument_ranges(arguments, ("k_stiff",))["k_stiff"]
     for value in (low, high, math.sqrt(low * high)):
         _steps_are_finite(gym.make("VSAEnergyPumping-v0", k_stiff=value).unwrapped, steps=200)
     for value in (low / 1.01, high * 4.0):

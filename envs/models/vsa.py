@@ -25,14 +25,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 from scipy import integrate
 
 from envs.models import numerics, validation
+from envs.models.numerics import sqrt
 from envs.models.vsa_steps import harmonic_step, power_spring_step, quartic_step
 
 FloatArray = npt.NDArray[np.float64]
@@ -305,6 +306,25 @@ class VariableStiffnessJoint:
         if isinstance(soft, PowerSpring) and isinstance(stiff, PowerSpring) and soft.exponent == stiff.exponent:
             return {1: "linear", 3: "cubic"}.get(soft.exponent)  # type: ignore[return-value]
         return None
+
+    def perturbed(self, inertia: float, soft: float, stiff: float) -> VariableStiffnessJoint:
+        """The joint with its inertia and its two spring constants multiplied by these factors (two power springs).
+
+        The plant of a mismatched episode, or a corner of the box of plants; the profiles stay power springs.
+        """
+        soft_profile, stiff_profile = self.soft, self.stiff
+        if not (isinstance(soft_profile, PowerSpring) and isinstance(stiff_profile, PowerSpring)):
+            raise ValueError("only a joint of two power springs has spring constants to perturb")
+        return replace(
+            self,
+            inertia=self.inertia * inertia,
+            soft=replace(soft_profile, coefficient=soft_profile.coefficient * soft),
+            stiff=replace(stiff_profile, coefficient=stiff_profile.coefficient * stiff),
+        )
+
+    def peak_rate(self, energy: Any) -> Any:
+        r"""The rate :math:`\sqrt{2E/M}` in rad/s at which the energy ``E`` (J; floats or arrays) is all kinetic."""
+        return sqrt(2.0 * energy / self.inertia)
 
     # ------------------------------------------------------------------ torque and energy (eq. (1), (15))
     def torque(self, deflection: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
