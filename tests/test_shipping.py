@@ -1,4 +1,4 @@
-"""Shipped agents (agents/shipping.py): a trained policy as data, acting as stable-baselines3's own ``predict`` does.
+"""Shipped agents (agents/shipping/): a trained policy as data, acting as stable-baselines3's own ``predict`` does.
 
 The reference for every action is SB3's ``model.predict(normalised observation, deterministic=True)``, an
 independent implementation (torch, float32); the shipped policy runs on NumPy from ``policy.npz`` and
