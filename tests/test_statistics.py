@@ -1,4 +1,4 @@
-"""Tests of agents/statistics.py: rliable's methods against values worked out by hand, against scipy,
+"""Tests of agents/statistics/: rliable's methods against values worked out by hand, against scipy,
 and the properties a percentile bootstrap must have."""
 
 from __future__ import annotations
