@@ -38,6 +38,8 @@ class AlgorithmSpec:
     """Whether the full protocol's tracks (families, disturbances) also train it (a third, tuned algorithm: presets only)."""
     in_quick: bool = True
     """Whether the quick benchmark trains it too (its 10 minutes hold two algorithms on the quick presets)."""
+    output_layer_search: bool = False
+    """Whether :mod:`agents.search` knows its policy (an actor-critic policy with a linear output layer)."""
 
     def load_class(self) -> Any:
         """The algorithm's class, imported on first use (sb3-contrib only when asked for)."""
@@ -52,7 +54,16 @@ class AlgorithmSpec:
 ALGORITHMS: dict[str, AlgorithmSpec] = {
     spec.name: spec
     for spec in (
-        AlgorithmSpec("ppo", "stable_baselines3", "PPO", False, eval_freq=50_000, quick_timesteps=400_000, title="PPO"),
+        AlgorithmSpec(
+            "ppo",
+            "stable_baselines3",
+            "PPO",
+            False,
+            eval_freq=50_000,
+            quick_timesteps=400_000,
+            title="PPO",
+            output_layer_search=True,
+        ),
         AlgorithmSpec(
             "sac",
             "stable_baselines3",

@@ -1,8 +1,9 @@
 """Hyperparameters in rl-baselines3-zoo's YAML format, read and preprocessed as the zoo does.
 
-``agents/hyperparams/ppo.yml`` and ``sac.yml`` hold one block per env id, e.g.::
+``agents/hyperparams/<algo>.yml`` (one file per algorithm of :mod:`agents.algorithms`) holds one block
+per env id, e.g.::
 
-    ViscoElasticRestToRest-v0:
+    <EnvId>-v0:
       n_envs: 8
       n_timesteps: !!float 1e6
       policy: 'MlpPolicy'
@@ -11,8 +12,8 @@
       learning_rate: lin_3e-4
       policy_kwargs: "dict(net_arch=[64, 64])"
 
-so that ``python -m rl_zoo3.train --algo ppo --env ViscoElasticRestToRest-v0 --gym-packages envs
---conf-file agents/hyperparams/ppo.yml`` trains with the same settings as ``ejgym train``.
+so that ``python -m rl_zoo3.train --algo <algo> --env <EnvId>-v0 --gym-packages envs
+--conf-file agents/hyperparams/<algo>.yml`` trains with the same settings as ``ejgym train``.
 
 A block is data, wherever it comes from (a YAML file, ``--set``, a recorded ``config.json`` or result
 file; issue 27): the YAML is read with PyYAML's safe loader (the zoo's ``!!float`` tags are plain YAML;

@@ -1,12 +1,11 @@
-r"""A local search on the output layer of a trained PPO policy, on its own deterministic validation episodes.
+r"""A local search on the output layer of a trained policy, on its own deterministic validation episodes.
 
 Pure RL: it uses the env's episodes and the run's own validation score, never the optimum. Why it
-exists (``docs/tuning.md``, "Rest-to-rest: under PPO's own noise the optimum is the slower strategy"):
-PPO maximises the return of its *stochastic* policy, and on rest-to-rest the exact optimum is the
-slower strategy under PPO's exploration noise (0.22), so PPO settles into the goal box with small
-forces instead of the optimum's final pulse, though it is scored by its deterministic policy.
-Perturbing the parameters instead of the actions, and keeping a perturbation only when the
-deterministic episodes score better, optimises what the score measures.
+exists (``docs/tuning.md``, on the noise of an on-policy algorithm): the algorithm the search knows
+(:data:`SEARCH_ALGORITHM`) maximises the return of its *stochastic* policy, and where the exact
+optimum is the slower strategy under its exploration noise it settles on another one, though it is
+scored by its deterministic policy. Perturbing the parameters instead of the actions, and keeping a
+perturbation only when the deterministic episodes score better, optimises what the score measures.
 
 The search is a hill climb on the last linear layer of the actor (``policy.action_net``: the Gaussian
 mean of a continuous action, the logits of a discrete one) with the rest of the network fixed: each
@@ -30,14 +29,15 @@ import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+from agents.algorithms import ALGORITHMS
 from agents.checkpoint import load_part
 from agents.rollout import run_episodes
 
 Normalize = Callable[[np.ndarray], np.ndarray]
 """An observation normalisation (a frozen ``VecNormalize.normalize_obs``)."""
 
-SEARCH_ALGORITHM = "ppo"
-"""The algorithm whose policy the search knows (an actor-critic policy with a linear ``action_net``)."""
+SEARCH_ALGORITHM = next(spec.name for spec in ALGORITHMS.values() if spec.output_layer_search)
+"""The algorithm whose policy the search knows (an actor-critic policy with a linear ``action_net``), from the table."""
 
 SEARCH_DEFAULTS: dict[str, Any] = {"share": 0.2, "sigma": 0.3, "candidates": 32}
 """``share``: the fraction of the wall-clock budget for the search; ``sigma``: the perturbation's size
@@ -82,12 +82,13 @@ class _LayerPolicy:
 
 
 def output_layer(model: Any) -> Any:
-    """The actor's output layer of ``model`` (PPO's ``policy.action_net``); a ``ValueError`` for other policies."""
+    """The actor's output layer of ``model`` (``policy.action_net``); a ``ValueError`` for other policies."""
     policy = getattr(model, "policy", None)
     layer = getattr(policy, "action_net", None)
     if not isinstance(policy, ActorCriticPolicy) or not isinstance(layer, torch.nn.Linear) or policy.use_sde:
+        title = ALGORITHMS[SEARCH_ALGORITHM].title
         raise ValueError(
-            f"the output-layer search needs PPO's actor-critic policy with a linear output layer and no gSDE, "
+            f"the output-layer search needs {title}'s actor-critic policy with a linear output layer and no gSDE, "
             f"got {type(policy).__name__}"
         )
     return layer
