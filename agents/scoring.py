@@ -4,7 +4,7 @@ Each record knows its problem (``record.task``) and carries its episode as the p
 scoring needs no environment: every episode, randomised or not, is scored against the optimum of
 its own parameters, solved once per distinct episode and cached by value
 (:meth:`agents.problems.Problem.optimum`). The scores themselves are defined by each problem
-(:mod:`agents.problems.rest_to_rest`, :mod:`agents.problems.energy_pumping`, ...).
+(each a package under :mod:`agents.problems`).
 """
 
 from __future__ import annotations
