@@ -259,13 +259,16 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         near = inside.nonzero()[0]
         if len(near) <= _FEW:  # one float test per copy beats five NumPy calls on fancy-indexed rows
             h_phi, h_v, h_w = self._other_half_width_floats
+            self._any_inside = False
             for i in near.tolist():
-                if not (abs(phi[i]) <= h_phi and abs(v[i]) <= h_v and abs(w[i]) <= h_w):
+                if abs(phi[i]) <= h_phi and abs(v[i]) <= h_v and abs(w[i]) <= h_w:
+                    self._any_inside = True
+                else:
                     inside[i] = False
         else:
             state = self._reported_state()
             inside[near] = np.logical_and.reduce(np.abs(state[1:, near]) <= self._other_half_widths, axis=0)
-        self._any_inside = bool(np.count_nonzero(inside))
+            self._any_inside = bool(np.count_nonzero(inside))
         return inside
 
     def _reported_state(self) -> npt.NDArray[np.float64]:
