@@ -11,8 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
+from typing import Any, NoReturn
 
 # (parent command or None for a top-level one, module under experiments.commands)
 _COMMANDS: tuple[tuple[str | None, str], ...] = (
@@ -41,9 +43,22 @@ def _load(module: str):  # type: ignore[no-untyped-def]
     return importlib.import_module(f"experiments.commands.{module}")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: the command, the flag, what is wrong (no usage block)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """An argparse parser that also reads ``-1e3`` as a negative number, not as a flag."""
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d[\d_]*\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``ejgym: error: MESSAGE (see ejgym CMD --help)``, as for every other refusal, and exit with status 2."""
+        self.exit(2, f"ejgym: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ejgym`` with every available subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ejgym",
         description=(
             "elastic-joint-gym: Gymnasium environments of compliant robot joints (seed 000: time-optimal "
@@ -68,7 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ejgym``; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_info:  # --help exits 0 as argparse does; a refused argument is a status to return
+        if not exit_info.code:
+            raise
+        return exit_info.code if isinstance(exit_info.code, int) else 2
     args.argv = list(sys.argv[1:] if argv is None else argv)  # the command line, for the records of a run
     try:
         return int(args.handler(args) or 0)

@@ -97,10 +97,16 @@ def readme_table(results: dict[str, Any]) -> str:
 def rewrite_readme(path: str | Path, results: dict[str, Any]) -> bool:
     """Replace the table between the README's markers; returns whether the file changed."""
     path = Path(path)
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"--readme: cannot read {path} as UTF-8 text ({getattr(error, 'strerror', None) or error})") from None
     pattern = re.compile(re.escape(START) + r".*?" + re.escape(END), re.S)
     if not pattern.search(text):
-        raise ValueError(f"{path} has no results block: put the lines {START} and {END} where the table goes")
+        raise ValueError(f"--readme: {path} has no results block: put the lines {START} and {END} where the table goes")
     updated = pattern.sub(lambda _: f"{START}\n{readme_table(results)}\n{END}", text)
-    path.write_text(updated)
+    try:
+        path.write_text(updated, encoding="utf-8")
+    except OSError as error:
+        raise ValueError(f"--readme: cannot write {path} ({error.strerror or error})") from None
     return updated != text

@@ -90,10 +90,10 @@ def open_study(path: Path, spec: StudySpec | None = None, name: str | None = Non
     from optuna.storages.journal import JournalFileBackend
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if spec is None:  # an existing journal, read: nothing is created
+        return _existing_study(path, name)
     path.parent.mkdir(parents=True, exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(path)))
-    if spec is None:
-        return optuna.load_study(study_name=name or path.stem, storage=storage)
     return optuna.create_study(
         study_name=spec.name,
         storage=storage,
@@ -102,6 +102,28 @@ def open_study(path: Path, spec: StudySpec | None = None, name: str | None = Non
         sampler=optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=5, multivariate=True),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3),
     )
+
+
+def _existing_study(path: Path, name: str | None) -> Any:
+    """The study of the journal at ``path`` (``name``, else its file name's, else its only one); ``ValueError`` if none."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    if not path.is_file():
+        raise ValueError(f"--show: no journal file at {path}")
+    try:
+        storage = JournalStorage(JournalFileBackend(str(path)))
+        names = [study.study_name for study in storage.get_all_studies()]
+    except (ValueError, KeyError, TypeError, AttributeError, OSError) as error:  # JSONDecodeError is a ValueError
+        raise ValueError(
+            f"--show: {path} is not an Optuna journal of ejgym tune (it does not read as one: {type(error).__name__})"
+        ) from None
+    wanted = name or (path.stem if path.stem in names or len(names) != 1 else names[0])
+    if wanted not in names:
+        held = f"it holds {', '.join(names)}" if names else "it holds no study"
+        raise ValueError(f"--show: {path} holds no study {wanted!r} ({held})")
+    return optuna.load_study(study_name=wanted, storage=storage)
 
 
 def objective(spec: StudySpec, runs: Path) -> Callable[[Any], float]:

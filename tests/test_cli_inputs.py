@@ -129,7 +129,7 @@ def cases(root, run):
         (["solve", "rest-to-rest", "--case", "Z"], ["--case"]),
         (["solve", "rest-to-rest", "--m", "heavy"], ["--m"]),
         (["solve", "rest-to-rest", "--m", "-1"], ["m"]),
-        (["solve", "rest-to-rest", "--u-max", "0"], ["u_max"]),
+        (["solve", "rest-to-rest", "--u-max", "0"], ["--u-max"]),
         (["solve", "energy-pumping", "--spring", "rubber"], ["--spring"]),
         (["solve", "energy-pumping", "--final-time", "-1"], ["final"]),
         (["solve", "energy-pumping", "--inertia", "0"], ["inertia"]),

@@ -27,7 +27,7 @@ def test_cli_dt_too_fine_is_one_line_exit_2(capsys):
 
     assert main(["solve", "rest-to-rest", "--dt", "1e-9"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("ejgym: error: dt = 1e-09 s")
+    assert len(err) == 1 and err[0].startswith("ejgym: error: --dt must lie in [0.00316, 31.6] s")
 
 
 @pytest.mark.parametrize(("name", "value"), [("k", 1e300), ("d", 1e300), ("k", 1e12), ("d", 1e16)])

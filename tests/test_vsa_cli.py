@@ -98,15 +98,15 @@ def test_text_output(capsys):
 @pytest.mark.parametrize(
     ("argv", "name"),
     [
-        (["--inertia", "0"], "inertia"),
-        (["--final-time", "-1"], "final_time"),
+        (["--inertia", "0"], "--inertia"),
+        (["--final-time", "-1"], "--final-time"),
         (["--k-soft", "8", "--k-stiff", "2"], "soft"),
-        (["--spring", "cubic", "--k-soft", "-1"], "k_soft"),
+        (["--spring", "cubic", "--k-soft", "-1"], "--k-soft"),
         (["--phi0", "0", "--dphi0", "0"], "initial_state"),
         (["--curve", "1:2"], "--curve"),
         (["--curve", "2:1:5"], "--curve"),
         (["--curve", "a:b:c"], "--curve"),
-        (["--grid-points", "3"], "grid_points"),
+        (["--grid-points", "3"], "--grid-points"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(capsys, argv, name):

@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 
 from envs.models.numerics import whole_steps
+from experiments.commands.arguments import integer
+from experiments.commands.solve_energy_pumping import MAX_CURVE_POINTS
 from experiments.machine import machine_info
 from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect, solve_pumping
 
@@ -32,9 +34,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("energy-pumping", help="speed of the VSA solvers (seed 001)", description=DESCRIPTION)
     parser.add_argument("--springs", nargs="+", choices=["linear", "cubic"], default=["linear", "cubic"])
     parser.add_argument("--task", choices=["deflection", "link-velocity"], default="deflection", help="objective")
-    parser.add_argument("--solves", type=int, default=20, help="final times for the single-solve median (default 20)")
-    parser.add_argument("--curve-points", dest="curve_points", type=int, default=200, help="final times of the curve")
-    parser.add_argument("--direct-solves", dest="direct_solves", type=int, default=3, help="direct solves per spring")
+    parser.add_argument(
+        "--solves", type=integer(1, MAX_CURVE_POINTS), default=20, help="final times for the single-solve median (default 20)"
+    )
+    parser.add_argument(
+        "--curve-points",
+        dest="curve_points",
+        type=integer(1, MAX_CURVE_POINTS),
+        default=200,
+        help=f"final times of the curve (1 to {MAX_CURVE_POINTS})",
+    )
+    parser.add_argument(
+        "--direct-solves", dest="direct_solves", type=integer(0, 1000), default=3, help="direct solves per spring (0 to 1000)"
+    )
     parser.add_argument(
         "--feedback",
         action="store_true",

@@ -13,9 +13,15 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from experiments.commands.arguments import integer
 from experiments.machine import machine_info
 
 VECTOR_COPIES = 1024
+MAX_SINGLE_STEPS = 1_000_000
+"""Most steps per round through ``gym.make`` (their actions are drawn beforehand, about 100 bytes each)."""
+MAX_VECTOR_STEPS = 100_000
+"""Most batched steps per round of a vector env (each is 1024 env steps)."""
+MAX_ROUNDS = 1_000
 
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
 """``wall``: elapsed time (the default); ``cpu``: this process's CPU time, which leaves out the time
@@ -74,6 +80,13 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5,
     """
     if clock not in CLOCKS:
         raise ValueError(f"clock must be one of {sorted(CLOCKS)}, got {clock!r}")
+    for flag, value, high in (
+        ("--single-steps", single_steps, MAX_SINGLE_STEPS),
+        ("--vector-steps", vector_steps, MAX_VECTOR_STEPS),
+        ("--rounds", rounds, MAX_ROUNDS),
+    ):
+        if not isinstance(value, int) or not 1 <= value <= high:  # a rate needs steps, a median a round
+            raise ValueError(f"{flag} must be an integer in [1, {high}], got {value!r}")
     timer = CLOCKS[clock]
     samples: dict[str, dict[str, list[float]]] = {name: {"single": [], "vector": []} for name in SINGLE}
     jobs: list[tuple[str, str, Callable[[], float]]] = []
@@ -157,7 +170,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="wall",
         help="wall: elapsed time (default); cpu: this process's CPU time, steadier on a shared machine",
     )
-    parser.add_argument("--rounds", type=int, default=5, help="interleaved measurement rounds (median reported)")
-    parser.add_argument("--single-steps", type=int, default=20000, help="steps per round through gym.make")
-    parser.add_argument("--vector-steps", type=int, default=300, help="batched steps per round of the vector envs")
+    parser.add_argument(
+        "--rounds",
+        type=integer(1, MAX_ROUNDS),
+        default=5,
+        help=f"interleaved measurement rounds, median reported (1 to {MAX_ROUNDS})",
+    )
+    parser.add_argument(
+        "--single-steps",
+        type=integer(1, MAX_SINGLE_STEPS),
+        default=20000,
+        help=f"steps per round through gym.make (1 to {MAX_SINGLE_STEPS:,})",
+    )
+    parser.add_argument(
+        "--vector-steps",
+        type=integer(1, MAX_VECTOR_STEPS),
+        default=300,
+        help=f"batched steps per round of the vector envs (1 to {MAX_VECTOR_STEPS:,})",
+    )
     parser.set_defaults(handler=run)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
+from experiments.commands.arguments import SEED_MAX, integer, real
 from experiments.machine import machine_info
 from optimal.discrete import solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
@@ -32,20 +33,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "rest-to-rest", help="speed and accuracy of the rest-to-rest solvers", description=DESCRIPTION
     )
     parser.add_argument(
-        "--repeats", type=int, default=50, help="timed solves per case for the semi-analytic solver (default 50)"
+        "--repeats",
+        type=integer(1, 100_000),
+        default=50,
+        help="timed solves per case for the semi-analytic solver (default 50)",
     )
-    parser.add_argument("--lp-repeats", type=int, default=3, help="timed solves per case for the LP (default 3)")
-    parser.add_argument("--lp-dt", type=float, default=0.01, help="step of the LP direct method in s (default 0.01)")
-    parser.add_argument("--lp-tolerance", type=float, default=1e-4, help="goal-box tolerance of the LP (default 1e-4)")
+    parser.add_argument("--lp-repeats", type=integer(1, 1000), default=3, help="timed solves per case for the LP (default 3)")
+    parser.add_argument(
+        "--lp-dt", type=real(0.0, low_open=True), default=0.01, help="step of the LP direct method in s (default 0.01)"
+    )
+    parser.add_argument(
+        "--lp-tolerance",
+        type=real(0.0, 1.0, low_open=True, high_open=True),
+        default=1e-4,
+        help="goal-box tolerance of the LP (default 1e-4)",
+    )
     parser.add_argument("--convergence", action="store_true", help="also print the N* dt -> t_f* table")
     parser.add_argument(
         "--sweep",
-        type=int,
+        type=integer(0, 1_000_000),
         default=0,
         help="also solve this many random joints (m, b, k over three decades, d from 0 to 1e3, |r_f| from 1e-3 to 1e3) "
         "and count failures and structures",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random sweep (default 0)")
+    parser.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the random sweep (default 0)")
     parser.add_argument(
         "--feedback",
         action="store_true",
@@ -106,8 +117,13 @@ def run(args: argparse.Namespace) -> int:
         task = make_rest_to_rest_task(case)
         solve_rest_to_rest(task.joint, task.target)  # warm-up (imports, caches)
         solution, times = _timed(lambda task=task: solve_rest_to_rest(task.joint, task.target), args.repeats)
-        lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
-        discrete, lp_times = _timed(lambda lp_task=lp_task: solve_discrete_rest_to_rest(lp_task), args.lp_repeats)
+        try:
+            lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
+            discrete, lp_times = _timed(lambda lp_task=lp_task: solve_discrete_rest_to_rest(lp_task), args.lp_repeats)
+        except ValueError as error:
+            raise ValueError(
+                f"--lp-dt {args.lp_dt:g} with --lp-tolerance {args.lp_tolerance:g} (case {case}): {error}"
+            ) from None
         solver_median, lp_median = statistics.median(times), statistics.median(lp_times)
         cases[case] = {
             "semi_analytic": {

@@ -8,6 +8,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from experiments.commands.arguments import integer, path
+
 DESCRIPTION = (
     "For each agent result file of the rest-to-rest task (results/<protocol>/agents/*.json), replay its scored "
     "episode's recorded decision states through the exact discrete-time optimum: at decision k, k * hold + N*(x_k) "
@@ -87,6 +89,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "rest-to-rest", help="the decisions at which an agent's episode lost env steps", description=DESCRIPTION
     )
-    parser.add_argument("files", nargs="+", metavar="FILE", help="agent result files (results/full/agents/*.json)")
-    parser.add_argument("--episode", type=int, default=0, help="which scored episode of each file (default 0)")
+    parser.add_argument("files", nargs="+", metavar="FILE", type=path, help="agent result files (results/full/agents/*.json)")
+    parser.add_argument("--episode", type=integer(0), default=0, help="which scored episode of each file (default 0)")
     parser.set_defaults(handler=run)

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from agents.reference import all_policy_names, policy_help
+from experiments.commands.arguments import SEED_MAX, integer, path
 from experiments.commands.train import parse_kwargs
+
+MAX_EPISODES = 10_000
+"""Most episodes of one evaluation (each is recorded, with its trajectory, in the answer)."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -16,10 +21,8 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.model is None) == (args.policy is None):
         raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.model is not None:
+        check_model_file(args.model)
     env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
     if args.model is not None:
         evaluation = evaluate_model(args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=env_kwargs)
@@ -41,6 +44,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_model_file(name: str) -> None:
+    """A ``--model`` is an existing ``.zip`` model file (not its run folder's config.json or a folder)."""
+    model = Path(name)
+    if not model.exists():
+        raise ValueError(f"--model: no such file {model}")
+    if not model.is_file() or model.suffix != ".zip":
+        raise ValueError(
+            f"--model must be a .zip model file in a run folder (RUN/best_model.zip, RUN/final_model.zip or "
+            f"RUN/checkpoint/model.zip), got {model}"
+        )
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym evaluate``."""
     from agents.problems import PROBLEMS
@@ -60,6 +75,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--model",
+        type=path,
         help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip); a pickle: "
         "load only runs you made or trust",
     )
@@ -67,7 +83,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--policy", choices=all_policy_names(), help=names_help)
     parser.add_argument("--env", help="env id (default for --model: the one it was trained on)")
     parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default for --model: its training ones)")
-    parser.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode's reset (default 0)")
+    parser.add_argument(
+        "--episodes", type=integer(1, MAX_EPISODES), default=10, help=f"number of episodes, 1 to {MAX_EPISODES} (default 10)"
+    )
+    parser.add_argument(
+        "--seed", type=integer(0, SEED_MAX - MAX_EPISODES), default=0, help="seed of the first episode's reset (default 0)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object with every episode")
     parser.set_defaults(handler=run)

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from experiments.commands.arguments import folder, path
+
 
 def run(args: argparse.Namespace) -> int:
     """Build the report, print the results as JSON, or rewrite the README's results table."""
@@ -16,10 +18,20 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"results: no such folder {args.results}")
     if args.out is None and not args.json and args.readme is None:
         raise ValueError("give --out FOLDER (the report), --json (the results as JSON) or --readme README.md")
+    if args.readme is not None and not Path(args.readme).is_file():
+        what = "is a folder" if Path(args.readme).is_dir() else "does not exist"
+        raise ValueError(f"--readme must be an existing file holding the results markers, but {args.readme} {what}")
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out must be a folder, but {args.out} is an existing file")
+    results = load_results(Path(args.results))
+    if not results["references"]:
+        raise ValueError(
+            f"results: {args.results} holds no reference file in {Path(args.results) / 'references'}: nothing to report "
+            "(ejgym benchmark writes them)"
+        )
     if args.json or args.readme is not None:
         from experiments.summary import results_summary, rewrite_readme
 
-        results = load_results(Path(args.results))
         if args.readme is not None:
             changed = rewrite_readme(args.readme, results)
             if not args.json:
@@ -43,13 +55,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "(e.g. results/full), without solving or training anything."
         ),
     )
-    parser.add_argument("results", help="the protocol's result folder, e.g. results/quick or results/full")
-    parser.add_argument("--out", help="folder of the report, e.g. reports/full")
+    parser.add_argument("results", type=folder, help="the protocol's result folder, e.g. results/quick or results/full")
+    parser.add_argument("--out", type=folder, help="folder of the report, e.g. reports/full")
     parser.add_argument(
         "--json",
         action="store_true",
         help='print {"presets": {ENV_ID: {POLICY: {"kind", "median", "iqm", "ci95", "success_rate", "seeds", '
         '"decisions", "wall_clock_min"}}}} (kind: agent, reference or baseline)',
     )
-    parser.add_argument("--readme", metavar="README.md", help="rewrite the results table between its markers in this file")
+    parser.add_argument(
+        "--readme", metavar="README.md", type=path, help="rewrite the results table between its markers in this file"
+    )
     parser.set_defaults(handler=run)

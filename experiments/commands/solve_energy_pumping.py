@@ -6,11 +6,13 @@ import argparse
 import json
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from envs.models.vsa import DEFAULT_INITIAL_STATE, SPRING_PRESETS, VariableStiffnessJoint, preset_joint
+from experiments.commands.arguments import integer, path, real
 from optimal.vsa import MAX_GRID_POINTS, METHODS, IndirectDiagnostics, IndirectSolver, PumpingProblem, solve_pumping
 from optimal.vsa_costate import kernel_for
 from optimal.vsa_result import PumpingCurve, PumpingSolution
@@ -39,16 +41,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "energy-pumping", help="optimal stiffness switching of the VSA joint (seed 001)", description=DESCRIPTION
     )
+    positive = real(0.0, low_open=True)
     parser.add_argument("--spring", choices=sorted(SPRING_PRESETS), default="linear", help="spring preset (default linear)")
-    parser.add_argument("--k-soft", dest="k_soft", type=float, help="soft constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
-    parser.add_argument("--k-stiff", dest="k_stiff", type=float, help="stiff constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
-    parser.add_argument("--inertia", type=float, default=1.0, help="link inertia M in kg m^2 (> 0, default 1)")
-    phi0, dphi0 = DEFAULT_INITIAL_STATE
-    parser.add_argument("--phi0", type=float, default=phi0, help=f"initial deflection phi(0) in rad (default {phi0:g})")
+    parser.add_argument("--k-soft", dest="k_soft", type=positive, help="soft constant: k (Nm/rad) or c (Nm/rad^3) for cubic")
     parser.add_argument(
-        "--dphi0", type=float, default=dphi0, help=f"initial deflection rate phi'(0) in rad/s (default {dphi0:g})"
+        "--k-stiff", dest="k_stiff", type=positive, help="stiff constant: k (Nm/rad) or c (Nm/rad^3) for cubic"
     )
-    parser.add_argument("--final-time", dest="final_time", type=float, default=2.0, help="final time T in s (> 0, default 2)")
+    parser.add_argument("--inertia", type=positive, default=1.0, help="link inertia M in kg m^2 (> 0, default 1)")
+    phi0, dphi0 = DEFAULT_INITIAL_STATE
+    parser.add_argument("--phi0", type=real(), default=phi0, help=f"initial deflection phi(0) in rad (default {phi0:g})")
+    parser.add_argument(
+        "--dphi0", type=real(), default=dphi0, help=f"initial deflection rate phi'(0) in rad/s (default {dphi0:g})"
+    )
+    parser.add_argument(
+        "--final-time", dest="final_time", type=positive, default=2.0, help="final time T in s (> 0, default 2)"
+    )
     parser.add_argument(
         "--task",
         choices=sorted(_TASKS),
@@ -59,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--grid-points",
         dest="grid_points",
-        type=int,
+        type=integer(16, MAX_GRID_POINTS),
         default=256,
         help=f"samples of the costate angle, in [16, {MAX_GRID_POINTS}] (default 256)",
     )
@@ -67,7 +74,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--method", choices=sorted(METHODS), default="indirect", help="solution method for one final time (default indirect)"
     )
     parser.add_argument(
-        "--figure", metavar="PATH", help="draw Fig. 6 (with --curve) or Fig. 7 (one final time) to PATH (needs matplotlib)"
+        "--figure",
+        metavar="PATH",
+        type=path,
+        help="draw Fig. 6 (with --curve) or Fig. 7 (one final time) to PATH (needs matplotlib)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
@@ -95,6 +105,8 @@ def _number(value: float) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Solve, print the answer; exit status 0 on success, 1 if the solver says it failed."""
+    if args.figure is not None:
+        check_figure_path(args.figure)
     joint = preset_joint(args.spring, args.k_soft, args.k_stiff, args.inertia)
     objective = _TASKS[args.task]
     initial_state = (args.phi0, args.dphi0)
@@ -147,7 +159,10 @@ def run(args: argparse.Namespace) -> int:
             if not np.all(curve.success):
                 print(f"  {curve.message}")
         return 0 if bool(np.all(curve.success)) else 1
-    problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
+    try:
+        problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
+    except ValueError as error:
+        raise ValueError(f"--final-time {args.final_time:g}, --phi0 {args.phi0:g}, --dphi0 {args.dphi0:g}: {error}") from None
     if args.figure is not None and args.method != "indirect":
         raise ValueError("--figure for one final time draws the costate ratio of Fig. 7: it needs --method indirect")
     options = {"grid_points": args.grid_points} if args.method == "indirect" else {}
@@ -190,6 +205,28 @@ def _print_solution(
 
 
 # ---------------------------------------------------------------------- figures (matplotlib imported when drawn)
+def check_figure_path(name: str) -> None:
+    """Refuse, before solving, a ``--figure`` that cannot be written: no such folder, a folder, an unknown format."""
+    target = Path(name)
+    if target.is_dir():
+        raise ValueError(f"--figure must be a file name (e.g. fig.png), but {target} is a folder")
+    if not target.parent.is_dir():
+        raise ValueError(f"--figure: no folder {target.parent} to write {target.name} into (create it first)")
+    _pyplot()
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    if target.suffix and target.suffix[1:].lower() not in formats:
+        raise ValueError(f"--figure must end in one of .{', .'.join(formats)}, got {target.name}")
+
+
+def _save(figure: Any, name: str) -> None:
+    try:
+        figure.savefig(name, dpi=110)
+    except OSError as error:
+        raise ValueError(f"--figure: cannot write {name} ({error.strerror or error})") from None
+
+
 def _pyplot():  # type: ignore[no-untyped-def]
     try:
         import matplotlib
@@ -209,8 +246,10 @@ def draw_curve_figure(curve: PumpingCurve, path: str, title: str) -> None:
     label = r"max $|\phi(T)|$ [rad]" if curve.objective == "deflection" else r"max $|\dot q(T)|$ [rad/s]"
     axis.set(xlabel="final time T [s]", ylabel=label, title=f"Fig. 6: {title}", xlim=(0.0, float(curve.final_times.max())))
     axis.grid(alpha=0.3)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    try:
+        _save(figure, path)
+    finally:
+        plt.close(figure)
 
 
 def draw_ratio_figure(solution: PumpingSolution, joint: VariableStiffnessJoint, path: str, title: str) -> None:
@@ -239,5 +278,7 @@ def draw_ratio_figure(solution: PumpingSolution, joint: VariableStiffnessJoint, 
     )  # fmt: skip
     axis.grid(alpha=0.3)
     axis.legend(fontsize=7, loc="upper right")
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    try:
+        _save(figure, path)
+    finally:
+        plt.close(figure)

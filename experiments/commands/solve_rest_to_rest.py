@@ -5,11 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import warnings
 from typing import Any
 
-from envs.rest_to_rest_task import DEFAULT_TOLERANCE, PRESETS, make_rest_to_rest_task
-from optimal.discrete import solve_discrete_rest_to_rest
+import numpy as np
+
+from envs.models.visco_elastic import ViscoElasticJoint
+from envs.rest_to_rest_task import DEFAULT_TIME_LIMIT_FACTOR, DEFAULT_TOLERANCE, PRESETS, make_rest_to_rest_task
+from experiments.commands.arguments import positive_interval, real
+from optimal.discrete import MAX_LP_STEPS, solve_discrete_rest_to_rest
 from optimal.rest_to_rest import solve_rest_to_rest
+from optimal.rest_to_rest_limits import check_solvable
 
 DESCRIPTION = (
     "Solve the time-optimal rest-to-rest motion of the two-mass visco-elastic joint (seed 000) and prove it with "
@@ -24,15 +30,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "rest-to-rest", help="certified time-optimal rest-to-rest motion (seed 000)", description=DESCRIPTION
     )
     parser.add_argument("--case", choices=sorted(PRESETS), type=str.upper, help="preset of Sect. V of seed 000 (default A)")
-    parser.add_argument("--m", type=float, help="link mass m in kg (> 0)")
-    parser.add_argument("--b", type=float, help="motor mass b in kg (> 0)")
-    parser.add_argument("--k", type=float, help="joint stiffness k in N/m (> 0)")
-    parser.add_argument("--d", type=float, help="joint damping d in N s/m (>= 0)")
-    parser.add_argument("--u-max", dest="u_max", type=float, default=1.0, help="force bound u_max in N (> 0, default 1)")
-    parser.add_argument("--rf", type=float, help="displacement r_f in m (nonzero; default 10)")
-    parser.add_argument("--dt", type=float, help="also compute the discrete-time optimum N* of the env at this step (s)")
+    positive = real(0.0, low_open=True)
+    parser.add_argument("--m", type=positive, help="link mass m in kg (> 0)")
+    parser.add_argument("--b", type=positive, help="motor mass b in kg (> 0)")
+    parser.add_argument("--k", type=positive, help="joint stiffness k in N/m (> 0)")
+    parser.add_argument("--d", type=real(0.0), help="joint damping d in N s/m (>= 0)")
+    parser.add_argument("--u-max", dest="u_max", type=positive, default=1.0, help="force bound u_max in N (> 0, default 1)")
+    parser.add_argument("--rf", type=real(nonzero=True), help="displacement r_f in m (nonzero; default 10)")
     parser.add_argument(
-        "--tolerance", type=float, default=DEFAULT_TOLERANCE, help=f"goal-box tolerance for --dt (default {DEFAULT_TOLERANCE})"
+        "--dt",
+        type=positive,
+        help="also compute the discrete-time optimum N* of the env at this step (s; at most the env's time limit, "
+        f"{DEFAULT_TIME_LIMIT_FACTOR:g} rigid-body times, and at least 1/{MAX_LP_STEPS} of it)",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=real(0.0, 1.0, low_open=True, high_open=True),
+        help=f"goal-box tolerance for --dt, in (0, 1) (default {DEFAULT_TOLERANCE})",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
@@ -42,16 +56,71 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+_JOINT_FLAGS = {"m": "--m", "b": "--b", "k": "--k", "d": "--d", "u_max": "--u-max", "target": "--rf"}
+
+
+def _solvable(values: dict[str, float]) -> bool:
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            check_solvable(ViscoElasticJoint(**{n: v for n, v in values.items() if n != "target"}), values["target"])
+    except (ValueError, OverflowError, ZeroDivisionError):
+        return False
+    return True
+
+
+def joint_and_target(args: argparse.Namespace) -> tuple[ViscoElasticJoint, float]:
+    """The joint and r_f of the command line (explicit flags override the case), refused by flag if unsolvable."""
+    preset = PRESETS[args.case or "A"]
+    given = {"m": args.m, "b": args.b, "k": args.k, "d": args.d, "u_max": args.u_max, "target": args.rf}
+    values = {name: preset.get(name, 1.0) if value is None else float(value) for name, value in given.items()}
+    if _solvable(values):
+        return ViscoElasticJoint(**{n: v for n, v in values.items() if n != "target"}), values["target"]
+    # Double precision bounds what can be solved (optimal.rest_to_rest_limits); name the flags whose change helps.
+    remedies = []
+    for name, flag in _JOINT_FLAGS.items():
+        if given[name] is None and name != "u_max":
+            continue
+        sign = -1.0 if values[name] < 0 else 1.0
+        interval = positive_interval(lambda x, name=name, sign=sign: _solvable({**values, name: sign * x}), abs(values[name]))
+        if interval is not None:
+            what = "|--rf|" if name == "target" else flag
+            left = "[" if name == "d" else "("  # only d may be 0
+            right = ")" if math.isinf(interval[1]) else "]"
+            remedies.append(f"{what} in {left}{interval[0]:.3g}, {interval[1]:.3g}{right}")
+    shown = ", ".join(f"{_JOINT_FLAGS[n]} {v:g}" for n, v in values.items())
+    advice = " or ".join(remedies) if remedies else "no single flag can be changed to fix it"
+    raise ValueError(
+        f"{shown}: beyond what double precision can solve (the switching times are not resolved); "
+        f"with the others as given: {advice}"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, print the answer; exit status 0 if certified, 1 if not."""
-    task = make_rest_to_rest_task(
-        args.case, m=args.m, b=args.b, k=args.k, d=args.d, u_max=args.u_max, target=args.rf,
-        dt=args.dt if args.dt is not None else 0.05, tolerance=args.tolerance,
-    )  # fmt: skip
-    joint = task.joint
-    solution = solve_rest_to_rest(joint, task.target)
+    if args.tolerance is not None and args.dt is None:
+        raise ValueError("--tolerance sets the goal box of the discrete optimum: it needs --dt")
+    joint, target = joint_and_target(args)
+    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
+    task = None
+    if args.dt is not None:
+        time_limit = DEFAULT_TIME_LIMIT_FACTOR * joint.rigid_body_time(target)
+        low, high = time_limit / MAX_LP_STEPS, time_limit
+        if not low <= args.dt <= high:
+            raise ValueError(
+                f"--dt must lie in [{low:.3g}, {high:.3g}] s here (at most the time limit, {DEFAULT_TIME_LIMIT_FACTOR:g} "
+                f"rigid-body times, and at most {MAX_LP_STEPS} steps of the LP), got {args.dt:g}"
+            )
+        try:
+            task = make_rest_to_rest_task(
+                args.case, m=joint.m, b=joint.b, k=joint.k, d=joint.d, u_max=joint.u_max, target=target,
+                dt=args.dt, tolerance=tolerance,
+            )  # fmt: skip
+        except ValueError as error:
+            raise ValueError(f"--dt {args.dt:g} with --tolerance {tolerance:g}: {error}") from None
+    solution = solve_rest_to_rest(joint, target)
     out: dict[str, Any] = {
-        "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": task.target},
+        "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": target},
         "eigenvalue_case": joint.eigenvalue_case,
         "final_time": solution.final_time,
         "switching_times": solution.switching_times.tolist(),
@@ -64,18 +133,18 @@ def run(args: argparse.Namespace) -> int:
         "hamiltonian": _finite(solution.hamiltonian),
         "costate": solution.costate.tolist(),
         "residual": solution.residual,
-        "rigid_body_time": joint.rigid_body_time(task.target),
+        "rigid_body_time": joint.rigid_body_time(target),
         "success": solution.success,
         "message": solution.message,
         "nit": solution.nit,
         "solve_time_s": solution.solve_time,
     }
-    if args.dt is not None:
+    if task is not None:
         discrete = solve_discrete_rest_to_rest(task)
         out.update(
             {
                 "dt": task.dt,
-                "tolerance": args.tolerance,
+                "tolerance": tolerance,
                 "discrete_steps": discrete.steps if discrete.success else None,
                 "discrete_final_time": _finite(discrete.final_time) if discrete.success else None,
                 "discrete_success": discrete.success,
@@ -87,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         parameters = f"m={joint.m:g} b={joint.b:g} k={joint.k:g} d={joint.d:g} u_max={joint.u_max:g}"
         print(f"visco-elastic joint {parameters} ({joint.eigenvalue_case})")
-        print(f"  r_f = {task.target:g} m: t_f* = {solution.final_time:.9f} s (rigid body {out['rigid_body_time']:.6g} s)")
+        print(f"  r_f = {target:g} m: t_f* = {solution.final_time:.9f} s (rigid body {out['rigid_body_time']:.6g} s)")
         print(f"  structure: {solution.structure}, controls {' '.join(f'{u:+.0f}' for u in solution.control_signs)}")
         print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times)}")
         if solution.alpha is not None:
@@ -96,6 +165,6 @@ def run(args: argparse.Namespace) -> int:
             f"  certified: {solution.certified} (margin {solution.certificate_margin:.3g}, residual {solution.residual:.2e})"
         )
         print(f"  {solution.message}")
-        if args.dt is not None:
-            print(f"  env optimum at dt={task.dt:g} s, tolerance {args.tolerance:g}: {out['discrete_message']}")
+        if task is not None:
+            print(f"  env optimum at dt={task.dt:g} s, tolerance {tolerance:g}: {out['discrete_message']}")
     return 0 if solution.success and (args.dt is None or out["discrete_success"]) else 1

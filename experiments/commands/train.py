@@ -4,11 +4,24 @@ from __future__ import annotations
 
 import argparse
 import ast
+import json
+import math
+from pathlib import Path
 from typing import Any
+
+from experiments.commands.arguments import SEED_MAX, THREADS_MAX, folder, integer, path, real, run_name
+
+MAX_TIMESTEPS = 2**53
+"""Largest budget in env steps (float64 counts steps exactly up to it)."""
+MAX_WALL_CLOCK = 1e6
+"""Largest --wall-clock in minutes (about two years)."""
 
 
 def parse_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, Any]:
-    """``"case=A,dt=0.02,tolerance=[0.01, 0.05, 0.05, 0.05]"`` -> a dict (values as Python literals, else strings)."""
+    """``"case=A,dt=0.02,tolerance=[0.01, 0.05, 0.05, 0.05]"`` -> a dict (values as Python literals, else strings).
+
+    Each key once; numbers are finite decimals (``0x10``, ``1e400`` and ``1j`` are refused, as the flags refuse them).
+    """
     if not text:
         return {}
     result: dict[str, Any] = {}
@@ -25,19 +38,51 @@ def parse_kwargs(text: str | None, name: str = "--env-kwargs") -> dict[str, Any]
             continue
         if "=" not in part:
             raise ValueError(f"{name} must be key=value pairs separated by commas, got {part!r}")
-        key, value = part.split("=", 1)
-        value = value.strip()
+        key, value = (piece.strip() for piece in part.split("=", 1))
+        if not key.isidentifier():
+            raise ValueError(f"{name}: a key must be a name (letters, digits, _), got {key!r} in {part.strip()!r}")
+        if key in result:
+            raise ValueError(f"{name}: {key} is given twice; give each key once")
         if value.lower() in _WORDS:  # true / false as YAML and JSON write them (a string "none" stays one: shaping=none)
-            result[key.strip()] = _WORDS[value.lower()]
+            result[key] = _WORDS[value.lower()]
             continue
         try:
-            result[key.strip()] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            result[key.strip()] = value
+            result[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
+            result[key] = value
+            continue
+        _check_numbers(value, f"{name} {key}")
     return result
 
 
+def _check_numbers(value: str, where: str) -> None:
+    """Refuse numbers that are not finite decimals in a literal that parsed (hex, octal, binary, imaginary, overflow)."""
+    for node in ast.walk(ast.parse(value, mode="eval")):
+        if (
+            isinstance(node, ast.Constant)
+            and isinstance(node.value, int | float | complex)
+            and not isinstance(node.value, bool)
+        ):
+            written = ast.get_source_segment(value, node) or repr(node.value)
+            decimal = not written.lower().startswith(("0x", "0o", "0b")) and not isinstance(node.value, complex)
+            if not decimal or (isinstance(node.value, float) and not math.isfinite(node.value)):
+                raise ValueError(f"{where}: numbers must be finite decimals (e.g. 16 or 0.05), got {written!r}")
+
+
 _WORDS = {"true": True, "false": False}
+
+
+def trained_steps(run_dir: str) -> int:
+    """Env steps a run has trained: the most its checkpoint and its finished record say (0 if neither does)."""
+    done = 0
+    for name, key in (("checkpoint/state.json", "num_timesteps"), ("evaluations.json", "timesteps")):
+        try:
+            value = json.loads((Path(run_dir) / name).read_text()).get(key)
+        except (OSError, ValueError, AttributeError):
+            continue
+        if isinstance(value, int) and not isinstance(value, bool):
+            done = max(done, value)
+    return done
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,6 +101,13 @@ def run(args: argparse.Namespace) -> int:
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')} cannot change a resumed run; --resume takes its own settings")
         algo, env_id = recorded["algo"], recorded["env_id"]
+        if args.timesteps is not None:
+            done = trained_steps(args.resume)
+            if args.timesteps <= done:
+                raise ValueError(
+                    f"--timesteps with --resume is the run's new budget, but {args.resume} has trained {done} steps "
+                    f"already: give more than {done} to extend it, or omit --timesteps"
+                )
     elif algo is None or env_id is None:
         raise ValueError("train needs --algo and --env (or --resume RUN_DIR)")
     for flag, value, low in (
@@ -124,27 +176,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--env", help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0 (with --resume: the run's own)"
     )
     parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. case=A,dt=0.02)")
-    parser.add_argument("--seed", type=int, help="random seed (default 0)")
-    parser.add_argument("--timesteps", type=int, help="training budget in env steps (default: n_timesteps of the YAML)")
-    parser.add_argument("--out", help="folder receiving the run folder (default runs/)")
-    parser.add_argument("--run-name", help="one folder name inside --out (default env__algo__seed__time)")
+    parser.add_argument("--seed", type=integer(0, SEED_MAX), help=f"random seed in [0, {SEED_MAX}] (default 0)")
+    parser.add_argument(
+        "--timesteps",
+        type=integer(1, MAX_TIMESTEPS),
+        help="training budget in env steps (default: n_timesteps of the YAML; with --resume: a larger budget)",
+    )
+    parser.add_argument("--out", type=folder, help="folder receiving the run folder (default runs/)")
+    parser.add_argument(
+        "--run-name",
+        type=run_name,
+        help="one folder name inside --out: ASCII letters, digits and ._+=@,-, at most 128 characters "
+        "(default env__algo__seed__time)",
+    )
     parser.add_argument(
         "--resume",
         metavar="RUN_DIR",
+        type=folder,
         help="continue the run in RUN_DIR from its last checkpoint, with the run's own settings (its checkpoint is a "
         "pickle: resume only runs you made or trust)",
     )
-    parser.add_argument("--hyperparams", metavar="YAML", help="another zoo-format hyperparameter file")
+    parser.add_argument("--hyperparams", metavar="YAML", type=path, help="another zoo-format hyperparameter file")
     parser.add_argument("--set", metavar="KEY=VALUE,...", help="override hyperparameters of the YAML block")
-    parser.add_argument("--eval-freq", type=int, help="evaluate every N env steps (default 20000)")
-    parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 3)")
-    parser.add_argument("--checkpoint-freq", type=int, help="checkpoint every N env steps (default 50000)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--eval-freq", type=integer(0), help="evaluate every N env steps (default 20000)")
+    parser.add_argument("--eval-episodes", type=integer(1, 10_000), help="episodes per evaluation (default 3)")
+    parser.add_argument("--checkpoint-freq", type=integer(0), help="checkpoint every N env steps (default 50000)")
+    parser.add_argument(
+        "--threads", type=integer(1, THREADS_MAX), default=1, help=f"torch threads in [1, {THREADS_MAX}] (default 1)"
+    )
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    parser.add_argument("--verbose", type=int, default=0, help="stable-baselines3 verbosity")
+    parser.add_argument("--verbose", type=integer(0, 2), default=0, help="stable-baselines3 verbosity: 0, 1 or 2")
     parser.add_argument(
         "--wall-clock",
-        type=float,
+        type=real(0.0, MAX_WALL_CLOCK, low_open=True),
         metavar="MINUTES",
         help="stop when the run's wall-clock (training, validation evaluations, guided pretraining) reaches MINUTES; "
         "--timesteps stays the cap",

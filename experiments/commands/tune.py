@@ -6,6 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
+from experiments.commands.arguments import SEED_MAX, folder, integer, path, real
+from experiments.commands.train import MAX_WALL_CLOCK
+
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) a study, or print the trials of a journal."""
@@ -13,6 +16,12 @@ def run(args: argparse.Namespace) -> int:
     from experiments.tuning import StudySpec, best_block, open_study, run_study, trials_table
 
     if args.show is not None:
+        # --show reads a journal and runs nothing: a flag of a study would be ignored, so it is refused
+        for flag in ("algo", "env", "trials", "wall_clock", "eval_freq", "seed", "out", "runs"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--show prints a journal and runs no study: it takes no --{flag.replace('_', '-')}")
+        if args.commit:
+            raise ValueError("--show prints a journal and runs no study: it takes no --commit")
         path = Path(args.show)
         if not path.is_file():
             raise ValueError(f"--show: no journal file at {path}")
@@ -29,6 +38,13 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.algo is None or args.env is None:
         raise ValueError("tune needs --algo and --env (or --show JOURNAL)")
+    if args.json:
+        raise ValueError("--json prints the trials of --show JOURNAL; a study prints its best block")
+    defaults = {"trials": 12, "wall_clock": 3.0, "eval_freq": 5_000, "seed": 0, "out": "results/tuning"}
+    defaults["runs"] = "runs/tuning"
+    for key, value in defaults.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     from agents.checks import registered_env
 
     registered_env(args.env, "--env")
@@ -61,13 +77,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--algo", choices=tuple(SEARCH_SPACES), help="the algorithm")
     parser.add_argument("--env", help="the env id, e.g. ViscoElasticRestToRestC-v0")
-    parser.add_argument("--trials", type=int, default=12, help="finished trials (complete or pruned) to reach (default 12)")
-    parser.add_argument("--wall-clock", type=float, default=3.0, metavar="MINUTES", help="budget per trial (default 3)")
-    parser.add_argument("--eval-freq", type=int, default=5_000, help="env steps between validation evaluations")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every trial's training and of the sampler")
-    parser.add_argument("--out", default="results/tuning", help="folder of the journals (default results/tuning)")
-    parser.add_argument("--runs", default="runs/tuning", help="folder of the trials' runs (default runs/tuning)")
+    parser.add_argument(
+        "--trials", type=integer(1, 100_000), help="finished trials (complete or pruned) to reach (default 12)"
+    )
+    parser.add_argument(
+        "--wall-clock",
+        type=real(0.0, MAX_WALL_CLOCK, low_open=True),
+        metavar="MINUTES",
+        help="budget per trial (default 3)",
+    )
+    parser.add_argument("--eval-freq", type=integer(1), help="env steps between validation evaluations (default 5000)")
+    parser.add_argument("--seed", type=integer(0, SEED_MAX), help="seed of every trial's training and of the sampler")
+    parser.add_argument("--out", type=folder, help="folder of the journals (default results/tuning)")
+    parser.add_argument("--runs", type=folder, help="folder of the trials' runs (default runs/tuning)")
     parser.add_argument("--commit", action="store_true", help="git-commit the journal after each trial")
-    parser.add_argument("--show", metavar="JOURNAL", help="print the trials of a journal and the best block")
+    parser.add_argument("--show", metavar="JOURNAL", type=path, help="print the trials of a journal and the best block")
     parser.add_argument("--json", action="store_true", help="with --show: the trials as JSON")
     parser.set_defaults(handler=run)
