@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from envs.models import validation
 from envs.models.vsa import DEFAULT_INITIAL_STATE, SpringProfile
 
 DEFAULT_DT = 0.01
@@ -78,3 +79,33 @@ class VSAConfig:
     model_mismatch: float = 0.0
     """Relative spread, >= 0 and below the one that keeps the soft constant under the stiff one (power springs
     only), of the plant's inertia and spring constants around the episode's."""
+
+
+def number_in(name: str, value: Any, admissible: str, valid: Callable[[float], bool]) -> float:
+    """``value`` as a float if ``valid``; otherwise a ``ValueError`` naming ``name`` and the ``admissible`` range."""
+    try:
+        number = validation.real_number(name, value)
+    except ValueError:
+        raise ValueError(f"{name} must be a finite real number in {admissible}, got {value!r}") from None
+    if not valid(number):
+        raise ValueError(f"{name} must lie in {admissible}, got {number!r}")
+    return number
+
+
+def range_in(name: str, value: Any, admissible: str, valid: Callable[[float, float], bool]) -> tuple[float, float] | None:
+    """``None``, or ``(low, high)`` as floats if ``valid(low, high)``; otherwise a ``ValueError`` naming ``name``."""
+    if value is None:
+        return None
+    try:
+        pair = list(value)
+    except TypeError:
+        pair = []
+    try:
+        if len(pair) != 2:
+            raise ValueError
+        low, high = validation.real_number(name, pair[0]), validation.real_number(name, pair[1])
+    except ValueError:
+        raise ValueError(f"{name} must be {admissible}, got {value!r}") from None
+    if not valid(low, high):
+        raise ValueError(f"{name} must be {admissible}, got {value!r}")
+    return (low, high)

@@ -3,13 +3,14 @@ r"""The energy-pumping task of seed 001 (Sect. 4.4) as data: springs, horizon, s
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from envs import vsa_episodes as episodes
 from envs.models import validation
 from envs.models.numerics import whole_steps
 from envs.models.vsa import (
@@ -18,7 +19,7 @@ from envs.models.vsa import (
     preset_joint,
 )
 from envs.task_config import config_arguments
-from envs.vsa_config import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSAConfig
+from envs.vsa_config import DEFAULT_DT, DEFAULT_FINAL_TIME, Objective, Reward, RewardMeasure, VSAConfig, number_in, range_in
 from envs.vsa_limits import NUMERIC_ARGUMENTS, check_start, finite_task_violation, plant_corners, start_violation
 
 __all__ = [  # the task and its builder, and the names of its parts that were defined here before the split
@@ -235,63 +236,12 @@ class VSATask:
     def sample_episode(
         self, rng: np.random.Generator, initial_state: npt.ArrayLike | None = None
     ) -> tuple[VSATask, VariableStiffnessJoint, FloatArray]:
-        r"""Draw an episode: ``(episode task, plant joint, noise torques)``, in this order from ``rng``.
-
-        1. with ``final_time_range``, the number of steps ``N`` (``rng.integers``); 2. with
-        ``inertia_spread``, the inertia factor (``rng.uniform``); 3. with ``initial_rate_range``,
-        :math:`\dot\phi(0)` (``rng.uniform``); 4. with ``model_mismatch``, three factors for the plant's
-        inertia, soft and stiff constants (``rng.uniform(size=3)``); 5. with ``torque_noise``, one
-        torque per step of the episode (``rng.normal(size=N)``, N m). Nothing is drawn for what is off,
-        so without randomisation and disturbances the episode task is ``self`` and the plant its joint.
-        ``initial_state`` (from the reset options) replaces the drawn start, after the draws.
-
-        The episode task has the episode's joint, final time and start and nothing randomised (the
-        disturbance settings are kept; its joint is the nominal one, never the plant's): its optimum
-        is the episode's optimum (the nominal one under disturbances).
-        """
-        joint = self.joint
-        steps = self.steps
-        if self.final_time_range is not None:
-            steps = int(rng.integers(self.step_range[0], self.step_range[1] + 1))
-        if self.inertia_spread > 0.0:
-            factor = float(rng.uniform(1.0 - self.inertia_spread, 1.0 + self.inertia_spread))
-            joint = replace(joint, inertia=joint.inertia * factor)
-        state = self.initial_state
-        if self.initial_rate_range is not None:
-            state = np.array([state[0], float(rng.uniform(*self.initial_rate_range))])
-        plant = joint
-        if self.model_mismatch > 0.0:
-            factors = rng.uniform(1.0 - self.model_mismatch, 1.0 + self.model_mismatch, size=3)
-            plant = joint.perturbed(float(factors[0]), float(factors[1]), float(factors[2]))  # power springs: checked
-        noise = rng.normal(0.0, self.torque_noise, size=steps) if self.torque_noise > 0.0 else _NO_NOISE
-        if initial_state is not None:
-            state = np.asarray(initial_state, dtype=np.float64)
-        if not self.randomized and initial_state is None:
-            return self, plant, noise
-        episode = replace(
-            self,
-            joint=joint,
-            final_time=self.final_time if self.final_time_range is None else steps * self.dt,
-            initial_state=state,
-            final_time_range=None,
-            inertia_spread=0.0,
-            initial_rate_range=None,
-            observe_parameters=True,  # nothing randomised: no effect, and the same episode task either way
-        )
-        return episode, plant, noise
+        """Draw an episode: ``(episode task, plant joint, noise torques)`` (:func:`envs.vsa_episodes.sample_episode`)."""
+        return episodes.sample_episode(self, rng, initial_state)
 
     def episode_extras(self, episode: VSATask) -> tuple[float, ...]:
-        """The observed randomised quantities of ``episode``, as listed in :attr:`extra_names`.
-
-        ``T / T_max`` (``N / N_max``, in ``(0, 1]``) and ``M / M_nom`` (in ``[1 - s, 1 + s]``).
-        """
-        extras: list[float] = []
-        for name in self.extra_names:
-            if name == "final_time":
-                extras.append(episode.steps / self.step_range[1])
-            else:
-                extras.append(episode.joint.inertia / self.joint.inertia)
-        return tuple(extras)
+        """The observed randomised quantities of ``episode`` (:func:`envs.vsa_episodes.episode_extras`)."""
+        return episodes.episode_extras(self, episode)
 
     def observe(
         self, deflection: Any, rate: Any, steps: Any, episode_steps: Any = None, extras: Any = ()
@@ -336,10 +286,6 @@ class VSATask:
         extras = [1.0 if name == "final_time" else INERTIA_OBSERVATION_HIGH for name in self.extra_names]
         bound = self.observation_bound
         return np.array([bound, bound, 1.0, *extras])
-
-
-_NO_NOISE = np.zeros(0)
-_NO_NOISE.setflags(write=False)
 
 
 def _joint(config: VSAConfig) -> tuple[str, VariableStiffnessJoint]:
@@ -404,7 +350,7 @@ def _rewards(config: VSAConfig) -> float:
 def _final_time_range(config: VSAConfig, dt: float) -> tuple[float, float] | None:
     """``final_time_range`` checked: ``None``, or a range of times holding a whole number of steps ``dt``."""
     time_range = "None or a pair (low, high) of times in s with 0 < low <= high"
-    final_time_range = _range("final_time_range", config.final_time_range, time_range, lambda low, high: 0.0 < low <= high)
+    final_time_range = range_in("final_time_range", config.final_time_range, time_range, lambda low, high: 0.0 < low <= high)
     if final_time_range is not None and not final_time_range[1] / dt <= validation.MAX_STEPS:
         raise ValueError(f"final_time_range must end within 2^53 steps dt = {dt:g} s, got {final_time_range!r}")
     if final_time_range is not None:
@@ -422,7 +368,7 @@ def _initial_rate_range(config: VSAConfig, initial: FloatArray) -> tuple[float, 
     rate_range = "None or a pair (low, high) of rates in rad/s with low < high"
     if initial[0] == 0.0:
         rate_range += ", on one side of 0 when initial_deflection is 0 (at rest at zero deflection nothing can be pumped)"
-    return _range(
+    return range_in(
         "initial_rate_range",
         config.initial_rate_range,
         rate_range,
@@ -440,7 +386,7 @@ def _model_mismatch(config: VSAConfig, joint: VariableStiffnessJoint) -> float:
     else:
         admissible = "{0} for custom profiles (it perturbs the spring constants of a linear or cubic preset)"
         limit = 0.0
-    return _number("model_mismatch", config.model_mismatch, admissible, lambda x: x == 0.0 or 0.0 <= x < limit)
+    return number_in("model_mismatch", config.model_mismatch, admissible, lambda x: x == 0.0 or 0.0 <= x < limit)
 
 
 def _make_task(config: VSAConfig) -> VSATask:
@@ -455,11 +401,11 @@ def _make_task(config: VSAConfig) -> VSATask:
     initial = _start(config)
     reward_gamma = _rewards(config)
     final_time_range = _final_time_range(config, dt)
-    inertia_spread = _number("inertia_spread", config.inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
+    inertia_spread = number_in("inertia_spread", config.inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
     initial_rate_range = _initial_rate_range(config, initial)
     if not isinstance(config.observe_parameters, bool | np.bool_):
         raise ValueError(f"observe_parameters must be True or False, got {config.observe_parameters!r}")
-    torque_noise = _number("torque_noise", config.torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
+    torque_noise = number_in("torque_noise", config.torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
     return VSATask(
         joint=joint,
         spring=kind,
@@ -477,36 +423,6 @@ def _make_task(config: VSAConfig) -> VSATask:
         torque_noise=torque_noise,
         model_mismatch=_model_mismatch(config, joint),
     )
-
-
-def _number(name: str, value: Any, admissible: str, valid: Callable[[float], bool]) -> float:
-    """``value`` as a float if ``valid``; otherwise a ``ValueError`` naming ``name`` and the ``admissible`` range."""
-    try:
-        number = validation.real_number(name, value)
-    except ValueError:
-        raise ValueError(f"{name} must be a finite real number in {admissible}, got {value!r}") from None
-    if not valid(number):
-        raise ValueError(f"{name} must lie in {admissible}, got {number!r}")
-    return number
-
-
-def _range(name: str, value: Any, admissible: str, valid: Callable[[float, float], bool]) -> tuple[float, float] | None:
-    """``None``, or ``(low, high)`` as floats if ``valid(low, high)``; otherwise a ``ValueError`` naming ``name``."""
-    if value is None:
-        return None
-    try:
-        pair = list(value)
-    except TypeError:
-        pair = []
-    try:
-        if len(pair) != 2:
-            raise ValueError
-        low, high = validation.real_number(name, pair[0]), validation.real_number(name, pair[1])
-    except ValueError:
-        raise ValueError(f"{name} must be {admissible}, got {value!r}") from None
-    if not valid(low, high):
-        raise ValueError(f"{name} must be {admissible}, got {value!r}")
-    return (low, high)
 
 
 def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[VSATask | None, str | None]:
