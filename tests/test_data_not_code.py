@@ -539,7 +539,9 @@ def test_normalize_settings_are_those_of_vecnormalize():
     ],
 )
 def test_the_issues_bad_settings_are_refused_before_training(tmp_path, capsys, setting, words):
-    status, last, err = run_cli(train_argv(tmp_path, "--set", f"{TINY},{setting}"), capsys)
+    # --set refuses a key given twice, so a bad policy_kwargs replaces TINY's own rather than following it
+    tiny = TINY.split(",policy")[0] if setting.startswith("policy_kwargs=") else TINY
+    status, last, err = run_cli(train_argv(tmp_path, "--set", f"{tiny},{setting}"), capsys)
     assert status == 2 and "Traceback" not in err, err
     assert last.startswith("ejgym: error: hyperparameters"), last
     for word in words:
