@@ -7,7 +7,6 @@ version and the solvers of :mod:`optimal` (the discrete-time optimum reaches the
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -38,6 +37,7 @@ from envs.rest_to_rest_limits import (
     check_deflection_box,
     episode_joint_violation,
     finite_task_violation,
+    observation_bound,
     reachable_error_bound,
     start_error_limit,
     worst_motion,
@@ -187,61 +187,8 @@ class RestToRestTask:
         return Discretisation(dt=self.dt, goal_box=self.goal_box(target), max_steps=self.max_steps)
 
     def observation_bound(self) -> FloatArray:
-        r"""Bounds on the observation, guaranteed from rest within the time limit.
-
-        For :math:`|u| \le 1`: :math:`|\dot r| \le u_{max} t / M`, :math:`|r - r_f| \le |r_f| +
-        u_{max} t^2/(2M)`, and the deflection energy
-        :math:`e = (\dot\phi^2 + \omega^2\phi^2)/2` grows at most as :math:`\sqrt{e} \le g t/\sqrt2`
-        (:math:`g = u_{max}/b`, damping only helps), so :math:`|\dot\phi| \le g t` and
-        :math:`|\phi| \le g t/\omega`. The worst case over the randomisation box is taken; the
-        environments clip to these bounds, which matters only for an initial state set far away
-        through ``reset(options=...)``.
-
-        Disturbances: an impulse ``dv`` adds at most :math:`|dv|` to the amplitude
-        :math:`\sqrt{\dot\phi^2 + \omega^2\phi^2}` and to :math:`|\dot r|` (:math:`b/M \le 1`),
-        and :math:`|dv| t` to the distance; the plants of ``model_mismatch`` widen the box of
-        joints, and their state is reported in the nominal coordinates, :math:`r + s\phi` with
-        :math:`|s| = |b/M - b'/M'|` at most the width of :math:`b/M` over that box. The force
-        noise is unbounded (Gaussian), so with ``force_noise`` the bounds are not guaranteed: the
-        observation is clipped to them.
-        """
-        horizon = self.max_steps * self.dt
-        scales = self.scales.as_array()
-        kick = 0.0 if self.disturbances.impulse is None else abs(self.disturbances.impulse[0])
-        worst = np.zeros(4)
-        corners = self._corners()
-        for joint, target in corners:
-            worst = np.maximum(worst, worst_motion(joint, target, horizon, kick))
-        if self.disturbances.model_mismatch > 0.0:
-            ratios = [joint.b / joint.total_mass for joint, _ in corners]
-            shift = max(ratios) - min(ratios)
-            worst[0] += shift * worst[1]
-            worst[2] += shift * worst[3]
-        bound = np.ceil(1.05 * worst / scales + 1.0)
-        extras = []
-        if self.observe_parameters:
-            if self.target_range is not None:
-                extras.append(max(abs(self.target_range[0]), abs(self.target_range[1])) / abs(self.target))
-            extras += [1.0 + spread for spread in self.parameter_spread if spread > 0.0]
-        return np.concatenate([bound, np.ceil(np.asarray(extras, dtype=np.float64) * 100.0) / 100.0])
-
-    def _corners(self) -> list[tuple[ViscoElasticJoint, float]]:
-        """The corners of the box of simulated joints (randomised, widened by ``model_mismatch``), with each target."""
-        targets = [self.target] if self.target_range is None else list(self.target_range)
-        mismatch = self.disturbances.model_mismatch
-        if not any(self.parameter_spread[:3]) and mismatch == 0.0:  # d does not enter the bounds (damping only helps)
-            return [(self.joint, t) for t in targets]
-        ranges = [
-            ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch))
-            if spread > 0.0 or mismatch > 0.0
-            else (1.0,)
-            for spread in self.parameter_spread[:3]
-        ]
-        corners = []
-        for factors in itertools.product(*ranges):
-            joint = self.joint.scaled((*factors, 1.0))
-            corners += [(joint, t) for t in targets]
-        return corners
+        """Observation bounds from rest within the time limit (:func:`envs.rest_to_rest_limits.observation_bound`)."""
+        return observation_bound(self)
 
     # ------------------------------------------------------------------ episodes
     def sample_episode(self, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:

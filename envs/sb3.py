@@ -122,8 +122,6 @@ class VectorEnvAdapter(VecEnv):
 
 def make_sb3_vec_env(env_id: str, num_envs: int, **env_kwargs: Any) -> VectorEnvAdapter:
     """``gym.make_vec(env_id, ..., vectorization_mode="vector_entry_point")`` in same-step mode, adapted."""
-    import envs  # noqa: F401  (registers the ids)
-
     vector_env = gym.make_vec(
         env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", autoreset_mode="same_step", **env_kwargs
     )
