@@ -1,10 +1,12 @@
-"""The benchmark protocols: solve every preset, train the agents, evaluate everything, write result files.
+"""The benchmark's protocols: what a sweep solves, trains and evaluates, as jobs expanded from data.
 
-Every unit of work writes one JSON file under ``<results>/<protocol>/``; the report
-(:mod:`experiments.report`) is built from those files alone. A unit whose file is complete and valid
-(:mod:`experiments.result_files`) is not redone, so an interrupted sweep resumes where it stopped (a
-training run with a checkpoint but no result resumes from its checkpoint), and the files can be
-committed as they finish so that another machine picks up the rest.
+A protocol is data (``experiments/protocols.yml``, read with ``yaml.safe_load`` and checked by
+:mod:`experiments.protocol_schema`): which presets are solved, which rows of agents are trained
+(presets x algorithms x seeds, the searched and the guided rows), on what budget, and which tracks
+are scored. :func:`load_protocol` expands it into :class:`TrainingJob` and :class:`EvaluationJob`
+lists, taking problems, presets and algorithms from the registries (:data:`agents.problems.PROBLEMS`,
+:data:`agents.algorithms.ALGORITHMS`). The sweep that runs the jobs is
+:class:`experiments.orchestration.BenchmarkRun`; each unit writes one JSON file under ``<results>/<protocol>/``:
 
 - ``references/<env id>.json``: the optimum of a preset as its problem describes it
   (:meth:`agents.problems.Problem.reference`), sampled for the figures, and the evaluation of the
@@ -15,21 +17,29 @@ committed as they finish so that another machine picks up the rest.
   (:meth:`agents.problems.Problem.errata`: e.g. seed 000's "always three switchings" against a joint
   that needs five), for the report's "Errata of the papers";
 - ``agents/<env id>__<algo>__<seed>.json``: one trained agent: its config, budget, wall-clock time,
-  learning curve (score against the optimum) and final evaluation with its trajectory.
+  learning curve (score against the optimum) and final evaluation with its trajectory;
+- ``evaluations/<name>.json``: a policy or a trained agent scored on a track's episodes.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
+from pathlib import Path
 from typing import Any
 
-from agents.algorithms import ALGORITHMS, benchmarked
+from agents.algorithms import ALGORITHMS
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
 from agents.problems import PROBLEMS
+from agents.search import SEARCH_ALGORITHM, check_search
+from experiments.protocol_schema import HELD_OUT, PROTOCOLS_FILE, all_presets, protocol_names, read_protocols
 
-ALL_PRESETS = tuple(env_id for problem in PROBLEMS.values() for env_id in problem.presets)
+ALL_PRESETS = all_presets()
 """Every registered problem's presets, in the registry's order."""
+
+STEP_CAP = 50_000_000
+"""The step cap of a wall-clock-budgeted agent: far beyond what minutes reach, so that the clock ends the run."""
 
 
 @dataclass(frozen=True)
@@ -111,6 +121,8 @@ class Protocol:
     """Policies scored on the tracks' episode sets, after the training."""
     errata: tuple[str, ...] | None = None
     """The problems whose errata the protocol computes (``None``: every problem with a preset in ``presets``)."""
+    wall_clock: float | None = None
+    """Seconds of wall-clock per agent, the same for every algorithm (``None``: each agent's step budget)."""
 
     @property
     def errata_problems(self) -> tuple[str, ...]:
@@ -120,24 +132,37 @@ class Protocol:
         return tuple(name for name, problem in PROBLEMS.items() if set(problem.presets) & set(self.presets))
 
 
-FULL_WALL_CLOCK = 300.0
-"""Seconds of wall-clock per agent in the full protocol, the same for every algorithm and guided method (issue 13)."""
+def load_protocol(name: str, path: Path = PROTOCOLS_FILE) -> Protocol:
+    """The protocol ``name`` of the data file ``path``, checked against its schema and expanded into jobs."""
+    spec = read_protocols(path)[name]
+    wall_clock = None if spec["wall_clock"] is None else float(spec["wall_clock"])
+    training = tuple(job for row in spec["training"] for job in row_jobs(row, wall_clock))
+    track_training, evaluations = track_jobs(spec["tracks"], wall_clock) if "tracks" in spec else ((), ())
+    given: dict[str, Any] = {key: tuple(spec[key]) for key in ("curves", "errata") if key in spec}
+    if spec.get("presets", "all") != "all":
+        given["presets"] = tuple(spec["presets"])
+    return Protocol(
+        name,
+        training + track_training,
+        curve_points=spec["curve_points"],
+        evaluations=evaluations,
+        wall_clock=wall_clock,
+        **given,
+    )
 
-QUICK_WALL_CLOCK = 90.0
-"""Seconds of wall-clock per agent in the quick protocol (six agents, two at a time: under 10 minutes in all)."""
 
-STEP_CAP = 50_000_000
-"""The step cap of a wall-clock-budgeted agent: far beyond what minutes reach, so that the clock ends the run."""
+PROTOCOLS: dict[str, Callable[[], Protocol]] = {name: partial(load_protocol, name) for name in protocol_names()}
+"""Every protocol of the data file by name, each built when called."""
 
 
-def track_algorithms() -> tuple[str, ...]:
-    """The algorithms the tracks train: the benchmarked ones that are also ``on_tracks`` (:mod:`agents.algorithms`)."""
-    return tuple(spec.name for spec in benchmarked() if spec.on_tracks)
+def quick_protocol() -> Protocol:
+    """The README's main job (``quick`` in ``experiments/protocols.yml``)."""
+    return load_protocol("quick")
 
 
-def preset_algorithms() -> tuple[str, ...]:
-    """The algorithms trained on the fixed presets: every benchmarked one (PPO, SAC and the tuned TQC or CrossQ)."""
-    return tuple(spec.name for spec in benchmarked())
+def full_protocol() -> Protocol:
+    """Every preset x algorithm x 3 seeds, the searched and guided rows, the tracks (``full`` in the data file)."""
+    return load_protocol("full")
 
 
 def budgeted(env_id: str, algo: str, seed: int, wall_clock: float | None, **fields: Any) -> TrainingJob:
@@ -147,61 +172,108 @@ def budgeted(env_id: str, algo: str, seed: int, wall_clock: float | None, **fiel
     return TrainingJob(env_id, algo, seed, timesteps, spec.eval_freq, wall_clock_budget=wall_clock, **fields)
 
 
-def track_jobs(
-    episodes: dict[str, int], train: bool, wall_clock: float | None = None
-) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
-    """The generalisation and robustness tracks of every problem (issue 11).
+def algorithms(selector: list[str] | dict[str, list[str]]) -> tuple[str, ...]:
+    """A row's algorithms: a list of names, or ``{with: [flags]}``: every algorithm with all those flags, in table order."""
+    if isinstance(selector, dict):
+        return tuple(name for name, spec in ALGORITHMS.items() if all(getattr(spec, flag) for flag in selector["with"]))
+    return tuple(selector)
 
-    Generalisation: each randomised family of a problem, its reference policies on its held-out set
-    of ``episodes["generalisation"]`` episodes and, with ``train``, agents trained on the family
-    (3 seeds of each of :func:`track_algorithms`, the best model chosen on validation episodes), with
+
+def presets(selector: str | list[str]) -> tuple[str, ...]:
+    """A row's presets: ``all``, ``quick`` (each problem's quick presets) or a list of ids."""
+    if selector == "all":
+        return ALL_PRESETS
+    if selector == "quick":
+        return tuple(env_id for problem in PROBLEMS.values() for env_id in problem.quick_presets)
+    return tuple(selector)
+
+
+def row_jobs(row: dict[str, Any], wall_clock: float | None) -> tuple[TrainingJob, ...]:
+    """The agents of one training row of a protocol (in the order presets, then algorithms, then seeds)."""
+    seeds = tuple(row["seeds"])
+    if row["kind"] == "searched":
+        return search_jobs(wall_clock, seeds)
+    if row["kind"] == "guided":
+        return guided_jobs(wall_clock, seeds)
+    overrides = tuple(row.get("overrides", {}).items())
+    steps = {key: row[key] for key in ("timesteps", "eval_freq") if key in row}
+    return tuple(
+        replace(budgeted(env_id, algo, seed, wall_clock, overrides=overrides), **steps)
+        for env_id in presets(row["presets"])
+        for algo in algorithms(row["algorithms"])
+        for seed in seeds
+    )
+
+
+def track_jobs(tracks: dict[str, Any], wall_clock: float | None) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
+    """The generalisation and robustness tracks of every problem (issue 11), as a protocol's ``tracks`` give them.
+
+    Generalisation: each randomised family of a problem, its reference policies on its held-out set and,
+    with ``training``, agents trained on the family (the best model chosen on validation episodes), with
     their worst held-out episodes replayed. Robustness: each problem's quick presets under its default
-    disturbance: the open-loop and the feedback optimum, the agents trained without the disturbance and,
-    with ``train``, agents trained under it. ``wall_clock``: the agents' budget (``None``: their YAML steps).
+    disturbance: the open-loop and the feedback optimum, the ``agents`` trained without the disturbance and,
+    with ``training``, agents trained under it. ``wall_clock``: the agents' budget (``None``: their YAML steps).
     """
     training: list[TrainingJob] = []
     evaluations: list[EvaluationJob] = []
-    held_out = episodes["generalisation"]
     for problem in PROBLEMS.values():
-        for family in problem.families:
-            for policy in problem.track_policies["generalisation"]:
-                evaluations.append(
-                    EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
-                )
-            if train:
-                for algo in track_algorithms():
-                    for seed in (0, 1, 2):
-                        job = budgeted(family, algo, seed, wall_clock, eval_episodes=10)
-                        training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
-                        evaluations.append(
-                            EvaluationJob(
-                                f"{job.name}__worst", "generalisation", family, (), 3, HELD_OUT_SEED, agent=job.name, worst=3
-                            )
-                        )
-        if not problem.disturbance:
+        _generalisation(problem, tracks["generalisation"], wall_clock, training, evaluations)
+        if problem.disturbance:
+            _robustness(problem, tracks["robustness"], wall_clock, training, evaluations)
+    return tuple(training), tuple(evaluations)
+
+
+def _generalisation(
+    problem: Any, spec: dict[str, Any], wall_clock: float | None, training: list[TrainingJob], evaluations: list[EvaluationJob]
+) -> None:
+    """One problem's generalisation track, appended to ``training`` and ``evaluations``."""
+    held_out = HELD_OUT_EPISODES if spec["episodes"] == HELD_OUT else spec["episodes"]
+    train = spec.get("training")
+    for family in problem.families:
+        for policy in problem.track_policies["generalisation"]:
+            evaluations.append(
+                EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
+            )
+        if train is None:
             continue
-        disturbed = tuple(sorted(problem.disturbance.items()))
-        count = episodes["robustness"]
-        for env_id in problem.quick_presets:
-            for policy in problem.track_policies["robustness"]:
+        for algo in algorithms(train["algorithms"]):
+            for seed in train["seeds"]:
+                job = budgeted(family, algo, seed, wall_clock, eval_episodes=train["validation_episodes"])
+                training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+                worst = train["worst"]
                 evaluations.append(
                     EvaluationJob(
-                        f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy
+                        f"{job.name}__worst", "generalisation", family, (), worst, HELD_OUT_SEED, agent=job.name, worst=worst
                     )
                 )
-            seeds = (0, 1, 2) if train else (0,)
-            for algo in track_algorithms():
-                for seed in seeds:
-                    agent = budgeted(env_id, algo, seed, wall_clock).name
-                    evaluations.append(
-                        EvaluationJob(
-                            f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent
-                        )
-                    )
-                    if train:
-                        job = budgeted(env_id, algo, seed, wall_clock, eval_episodes=5, env_kwargs=disturbed)
-                        training.append(replace(job, test_episodes=count, test_seed=HELD_OUT_SEED, tag="disturbed"))
-    return tuple(training), tuple(evaluations)
+
+
+def _robustness(
+    problem: Any, spec: dict[str, Any], wall_clock: float | None, training: list[TrainingJob], evaluations: list[EvaluationJob]
+) -> None:
+    """One problem's robustness track (its quick presets under its default disturbance), appended to the lists."""
+    disturbed = tuple(sorted(problem.disturbance.items()))
+    count = spec["episodes"]
+    agents = spec.get("agents", {"algorithms": [], "seeds": []})
+    train = spec.get("training")
+    for env_id in problem.quick_presets:
+        for policy in problem.track_policies["robustness"]:
+            evaluations.append(
+                EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy)
+            )
+        for algo in algorithms(agents["algorithms"]):
+            for seed in agents["seeds"]:
+                agent = budgeted(env_id, algo, seed, wall_clock).name
+                evaluations.append(
+                    EvaluationJob(f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent)
+                )
+        if train is None:
+            continue
+        validation = train["validation_episodes"]
+        for algo in algorithms(train["algorithms"]):
+            for seed in train["seeds"]:
+                job = budgeted(env_id, algo, seed, wall_clock, eval_episodes=validation, env_kwargs=disturbed)
+                training.append(replace(job, test_episodes=count, test_seed=HELD_OUT_SEED, tag="disturbed"))
 
 
 def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
@@ -231,15 +303,13 @@ def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
     return tuple(jobs)
 
 
-def search_jobs(wall_clock: float, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
+def search_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
     """PPO followed by the output-layer search (pure RL) on the problems' searched presets, 3 seeds.
 
     :attr:`Problem.searched_presets` names them; :mod:`agents.search` is the search. Each unit gets the
     same wall-clock budget as every agent, RL and the search within it. The job holds every setting of
     the search (its defaults and the problem's), so that a changed default trains the unit again.
     """
-    from agents.search import SEARCH_ALGORITHM, check_search
-
     jobs = []
     for problem in PROBLEMS.values():
         unknown = sorted(set(problem.searched_presets) - set(problem.presets))
@@ -255,44 +325,3 @@ def search_jobs(wall_clock: float, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[
             for seed in seeds:
                 jobs.append(budgeted(env_id, SEARCH_ALGORITHM, seed, wall_clock, search=settings))
     return tuple(jobs)
-
-
-def quick_protocol() -> Protocol:
-    """The README's main job: every preset solved; each problem's quick presets x the benchmarked algorithms, small."""
-    # Every agent gets the same wall-clock, two at a time.
-    jobs = tuple(
-        budgeted(env_id, spec.name, 0, QUICK_WALL_CLOCK)
-        for problem in PROBLEMS.values()
-        for env_id in problem.quick_presets
-        for spec in benchmarked()
-        if spec.in_quick
-    )
-    # A slice of the tracks: the references on a few held-out and disturbed episodes, the quick agents disturbed.
-    _, evaluations = track_jobs({"generalisation": 10, "robustness": 2}, train=False)
-    return Protocol("quick", jobs, curve_points=100, evaluations=evaluations)
-
-
-def full_protocol() -> Protocol:
-    """Every preset x the benchmarked algorithms x 3 seeds, the searched PPO rows, the guided ones, the tracks.
-
-    PPO with the output-layer search on each problem's searched presets (:func:`search_jobs`), a guided method
-    per preset (:func:`guided_jobs`), 5 min per agent. Every agent, pure RL or guided, on a preset or on a
-    track, gets the same wall-clock budget (:data:`FULL_WALL_CLOCK`); with ``--jobs 2`` on two cores, about
-    7.5 hours in all.
-    """
-    algos = preset_algorithms()
-    seeds = (0, 1, 2)
-    jobs = tuple(budgeted(env_id, algo, seed, FULL_WALL_CLOCK) for env_id in ALL_PRESETS for algo in algos for seed in seeds)
-    tracks, evaluations = track_jobs({"generalisation": HELD_OUT_EPISODES, "robustness": 20}, True, FULL_WALL_CLOCK)
-    searched = search_jobs(FULL_WALL_CLOCK)
-    return Protocol("full", jobs + searched + guided_jobs(FULL_WALL_CLOCK) + tracks, curve_points=200, evaluations=evaluations)
-
-
-def smoke_protocol() -> Protocol:
-    """For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no Fig. 6 curve, no errata."""
-    tiny = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
-    jobs = tuple(TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", seed, 64, 32, overrides=tiny) for seed in (0, 1))
-    return Protocol("smoke", jobs, curve_points=0, presets=("VSAEnergyPumpingLinearT2-v0",), curves=(), errata=())
-
-
-PROTOCOLS: dict[str, Callable[[], Protocol]] = {"quick": quick_protocol, "full": full_protocol, "smoke": smoke_protocol}

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import pytest
+import yaml
 
 from experiments import benchmark as bench
 from experiments import orchestration, units
 from experiments.benchmark import Protocol, TrainingJob
 from experiments.cli import main
 from experiments.orchestration import BenchmarkRun
+from experiments.protocol_schema import PROTOCOLS_FILE, ProtocolError
 from experiments.report import build_report
 from experiments.result_files import _json_default
 
@@ -268,10 +271,10 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     }
     assert len({job.name for job in protocol.training}) == len(protocol.training)
     # one wall-clock budget for every agent, pure RL or guided, on a preset or a track; the step cap never binds
-    assert {job.wall_clock_budget for job in protocol.training} == {bench.FULL_WALL_CLOCK}
+    assert {job.wall_clock_budget for job in protocol.training} == {protocol.wall_clock}
     assert all(job.timesteps == bench.STEP_CAP for job in protocol.training)
-    assert bench.FULL_WALL_CLOCK <= 600  # at most 10 minutes per agent (issue 13)
-    hours = len(protocol.training) * bench.FULL_WALL_CLOCK / 2 / 3600  # two at a time
+    assert protocol.wall_clock <= 600  # at most 10 minutes per agent (issue 13)
+    hours = len(protocol.training) * protocol.wall_clock / 2 / 3600  # two at a time
     assert hours <= 8.0
     assert all(job.test_episodes == 100 for job in tracks if not job.tag)  # a family's held-out set
     quick = bench.quick_protocol()
@@ -281,8 +284,8 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
         "VSAThrowingLinearT2-v0",
     }
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
-    assert {job.wall_clock_budget for job in quick.training} == {bench.QUICK_WALL_CLOCK}
-    assert len(quick.training) * bench.QUICK_WALL_CLOCK / 2 <= 6 * 60  # training leaves minutes for the rest
+    assert {job.wall_clock_budget for job in quick.training} == {quick.wall_clock}
+    assert len(quick.training) * quick.wall_clock / 2 <= 6 * 60  # training leaves minutes for the rest
 
 
 TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
@@ -440,7 +443,7 @@ def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
     tqc = [job for job in protocol.training if job.algo == "tqc"]
     assert {(job.env_id, job.seed) for job in tqc} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
     assert not any(job.tag or job.guided for job in tqc)  # neither the tracks nor the guided rows
-    assert len(protocol.training) * bench.FULL_WALL_CLOCK / 2 / 3600 <= 8.0  # still within the issue's 8 hours
+    assert len(protocol.training) * protocol.wall_clock / 2 / 3600 <= 8.0  # still within the issue's 8 hours
     assert {job.algo for job in bench.quick_protocol().training} == {"ppo", "sac"}  # the quick job keeps its 10 minutes
 
 
@@ -548,7 +551,7 @@ def test_the_full_protocol_adds_a_searched_ppo_row_on_each_problems_searched_pre
     }
     assert searched and all(job.algo == "ppo" and not job.guided and not job.tag for job in searched)  # pure RL
     assert all(job.name.endswith("__search") for job in searched)
-    assert all(job.wall_clock_budget == bench.FULL_WALL_CLOCK for job in searched)  # the budget of every agent
+    assert all(job.wall_clock_budget == protocol.wall_clock for job in searched)  # the budget of every agent
     assert all(set(dict(job.search)) == set(SEARCH_DEFAULTS) for job in searched)  # every setting is in the job
     # the plain PPO units of the same presets are still there, under their own names
     names = {job.name for job in protocol.training}
@@ -620,3 +623,128 @@ def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, caps
 
     header = readme_table(load_results(results / "tiny")).splitlines()[0]
     assert header.index("| PPO |") < header.index("| PPO + output-layer search |")
+
+
+# ---------------------------------------------------------------------- the protocols as data
+FROZEN_JOBS = Path(__file__).parent / "data" / "protocol_jobs_before_data.json"
+
+
+def test_the_protocols_data_expands_to_exactly_the_jobs_the_code_it_replaced_built():
+    """Every protocol of ``experiments/protocols.yml`` expands to the jobs the protocols written as code built.
+
+    ``tests/data/protocol_jobs_before_data.json`` is the OLD code's output, not the new code's: it was
+    generated once from ``experiments/benchmark.py`` as committed at 04d0db1 (before the protocols became
+    data), run from a temporary worktree of that commit (``git worktree add /tmp/old-bench 04d0db1``,
+    ``PYTHONPATH=/tmp/old-bench``), each job written as its ``repr`` (so a tuple that became a list, or an
+    int that became a float, differs). It is an independent reference: the jobs, their order and every
+    field, which the fingerprints of the result files are made of.
+    """
+    frozen = json.loads(FROZEN_JOBS.read_text())
+    assert list(bench.PROTOCOLS) == list(frozen)
+    for name, expected in frozen.items():
+        protocol = bench.PROTOCOLS[name]()
+        assert protocol.name == expected["name"]
+        assert protocol.curve_points == expected["curve_points"]
+        assert list(protocol.presets) == expected["presets"]
+        assert list(protocol.curves) == expected["curves"]
+        assert list(protocol.errata_problems) == expected["errata_problems"]
+        assert [repr(job) for job in protocol.training] == expected["training"], name
+        assert [repr(job) for job in protocol.evaluations] == expected["evaluations"], name
+
+
+def _protocols_file(tmp_path: Path, edit) -> Path:
+    """A copy of the protocols' data file with ``edit`` applied to its parsed content."""
+    data = yaml.safe_load(PROTOCOLS_FILE.read_text())
+    edit(data)
+    path = tmp_path / "protocols.yml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _set(*keys_and_value):
+    *keys, value = keys_and_value
+
+    def edit(data):
+        for key in keys[:-1]:
+            data = data[key]
+        data[keys[-1]] = value
+
+    return edit
+
+
+def _delete(*keys):
+    def edit(data):
+        for key in keys[:-1]:
+            data = data[key]
+        del data[keys[-1]]
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            _set("full", "training", 0, "seeds", "x"),
+            "full.training[0].seeds must be a non-empty list of integers >= 0, got 'x",
+        ),
+        (_set("full", "training", 0, "seeds", [0, -1]), "full.training[0].seeds must be a non-empty list of integers >= 0"),
+        (_set("full", "training", 0, "seedz", [0]), "full.training[0].seedz is not a key here"),
+        (_delete("full", "curve_points"), "full.curve_points is missing"),
+        (_set("full", "curve_points", 2.5), "full.curve_points must be an integer >= 0, got 2.5"),
+        (_set("quick", "wall_clock", -90), "quick.wall_clock must be a number of seconds > 0 or null, got -90"),
+        (_set("quick", "wall_clock", "90"), "quick.wall_clock must be a number of seconds > 0 or null, got '90'"),
+        (_set("smoke", "training", 0, "algorithms", ["nope"]), "smoke.training[0].algorithms names 'nope', not one of"),
+        (_set("quick", "training", 0, "algorithms", {"with": ["fast"]}), "quick.training[0].algorithms.with names 'fast'"),
+        (_set("smoke", "training", 0, "presets", ["NoSuchPreset-v0"]), "smoke.training[0].presets names 'NoSuchPreset-v0'"),
+        (_set("smoke", "presets", "some"), "smoke.presets must be all or a list of presets, got 'some'"),
+        (_set("smoke", "errata", ["no-problem"]), "smoke.errata names 'no-problem', not one of"),
+        (_set("full", "training", 1, "kind", "other"), "full.training[1].kind must be one of presets, searched, guided"),
+        (_set("full", "tracks", "robustness", "episodes", "held_out"), "full.tracks.robustness.episodes must be an integer"),
+        (_delete("full", "tracks", "generalisation", "training", "worst"), "full.tracks.generalisation.training.worst is"),
+        (_set("smoke", "training", 0, "overrides", [1, 2]), "smoke.training[0].overrides must map hyperparameters to values"),
+        (_set("smoke", "training", "rows"), "smoke.training must be a list of rows"),
+    ],
+)
+def test_a_protocol_off_its_schema_is_one_error_naming_the_key(tmp_path, edit, message):
+    path = _protocols_file(tmp_path, edit)
+    name = next(name for name in ("full", "quick", "smoke") if f"{name}." in message)
+    with pytest.raises(ProtocolError) as error:
+        bench.load_protocol(name, path)
+    assert str(error.value) == f"{path}: {message}" or str(error.value).startswith(f"{path}: {message}")
+    assert "\n" not in str(error.value)
+
+
+def test_a_protocols_file_that_is_not_a_mapping_of_protocols_is_refused(tmp_path):
+    path = tmp_path / "protocols.yml"
+    path.write_text("- quick\n- full\n")
+    with pytest.raises(ProtocolError, match=r"the file must map protocol names to protocols, got list"):
+        bench.load_protocol("quick", path)
+    path.write_text("!!python/object/apply:os.system ['true']\n")  # data, never code: safe_load refuses it
+    with pytest.raises(ProtocolError, match=r"the file cannot be read as YAML"):
+        bench.load_protocol("quick", path)
+
+
+def test_the_protocols_jobs_follow_their_data(tmp_path):
+    """A changed row changes the jobs: the data, not code, says which agents a protocol trains."""
+    path = _protocols_file(tmp_path, _set("smoke", "training", 0, "seeds", [3, 4, 5]))
+    assert [job.seed for job in bench.load_protocol("smoke", path).training] == [3, 4, 5]
+    path = _protocols_file(tmp_path, _set("quick", "wall_clock", 45.0))
+    assert {job.wall_clock_budget for job in bench.load_protocol("quick", path).training} == {45.0}
+    path = _protocols_file(tmp_path, _set("full", "tracks", "robustness", "training", "validation_episodes", 7))
+    disturbed = [job for job in bench.load_protocol("full", path).training if job.tag == "disturbed"]
+    assert disturbed and {job.eval_episodes for job in disturbed} == {7}
+
+
+def test_the_generic_benchmark_code_names_no_problem_preset_or_algorithm():
+    """Problems, presets and algorithms come from the registries or the protocols' data, not from the code."""
+    from agents.algorithms import ALGORITHMS
+    from agents.problems import PROBLEMS
+
+    names = {*ALGORITHMS, *PROBLEMS, *bench.ALL_PRESETS, *(f for p in PROBLEMS.values() for f in p.families)}
+    root = Path(bench.__file__).parent
+    modules = ["benchmark.py", "protocol_schema.py", "units.py", "orchestration.py", "ray_cluster.py", "result_files.py"]
+    for module in modules:
+        text = (root / module).read_text()
+        found = sorted(name for name in names if re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text))
+        assert not found, f"experiments/{module} names {found}"
