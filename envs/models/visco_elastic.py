@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
+from envs.models.oscillator import oscillator_transition
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -45,14 +46,6 @@ EigenvalueCase = Literal["real-distinct", "coincident", "complex"]
 
 PARAMETER_NAMES: tuple[str, ...] = ("m", "b", "k", "d", "u_max")
 """The parameters of :class:`ViscoElasticJoint`, in the order of its fields (and of ``info["parameters"]``)."""
-
-# Below this |kappa * t| the hyperbolic/trigonometric closed forms lose accuracy to cancellation;
-# the power series in z = kappa^2 t^2 is used instead (it converges quickly for |z| < 1).
-_SERIES_TERMS = 20
-# Below this omega * t the integral of the impulse response is taken from its Taylor series:
-# the closed form (1 - Phi_11) / omega^2 would cancel catastrophically.
-_SMALL_OMEGA_T = 0.05
-_TAYLOR_TERMS = 48
 
 
 @dataclass(frozen=True)
@@ -260,7 +253,7 @@ class ViscoElasticJoint:
         t = np.asarray(times, dtype=np.float64)
         if not np.all(np.isfinite(t)) or np.any(t < 0.0):
             raise ValueError("times must be finite and >= 0")
-        osc11, osc12, osc21, osc22, impulse_integral = self._oscillator_transition(t)
+        osc11, osc12, osc21, osc22, impulse_integral = oscillator_transition(self.damping_rate, self.natural_frequency, t)
         phi = np.zeros((*t.shape, 4, 4))
         phi[..., 0, 0] = 1.0
         phi[..., 0, 2] = t
@@ -286,7 +279,7 @@ class ViscoElasticJoint:
         samples on a fine grid.
         """
         t = np.asarray(times, dtype=np.float64)
-        _, osc12, _, osc22, _ = self._oscillator_transition(t, with_integral=False)
+        _, osc12, _, osc22, _ = oscillator_transition(self.damping_rate, self.natural_frequency, t, with_integral=False)
         rigid_gain = self.u_max / self.total_mass
         response = np.empty((*t.shape, 4))
         response[..., 0] = rigid_gain * t
@@ -349,103 +342,6 @@ class ViscoElasticJoint:
         arc = np.clip(np.searchsorted(breakpoints, times, side="right") - 1, 0, breakpoints.size - 1)
         phi, gamma = self.transition(times - breakpoints[arc])
         return np.einsum("nij,nj->ni", phi, arc_states[arc]) + gamma * controls[arc, None]
-
-    # ------------------------------------------------------------------ the damped oscillator
-    def _oscillator_transition(self, t: FloatArray, with_integral: bool = True) -> tuple[FloatArray, ...]:
-        r"""Closed-form :math:`e^{A_\phi t}` of the deflection and :math:`\int_0^t h`, vectorised.
-
-        For :math:`\ddot\phi + 2\zeta\dot\phi + \omega^2\phi = 0`, with :math:`\kappa^2 = \zeta^2 -
-        \omega^2`, :math:`C = \cosh\kappa t`, :math:`S = \sinh(\kappa t)/\kappa` and
-        :math:`E = e^{-\zeta t}`:
-        :math:`\Phi_{11} = E(C + \zeta S)`, :math:`\Phi_{12} = E S = h(t)` (the impulse response),
-        :math:`\Phi_{21} = -\omega^2 E S`, :math:`\Phi_{22} = E(C - \zeta S)`, and
-        :math:`\int_0^t h = (1 - \Phi_{11})/\omega^2`. Three regimes keep every entry accurate:
-        two decaying exponentials when :math:`\kappa t \ge 1` (overdamped; no overflow, no
-        cancellation), sines and cosines when :math:`i\kappa t \ge 1` (underdamped), and the power
-        series in :math:`z = \kappa^2 t^2` in between (near-critical and short times). The integral
-        of :math:`h` comes from its Taylor series where :math:`\omega t` is small; ``with_integral=False``
-        skips it (the switching function needs only :math:`e^{At}B`) and returns zeros in its place.
-        """
-        shape = t.shape
-        t = t.reshape(-1)
-        zeta, omega = self.damping_rate, self.natural_frequency
-        omega2 = omega * omega
-        kappa2 = (zeta - omega) * (zeta + omega)
-        z = kappa2 * t * t
-        p11 = np.empty_like(t)
-        p12 = np.empty_like(t)
-        p22 = np.empty_like(t)
-        integral = np.empty_like(t)
-
-        over = z >= 1.0
-        if np.any(over):
-            kappa = math.sqrt(kappa2)
-            fast = zeta + kappa
-            slow = omega2 / fast  # = zeta - kappa without cancellation
-            tt = t[over]
-            e_slow, e_fast = np.exp(-slow * tt), np.exp(-fast * tt)
-            width = fast - slow
-            p11[over] = (fast * e_slow - slow * e_fast) / width
-            p12[over] = (e_slow - e_fast) / width
-            p22[over] = (fast * e_fast - slow * e_slow) / width
-            integral[over] = (-np.expm1(-slow * tt) / slow + np.expm1(-fast * tt) / fast) / width
-
-        under = z <= -1.0
-        if np.any(under):
-            beta = math.sqrt(-kappa2)
-            tt = t[under]
-            decay = np.exp(-zeta * tt)
-            cosine, sine = np.cos(beta * tt), np.sin(beta * tt) / beta
-            p11[under] = decay * (cosine + zeta * sine)
-            p12[under] = decay * sine
-            p22[under] = decay * (cosine - zeta * sine)
-            integral[under] = (1.0 - p11[under]) / omega2
-
-        near = ~(over | under)
-        if np.any(near):
-            tt = t[near]
-            zz = z[near]
-            # C = sum z^n / (2n)!, S / t = sum z^n / (2n+1)!, by Horner from the highest term.
-            cosh_series = np.ones_like(zz)
-            sinh_series = np.ones_like(zz)
-            for n in range(_SERIES_TERMS, 0, -1):
-                cosh_series = 1.0 + zz * cosh_series / ((2 * n) * (2 * n - 1))
-                sinh_series = 1.0 + zz * sinh_series / ((2 * n + 1) * (2 * n))
-            decay = np.exp(-zeta * tt)
-            s_term = decay * tt * sinh_series
-            c_term = decay * cosh_series
-            p11[near] = c_term + zeta * s_term
-            p12[near] = s_term
-            p22[near] = c_term - zeta * s_term
-            integral[near] = (1.0 - p11[near]) / omega2
-
-        # Only in the near-critical regime can omega*t be small with zeta*t bounded (zeta*t < 1.01
-        # there), which is where the Taylor series converges without cancellation.
-        small = near & (omega * t < _SMALL_OMEGA_T)
-        if not with_integral:
-            integral_values = np.zeros_like(t)
-            return tuple(a.reshape(shape) for a in (p11, p12, -omega2 * p12, p22, integral_values))
-        if np.any(small):
-            integral[small] = _impulse_integral_taylor(t[small], zeta, omega2)
-        return tuple(a.reshape(shape) for a in (p11, p12, -omega2 * p12, p22, integral))
-
-
-def _impulse_integral_taylor(t: FloatArray, zeta: float, omega2: float) -> FloatArray:
-    r"""Taylor series of :math:`\int_0^t h` with :math:`h'' + 2\zeta h' + \omega^2 h = 0`, :math:`h(0)=0`, :math:`h'(0)=1`.
-
-    Used only where :math:`\omega t` is small. The coefficients :math:`c_n` of
-    :math:`h(s) = \sum c_n s^n` follow :math:`c_{n+2} = -(2\zeta(n+1)c_{n+1} + \omega^2 c_n)/((n+2)(n+1))`;
-    the terms are scaled by powers of ``t`` as they are generated, so nothing overflows.
-    """
-    # a_n = c_n t^n; then int_0^t h = sum a_n t / (n + 1).
-    previous = np.zeros_like(t)  # a_0
-    current = t.copy()  # a_1
-    total = current * t / 2.0
-    for n in range(0, _TAYLOR_TERMS):
-        following = -(2.0 * zeta * (n + 1) * current * t + omega2 * previous * t * t) / ((n + 2) * (n + 1))
-        total += following * t / (n + 3)
-        previous, current = current, following
-    return total
 
 
 class ZohCoefficients(NamedTuple):
