@@ -30,26 +30,13 @@ def finite_step_violation(joint: ViscoElasticJoint, dt: float) -> str | None:
 
     These are the limits of the model itself; the solvers of :mod:`optimal` add their own of precision.
     """
-    limit, tiny, huge = validation.SQUARE_LIMIT, validation.FLOAT_TINY, validation.FLOAT_MAX
+    reason = _derived_violation(joint)
+    if reason is not None:
+        return reason
+    limit, tiny = validation.SQUARE_LIMIT, validation.FLOAT_TINY
     m, b, k, d, u_max = joint.m, joint.b, joint.k, joint.d, joint.u_max
     total = m + b
-    if not total <= huge:
-        return f"the total mass m + b = {total:.3g} kg overflows"
     reduced = m * b / total
-    if not tiny <= reduced <= huge:
-        return (
-            f"the reduced mass m b / (m + b) = {reduced:.3g} kg is not a normal double "
-            f"(it lies outside [{tiny:.3g}, {huge:.3g}])"
-        )
-    derived = {
-        "the squared natural frequency omega^2 = k (m + b) / (m b)": (k / reduced, "1/s^2"),
-        "the rigid-body gain u_max / (m + b)": (u_max / total, "m/s^2"),
-        "the deflection gain u_max / b": (u_max / b, "m/s^2"),
-        "the static deflection u_max m / ((m + b) k)": (u_max * m / (total * k), "m"),
-    }
-    for name, (value, unit) in derived.items():
-        if not tiny <= value <= huge:
-            return f"{name} = {value:.3g} {unit} is not a normal double (it lies outside [{tiny:.3g}, {huge:.3g}])"
     zeta = d / (2.0 * reduced)
     omega = math.sqrt(k / reduced)
     rates = zeta + omega
@@ -70,4 +57,29 @@ def finite_step_violation(joint: ViscoElasticJoint, dt: float) -> str | None:
         return (
             f"the exact transition over dt = {dt:.3g} s is not finite (its input gain u_max dt^2 / (2 (m + b)) = {gain:.3g} m)"
         )
+    return None
+
+
+def _derived_violation(joint: ViscoElasticJoint) -> str | None:
+    """Check 1 of :func:`finite_step_violation`: the derived masses, gains and static deflection are normal doubles."""
+    tiny, huge = validation.FLOAT_TINY, validation.FLOAT_MAX
+    m, b, k, u_max = joint.m, joint.b, joint.k, joint.u_max
+    total = m + b
+    if not total <= huge:
+        return f"the total mass m + b = {total:.3g} kg overflows"
+    reduced = m * b / total
+    if not tiny <= reduced <= huge:
+        return (
+            f"the reduced mass m b / (m + b) = {reduced:.3g} kg is not a normal double "
+            f"(it lies outside [{tiny:.3g}, {huge:.3g}])"
+        )
+    derived = {
+        "the squared natural frequency omega^2 = k (m + b) / (m b)": (k / reduced, "1/s^2"),
+        "the rigid-body gain u_max / (m + b)": (u_max / total, "m/s^2"),
+        "the deflection gain u_max / b": (u_max / b, "m/s^2"),
+        "the static deflection u_max m / ((m + b) k)": (u_max * m / (total * k), "m"),
+    }
+    for name, (value, unit) in derived.items():
+        if not tiny <= value <= huge:
+            return f"{name} = {value:.3g} {unit} is not a normal double (it lies outside [{tiny:.3g}, {huge:.3g}])"
     return None

@@ -61,6 +61,25 @@ def finite_step_violation(
                 f"the squared frequency {name} / inertia = {squared_frequency:.3g} is not a normal double "
                 f"(outside [{tiny:.3g}, {huge:.3g}]); the step divides by its root"
             )
+    bound = _energy_bound(joint, dt, stiff_energy, torque, horizon)
+    if not (
+        bound <= huge / 4.0
+        and (exponent + 1) * (bound / soft_constant) <= huge / 2.0
+        and 2.0 * (bound / inertia) <= huge / 2.0
+    ):
+        return (
+            f"the energy the steps can reach, {bound:.3g} J from the start (phi, phi') = "
+            f"({deflection:.3g} rad, {rate:.3g} rad/s), makes phi^{exponent + 1} or phi'^2 overflow "
+            f"(at most {huge / 4.0:.3g} J, {huge / 2.0:.3g} for (n + 1) E / k_soft and 2 E / inertia)"
+        )
+    return _phase_violation(joint, dt, bound)
+
+
+def _energy_bound(joint: VariableStiffnessJoint, dt: float, stiff_energy: float, torque: float, horizon: float) -> float:
+    r"""The energy :math:`E^*` the steps can reach (J), bounded as :func:`finite_step_violation` says (power springs)."""
+    huge, inertia = validation.FLOAT_MAX, joint.inertia
+    soft_constant, stiff_constant = joint.soft.coefficient, joint.stiff.coefficient  # type: ignore[attr-defined]
+    exponent = joint.soft.exponent  # type: ignore[attr-defined]
     ratio = stiff_constant / soft_constant
     energy = stiff_energy
     if torque > 0.0:
@@ -78,16 +97,14 @@ def finite_step_violation(
             bound = episode_bound  # every step of the episode, not just the first
         else:
             bound = min(bound, episode_bound)
-    if not (
-        bound <= huge / 4.0
-        and (exponent + 1) * (bound / soft_constant) <= huge / 2.0
-        and 2.0 * (bound / inertia) <= huge / 2.0
-    ):
-        return (
-            f"the energy the steps can reach, {bound:.3g} J from the start (phi, phi') = "
-            f"({deflection:.3g} rad, {rate:.3g} rad/s), makes phi^{exponent + 1} or phi'^2 overflow "
-            f"(at most {huge / 4.0:.3g} J, {huge / 2.0:.3g} for (n + 1) E / k_soft and 2 E / inertia)"
-        )
+    return bound
+
+
+def _phase_violation(joint: VariableStiffnessJoint, dt: float, bound: float) -> str | None:
+    """Check 3 of :func:`finite_step_violation`: the phase of one step at the energy ``bound`` (J)."""
+    huge, inertia = validation.FLOAT_MAX, joint.inertia
+    soft_constant, stiff_constant = joint.soft.coefficient, joint.stiff.coefficient  # type: ignore[attr-defined]
+    exponent = joint.soft.exponent  # type: ignore[attr-defined]
     frequency = math.sqrt(stiff_constant / inertia)
     if exponent > 1:
         frequency *= (4.0 * bound / soft_constant) ** 0.25
