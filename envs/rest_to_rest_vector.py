@@ -83,6 +83,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         self._extras32 = self._extras.astype(np.float32)
         self._own_joints = False  # whether copies have joints other than the nominal one
         self._rngs: list[np.random.Generator] | None = None  # one per copy, seeded by reset(seed=...)
+        self._normals: tuple[list[Any], list[Any]] | None = None  # (the rngs, their bound standard_normal)
         disturbances = task.disturbances
         self._disturbed = disturbances.active
         self._noise = disturbances.force_noise
@@ -166,6 +167,13 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             infos["disturbance_force_noise"] = np.zeros(self.num_envs)
             infos["disturbance_impulse"] = np.zeros(self.num_envs, dtype=bool)
         return observations, infos
+
+    def _copy_normals(self) -> list[Any]:
+        """Each copy's ``standard_normal``, bound once per set of generators (one scalar draw each, as the single env)."""
+        rngs = self._copy_rngs()
+        if self._normals is None or self._normals[0] is not rngs:
+            self._normals = (rngs, [rng.standard_normal for rng in rngs])
+        return self._normals[1]
 
     def _copy_rngs(self) -> list[np.random.Generator]:
         if self._rngs is None:
@@ -298,11 +306,13 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         """
         skip = self._autoreset if self._next_step and self._restart_pending else None
         if self._noise > 0.0:
-            draws = np.zeros(self.num_envs)
-            rngs = self._copy_rngs()
-            for i in range(self.num_envs):
-                if skip is None or not skip[i]:
-                    draws[i] = rngs[i].standard_normal()
+            normals = self._copy_normals()
+            if skip is None:
+                draws = np.array([normal() for normal in normals])
+            else:
+                draws = np.array(
+                    [0.0 if skipped else normal() for normal, skipped in zip(normals, skip.tolist(), strict=True)]
+                )
             noise = self._noise * draws
             u = u + noise
             self._force_noise = noise * self._u_max
