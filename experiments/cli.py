@@ -1,9 +1,11 @@
 """The ``ejgym`` command line.
 
-Each subcommand lives in its own module under :mod:`experiments.commands` and adds itself with
-``register(subparsers)``; ``solve`` and ``bench`` group one module per task. A ``ValueError`` raised
-by the library (a bad parameter) is printed as one line and the command exits with status 2; Ctrl-C
-prints one line saying what was saved and exits with status 130 (143 for ``SIGTERM`` of a benchmark).
+Each subcommand lives in its own module under :mod:`experiments.commands`, found there (not listed
+here): a module with ``register(subparsers)`` adds itself, at the top level or, when its ``PARENT``
+names a group (``solve``, ``bench``, ``diagnose``), below that group, where a task's command is named
+after its problem. A ``ValueError`` raised by the library (a bad parameter) is printed as one line and
+the command exits with status 2; Ctrl-C prints one line saying what was saved and exits with status 130
+(143 for ``SIGTERM`` of a benchmark).
 """
 
 from __future__ import annotations
@@ -11,36 +13,56 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import pkgutil
 import re
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 from typing import Any, NoReturn
 
-# (parent command or None for a top-level one, module under experiments.commands)
-_COMMANDS: tuple[tuple[str | None, str], ...] = (
-    ("solve", "solve_rest_to_rest"),
-    ("solve", "solve_energy_pumping"),
-    ("bench", "bench_envs"),
-    ("bench", "bench_rest_to_rest"),
-    ("bench", "bench_energy_pumping"),
-    ("diagnose", "diagnose_rest_to_rest"),
-    (None, "train"),
-    (None, "evaluate"),
-    (None, "benchmark"),
-    (None, "report"),
-    (None, "tune"),
-)
+import experiments.commands
+from agents.problems import PROBLEMS
+
+_COMMANDS: tuple[str, ...] = tuple(sorted(info.name for info in pkgutil.iter_modules(experiments.commands.__path__)))
+"""The modules of :mod:`experiments.commands` (this package's own code); those without ``register`` are helpers."""
 
 _GROUPS = {
-    "solve": "compute the optimal solution of a task (rest-to-rest: certified; VSA: checked), print it as text or JSON",
+    "solve": "compute the optimal solution of a task (certified or checked, as its command says), print it as text or JSON",
     "bench": "measure speed side by side (environments, solvers) and print JSON",
     "diagnose": "explain where a trained agent's scored episode falls short of the optimum, per task, and print JSON",
 }
+"""The groups of subcommands with their help texts, in the order of ``ejgym --help``."""
+
+_TOP_LEVEL = ("train", "evaluate", "benchmark", "report", "tune")
+"""The order of the top-level commands in ``ejgym --help`` after the groups (one not named here comes last)."""
 
 
-def _load(module: str):  # type: ignore[no-untyped-def]
-    # Every listed command exists: a missing module is a packaging error, not a command to hide.
+def _load(module: str) -> ModuleType:
+    # Every found command exists: a module that does not import is a packaging error, not a command to hide.
     return importlib.import_module(f"experiments.commands.{module}")
+
+
+def _order(name: str, module: ModuleType) -> tuple[int, int, str]:
+    """Where the command of module ``name`` goes in ``ejgym --help``.
+
+    The groups first, then the top-level commands; in a group, the commands that are no problem's, then
+    those of the problems in the registry's order.
+    """
+    parent = getattr(module, "PARENT", None)
+    if parent is None:
+        return len(_GROUPS), _TOP_LEVEL.index(name) if name in _TOP_LEVEL else len(_TOP_LEVEL), name
+    if parent not in _GROUPS:
+        raise ValueError(f"experiments.commands.{name}: PARENT must be None or one of {', '.join(_GROUPS)}, got {parent!r}")
+    target = name.removeprefix(f"{parent}_").replace("_", "-")  # the module <parent>_<name> adds `ejgym <parent> <name>`
+    problems = list(PROBLEMS)
+    return list(_GROUPS).index(parent), 1 + problems.index(target) if target in problems else 0, name
+
+
+def _commands() -> list[ModuleType]:
+    """The command modules (those with ``register``), in the order of ``ejgym --help``."""
+    modules = {name: _load(name) for name in _COMMANDS}
+    found = [(name, module) for name, module in modules.items() if hasattr(module, "register")]
+    return [module for name, module in sorted(found, key=lambda item: _order(*item))]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -58,18 +80,18 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ejgym`` with every available subcommand."""
+    tasks = "; ".join(problem.title for problem in PROBLEMS.values())
     parser = OneLineParser(
         prog="ejgym",
         description=(
-            "elastic-joint-gym: Gymnasium environments of compliant robot joints (seed 000: time-optimal "
-            "rest-to-rest of a visco-elastic joint; seed 001: energy pumping in a variable-stiffness "
-            "actuator), their certified optimal solutions, and RL agents scored against them."
+            f"elastic-joint-gym: Gymnasium environments of compliant robot joints ({tasks}), their optimal "
+            "solutions, and RL agents scored against them."
         ),
     )
     top = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     groups: dict[str, argparse._SubParsersAction] = {}
-    for parent, name in _COMMANDS:
-        module = _load(name)
+    for module in _commands():
+        parent = getattr(module, "PARENT", None)
         if parent is None:
             module.register(top)
             continue

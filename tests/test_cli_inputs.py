@@ -211,7 +211,7 @@ def test_help_texts_say_that_model_files_are_pickles(capsys):
 def test_an_unknown_command_module_is_an_error_not_hidden(monkeypatch):
     from experiments import cli
 
-    monkeypatch.setattr(cli, "_COMMANDS", (*cli._COMMANDS, (None, "no_such_command_module")))
+    monkeypatch.setattr(cli, "_COMMANDS", (*cli._COMMANDS, "no_such_command_module"))
     with pytest.raises(ModuleNotFoundError):
         cli.build_parser()
 

@@ -16,6 +16,9 @@ from experiments.commands.solve_energy_pumping import MAX_CURVE_POINTS
 from experiments.machine import machine_info
 from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect, solve_pumping
 
+PARENT = "bench"
+"""Below ``ejgym bench`` (:mod:`experiments.cli` finds it here)."""
+
 DESCRIPTION = (
     "Time the indirect solver of seed 001 (optimal.vsa) for the presets of Sect. 4.4 beside the direct method "
     "(optimal.vsa.direct) in one run: the median time of one solve over final times spread on (0, 4] s (target "

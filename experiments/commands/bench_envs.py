@@ -16,6 +16,9 @@ import envs  # noqa: F401  (registers the ids)
 from experiments.commands.arguments import integer
 from experiments.machine import machine_info
 
+PARENT = "bench"
+"""Below ``ejgym bench`` (:mod:`experiments.cli` finds it here)."""
+
 VECTOR_COPIES = 1024
 MAX_SINGLE_STEPS = 1_000_000
 """Most steps per round through ``gym.make`` (their actions are drawn beforehand, about 100 bytes each)."""

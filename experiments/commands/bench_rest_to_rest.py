@@ -18,6 +18,9 @@ from experiments.commands.arguments import SEED_MAX, integer, real
 from experiments.machine import machine_info
 from optimal.rest_to_rest import RestToRestFeedback, RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
+PARENT = "bench"
+"""Below ``ejgym bench`` (:mod:`experiments.cli` finds it here)."""
+
 DESCRIPTION = (
     "Median wall-clock time of a certified solve of the paper's cases A, B, C (seed 000, Sect. V) measured side by "
     "side with the direct method (the LP of optimal.rest_to_rest.discrete on a fine grid with a tight goal box), their ratio "

@@ -10,6 +10,9 @@ from typing import Any
 
 from experiments.commands.arguments import integer, path
 
+PARENT = "diagnose"
+"""Below ``ejgym diagnose`` (:mod:`experiments.cli` finds it here)."""
+
 DESCRIPTION = (
     "For each agent result file of the rest-to-rest task (results/<protocol>/agents/*.json), replay its scored "
     "episode's recorded decision states through the exact discrete-time optimum: at decision k, k * hold + N*(x_k) "

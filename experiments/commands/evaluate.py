@@ -10,6 +10,9 @@ from agents.reference import all_policy_names, policy_help
 from experiments.commands.arguments import SEED_MAX, integer, path
 from experiments.commands.train import parse_kwargs
 
+PARENT = None
+"""A top-level command (:mod:`experiments.cli` finds it here)."""
+
 MAX_EPISODES = 10_000
 """Most episodes of one evaluation (each is recorded, with its trajectory, in the answer)."""
 

@@ -8,6 +8,9 @@ from pathlib import Path
 
 from experiments.commands.arguments import folder, path
 
+PARENT = None
+"""A top-level command (:mod:`experiments.cli` finds it here)."""
+
 
 def run(args: argparse.Namespace) -> int:
     """Build the report, print the results as JSON, or rewrite the README's results table."""

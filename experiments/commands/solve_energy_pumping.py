@@ -17,6 +17,9 @@ from optimal.vsa import MAX_GRID_POINTS, METHODS, IndirectDiagnostics, IndirectS
 from optimal.vsa.costate import kernel_for
 from optimal.vsa.result import PumpingCurve, PumpingSolution
 
+PARENT = "solve"
+"""Below ``ejgym solve`` (:mod:`experiments.cli` finds it here)."""
+
 DESCRIPTION = (
     "Maximise the deflection |phi(T)| (the stored energy, seed 001 Sect. 4.4) or, with --task link-velocity, the link "
     "velocity |q'(T)| (throwing) of the variable-stiffness joint at a fixed final time, by the indirect method of "

@@ -17,6 +17,9 @@ from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest,
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS
 from optimal.rest_to_rest.limits import check_solvable
 
+PARENT = "solve"
+"""Below ``ejgym solve`` (:mod:`experiments.cli` finds it here)."""
+
 DESCRIPTION = (
     "Solve the time-optimal rest-to-rest motion of the two-mass visco-elastic joint (seed 000) and prove it with "
     "the Pontryagin certificate. Parameters default to case A of Sect. V; --case selects a preset and explicit "

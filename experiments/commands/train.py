@@ -11,6 +11,9 @@ from typing import Any
 
 from experiments.commands.arguments import SEED_MAX, THREADS_MAX, folder, integer, path, real, run_name
 
+PARENT = None
+"""A top-level command (:mod:`experiments.cli` finds it here)."""
+
 MAX_TIMESTEPS = 2**53
 """Largest budget in env steps (float64 counts steps exactly up to it)."""
 MAX_WALL_CLOCK = 1e6

@@ -9,6 +9,9 @@ from pathlib import Path
 from experiments.commands.arguments import SEED_MAX, folder, integer, path, real
 from experiments.commands.train import MAX_WALL_CLOCK
 
+PARENT = None
+"""A top-level command (:mod:`experiments.cli` finds it here)."""
+
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) a study, or print the trials of a journal."""
