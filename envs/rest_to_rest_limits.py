@@ -3,6 +3,7 @@ r"""When the steps of a rest-to-rest task stay finite: motion bounds, the box of
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -77,6 +78,14 @@ NUMERIC_ARGUMENTS: dict[str, str] = {
 """The numeric arguments of :func:`make_rest_to_rest_task` a refusal for a non-finite step gives the range of."""
 
 
+def factor_ranges(spreads: Sequence[float], mismatch: float) -> list[tuple[float, ...]]:
+    """For each relative spread, the extreme factors ``((1 - s)(1 - mismatch), (1 + s)(1 + mismatch))``, or ``(1,)``."""
+    return [
+        ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch)) if spread > 0.0 or mismatch > 0.0 else (1.0,)
+        for spread in spreads
+    ]
+
+
 def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
     """The corners of the box of joints the task can simulate: randomised ``m, b, k, d``, widened by ``model_mismatch``.
 
@@ -84,12 +93,8 @@ def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
     the corners bound the whole box.
     """
     mismatch = task.disturbances.model_mismatch
-    ranges = [
-        ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch)) if spread > 0.0 or mismatch > 0.0 else (1.0,)
-        for spread in task.parameter_spread
-    ]
     joint = task.joint
-    return [joint.scaled(f) for f in itertools.product(*ranges)]
+    return [joint.scaled(f) for f in itertools.product(*factor_ranges(task.parameter_spread, mismatch))]
 
 
 def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
@@ -256,12 +261,9 @@ def _corners(task: RestToRestTask) -> list[tuple[ViscoElasticJoint, float]]:
     mismatch = task.disturbances.model_mismatch
     if not any(task.parameter_spread[:3]) and mismatch == 0.0:  # d does not enter the bounds (damping only helps)
         return [(task.joint, t) for t in targets]
-    ranges = [
-        ((1.0 - spread) * (1.0 - mismatch), (1.0 + spread) * (1.0 + mismatch)) if spread > 0.0 or mismatch > 0.0 else (1.0,)
-        for spread in task.parameter_spread[:3]
-    ]
+    ranges = [*factor_ranges(task.parameter_spread[:3], mismatch), (1.0,)]  # d kept nominal
     corners = []
     for factors in itertools.product(*ranges):
-        joint = task.joint.scaled((*factors, 1.0))
+        joint = task.joint.scaled(factors)
         corners += [(joint, t) for t in targets]
     return corners

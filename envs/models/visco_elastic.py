@@ -137,11 +137,14 @@ class ViscoElasticJoint:
     def decay_rates(self) -> tuple[float, float]:
         r"""The real case's decay rates ``(slow, fast)`` in 1/s: :math:`\omega^2/(\zeta + \kappa)` and :math:`\zeta + \kappa`.
 
-        :math:`\kappa = \sqrt{(\zeta - \omega)(\zeta + \omega)}` (0 unless :math:`\zeta > \omega`), so that
-        ``-slow`` and ``-fast`` are the nonzero :attr:`eigenvalues`; the slow one is formed without cancellation.
+        :math:`\kappa = \sqrt{(\zeta - \omega)(\zeta + \omega)}`, so that ``-slow`` and ``-fast`` are the nonzero
+        :attr:`eigenvalues`; the slow one is formed without cancellation. Otherwise (:math:`\zeta \le \omega`) both are
+        :math:`\zeta`, the decay rate of the envelope.
         """
         zeta, omega = self.damping_rate, self.natural_frequency
-        fast = zeta + math.sqrt(max((zeta - omega) * (zeta + omega), 0.0))
+        if zeta <= omega:
+            return zeta, zeta
+        fast = zeta + math.sqrt((zeta - omega) * (zeta + omega))
         return omega * omega / fast, fast
 
     def parameters(self) -> dict[str, float]:

@@ -203,8 +203,7 @@ def _check_sign_outside(joint: ViscoElasticJoint, covered, candidate, evaluate) 
     spacing = final_time / 400.0
     if math.isfinite(chebyshev_length(joint)):
         spacing = min(spacing, chebyshev_length(joint) / 16.0)
-    zeta, omega = joint.damping_rate, joint.natural_frequency
-    fast = zeta + math.sqrt(max(zeta * zeta - omega * omega, 0.0))
+    _, fast = joint.decay_rates
     spacing = min(spacing, 0.5 / max(fast, 1e-300)) if fast > 0.0 else spacing
     covered = [*covered, _end_interval(joint, candidate, evaluate.costate)]
     for arc in range(signs.size):
@@ -299,10 +298,9 @@ def two_switching_costates(joint: ViscoElasticJoint, candidate: Candidate) -> li
     :math:`\lambda_\phi = \eta_s\lambda_{\dot\phi}` leaves :math:`\sigma = c_0 + c_1 s + c_2 e^{-\eta_f s}`,
     an extended Chebyshev system with at most two zeros), then ones with a third zero before :math:`t = 0`.
     """
-    zeta, omega = joint.damping_rate, joint.natural_frequency
     extra_rows = []
-    if zeta > omega:
-        slow = omega * omega / (zeta + math.sqrt((zeta - omega) * (zeta + omega)))
+    if joint.damping_rate > joint.natural_frequency:
+        slow, _ = joint.decay_rates
         extra_rows.append(np.array([0.0, 1.0, 0.0, -slow]))
     for virtual in (0.01, 0.1, 1.0, 10.0):
         extra_rows.append(joint.input_response(candidate.final_time * (1.0 + virtual)))

@@ -70,8 +70,8 @@ def lp_guess(problem: RestToRestProblem, per_horizon: int = 300, max_steps: int 
     certificate alone decides. Used only when the scans of (22) do not certify.
     """
     joint = problem.joint
-    zeta, omega = joint.damping_rate, joint.natural_frequency
-    resolution = 2.0 * math.pi / math.sqrt(max(omega * omega - zeta * zeta, 1e-300)) / 16.0 if zeta < omega else math.inf
+    complex_case = joint.damping_rate < joint.natural_frequency
+    resolution = 2.0 * math.pi / max(joint.damped_frequency, 1e-150) / 16.0 if complex_case else math.inf
     horizon = 2.0 * problem.time_scale
 
     def lp(steps: int, dt: float):  # type: ignore[no-untyped-def]

@@ -56,8 +56,7 @@ def alternating(first: float, count: int) -> FloatArray:
 
 def chebyshev_length(joint: ViscoElasticJoint) -> float:
     r"""Length of the intervals on which :math:`\{1, s, h, h'\}` is an extended Chebyshev system (half a damped period)."""
-    zeta, omega = joint.damping_rate, joint.natural_frequency
-    return math.inf if zeta >= omega else math.pi / math.sqrt(omega * omega - zeta * zeta)
+    return math.inf if joint.damping_rate >= joint.natural_frequency else math.pi / joint.damped_frequency
 
 
 # ---------------------------------------------------------------------- dynamics through the shared model

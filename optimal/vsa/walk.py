@@ -117,7 +117,7 @@ class ExtremalWalk:
         soft = -np.ones(1)
         energy = float(profiles.joint.energy(np.array(initial_state), soft)[0])  # eq. (15)
         amplitude = float(profiles.amplitude(soft, np.array([energy]))[0])
-        self.time_scale = amplitude / math.sqrt(2.0 * energy / self.inertia)
+        self.time_scale = amplitude / profiles.joint.peak_rate(energy)
         """:math:`t_s` of the Prüfer angle: a quarter-period-like time of the soft arc at the initial energy."""
 
     def _k(self, name: str, u: FloatArray, *args: FloatArray) -> FloatArray:
@@ -137,7 +137,7 @@ class ExtremalWalk:
             first = np.array([u])
             energy = self.profiles.joint.energy(np.array([phi0, rate0]), first)
             amplitude = self.profiles.amplitude(first, energy)
-            peak = np.sqrt(2.0 * energy / self.inertia)
+            peak = self.profiles.joint.peak_rate(energy)
             x = np.clip(phi0 / amplitude, -1.0, 1.0)
             direction = math.copysign(1.0, rate0) if rate0 != 0.0 else -math.copysign(1.0, phi0)
             alpha = float((abs(rate0) / peak * direction * amplitude / peak / self.time_scale)[0])
@@ -158,7 +158,7 @@ class ExtremalWalk:
         u = np.where(u == 0.0, -1.0, u)
         energy = self.profiles.joint.energy(np.array([phi0, rate0]), u)
         amplitude = self.profiles.amplitude(u, energy)
-        speed = np.sqrt(2.0 * energy / self.inertia)
+        speed = self.profiles.joint.peak_rate(energy)
         x = np.clip(phi0 / amplitude, -1.0, 1.0)
         direction = np.full_like(psi0, math.copysign(1.0, rate0) if rate0 != 0.0 else -math.copysign(1.0, phi0))
         mu = amplitude / speed * scaled_rate0
@@ -294,7 +294,7 @@ class ExtremalWalk:
         """Move the active extremals to the state after their event."""
         for name in _STATE_FIELDS:
             setattr(state, name, np.where(active, getattr(after, name), getattr(state, name)))
-        state.peak = np.sqrt(2.0 * state.energy / self.inertia)
+        state.peak = self.profiles.joint.peak_rate(state.energy)
         state.time = np.where(active, time, state.time)
 
     def _link_velocity_candidates(self, rows: _Rows, active, state: WalkState, event: NextEvent) -> None:  # type: ignore[no-untyped-def]
