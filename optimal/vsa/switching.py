@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import numpy.typing as npt
 
+from optimal.vsa.costate import offset_after_turning_switch, slope_after_interior_switch
 from optimal.vsa.profiles import ProfilePair
 
 FloatArray = npt.NDArray[np.float64]
@@ -173,15 +174,16 @@ def interior_switch(
     amplitude_after = profiles.amplitude(flipped, energy_after)
     x_after = np.clip(deflection / amplitude_after, -1.0, 1.0)
     speed_after = zero_speed * np.sqrt(s.energy[m] / energy_after)
-    slope_after = amplitude_after / s.amplitude[m] * s.energy[m] / energy_after * s.slope[m]  # (38)
+    slope_after = slope_after_interior_switch(s.slope[m], s.amplitude[m], amplitude_after, s.energy[m], energy_after)
     at_end = speed_after == 0.0
     integral_after = k("integral_at", flipped, x_after, np.where(at_end, 1.0, speed_after), amplitude_after)
     offset_after = -slope_after * integral_after  # (37): r = -I
     if np.any(at_end):
-        ratio_energy = energy_after[at_end] / s.energy[m][at_end]
         torque_before = profiles.torque(s.u[m][at_end], deflection[at_end])
         torque_after = profiles.torque(flipped[at_end], deflection[at_end])
-        offset_after[at_end] = -np.sqrt(ratio_energy) * torque_before / torque_after * s.offset[m][at_end]
+        offset_after[at_end] = offset_after_turning_switch(  # (40), the limit at the turning point
+            s.offset[m][at_end], s.energy[m][at_end], energy_after[at_end], torque_before, torque_after
+        )
         flip_now[np.flatnonzero(m)[at_end]] = True
     after.u[m], after.energy[m], after.amplitude[m] = flipped, energy_after, amplitude_after
     after.x[m], after.fraction[m] = x_after, speed_after
@@ -213,7 +215,7 @@ def turning_switch(profiles: ProfilePair, state: WalkState, after: WalkState, ma
     energy_after = profiles.potential(flipped, s.amplitude[m])
     torque_before = profiles.torque(s.u[m], s.amplitude[m])
     torque_after = profiles.torque(flipped, s.amplitude[m])
-    after.offset[m] = -np.sqrt(energy_after / s.energy[m]) * torque_before / torque_after * s.offset[m]
+    after.offset[m] = offset_after_turning_switch(s.offset[m], s.energy[m], energy_after, torque_before, torque_after)
     after.slope[m] = s.energy[m] / energy_after * s.slope[m]  # (38) at the same amplitude; 0 stays 0 (39)
     after.u[m], after.energy[m] = flipped, energy_after
     after.phase[m] = s.direction[m] * profiles.kernel_call("quarter", flipped, s.amplitude[m])
