@@ -44,7 +44,6 @@ KNOWN_OFFENDERS = {
     "agents/guided/fit.py": "docstrings, comments: PPO's value, SAC/TQC/CrossQ's actors (:1-9, :84, :102, :144)",
     "agents/guided/imitation.py": "docstring: PPO's log standard deviation (:7)",
     "experiments/benchmark.py": "docstrings: seed 000/001 and Fig. 6, PPO in the search protocol (:15-17, :116, :307)",
-    "experiments/commands/bench_envs.py": "names the env ids it times, not the registered problems' presets",
     "experiments/commands/benchmark.py": "help text: PPO then the output-layer search (:194)",
     "experiments/commands/train.py": "help texts: the algorithms, ViscoElasticRestToRest-v0 as examples (:1, :124, :164)",
     "experiments/commands/tune.py": "help text: ViscoElasticRestToRestC-v0 as the example (:63)",

@@ -94,6 +94,11 @@ class Problem(ABC):
     """The search's settings there, on top of :data:`agents.search.SEARCH_DEFAULTS` (part of each job)."""
     curve_name: ClassVar[str | None] = None
     """The name of the problem's optimal curve over a parameter (its benchmark file), if it has one."""
+    speed_envs: ClassVar[dict[str, dict[str, Any]]] = {}
+    """What ``ejgym bench envs`` times beside Gymnasium's own envs, by the prefix of its ratios' names: each an
+    ``env_id`` with its ``env_kwargs``, timed through ``gym.make`` and through its native vector env, and ``against``,
+    per mode (``"single"``, ``"vector"``), the Gymnasium env its steps per second are divided by and the goal of that
+    ratio (``None``: no goal). None: not timed."""
 
     # ------------------------------------------------------------------ environments
     @abstractmethod

@@ -1,4 +1,7 @@
-"""``ejgym bench envs``: steps per second of our environments beside Gymnasium's, measured in one run."""
+"""``ejgym bench envs``: steps per second of our environments beside Gymnasium's, measured in one run.
+
+Which of ours, and which of Gymnasium's each is compared with: :attr:`agents.problems.Problem.speed_envs`.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
+from agents.problems import PROBLEMS
 from experiments.commands.arguments import integer
 from experiments.machine import machine_info
 
@@ -30,15 +34,42 @@ CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time
 """``wall``: elapsed time (the default); ``cpu``: this process's CPU time, which leaves out the time
 the scheduler gives to other processes, so that ratios measured on a shared machine are steadier."""
 
-# name -> (gym id, kwargs, action kind); action kind "box" = Box(-1, 1, (1,)), "discrete" = Discrete(2)
-SINGLE: dict[str, tuple[str, dict[str, Any], str]] = {
-    "ViscoElasticRestToRest-v0": ("ViscoElasticRestToRest-v0", {}, "box"),
-    "VSAEnergyPumping-v0 (linear)": ("VSAEnergyPumping-v0", {"spring": "linear"}, "box"),
-    "VSAEnergyPumping-v0 (cubic)": ("VSAEnergyPumping-v0", {"spring": "cubic"}, "box"),
-    "CartPole-v1": ("CartPole-v1", {}, "discrete"),
-    "Pendulum-v1": ("Pendulum-v1", {}, "box"),
-}
-VECTOR = ("ViscoElasticRestToRest-v0", "VSAEnergyPumping-v0 (linear)", "VSAEnergyPumping-v0 (cubic)", "CartPole-v1")
+GYMNASIUM: dict[str, tuple[str, bool]] = {"CartPole-v1": ("discrete", True), "Pendulum-v1": ("box", False)}
+"""Gymnasium's own envs timed for comparison: their action kind and whether their vector env is timed too."""
+
+
+def _check_comparison(where: str, mode: str, other: str) -> None:
+    """``other`` is one of :data:`GYMNASIUM`, timed in ``mode`` (a table's mistake, named by ``where``)."""
+    if other not in GYMNASIUM or mode not in ("single", "vector") or (mode == "vector" and not GYMNASIUM[other][1]):
+        timed = ", ".join(f"{gym_id} (single{', vector' if both else ''})" for gym_id, (_, both) in GYMNASIUM.items())
+        raise ValueError(f"{where} compares its {mode} steps with {other}; timed are {timed}")
+
+
+def _timed() -> tuple[dict[str, tuple[str, dict[str, Any], str]], set[str], dict[str, tuple[str, str, str, float | None]]]:
+    """What :func:`measure` times and divides, from the registered problems' :attr:`~agents.problems.Problem.speed_envs`.
+
+    The envs by the name of their results (the env id, with its keyword arguments' values): gym id, keyword arguments,
+    action kind (``"box"``: ``Box(-1, 1, (1,))``, every env of ours; ``"discrete"``: ``Discrete(2)``); the names also
+    timed as a vector env; the ratios by their name: the name divided, the name it is divided by, the mode, the goal.
+    The ratios with a goal come first, of a single env before those of a vector env.
+    """
+    single: dict[str, tuple[str, dict[str, Any], str]] = {}
+    vector: set[str] = set()
+    ratios: list[tuple[bool, bool, str, tuple[str, str, str, float | None]]] = []
+    for problem in PROBLEMS.values():
+        for prefix, entry in problem.speed_envs.items():
+            kwargs = dict(entry["env_kwargs"])
+            name = entry["env_id"] + (f" ({', '.join(str(value) for value in kwargs.values())})" if kwargs else "")
+            single[name] = (entry["env_id"], kwargs, "box")
+            vector.add(name)
+            for mode, (other, goal) in entry["against"].items():
+                _check_comparison(f"{problem.name}: speed_envs[{prefix!r}]", mode, other)
+                label = f"{prefix}_{mode} / {other} {mode}" + (f" (goal >= {goal})" if goal is not None else "")
+                ratios.append((goal is None, mode == "vector", label, (name, other, mode, goal)))
+    single.update({gym_id: (gym_id, {}, kind) for gym_id, (kind, _) in GYMNASIUM.items()})
+    vector.update(gym_id for gym_id, (_, both) in GYMNASIUM.items() if both)
+    ordered = sorted(ratios, key=lambda ratio: ratio[:2])  # stable: in the problems' order within each kind
+    return single, vector, {label: division for _, _, label, division in ordered}
 
 
 def _single_rate(env_id: str, kwargs: dict[str, Any], kind: str, steps: int, clock: Callable[[], float]) -> float:
@@ -91,11 +122,12 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5,
         if not isinstance(value, int) or not 1 <= value <= high:  # a rate needs steps, a median a round
             raise ValueError(f"{flag} must be an integer in [1, {high}], got {value!r}")
     timer = CLOCKS[clock]
-    samples: dict[str, dict[str, list[float]]] = {name: {"single": [], "vector": []} for name in SINGLE}
+    single, vector, ratios = _timed()
+    samples: dict[str, dict[str, list[float]]] = {name: {"single": [], "vector": []} for name in single}
     jobs: list[tuple[str, str, Callable[[], float]]] = []
-    for name, (env_id, kwargs, kind) in SINGLE.items():
+    for name, (env_id, kwargs, kind) in single.items():
         jobs.append((name, "single", lambda e=env_id, k=kwargs, a=kind: _single_rate(e, k, a, single_steps, timer)))
-        if name in VECTOR:
+        if name in vector:
             jobs.append((name, "vector", lambda e=env_id, k=kwargs, a=kind: _vector_rate(e, k, a, vector_steps, timer)))
     for job in jobs:  # warm-up: imports, caches
         job[2]()
@@ -110,23 +142,9 @@ def measure(single_steps: int = 20000, vector_steps: int = 300, rounds: int = 5,
             entry["vector_copies"] = VECTOR_COPIES
         result[name] = entry
 
-    def ratio(a: str, mode_a: str, b: str, mode_b: str) -> float:
-        return round(result[a][f"{mode_a}_steps_per_s"] / result[b][f"{mode_b}_steps_per_s"], 3)
-
     result["ratios"] = {
-        "rest_to_rest_single / CartPole-v1 single (goal >= 1.0)": ratio(
-            "ViscoElasticRestToRest-v0", "single", "CartPole-v1", "single"
-        ),
-        "vsa_cubic_single / Pendulum-v1 single (goal >= 0.8)": ratio(
-            "VSAEnergyPumping-v0 (cubic)", "single", "Pendulum-v1", "single"
-        ),
-        "rest_to_rest_vector / CartPole-v1 vector (goal >= 2.0)": ratio(
-            "ViscoElasticRestToRest-v0", "vector", "CartPole-v1", "vector"
-        ),
-        "vsa_cubic_vector / CartPole-v1 vector (goal >= 0.5)": ratio(
-            "VSAEnergyPumping-v0 (cubic)", "vector", "CartPole-v1", "vector"
-        ),
-        "vsa_linear_single / Pendulum-v1 single": ratio("VSAEnergyPumping-v0 (linear)", "single", "Pendulum-v1", "single"),
+        label: round(result[name][f"{mode}_steps_per_s"] / result[other][f"{mode}_steps_per_s"], 3)
+        for label, (name, other, mode, _) in ratios.items()
     }
     result["machine"] = machine_info(
         rounds=rounds, single_steps_per_round=single_steps, vector_steps_per_round=vector_steps, clock=clock
@@ -156,14 +174,17 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym bench envs``."""
+    single, vector, _ = _timed()
+    ours = [name for name in single if name not in GYMNASIUM]
+    theirs = " and ".join(GYMNASIUM)
     parser = subparsers.add_parser(
         "envs",
-        help="steps per second of both environments (gym.make and the 1024-copy vector env) beside CartPole and Pendulum",
+        help=f"steps per second of the problems' envs (gym.make and the {VECTOR_COPIES}-copy vector env) beside {theirs}",
         description=(
-            "Measure steps per second of ViscoElasticRestToRest-v0 and VSAEnergyPumping-v0 (linear and cubic) "
-            f"through gym.make and through their native vector env with {VECTOR_COPIES} copies, side by side "
-            "with Gymnasium's CartPole-v1 and Pendulum-v1 (and CartPole's vector env), in interleaved rounds, "
-            "and print the medians and their ratios."
+            f"Measure steps per second of {', '.join(ours)} through gym.make and through their native vector env with "
+            f"{VECTOR_COPIES} copies, side by side with Gymnasium's {theirs} (and the vector env of "
+            f"{', '.join(name for name in GYMNASIUM if name in vector)}), in interleaved rounds, and print the medians "
+            "and their ratios."
         ),
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")

@@ -60,6 +60,19 @@ class VSAProblem(Problem):
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset
     springs' torque at the deflection scale is 1.4-5.7 N m for the linear pair)."""
+    speed_envs: ClassVar[dict[str, dict[str, Any]]] = {
+        "vsa_linear": {
+            "env_id": "VSAEnergyPumping-v0",
+            "env_kwargs": {"spring": "linear"},
+            "against": {"single": ("Pendulum-v1", None)},
+        },
+        "vsa_cubic": {
+            "env_id": "VSAEnergyPumping-v0",
+            "env_kwargs": {"spring": "cubic"},
+            "against": {"single": ("Pendulum-v1", 0.8), "vector": ("CartPole-v1", 0.5)},
+        },
+    }
+    """Timed by ``ejgym bench envs`` beside Pendulum, and CartPole's vector env (Pendulum has none)."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
         "generalisation": ("optimal",),
         "robustness": ("open-loop", "optimal"),

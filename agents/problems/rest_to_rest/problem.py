@@ -73,6 +73,14 @@ class RestToRest(Problem):
     expert = staticmethod(partial(RestToRestExpert, feedback=episode_feedback))
     disturbance: ClassVar[dict[str, Any]] = {"force_noise": 0.1}
     """The robustness track's disturbance: Gaussian force noise of 10 % of u_max on every step."""
+    speed_envs: ClassVar[dict[str, dict[str, Any]]] = {
+        "rest_to_rest": {
+            "env_id": "ViscoElasticRestToRest-v0",
+            "env_kwargs": {},
+            "against": {"single": ("CartPole-v1", 1.0), "vector": ("CartPole-v1", 2.0)},
+        },
+    }
+    """Timed by ``ejgym bench envs`` beside CartPole (the goals: docs/results.md, "Speed of the environments")."""
     track_policies: ClassVar[dict[str, tuple[str, ...]]] = {
         "generalisation": ("lp", "optimal"),
         "robustness": ("lp-open-loop", "lp"),

@@ -30,6 +30,7 @@ class ThrowingProblem(VSAProblem):
     quick_presets = ("VSAThrowingLinearT2-v0",)
     curve_name = None
     families = ()
+    speed_envs: ClassVar[dict[str, dict[str, Any]]] = {}  # energy pumping's env class, another objective: timed there
     # The throwing expert costs 0.6-1.1 s a solve at T = 4 s on cubic springs (one indirect solve, 7 stiffness
     # changes; 0.2-0.3 s for energy pumping): with a quarter of the 5 min its rollouts labelled 56 of an episode's
     # 100 decisions and the clone scored 0.02; with half, one whole episode and 30 noisy decisions, the clone 0.80
