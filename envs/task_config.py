@@ -20,9 +20,9 @@ def config_arguments(config: Any) -> dict[str, Any]:
 
 
 def constructor_signature(config_type: type, first: str, *extra: inspect.Parameter) -> inspect.Signature:
-    """``(self, first=..., *, <the other fields>=..., <extra>)``: the constructor's signature spelled out from the fields."""
+    """``(first=..., *, <the other fields>=..., <extra>)``: a class's signature (as ``inspect`` shows it) from the fields."""
     keyword = inspect.Parameter.KEYWORD_ONLY
-    parameters = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    parameters = []
     for item in dataclasses.fields(config_type):
         kind = inspect.Parameter.POSITIONAL_OR_KEYWORD if item.name == first else keyword
         parameters.append(inspect.Parameter(item.name, kind, default=item.default, annotation=item.type))
