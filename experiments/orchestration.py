@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -13,12 +12,12 @@ from typing import Any
 from agents.problems import PROBLEMS
 from agents.problems.base import cached_optima
 from experiments.benchmark import EvaluationJob, Protocol, TrainingJob
-from experiments.processes import Interrupted, Task, WorkerError, commit_file, run_in_workers
-from experiments.ray_cluster import RAY_GRACE_SECONDS, RAY_RETRIES, connect_ray
+from experiments.processes import Interrupted, Task, commit_file, run_in_workers
+from experiments.ray_cluster import connect_ray, run_on_ray
 from experiments.result_files import (
     ERRATA_PREFIX,
-    _json_default,
     is_complete,
+    json_default,
     load_agent,
     load_curve,
     load_errata,
@@ -28,14 +27,13 @@ from experiments.result_files import (
     write_json,
 )
 from experiments.units import (
-    _evaluation_identity,
     _remote_training,
-    _short,
     _worker_training,
     current_guided_settings,
     current_hyperparameters,
     curve_result,
     errata_result,
+    evaluation_identity,
     evaluation_result,
     reference_identity,
     reference_result,
@@ -85,7 +83,7 @@ class BenchmarkRun:
             job
             for job in self.protocol.evaluations
             if not self._complete(self.evaluation_path(job), load_evaluation)
-            or not self._about(self.evaluation_path(job), _evaluation_identity(job, read_json(self.evaluation_path(job))))
+            or not self._about(self.evaluation_path(job), evaluation_identity(job, read_json(self.evaluation_path(job))))
         ]
 
     def pending_references(self) -> list[str]:
@@ -159,8 +157,8 @@ class BenchmarkRun:
         """
         record = json.loads(path.read_text())
         recorded = record.get("job", {})
-        expected = json.loads(json.dumps(asdict(job), default=_json_default))
-        defaults = json.loads(json.dumps(asdict(TrainingJob(job.env_id, job.algo, job.seed, None, 0)), default=_json_default))
+        expected = json.loads(json.dumps(asdict(job), default=json_default))
+        defaults = json.loads(json.dumps(asdict(TrainingJob(job.env_id, job.algo, job.seed, None, 0)), default=json_default))
         differing = [key for key, value in expected.items() if recorded.get(key, defaults[key]) != value]
         if record.get("config", {}).get("hyperparams") != current_hyperparameters(job):
             differing.append("hyperparameters (the YAML block)")
@@ -265,76 +263,17 @@ class BenchmarkRun:
         return connect_ray(str(self.ray_address), self.jobs)
 
     def _run_on_ray(self, pending: Iterable[TrainingJob], runs_dir: str) -> None:
-        """Each unit a Ray task; a lost worker or node is retried, resuming from the unit's checkpoint.
+        """Each unit a Ray task (:func:`experiments.ray_cluster.run_on_ray`); a lost worker or node is retried."""
+        jobs = {job.name: job for job in pending}
+        run_on_ray(
+            self.connect_ray(),
+            [(job.name, job) for job in jobs.values()],
+            _remote_training,
+            str(Path(runs_dir).resolve()),  # the workers do not run in this folder
+            on_result=lambda name, result: self._trained(jobs[name], result),
+        )
 
-        Ray re-runs a task whose worker process or node died (``max_retries``, :data:`RAY_RETRIES`); the retry
-        runs :func:`training_result` again, which resumes the unit from the checkpoint in its run folder (the
-        run folders must be on a file system every node sees). A unit's file is written once, when its task
-        returns. Ctrl-C (or ``SIGTERM``) cancels the tasks (each running unit saves its checkpoint, as on
-        Ctrl-C of ``ejgym train``), keeps the results of those that finish within the grace period, and
-        raises :class:`Interrupted`. A unit that still fails is reported after the others have finished.
-        """
-        import ray
 
-        self.connect_ray()
-        jobs = list(pending)
-        runs_dir = str(Path(runs_dir).resolve())  # the workers do not run in this folder
-        remote = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(_remote_training)
-        futures = {remote.remote(job, runs_dir): job for job in jobs}
-        remaining = list(futures)
-        failures: list[str] = []
-        try:
-            while remaining:
-                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
-                for future in ready:
-                    self._collect_ray(ray, future, futures[future], failures)
-        except KeyboardInterrupt as interrupt:
-            saved = self._cancel_ray(ray, remaining, futures)
-            raise Interrupted(
-                f"interrupted: the Ray tasks were cancelled, {saved} finished units kept, the running units saved "
-                "their checkpoints; run the same command again to continue",
-                getattr(interrupt, "signum", 2),
-            ) from None
-        finally:
-            ray.shutdown()
-        if failures:
-            raise WorkerError(failures[0] + (f" (and {len(failures) - 1} more units failed)" if len(failures) > 1 else ""))
-
-    def _collect_ray(self, ray: Any, future: Any, job: TrainingJob, failures: list[str]) -> bool:
-        """Write one finished task's result; a task that failed (after its retries) is noted in ``failures``."""
-        from ray import exceptions
-
-        try:
-            result = ray.get(future)
-        except exceptions.TaskCancelledError:
-            return False
-        except exceptions.RayTaskError as error:  # the unit raised (a refusal, a bug): its own message
-            cause = error.as_instanceof_cause() if hasattr(error, "as_instanceof_cause") else error
-            failures.append(f"{job.name} failed in its Ray task: {str(cause).strip().splitlines()[-1]}")
-            return False
-        except exceptions.RayError as error:  # its worker or node was lost more often than it is retried
-            failures.append(f"{job.name}: its Ray worker was lost {RAY_RETRIES + 1} times ({type(error).__name__})")
-            return False
-        self._trained(job, result)
-        return True
-
-    def _cancel_ray(self, ray: Any, remaining: list[Any], futures: dict[Any, TrainingJob]) -> int:
-        """Cancel the tasks not yet collected (a running unit gets a KeyboardInterrupt: it saves its checkpoint)."""
-        import signal
-
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the saving short
-        try:
-            for future in remaining:
-                ray.cancel(future, force=False)
-            saved, failures = 0, []
-            deadline = time.monotonic() + RAY_GRACE_SECONDS
-            while remaining and time.monotonic() < deadline:
-                ready, remaining = ray.wait(remaining, num_returns=1, timeout=1.0)
-                for future in ready:
-                    saved += self._collect_ray(ray, future, futures[future], failures)
-            for future in remaining:  # still running after the grace period
-                ray.cancel(future, force=True)
-            return saved
-        finally:
-            signal.signal(signal.SIGINT, previous)
-
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

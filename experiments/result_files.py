@@ -16,6 +16,10 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from agents.problems import PROBLEMS
+
 NUMBER = (int, float)
 """Any JSON number (NaN and infinities included: an unfinished episode has no time)."""
 INTEGER = int
@@ -161,16 +165,10 @@ def load_agent(path: Path) -> dict[str, Any]:
     return names(path, check(path, read_json(path), AGENT), "env_id", "algo")
 
 
-def _problems() -> dict[str, Any]:
-    from agents.problems import PROBLEMS
-
-    return PROBLEMS
-
-
 def load_reference(path: Path) -> dict[str, Any]:
     """One preset's reference file, validated against the common schema and its problem's own."""
     value = names(path, check(path, read_json(path), REFERENCE), "env_id")
-    problems = _problems()
+    problems = PROBLEMS
     if value["kind"] not in problems:
         raise ResultFileError(path, f"kind should be one of {', '.join(problems)}, is {value['kind']!r}")
     check(path, value, getattr(problems[value["kind"]], "reference_schema", None) or {})
@@ -191,7 +189,7 @@ def load_curve(path: Path) -> dict[str, Any]:
     value = check(path, read_json(path), CURVE)
     if not value:
         raise ResultFileError(path, "the top level is an empty object")
-    for problem in _problems().values():
+    for problem in PROBLEMS.values():
         if getattr(problem, "curve_name", None) == path.stem:
             check(path, value, getattr(problem, "curve_schema", None) or {})
     return value
@@ -200,7 +198,7 @@ def load_curve(path: Path) -> dict[str, Any]:
 def load_errata(path: Path) -> dict[str, Any]:
     """A problem's errata file (``references/errata__<problem>.json``), validated against its problem's schema."""
     value = check(path, read_json(path), ERRATA)
-    problems = _problems()
+    problems = PROBLEMS
     if value["problem"] not in problems:
         raise ResultFileError(path, f"problem should be one of {', '.join(problems)}, is {value['problem']!r}")
     return check(path, value, getattr(problems[value["problem"]], "errata_schema", None) or {})
@@ -232,13 +230,12 @@ def write_json(path: Path, data: Any) -> None:
     """Write ``data`` atomically (a half-written file must not count as a finished unit)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_suffix(".partial")
-    partial.write_text(json.dumps(data, indent=1, default=_json_default))
+    partial.write_text(json.dumps(data, indent=1, default=json_default))
     os.replace(partial, path)
 
 
-def _json_default(value: Any) -> Any:
-    import numpy as np
-
+def json_default(value: Any) -> Any:
+    """JSON for what ``json`` does not know: arrays and numpy scalars as numbers, tuples as lists, the rest as text."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):

@@ -14,19 +14,26 @@ from dataclasses import MISSING, asdict, fields
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+import envs  # noqa: F401  (registers the env ids)
+from agents.algorithms import algorithm as algorithm_spec
+from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
+from agents.evaluate import evaluate_model, evaluate_named_policy
+from agents.guided import GUIDED
+from agents.hyperparams import load_hyperparams
 from agents.problems import PROBLEMS, problem_of, problem_of_id
+from agents.problems.base import seed_optima
+from agents.train import TrainConfig, Trainer
 from experiments.benchmark import EvaluationJob, TrainingJob
-from experiments.result_files import _json_default
+from experiments.machine import machine_info, speed_probe
+from experiments.result_files import json_default
 
 
 # ---------------------------------------------------------------------- references
 def reference_result(env_id: str) -> dict[str, Any]:
     """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored."""
-    import gymnasium as gym
-
-    import envs  # noqa: F401
-    from agents.evaluate import evaluate_named_policy
-
     started = time.perf_counter()
     env = gym.make(env_id)
     problem = problem_of(env)
@@ -49,10 +56,6 @@ def reference_identity(env_id: str) -> dict[str, Any]:
     ``optimum_inputs`` is the problem's description of the nominal episode (:meth:`Problem.episode`: the joint,
     horizon, initial state, objective or target, step), as text: all the optimum depends on.
     """
-    import gymnasium as gym
-
-    import envs  # noqa: F401
-
     env = gym.make(env_id)
     try:
         problem = problem_of(env)
@@ -66,23 +69,18 @@ def reference_identity(env_id: str) -> dict[str, Any]:
         env.close()
 
 
-def _evaluation_identity(job: EvaluationJob, record: dict[str, Any]) -> dict[str, Any]:
+def evaluation_identity(job: EvaluationJob, record: dict[str, Any]) -> dict[str, Any]:
     """What a track evaluation's file must be about: its job, env, track and policy.
 
     The job as ``record`` (the file) holds it, with each field the file lacks (one added to
     :class:`EvaluationJob` after it was written) counted as that field's default.
     """
-    expected = json.loads(json.dumps(asdict(job), default=_json_default))
+    expected = json.loads(json.dumps(asdict(job), default=json_default))
     defaults = {item.name: item.default for item in fields(EvaluationJob) if item.default is not MISSING}
     recorded = record.get("job")
     if isinstance(recorded, dict) and all(recorded.get(key, defaults.get(key)) == value for key, value in expected.items()):
         expected = recorded  # the same job, written with fewer fields
     return {"job": expected, "env_id": job.env_id, "track": job.track, "policy": job.policy or job.agent}
-
-
-def _short(value: Any, limit: int = 120) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def curve_result(problem_name: str, points: int) -> dict[str, Any]:
@@ -108,14 +106,36 @@ def training_result(job: TrainingJob, runs_dir: str, log: Callable[[str], None] 
     scratch, with one warning through ``log`` naming what was wrong (its folder is kept under ``.stale/``).
     """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
-    from agents.evaluate import evaluate_model
-    from agents.train import TrainConfig, Trainer
-    from experiments.machine import machine_info, speed_probe
-
     machine = machine_info(speed=speed_probe())  # what the wall-clock budget buys on this machine, now
+    config = train_config(job, runs_dir)
+    say = log if log is not None else (lambda message: print(message, flush=True))
+    run_dir = Path(runs_dir) / job.name
+    identity = job_identity(job)
+    if run_dir.exists() and _recorded_identity(run_dir) != identity:
+        # another job's run (an older budget, YAML block or guided setting): its checkpoint must not be resumed
+        _set_aside(run_dir, job)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
+    trainer = Trainer(config, run_dir=run_dir)
+    checkpoint = run_dir / "checkpoint"
+    resume = checkpoint_ready(checkpoint) or (checkpoint / "state.json").exists()
+    if resume:
+        off_policy = issubclass(algorithm_spec(job.algo).load_class(), OffPolicyAlgorithm)
+        problem = checkpoint_problem(checkpoint, trainer.hyperparams.normalize is not None, off_policy)
+        if problem is not None:
+            trainer, resume = _start_again(job, config, run_dir, identity, problem, say), False
+    try:
+        trainer.run(resume=resume)
+    except CheckpointError as error:  # damaged in a way only loading it shows (a pickle cut inside)
+        if not resume:
+            raise
+        _start_again(job, config, run_dir, identity, str(error).split(";")[0], say).run(resume=False)
+    return _trained_record(job, run_dir, machine)
 
-    config = TrainConfig(
+
+def train_config(job: TrainingJob, runs_dir: str) -> TrainConfig:
+    """The training configuration of ``job``: its run folder under ``runs_dir``, one torch thread, no progress bar."""
+    return TrainConfig(
         algo=job.algo,
         env_id=job.env_id,
         seed=job.seed,
@@ -132,32 +152,10 @@ def training_result(job: TrainingJob, runs_dir: str, log: Callable[[str], None] 
         guided=dict(job.guided) or None,
         search=dict(job.search) or None,
     )
-    say = log if log is not None else (lambda message: print(message, flush=True))
-    run_dir = Path(runs_dir) / job.name
-    identity = job_identity(job)
-    if run_dir.exists() and _recorded_identity(run_dir) != identity:
-        # another job's run (an older budget, YAML block or guided setting): its checkpoint must not be resumed
-        _set_aside(run_dir, job)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(run_dir / "job.json", json.dumps(identity, indent=1))
-    trainer = Trainer(config, run_dir=run_dir)
-    checkpoint = run_dir / "checkpoint"
-    resume = checkpoint_ready(checkpoint) or (checkpoint / "state.json").exists()
-    if resume:
-        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-        from agents.algorithms import algorithm as algorithm_spec
 
-        off_policy = issubclass(algorithm_spec(job.algo).load_class(), OffPolicyAlgorithm)
-        problem = checkpoint_problem(checkpoint, trainer.hyperparams.normalize is not None, off_policy)
-        if problem is not None:
-            trainer, resume = _start_again(job, config, run_dir, identity, problem, say), False
-    try:
-        trainer.run(resume=resume)
-    except CheckpointError as error:  # damaged in a way only loading it shows (a pickle cut inside)
-        if not resume:
-            raise
-        _start_again(job, config, run_dir, identity, str(error).split(";")[0], say).run(resume=False)
+def _trained_record(job: TrainingJob, run_dir: Path, machine: dict[str, Any]) -> dict[str, Any]:
+    """The result record of a finished run: its summary, its best model evaluated on the job's test episodes."""
     summary = json.loads((run_dir / "evaluations.json").read_text())
     evaluation = evaluate_model(
         run_dir / "best_model.zip", episodes=job.test_episodes, seed=job.test_seed, record_trajectory=job.test_episodes <= 10
@@ -197,9 +195,6 @@ def _start_again(
     job: TrainingJob, config: Any, run_dir: Path, identity: dict[str, Any], problem: str, log: Callable[[str], None]
 ) -> Any:
     """A fresh run folder for ``job`` after its checkpoint was found unusable; one warning names what was wrong."""
-    from agents.checkpoint import atomic_write_text
-    from agents.train import Trainer
-
     stale = _set_aside(run_dir, job)
     log(
         f"warning: {job.name}: its checkpoint cannot be resumed ({problem}); the unit starts again from scratch "
@@ -222,7 +217,7 @@ def job_identity(job: TrainingJob) -> dict[str, Any]:
                 "hyperparams": current_hyperparameters(job),
                 "guided_settings": current_guided_settings(job),
             },
-            default=_json_default,
+            default=json_default,
         )
     )
 
@@ -242,8 +237,6 @@ def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:
     """
     if not job.guided:
         return None
-    from agents.guided import GUIDED
-
     settings = dict(job.guided)
     method = GUIDED[settings.pop("method")].load_class()
     return json.loads(json.dumps({**method.settings_defaults, **settings}, default=str))
@@ -251,8 +244,6 @@ def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:
 
 def current_hyperparameters(job: TrainingJob) -> dict[str, Any]:
     """The hyperparameters ``job`` would train with now (its YAML block and overrides), as ``config.json`` records them."""
-    from agents.hyperparams import load_hyperparams
-
     block = load_hyperparams(job.algo, job.env_id)
     block.update(dict(job.overrides))
     recorded = {key: repr(value) if callable(value) else value for key, value in block.items()}
@@ -270,8 +261,6 @@ def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, An
     (the policy is deterministic and the episode is drawn from the seed, so it is the scored episode);
     the reference policy, the first of the problem's generalisation track, runs the same seeds.
     """
-    from agents.evaluate import evaluate_model, evaluate_named_policy
-
     started = time.perf_counter()
     episodes = sorted(agent["evaluation"]["episodes"], key=lambda episode: episode["score"])[: job.worst]
     seeds = [int(episode["seed"]) for episode in episodes]
@@ -303,8 +292,6 @@ def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, An
 
 def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
     """Score a reference policy or a trained agent on the job's episodes (each against its own optimum)."""
-    from agents.evaluate import evaluate_model, evaluate_named_policy
-
     kwargs = dict(job.env_kwargs)
     started = time.perf_counter()
     if job.policy is not None:
@@ -330,8 +317,6 @@ def _worker_training(job: TrainingJob, runs_dir: str, optima: dict[Any, Any]) ->
 
 def _worker_start(optima: dict[Any, Any]) -> None:
     """A worker: one thread, and the optima the main process solved (one solve per preset per benchmark)."""
-    from agents.problems.base import seed_optima
-
     _one_thread()
     seed_optima(optima)
 

@@ -16,7 +16,7 @@ from experiments.cli import main
 from experiments.orchestration import BenchmarkRun
 from experiments.protocol_schema import PROTOCOLS_FILE, ProtocolError
 from experiments.report import build_report
-from experiments.result_files import _json_default
+from experiments.result_files import json_default
 
 
 def tiny_protocol(name: str = "tiny") -> Protocol:
@@ -457,7 +457,7 @@ def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_pat
     runner = BenchmarkRun(Protocol("g", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
     record = {
-        "job": json.loads(json.dumps(asdict(job), default=_json_default)),
+        "job": json.loads(json.dumps(asdict(job), default=json_default)),
         "config": {"hyperparams": units.current_hyperparameters(job)},
         "guided_settings": units.current_guided_settings(job),
     }
@@ -572,7 +572,7 @@ def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path
     runner = BenchmarkRun(Protocol("s", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
     record = {
-        "job": json.loads(json.dumps(asdict(job), default=_json_default)),
+        "job": json.loads(json.dumps(asdict(job), default=json_default)),
         "config": {"hyperparams": units.current_hyperparameters(job)},
         "guided_settings": None,
     }
