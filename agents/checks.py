@@ -64,8 +64,8 @@ def _train_freq(value: Any) -> bool:
 _POSITIVE = _number(0, low_open=True)
 _SCHEDULE = "a finite number > 0 or a linear schedule lin_X with X a finite number > 0"
 
-# Every hyperparameter of SB3's PPO, SAC and sb3-contrib's TQC and CrossQ that a block can set, with the
-# test of its value and the admissible range in words. Callables (the zoo's lin_X schedules, checked when
+# Every hyperparameter of the algorithms of agents.algorithms (SB3's and sb3-contrib's classes) that a block can
+# set, with the test of its value and the admissible range in words. Callables (the zoo's lin_X schedules, checked when
 # they are parsed: agents.hyperparams) pass.
 _CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "policy": (lambda value: isinstance(value, str), "a policy name (MlpPolicy)"),
@@ -108,7 +108,7 @@ _ENT_COEF_OFF_POLICY = (
 _CODE = ("rollout_buffer_class", "replay_buffer_class", "action_noise")
 """Arguments whose values are code (a class, an object): never from a file or a flag."""
 
-# policy_kwargs of SB3's and sb3-contrib's policies (ActorCriticPolicy, SAC's, TQC's, CrossQ's)
+# policy_kwargs of SB3's and sb3-contrib's policies (ActorCriticPolicy, the off-policy algorithms' actor-critics)
 _POLICY_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "n_critics": (_integer(1), "an integer >= 1"),
     "n_quantiles": (_integer(1), "an integer >= 1"),
@@ -214,13 +214,22 @@ def check_model_kwargs(algorithm: Any, model_kwargs: dict[str, Any], where: str)
             if not admissible(value):
                 raise ValueError(f"{where}: {key} must be {words}, got {value!r}")
     if "top_quantiles_to_drop_per_net" in model_kwargs:
-        quantiles = (policy_kwargs or {}).get("n_quantiles", 25)  # TQC's default
+        # fewer than the policy's quantiles: those of policy_kwargs, or the default of the policy class it names
+        default = _policy_default(algorithm, model_kwargs.get("policy", "MlpPolicy"), "n_quantiles")
+        quantiles = (policy_kwargs or {}).get("n_quantiles", default)
         value = model_kwargs["top_quantiles_to_drop_per_net"]
-        if not (_integer(0)(value) and value < quantiles):
+        if quantiles is not None and not (_integer(0)(value) and value < quantiles):  # None: no such policy, SB3 says so
             raise ValueError(
                 f"{where}: top_quantiles_to_drop_per_net must be an integer in [0, {quantiles}) (fewer than "
                 f"n_quantiles of policy_kwargs), got {value!r}"
             )
+
+
+def _policy_default(algorithm: Any, policy: Any, key: str) -> Any:
+    """The default of ``key`` of the policy class that ``algorithm`` builds for ``policy`` (e.g. ``'MlpPolicy'``)."""
+    policy_class = algorithm.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+    parameters = inspect.signature(policy_class.__init__).parameters if isinstance(policy_class, type) else {}
+    return parameters[key].default if key in parameters else None
 
 
 def check_policy_kwargs(policy_kwargs: Any, where: str) -> None:

@@ -37,12 +37,6 @@ ALLOWED = {
 # item 1 (owned by other engineers at the time: to be fixed after the merge, and their entry removed).
 # The test fails once an entry no longer offends, so that the dict only shrinks.
 KNOWN_OFFENDERS = {
-    "agents/checks.py": "comments of the hyperparameter tables name PPO, SAC, TQC, CrossQ (:67, :111, :217)",
-    "agents/guided/bc.py": "docstring: PPO's value and log_std settings (:21-22)",
-    "agents/guided/curriculum.py": "docstring: the rest-to-rest and VSA start options and arrival steps (:5, :17-18, :80)",
-    "agents/guided/dataset.py": "comment: a rest-to-rest case A result (:182)",
-    "agents/guided/fit.py": "docstrings, comments: PPO's value, SAC/TQC/CrossQ's actors (:1-9, :84, :102, :144)",
-    "agents/guided/imitation.py": "docstring: PPO's log standard deviation (:7)",
     "experiments/benchmark.py": "docstrings: seed 000/001 and Fig. 6, PPO in the search protocol (:15-17, :116, :307)",
     "experiments/commands/benchmark.py": "help text: PPO then the output-layer search (:194)",
     "experiments/commands/train.py": "help texts: the algorithms, ViscoElasticRestToRest-v0 as examples (:1, :124, :164)",

@@ -18,8 +18,8 @@ class BehaviourCloning(Imitation):
     DART does; a fixed preset's episodes are all alike without it); ``epochs``, ``batch_size`` and
     ``learning_rate`` of the fit; ``fit_tolerance`` (``None``: run the ``epochs``), the action loss on the whole
     dataset at which the fit stops before its ``epochs``, which are then a cap; ``max_queries``, the expert's
-    budget; ``value`` (PPO: fit the value
-    function too); ``log_std`` (PPO: set the log standard deviation after the fit; ``None``: unchanged);
+    budget; ``value`` (a policy with a value function, SB3's ``ActorCriticPolicy``: fit it too); ``log_std``
+    (a policy with a state-independent ``log_std``: set it after the fit; ``None``: unchanged);
     ``replay`` (off-policy: put the decisions that executed the expert's own action -- the noise clipped
     away at a bound included -- in the replay buffer); ``freeze_statistics`` (keep the observation
     normalisation the clone was fitted under for the rest of the run, :func:`~agents.guided.dataset.

@@ -2,7 +2,7 @@ r"""A start-state curriculum along the optimal trajectory (issue 13, item 3a): a
 
 The optimum of the training env's episode is played once, in the env itself, and its states
 :math:`x_0, x_1, \dots, x_N` at the env's ``dt`` are kept (:func:`optimal_trajectory`; ``N`` is the
-arrival step for rest-to-rest, ``T / dt`` for the VSA). During the first ``fraction`` of the
+step at which the optimal episode ends: its arrival, or its final time over ``dt``). During the first ``fraction`` of the
 training budget, a training episode starts with probability ``1 - mix`` on that trajectory, at the
 state :math:`x_{N-s}` ``s`` steps before its end, and otherwise at the true start. ``s`` grows
 linearly with the training progress :math:`p` (the share of the step budget spent, or of the
@@ -14,9 +14,9 @@ wall-clock budget when the run has one, whichever is further):
 
 from about ``start * N`` steps before the goal to the whole trajectory (``s = N``: the true start).
 From ``p = fraction`` on, every episode starts at the true start. The episodes start part-way
-through ``reset(options=...)`` (:meth:`agents.problems.Problem.start_options`: the rest-to-rest
-env's ``initial_decoupled_state``; the VSA env's ``initial_state`` at ``start_step``, so that its
-clock, time-remaining observation and final time are those of the whole episode), so the
+through ``reset(options=...)`` (:meth:`agents.problems.Problem.start_options`: the state, and for
+an env with a clock the step to start at, so that its time-remaining observation and final time are
+those of the whole episode), so the
 observation, the rewards and their potential-based shaping are those the agent sees at that state
 of a whole episode (the shaping's potential is a function of the state alone; the action repeat of
 the training wrappers holds above this wrapper, whatever step an episode starts at).
@@ -76,8 +76,8 @@ def optimal_trajectory(env_id: str, env_kwargs: Mapping[str, Any], seed: int, po
     """Play the optimum of ``gym.make(env_id, **env_kwargs)``'s episode and keep its states.
 
     ``policy`` is a reference policy of the env's problem, or ``"best"``: each of them is played and
-    the best-scoring is kept (the first on a tie), e.g. the env's exact discrete-time optimum for
-    rest-to-rest (the LP, score 1) rather than the continuous one sampled at ``dt``. The episode
+    the best-scoring is kept (the first on a tie), e.g. an env's exact discrete-time optimum (score 1)
+    rather than the continuous one sampled at ``dt``. The episode
     is the one ``reset(seed=seed)`` gives; an env whose episodes differ from reset to reset is refused.
     """
     env = gym.make(env_id, **dict(env_kwargs))

@@ -179,8 +179,8 @@ def freeze_observation_statistics(model: Any) -> bool:
 
     The clone was fitted to inputs normalised by the statistics of the expert's states. RL's first
     rollouts (16 envs of its own states) would outweigh them at once and shift every input the
-    clone sees: on rest-to-rest case A the cloned policy (0.963) scored 0 under the statistics of
-    the end of its fine-tuning run, 2026-12-15.
+    clone sees: a clone that scored 0.963 scored 0 under the statistics of the end of its fine-tuning
+    run (docs/tuning.md, "Fine-tuning the clone", 2026-12-15).
     """
     normalizer = model.get_vec_normalize_env()
     if normalizer is None or not normalizer.norm_obs or not isinstance(normalizer.obs_rms, RunningMeanStd):

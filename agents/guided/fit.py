@@ -1,12 +1,13 @@
-"""Fitting a policy to the expert's labels: its deterministic action (and PPO's value) by mean squared error.
+"""Fitting a policy to the expert's labels: its deterministic action (and its value) by mean squared error.
 
-Every algorithm's deterministic action (SB3's ``policy._predict(obs, deterministic=True)``: PPO's
-Gaussian mean, unclipped; SAC/TQC/CrossQ's squashed actor output) is fitted to the expert's by the
-mean squared error, with a fresh Adam optimiser (the RL optimiser's state is left as it was); going
-past a bound label in its own direction costs nothing, as the env clips the action. Not the
-log-likelihood of PPO's Gaussian: the labels are mostly the bounds and a deterministic expert has
-no spread, so the likelihood would drive PPO's standard deviation towards 0 and end the exploration
-RL needs. For PPO the value function is fitted too (setting ``value``) to the discounted
+Every algorithm's deterministic action (SB3's ``policy._predict(obs, deterministic=True)``: an
+on-policy ``ActorCriticPolicy``'s Gaussian mean, unclipped; an off-policy actor's squashed output)
+is fitted to the expert's by the mean squared error, with a fresh Adam optimiser (the RL optimiser's
+state is left as it was); going past a bound label in its own direction costs nothing, as the env
+clips the action. Not the log-likelihood of the Gaussian: the labels are mostly the bounds and a
+deterministic expert has no spread, so the likelihood would drive the policy's standard deviation
+towards 0 and end the exploration RL needs. For an ``ActorCriticPolicy`` (the one kind of SB3 policy
+with a state-value head) the value function is fitted too (setting ``value``) to the discounted
 return-to-go of the rollouts, unless the rewards are normalised. Observations are normalised as the
 model normalises them.
 """
@@ -81,8 +82,8 @@ class _Losses:
     def epoch(self, optimizer: Any, rng: np.random.Generator, batch: int) -> None:
         """One pass over the dataset in a random order, one optimiser step a batch."""
         size = len(self.target)
-        # batches of at least batch_size states (one of all if fewer): a batch of one would give CrossQ's
-        # batch renormalisation a variance of NaN
+        # batches of at least batch_size states (one of all if fewer): a batch of one would give a policy
+        # with batch renormalisation (policy_kwargs batch_norm_*) a variance of NaN
         for chunk in np.array_split(rng.permutation(size), max(1, size // batch)):
             action_loss, value_loss = self(torch.as_tensor(chunk, device=self.policy.device))
             loss = action_loss if value_loss is None else action_loss + value_loss
@@ -99,7 +100,7 @@ def fit(
     out_of_time: Callable[[], bool] = lambda: False,
     after_epoch: Callable[[int], None] | None = None,
 ) -> dict[str, float]:
-    """Fit the deterministic action (and PPO's value) to the dataset by mean squared error.
+    """Fit the deterministic action (and an ``ActorCriticPolicy``'s value) to the dataset by mean squared error.
 
     Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()`` or, with a
     ``settings["fit_tolerance"]``, once the action loss on the whole dataset is at most that tolerance (looked at
@@ -141,7 +142,7 @@ def fit(
 
 
 def set_log_std(model: Any, value: float | None) -> None:
-    """Set PPO's state-independent log standard deviation (``None``, or an off-policy model: unchanged)."""
+    """Set the policy's state-independent log standard deviation (``None``, or a policy without one: unchanged)."""
     log_std = getattr(model.policy, "log_std", None)
     if value is None or not isinstance(log_std, torch.nn.Parameter):
         return

@@ -4,9 +4,9 @@ Both imitate the problem's optimal-feedback expert (:mod:`agents.guided.experts`
 rollouts (:mod:`agents.guided.dataset`) by fitting the policy (:mod:`agents.guided.fit`). Under the
 run's wall-clock budget (:class:`agents.guided.GuidedContext`) the rollouts stop and the fit ends
 its epoch once the run's clock reaches ``budget_share`` of the budget, so that pretraining never
-eats the RL phase. After the fit, PPO's log standard deviation is set (``log_std``), the observation
-statistics are frozen (``freeze_statistics``) and the expert's own transitions go to an off-policy
-replay buffer (``replay``). What was spent is reported in ``guided.json``. The measurements behind
+eats the RL phase. After the fit, a Gaussian policy's state-independent log standard deviation is
+set (``log_std``), the observation statistics are frozen (``freeze_statistics``) and the expert's
+own transitions go to an off-policy replay buffer (``replay``). What was spent is reported in ``guided.json``. The measurements behind
 the defaults: ``docs/results.md``, "Imitation".
 """
 
