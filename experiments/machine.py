@@ -41,11 +41,11 @@ def machine_line(info: dict[str, Any] | None = None) -> str:
 def speed_probe(repeats: int = 7) -> dict[str, float]:
     """How fast this machine runs the two halves of a training, now: median times of two fixed workloads.
 
-    ``torch_ms``: one forward and backward pass of a 256x256 MLP (PPO's policy and value sizes here)
-    on a batch of 1024 with one torch thread, the unit of a PPO gradient step; ``python_ms``: 100 000
-    rounds of a pure-Python loop, the unit of env stepping through Python wrappers. A wall-clock budget
-    buys as much training as these allow, so runs on machines whose probes differ were not given equal
-    computation by equal minutes. About half a second.
+    ``torch_ms``: one forward and backward pass of a 256x256 MLP (the policy and value sizes of the on-policy
+    blocks of agents/hyperparams) on a batch of 1024 with one torch thread, the unit of an on-policy algorithm's
+    gradient step; ``python_ms``: 100 000 rounds of a pure-Python loop, the unit of env stepping through
+    Python wrappers. A wall-clock budget buys as much training as these allow, so runs on machines whose
+    probes differ were not given equal computation by equal minutes. About half a second.
     """
     import time
 

@@ -33,7 +33,7 @@ def decisions_text(count: int) -> str:
 
 
 def agent_label(run: dict[str, Any]) -> str:
-    """The row an agent belongs to: its algorithm (``'ppo'``), or ``'ppo+bc'`` when a guided method trained it.
+    """The row an agent belongs to: its algorithm (a key of ``ALGORITHMS``), or ``'<algorithm>+<method>'`` if guided.
 
     Guided agents used the optimum in training (:mod:`agents.guided`): they get rows of their own and are
     never aggregated with pure RL.
@@ -75,9 +75,9 @@ def algorithm_order(names: Any) -> list[str]:
 
 
 def algorithm_title(name: str) -> str:
-    """How the report names an algorithm (``'PPO'``), a searched row or a guided one.
+    """How the report names an algorithm (its ``title`` in ``ALGORITHMS``), a searched row or a guided one.
 
-    ``'PPO + output-layer search'`` (pure RL), ``'PPO + behaviour cloning, then RL (guided)'``.
+    ``'<title> + output-layer search'`` (pure RL), ``'<title> + <the guided method's title> (guided)'``.
     """
     if is_searched(name):
         return f"{algorithm_title(name.removesuffix(SEARCH_SUFFIX))} + output-layer search"

@@ -39,10 +39,6 @@ ALLOWED = {
 KNOWN_OFFENDERS = {
     "experiments/benchmark.py": "docstrings: seed 000/001 and Fig. 6, PPO in the search protocol (:15-17, :116, :307)",
     "experiments/commands/benchmark.py": "help text: PPO then the output-layer search (:194)",
-    "experiments/commands/train.py": "help texts: the algorithms, ViscoElasticRestToRest-v0 as examples (:1, :124, :164)",
-    "experiments/commands/tune.py": "help text: ViscoElasticRestToRestC-v0 as the example (:63)",
-    "experiments/machine.py": "docstring: PPO's network sizes as the unit of a gradient step (:44-45)",
-    "experiments/report_tools.py": "docstrings: 'ppo', 'ppo+bc' and 'PPO' as examples of row names (:36, :78-80)",
     "experiments/result_files.py": "docstring: errata__rest-to-rest as the example (:67)",
     "experiments/units.py": "docstring: Fig. 6 of seed 001 as the example of a curve (:89)",
 }

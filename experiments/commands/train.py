@@ -1,4 +1,4 @@
-"""``ejgym train``: train one agent (PPO, SAC, TQC, CrossQ: :data:`agents.algorithms.ALGORITHMS`) on one environment."""
+"""``ejgym train``: train one agent (an algorithm of :data:`agents.algorithms.ALGORITHMS`) on one environment."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from agents.algorithms import ALGORITHMS
+from agents.problems import PROBLEMS
 from experiments.commands.arguments import SEED_MAX, THREADS_MAX, folder, integer, path, real, run_name
 
 PARENT = None
@@ -170,15 +172,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "nothing in them is imported or evaluated."
         ),
     )
-    from agents.algorithms import ALGORITHMS
-
+    example = next(iter(PROBLEMS.values()))  # a registered problem, for the examples of --env
     parser.add_argument(
         "--algo", choices=tuple(ALGORITHMS), help="the algorithm (agents/algorithms.py; with --resume: the run's own)"
     )
     parser.add_argument(
-        "--env", help="env id, e.g. ViscoElasticRestToRest-v0 or ViscoElasticRestToRestA-v0 (with --resume: the run's own)"
+        "--env",
+        help=f"env id, e.g. {' or '.join((*example.presets[:1], *example.families[:1]))} (with --resume: the run's own)",
     )
-    parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. case=A,dt=0.02)")
+    parser.add_argument("--env-kwargs", help="keyword arguments of the env: key=value,key=value (e.g. dt=0.02)")
     parser.add_argument("--seed", type=integer(0, SEED_MAX), help=f"random seed in [0, {SEED_MAX}] (default 0)")
     parser.add_argument(
         "--timesteps",
@@ -225,10 +227,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         + "; ".join(f"{spec.name}: {spec.help}" for spec in GUIDED.values()),
     )
     parser.add_argument("--guided-set", metavar="KEY=VALUE,...", help="settings of the --guided method")
+    searchable = " or ".join(spec.title for spec in ALGORITHMS.values() if spec.output_layer_search)
     parser.add_argument(
         "--search",
         metavar="KEY=VALUE,...",
-        help="PPO with --wall-clock: after RL, a local search on the output layer of the best model on its validation "
-        "episodes (pure RL; agents/search.py), e.g. share=0.2,sigma=0.3; an empty string takes the defaults",
+        help=f"{searchable} with --wall-clock: after RL, a local search on the output layer of the best model on its "
+        "validation episodes (pure RL; agents/search.py), e.g. share=0.2,sigma=0.3; an empty string takes the defaults",
     )
     parser.set_defaults(handler=run)

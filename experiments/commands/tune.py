@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.problems import PROBLEMS
 from experiments.commands.arguments import SEED_MAX, folder, integer, path, real
 from experiments.commands.train import MAX_WALL_CLOCK
 
@@ -79,7 +80,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("--algo", choices=tuple(SEARCH_SPACES), help="the algorithm")
-    parser.add_argument("--env", help="the env id, e.g. ViscoElasticRestToRestC-v0")
+    parser.add_argument("--env", help=f"the env id, e.g. {next(iter(PROBLEMS.values())).presets[-1]}")
     parser.add_argument(
         "--trials", type=integer(1, 100_000), help="finished trials (complete or pruned) to reach (default 12)"
     )
