@@ -409,7 +409,7 @@ def test_cli_solve_text_summary(capsys):
     ("arguments", "name"),
     [
         (["--m", "-1"], "m"),
-        (["--rf", "0"], "target"),
+        (["--rf", "0"], "--rf"),
         (["--d", "-0.1"], "d"),
         (["--dt", "0"], "dt"),
         (["--tolerance", "2"], "tolerance"),

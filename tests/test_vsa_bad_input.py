@@ -20,7 +20,7 @@ def test_grid_points_has_an_upper_bound_named_with_its_range(capsys):
     assert main(["solve", "energy-pumping", "--grid-points", "100000000"]) == 2
     captured = capsys.readouterr()
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and "grid_points" in lines[0] and f"[16, {MAX_GRID_POINTS}]" in lines[0]
+    assert len(lines) == 1 and "--grid-points" in lines[0] and f"[16, {MAX_GRID_POINTS}]" in lines[0]
     assert captured.out == ""
     with pytest.raises(ValueError, match="grid_points"):
         IndirectSolver(preset_joint("linear"), grid_points=MAX_GRID_POINTS + 1)
