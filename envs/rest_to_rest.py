@@ -329,7 +329,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
             return None
         if self._renderer is None:
-            from envs.rendering import RestToRestRenderer  # pygame, the optional `render` extra: imported on first use
+            from envs.rest_to_rest_rendering import RestToRestRenderer  # pygame, the optional `render` extra: imported on first use
 
             self._renderer = RestToRestRenderer(self.render_mode, self.metadata["render_fps"], self.task)
         joint = self.episode_joint

@@ -332,7 +332,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
             return None
         if self._renderer is None:
-            from envs.rendering import VSARenderer  # pygame, the optional `render` extra: imported on first use
+            from envs.vsa_rendering import VSARenderer  # pygame, the optional `render` extra: imported on first use
 
             self._renderer = VSARenderer(self.render_mode, self.metadata["render_fps"], self.task)
         return self._renderer.render(self.state, self._last_u, self.elapsed_time)

@@ -16,8 +16,9 @@ import pytest
 pytest.importorskip("pygame", reason="rendering needs the 'render' extra")
 
 from envs.models.vsa import VariableStiffnessJoint, cubic_spring
-from envs.rendering import RestToRestRenderer, VSARenderer
+from envs.rest_to_rest_rendering import RestToRestRenderer
 from envs.rest_to_rest_task import make_rest_to_rest_task
+from envs.vsa_rendering import VSARenderer
 
 FPS = 1000  # the "human" clock ticks at this rate, so the tests do not wait on it
 
