@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import envs  # registers the ids; ENV_IDS lists them
 
@@ -201,8 +202,6 @@ def check_model_kwargs(algorithm: Any, model_kwargs: dict[str, Any], where: str)
     code = [key for key in _CODE if key in model_kwargs]
     if code:
         raise ValueError(f"{where}: {', '.join(code)} is code (a class or an object) and cannot be set from a file or --set")
-    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-
     ent_coef = _ENT_COEF_OFF_POLICY if issubclass(algorithm, OffPolicyAlgorithm) else _ENT_COEF_ON_POLICY
     checks = {**_CHECKS, "ent_coef": ent_coef}
     policy_kwargs = model_kwargs.get("policy_kwargs")

@@ -8,10 +8,16 @@ from __future__ import annotations
 from collections import defaultdict
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
+import envs
 from agents.algorithms import ALGORITHMS
+from agents.checks import check_env
+from agents.guided import GUIDED
 from agents.metrics import summarize
+from agents.rollout import decision_period as wrapped_period
+from envs.wrappers import wrappers_from_spec
 
 Rows = dict[tuple[str, str], dict[str, Any]]
 """Agent rows by ``(env id, algorithm)``."""
@@ -82,8 +88,6 @@ def algorithm_title(name: str) -> str:
     if is_searched(name):
         return f"{algorithm_title(name.removesuffix(SEARCH_SUFFIX))} + output-layer search"
     if is_guided(name):
-        from agents.guided import GUIDED
-
         algo, method = name.split("+", 1)
         title = GUIDED[method].title if method in GUIDED else method
         return f"{algorithm_title(algo)} + {title} (guided)"
@@ -107,13 +111,6 @@ def decision_period(run: dict[str, Any]) -> int:
                 f"config.decision_period must be an integer >= 1, got {period!r}"
             )
         return period
-    import gymnasium as gym
-
-    import envs
-    from agents.checks import check_env
-    from agents.rollout import decision_period as wrapped_period
-    from envs.wrappers import wrappers_from_spec
-
     gym.register_envs(envs)
     where = f"the agent result of {run.get('env_id')!r} ({run.get('algo')}, seed {run.get('seed')}): env_wrapper"
     wrappers = wrappers_from_spec(config["hyperparams"].get("env_wrapper"), where)
@@ -134,10 +131,6 @@ def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[n
     arguments. The replay must pass through every recorded state; if it does not (a randomised env, a
     changed model), None, and the figures fall back to the recorded decision points.
     """
-    import gymnasium as gym
-
-    import envs
-
     gym.register_envs(envs)
     repeat = decision_period(run)
     actions = episode.get("actions") or []

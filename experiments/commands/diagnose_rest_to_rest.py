@@ -8,7 +8,15 @@ import json
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+from agents.problems import problem_of
+from agents.problems.rest_to_rest import episode_feedback
 from experiments.commands.arguments import integer, path
+from experiments.report_tools import decision_period
+from optimal.rest_to_rest.feedback import earliest_arrivals
 
 PARENT = "diagnose"
 """Below ``ejgym diagnose`` (:mod:`experiments.cli` finds it here)."""
@@ -25,15 +33,6 @@ DESCRIPTION = (
 
 def diagnose(path: Path, episode_index: int = 0) -> dict[str, Any]:
     """The earliest arrivals along one scored episode of the agent result file at ``path``."""
-    import gymnasium as gym
-    import numpy as np
-
-    import envs  # noqa: F401
-    from agents.problems import problem_of
-    from agents.problems.rest_to_rest import episode_feedback
-    from experiments.report_tools import decision_period
-    from optimal.rest_to_rest.feedback import earliest_arrivals
-
     try:
         run = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:

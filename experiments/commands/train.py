@@ -10,7 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from agents.algorithms import ALGORITHMS
+from agents.guided import GUIDED
 from agents.problems import PROBLEMS
+from agents.train import TrainConfig, recorded_config, train
 from experiments.commands.arguments import SEED_MAX, THREADS_MAX, folder, integer, path, real, run_name
 
 PARENT = None
@@ -90,10 +92,8 @@ def trained_steps(run_dir: str) -> int:
     return done
 
 
-def run(args: argparse.Namespace) -> int:
-    """Train (or resume) and print where the run is."""
-    from agents.train import TrainConfig, recorded_config, train
-
+def _algo_and_env(args: argparse.Namespace) -> tuple[str, str]:
+    """The run's algorithm and env id: the flags', or a resumed run's own (other flags refused)."""
     algo, env_id = args.algo, args.env
     if args.resume is not None:
         # The run continues with its own settings: take them from its config.json, refuse others.
@@ -115,6 +115,12 @@ def run(args: argparse.Namespace) -> int:
                 )
     elif algo is None or env_id is None:
         raise ValueError("train needs --algo and --env (or --resume RUN_DIR)")
+    return algo, env_id
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train (or resume) and print where the run is."""
+    algo, env_id = _algo_and_env(args)
     for flag, value, low in (
         ("--timesteps", args.timesteps, 1),
         ("--eval-freq", args.eval_freq, 0),
@@ -201,6 +207,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="continue the run in RUN_DIR from its last checkpoint, with the run's own settings (its checkpoint is a "
         "pickle: resume only runs you made or trust)",
     )
+    _add_training_arguments(parser)
+    parser.set_defaults(handler=run)
+
+
+def _add_training_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``ejgym train`` about the training itself: hyperparameters, evaluations, budget, methods."""
     parser.add_argument("--hyperparams", metavar="YAML", type=path, help="another zoo-format hyperparameter file")
     parser.add_argument("--set", metavar="KEY=VALUE,...", help="override hyperparameters of the YAML block")
     parser.add_argument("--eval-freq", type=integer(0), help="evaluate every N env steps (default 20000)")
@@ -218,8 +230,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="stop when the run's wall-clock (training, validation evaluations, guided pretraining) reaches MINUTES; "
         "--timesteps stays the cap",
     )
-    from agents.guided import GUIDED
-
     parser.add_argument(
         "--guided",
         choices=tuple(GUIDED),
@@ -234,4 +244,3 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"{searchable} with --wall-clock: after RL, a local search on the output layer of the best model on its "
         "validation episodes (pure RL; agents/search.py), e.g. share=0.2,sigma=0.3; an empty string takes the defaults",
     )
-    parser.set_defaults(handler=run)

@@ -6,9 +6,12 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.checks import registered_env
 from agents.problems import PROBLEMS
 from experiments.commands.arguments import SEED_MAX, folder, integer, path, real
 from experiments.commands.train import MAX_WALL_CLOCK
+from experiments.processes import commit_file
+from experiments.tuning import SEARCH_SPACES, StudySpec, best_block, open_study, run_study, trials_table
 
 PARENT = None
 """A top-level command (:mod:`experiments.cli` finds it here)."""
@@ -16,9 +19,6 @@ PARENT = None
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) a study, or print the trials of a journal."""
-    from experiments.processes import commit_file
-    from experiments.tuning import StudySpec, best_block, open_study, run_study, trials_table
-
     if args.show is not None:
         # --show reads a journal and runs nothing: a flag of a study would be ignored, so it is refused
         for flag in ("algo", "env", "trials", "wall_clock", "eval_freq", "seed", "out", "runs"):
@@ -49,8 +49,6 @@ def run(args: argparse.Namespace) -> int:
     for key, value in defaults.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
-    from agents.checks import registered_env
-
     registered_env(args.env, "--env")
     spec = StudySpec(args.algo, args.env, args.trials, args.wall_clock * 60.0, args.eval_freq, args.seed)
 
@@ -66,8 +64,6 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym tune``."""
-    from experiments.tuning import SEARCH_SPACES
-
     parser = subparsers.add_parser(
         "tune",
         help="search an off-policy algorithm's hyperparameters with Optuna, at a wall-clock budget per trial",
