@@ -34,6 +34,22 @@ the switching times: its transient cannot be represented (and for much larger :m
 eigenvalue formulas overflow)."""
 
 
+CERTIFIED_PHASE = 1850.0
+r"""Largest :math:`\omega t_R` (rad) up to which the certified solver is tested to certify.
+
+Checked at :math:`\zeta t_R` = 0, 1.26, 12.6, 37.9 and 126 (``tests/test_rest_to_rest_limits.py``). Between it
+and :data:`MAX_PHASE` an input is accepted and solved, but certification may fail: with case A's masses
+and :math:`d` = 1 N s/m (:math:`\zeta t_R` = 12.6) it fails from :math:`\omega t_R` ≈ 2.7e3 rad (k ≈ 4.6e4 N/m),
+where the optimum's switchings bunch within less than half a damped period, which the certificate cannot yet
+separate, and the LP guess (at most 6000 steps of 16 per damped period) no longer covers the horizon; with
+:math:`d` = 0 or 0.1 it still certifies at 4e3 rad. The env's discrete optimum (the LP) needs no certificate."""
+
+
+def phase(joint: ViscoElasticJoint, target: float) -> float:
+    r""":math:`\omega t_R`, the joint's oscillation (rad) over the rigid-body time :math:`t_R = 2T`."""
+    return float(joint.natural_frequency * 2.0 * joint.time_scale(target))
+
+
 def check_solvable(joint: ViscoElasticJoint, target: float) -> None:
     r"""Refuse, by name and with the admissible range, a joint that double precision cannot solve.
 

@@ -97,7 +97,7 @@ from optimal.rest_to_rest.fallbacks import (
     two_switching,
     without_close_pairs,
 )
-from optimal.rest_to_rest.limits import RESIDUAL_TOLERANCE
+from optimal.rest_to_rest.limits import CERTIFIED_PHASE, RESIDUAL_TOLERANCE, phase
 from optimal.rest_to_rest.newton import levenberg_marquardt_three, newton_general, newton_three
 from optimal.rest_to_rest.problem import RestToRestProblem
 from optimal.rest_to_rest.result import RestToRestSolution, solution_of
@@ -184,7 +184,15 @@ def _failure(log: SearchLog) -> RestToRestSolution:
     fallback = replace(single_candidate(log.problem), structure="failed (rigid-body lower bound)")
     verdict = Verdict(False, -math.inf, math.nan, np.full(1, math.nan), "no certified solution")
     judged = Judgement(fallback, normalised_residual(log.problem, fallback), np.zeros(4), verdict)
-    return solution_of(log.problem, judged, log.nit, f"no certified solution found ({detail})", False)
+    message = f"no certified solution found ({detail})"
+    oscillation = phase(log.problem.joint, log.problem.target)
+    if oscillation > CERTIFIED_PHASE:
+        message += (
+            f"; the joint oscillates {oscillation:.3g} rad over the rigid-body time, beyond the {CERTIFIED_PHASE:g} rad "
+            "up to which the solver is tested to certify (clustered switchings); the env's discrete optimum "
+            "(the LP, `--dt`) needs no certificate"
+        )
+    return solution_of(log.problem, judged, log.nit, message, False)
 
 
 # ---------------------------------------------------------------------- the strategies, in order
