@@ -14,7 +14,7 @@ of one is asked of the env's problem (:class:`agents.problems.Problem`).
 - ``env.unwrapped`` has ``task.dt`` (the step in s), ``elapsed_time`` (the time in s into the
   episode, ``info["time"]``), and ``state`` (the current state the reference policies read).
 - ``metadata["render_modes"]`` includes ``"rgb_array"``: ``render()`` returns an ``(H, W, 3)``
-  ``uint8`` image (drawn by the env itself: :mod:`envs.rendering` has a renderer per env).
+  ``uint8`` image (drawn by the env itself, e.g. with a subclass of :class:`envs.rendering.PygameRenderer`).
 - Optional, asked by name (``has_attr``/``env_method``): ``set_training_progress(p)`` (training
   tells the progress in [0, 1]) and ``set_tolerance(t)`` (a goal-box tolerance curriculum).
 """

@@ -16,6 +16,7 @@ from envs.models.visco_elastic import zoh_step
 from envs.reset_options import rest_to_rest_options
 from envs.rest_to_rest_config import RestToRestConfig
 from envs.rest_to_rest_disturbances import EpisodeDisturbance
+from envs.rest_to_rest_rendering import RestToRestRenderer
 from envs.rest_to_rest_task import RestToRestTask, build_rest_to_rest_task
 from envs.task_config import constructor_signature
 
@@ -329,8 +330,6 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
             return None
         if self._renderer is None:
-            from envs.rest_to_rest_rendering import RestToRestRenderer  # pygame, the optional `render` extra: imported on first use
-
             self._renderer = RestToRestRenderer(self.render_mode, self.metadata["render_fps"], self.task)
         joint = self.episode_joint
         return self._renderer.render(joint.to_physical(self.state), self.episode_target, self.elapsed_time, joint=joint)

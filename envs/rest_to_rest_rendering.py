@@ -20,15 +20,13 @@ from envs.rendering import (
     TARGET_COLOR,
     WHITE,
     Color,
-    _finite,
-    _pixel,
-    _PygameRenderer,
-    gfxdraw,
-    pygame,
+    PygameRenderer,
+    finite,
+    pixel,
 )
 
 
-class RestToRestRenderer(_PygameRenderer):
+class RestToRestRenderer(PygameRenderer):
     r"""Draw the two-mass visco-elastic joint of :class:`envs.rest_to_rest.ViscoElasticRestToRestEnv`.
 
     A 600 x 400 frame: the motor block (blue, mass ``b``) and the link block (red, mass ``m``) on
@@ -133,34 +131,45 @@ class RestToRestRenderer(_PygameRenderer):
         state = np.asarray(physical_state, dtype=np.float64).reshape(-1)
         if state.size < 2:
             raise ValueError(f"physical_state must be (q, theta, q_dot, theta_dot), got shape {np.shape(physical_state)}")
-        q, theta = _finite(state[0]), _finite(state[1])
-        target = _finite(target, default=self._view_target)
+        q, theta = finite(state[0]), finite(state[1])
+        target = finite(target, default=self._view_target)
         deflection = theta - q
         centre = q + (1.0 - self._link_share) * deflection  # r = (m q + b theta) / M = q + (b/M) phi
         scale, offset = self._view(target)
         self._view_target = target
         gain = self._gain(scale)
 
-        surface = self.surface
-        surface.fill(WHITE)
+        self.clear(WHITE)
+        self._track(target, scale, offset)
+        self._assembly(offset + scale * centre, scale * gain * deflection)
+        self._text(f"t = {float(time):.2f} s", (12, 10))
+        self._text(f"centre of mass r = {centre:.3f} m", (12, 32), small=True)
+        self._text(f"deflection = {deflection:+.3f} m (drawn x{gain:.2g})", (self.width - 12, 10), anchor="topright")
+        self._text(f"link q = {q:.3f} m, motor theta = {theta:.3f} m", (self.width - 12, 32), small=True, anchor="topright")
+        self._deflection_bar(deflection / self._static_deflection)
+        return self._finish()
+
+    def _track(self, target: float, scale: float, offset: float) -> None:
+        """Draw the track, the start and target markers (the centre of mass is what must reach the target)."""
         y = self.track_y
-        # Track, start and target markers (the centre of mass is what must reach the target).
-        pygame.draw.line(surface, BLACK, _pixel(0, y), _pixel(self.width, y), 2)
+        self.line(BLACK, pixel(0, y), pixel(self.width, y), 2)
         for position, label, color in ((0.0, "0", GREY), (target, f"r_f = {target:g} m", TARGET_COLOR)):
             x = offset + scale * position
-            pygame.draw.line(surface, color, _pixel(x, y - 115), _pixel(x, y + 12), 2)
+            self.line(color, pixel(x, y - 115), pixel(x, y + 12), 2)
             self._text(label, (x, y - 118), color, small=True, anchor="midbottom")
         if target != 0.0:
             x = offset + scale * target
-            flag = [_pixel(x, y - 115), _pixel(x + 18 * math.copysign(1.0, target), y - 107), _pixel(x, y - 99)]
-            gfxdraw.filled_polygon(surface, flag, TARGET_COLOR)
+            flag = [pixel(x, y - 115), pixel(x + 18 * math.copysign(1.0, target), y - 107), pixel(x, y - 99)]
+            self.polygon(flag, TARGET_COLOR)
 
-        centre_px = offset + scale * centre
+    def _assembly(self, centre_px: float, deflection_px: float) -> None:
+        """Draw the blocks, spring and damper about the centre of mass at ``centre_px``, an arrow if it is off screen."""
+        y = self.track_y
         off_screen = 0 if 0.0 <= centre_px <= self.width else (1 if centre_px > self.width else -1)
         centre_px = float(np.clip(centre_px, 0.0, self.width))
         # The deflection in px, bounded so that the spring keeps between 20 % and 250 % of its rest length.
         rest = self.spring_rest_length
-        deflection_px = float(np.clip(scale * gain * deflection, -1.5 * rest, 0.8 * rest))
+        deflection_px = float(np.clip(deflection_px, -1.5 * rest, 0.8 * rest))
         motor_face = centre_px - rest / 2 + self._link_share * deflection_px  # theta = r + (m/M) phi
         link_face = centre_px + rest / 2 - (1.0 - self._link_share) * deflection_px  # q = r - (b/M) phi
 
@@ -171,31 +180,21 @@ class RestToRestRenderer(_PygameRenderer):
         self._zigzag(motor_face, link_face, spring_y)
         if self._damped:
             self._dashpot(motor_face, link_face, y - 0.27 * self.block_height)
-        gfxdraw.filled_trigon(
-            surface, *_pixel(centre_px, y + 3), *_pixel(centre_px - 7, y + 15), *_pixel(centre_px + 7, y + 15), BLACK
-        )
+        self.triangle(pixel(centre_px, y + 3), pixel(centre_px - 7, y + 15), pixel(centre_px + 7, y + 15), BLACK)
         if off_screen:
             tip = self.width - 4 if off_screen > 0 else 4
             back = tip - 16 * off_screen
-            gfxdraw.filled_trigon(surface, tip, round(y - 25), back, round(y - 37), back, round(y - 13), LINK_COLOR)
-
-        ratio = deflection / self._static_deflection
-        self._text(f"t = {float(time):.2f} s", (12, 10))
-        self._text(f"centre of mass r = {centre:.3f} m", (12, 32), small=True)
-        self._text(f"deflection = {deflection:+.3f} m (drawn x{gain:.2g})", (self.width - 12, 10), anchor="topright")
-        self._text(f"link q = {q:.3f} m, motor theta = {theta:.3f} m", (self.width - 12, 32), small=True, anchor="topright")
-        self._deflection_bar(ratio)
-        return self._finish()
+            self.triangle((tip, round(y - 25)), (back, round(y - 37)), (back, round(y - 13)), LINK_COLOR)
 
     def _block(self, left: float, top: float, color: Color, label: str) -> None:
         corners = [
-            _pixel(left, top),
-            _pixel(left + self.block_width, top),
-            _pixel(left + self.block_width, top + self.block_height),
-            _pixel(left, top + self.block_height),
+            pixel(left, top),
+            pixel(left + self.block_width, top),
+            pixel(left + self.block_width, top + self.block_height),
+            pixel(left, top + self.block_height),
         ]
-        gfxdraw.filled_polygon(self.surface, corners, color)
-        gfxdraw.aapolygon(self.surface, corners, BLACK)
+        self.polygon(corners, color)
+        self.outline(corners, BLACK)
         self._text(label, (left + self.block_width / 2, top + self.block_height / 2), WHITE, anchor="center")
 
     def _zigzag(self, start: float, end: float, y: float, coils: int = 7, amplitude: float = 6.0) -> None:
@@ -203,49 +202,40 @@ class RestToRestRenderer(_PygameRenderer):
         lead = min(6.0, 0.15 * (end - start))
         xs = np.linspace(start + lead, end - lead, 2 * coils + 1)
         ys = y + amplitude * np.array([0.0] + [(-1.0) ** i for i in range(2 * coils - 1)] + [0.0])
-        points = [_pixel(start, y)] + [_pixel(x, yy) for x, yy in zip(xs, ys, strict=True)] + [_pixel(end, y)]
-        pygame.draw.lines(self.surface, BLACK, False, points, 2)
+        points = [pixel(start, y)] + [pixel(x, yy) for x, yy in zip(xs, ys, strict=True)] + [pixel(end, y)]
+        self.lines(BLACK, points, 2)
 
     def _dashpot(self, start: float, end: float, y: float) -> None:
         """Draw a dashpot: a cylinder fixed to the motor face, a piston rod fixed to the link face."""
         rest = self.spring_rest_length
         cylinder_left, cylinder_right = start + 8.0, start + 8.0 + 0.55 * rest
         half = 6.0
-        surface = self.surface
-        pygame.draw.line(surface, BLACK, _pixel(start, y), _pixel(cylinder_left, y), 2)
-        pygame.draw.lines(
-            surface,
-            BLACK,
-            False,
-            [
-                _pixel(cylinder_right, y - half),
-                _pixel(cylinder_left, y - half),
-                _pixel(cylinder_left, y + half),
-                _pixel(cylinder_right, y + half),
-            ],
-            2,
-        )
+        self.line(BLACK, pixel(start, y), pixel(cylinder_left, y), 2)
+        cylinder = [
+            pixel(cylinder_right, y - half),
+            pixel(cylinder_left, y - half),
+            pixel(cylinder_left, y + half),
+            pixel(cylinder_right, y + half),
+        ]
+        self.lines(BLACK, cylinder, 2)
         # At rest the piston sits in the middle of the cylinder; it cannot leave the cylinder.
         piston = end - (rest - 8.0 - 0.275 * rest)
         piston = float(np.clip(piston, cylinder_left + 3.0, min(cylinder_right, end) - 1.0))
-        pygame.draw.line(surface, BLACK, _pixel(piston, y - half + 2), _pixel(piston, y + half - 2), 3)
-        pygame.draw.line(surface, BLACK, _pixel(piston, y), _pixel(end, y), 2)
+        self.line(BLACK, pixel(piston, y - half + 2), pixel(piston, y + half - 2), 3)
+        self.line(BLACK, pixel(piston, y), pixel(end, y), 2)
 
     def _deflection_bar(self, ratio: float, limit: float = 2.0) -> None:
         """Draw an inset bar of deflection / static deflection on ``[-limit, limit]``, ticks at the integers."""
         left, right, y, half = 150.0, 450.0, 345.0, 8.0
         centre = (left + right) / 2
         scale = (right - left) / (2 * limit)
-        surface = self.surface
-        pygame.draw.rect(surface, LIGHT_GREY, pygame.Rect(*_pixel(left, y - half), round(right - left), round(2 * half)))
+        self.rect(LIGHT_GREY, pixel(left, y - half), round(right - left), round(2 * half))
         value = float(np.clip(ratio, -limit, limit))
         end = centre + scale * value
         color = LINK_COLOR if abs(ratio) > limit else MOTOR_COLOR
-        pygame.draw.rect(
-            surface, color, pygame.Rect(*_pixel(min(centre, end), y - half), round(abs(end - centre)), round(2 * half))
-        )
+        self.rect(color, pixel(min(centre, end), y - half), round(abs(end - centre)), round(2 * half))
         for tick in range(-int(limit), int(limit) + 1):
             x = centre + scale * tick
-            pygame.draw.line(surface, BLACK, _pixel(x, y - half - 3), _pixel(x, y + half + 3), 1)
+            self.line(BLACK, pixel(x, y - half - 3), pixel(x, y + half + 3), 1)
             self._text(f"{tick:+d}" if tick else "0", (x, y + half + 4), small=True, anchor="midtop")
         self._text(f"deflection / static deflection = {ratio:+.2f}", (centre, y - half - 5), small=True, anchor="midbottom")

@@ -17,6 +17,7 @@ from envs.reset_options import vsa_initial_state, vsa_start_step
 from envs.task_config import constructor_signature
 from envs.vsa_config import VSAConfig
 from envs.vsa_limits import check_start
+from envs.vsa_rendering import VSARenderer
 from envs.vsa_task import VSATask, build_vsa_task
 
 
@@ -332,8 +333,6 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make")
             return None
         if self._renderer is None:
-            from envs.vsa_rendering import VSARenderer  # pygame, the optional `render` extra: imported on first use
-
             self._renderer = VSARenderer(self.render_mode, self.metadata["render_fps"], self.task)
         return self._renderer.render(self.state, self._last_u, self.elapsed_time)
 

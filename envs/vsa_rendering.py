@@ -19,16 +19,14 @@ from envs.rendering import (
     SOFT_COLOR,
     STIFF_COLOR,
     WHITE,
-    _blend,
-    _finite,
-    _pixel,
-    _PygameRenderer,
-    gfxdraw,
-    pygame,
+    PygameRenderer,
+    blend,
+    finite,
+    pixel,
 )
 
 
-class VSARenderer(_PygameRenderer):
+class VSARenderer(PygameRenderer):
     r"""Draw the variable-stiffness joint of the VSA energy-pumping environment.
 
     A 500 x 500 frame, seen from above: the motor, fixed at angle 0, is a grey disc with a black
@@ -69,7 +67,7 @@ class VSARenderer(_PygameRenderer):
     def _point(self, radius: float, angle: float) -> tuple[int, int]:
         """Screen pixel at ``radius`` px and counter-clockwise ``angle`` rad from the right."""
         cx, cy = self.centre
-        return _pixel(cx + radius * math.cos(angle), cy - radius * math.sin(angle))
+        return pixel(cx + radius * math.cos(angle), cy - radius * math.sin(angle))
 
     def _stiffness(self, deflection: float, u: float) -> float | None:
         """Return the joint's instantaneous stiffness in N m/rad, or ``None`` if it cannot be evaluated."""
@@ -102,53 +100,19 @@ class VSARenderer(_PygameRenderer):
             raise ValueError(f"state must be (phi, phi_dot), got shape {np.shape(state)}")
         raw_deflection = float(values[0])
         raw_rate = float(values[1]) if values.size > 1 else float("nan")
-        deflection = _finite(raw_deflection)
-        command = None if u is None else float(np.clip(_finite(u), -1.0, 1.0))
+        deflection = finite(raw_deflection)
+        command = None if u is None else float(np.clip(finite(u), -1.0, 1.0))
         # Angles are drawn modulo one turn; wrapping a huge angle first keeps cos and sin accurate enough to draw.
         link_angle = math.remainder(-deflection, 2.0 * math.pi)
         # Within a few turns the spiral and the arc follow the deflection itself, so they do not jump at +-pi.
         turns_shown = 2.0 * math.pi * (self.spiral_turns - 0.5)
         unwrapped = -deflection if abs(deflection) <= turns_shown else link_angle
 
-        surface = self.surface
-        surface.fill(WHITE)
-        # The motor's angle 0 (the undeflected link) as a dashed reference line.
-        for start in np.arange(self.motor_radius + 4.0, self.link_length + 20.0, 12.0):
-            pygame.draw.line(surface, LIGHT_GREY, self._point(start, 0.0), self._point(start + 6.0, 0.0), 2)
-        # Deflection arc from the motor's mark to the link (the shorter way round).
-        arc_angle = float(np.clip(unwrapped, -2.0 * math.pi, 2.0 * math.pi))
-        if abs(arc_angle) > 1e-3:
-            arc = np.linspace(0.0, arc_angle, max(2, int(abs(arc_angle) * 40)))
-            pygame.draw.lines(surface, GREY, False, [self._point(150.0, a) for a in arc], 2)
-            self._text("phi", self._point(164.0, arc_angle / 2), GREY, small=True, anchor="center")
-
-        # The link: a rod with a bob, pivoting on the motor's axis.
-        half_width = 7.0
-        normal = link_angle + math.pi / 2
-        cx, cy = self.centre
-        ux, uy = math.cos(link_angle), -math.sin(link_angle)
-        nx, ny = math.cos(normal), -math.sin(normal)
-        rod = [
-            _pixel(cx + half_width * nx, cy + half_width * ny),
-            _pixel(cx + self.link_length * ux + half_width * nx, cy + self.link_length * uy + half_width * ny),
-            _pixel(cx + self.link_length * ux - half_width * nx, cy + self.link_length * uy - half_width * ny),
-            _pixel(cx - half_width * nx, cy - half_width * ny),
-        ]
-        gfxdraw.aapolygon(surface, rod, LINK_COLOR)
-        gfxdraw.filled_polygon(surface, rod, LINK_COLOR)
-        bob = self._point(self.link_length, link_angle)
-        gfxdraw.aacircle(surface, *bob, 14, LINK_COLOR)
-        gfxdraw.filled_circle(surface, *bob, 14, LINK_COLOR)
-
+        self.clear(WHITE)
+        self._reference_and_arc(unwrapped)
+        self._link(link_angle)
         self._spiral(unwrapped, command)
-
-        # The motor, fixed: a disc with its mark at angle 0.
-        centre = _pixel(*self.centre)
-        gfxdraw.aacircle(surface, *centre, round(self.motor_radius), (90, 90, 90))
-        gfxdraw.filled_circle(surface, *centre, round(self.motor_radius), (110, 110, 110))
-        pygame.draw.line(surface, BLACK, centre, self._point(self.motor_radius + 6.0, 0.0), 4)
-        gfxdraw.filled_circle(surface, *centre, 4, BLACK)
-
+        self._motor()
         self._text(f"t = {float(time):.2f} s", (12, 10))
         self._text(f"phi = {raw_deflection:+.3f} rad", (self.width - 12, 10), anchor="topright")
         self._text(f"phi' = {raw_rate:+.3f} rad/s", (self.width - 12, 32), small=True, anchor="topright")
@@ -161,6 +125,43 @@ class VSARenderer(_PygameRenderer):
         self._stiffness_bar(command)
         return self._finish()
 
+    def _reference_and_arc(self, angle: float) -> None:
+        """Draw the motor's angle 0 as a dashed line and the deflection arc from it to the link at ``angle``."""
+        for start in np.arange(self.motor_radius + 4.0, self.link_length + 20.0, 12.0):
+            self.line(LIGHT_GREY, self._point(start, 0.0), self._point(start + 6.0, 0.0), 2)
+        arc_angle = float(np.clip(angle, -2.0 * math.pi, 2.0 * math.pi))
+        if abs(arc_angle) > 1e-3:
+            arc = np.linspace(0.0, arc_angle, max(2, int(abs(arc_angle) * 40)))
+            self.lines(GREY, [self._point(150.0, a) for a in arc], 2)
+            self._text("phi", self._point(164.0, arc_angle / 2), GREY, small=True, anchor="center")
+
+    def _link(self, link_angle: float) -> None:
+        """Draw the link: a rod with a bob, pivoting on the motor's axis, at ``link_angle`` rad."""
+        half_width = 7.0
+        normal = link_angle + math.pi / 2
+        cx, cy = self.centre
+        ux, uy = math.cos(link_angle), -math.sin(link_angle)
+        nx, ny = math.cos(normal), -math.sin(normal)
+        rod = [
+            pixel(cx + half_width * nx, cy + half_width * ny),
+            pixel(cx + self.link_length * ux + half_width * nx, cy + self.link_length * uy + half_width * ny),
+            pixel(cx + self.link_length * ux - half_width * nx, cy + self.link_length * uy - half_width * ny),
+            pixel(cx - half_width * nx, cy - half_width * ny),
+        ]
+        self.outline(rod, LINK_COLOR)
+        self.polygon(rod, LINK_COLOR)
+        bob = self._point(self.link_length, link_angle)
+        self.circle(bob, 14, LINK_COLOR)
+        self.disc(bob, 14, LINK_COLOR)
+
+    def _motor(self) -> None:
+        """Draw the motor, fixed: a disc with its mark at angle 0."""
+        centre = pixel(*self.centre)
+        self.circle(centre, round(self.motor_radius), (90, 90, 90))
+        self.disc(centre, round(self.motor_radius), (110, 110, 110))
+        self.line(BLACK, centre, self._point(self.motor_radius + 6.0, 0.0), 4)
+        self.disc(centre, 4, BLACK)
+
     def _spiral(self, link_angle: float, command: float | None) -> None:
         """Draw the spiral spring from the motor shaft (angle 0) to the link (at ``link_angle``, rad)."""
         sweep = 2.0 * math.pi * self.spiral_turns + link_angle  # winds up for q > 0, unwinds for q < 0
@@ -172,10 +173,10 @@ class VSARenderer(_PygameRenderer):
             color, width = GREY, 3
         else:
             fraction = (command + 1.0) / 2.0
-            color, width = _blend(SOFT_COLOR, STIFF_COLOR, fraction), round(2 + 4 * fraction)
-        pygame.draw.lines(self.surface, color, False, coil, width)
+            color, width = blend(SOFT_COLOR, STIFF_COLOR, fraction), round(2 + 4 * fraction)
+        self.lines(color, coil, width)
         for joint in (coil[0], coil[-1]):  # round the ends and make the attachments visible
-            gfxdraw.filled_circle(self.surface, *joint, max(2, width), color)
+            self.disc(joint, max(2, width), color)
 
     def _stiffness_bar(self, command: float | None) -> None:
         """Draw an inset bar from soft (``u = -1``) to stiff (``u = +1``) with a marker at ``u``."""
@@ -183,14 +184,10 @@ class VSARenderer(_PygameRenderer):
         steps = 48
         for i in range(steps):
             x0 = left + (right - left) * i / steps
-            color = _blend(SOFT_COLOR, STIFF_COLOR, i / (steps - 1))
-            pygame.draw.rect(
-                self.surface, color, pygame.Rect(*_pixel(x0, y - half), math.ceil((right - left) / steps), round(2 * half))
-            )
+            color = blend(SOFT_COLOR, STIFF_COLOR, i / (steps - 1))
+            self.rect(color, pixel(x0, y - half), math.ceil((right - left) / steps), round(2 * half))
         self._text("soft", (left - 6, y), small=True, anchor="midright")
         self._text("stiff", (right + 6, y), small=True, anchor="midleft")
         if command is not None:
             x = left + (right - left) * (command + 1.0) / 2.0
-            gfxdraw.filled_trigon(
-                self.surface, *_pixel(x, y - half - 1), *_pixel(x - 6, y - half - 11), *_pixel(x + 6, y - half - 11), BLACK
-            )
+            self.triangle(pixel(x, y - half - 1), pixel(x - 6, y - half - 11), pixel(x + 6, y - half - 11), BLACK)

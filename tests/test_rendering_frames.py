@@ -13,6 +13,8 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import subprocess
+import sys
 from collections.abc import Callable
 from types import SimpleNamespace
 from typing import Any
@@ -217,3 +219,18 @@ def test_every_frame_is_the_one_drawn_before_the_split() -> None:
     assert set(drawn) == set(FRAME_SHA256)
     changed = sorted(name for name in drawn if drawn[name] != FRAME_SHA256[name])
     assert changed == []
+
+
+def test_importing_and_stepping_the_envs_does_not_import_pygame() -> None:
+    """pygame is the optional ``render`` extra: only making a renderer imports it (envs/rendering.py)."""
+    script = (
+        "import sys, gymnasium as gym, envs\n"
+        "env = gym.make('ViscoElasticRestToRest-v0', render_mode='rgb_array'); env.reset(seed=0)\n"
+        "env.step(env.action_space.sample())\n"
+        "assert 'pygame' not in sys.modules, 'imported with the envs'\n"
+        "env.render()\n"
+        "assert 'pygame' in sys.modules, 'not imported by render'\n"
+    )
+    environment = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=environment, check=False)
+    assert result.returncode == 0, result.stderr
