@@ -3,19 +3,26 @@
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import os
 import shlex
 import sys
 import time
+from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from agents.train import git_commit, package_version
+from experiments.benchmark import PROTOCOLS, Protocol
+from experiments.machine import machine_line
+from experiments.orchestration import BenchmarkRun
+from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
+from experiments.report import build_report
+from experiments.result_files import ResultFileError, load_meta, write_json
+
 
 def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
-    from agents.train import git_commit, package_version
-    from experiments.machine import machine_line
-
     return {
         "protocol": protocol,
         "command": "ejgym " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["benchmark"])),
@@ -68,12 +75,8 @@ def _remove_if_empty(folder: Path) -> None:
                 pass
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run a protocol, then build its report."""
-    from experiments.benchmark import PROTOCOLS
-    from experiments.orchestration import BenchmarkRun
-    from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
-
+def _protocol_name(args: argparse.Namespace) -> str:
+    """The name of the protocol the flags choose."""
     if args.protocol is not None:  # hidden: the fault tests' tiny protocol
         if args.quick or args.full:
             raise ValueError("give one of --quick, --full or --protocol")
@@ -84,17 +87,26 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("choose one protocol: --quick (a few minutes) or --full (hours)")
     else:
         name = "quick" if args.quick else "full"
+    return name
+
+
+def _protocol(name: str, only: list[str] | None) -> Protocol:
+    """The protocol ``name``; with ``--only`` patterns, just its agents whose unit name matches one."""
+    protocol = PROTOCOLS[name]()
+    if only:
+        chosen = tuple(job for job in protocol.training if any(fnmatch.fnmatchcase(job.name, p) for p in only))
+        if not chosen:
+            raise ValueError(f"--only {' '.join(only)} matches none of the protocol's {len(protocol.training)} agents")
+        protocol = replace(protocol, training=chosen)
+    return protocol
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a protocol, then build its report."""
+    name = _protocol_name(args)
     if args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    protocol = PROTOCOLS[name]()
-    if args.only:
-        import fnmatch
-        from dataclasses import replace
-
-        chosen = tuple(job for job in protocol.training if any(fnmatch.fnmatchcase(job.name, p) for p in args.only))
-        if not chosen:
-            raise ValueError(f"--only {' '.join(args.only)} matches none of the protocol's {len(protocol.training)} agents")
-        protocol = replace(protocol, training=chosen)
+    protocol = _protocol(name, args.only)
     results_dir = _folder(args.results, "--results")
     runs_dir = _folder(args.runs, "--runs")
     out = _folder(args.out if args.out is not None else f"reports/{name}", "--out")
@@ -138,16 +150,11 @@ def run(args: argparse.Namespace) -> int:
         for lock in locks:
             lock.release()
         if args.ray_address is not None and "ray" in sys.modules:
-            import ray
-
-            ray.shutdown()  # connected above, whether or not any unit was left to train
+            sys.modules["ray"].shutdown()  # connected above, whether or not any unit was left to train
 
 
 def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> int:
     """The sweep, while this process holds the results folder's lock."""
-    from experiments.report import build_report
-    from experiments.result_files import ResultFileError, load_meta, write_json
-
     protocol = runner.protocol
     runner.log(f"benchmark '{name}': {len(protocol.presets)} presets to solve, {len(protocol.training)} agents to train")
     # meta.json lists every invocation that worked on these results (a sweep may be resumed elsewhere).
