@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.metrics import bootstrap_interval
 from agents.problems import PROBLEMS
 from experiments.report_tools import (
     Rows,
@@ -29,6 +30,15 @@ from experiments.report_tools import (
     save_figure,
     seeds_text,
 )
+from experiments.result_files import (
+    ERRATA_PREFIX,
+    load_agent,
+    load_curve,
+    load_errata,
+    load_evaluation,
+    load_meta,
+    load_reference,
+)
 from experiments.sections import SECTIONS
 from experiments.tracks import track_lines
 
@@ -42,16 +52,6 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{folder} holds no benchmark results (expected {folder}/references/ and {folder}/agents/)")
     # Each file is checked against the schema of what the report reads (experiments.result_files): a
     # damaged one is refused by name (ejgym benchmark redoes its unit) rather than read half.
-    from experiments.result_files import (
-        ERRATA_PREFIX,
-        load_agent,
-        load_curve,
-        load_errata,
-        load_evaluation,
-        load_meta,
-        load_reference,
-    )
-
     curve_names = {problem.curve_name: name for name, problem in PROBLEMS.items() if problem.curve_name is not None}
     references = {
         path.stem: load_reference(path)
@@ -208,8 +208,6 @@ def machine_lines(results: dict[str, Any]) -> list[str]:
 
 def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> bool:
     """Score against the optimum vs agent decisions (log axis) and vs wall-clock: median over seeds, 95 % band."""
-    from agents.metrics import bootstrap_interval
-
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(13, 4))
     drawn = False

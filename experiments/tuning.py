@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.algorithms import ALGORITHMS
+from agents.train import TrainConfig, Trainer
 from experiments.benchmark import STEP_CAP  # the protocol's step cap: the wall-clock ends a trial
 
 PRUNING_POINTS = 10
@@ -128,9 +129,7 @@ def _existing_study(path: Path, name: str | None) -> Any:
 
 def objective(spec: StudySpec, runs: Path) -> Callable[[Any], float]:
     """Train one agent with the trial's hyperparameters for the budget; its best validation score."""
-    import optuna
-
-    from agents.train import TrainConfig, Trainer
+    import optuna  # the optional extra "tune": imported when a study runs
 
     def run_trial(trial: Any) -> float:
         overrides = SEARCH_SPACES[spec.algo](trial)

@@ -15,6 +15,7 @@ from experiments.commands.arguments import integer
 from experiments.commands.solve_energy_pumping import MAX_CURVE_POINTS
 from experiments.machine import machine_info
 from optimal.vsa import IndirectSolver, PumpingProblem, preset_joint, solve_indirect, solve_pumping
+from optimal.vsa.feedback import FeedbackPolicy
 
 PARENT = "bench"
 """Below ``ejgym bench`` (:mod:`experiments.cli` finds it here)."""
@@ -103,8 +104,6 @@ def bench_spring(spring: str, objective: str, solves: int, curve_points: int, di
 
 def bench_feedback(spring: str, objective: str, final_time: float = 2.0, dt: float = 0.01) -> dict[str, Any]:
     """One episode of :class:`optimal.vsa.feedback.FeedbackPolicy` on the shared model, from the nominal start."""
-    from optimal.vsa.feedback import FeedbackPolicy
-
     joint = preset_joint(spring)
     optimum = solve_indirect(PumpingProblem(joint, final_time, objective=objective))
     steps = whole_steps(final_time, dt)

@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401 (registers the ids)
+from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import PRESETS, make_rest_to_rest_task
 from experiments.commands.arguments import SEED_MAX, integer, real
 from experiments.machine import machine_info
@@ -85,8 +86,6 @@ def _timed(function, repeats: int) -> tuple[Any, list[float]]:  # type: ignore[n
 
 def _sweep(count: int, seed: int) -> dict[str, Any]:
     """Solve ``count`` random joints; every answer must be certified with residual <= 1e-9."""
-    from envs.models.visco_elastic import ViscoElasticJoint
-
     rng = np.random.default_rng(seed)
     times, structures, failures = [], {}, []
     for _ in range(count):

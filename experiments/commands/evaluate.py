@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.evaluate import evaluate_model, evaluate_named_policy
+from agents.problems import PROBLEMS, problem
 from agents.reference import all_policy_names, policy_help
 from experiments.commands.arguments import SEED_MAX, integer, path
 from experiments.commands.train import parse_kwargs
@@ -19,9 +21,6 @@ MAX_EPISODES = 10_000
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the summary (and, with --json, every episode)."""
-    from agents.evaluate import evaluate_model, evaluate_named_policy
-    from agents.problems import problem
-
     if (args.model is None) == (args.policy is None):
         raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
     if args.model is not None:
@@ -61,8 +60,6 @@ def check_model_file(name: str) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym evaluate``."""
-    from agents.problems import PROBLEMS
-
     names = "; ".join(f"{name} ({text})" for name, text in policy_help().items())
     parser = subparsers.add_parser(
         "evaluate",

@@ -6,7 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.checks import check_out_folder
 from experiments.commands.arguments import folder, path
+from experiments.report import build_report, load_results
+from experiments.summary import results_summary, rewrite_readme
 
 PARENT = None
 """A top-level command (:mod:`experiments.cli` finds it here)."""
@@ -14,9 +17,6 @@ PARENT = None
 
 def run(args: argparse.Namespace) -> int:
     """Build the report, print the results as JSON, or rewrite the README's results table."""
-    from agents.checks import check_out_folder
-    from experiments.report import build_report, load_results
-
     if not Path(args.results).is_dir():
         raise ValueError(f"results: no such folder {args.results}")
     if args.out is None and not args.json and args.readme is None:
@@ -33,8 +33,6 @@ def run(args: argparse.Namespace) -> int:
             "(ejgym benchmark writes them)"
         )
     if args.json or args.readme is not None:
-        from experiments.summary import results_summary, rewrite_readme
-
         if args.readme is not None:
             changed = rewrite_readme(args.readme, results)
             if not args.json:
