@@ -48,7 +48,7 @@ def _order(name: str, module: ModuleType) -> tuple[int, int, str]:
     The groups first, then the top-level commands; in a group, the commands that are no problem's, then
     those of the problems in the registry's order.
     """
-    parent = getattr(module, "PARENT", None)
+    parent = module.PARENT
     if parent is None:
         return len(_GROUPS), _TOP_LEVEL.index(name) if name in _TOP_LEVEL else len(_TOP_LEVEL), name
     if parent not in _GROUPS:
@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     top = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     groups: dict[str, argparse._SubParsersAction] = {}
     for module in _commands():
-        parent = getattr(module, "PARENT", None)
+        parent = module.PARENT
         if parent is None:
             module.register(top)
             continue
