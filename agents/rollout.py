@@ -47,10 +47,7 @@ def run_episodes(
             start = np.zeros(1, dtype=bool)
             action = np.asarray(action).reshape(env.action_space.shape).astype(env.action_space.dtype)
             if record_actions:
-                applied = applied_action(env, action)  # what the env itself receives (DiscreteActions maps choices)
-                first = float(np.asarray(applied).reshape(-1)[0])
-                bounded = isinstance(env.unwrapped.action_space, gym.spaces.Box)
-                actions.append(float(np.clip(first, -1.0, 1.0)) if bounded else first)
+                actions.append(_recorded_action(env, action))
             observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1
@@ -76,6 +73,14 @@ def run_episodes(
             )
         )
     return records
+
+
+def _recorded_action(env: gym.Env, action: Any) -> float:
+    """The first component of ``action`` as the env itself receives it, clipped to [-1, 1] for a Box action."""
+    applied = applied_action(env, action)  # what the env itself receives (DiscreteActions maps choices)
+    first = float(np.asarray(applied).reshape(-1)[0])
+    bounded = isinstance(env.unwrapped.action_space, gym.spaces.Box)
+    return float(np.clip(first, -1.0, 1.0)) if bounded else first
 
 
 def applied_action(env: gym.Env, action: Any) -> Any:

@@ -105,78 +105,7 @@ class PumpingSection(ReportSection):
 
     def errata_text(self, errata: dict[str, Any]) -> list[str]:
         """Seed 001's Table 1 cubic ``C(x)`` against eq. (28), and Sect. 4.4's energies against the optimum."""
-        table, energies = errata["table_1_cubic_c"], errata["energies"]
-        inside = [row for row in table["points"] if row["x"] < 1.0]
-        at_one = [row for row in table["points"] if row["x"] == 1.0]
-        lines = [
-            "### Seed 001, Table 1: the cubic spring's C(x)",
-            "",
-            f"Table 1 prints `{table['table_1_formula']}`; its definition after eq. (28), `{table['eq_28']}`, "
-            f"integrated for the cubic profile {table['profile']} ({table['quadrature']}), gives other values "
-            f"inside (0, 1); the project's closed form `{table['closed_form_formula']}` follows from (28):",
-            "",
-            "| x | Table 1 | eq. (28) by quadrature | closed form | Table 1 - eq. (28) |",
-            "|---|---|---|---|---|",
-        ]
-        lines += [
-            f"| {row['x']:g} | {row['table_1']:.6f} | {row['eq_28_quadrature']:.6f} | {row['closed_form']:.6f} | "
-            f"{row['difference']:.4g} |"
-            for row in table["points"]
-        ]
-        worst = max(inside, key=lambda row: abs(row["difference"] / row["eq_28_quadrature"])) if inside else None
-        lines += [""]
-        if worst is not None:
-            lines.append(
-                f"Inside (0, 1) Table 1's C is wrong (by up to {abs(worst['difference'] / worst['eq_28_quadrature']):.0%} "
-                f"of eq. (28)'s value, at x = {worst['x']:g})"
-                + (
-                    f"; at x = 1 both give Delta/2 (Delta by quadrature {table['turning_jump_quadrature']:.7f}, Table 1's "
-                    f"F(1; j) = {table['turning_jump_table_1']:.7f}), so Table 1's Delta stands"
-                    if at_one
-                    else ""
-                )
-                + ". The solver uses eq. (28)."
-            )
-        springs = energies["springs"]
-        final_time = energies["final_time"]
-        lines += [
-            "",
-            f"### Seed 001, Sect. 4.4: the energies at T = {final_time:g} s",
-            "",
-            f"> {energies['claim']}.",
-            "",
-            "| spring | paper (J) | optimum V_stiff(phi(T)) (J) | optimum above the paper | V_soft(phi(T)) (J) | "
-            "max abs(phi(T)) (rad) | direct method: relative difference | the paper's energy as a deflection (rad) | "
-            "the optimum reaches it at T (s) |",
-            "|---|---|---|---|---|---|---|---|---|",
-        ]
-        lines += [
-            f"| {spring} | {row['paper_energy']:g} | {row['potential_energy_stiff']:.3f} | "
-            f"{row['relative_difference']:.1%} | {row['potential_energy_soft']:.3f} | {row['max_deflection']:.6f} | "
-            f"{row['direct_relative_difference']:.1e} | {row['paper_deflection']:.4f} "
-            f"({row['paper_deflection_relative']:+.1%}) | "
-            f"{row['paper_deflection_reached_at']:.3f} |"
-            for spring, row in springs.items()
-        ]
-        differences = " and ".join(f"{row['relative_difference']:.1%}" for row in springs.values())
-        lower = " and ".join(f"{-row['paper_deflection_relative']:.1%}" for row in springs.values())
-        reached = " and ".join(f"{row['paper_deflection_reached_at']:.3f}" for row in springs.values())
-        residuals = " and ".join(f"{row['resimulation_residual']:.1e}" for row in springs.values())
-        lines += [
-            "",
-            "The energy the paper means is V_stiff(phi(T)), the most the springs can store at phi(T) (switching to the "
-            "stiff profile at T), not V_soft(phi(T)) of the soft profile the optimum ends on, which is far from its "
-            f"numbers. The optimum stores {differences} more ({' and '.join(springs)} springs; cubic over linear "
-            f"{energies['energy_ratio_optimum']:.2f} against the paper's {energies['energy_ratio_paper']:.2f}): the "
-            f"paper's energies correspond to deflections {lower} below the optimum's, which the optimal curve reaches "
-            f"at T = {reached} s. The indirect method's answer passes its check, a consistency check of the costate "
-            f"walk (the schedule re-simulated with the shared model to {residuals}) plus the cross-check of the "
-            "independent direct method (the same deflection, to the relative difference above); neither is a proof "
-            "of optimality like seed 000's certificate, but the two methods agree. So we take the paper's numbers as "
-            "read off its figure or computed on a coarser grid; the text does not say which.",
-            "",
-        ]
-        return lines
+        return _cubic_c_lines(errata["table_1_cubic_c"]) + _energy_lines(errata["energies"])
 
     def figures(self, results: dict[str, Any], rows: Rows, presets: list[str], folder: Path) -> list[str]:
         """The optimal curve with the agents' points (if the benchmark computed it), and each preset's control."""
@@ -245,3 +174,83 @@ class PumpingSection(ReportSection):
 
 
 SECTION = PumpingSection()
+
+
+def _cubic_c_lines(table: dict[str, Any]) -> list[str]:
+    """Seed 001's Table 1 cubic ``C(x)`` against its definition, eq. (28), point by point."""
+    inside = [row for row in table["points"] if row["x"] < 1.0]
+    at_one = [row for row in table["points"] if row["x"] == 1.0]
+    lines = [
+        "### Seed 001, Table 1: the cubic spring's C(x)",
+        "",
+        f"Table 1 prints `{table['table_1_formula']}`; its definition after eq. (28), `{table['eq_28']}`, "
+        f"integrated for the cubic profile {table['profile']} ({table['quadrature']}), gives other values "
+        f"inside (0, 1); the project's closed form `{table['closed_form_formula']}` follows from (28):",
+        "",
+        "| x | Table 1 | eq. (28) by quadrature | closed form | Table 1 - eq. (28) |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {row['x']:g} | {row['table_1']:.6f} | {row['eq_28_quadrature']:.6f} | {row['closed_form']:.6f} | "
+        f"{row['difference']:.4g} |"
+        for row in table["points"]
+    ]
+    worst = max(inside, key=lambda row: abs(row["difference"] / row["eq_28_quadrature"])) if inside else None
+    lines += [""]
+    if worst is not None:
+        lines.append(
+            f"Inside (0, 1) Table 1's C is wrong (by up to {abs(worst['difference'] / worst['eq_28_quadrature']):.0%} "
+            f"of eq. (28)'s value, at x = {worst['x']:g})"
+            + (
+                f"; at x = 1 both give Delta/2 (Delta by quadrature {table['turning_jump_quadrature']:.7f}, Table 1's "
+                f"F(1; j) = {table['turning_jump_table_1']:.7f}), so Table 1's Delta stands"
+                if at_one
+                else ""
+            )
+            + ". The solver uses eq. (28)."
+        )
+    return lines
+
+
+def _energy_lines(energies: dict[str, Any]) -> list[str]:
+    """Seed 001's Sect. 4.4 energies against the optimum's, and what the paper's numbers mean."""
+    springs = energies["springs"]
+    final_time = energies["final_time"]
+    lines = [
+        "",
+        f"### Seed 001, Sect. 4.4: the energies at T = {final_time:g} s",
+        "",
+        f"> {energies['claim']}.",
+        "",
+        "| spring | paper (J) | optimum V_stiff(phi(T)) (J) | optimum above the paper | V_soft(phi(T)) (J) | "
+        "max abs(phi(T)) (rad) | direct method: relative difference | the paper's energy as a deflection (rad) | "
+        "the optimum reaches it at T (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {spring} | {row['paper_energy']:g} | {row['potential_energy_stiff']:.3f} | "
+        f"{row['relative_difference']:.1%} | {row['potential_energy_soft']:.3f} | {row['max_deflection']:.6f} | "
+        f"{row['direct_relative_difference']:.1e} | {row['paper_deflection']:.4f} "
+        f"({row['paper_deflection_relative']:+.1%}) | "
+        f"{row['paper_deflection_reached_at']:.3f} |"
+        for spring, row in springs.items()
+    ]
+    differences = " and ".join(f"{row['relative_difference']:.1%}" for row in springs.values())
+    lower = " and ".join(f"{-row['paper_deflection_relative']:.1%}" for row in springs.values())
+    reached = " and ".join(f"{row['paper_deflection_reached_at']:.3f}" for row in springs.values())
+    residuals = " and ".join(f"{row['resimulation_residual']:.1e}" for row in springs.values())
+    lines += [
+        "",
+        "The energy the paper means is V_stiff(phi(T)), the most the springs can store at phi(T) (switching to the "
+        "stiff profile at T), not V_soft(phi(T)) of the soft profile the optimum ends on, which is far from its "
+        f"numbers. The optimum stores {differences} more ({' and '.join(springs)} springs; cubic over linear "
+        f"{energies['energy_ratio_optimum']:.2f} against the paper's {energies['energy_ratio_paper']:.2f}): the "
+        f"paper's energies correspond to deflections {lower} below the optimum's, which the optimal curve reaches "
+        f"at T = {reached} s. The indirect method's answer passes its check, a consistency check of the costate "
+        f"walk (the schedule re-simulated with the shared model to {residuals}) plus the cross-check of the "
+        "independent direct method (the same deflection, to the relative difference above); neither is a proof "
+        "of optimality like seed 000's certificate, but the two methods agree. So we take the paper's numbers as "
+        "read off its figure or computed on a coarser grid; the text does not say which.",
+        "",
+    ]
+    return lines

@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from envs.models.visco_elastic import ViscoElasticJoint
 from experiments.report_tools import (
     Rows,
     best_agent,
@@ -50,8 +51,6 @@ class RestToRestSection(ReportSection):
 
     def family_group(self, episode: dict[str, Any]) -> str:
         """The eigenvalue regime (9) of the episode's own joint."""
-        from envs.models.visco_elastic import ViscoElasticJoint
-
         case = ViscoElasticJoint(**episode["parameters"]).eigenvalue_case
         return {"real-distinct": "real eigenvalues", "coincident": "coincident eigenvalues"}.get(case, "complex eigenvalues")
 
