@@ -21,6 +21,9 @@ from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
 from experiments.report import build_report
 from experiments.result_files import ResultFileError, load_meta, write_json
 
+PARENT = None
+"""A top-level command (:mod:`experiments.cli` finds it here)."""
+
 
 def _meta(protocol: str, args: argparse.Namespace) -> dict[str, object]:
     return {
