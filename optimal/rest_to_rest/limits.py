@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from envs.models.visco_elastic import ViscoElasticJoint
+from envs.models.visco_elastic_limits import finite_step_violation
 
 RESIDUAL_TOLERANCE = 1e-9
 """Largest normalised boundary-condition residual of a certified answer."""
@@ -76,4 +77,14 @@ def check_solvable(joint: ViscoElasticJoint, target: float) -> None:
             f"d = {joint.d:g} N s/m gives a fast decay rate 2 zeta = {2.0 * joint.damping_rate:.3g} 1/s, whose transient "
             f"is shorter than the resolution of double precision near the rigid-body time {rigid_time:.3g} s: d must lie "
             f"in [0, {d_max:.3g}] N s/m for m = {joint.m:g}, b = {joint.b:g}, u_max = {joint.u_max:g}, r_f = {target:g}"
+        )
+    # Then the model's own limits (derived once, in envs.models, for the env and the solvers alike): one exact
+    # step over the whole rigid-body time must be finite, and so must the natural scales the solvers divide by.
+    reason = finite_step_violation(joint, rigid_time)
+    if reason is None and not np.all(np.isfinite(joint.scales(target))):
+        reason = f"the natural scales {joint.scales(target).tolist()} of (r, phi, r', phi') are not all finite"
+    if reason is not None:
+        raise ValueError(
+            f"m = {joint.m:g}, b = {joint.b:g}, k = {joint.k:g}, d = {joint.d:g}, u_max = {joint.u_max:g}, "
+            f"r_f = {target:g}: {reason}"
         )

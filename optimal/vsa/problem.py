@@ -10,6 +10,7 @@ import numpy as np
 
 from envs.models import validation
 from envs.models.vsa import DEFAULT_INITIAL_STATE, VariableStiffnessJoint
+from envs.models.vsa_limits import finite_step_violation
 
 Objective = Literal["deflection", "link_velocity"]
 r"""``'deflection'``: maximise :math:`|\phi(T)|`; ``'link_velocity'``: maximise :math:`|\dot q(T)|` (throwing)."""
@@ -56,6 +57,13 @@ class PumpingProblem:
             raise ValueError(
                 f"initial_state {tuple(state.tolist())} carries no usable energy (E = {energy!r} J under the soft profile): "
                 "at rest at zero deflection, or so close to it that the energy underflows"
+            )
+        # The model's own limits (derived once, in envs.models, for the env and the solvers alike): the step over
+        # the whole horizon from the initial state must be finite (e.g. a soft stiffness whose frequency underflows).
+        reason = finite_step_violation(self.joint, self.final_time, float(state[0]), float(state[1]))
+        if reason is not None:
+            raise ValueError(
+                f"{self.joint!r} from initial_state {tuple(state.tolist())} over final_time {self.final_time:g} s: {reason}"
             )
         object.__setattr__(self, "initial_state", (float(state[0]), float(state[1])))
         validate_objective(self.objective)
