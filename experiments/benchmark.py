@@ -11,11 +11,11 @@ lists, taking problems, presets and algorithms from the registries (:data:`agent
 - ``references/<env id>.json``: the optimum of a preset as its problem describes it
   (:meth:`agents.problems.Problem.reference`), sampled for the figures, and the evaluation of the
   problem's reference and baseline policies;
-- ``references/<curve>.json``: a problem's optimal curve, e.g. ``fig6.json``, ``max |phi(T)|`` against
-  ``T`` for both springs (seed 001, Fig. 6);
+- ``references/<curve>.json``: a problem's optimal curve (:meth:`agents.problems.Problem.curve`: the
+  optimum against a parameter of the problem, as a figure of its paper shows it);
 - ``references/errata__<problem>.json``: the errata of a problem's paper, computed by the solvers
-  (:meth:`agents.problems.Problem.errata`: e.g. seed 000's "always three switchings" against a joint
-  that needs five), for the report's "Errata of the papers";
+  (:meth:`agents.problems.Problem.errata`: a claim of the paper against the certified answer that
+  contradicts it), for the report's "Errata of the papers";
 - ``agents/<env id>__<algo>__<seed>.json``: one trained agent: its config, budget, wall-clock time,
   learning curve (score against the optimum) and final evaluation with its trajectory;
 - ``evaluations/<name>.json``: a policy or a trained agent scored on a track's episodes.
@@ -113,7 +113,7 @@ class Protocol:
     name: str
     training: tuple[TrainingJob, ...]
     curve_points: int
-    """Final times of each problem's optimal curve (Fig. 6 of seed 001)."""
+    """Points of each problem's optimal curve (the figure of its paper that the curve reproduces)."""
     presets: tuple[str, ...] = ALL_PRESETS
     curves: tuple[str, ...] = tuple(name for name, problem in PROBLEMS.items() if problem.curve_name is not None)
     """The problems whose optimal curve the protocol computes (default: every problem that has one)."""
@@ -304,7 +304,7 @@ def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
 
 
 def search_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """PPO followed by the output-layer search (pure RL) on the problems' searched presets, 3 seeds.
+    """RL followed by the output-layer search (pure RL) on the problems' searched presets, 3 seeds.
 
     :attr:`Problem.searched_presets` names them; :mod:`agents.search` is the search. Each unit gets the
     same wall-clock budget as every agent, RL and the search within it. The job holds every setting of

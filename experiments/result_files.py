@@ -68,7 +68,7 @@ ERRATA = {"problem": str, "seconds": NUMBER}
 names a registered problem, whose ``errata_schema`` adds its own keys."""
 
 ERRATA_PREFIX = "errata__"
-"""The stem of an errata file is this prefix and the problem's name (e.g. ``errata__rest-to-rest``)."""
+"""The stem of an errata file is this prefix and the problem's name (``errata__<problem name>``)."""
 
 META = dict
 """``meta.json``: the invocations that worked on the results (``invocations``: a list of objects, if present;

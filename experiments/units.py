@@ -84,7 +84,7 @@ def evaluation_identity(job: EvaluationJob, record: dict[str, Any]) -> dict[str,
 
 
 def curve_result(problem_name: str, points: int) -> dict[str, Any]:
-    """The optimal curve of one problem (e.g. Fig. 6 of seed 001) on ``points`` final times."""
+    """The optimal curve of one problem (a figure of its paper, :meth:`agents.problems.Problem.curve`) on ``points`` points."""
     return PROBLEMS[problem_name].curve(points)
 
 

@@ -36,12 +36,7 @@ ALLOWED = {
 # Files that are generic but still name a problem, an env id or an algorithm, as of the merge of issue 29's
 # item 1 (owned by other engineers at the time: to be fixed after the merge, and their entry removed).
 # The test fails once an entry no longer offends, so that the dict only shrinks.
-KNOWN_OFFENDERS = {
-    "experiments/benchmark.py": "docstrings: seed 000/001 and Fig. 6, PPO in the search protocol (:15-17, :116, :307)",
-    "experiments/commands/benchmark.py": "help text: PPO then the output-layer search (:194)",
-    "experiments/result_files.py": "docstring: errata__rest-to-rest as the example (:67)",
-    "experiments/units.py": "docstring: Fig. 6 of seed 001 as the example of a curve (:89)",
-}
+KNOWN_OFFENDERS: dict[str, str] = {}
 
 
 def generic_modules() -> list[Path]:

@@ -201,7 +201,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "--quick (the README's main job, under ten minutes): solve every preset, train an agent of each "
             "algorithm on each problem's quick preset for 90 s, score the reference policies on a few held-out "
             "episodes of the randomised families and on the quick presets under their default disturbance, and "
-            "write the report. --full: every preset x algorithm x 3 seeds, PPO then the output-layer search (pure RL) on "
+            "write the report. --full: every preset x algorithm x 3 seeds, RL then the output-layer search (pure RL) on "
             "the searched presets x 3 seeds, a guided agent (trained with the "
             "optimum, reported apart) x 3 seeds per preset, and the tracks: agents trained on each randomised "
             "family and scored on its 100 held-out episodes, agents trained under the disturbance; 5 min per agent, "
