@@ -16,6 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from torch import nn, optim
 
 import envs  # registers the ids; ENV_IDS lists them
 
@@ -231,10 +232,24 @@ def _policy_default(algorithm: Any, policy: Any, key: str) -> Any:
     return parameters[key].default if key in parameters else None
 
 
+def allowed_names() -> dict[str, Any]:
+    """The names a zoo string may hold (``activation_fn=nn.ReLU``, ``optimizer_class=th.optim.Adam``): the allow-list."""
+    return {
+        "nn.ReLU": nn.ReLU,
+        "nn.Tanh": nn.Tanh,
+        "nn.ELU": nn.ELU,
+        "nn.LeakyReLU": nn.LeakyReLU,
+        "nn.SiLU": nn.SiLU,
+        "nn.GELU": nn.GELU,
+        "th.optim.Adam": optim.Adam,
+        "th.optim.AdamW": optim.AdamW,
+        "th.optim.RMSprop": optim.RMSprop,
+        "th.optim.SGD": optim.SGD,
+    }
+
+
 def check_policy_kwargs(policy_kwargs: Any, where: str) -> None:
     """``policy_kwargs`` (parsed: :func:`agents.hyperparams.parse_zoo_expression`) hold networks and settings in range."""
-    from agents.hyperparams import allowed_names
-
     if policy_kwargs is None:
         return
     if not isinstance(policy_kwargs, dict):

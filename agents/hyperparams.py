@@ -19,7 +19,7 @@ A block is data, wherever it comes from (a YAML file, ``--set``, a recorded ``co
 file; issue 27): the YAML is read with PyYAML's safe loader (the zoo's ``!!float`` tags are plain YAML;
 a ``!!python/...`` tag is refused), the zoo's strings (``policy_kwargs``, ``replay_buffer_kwargs``,
 ``normalize``) are parsed by :func:`parse_zoo_expression` (literals, ``dict(...)`` and the names of
-:func:`allowed_names`), never evaluated, and env wrappers are looked up by name in
+:func:`agents.checks.allowed_names`), never evaluated, and env wrappers are looked up by name in
 :data:`envs.wrappers.WRAPPERS`, never imported.
 """
 
@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.algorithms import ALGORITHMS
-from agents.checks import check_normalize
+from agents.checks import allowed_names, check_normalize
 from envs.wrappers import wrappers_from_spec
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
@@ -87,24 +87,6 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
 
 
 # ---------------------------------------------------------------------- the zoo's strings
-def allowed_names() -> dict[str, Any]:
-    """The names a zoo string may hold (``activation_fn=nn.ReLU``, ``optimizer_class=th.optim.Adam``): the allow-list."""
-    from torch import nn, optim
-
-    return {
-        "nn.ReLU": nn.ReLU,
-        "nn.Tanh": nn.Tanh,
-        "nn.ELU": nn.ELU,
-        "nn.LeakyReLU": nn.LeakyReLU,
-        "nn.SiLU": nn.SiLU,
-        "nn.GELU": nn.GELU,
-        "th.optim.Adam": optim.Adam,
-        "th.optim.AdamW": optim.AdamW,
-        "th.optim.RMSprop": optim.RMSprop,
-        "th.optim.SGD": optim.SGD,
-    }
-
-
 _MAX_EXPRESSION = 2_000
 """Characters of a zoo string (the committed ones hold at most 60)."""
 
