@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -16,15 +16,34 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.visco_elastic import PARAMETER_NAMES, ViscoElasticJoint
 from envs.rest_to_rest_disturbances import EpisodeDisturbance
-from envs.rest_to_rest_limits import NUMERIC_ARGUMENTS, episode_joint_violation, joint_accepted, start_error_limit
-
-if TYPE_CHECKING:
-    from envs.rest_to_rest_task import RestToRestTask
+from envs.rest_to_rest_limits import (
+    NUMERIC_ARGUMENTS,
+    LimitsTask,
+    episode_joint_violation,
+    joint_accepted,
+    start_error_limit,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
 
-def sample_episode(task: RestToRestTask, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
+class EpisodeTask(LimitsTask, Protocol):
+    """What these functions read of a task: :class:`envs.rest_to_rest_limits.LimitsTask`, its draw and its errors.
+
+    :class:`envs.rest_to_rest_task.RestToRestTask` offers it; a protocol rather than the task class, so that the
+    task module imports this one and not the other way round.
+    """
+
+    def sample_episode(self, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
+        """An episode's target and joint (:func:`sample_episode`)."""
+        ...
+
+    def errors(self, r: Any, phi: Any, v: Any, w: Any, target: Any) -> tuple[Any, Any, Any, Any]:
+        """Errors to the goal ``(r - r_f, phi, r', phi')`` divided by the scales (floats or arrays)."""
+        ...
+
+
+def sample_episode(task: EpisodeTask, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
     """Draw an episode's target and joint (the nominal ones when nothing is randomised)."""
     target = task.target
     if task.target_range is not None:
@@ -40,7 +59,7 @@ def sample_episode(task: RestToRestTask, rng: np.random.Generator) -> tuple[floa
     return target, joint
 
 
-def episode_extras(task: RestToRestTask, target: float, joint: ViscoElasticJoint) -> FloatArray:
+def episode_extras(task: EpisodeTask, target: float, joint: ViscoElasticJoint) -> FloatArray:
     """The observed randomised quantities of an episode (:attr:`extra_names`), normalised by their nominal values."""
     extras: list[float] = []
     if not task.observe_parameters:
@@ -58,7 +77,7 @@ def episode_extras(task: RestToRestTask, target: float, joint: ViscoElasticJoint
     return np.asarray(extras, dtype=np.float64)
 
 
-def sample_disturbance(task: RestToRestTask, joint: ViscoElasticJoint, rng: np.random.Generator) -> EpisodeDisturbance:
+def sample_disturbance(task: EpisodeTask, joint: ViscoElasticJoint, rng: np.random.Generator) -> EpisodeDisturbance:
     """Draw an episode's impulse step, then its plant (``joint`` perturbed by ``model_mismatch``).
 
     Nothing is drawn for a disturbance that is off, so that the draws of the others (and of an
@@ -79,7 +98,7 @@ def sample_disturbance(task: RestToRestTask, joint: ViscoElasticJoint, rng: np.r
 
 
 def episode_options(
-    task: RestToRestTask, options: Mapping[str, Any] | None, rng: np.random.Generator
+    task: EpisodeTask, options: Mapping[str, Any] | None, rng: np.random.Generator
 ) -> tuple[float, ViscoElasticJoint, FloatArray]:
     """Resolve ``reset(options=...)`` into ``(target, joint, initial decoupled state)``.
 
@@ -116,7 +135,7 @@ def episode_options(
 
 
 def _check_options_finite(
-    task: RestToRestTask, options: Mapping[str, Any], target: float, joint: ViscoElasticJoint, state: FloatArray
+    task: EpisodeTask, options: Mapping[str, Any], target: float, joint: ViscoElasticJoint, state: FloatArray
 ) -> None:
     """Refuse reset options whose episode's steps would not be finite, naming the option and its range."""
     if "parameters" in options:

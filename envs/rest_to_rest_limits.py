@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -13,11 +13,47 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.models.visco_elastic_limits import finite_step_violation
-
-if TYPE_CHECKING:
-    from envs.rest_to_rest_task import RestToRestTask
+from envs.rest_to_rest_disturbances import Disturbances
 
 FloatArray = npt.NDArray[np.float64]
+
+
+class _Scales(Protocol):
+    """The task's natural scales (:class:`envs.rest_to_rest_task.Scales`)."""
+
+    def as_array(self) -> FloatArray:
+        """``(distance, deflection, speed, deflection rate)``."""
+        ...
+
+
+class LimitsTask(Protocol):
+    """What these limits read of a task: :class:`envs.rest_to_rest_task.RestToRestTask` offers it.
+
+    A protocol rather than the task class, so that the task module imports this one and not the other way round.
+    """
+
+    joint: ViscoElasticJoint
+    """The nominal joint."""
+    target: float
+    """The nominal target :math:`r_f` in m."""
+    dt: float
+    """The step in s."""
+    max_steps: int
+    """Steps until truncation."""
+    target_range: tuple[float, float] | None
+    """The range episodes draw their target from, or ``None``."""
+    parameter_spread: tuple[float, float, float, float]
+    """The relative spreads of ``m, b, k, d``."""
+    observe_parameters: bool
+    """Whether the randomised quantities are observed."""
+    disturbances: Disturbances
+    """Force noise, impulse and model mismatch."""
+    scales: _Scales
+    """The natural scales of the errors."""
+
+    def observation_bound(self) -> FloatArray:
+        """Observation bounds from rest within the time limit (:func:`observation_bound`)."""
+        ...
 
 
 def worst_motion(joint: ViscoElasticJoint, target: float, horizon: float, kick: float) -> list[float]:
@@ -86,7 +122,7 @@ def factor_ranges(spreads: Sequence[float], mismatch: float) -> list[tuple[float
     ]
 
 
-def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
+def _box_joints(task: LimitsTask) -> list[ViscoElasticJoint]:
     """The corners of the box of joints the task can simulate: randomised ``m, b, k, d``, widened by ``model_mismatch``.
 
     Each check of :func:`envs.models.visco_elastic_limits.finite_step_violation` is monotone in each parameter, so
@@ -97,7 +133,7 @@ def _box_joints(task: RestToRestTask) -> list[ViscoElasticJoint]:
     return [joint.scaled(f) for f in itertools.product(*factor_ranges(task.parameter_spread, mismatch))]
 
 
-def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
+def reachable_error_bound(task: LimitsTask, joint: ViscoElasticJoint | None = None) -> float:
     r"""A bound on the normalised errors (observation entries 0-3, before clipping) over an episode from rest.
 
     For the task's own joints, the observation bounds of :meth:`RestToRestTask.observation_bound` (proven for
@@ -121,7 +157,7 @@ def reachable_error_bound(task: RestToRestTask, joint: ViscoElasticJoint | None 
     return core * (1.0 + disturbances.force_noise * validation.GAUSSIAN_MAX)
 
 
-def _mismatched(task: RestToRestTask, joint: ViscoElasticJoint) -> list[ViscoElasticJoint]:
+def _mismatched(task: LimitsTask, joint: ViscoElasticJoint) -> list[ViscoElasticJoint]:
     """The corners of the plants ``model_mismatch`` makes of ``joint`` (``joint`` alone without mismatch)."""
     spread = task.disturbances.model_mismatch
     if spread == 0.0:
@@ -130,7 +166,7 @@ def _mismatched(task: RestToRestTask, joint: ViscoElasticJoint) -> list[ViscoEla
     return [joint.scaled(f) for f in itertools.product(*factors)]
 
 
-def start_error_limit(task: RestToRestTask, joint: ViscoElasticJoint | None = None) -> float:
+def start_error_limit(task: LimitsTask, joint: ViscoElasticJoint | None = None) -> float:
     r"""The largest normalised error to the goal a start set by ``reset(options=...)`` may have in each entry.
 
     By linearity the state from a start :math:`x_0` is :math:`\Phi(t)x_0` plus the motion from rest. In the
@@ -156,7 +192,7 @@ def start_error_limit(task: RestToRestTask, joint: ViscoElasticJoint | None = No
     return max(0.0, min(room / growth, validation.FLOAT_MAX / (4.0 * largest_scale)))
 
 
-def episode_joint_violation(task: RestToRestTask, joint: ViscoElasticJoint) -> str | None:
+def episode_joint_violation(task: LimitsTask, joint: ViscoElasticJoint) -> str | None:
     """Why the steps of an episode of ``task`` with the joint ``joint`` (of reset options) would not be finite, or ``None``."""
     for plant in _mismatched(task, joint):
         reason = finite_step_violation(plant, task.dt)
@@ -171,7 +207,7 @@ def episode_joint_violation(task: RestToRestTask, joint: ViscoElasticJoint) -> s
     return None
 
 
-def finite_task_violation(task: RestToRestTask) -> str | None:
+def finite_task_violation(task: LimitsTask) -> str | None:
     """Why the steps of ``task`` (its observations, rewards and states) would not all be finite, or ``None``.
 
     Every simulated joint (the corners of :func:`_box_joints`) must pass
@@ -206,7 +242,7 @@ def finite_task_violation(task: RestToRestTask) -> str | None:
     return None
 
 
-def joint_accepted(task: RestToRestTask, joint: ViscoElasticJoint, name: str, value: float) -> bool:
+def joint_accepted(task: LimitsTask, joint: ViscoElasticJoint, name: str, value: float) -> bool:
     """Whether ``joint`` with ``name`` set to ``value`` gives an episode of ``task`` finite steps."""
     try:
         with np.errstate(all="ignore"):
@@ -215,7 +251,7 @@ def joint_accepted(task: RestToRestTask, joint: ViscoElasticJoint, name: str, va
         return False
 
 
-def observation_bound(task: RestToRestTask) -> FloatArray:
+def observation_bound(task: LimitsTask) -> FloatArray:
     r"""Bounds on the observation, guaranteed from rest within the time limit.
 
     For :math:`|u| \le 1`: :math:`|\dot r| \le u_{max} t / M`, :math:`|r - r_f| \le |r_f| +
@@ -255,7 +291,7 @@ def observation_bound(task: RestToRestTask) -> FloatArray:
     return np.concatenate([bound, np.ceil(np.asarray(extras, dtype=np.float64) * 100.0) / 100.0])
 
 
-def _corners(task: RestToRestTask) -> list[tuple[ViscoElasticJoint, float]]:
+def _corners(task: LimitsTask) -> list[tuple[ViscoElasticJoint, float]]:
     """The corners of the box of simulated joints (randomised, widened by ``model_mismatch``), with each target."""
     targets = [task.target] if task.target_range is None else list(task.target_range)
     mismatch = task.disturbances.model_mismatch
