@@ -7,25 +7,60 @@ generator passed in, in a fixed order.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import Protocol, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 from envs.models.vsa import VariableStiffnessJoint
 
-if TYPE_CHECKING:
-    from envs.vsa_task import VSATask
-
 FloatArray = npt.NDArray[np.float64]
+
+
+class EpisodeTask(Protocol):
+    """What these functions read of a task: :class:`envs.vsa_task.VSATask` offers it (and is a dataclass).
+
+    A protocol rather than the task class, so that the task module imports this one and not the other way round.
+    """
+
+    joint: VariableStiffnessJoint
+    """The nominal joint."""
+    final_time: float
+    """Horizon :math:`T` in s."""
+    dt: float
+    """Control period in s."""
+    steps: int
+    """Number of steps of an episode of the nominal horizon."""
+    step_range: tuple[int, int]
+    """Least and greatest number of steps of an episode."""
+    initial_state: FloatArray
+    """``(phi(0), phi_dot(0))`` in rad and rad/s."""
+    final_time_range: tuple[float, float] | None
+    """The range episodes draw their final time from, or ``None``."""
+    inertia_spread: float
+    """The relative spread of the inertia episodes draw."""
+    initial_rate_range: tuple[float, float] | None
+    """The range episodes draw :math:`\\dot\\phi(0)` from, or ``None``."""
+    torque_noise: float
+    """Standard deviation in N m of the torque noise."""
+    model_mismatch: float
+    """The relative spread of the plant's inertia and spring constants."""
+    randomized: bool
+    """Whether episodes draw their own final time, inertia or initial rate."""
+    extra_names: tuple[str, ...]
+    """Names of the randomised quantities appended to the observation."""
+
+
+TaskT = TypeVar("TaskT", bound=EpisodeTask)
+"""The task's own type, which :func:`sample_episode` hands back (a dataclass: it copies the task with ``replace``)."""
 
 _NO_NOISE = np.zeros(0)
 _NO_NOISE.setflags(write=False)
 
 
 def sample_episode(
-    task: VSATask, rng: np.random.Generator, initial_state: npt.ArrayLike | None = None
-) -> tuple[VSATask, VariableStiffnessJoint, FloatArray]:
+    task: TaskT, rng: np.random.Generator, initial_state: npt.ArrayLike | None = None
+) -> tuple[TaskT, VariableStiffnessJoint, FloatArray]:
     r"""Draw an episode: ``(episode task, plant joint, noise torques)``, in this order from ``rng``.
 
     1. with ``final_time_range``, the number of steps ``N`` (``rng.integers``); 2. with
@@ -72,7 +107,7 @@ def sample_episode(
     return episode, plant, noise
 
 
-def episode_extras(task: VSATask, episode: VSATask) -> tuple[float, ...]:
+def episode_extras(task: EpisodeTask, episode: EpisodeTask) -> tuple[float, ...]:
     """The observed randomised quantities of ``episode``, as listed in :attr:`extra_names`.
 
     ``T / T_max`` (``N / N_max``, in ``(0, 1]``) and ``M / M_nom`` (in ``[1 - s, 1 + s]``).

@@ -3,7 +3,7 @@ r"""When the steps of an energy-pumping task stay finite: the box of plants, the
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -12,8 +12,37 @@ from envs.models import validation
 from envs.models.vsa import VariableStiffnessJoint
 from envs.models.vsa_limits import finite_step_violation
 
-if TYPE_CHECKING:
-    from envs.vsa_task import VSATask
+FloatArray = npt.NDArray[np.float64]
+
+
+class LimitsTask(Protocol):
+    """What these limits read of a task: :class:`envs.vsa_task.VSATask` offers it.
+
+    A protocol rather than the task class, so that the task module imports this one and not the other way round.
+    """
+
+    joint: VariableStiffnessJoint
+    """The nominal joint."""
+    dt: float
+    """Control period in s."""
+    step_range: tuple[int, int]
+    """Least and greatest number of steps of an episode."""
+    initial_state: FloatArray
+    """``(phi(0), phi_dot(0))`` in rad and rad/s."""
+    initial_rate_range: tuple[float, float] | None
+    """The range episodes draw :math:`\\dot\\phi(0)` from, or ``None``."""
+    inertia_spread: float
+    """The relative spread of the inertia episodes draw."""
+    model_mismatch: float
+    """The relative spread of the plant's inertia and spring constants."""
+    torque_noise: float
+    """Standard deviation in N m of the torque noise."""
+    initial_energy: float
+    """:math:`E_0` in J."""
+    deflection_scale: float
+    """Amplitude of the soft spring at :math:`E_0`, in rad."""
+    rate_scale: float
+    """Peak rate at :math:`E_0`, in rad/s."""
 
 
 # ---------------------------------------------------------------------- finite steps
@@ -30,7 +59,7 @@ NUMERIC_ARGUMENTS: dict[str, str] = {
 """The numeric arguments of :func:`make_vsa_task` a refusal for a non-finite step gives the range of."""
 
 
-def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) -> list[VariableStiffnessJoint]:
+def plant_corners(task: LimitsTask, joint: VariableStiffnessJoint | None = None) -> list[VariableStiffnessJoint]:
     """The corners of the box of plants ``task`` can simulate (``inertia_spread`` and ``model_mismatch``), of ``joint``.
 
     ``joint`` defaults to the task's; each check of :func:`envs.models.vsa_limits.finite_step_violation` is monotone
@@ -49,7 +78,9 @@ def plant_corners(task: VSATask, joint: VariableStiffnessJoint | None = None) ->
     ]
 
 
-def start_violation(task: VSATask, deflection: float, rate: float, joint: VariableStiffnessJoint | None = None) -> str | None:
+def start_violation(
+    task: LimitsTask, deflection: float, rate: float, joint: VariableStiffnessJoint | None = None
+) -> str | None:
     """Why the first step of ``task`` from ``(deflection, rate)`` would not be finite for some plant, or ``None``.
 
     Besides :func:`envs.models.vsa_limits.finite_step_violation` on every plant, the rewards divide the energy
@@ -73,7 +104,7 @@ def start_violation(task: VSATask, deflection: float, rate: float, joint: Variab
     return None
 
 
-def finite_task_violation(task: VSATask) -> str | None:
+def finite_task_violation(task: LimitsTask) -> str | None:
     """Why the first step of ``task`` (its observation and reward) would not be finite, or ``None``.
 
     The scales (the initial energy :math:`E_0`, the amplitude and the peak rate it gives) are normal doubles, the
@@ -107,7 +138,7 @@ def finite_task_violation(task: VSATask) -> str | None:
     return None
 
 
-def check_start(task: VSATask, state: npt.ArrayLike, name: str = "options['initial_state']") -> None:
+def check_start(task: LimitsTask, state: npt.ArrayLike, name: str = "options['initial_state']") -> None:
     """Refuse a start ``(phi, phi')`` set by reset options whose steps would not be finite (:func:`start_violation`)."""
     deflection, rate = (float(v) for v in np.asarray(state, dtype=np.float64))
     reason = start_violation(task, deflection, rate)
