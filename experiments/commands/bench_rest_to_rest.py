@@ -115,44 +115,17 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print it."""
     if args.repeats < 1 or args.lp_repeats < 1 or args.sweep < 0:
         raise ValueError("repeats and lp-repeats must be >= 1, sweep >= 0")
-    cases: dict[str, Any] = {}
-    for case in sorted(PRESETS):
-        task = make_rest_to_rest_task(case)
-        problem = RestToRestProblem(task.joint, task.target)
-        solve_rest_to_rest(problem)  # warm-up (imports, caches)
-        solution, times = _timed(lambda problem=problem: solve_rest_to_rest(problem), args.repeats)
-        try:
-            lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
-            lp_problem = RestToRestProblem(lp_task.joint, lp_task.target, lp_task.discretisation())
-            discrete, lp_times = _timed(lambda lp_problem=lp_problem: solve_discrete_rest_to_rest(lp_problem), args.lp_repeats)
-        except ValueError as error:
-            raise ValueError(
-                f"--lp-dt {args.lp_dt:g} with --lp-tolerance {args.lp_tolerance:g} (case {case}): {error}"
-            ) from None
-        solver_median, lp_median = statistics.median(times), statistics.median(lp_times)
-        cases[case] = {
-            "semi_analytic": {
-                "median_s": solver_median,
-                "min_s": min(times),
-                "final_time": solution.final_time,
-                "alpha": solution.alpha,
-                "beta": solution.beta,
-                "certified": solution.certified,
-                "residual": solution.residual,
-                "certificate_margin": solution.certificate_margin,
-            },
-            "lp": {
-                "median_s": lp_median,
-                "dt": args.lp_dt,
-                "tolerance": args.lp_tolerance,
-                "steps": discrete.steps,
-                "final_time": discrete.final_time,
-                "error_vs_certified_s": discrete.final_time - solution.final_time,
-                "error_in_steps": (discrete.final_time - solution.final_time) / args.lp_dt,
-                "linear_programs": discrete.nit,
-            },
-            "lp_over_semi_analytic": lp_median / solver_median,
-        }
+    out = measure(args)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_text(out, args)
+    return 0
+
+
+def measure(args: argparse.Namespace) -> dict[str, Any]:
+    """The JSON object of the run: date, machine, the cases and whichever of sweep, feedback, convergence asked for."""
+    cases = {case: _case(case, args) for case in sorted(PRESETS)}
     out: dict[str, Any] = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine_info(),
@@ -165,36 +138,81 @@ def run(args: argparse.Namespace) -> int:
         # after a disturbance the previous decision's bound is lost: the search that the dual bounds speed up
         out["feedback_force_noise_0.1"] = benchmark_episode("A", 0.05, seed=0, force_noise=0.1)
     if args.convergence:
-        table = []
-        for case in sorted(PRESETS):
-            task = make_rest_to_rest_task(case)
-            continuous = solve_rest_to_rest(RestToRestProblem(task.joint, task.target)).final_time
-            for tolerance in CONVERGENCE_TOLERANCES:
-                for dt in CONVERGENCE_DTS:
-                    grid_task = make_rest_to_rest_task(case, dt=dt, tolerance=tolerance)
-                    discrete = solve_discrete_rest_to_rest(
-                        RestToRestProblem(grid_task.joint, grid_task.target, grid_task.discretisation())
-                    )
-                    table.append(
-                        {
-                            "case": case,
-                            "tolerance": tolerance,
-                            "dt": dt,
-                            "steps": discrete.steps,
-                            "discrete_final_time": discrete.final_time,
-                            "continuous_final_time": continuous,
-                            "difference_s": discrete.final_time - continuous,
-                            "difference_in_steps": (discrete.final_time - continuous) / dt,
-                            "success": discrete.success,
-                        }
-                    )
-        out["convergence"] = table
-    if args.json:
-        print(json.dumps(out))
-        return 0
+        out["convergence"] = _convergence()
+    return out
+
+
+def _case(case: str, args: argparse.Namespace) -> dict[str, Any]:
+    """One preset: the certified solve and the LP timed side by side, their accuracy and the ratio of their medians."""
+    task = make_rest_to_rest_task(case)
+    problem = RestToRestProblem(task.joint, task.target)
+    solve_rest_to_rest(problem)  # warm-up (imports, caches)
+    solution, times = _timed(lambda problem=problem: solve_rest_to_rest(problem), args.repeats)
+    try:
+        lp_task = make_rest_to_rest_task(case, dt=args.lp_dt, tolerance=args.lp_tolerance)
+        lp_problem = RestToRestProblem(lp_task.joint, lp_task.target, lp_task.discretisation())
+        discrete, lp_times = _timed(lambda lp_problem=lp_problem: solve_discrete_rest_to_rest(lp_problem), args.lp_repeats)
+    except ValueError as error:
+        raise ValueError(f"--lp-dt {args.lp_dt:g} with --lp-tolerance {args.lp_tolerance:g} (case {case}): {error}") from None
+    solver_median, lp_median = statistics.median(times), statistics.median(lp_times)
+    return {
+        "semi_analytic": {
+            "median_s": solver_median,
+            "min_s": min(times),
+            "final_time": solution.final_time,
+            "alpha": solution.alpha,
+            "beta": solution.beta,
+            "certified": solution.certified,
+            "residual": solution.residual,
+            "certificate_margin": solution.certificate_margin,
+        },
+        "lp": {
+            "median_s": lp_median,
+            "dt": args.lp_dt,
+            "tolerance": args.lp_tolerance,
+            "steps": discrete.steps,
+            "final_time": discrete.final_time,
+            "error_vs_certified_s": discrete.final_time - solution.final_time,
+            "error_in_steps": (discrete.final_time - solution.final_time) / args.lp_dt,
+            "linear_programs": discrete.nit,
+        },
+        "lp_over_semi_analytic": lp_median / solver_median,
+    }
+
+
+def _convergence() -> list[dict[str, Any]]:
+    """N* dt of the LP against the certified t_f* of each case, over CONVERGENCE_TOLERANCES x CONVERGENCE_DTS."""
+    table = []
+    for case in sorted(PRESETS):
+        task = make_rest_to_rest_task(case)
+        continuous = solve_rest_to_rest(RestToRestProblem(task.joint, task.target)).final_time
+        for tolerance in CONVERGENCE_TOLERANCES:
+            for dt in CONVERGENCE_DTS:
+                grid_task = make_rest_to_rest_task(case, dt=dt, tolerance=tolerance)
+                discrete = solve_discrete_rest_to_rest(
+                    RestToRestProblem(grid_task.joint, grid_task.target, grid_task.discretisation())
+                )
+                table.append(
+                    {
+                        "case": case,
+                        "tolerance": tolerance,
+                        "dt": dt,
+                        "steps": discrete.steps,
+                        "discrete_final_time": discrete.final_time,
+                        "continuous_final_time": continuous,
+                        "difference_s": discrete.final_time - continuous,
+                        "difference_in_steps": (discrete.final_time - continuous) / dt,
+                        "success": discrete.success,
+                    }
+                )
+    return table
+
+
+def _print_text(out: dict[str, Any], args: argparse.Namespace) -> None:
+    """The text form of :func:`measure`'s object: the cases table, then sweep, feedback and convergence if present."""
     print(f"ejgym bench rest-to-rest  {out['date']}  {out['machine']['platform']}  load {out['machine']['load_average']}")
     print(f"{'case':<5}{'t_f* [s]':>14}{'solve [ms]':>12}{'LP [ms]':>10}{'ratio':>8}{'LP N* dt - t_f*':>18}")
-    for case, row in cases.items():
+    for case, row in out["cases"].items():
         semi, lp = row["semi_analytic"], row["lp"]
         print(
             f"{case:<5}{semi['final_time']:>14.9f}{semi['median_s'] * 1e3:>12.2f}{lp['median_s'] * 1e3:>10.1f}"
@@ -207,19 +225,7 @@ def run(args: argparse.Namespace) -> int:
             f"{sweep['median_s'] * 1e3:.1f} ms, max {sweep['max_s']:.2f} s; structures {sweep['structures']}"
         )
     if "feedback" in out:
-        fb = out["feedback"]
-        print(
-            f"optimal feedback, case A, dt 0.05: {fb['decisions']} decisions, arrived at step {fb['terminated_at_step']} "
-            f"(N* {fb['steps_from_rest']:.0f}); per decision median {fb['median_s'] * 1e3:.1f} ms, max "
-            f"{fb['max_s'] * 1e3:.1f} ms; episode {fb['total_s']:.2f} s"
-        )
-        noisy = out["feedback_force_noise_0.1"]
-        print(
-            f"  under force noise 0.1: {noisy['decisions']} decisions, arrived at step {noisy['terminated_at_step']}; per "
-            f"decision median {noisy['median_s'] * 1e3:.1f} ms, max {noisy['max_s'] * 1e3:.1f} ms; episode "
-            f"{noisy['total_s']:.2f} s; {noisy['linear_programs']} LPs, {noisy['skipped_by_dual_bounds']} horizons "
-            "passed by dual bounds"
-        )
+        _print_feedback(out["feedback"], out["feedback_force_noise_0.1"])
     if args.convergence:
         print(f"{'case':<5}{'tol':>7}{'dt':>7}{'N*':>6}{'N* dt':>9}{'N* dt - t_f*':>14}{'in dt':>8}")
         for row in out["convergence"]:
@@ -227,7 +233,20 @@ def run(args: argparse.Namespace) -> int:
                 f"{row['case']:<5}{row['tolerance']:>7g}{row['dt']:>7g}{row['steps']:>6}{row['discrete_final_time']:>9.3f}"
                 f"{row['difference_s']:>+14.4f}{row['difference_in_steps']:>+8.2f}"
             )
-    return 0
+
+
+def _print_feedback(fb: dict[str, float], noisy: dict[str, float]) -> None:
+    print(
+        f"optimal feedback, case A, dt 0.05: {fb['decisions']} decisions, arrived at step {fb['terminated_at_step']} "
+        f"(N* {fb['steps_from_rest']:.0f}); per decision median {fb['median_s'] * 1e3:.1f} ms, max "
+        f"{fb['max_s'] * 1e3:.1f} ms; episode {fb['total_s']:.2f} s"
+    )
+    print(
+        f"  under force noise 0.1: {noisy['decisions']} decisions, arrived at step {noisy['terminated_at_step']}; per "
+        f"decision median {noisy['median_s'] * 1e3:.1f} ms, max {noisy['max_s'] * 1e3:.1f} ms; episode "
+        f"{noisy['total_s']:.2f} s; {noisy['linear_programs']} LPs, {noisy['skipped_by_dual_bounds']} horizons "
+        "passed by dual bounds"
+    )
 
 
 def benchmark_nominal_episode(case: str = "A", dt: float = 0.05) -> dict[str, float]:
