@@ -111,9 +111,14 @@ def run(args: argparse.Namespace) -> int:
     if args.figure is not None:
         check_figure_path(args.figure)
     joint = preset_joint(args.spring, args.k_soft, args.k_stiff, args.inertia)
-    objective = _TASKS[args.task]
-    initial_state = (args.phi0, args.dphi0)
-    parameters = {
+    if args.curve is not None:
+        return _run_curve(args, joint)
+    return _run_one(args, joint)
+
+
+def _parameters(args: argparse.Namespace, joint: VariableStiffnessJoint) -> dict[str, Any]:
+    """The ``parameters`` entry of the JSON object: the joint as solved and the task."""
+    return {
         "spring": args.spring,
         "k_soft": joint.soft.coefficient,  # type: ignore[attr-defined]
         "k_stiff": joint.stiff.coefficient,  # type: ignore[attr-defined]
@@ -122,18 +127,23 @@ def run(args: argparse.Namespace) -> int:
         "dphi0": args.dphi0,
         "task": args.task,
     }
-    if args.curve is not None:
-        if args.method != "indirect":
-            raise ValueError("--curve is solved by --method indirect only (one table of candidates for all final times)")
-        final_times = parse_curve(args.curve)
-        start = time.perf_counter()
-        curve = IndirectSolver(joint, initial_state, objective, grid_points=args.grid_points).curve(final_times)
-        elapsed = time.perf_counter() - start
-        if args.figure is not None:
-            draw_curve_figure(curve, args.figure, f"{args.spring} springs, {args.task}")
-        key = "max_deflection" if objective == "deflection" else "max_link_velocity"
+
+
+def _run_curve(args: argparse.Namespace, joint: VariableStiffnessJoint) -> int:
+    """``--curve``: the optimum over a grid of final times (Fig. 6); 0 if every final time was solved."""
+    if args.method != "indirect":
+        raise ValueError("--curve is solved by --method indirect only (one table of candidates for all final times)")
+    objective = _TASKS[args.task]
+    final_times = parse_curve(args.curve)
+    start = time.perf_counter()
+    curve = IndirectSolver(joint, (args.phi0, args.dphi0), objective, grid_points=args.grid_points).curve(final_times)
+    elapsed = time.perf_counter() - start
+    if args.figure is not None:
+        draw_curve_figure(curve, args.figure, f"{args.spring} springs, {args.task}")
+    key = "max_deflection" if objective == "deflection" else "max_link_velocity"
+    if args.json:
         out: dict[str, Any] = {
-            "parameters": parameters,
+            "parameters": _parameters(args, joint),
             "final_times": curve.final_times.tolist(),
             key: [_number(v) for v in curve.objective_values],
             "final_deflection": [_number(v) for v in curve.final_deflections],
@@ -143,27 +153,34 @@ def run(args: argparse.Namespace) -> int:
             "success": curve.success.tolist(),
             "solve_time_s": elapsed,
         }
-        if args.json:
-            print(json.dumps(out))
+        print(json.dumps(out))
+    else:
+        _print_curve(args, final_times, curve, key, elapsed)
+    return 0 if bool(np.all(curve.success)) else 1
+
+
+def _print_curve(args: argparse.Namespace, final_times: np.ndarray, curve: PumpingCurve, key: str, elapsed: float) -> None:
+    unit = "rad" if _TASKS[args.task] == "deflection" else "rad/s"
+    print(f"VSA {args.spring} joint, {args.task}: optimum over {final_times.size} final times ({elapsed:.2f} s)")
+    print(f"  {'T [s]':>8}  {key + ' [' + unit + ']':>24}  {'V_soft [J]':>11}  {'V_stiff [J]':>11}")
+    rows = zip(
+        final_times, curve.success, curve.objective_values, curve.potential_energy_soft,
+        curve.potential_energy_stiff, strict=True,
+    )  # fmt: skip
+    for final_time, solved, value, soft, stiff in rows:
+        label = f"{final_time:8.4f}" if 1e-3 <= final_time < 1e4 else f"{final_time:8.3g}"
+        if solved:
+            print(f"  {label}  {value:24.12f}  {soft:11.6f}  {stiff:11.6f}")
         else:
-            unit = "rad" if objective == "deflection" else "rad/s"
-            print(f"VSA {args.spring} joint, {args.task}: optimum over {final_times.size} final times ({elapsed:.2f} s)")
-            print(f"  {'T [s]':>8}  {key + ' [' + unit + ']':>24}  {'V_soft [J]':>11}  {'V_stiff [J]':>11}")
-            rows = zip(
-                final_times, curve.success, curve.objective_values, curve.potential_energy_soft,
-                curve.potential_energy_stiff, strict=True,
-            )  # fmt: skip
-            for final_time, solved, value, soft, stiff in rows:
-                label = f"{final_time:8.4f}" if 1e-3 <= final_time < 1e4 else f"{final_time:8.3g}"
-                if solved:
-                    print(f"  {label}  {value:24.12f}  {soft:11.6f}  {stiff:11.6f}")
-                else:
-                    print(f"  {label}  {'no answer':>24}")
-            if not np.all(curve.success):
-                print(f"  {curve.message}")
-        return 0 if bool(np.all(curve.success)) else 1
+            print(f"  {label}  {'no answer':>24}")
+    if not np.all(curve.success):
+        print(f"  {curve.message}")
+
+
+def _run_one(args: argparse.Namespace, joint: VariableStiffnessJoint) -> int:
+    """One final time by ``--method`` (with ``--figure``, Fig. 7 of the indirect answer); 0 on success."""
     try:
-        problem = PumpingProblem(joint, args.final_time, initial_state, objective)  # validates final time and state
+        problem = PumpingProblem(joint, args.final_time, (args.phi0, args.dphi0), _TASKS[args.task])  # validates T, state
     except ValueError as error:
         raise ValueError(f"--final-time {args.final_time:g}, --phi0 {args.phi0:g}, --dphi0 {args.dphi0:g}: {error}") from None
     if args.figure is not None and args.method != "indirect":
@@ -174,9 +191,8 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - start
     if args.figure is not None and solution.success:
         draw_ratio_figure(solution, joint, args.figure, f"{args.spring}, T = {problem.final_time:g} s")
-    out = {"parameters": parameters, **solution.to_dict(), "solve_time_s": elapsed}
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps({"parameters": _parameters(args, joint), **solution.to_dict(), "solve_time_s": elapsed}))
     else:
         _print_solution(args, joint, solution, elapsed)
     return 0 if solution.success else 1
