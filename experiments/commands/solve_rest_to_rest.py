@@ -11,9 +11,15 @@ from typing import Any
 import numpy as np
 
 from envs.models.visco_elastic import ViscoElasticJoint
-from envs.rest_to_rest_task import DEFAULT_TIME_LIMIT_FACTOR, DEFAULT_TOLERANCE, PRESETS, make_rest_to_rest_task
+from envs.rest_to_rest_task import (
+    DEFAULT_TIME_LIMIT_FACTOR,
+    DEFAULT_TOLERANCE,
+    PRESETS,
+    RestToRestTask,
+    make_rest_to_rest_task,
+)
 from experiments.commands.arguments import positive_interval, real
-from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
+from optimal.rest_to_rest import RestToRestProblem, RestToRestSolution, solve_discrete_rest_to_rest, solve_rest_to_rest
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS
 from optimal.rest_to_rest.limits import check_solvable
 
@@ -105,24 +111,49 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--tolerance sets the goal box of the discrete optimum: it needs --dt")
     joint, target = joint_and_target(args)
     tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
-    task = None
-    if args.dt is not None:
-        time_limit = DEFAULT_TIME_LIMIT_FACTOR * joint.rigid_body_time(target)
-        low, high = time_limit / MAX_LP_STEPS, time_limit
-        if not low <= args.dt <= high:
-            raise ValueError(
-                f"--dt must lie in [{low:.3g}, {high:.3g}] s here (at most the time limit, {DEFAULT_TIME_LIMIT_FACTOR:g} "
-                f"rigid-body times, and at most {MAX_LP_STEPS} steps of the LP), got {args.dt:g}"
-            )
-        try:
-            task = make_rest_to_rest_task(
-                args.case, m=joint.m, b=joint.b, k=joint.k, d=joint.d, u_max=joint.u_max, target=target,
-                dt=args.dt, tolerance=tolerance,
-            )  # fmt: skip
-        except ValueError as error:
-            raise ValueError(f"--dt {args.dt:g} with --tolerance {tolerance:g}: {error}") from None
+    task = None if args.dt is None else discrete_task(args, joint, target, tolerance)
     solution = solve_rest_to_rest(RestToRestProblem(joint, target))
-    out: dict[str, Any] = {
+    out = solution_json(joint, target, solution)
+    if task is not None:
+        discrete = solve_discrete_rest_to_rest(RestToRestProblem(joint, target, task.discretisation()))
+        out.update(
+            {
+                "dt": task.dt,
+                "tolerance": tolerance,
+                "discrete_steps": discrete.steps if discrete.success else None,
+                "discrete_final_time": _finite(discrete.final_time) if discrete.success else None,
+                "discrete_success": discrete.success,
+                "discrete_message": discrete.message,
+            }
+        )
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_solution(joint, target, solution, out)
+    return 0 if solution.success and (args.dt is None or out["discrete_success"]) else 1
+
+
+def discrete_task(args: argparse.Namespace, joint: ViscoElasticJoint, target: float, tolerance: float) -> RestToRestTask:
+    """The env's task at ``--dt`` for the discrete optimum, refused by flag if ``--dt`` is outside what the LP covers."""
+    time_limit = DEFAULT_TIME_LIMIT_FACTOR * joint.rigid_body_time(target)
+    low, high = time_limit / MAX_LP_STEPS, time_limit
+    if not low <= args.dt <= high:
+        raise ValueError(
+            f"--dt must lie in [{low:.3g}, {high:.3g}] s here (at most the time limit, {DEFAULT_TIME_LIMIT_FACTOR:g} "
+            f"rigid-body times, and at most {MAX_LP_STEPS} steps of the LP), got {args.dt:g}"
+        )
+    try:
+        return make_rest_to_rest_task(
+            args.case, m=joint.m, b=joint.b, k=joint.k, d=joint.d, u_max=joint.u_max, target=target,
+            dt=args.dt, tolerance=tolerance,
+        )  # fmt: skip
+    except ValueError as error:
+        raise ValueError(f"--dt {args.dt:g} with --tolerance {tolerance:g}: {error}") from None
+
+
+def solution_json(joint: ViscoElasticJoint, target: float, solution: RestToRestSolution) -> dict[str, Any]:
+    """The continuous-time part of the JSON object: the parameters and the certified solution."""
+    return {
         "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": target},
         "eigenvalue_case": joint.eigenvalue_case,
         "final_time": solution.final_time,
@@ -142,32 +173,17 @@ def run(args: argparse.Namespace) -> int:
         "nit": solution.nit,
         "solve_time_s": solution.solve_time,
     }
-    if task is not None:
-        discrete = solve_discrete_rest_to_rest(RestToRestProblem(joint, target, task.discretisation()))
-        out.update(
-            {
-                "dt": task.dt,
-                "tolerance": tolerance,
-                "discrete_steps": discrete.steps if discrete.success else None,
-                "discrete_final_time": _finite(discrete.final_time) if discrete.success else None,
-                "discrete_success": discrete.success,
-                "discrete_message": discrete.message,
-            }
-        )
-    if args.json:
-        print(json.dumps(out))
-    else:
-        parameters = f"m={joint.m:g} b={joint.b:g} k={joint.k:g} d={joint.d:g} u_max={joint.u_max:g}"
-        print(f"visco-elastic joint {parameters} ({joint.eigenvalue_case})")
-        print(f"  r_f = {target:g} m: t_f* = {solution.final_time:.9f} s (rigid body {out['rigid_body_time']:.6g} s)")
-        print(f"  structure: {solution.structure}, controls {' '.join(f'{u:+.0f}' for u in solution.control_signs)}")
-        print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times)}")
-        if solution.alpha is not None:
-            print(f"  alpha* = {solution.alpha:.9f}, beta* = {solution.beta:.9f}")
-        print(
-            f"  certified: {solution.certified} (margin {solution.certificate_margin:.3g}, residual {solution.residual:.2e})"
-        )
-        print(f"  {solution.message}")
-        if task is not None:
-            print(f"  env optimum at dt={task.dt:g} s, tolerance {tolerance:g}: {out['discrete_message']}")
-    return 0 if solution.success and (args.dt is None or out["discrete_success"]) else 1
+
+
+def _print_solution(joint: ViscoElasticJoint, target: float, solution: RestToRestSolution, out: dict[str, Any]) -> None:
+    parameters = f"m={joint.m:g} b={joint.b:g} k={joint.k:g} d={joint.d:g} u_max={joint.u_max:g}"
+    print(f"visco-elastic joint {parameters} ({joint.eigenvalue_case})")
+    print(f"  r_f = {target:g} m: t_f* = {solution.final_time:.9f} s (rigid body {out['rigid_body_time']:.6g} s)")
+    print(f"  structure: {solution.structure}, controls {' '.join(f'{u:+.0f}' for u in solution.control_signs)}")
+    print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times)}")
+    if solution.alpha is not None:
+        print(f"  alpha* = {solution.alpha:.9f}, beta* = {solution.beta:.9f}")
+    print(f"  certified: {solution.certified} (margin {solution.certificate_margin:.3g}, residual {solution.residual:.2e})")
+    print(f"  {solution.message}")
+    if "dt" in out:
+        print(f"  env optimum at dt={out['dt']:g} s, tolerance {out['tolerance']:g}: {out['discrete_message']}")
