@@ -20,6 +20,9 @@ from agents.hyperparams import ALGOS, Hyperparams
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
 from agents.scoring import score_episodes, summarize_episodes
+from agents.shipping import POLICY_JSON, POLICY_NPZ, ShippedPolicy
+from agents.shipping import load as load_policy
+from envs.wrappers import wrappers_from_spec
 
 Scorer = Callable[[list[EpisodeRecord]], list[dict[str, Any]]]
 """Scores a list of episodes (default: :func:`agents.scoring.score_episodes`, each against its own optimum)."""
@@ -121,25 +124,100 @@ def evaluate_model(
     env_kwargs: dict[str, Any] | None = None,
     record_trajectory: bool = False,
 ) -> Evaluation:
-    """Evaluate a saved agent (deterministic actions) on its training env, or on ``env_id``/``env_kwargs``."""
+    """Evaluate a saved agent (deterministic actions) on its training env, or on ``env_id``/``env_kwargs``.
+
+    ``model_path`` is a ``.zip`` model file in a run folder (a pickle: see :func:`load_run`) or a
+    shipped agent's folder (``policy.json`` and ``policy.npz``, data: see :func:`load_shipped`).
+    Both are scored by the same code: the env is built with :func:`agents.checks.check_env`, the
+    recorded wrappers (registry names) go around it, and the episodes are run and scored alike.
+    """
+    if Path(model_path).is_dir():
+        return evaluate_shipped(model_path, episodes, seed, env_id, env_kwargs, record_trajectory)
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     run = load_run(model_path)
     record = run["record"]
     env_id = env_id or record["config"]["env_id"]
     kwargs = dict(record["env_kwargs"]) if env_kwargs is None else dict(env_kwargs)
-    env = check_env(env_id, kwargs)
-    for wrapper, wrapper_kwargs in run["hyperparams"].env_wrappers:
-        env = wrapper(env, **wrapper_kwargs)
-    _check_spaces(run["model"], env, record["config"]["env_id"], env_id)
+    env = _agent_env(run["model"], env_id, kwargs, run["hyperparams"].env_wrappers, record["config"]["env_id"])
     normalize = None
     if run["normalizer"] is not None:
         statistics = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])
         normalizer = load_part(run["normalizer"], lambda: VecNormalize.load(str(run["normalizer"]), statistics))
         normalizer.training = False
         normalize = normalizer.normalize_obs
+    algo, train_seed = record["config"]["algo"], record["config"]["seed"]
+    agent = (run["model"], normalize, algo, train_seed)
+    return _evaluate_agent(agent, model_path, env, env_id, kwargs, episodes, seed, record_trajectory)
+
+
+def load_shipped(folder: str | Path) -> ShippedPolicy:
+    """The shipped agent in ``folder``, read as data (no pickle); ``ValueError`` naming ``--model`` and the file/key."""
+    folder = Path(folder)
+    if not (folder / POLICY_JSON).is_file():
+        raise ValueError(
+            f"--model: {folder} is not a shipped agent (no {POLICY_JSON} in it; a shipped agent's folder holds "
+            f"{POLICY_JSON} and {POLICY_NPZ}, written by agents.shipping.export_run)"
+        )
+    try:
+        return load_policy(folder)
+    except ValueError as error:
+        raise ValueError("--model: " + " ".join(str(error).splitlines())) from None
+
+
+def evaluate_shipped(
+    folder: str | Path,
+    episodes: int = 10,
+    seed: int = 0,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    record_trajectory: bool = False,
+) -> Evaluation:
+    """Evaluate a shipped agent (:mod:`agents.shipping`) as :func:`evaluate_model` does a ``.zip`` model.
+
+    The env is the recorded one (``env_id``, ``env_kwargs``) unless given; the recorded wrappers are
+    looked up by registry name. The shipped policy applies its own observation normaliser.
+    """
+    policy = load_shipped(folder)
+    if env_id is None and policy.env_id is None:
+        raise ValueError(f"--env: {Path(folder) / POLICY_JSON} records no env id; give --env")
+    env_id = env_id or policy.env_id
+    kwargs = dict(policy.env_kwargs) if env_kwargs is None else dict(env_kwargs)
+    where = f"--model: {Path(folder) / POLICY_JSON}: wrappers"
+    wrappers = wrappers_from_spec([{w["name"]: w["kwargs"]} for w in policy.wrappers], where)
+    env = _agent_env(policy, env_id, kwargs, wrappers, policy.env_id or env_id)
+    train_seed = policy.metadata.get("seed")
+    if isinstance(train_seed, bool) or not isinstance(train_seed, int):
+        train_seed = None  # free-form metadata: echoed only when it is a seed
+    agent = (policy, None, policy.algorithm, train_seed)
+    return _evaluate_agent(agent, folder, env, env_id, kwargs, episodes, seed, record_trajectory)
+
+
+def _agent_env(
+    model: Any, env_id: str, kwargs: dict[str, Any], wrappers: list[tuple[Callable[..., Any], dict[str, Any]]], trained_on: str
+) -> gym.Env:
+    """The checked env ``env_id(**kwargs)`` inside ``wrappers`` (outermost last), with the spaces of ``model``."""
+    env = check_env(env_id, kwargs)
+    for wrapper, wrapper_kwargs in wrappers:
+        env = wrapper(env, **wrapper_kwargs)
+    _check_spaces(model, env, trained_on, env_id)
+    return env
+
+
+def _evaluate_agent(
+    agent: tuple[Any, Callable[[np.ndarray], np.ndarray] | None, str, int | None],
+    model_path: str | Path,
+    env: gym.Env,
+    env_id: str,
+    kwargs: dict[str, Any],
+    episodes: int,
+    seed: int,
+    record_trajectory: bool,
+) -> Evaluation:
+    """Run and score the episodes of ``agent`` (policy, observation normaliser or None, algo, training seed)."""
+    policy, normalize, algo, train_seed = agent
     records = run_episodes(
-        run["model"],
+        policy,
         env,
         episodes,
         seed=seed,
@@ -148,8 +226,8 @@ def evaluate_model(
         record_states=record_trajectory,
     )
     scored, summary = _scored(records)
-    extra = {"model": str(model_path), "algo": record["config"]["algo"], "train_seed": record["config"]["seed"]}
-    return Evaluation(f"{record['config']['algo']} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
+    extra = {"model": str(model_path), "algo": algo, "train_seed": train_seed}
+    return Evaluation(f"{algo} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
 
 
 def _check_spaces(model: Any, env: gym.Env, trained_on: str, env_id: str) -> None:

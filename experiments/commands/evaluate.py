@@ -9,6 +9,7 @@ from pathlib import Path
 from agents.evaluate import evaluate_model, evaluate_named_policy
 from agents.problems import PROBLEMS, problem
 from agents.reference import all_policy_names, policy_help
+from agents.shipping import POLICY_JSON, POLICY_NPZ
 from experiments.commands.arguments import SEED_MAX, integer, path
 from experiments.commands.train import parse_kwargs
 
@@ -22,7 +23,7 @@ MAX_EPISODES = 10_000
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the summary (and, with --json, every episode)."""
     if (args.model is None) == (args.policy is None):
-        raise ValueError("give exactly one of --model RUN/best_model.zip or --policy NAME")
+        raise ValueError("give exactly one of --model (RUN/best_model.zip or a shipped folder) or --policy NAME")
     if args.model is not None:
         check_model_file(args.model)
     env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
@@ -47,14 +48,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def check_model_file(name: str) -> None:
-    """A ``--model`` is an existing ``.zip`` model file (not its run folder's config.json or a folder)."""
+    """A ``--model`` is a shipped agent's folder (with ``policy.json``) or an existing ``.zip`` model file."""
     model = Path(name)
     if not model.exists():
-        raise ValueError(f"--model: no such file {model}")
+        raise ValueError(f"--model: no such file or folder {model}")
+    if model.is_dir():
+        if not (model / POLICY_JSON).is_file():
+            raise ValueError(
+                f"--model: the folder {model} holds no {POLICY_JSON}: give a shipped agent's folder ({POLICY_JSON} and "
+                f"{POLICY_NPZ}) or a .zip model file in a run folder (RUN/best_model.zip)"
+            )
+        return
     if not model.is_file() or model.suffix != ".zip":
         raise ValueError(
-            f"--model must be a .zip model file in a run folder (RUN/best_model.zip, RUN/final_model.zip or "
-            f"RUN/checkpoint/model.zip), got {model}"
+            f"--model must be a shipped agent's folder or a .zip model file in a run folder (RUN/best_model.zip, "
+            f"RUN/final_model.zip or RUN/checkpoint/model.zip), got {model}"
         )
 
 
@@ -70,14 +78,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             + " Prints median, IQM, a 95% bootstrap interval and the success rate. "
             f"Policies: {names}. "
             "Security: a model file (.zip) and the .pkl files beside it are pickles, and loading them runs the code "
-            "they hold: evaluate --model only on runs you made or trust."
+            "they hold: evaluate a .zip only from runs you made or trust. A shipped agent's folder (policy.json and "
+            "policy.npz: weights, normaliser statistics and config as data) loads no pickle and is the safe way to "
+            "share an agent; ship a run folder you trust with Python: from agents.shipping import export_run; "
+            "export_run('runs/RUN', 'shipped/RUN') writes shipped/RUN/selected (best model) and shipped/RUN/final."
         ),
     )
     parser.add_argument(
         "--model",
         type=path,
-        help="a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip); a pickle: "
-        "load only runs you made or trust",
+        help="a shipped agent's folder (policy.json + policy.npz: data, no pickle; env, kwargs and wrappers as "
+        "recorded) or a model file in a run folder (best_model.zip, final_model.zip, checkpoint/model.zip; a pickle: "
+        "load only runs you made or trust)",
     )
     names_help = "a reference or baseline policy (optimal: any env's optimum)"
     parser.add_argument("--policy", choices=all_policy_names(), help=names_help)
