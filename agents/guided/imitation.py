@@ -6,8 +6,8 @@ run's wall-clock budget (:class:`agents.guided.GuidedContext`) the rollouts stop
 its epoch once the run's clock reaches ``budget_share`` of the budget, so that pretraining never
 eats the RL phase. After the fit, a Gaussian policy's state-independent log standard deviation is
 set (``log_std``), the observation statistics are frozen (``freeze_statistics``) and the expert's
-own transitions go to an off-policy replay buffer (``replay``). What was spent is reported in ``guided.json``. The measurements behind
-the defaults: ``docs/results.md``, "Imitation".
+own transitions go to an off-policy replay buffer (``replay``). What was spent is reported in
+``guided.json``. The measurements behind the defaults: ``docs/results.md``, "Imitation".
 """
 
 from __future__ import annotations
