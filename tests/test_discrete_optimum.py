@@ -64,12 +64,12 @@ def test_replay_through_the_env_reaches_the_goal_in_exactly_n_star_steps(case, d
     task = make_rest_to_rest_task(case, dt=dt)
     optimum = solve_discrete_rest_to_rest(lp_problem(task))
     assert optimum.success, optimum.message
-    assert optimum.final_time == pytest.approx(optimum.steps * dt)
+    assert optimum.final_time == pytest.approx(optimum.diagnostics.steps * dt)
     actions = optimum.env_actions()
-    assert actions.dtype == np.float32 and actions.shape == (optimum.steps, 1)
+    assert actions.dtype == np.float32 and actions.shape == (optimum.diagnostics.steps, 1)
     assert np.all(np.abs(actions) <= 1.0)
     steps, terminated = replay_in_env(ViscoElasticRestToRestEnv(case=case, dt=dt), actions)
-    assert terminated and steps == optimum.steps
+    assert terminated and steps == optimum.diagnostics.steps
 
 
 @pytest.mark.parametrize(("case", "dt"), CASES[:3])
@@ -77,9 +77,9 @@ def test_one_step_fewer_is_infeasible(case, dt):
     task = make_rest_to_rest_task(case, dt=dt)
     optimum = solve_discrete_rest_to_rest(lp_problem(task))
     box = task.goal_box()
-    assert optimum.inflation <= 1.0 < optimum.inflation_below
-    assert not independently_feasible(task.joint, dt, optimum.steps - 1, np.zeros(4), box)
-    assert independently_feasible(task.joint, dt, optimum.steps, np.zeros(4), box)
+    assert optimum.diagnostics.inflation <= 1.0 < optimum.diagnostics.inflation_below
+    assert not independently_feasible(task.joint, dt, optimum.diagnostics.steps - 1, np.zeros(4), box)
+    assert independently_feasible(task.joint, dt, optimum.diagnostics.steps, np.zeros(4), box)
 
 
 def test_random_joint_replay_and_infeasibility():
@@ -95,19 +95,19 @@ def test_random_joint_replay_and_infeasibility():
         assert optimum.success, optimum.message
         env = ViscoElasticRestToRestEnv(**joint_kwargs, target=target, dt=dt)
         steps, terminated = replay_in_env(env, optimum.env_actions())
-        assert terminated and steps == optimum.steps
-        assert not independently_feasible(task.joint, dt, optimum.steps - 1, np.zeros(4), task.goal_box())
+        assert terminated and steps == optimum.diagnostics.steps
+        assert not independently_feasible(task.joint, dt, optimum.diagnostics.steps - 1, np.zeros(4), task.goal_box())
 
 
 def test_from_a_moving_initial_state_the_search_goes_upward():
     task = make_rest_to_rest_task("B", dt=0.05)
     initial = np.array([1.0, 0.5, 0.8, -0.3])
     optimum = solve_discrete_rest_to_rest(lp_problem(task), initial_state=initial)
-    assert optimum.success and not optimum.monotone
+    assert optimum.success and not optimum.diagnostics.monotone
     env = ViscoElasticRestToRestEnv(case="B", dt=0.05)
     steps, terminated = replay_in_env(env, optimum.env_actions(), options={"initial_decoupled_state": initial})
-    assert terminated and steps == optimum.steps
-    for fewer in range(1, optimum.steps):
+    assert terminated and steps == optimum.diagnostics.steps
+    for fewer in range(1, optimum.diagnostics.steps):
         assert not independently_feasible(task.joint, 0.05, fewer, initial, task.goal_box())
 
 
@@ -127,7 +127,7 @@ def test_n_star_dt_converges_to_the_continuous_optimum():
 def test_unreachable_within_the_step_limit_says_so():
     task = make_rest_to_rest_task("A", dt=0.05)
     optimum = solve_discrete_rest_to_rest(lp_problem(task), max_steps=50)
-    assert not optimum.success and optimum.steps == 0 and "not reachable" in optimum.message
+    assert not optimum.success and optimum.diagnostics.steps == 0 and "not reachable" in optimum.message
     assert math.isnan(optimum.final_time)
 
 

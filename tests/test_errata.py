@@ -86,17 +86,18 @@ def test_the_errata_joint_has_a_certified_optimum_with_at_least_five_switchings(
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
     assert joint.eigenvalue_case == "complex"  # where Theorem 1 of seed 000 bounds nothing
     solution = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))
-    assert solution.success and solution.certified, solution.message
-    assert solution.switching_times.size >= 5
+    assert solution.success and solution.diagnostics.certified, solution.message
+    assert solution.diagnostics.switching_times.size >= 5
     # Independently: the control reaches the target at rest (scipy's expm), sigma vanishes at the switching times
     # and u = -sign(sigma) holds on a grid away from them.
-    x = final_state(joint, solution.switching_times, solution.control_signs, solution.final_time)
+    certificate, tf = solution.diagnostics, solution.final_time
+    x = final_state(joint, certificate.switching_times, certificate.control_signs, tf)
     assert np.max(np.abs(x - [ERRATUM_TARGET, 0, 0, 0]) / natural_scales(joint, ERRATUM_TARGET)) <= 1e-8
     A, B = matrices(joint)
-    sigma_at = [solution.costate @ scipy.linalg.expm(A * (solution.final_time - t)) @ B for t in solution.switching_times]
-    assert np.max(np.abs(sigma_at)) <= 1e-8 * max(1.0, np.max(np.abs(solution.costate)))
-    t, value = minus_u_sigma(joint, solution.costate, solution.switching_times, solution.control_signs, solution.final_time)
-    far = np.min(np.abs(t[:, None] - solution.switching_times[None, :]), axis=1) > 1e-3 * solution.final_time
+    sigma_at = [certificate.costate @ scipy.linalg.expm(A * (tf - t)) @ B for t in certificate.switching_times]
+    assert np.max(np.abs(sigma_at)) <= 1e-8 * max(1.0, np.max(np.abs(certificate.costate)))
+    t, value = minus_u_sigma(joint, certificate.costate, certificate.switching_times, certificate.control_signs, tf)
+    far = np.min(np.abs(t[:, None] - certificate.switching_times[None, :]), axis=1) > 1e-3 * tf
     assert np.all(value[far] > 0.0)
 
 
@@ -104,25 +105,25 @@ def test_every_three_switching_extremal_is_rejected_and_the_fastest_fails_the_si
     joint = ViscoElasticJoint(**ERRATUM_JOINT)
     optimum = solve_rest_to_rest(RestToRestProblem(joint, ERRATUM_TARGET))
     extremals = three_switching_extremals(RestToRestProblem(joint, ERRATUM_TARGET))
-    assert extremals and not any(extremal.certified or extremal.success for extremal in extremals)
+    assert extremals and not any(extremal.diagnostics.certified or extremal.success for extremal in extremals)
     assert [e.final_time for e in extremals] == sorted(e.final_time for e in extremals)
     best = extremals[0]
-    assert best.switching_times.size == 3 and best.structure == "three-switching"
-    assert best.certificate_margin < 0.0 and best.message.startswith("rejected by the certificate")
+    assert best.diagnostics.switching_times.size == 3 and best.diagnostics.structure == "three-switching"
+    assert best.diagnostics.certificate_margin < 0.0 and best.message.startswith("rejected by the certificate")
     # It is a genuine candidate: the law + - + - of eq. (17)-(19) reaches the target at rest (scipy's expm) ...
-    assert_allclose(best.control_signs, [1, -1, 1, -1])
-    a, b, tf = best.alpha, best.beta, best.final_time
-    assert_allclose(best.switching_times, [tf / a, tf / b, (2 * a + a * b - 2 * b) / (2 * a * b) * tf], rtol=1e-12)
-    x = final_state(joint, best.switching_times, best.control_signs, tf)
+    assert_allclose(best.diagnostics.control_signs, [1, -1, 1, -1])
+    a, b, tf = best.diagnostics.alpha, best.diagnostics.beta, best.final_time
+    assert_allclose(best.diagnostics.switching_times, [tf / a, tf / b, (2 * a + a * b - 2 * b) / (2 * a * b) * tf], rtol=1e-12)
+    x = final_state(joint, best.diagnostics.switching_times, best.diagnostics.control_signs, tf)
     assert np.max(np.abs(x - [ERRATUM_TARGET, 0, 0, 0]) / natural_scales(joint, ERRATUM_TARGET)) <= 1e-8
     # ... so it is feasible and slower than the certified optimum, as an optimum must be ...
     assert tf > optimum.final_time + 0.05
     # ... and the only costate that makes it an extremal violates u = -sign(sigma) inside an arc: no costate can.
-    costate = unique_costate(joint, best.switching_times, best.control_signs[-1], tf)
-    t, value = minus_u_sigma(joint, costate, best.switching_times, best.control_signs, tf)
-    far = np.min(np.abs(t[:, None] - best.switching_times[None, :]), axis=1) > 1e-3 * tf
+    costate = unique_costate(joint, best.diagnostics.switching_times, best.diagnostics.control_signs[-1], tf)
+    t, value = minus_u_sigma(joint, costate, best.diagnostics.switching_times, best.diagnostics.control_signs, tf)
+    far = np.min(np.abs(t[:, None] - best.diagnostics.switching_times[None, :]), axis=1) > 1e-3 * tf
     assert np.min(value[far]) < -0.1
-    assert_allclose(np.min(value), best.certificate_margin, rtol=1e-2)
+    assert_allclose(np.min(value), best.diagnostics.certificate_margin, rtol=1e-2)
 
 
 def test_the_errata_file_of_seed_000_holds_the_optimum_the_rejected_candidate_and_the_lp(errata_run):

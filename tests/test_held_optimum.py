@@ -23,7 +23,7 @@ def lp_problem(task):  # type: ignore[no-untyped-def]
 def test_holding_one_step_is_the_env_optimum():
     task = gym.make("ViscoElasticRestToRestA-v0").unwrapped.task
     held, unheld = solve_held_rest_to_rest(lp_problem(task), 1), solve_discrete_rest_to_rest(lp_problem(task))
-    assert held.steps == unheld.steps == 182
+    assert held.diagnostics.steps == unheld.diagnostics.steps == 182
 
 
 @pytest.mark.parametrize("case", ["A", "B", "C"])
@@ -31,9 +31,9 @@ def test_the_held_optimum_plays_in_the_env_under_the_action_repeat(case):
     env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
     task = env.unwrapped.task
     held = solve_held_rest_to_rest(lp_problem(task), 4)
-    assert held.success and held.steps >= solve_discrete_rest_to_rest(lp_problem(task)).steps
+    assert held.success and held.diagnostics.steps >= solve_discrete_rest_to_rest(lp_problem(task)).diagnostics.steps
     env.reset(seed=0)
-    decisions = held.controls[::4]
+    decisions = held.diagnostics.controls[::4]
     played = 0
     for u in decisions:
         _, _, terminated, _, info = env.step(np.array([u], dtype=np.float32))
@@ -54,7 +54,7 @@ def test_against_an_exhaustive_search_of_bang_bang_held_controls():
     held = solve_held_rest_to_rest(lp_problem(task), hold)
     assert held.success
     best = None
-    for decisions in range(1, held.steps // hold + 3):
+    for decisions in range(1, held.diagnostics.steps // hold + 3):
         for sequence in itertools.product((-1.0, 0.0, 1.0), repeat=decisions):
             env = ActionRepeat(
                 gym.make("ViscoElasticRestToRest-v0", m=1.0, b=1.0, k=1.0, d=1.0, target=1.0, dt=0.25, tolerance=0.2),
@@ -68,9 +68,9 @@ def test_against_an_exhaustive_search_of_bang_bang_held_controls():
             if terminated:
                 steps = round(info["time"] / 0.25)
                 best = steps if best is None else min(best, steps)
-        if best is not None and best <= held.steps:
+        if best is not None and best <= held.diagnostics.steps:
             break
-    assert best is not None and best >= held.steps  # nothing held arrives earlier than the LP's bound
+    assert best is not None and best >= held.diagnostics.steps  # nothing held arrives earlier than the LP's bound
 
 
 @pytest.mark.parametrize("hold", [0, -1, 2.5, True, "4"])
@@ -96,7 +96,7 @@ def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(c
         if terminated or truncated:
             break
     assert terminated
-    assert round(info["time"] / task.dt) == solve_held_rest_to_rest(lp_problem(task), 4).steps
+    assert round(info["time"] / task.dt) == solve_held_rest_to_rest(lp_problem(task), 4).diagnostics.steps
     assert all(warm[1:])  # nominal: every later decision is the predicted state, one LP each
 
 

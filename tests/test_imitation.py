@@ -130,7 +130,7 @@ def test_the_decision_period_expert_arrives_within_a_decision_of_the_env_optimum
 
     task = env.unwrapped.task
     held = solve_held_rest_to_rest(RestToRestProblem(task.joint, task.target, task.discretisation()), 4)
-    assert round(info["time"] / task.dt) == held.steps
+    assert round(info["time"] / task.dt) == held.diagnostics.steps
 
 
 def test_dagger_labels_states_the_expert_never_visits(tmp_path: Any) -> None:

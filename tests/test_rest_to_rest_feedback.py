@@ -47,7 +47,7 @@ def test_n_star_from_any_state_matches_an_exhaustive_search(case):
     # From rest the first decision is the env's discrete optimum (bisection is valid there).
     decision = RestToRestFeedback(lp_problem(task), max_steps=LIMIT).decide(np.zeros(4))
     optimum = solve_discrete_rest_to_rest(lp_problem(task))
-    assert decision.steps == optimum.steps == exhaustive_least_steps(task, np.zeros(4))[0]
+    assert decision.steps == optimum.diagnostics.steps == exhaustive_least_steps(task, np.zeros(4))[0]
 
 
 def test_warm_decisions_agree_with_cold_ones_along_a_nominal_episode():

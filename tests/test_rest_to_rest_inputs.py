@@ -10,7 +10,15 @@ import pytest
 
 from envs.models.visco_elastic import ViscoElasticJoint
 from envs.rest_to_rest_task import make_rest_to_rest_task
-from optimal.rest_to_rest import MAX_DECAY, MAX_PHASE, RestToRestProblem, solve_rest_to_rest
+from optimal.rest_to_rest import (
+    MAX_DECAY,
+    MAX_PHASE,
+    CertifiedDiagnostics,
+    DiscreteDiagnostics,
+    RestToRestProblem,
+    RestToRestSolution,
+    solve_rest_to_rest,
+)
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS, replay, solve_discrete_rest_to_rest
 
 
@@ -62,7 +70,7 @@ def test_a_stiff_lightly_damped_joint_in_range_answers_quickly_and_honestly():
     """k = 1e8, d = 1 (omega T = 6e4) took over 15 minutes in the LP guess (3e5-step LPs); now bounded."""
     solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=1e8, d=1.0), 10.0))
     assert solution.solve_time < 60.0
-    assert solution.success == solution.certified
+    assert solution.success == solution.diagnostics.certified
     if not solution.success:
         assert solution.message.startswith("no certified solution found")
 
@@ -76,10 +84,10 @@ def test_stiff_undamped_joint_is_certified_and_the_env_optimum_exists():
     """
     task = make_rest_to_rest_task("A", k=1e6, d=0.0)
     solution = solve_rest_to_rest(RestToRestProblem(task.joint, task.target))
-    assert solution.success and solution.certified, solution.message
+    assert solution.success and solution.diagnostics.certified, solution.message
     assert solution.final_time >= task.joint.rigid_body_time(task.target)
     discrete = solve_discrete_rest_to_rest(lp_problem(task))
-    assert discrete.success and discrete.steps == 126, discrete.message
+    assert discrete.success and discrete.diagnostics.steps == 126, discrete.message
     first, _ = replay(task.discretisation(), task.joint, np.zeros(4), solution.env_actions(task.dt))
     assert first == 0  # the step-mean replay never enters the box: not a solver failure
 
@@ -101,6 +109,26 @@ def test_every_result_type_has_scipys_fields():
     for result in (solution, discrete):
         assert isinstance(result.success, bool) and isinstance(result.message, str) and isinstance(result.nit, int)
         assert result.fun == result.final_time
+
+
+def test_every_method_returns_one_result_type_with_its_own_diagnostics():
+    continuous = RestToRestProblem(ViscoElasticJoint(), 10.0)
+    problem = lp_problem(make_rest_to_rest_task("A"))
+    results = {
+        "certified": solve_rest_to_rest(continuous, method="certified"),
+        "discrete": solve_rest_to_rest(problem, method="discrete"),
+        "held": solve_rest_to_rest(problem, method="held", hold=4),
+    }
+    for method, result in results.items():
+        assert type(result) is RestToRestSolution and result.method == method
+    assert results["certified"].problem is continuous and results["discrete"].problem is problem
+    assert isinstance(results["certified"].diagnostics, CertifiedDiagnostics)
+    assert all(isinstance(results[name].diagnostics, DiscreteDiagnostics) for name in ("discrete", "held"))
+    discrete = results["discrete"].diagnostics
+    assert results["discrete"].final_time == discrete.steps * discrete.dt
+    assert np.array_equal(results["discrete"].env_actions(discrete.dt), discrete.controls.astype(np.float32).reshape(-1, 1))
+    with pytest.raises(ValueError, match="method 'certified'"):
+        results["discrete"].sample(10)
 
 
 @pytest.mark.parametrize(("name", "value"), [("k", 1e300), ("d", 1e300)])

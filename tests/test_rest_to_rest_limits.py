@@ -36,7 +36,7 @@ def test_the_phase_is_omega_times_the_rigid_body_time():
 def test_every_joint_up_to_the_tested_phase_certifies(d):
     solution = solve_rest_to_rest(RestToRestProblem(joint_at(CERTIFIED_PHASE, d), TARGET))
     assert solution.success, solution.message
-    assert solution.certified
+    assert solution.diagnostics.certified
 
 
 def test_a_failure_beyond_the_tested_phase_says_why_and_points_to_the_discrete_optimum():

@@ -60,45 +60,46 @@ def scales(joint: ViscoElasticJoint, target: float) -> np.ndarray:
 @pytest.mark.parametrize(("k", "final_time", "alpha", "beta"), PAPER)
 def test_paper_cases_reproduce_the_printed_digits(k, final_time, alpha, beta):
     solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
-    print(f"k={k}: t_f*={solution.final_time:.9f} alpha*={solution.alpha:.9f} beta*={solution.beta:.9f}")
-    assert solution.success and solution.certified
-    assert solution.structure == "three-switching"
+    certificate = solution.diagnostics
+    print(f"k={k}: t_f*={solution.final_time:.9f} alpha*={certificate.alpha:.9f} beta*={certificate.beta:.9f}")
+    assert solution.success and solution.diagnostics.certified
+    assert solution.diagnostics.structure == "three-switching"
     assert round(solution.final_time, 4) == final_time
-    assert round(solution.alpha, 4) == alpha
-    assert round(solution.beta, 4) == beta
-    assert_allclose(solution.control_signs, [1, -1, 1, -1])
+    assert round(solution.diagnostics.alpha, 4) == alpha
+    assert round(solution.diagnostics.beta, 4) == beta
+    assert_allclose(solution.diagnostics.control_signs, [1, -1, 1, -1])
 
 
 @pytest.mark.parametrize("k", [0.5, 1.0, 2.0])
 def test_paper_cases_satisfy_eq_17_to_19(k):
     """Switching times and final time are the closed forms (17)-(19) of the solved alpha, beta."""
     s = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
-    a, b = s.alpha, s.beta
+    a, b = s.diagnostics.alpha, s.diagnostics.beta
     tf = 2 * a * math.sqrt(b / (a * b * (a + 4) + 4 * a * (2 - a) - 8 * b)) * math.sqrt(1.0 * 10.0)
     assert_allclose(s.final_time, tf, rtol=1e-13)
-    assert_allclose(s.switching_times, [tf / a, tf / b, (2 * a + a * b - 2 * b) / (2 * a * b) * tf], rtol=1e-12)
+    assert_allclose(s.diagnostics.switching_times, [tf / a, tf / b, (2 * a + a * b - 2 * b) / (2 * a * b) * tf], rtol=1e-12)
     # The admissibility constraints (24)-(27).
     assert a > 2 and b > 1 and a * b - 2 * (a - b) > 0 and a * b * (a + 4) + 4 * a * (2 - a) - 8 * b > 0
 
 
 # ---------------------------------------------------------------------- the certificate, checked independently
 def check_certificate_independently(solution, grid_points: int = 20001) -> None:
-    joint = solution.joint
+    joint = solution.problem.joint
     A, B = independent_matrices(joint)
     tf = solution.final_time
     # Boundary conditions by scipy's expm, normalised by the natural scales.
-    x = expm_final_state(joint, solution.breakpoints, solution.control_signs, tf)
-    error = np.abs(x - [solution.target, 0, 0, 0]) / scales(joint, solution.target)
+    x = expm_final_state(joint, solution.diagnostics.breakpoints, solution.diagnostics.control_signs, tf)
+    error = np.abs(x - [solution.problem.target, 0, 0, 0]) / scales(joint, solution.problem.target)
     assert np.max(error) <= 1e-8, error
     # sigma(t) = lambda_f^T expm(A (t_f - t)) B with scipy, and H(t_f) = 1 + u(t_f) lambda_f^T B.
-    lam = solution.costate
-    assert abs(1.0 + solution.control_signs[-1] * lam @ B) <= 1e-9
-    sigma_at = np.array([lam @ scipy.linalg.expm(A * (tf - t)) @ B for t in solution.switching_times])
+    lam = solution.diagnostics.costate
+    assert abs(1.0 + solution.diagnostics.control_signs[-1] * lam @ B) <= 1e-9
+    sigma_at = np.array([lam @ scipy.linalg.expm(A * (tf - t)) @ B for t in solution.diagnostics.switching_times])
     assert np.max(np.abs(sigma_at)) <= 1e-8 * max(1.0, np.max(np.abs(lam)))
     t = np.linspace(0.0, tf, grid_points)[:-1]  # u(t_f) = 0: the motion is over
     sigma = solution.switching_function(t)
     u = solution.control(t)
-    distance = np.min(np.abs(t[:, None] - solution.switching_times[None, :]), axis=1)
+    distance = np.min(np.abs(t[:, None] - solution.diagnostics.switching_times[None, :]), axis=1)
     far = distance > 1e-3 * tf
     assert np.all(-u[far] * sigma[far] > 0.0)
 
@@ -106,14 +107,16 @@ def check_certificate_independently(solution, grid_points: int = 20001) -> None:
 @pytest.mark.parametrize("k", [0.5, 1.0, 2.0])
 def test_paper_cases_certificate_holds_independently(k):
     solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5, b=0.5, k=k, d=1.0), 10.0))
-    assert solution.residual <= 1e-9
-    assert solution.certificate_margin > 1e-3
+    assert solution.diagnostics.residual <= 1e-9
+    assert solution.diagnostics.certificate_margin > 1e-3
     check_certificate_independently(solution)
     # A few scipy-expm evaluations of sigma agree with the model's backward propagation.
-    A, B = independent_matrices(solution.joint)
+    A, B = independent_matrices(solution.problem.joint)
     for t in np.linspace(0.0, solution.final_time, 7):
         assert_allclose(
-            solution.switching_function(t), solution.costate @ scipy.linalg.expm(A * (solution.final_time - t)) @ B, atol=1e-10
+            solution.switching_function(t),
+            solution.diagnostics.costate @ scipy.linalg.expm(A * (solution.final_time - t)) @ B,
+            atol=1e-10,
         )
 
 
@@ -131,8 +134,8 @@ def test_a_wrong_switching_time_is_not_certified():
     assert isinstance(judge(problem, candidate), str)  # rejected, with the reason
     # And a costate with a sign violation on an arc is rejected.
     good = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=0.5), 10.0))
-    exact = Candidate(np.array([1.0, -1, 1, -1]), good.switching_times, good.final_time, "three-switching")
-    ok, *_ = certify(problem.joint, exact, -good.costate)
+    exact = Candidate(np.array([1.0, -1, 1, -1]), good.diagnostics.switching_times, good.final_time, "three-switching")
+    ok, *_ = certify(problem.joint, exact, -good.diagnostics.costate)
     assert not ok
 
 
@@ -141,11 +144,11 @@ def test_undamped_motion_matching_the_natural_period_has_one_switching_at_half_t
     # m = b = 1, r_f = 1: t_f = 2 sqrt(2) for the rigid body; omega t_f / 2 = 2 pi needs k = mu omega^2 = pi^2.
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2, d=0.0)
     solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
-    assert solution.success and solution.certified
-    assert solution.structure == "single-switching"
+    assert solution.success and solution.diagnostics.certified
+    assert solution.diagnostics.structure == "single-switching"
     assert_allclose(solution.final_time, 2 * math.sqrt(2), rtol=1e-14)
-    assert_allclose(solution.switching_times, [math.sqrt(2)], rtol=1e-14)
-    assert solution.alpha is None and solution.beta is None
+    assert_allclose(solution.diagnostics.switching_times, [math.sqrt(2)], rtol=1e-14)
+    assert solution.diagnostics.alpha is None and solution.diagnostics.beta is None
     check_certificate_independently(solution)
 
 
@@ -153,12 +156,12 @@ def test_undamped_motion_matching_the_natural_period_has_one_switching_at_half_t
 def test_undamped_motion_near_the_natural_period_is_antisymmetric(detuning):
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + detuning), d=0.0)
     solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
-    assert solution.success and solution.certified, solution.message
-    assert solution.switching_times.size == 3
+    assert solution.success and solution.diagnostics.certified, solution.message
+    assert solution.diagnostics.switching_times.size == 3
     tf = solution.final_time
     # Time-reversal symmetry of the undamped joint: u(t) = -u(t_f - t).
-    assert_allclose(solution.switching_times[1], tf / 2, rtol=1e-9)
-    assert_allclose(solution.switching_times[0] + solution.switching_times[2], tf, rtol=1e-9)
+    assert_allclose(solution.diagnostics.switching_times[1], tf / 2, rtol=1e-9)
+    assert_allclose(solution.diagnostics.switching_times[0] + solution.diagnostics.switching_times[2], tf, rtol=1e-9)
     assert tf > 2 * math.sqrt(2)
     check_certificate_independently(solution)
 
@@ -177,9 +180,9 @@ def test_lightly_damped_stiff_joint_needs_more_than_three_switchings():
         m=0.3364264384633264, b=2.9245122969003843, k=20.22121207140758, d=0.159885254851274, u_max=6.63004781924794
     )
     solution = solve_rest_to_rest(RestToRestProblem(joint, 92.41557210107459))
-    assert solution.success and solution.certified
-    assert solution.switching_times.size == 5
-    assert solution.alpha is None
+    assert solution.success and solution.diagnostics.certified
+    assert solution.diagnostics.switching_times.size == 5
+    assert solution.diagnostics.alpha is None
     check_certificate_independently(solution, grid_points=200001)
 
 
@@ -188,11 +191,11 @@ def test_lightly_damped_stiff_joint_needs_more_than_three_switchings():
 def test_negative_target_mirrors_the_control(k):
     joint = ViscoElasticJoint(k=k)
     forward, backward = solve_rest_to_rest(RestToRestProblem(joint, 10.0)), solve_rest_to_rest(RestToRestProblem(joint, -10.0))
-    assert backward.success and backward.certified
+    assert backward.success and backward.diagnostics.certified
     assert_allclose(backward.final_time, forward.final_time, rtol=1e-14)
-    assert_allclose(backward.switching_times, forward.switching_times, rtol=1e-14)
-    assert_allclose(backward.control_signs, -forward.control_signs)
-    assert_allclose(backward.costate, -forward.costate)
+    assert_allclose(backward.diagnostics.switching_times, forward.diagnostics.switching_times, rtol=1e-14)
+    assert_allclose(backward.diagnostics.control_signs, -forward.diagnostics.control_signs)
+    assert_allclose(backward.diagnostics.costate, -forward.diagnostics.costate)
     _, x, _ = backward.sample([backward.final_time])
     assert_allclose(x[0], [-10.0, 0, 0, 0], atol=1e-8)
     check_certificate_independently(backward)
@@ -205,7 +208,7 @@ def test_scale_invariance_in_time():
     c = 3.0
     scaled = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(m=0.5 * c**2, b=0.5 * c**2, k=2.0, d=1.0 * c), 10.0))
     assert_allclose(scaled.final_time, c * base.final_time, rtol=1e-10)
-    assert_allclose(scaled.alpha, base.alpha, rtol=1e-9)
+    assert_allclose(scaled.diagnostics.alpha, base.diagnostics.alpha, rtol=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -250,7 +253,7 @@ def test_env_actions_are_the_step_means_of_the_control():
     actions = solution.env_actions(dt)
     assert actions.dtype == np.float32 and actions.shape == (math.ceil(solution.final_time / dt), 1)
     fine = np.linspace(0, dt, 2001)
-    for step in (0, 10, int(solution.switching_times[0] / dt)):
+    for step in (0, 10, int(solution.diagnostics.switching_times[0] / dt)):
         assert_allclose(actions[step, 0], np.trapezoid(solution.control(step * dt + fine), fine) / dt, atol=2e-3)
 
 
@@ -297,7 +300,7 @@ def random_joint(rng: np.random.Generator) -> tuple[ViscoElasticJoint, float]:
 def test_random_parameters_agree_with_the_lp(seed):
     joint, target = random_joint(np.random.default_rng(seed))
     solution = solve_rest_to_rest(RestToRestProblem(joint, target))
-    assert solution.success and solution.certified, solution.message
+    assert solution.success and solution.diagnostics.certified, solution.message
     dt = solution.final_time / 400
     task = make_rest_to_rest_task(
         m=joint.m, b=joint.b, k=joint.k, d=joint.d, u_max=joint.u_max, target=target, dt=dt, tolerance=1e-5
@@ -327,13 +330,13 @@ joints = st.builds(
 def check_answer(joint: ViscoElasticJoint, target: float) -> None:
     solution = solve_rest_to_rest(RestToRestProblem(joint, target))
     if not solution.success:
-        assert not solution.certified
+        assert not solution.diagnostics.certified
         assert solution.message.startswith("no certified solution")
         pytest.fail(f"failed: {joint}, target={target}: {solution.message}")
-    assert solution.certified
-    assert solution.residual <= 1e-9
+    assert solution.diagnostics.certified
+    assert solution.diagnostics.residual <= 1e-9
     assert solution.final_time >= joint.rigid_body_time(target) * (1 - 1e-12)
-    assert np.all(np.diff(np.concatenate([[0.0], solution.switching_times, [solution.final_time]])) > 0)
+    assert np.all(np.diff(np.concatenate([[0.0], solution.diagnostics.switching_times, [solution.final_time]])) > 0)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -387,7 +390,7 @@ def test_cli_solve_with_dt_adds_the_discrete_optimum(capsys):
     assert main(["solve", "rest-to-rest", "--case", "C", "--dt", "0.05", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     task = make_rest_to_rest_task("C", dt=0.05)
-    assert out["discrete_steps"] == solve_discrete_rest_to_rest(lp_problem(task)).steps
+    assert out["discrete_steps"] == solve_discrete_rest_to_rest(lp_problem(task)).diagnostics.steps
     assert out["discrete_final_time"] == pytest.approx(out["discrete_steps"] * 0.05)
     # Explicit parameters override the preset; --u-max scales time by 1/sqrt(u_max).
     assert main(["solve", "rest-to-rest", "--case", "C", "--k", "0.5", "--u-max", "4", "--json"]) == 0
@@ -443,9 +446,9 @@ def test_lightly_damped_joint_near_the_matched_motion_has_five_switchings():
     """Two ultra-short pulse pairs around t_f/7 and 6 t_f/7 correct the single switching for a little damping."""
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=math.pi**2 * (1 + 1e-7), d=1e-3)
     solution = solve_rest_to_rest(RestToRestProblem(joint, 1.0))
-    assert solution.success and solution.certified, solution.message
-    assert solution.switching_times.size == 5
-    assert_allclose(solution.switching_times[2], solution.final_time / 2, rtol=1e-6)
+    assert solution.success and solution.diagnostics.certified, solution.message
+    assert solution.diagnostics.switching_times.size == 5
+    assert_allclose(solution.diagnostics.switching_times[2], solution.final_time / 2, rtol=1e-6)
     # The single switching misses the target by far more than the tolerance here.
     x = expm_final_state(joint, [0.0, math.sqrt(2)], [1.0, -1.0], 2 * math.sqrt(2))
     assert np.max(np.abs(x - [1, 0, 0, 0]) / scales(joint, 1.0)) > 1e-7
@@ -456,8 +459,8 @@ def test_strongly_overdamped_joint_is_followed_by_continuation():
     """Damping ratio ~1000: the exact optimum is a long motion (t_f ~ 35 T) that cancels the spring's creep."""
     joint = ViscoElasticJoint(m=1.0, b=1.0, k=1.0, d=1401.4856403117374)
     solution = solve_rest_to_rest(RestToRestProblem(joint, -0.5))
-    assert solution.success and solution.certified, solution.message
-    assert solution.switching_times.size == 3 and solution.final_time > 20 * math.sqrt(2 * 0.5)
+    assert solution.success and solution.diagnostics.certified, solution.message
+    assert solution.diagnostics.switching_times.size == 3 and solution.final_time > 20 * math.sqrt(2 * 0.5)
     check_certificate_independently(solution)
 
 
@@ -472,8 +475,8 @@ def test_a_solver_whose_certificates_all_fail_says_so(monkeypatch):
     monkeypatch.setattr(certificate, "certify", never)
     monkeypatch.setattr(solver, "lp_guess", lambda problem, per_horizon=300: None)
     solution = solve_rest_to_rest(RestToRestProblem(ViscoElasticJoint(k=2.0), 10.0))
-    assert not solution.success and not solution.certified
+    assert not solution.success and not solution.diagnostics.certified
     assert solution.message.startswith("no certified solution found") and "forced failure" in solution.message
-    assert solution.structure.startswith("failed")
+    assert solution.diagnostics.structure.startswith("failed")
     # What it returns is the rigid-body bang-bang: a lower bound on t_f, labelled as such.
     assert solution.final_time == pytest.approx(ViscoElasticJoint(k=2.0).rigid_body_time(10.0))

@@ -96,8 +96,9 @@ def _sweep(count: int, seed: int) -> dict[str, Any]:
         joint = ViscoElasticJoint(m=float(m), b=float(b), k=float(k), d=d, u_max=u_max)
         solution = solve_rest_to_rest(RestToRestProblem(joint, target))
         times.append(solution.solve_time)
-        if solution.success and solution.certified and solution.residual <= 1e-9:
-            key = f"{solution.switching_times.size} ({solution.structure})"
+        certificate = solution.diagnostics
+        if solution.success and certificate.certified and certificate.residual <= 1e-9:
+            key = f"{certificate.switching_times.size} ({certificate.structure})"
             structures[key] = structures.get(key, 0) + 1
         else:
             failures.append({"joint": repr(joint), "target": target, "message": solution.message})
@@ -160,17 +161,17 @@ def _case(case: str, args: argparse.Namespace) -> dict[str, Any]:
             "median_s": solver_median,
             "min_s": min(times),
             "final_time": solution.final_time,
-            "alpha": solution.alpha,
-            "beta": solution.beta,
-            "certified": solution.certified,
-            "residual": solution.residual,
-            "certificate_margin": solution.certificate_margin,
+            "alpha": solution.diagnostics.alpha,
+            "beta": solution.diagnostics.beta,
+            "certified": solution.diagnostics.certified,
+            "residual": solution.diagnostics.residual,
+            "certificate_margin": solution.diagnostics.certificate_margin,
         },
         "lp": {
             "median_s": lp_median,
             "dt": args.lp_dt,
             "tolerance": args.lp_tolerance,
-            "steps": discrete.steps,
+            "steps": discrete.diagnostics.steps,
             "final_time": discrete.final_time,
             "error_vs_certified_s": discrete.final_time - solution.final_time,
             "error_in_steps": (discrete.final_time - solution.final_time) / args.lp_dt,
@@ -197,7 +198,7 @@ def _convergence() -> list[dict[str, Any]]:
                         "case": case,
                         "tolerance": tolerance,
                         "dt": dt,
-                        "steps": discrete.steps,
+                        "steps": discrete.diagnostics.steps,
                         "discrete_final_time": discrete.final_time,
                         "continuous_final_time": continuous,
                         "difference_s": discrete.final_time - continuous,

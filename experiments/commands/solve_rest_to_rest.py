@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
             {
                 "dt": task.dt,
                 "tolerance": tolerance,
-                "discrete_steps": discrete.steps if discrete.success else None,
+                "discrete_steps": discrete.diagnostics.steps if discrete.success else None,
                 "discrete_final_time": _finite(discrete.final_time) if discrete.success else None,
                 "discrete_success": discrete.success,
                 "discrete_message": discrete.message,
@@ -153,20 +153,21 @@ def discrete_task(args: argparse.Namespace, joint: ViscoElasticJoint, target: fl
 
 def solution_json(joint: ViscoElasticJoint, target: float, solution: RestToRestSolution) -> dict[str, Any]:
     """The continuous-time part of the JSON object: the parameters and the certified solution."""
+    certificate = solution.diagnostics
     return {
         "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": target},
         "eigenvalue_case": joint.eigenvalue_case,
         "final_time": solution.final_time,
-        "switching_times": solution.switching_times.tolist(),
-        "control_signs": solution.control_signs.tolist(),
-        "alpha": solution.alpha,
-        "beta": solution.beta,
-        "structure": solution.structure,
-        "certified": solution.certified,
-        "certificate_margin": _finite(solution.certificate_margin),
-        "hamiltonian": _finite(solution.hamiltonian),
-        "costate": solution.costate.tolist(),
-        "residual": solution.residual,
+        "switching_times": certificate.switching_times.tolist(),
+        "control_signs": certificate.control_signs.tolist(),
+        "alpha": certificate.alpha,
+        "beta": certificate.beta,
+        "structure": certificate.structure,
+        "certified": certificate.certified,
+        "certificate_margin": _finite(certificate.certificate_margin),
+        "hamiltonian": _finite(certificate.hamiltonian),
+        "costate": certificate.costate.tolist(),
+        "residual": certificate.residual,
         "rigid_body_time": joint.rigid_body_time(target),
         "success": solution.success,
         "message": solution.message,
@@ -176,14 +177,16 @@ def solution_json(joint: ViscoElasticJoint, target: float, solution: RestToRestS
 
 
 def _print_solution(joint: ViscoElasticJoint, target: float, solution: RestToRestSolution, out: dict[str, Any]) -> None:
+    certificate = solution.diagnostics
     parameters = f"m={joint.m:g} b={joint.b:g} k={joint.k:g} d={joint.d:g} u_max={joint.u_max:g}"
     print(f"visco-elastic joint {parameters} ({joint.eigenvalue_case})")
     print(f"  r_f = {target:g} m: t_f* = {solution.final_time:.9f} s (rigid body {out['rigid_body_time']:.6g} s)")
-    print(f"  structure: {solution.structure}, controls {' '.join(f'{u:+.0f}' for u in solution.control_signs)}")
-    print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in solution.switching_times)}")
-    if solution.alpha is not None:
-        print(f"  alpha* = {solution.alpha:.9f}, beta* = {solution.beta:.9f}")
-    print(f"  certified: {solution.certified} (margin {solution.certificate_margin:.3g}, residual {solution.residual:.2e})")
+    print(f"  structure: {certificate.structure}, controls {' '.join(f'{u:+.0f}' for u in certificate.control_signs)}")
+    print(f"  switching times [s]: {', '.join(f'{t:.9f}' for t in certificate.switching_times)}")
+    if certificate.alpha is not None:
+        print(f"  alpha* = {certificate.alpha:.9f}, beta* = {certificate.beta:.9f}")
+    margin, residual = certificate.certificate_margin, certificate.residual
+    print(f"  certified: {certificate.certified} (margin {margin:.3g}, residual {residual:.2e})")
     print(f"  {solution.message}")
     if "dt" in out:
         print(f"  env optimum at dt={out['dt']:g} s, tolerance {out['tolerance']:g}: {out['discrete_message']}")

@@ -1,12 +1,13 @@
 r"""Time-optimal rest-to-rest motion of the visco-elastic joint (seed 000): one problem, its methods, their answers.
 
-:func:`solve_rest_to_rest` solves a :class:`RestToRestProblem` by a method named in :data:`METHODS`:
+:func:`solve_rest_to_rest` solves a :class:`RestToRestProblem` by a method named in :data:`METHODS` and returns
+one :class:`RestToRestSolution` whatever the method, the method's own fields in its ``diagnostics``:
 
 - ``"certified"`` (default): the continuous-time optimum with its Pontryagin certificate
   (:func:`optimal.rest_to_rest.solver.solve_certified`, the method in :mod:`optimal.rest_to_rest.solver`),
-  a :class:`RestToRestSolution`;
+  its :class:`CertifiedDiagnostics`;
 - ``"discrete"``: the least number of the environment's steps to its goal box, by LP feasibility
-  (:func:`optimal.rest_to_rest.discrete.solve_discrete_rest_to_rest`), a :class:`DiscreteOptimum`;
+  (:func:`optimal.rest_to_rest.discrete.solve_discrete_rest_to_rest`), its :class:`DiscreteDiagnostics`;
   the problem needs its ``grid`` (``task.discretisation()``);
 - ``"held"``: the same with each control held for ``hold`` steps (:func:`solve_held_rest_to_rest`).
 
@@ -17,7 +18,7 @@ The package: :mod:`~optimal.rest_to_rest.problem` (the problem), :mod:`~optimal.
 (the tolerances and what double precision can solve), :mod:`~optimal.rest_to_rest.structures`,
 :mod:`~optimal.rest_to_rest.newton`, :mod:`~optimal.rest_to_rest.certificate`,
 :mod:`~optimal.rest_to_rest.fallbacks` (the parts of the certified solver),
-:mod:`~optimal.rest_to_rest.solver` (its driver), :mod:`~optimal.rest_to_rest.result` (its answer),
+:mod:`~optimal.rest_to_rest.solver` (its driver), :mod:`~optimal.rest_to_rest.result` (the answer of every method),
 :mod:`~optimal.rest_to_rest.discrete` (the env's LP optimum) and :mod:`~optimal.rest_to_rest.feedback`.
 """
 
@@ -26,11 +27,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from optimal.rest_to_rest.discrete import DiscreteOptimum, solve_discrete_rest_to_rest, solve_held_rest_to_rest
+from optimal.rest_to_rest.discrete import solve_discrete_rest_to_rest, solve_held_rest_to_rest
 from optimal.rest_to_rest.feedback import FeedbackDecision, RestToRestFeedback, earliest_arrivals
 from optimal.rest_to_rest.limits import MAX_DECAY, MAX_PHASE, RESIDUAL_TOLERANCE, ZERO_TOLERANCE, check_solvable
 from optimal.rest_to_rest.problem import RestToRestProblem
-from optimal.rest_to_rest.result import RestToRestSolution
+from optimal.rest_to_rest.result import CertifiedDiagnostics, DiscreteDiagnostics, RestToRestSolution
 from optimal.rest_to_rest.solver import solve_certified, three_switching_extremals
 
 __all__ = [
@@ -39,7 +40,8 @@ __all__ = [
     "METHODS",
     "RESIDUAL_TOLERANCE",
     "ZERO_TOLERANCE",
-    "DiscreteOptimum",
+    "CertifiedDiagnostics",
+    "DiscreteDiagnostics",
     "FeedbackDecision",
     "RestToRestFeedback",
     "RestToRestProblem",
@@ -53,7 +55,7 @@ __all__ = [
     "three_switching_extremals",
 ]
 
-METHODS: dict[str, Callable[..., Any]] = {
+METHODS: dict[str, Callable[..., RestToRestSolution]] = {
     "certified": solve_certified,
     "discrete": solve_discrete_rest_to_rest,
     "held": solve_held_rest_to_rest,
@@ -61,7 +63,7 @@ METHODS: dict[str, Callable[..., Any]] = {
 """The methods of :func:`solve_rest_to_rest`, by name; each takes the problem and its own keyword options."""
 
 
-def solve_rest_to_rest(problem: RestToRestProblem, method: str = "certified", **options: Any) -> Any:
+def solve_rest_to_rest(problem: RestToRestProblem, method: str = "certified", **options: Any) -> RestToRestSolution:
     """Solve ``problem`` by ``method`` (a key of :data:`METHODS`), passing ``options`` to it.
 
     ``"certified"`` takes ``max_switchings``; ``"discrete"`` takes ``initial_state`` and ``max_steps``;

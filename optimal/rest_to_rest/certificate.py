@@ -31,7 +31,7 @@ class Verdict(NamedTuple):
     ok: bool
     """Whether the Pontryagin conditions are proved."""
     margin: float
-    r"""Smallest :math:`-u\sigma` on the grid (see :attr:`RestToRestSolution.certificate_margin`), ``-inf`` if not reached."""
+    r"""Smallest :math:`-u\sigma` on the grid (:attr:`CertifiedDiagnostics.certificate_margin`), ``-inf`` if not reached."""
     hamiltonian: float
     """:math:`H(t_f)`."""
     sigma_switch: FloatArray

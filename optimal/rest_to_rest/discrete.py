@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -38,50 +38,9 @@ from envs.models.goal_box import Discretisation, GoalBox
 from envs.models.numerics import steps_covering
 from envs.models.visco_elastic import ViscoElasticJoint, zoh_step
 from optimal.rest_to_rest.problem import RestToRestProblem
+from optimal.rest_to_rest.result import DiscreteDiagnostics, RestToRestSolution
 
 FloatArray = npt.NDArray[np.float64]
-
-
-@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
-class DiscreteOptimum:
-    """The least number of environment steps to the goal box, and a control sequence that achieves it."""
-
-    steps: int
-    """:math:`N^*`, the least number of steps after which the state can be in the goal box (0 if none found)."""
-    dt: float
-    """The environment's step in s."""
-    final_time: float
-    """:math:`N^* dt` in s."""
-    controls: FloatArray
-    """The ``N*`` controls in ``[-1, 1]`` (the LP solution that lands deepest inside the box)."""
-    inflation: float
-    r""":math:`s^*(N^*) \le 1`: the final state lies in the box shrunk by this factor (slack ``1 - inflation``)."""
-    inflation_below: float
-    r""":math:`s^*(N^* - 1) > 1`: the least inflation of the box reachable in one step fewer (``inf`` if
-    :math:`N^* = 1`); the evidence that :math:`N^* - 1` steps are infeasible."""
-    final_state: FloatArray
-    """The state after replaying the float32-rounded controls step by step, as the environment does."""
-    replay_steps: int
-    """Step at which that replay first enters the box (equals ``steps`` when the float32 rounding is harmless)."""
-    success: bool
-    """Whether ``N*`` was found and the float32 replay enters the box exactly at step ``N*``."""
-    message: str
-    """What was found, or why it failed."""
-    nit: int
-    """Number of linear programs solved."""
-    monotone: bool
-    """Whether bisection was valid (the initial state is at rest, so feasibility is monotone in ``N``)."""
-    solve_time: float = field(default=0.0, compare=False)
-    """Wall-clock time in s."""
-
-    @property
-    def fun(self) -> float:
-        """Alias of :attr:`final_time` (scipy's name for the objective; NaN when no ``N*`` was found)."""
-        return self.final_time
-
-    def env_actions(self) -> npt.NDArray[np.float32]:
-        """The controls as environment actions, float32 of shape ``(N*, 1)``."""
-        return self.controls.astype(np.float32).reshape(-1, 1)
 
 
 MAX_LP_STEPS = 10_000
@@ -272,11 +231,41 @@ def replay(
     return first, np.array([r, phi, v, w])
 
 
-def _failed(grid: Discretisation, state: FloatArray, message: str, nit: int, monotone: bool, start: float) -> DiscreteOptimum:
+def _answer(
+    problem: RestToRestProblem,
+    method: str,
+    start: float,
+    *,
+    steps: int,
+    controls: FloatArray,
+    inflation: float,
+    inflation_below: float,
+    final_state: FloatArray,
+    replay_steps: int,
+    success: bool,
+    message: str,
+    nit: int,
+    monotone: bool,
+) -> RestToRestSolution:
+    """The :class:`RestToRestSolution` of a discrete-time method (``final_time`` NaN when no ``N*`` was found)."""
+    dt = problem.require_grid().dt
+    diagnostics = DiscreteDiagnostics(
+        steps=steps, dt=dt, controls=controls, inflation=inflation, inflation_below=inflation_below,
+        final_state=final_state, replay_steps=replay_steps, monotone=monotone,
+    )  # fmt: skip
+    return RestToRestSolution(
+        success=success, message=message, nit=nit, final_time=steps * dt if steps > 0 else math.nan, method=method,
+        problem=problem, diagnostics=diagnostics, solve_time=time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def _failed(
+    problem: RestToRestProblem, method: str, state: FloatArray, message: str, nit: int, monotone: bool, start: float
+) -> RestToRestSolution:
     """The answer when no ``N`` within the limit reaches the box."""
-    return DiscreteOptimum(
-        0, grid.dt, math.nan, np.zeros(0), math.nan, math.nan, state, 0, False, message, nit, monotone,
-        time.perf_counter() - start,
+    return _answer(
+        problem, method, start, steps=0, controls=np.zeros(0), inflation=math.nan, inflation_below=math.nan,
+        final_state=state, replay_steps=0, success=False, message=message, nit=nit, monotone=monotone,
     )  # fmt: skip
 
 
@@ -290,7 +279,7 @@ def _search_limit(problem: RestToRestProblem, max_steps: int | None) -> int:
 
 def solve_discrete_rest_to_rest(
     problem: RestToRestProblem, *, initial_state: npt.ArrayLike | None = None, max_steps: int | None = None
-) -> DiscreteOptimum:
+) -> RestToRestSolution:
     r"""The least number of steps :math:`N^*` of the environment to its goal box, by LP feasibility (method ``"discrete"``).
 
     Parameters
@@ -305,9 +294,9 @@ def solve_discrete_rest_to_rest(
 
     Returns
     -------
-    DiscreteOptimum
-        ``success`` is false if the box cannot be reached within ``max_steps`` or if the float32 replay
-        does not land in it at step ``N*``.
+    RestToRestSolution
+        Method ``"discrete"`` with its :class:`DiscreteDiagnostics`; ``success`` is false if the box cannot
+        be reached within ``max_steps`` or if the float32 replay does not land in it at step ``N*``.
     """
     start = time.perf_counter()
     if not isinstance(problem, RestToRestProblem):
@@ -319,7 +308,7 @@ def solve_discrete_rest_to_rest(
     best = search.least_steps(limit)
     if best is None:
         message = f"the goal box is not reachable within {limit} steps ({limit * grid.dt:g} s)"
-        return _failed(grid, x0, message, search.nit, search.monotone, start)
+        return _failed(problem, "discrete", x0, message, search.nit, search.monotone, start)
     below = search.inflation(best - 1) if best > 1 else math.inf
     value, controls = search.cache[best]
     assert controls is not None
@@ -330,21 +319,11 @@ def solve_discrete_rest_to_rest(
     )
     if first != best:
         message += f"; but the float32 replay enters the box at step {first} (0 = never)"
-    return DiscreteOptimum(
-        steps=best,
-        dt=grid.dt,
-        final_time=best * grid.dt,
-        controls=controls,
-        inflation=value,
-        inflation_below=below,
-        final_state=final_state,
-        replay_steps=first,
-        success=first == best,
-        message=message,
-        nit=search.nit,
+    return _answer(
+        problem, "discrete", start, steps=best, controls=controls, inflation=value, inflation_below=below,
+        final_state=final_state, replay_steps=first, success=first == best, message=message, nit=search.nit,
         monotone=search.monotone,
-        solve_time=time.perf_counter() - start,
-    )
+    )  # fmt: skip
 
 
 class _InflationSearch:
@@ -384,7 +363,7 @@ class _InflationSearch:
         return high
 
 
-def solve_held_rest_to_rest(problem: RestToRestProblem, hold: int, *, max_steps: int | None = None) -> DiscreteOptimum:
+def solve_held_rest_to_rest(problem: RestToRestProblem, hold: int, *, max_steps: int | None = None) -> RestToRestSolution:
     r"""The least number of env steps to the goal box from rest, each control held for ``hold`` steps (method ``"held"``).
 
     The optimum of a policy that decides every ``hold`` env steps (an action repeat of ``hold``, as
@@ -400,10 +379,10 @@ def solve_held_rest_to_rest(problem: RestToRestProblem, hold: int, *, max_steps:
     held control is one of the env's own sequences, so :math:`N^*_h \ge N^*` (the env's optimum,
     :func:`solve_discrete_rest_to_rest`); the search goes up from :math:`N^*` one step at a time
     (feasibility need not be monotone in :math:`N` for a fixed block grid) to the first :math:`N`
-    with :math:`s^* \le 1`. ``controls`` holds the ``N`` per-step controls (each block repeated);
-    ``inflation_below`` is :math:`s^*` at :math:`N - 1` with the same holding (``inf`` for
+    with :math:`s^* \le 1`. ``diagnostics.controls`` holds the ``N`` per-step controls (each block repeated);
+    ``diagnostics.inflation_below`` is :math:`s^*` at :math:`N - 1` with the same holding (``inf`` for
     :math:`N = N^*`, where the unheld optimum is already the proof). Returns
-    ``solve_discrete_rest_to_rest(problem)`` itself for ``hold = 1``.
+    the answer of ``solve_discrete_rest_to_rest(problem)`` (as method ``"held"``) for ``hold = 1``.
     """
     start = time.perf_counter()
     if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
@@ -411,33 +390,26 @@ def solve_held_rest_to_rest(problem: RestToRestProblem, hold: int, *, max_steps:
     hold = int(hold)
     unheld = solve_discrete_rest_to_rest(problem, max_steps=max_steps)
     if hold == 1 or not unheld.success:
-        return unheld
+        return replace(unheld, method="held")
     grid, joint = problem.require_grid(), problem.joint
     limit = _search_limit(problem, max_steps)
     nit, previous = unheld.nit, math.inf
-    for steps in range(unheld.steps, limit + 1):
+    assert isinstance(unheld.diagnostics, DiscreteDiagnostics)
+    unheld_steps = unheld.diagnostics.steps
+    for steps in range(unheld_steps, limit + 1):
         value, controls = least_inflation(joint, grid.dt, steps, np.zeros(4), grid.goal_box, hold)
         nit += 1
         if value <= 1.0 and controls is not None:
             first, final_state = replay(grid, joint, np.zeros(4), controls)
-            return DiscreteOptimum(
-                steps=steps,
-                dt=grid.dt,
-                final_time=steps * grid.dt,
-                controls=controls,
-                inflation=value,
-                inflation_below=previous,
-                final_state=final_state,
-                replay_steps=first,
-                success=first == steps,
-                message=(
-                    f"N*_{hold} = {steps} steps ({steps * grid.dt:.6g} s) with each control held for {hold} steps "
-                    f"(inflation {value:.4f}); the env's own optimum is N* = {unheld.steps}"
-                ),
-                nit=nit,
-                monotone=False,
-                solve_time=time.perf_counter() - start,
+            message = (
+                f"N*_{hold} = {steps} steps ({steps * grid.dt:.6g} s) with each control held for {hold} steps "
+                f"(inflation {value:.4f}); the env's own optimum is N* = {unheld_steps}"
             )
+            return _answer(
+                problem, "held", start, steps=steps, controls=controls, inflation=value, inflation_below=previous,
+                final_state=final_state, replay_steps=first, success=first == steps, message=message, nit=nit,
+                monotone=False,
+            )  # fmt: skip
         previous = value
     message = f"the goal box is not reachable within {limit} steps with controls held for {hold} steps"
-    return _failed(grid, np.zeros(4), message, nit, False, start)
+    return _failed(problem, "held", np.zeros(4), message, nit, False, start)

@@ -58,6 +58,7 @@ from envs.models.validation import finite_vector
 from envs.models.visco_elastic import zoh_step
 from optimal.rest_to_rest.discrete import MAX_LP_STEPS, HorizonLPs, check_lp_steps, solve_discrete_rest_to_rest
 from optimal.rest_to_rest.problem import RestToRestProblem
+from optimal.rest_to_rest.result import DiscreteDiagnostics
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -178,12 +179,14 @@ class RestToRestFeedback:
 
     def _from_rest(self) -> tuple[int, float, FloatArray, int]:
         optimum = solve_discrete_rest_to_rest(self.problem, max_steps=self.max_steps)
-        if optimum.steps == 0:
+        found = optimum.diagnostics
+        assert isinstance(found, DiscreteDiagnostics)
+        if found.steps == 0:
             return 0, math.nan, np.zeros(0), optimum.nit
         if self.hold > 1:  # the env's own N* bounds the held one from below
-            steps, value, controls, nit = self._upward(np.zeros(4), optimum.steps)
+            steps, value, controls, nit = self._upward(np.zeros(4), found.steps)
             return steps, value, controls, nit + optimum.nit
-        return optimum.steps, optimum.inflation, optimum.controls, optimum.nit
+        return found.steps, found.inflation, found.controls, optimum.nit
 
     def _upward(self, x: FloatArray, low: int) -> tuple[int, float, FloatArray, int]:
         """The first feasible N from ``low`` up (exact when ``low`` is a lower bound on N*).

@@ -145,7 +145,7 @@ def solve_certified(problem: RestToRestProblem, *, max_switchings: int = 7) -> R
     r"""The certified time-optimal rest-to-rest motion of ``problem`` (method ``"certified"``).
 
     ``max_switchings``: the largest number of switchings tried when three do not certify (odd, ``>= 3``).
-    ``success`` and ``certified`` are true only for an answer that passed the certificate.
+    ``success`` and ``diagnostics.certified`` are true only for an answer that passed the certificate.
     """
     if not isinstance(problem, RestToRestProblem):
         raise ValueError(f"problem must be a RestToRestProblem, got {type(problem).__name__}")
@@ -340,8 +340,8 @@ def three_switching_extremals(
     minima of the residual on each scan of the :math:`(\alpha, \beta)` region (``scans``: grid sizes, as
     the solver's own scans) is a bang-bang control that brings the joint from rest to rest at the
     target; which of them, if any, is optimal is what the certificate decides. Each is returned as a
-    :class:`RestToRestSolution` with its own certificate: ``certified`` and ``success`` tell whether it
-    passed, ``message`` why not, ``certificate_margin`` is the smallest :math:`-u\sigma` on the grid
+    :class:`RestToRestSolution` with its own certificate: ``success`` and ``diagnostics.certified`` tell whether
+    it passed, ``message`` why not, ``diagnostics.certificate_margin`` is the smallest :math:`-u\sigma` on the grid
     (negative: :math:`u = -\mathrm{sign}\,\sigma` fails there) also for a rejected extremal. Sorted by
     final time, fastest first; empty if no root reaches the target to the residual tolerance.
     """

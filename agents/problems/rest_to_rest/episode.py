@@ -58,6 +58,6 @@ class RestToRestOptimum:
     certified: bool = False
     """Whether the continuous optimum carries its certificate."""
     continuous: Any = field(default=None, compare=False, repr=False)
-    """The :class:`optimal.rest_to_rest.RestToRestSolution` itself."""
+    """The :class:`optimal.rest_to_rest.RestToRestSolution` of method ``"certified"`` itself."""
     discrete: Any = field(default=None, compare=False, repr=False)
-    """The :class:`optimal.rest_to_rest.discrete.DiscreteOptimum` itself."""
+    """The :class:`optimal.rest_to_rest.RestToRestSolution` of method ``"discrete"`` itself."""

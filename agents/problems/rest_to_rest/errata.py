@@ -67,7 +67,7 @@ def _sign_table(solution: Any) -> dict[str, Any]:
     signs = np.sign(sigma[np.abs(sigma) > 1e-12])
     changes = int(np.count_nonzero(signs[1:] != signs[:-1]))
     # One interval per arc and run of grid points where the sign is wrong (arcs counted from 1).
-    arc = np.searchsorted(solution.switching_times, t, side="right") + 1
+    arc = np.searchsorted(solution.diagnostics.switching_times, t, side="right") + 1
     label = np.where(value < -_ROUND_OFF, arc, 0)
     starts = np.flatnonzero((label != 0) & (np.concatenate([[0], label[:-1]]) != label))
     intervals = []
@@ -90,17 +90,18 @@ def _sign_table(solution: Any) -> dict[str, Any]:
 
 def _solution_record(solution: Any) -> dict[str, Any]:
     """What the report states of one bang-bang answer (certified or rejected)."""
+    certificate = solution.diagnostics
     return {
         "final_time": solution.final_time,
-        "switching_times": [float(t) for t in solution.switching_times],
-        "control_signs": [int(u) for u in solution.control_signs],
-        "switchings": int(solution.switching_times.size),
-        "structure": solution.structure,
-        "alpha": solution.alpha,
-        "beta": solution.beta,
-        "residual": solution.residual,
-        "certified": bool(solution.certified),
-        "certificate_margin": solution.certificate_margin,
+        "switching_times": [float(t) for t in certificate.switching_times],
+        "control_signs": [int(u) for u in certificate.control_signs],
+        "switchings": int(certificate.switching_times.size),
+        "structure": certificate.structure,
+        "alpha": certificate.alpha,
+        "beta": certificate.beta,
+        "residual": certificate.residual,
+        "certified": bool(certificate.certified),
+        "certificate_margin": certificate.certificate_margin,
         "message": solution.message,
         "switching_function": _sign_table(solution),
     }
@@ -126,17 +127,17 @@ def three_switchings_erratum() -> dict[str, Any]:
         "optimum": _solution_record(optimum),
         "three_switching": {
             "extremals": len(extremals),
-            "certified": sum(bool(extremal.certified) for extremal in extremals),
+            "certified": sum(bool(extremal.diagnostics.certified) for extremal in extremals),
             "final_times": [extremal.final_time for extremal in extremals],
             "best": None if best is None else _solution_record(best),
         },
         "lp": {
             "dt": LP_DT,
             "tolerance": LP_TOLERANCE,
-            "steps": discrete.steps,
+            "steps": discrete.diagnostics.steps,
             "final_time": discrete.final_time,
-            "inflation": discrete.inflation,
-            "inflation_below": discrete.inflation_below,
+            "inflation": discrete.diagnostics.inflation,
+            "inflation_below": discrete.diagnostics.inflation_below,
             "success": bool(discrete.success),
             "message": discrete.message,
             "lp_minus_optimum_steps": (discrete.final_time - optimum.final_time) / LP_DT,

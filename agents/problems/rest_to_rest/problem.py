@@ -173,12 +173,13 @@ class RestToRest(Problem):
         if not discrete.success:
             raise RuntimeError(f"no discrete-time optimum for this episode: {discrete.message}")
         continuous = solve_rest_to_rest(RestToRestProblem(joint, episode.target))
+        certified = continuous.diagnostics.certified
         return RestToRestOptimum(
-            lp_steps=discrete.steps,
+            lp_steps=discrete.diagnostics.steps,
             lp_time=discrete.final_time,
-            lp_controls=discrete.controls,
-            continuous_time=continuous.final_time if continuous.certified else math.nan,
-            certified=bool(continuous.certified),
+            lp_controls=discrete.diagnostics.controls,
+            continuous_time=continuous.final_time if certified else math.nan,
+            certified=bool(certified),
             continuous=continuous,
             discrete=discrete,
         )
@@ -231,6 +232,7 @@ class RestToRest(Problem):
         """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each."""
         optimum = self.optimum(self.episode(env))
         solution, discrete = optimum.continuous, optimum.discrete
+        certificate, lp = solution.diagnostics, discrete.diagnostics
         task = env.unwrapped.task
         t, x, u = solution.sample(400)
         return {
@@ -238,25 +240,25 @@ class RestToRest(Problem):
             "dt": task.dt,
             "optimum": {
                 "final_time": solution.final_time,
-                "switching_times": solution.switching_times,
-                "control_signs": solution.control_signs,
-                "alpha": solution.alpha,
-                "beta": solution.beta,
-                "certified": solution.certified,
-                "certificate_margin": solution.certificate_margin,
-                "residual": solution.residual,
+                "switching_times": certificate.switching_times,
+                "control_signs": certificate.control_signs,
+                "alpha": certificate.alpha,
+                "beta": certificate.beta,
+                "certified": certificate.certified,
+                "certificate_margin": certificate.certificate_margin,
+                "residual": certificate.residual,
                 "message": solution.message,
-                "structure": solution.structure,
+                "structure": certificate.structure,
                 "samples": {"t": t, "state": x, "u": u, "switching_function": solution.switching_function(t)},
             },
             "discrete": {
-                "steps": discrete.steps,
-                "dt": discrete.dt,
+                "steps": lp.steps,
+                "dt": lp.dt,
                 "final_time": discrete.final_time,
-                "controls": discrete.controls,
+                "controls": lp.controls,
                 "success": discrete.success,
-                "inflation": discrete.inflation,
-                "inflation_below": discrete.inflation_below,
+                "inflation": lp.inflation,
+                "inflation_below": lp.inflation_below,
             },
         }
 
