@@ -14,12 +14,13 @@ import numpy as np
 import numpy.typing as npt
 
 from envs.models import validation
+from envs.models.visco_elastic import PARAMETER_NAMES
 
 REST_TO_REST_OPTIONS = ("target", "parameters", "initial_state", "initial_decoupled_state")
 """The reset options of the rest-to-rest environments."""
 
-JOINT_PARAMETERS = ("m", "b", "k", "d", "u_max")
-"""The names ``options["parameters"]`` may set (the fields of :class:`envs.models.ViscoElasticJoint`)."""
+JOINT_PARAMETERS = PARAMETER_NAMES
+"""The names ``options["parameters"]`` may set (the joint's :data:`~envs.models.visco_elastic.PARAMETER_NAMES`)."""
 
 VSA_OPTIONS = ("initial_state", "start_step")
 """The reset options of the energy-pumping environments."""

@@ -10,7 +10,7 @@ import numpy.typing as npt
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
-from envs.models.visco_elastic import ZohCoefficients, zoh_step_batch
+from envs.models.visco_elastic import PARAMETER_NAMES, ZohCoefficients, zoh_step_batch
 from envs.reset_options import rest_to_rest_options
 from envs.rest_to_rest_task import make_rest_to_rest_task
 from envs.vector_base import Advance, TaskVectorEnv, autoreset_mode_of, copy_seeds
@@ -159,7 +159,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
             self._rngs = [seeding.np_random(value)[0] for value in seeds]
         observations, infos = super().reset(seed=seed, options=options)
         parameters: dict[str, Any] = {}
-        for name in ("m", "b", "k", "d", "u_max"):
+        for name in PARAMETER_NAMES:
             parameters[name] = np.array([getattr(joint, name) for joint in self._joints])
             parameters[f"_{name}"] = self._all
         infos["parameters"], infos["_parameters"] = parameters, self._all

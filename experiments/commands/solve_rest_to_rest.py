@@ -155,7 +155,7 @@ def solution_json(joint: ViscoElasticJoint, target: float, solution: RestToRestS
     """The continuous-time part of the JSON object: the parameters and the certified solution."""
     certificate = solution.diagnostics
     return {
-        "parameters": {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max, "rf": target},
+        "parameters": {**joint.parameters(), "rf": target},
         "eigenvalue_case": joint.eigenvalue_case,
         "final_time": solution.final_time,
         "switching_times": certificate.switching_times.tolist(),

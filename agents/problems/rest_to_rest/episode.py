@@ -39,8 +39,7 @@ class RestToRestEpisode:
     @property
     def parameters(self) -> dict[str, float]:
         """The joint as plain numbers, for the result files."""
-        joint = self.joint
-        return {"m": joint.m, "b": joint.b, "k": joint.k, "d": joint.d, "u_max": joint.u_max}
+        return self.joint.parameters()
 
 
 @dataclass(frozen=True)
