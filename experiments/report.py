@@ -13,8 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from agents.metrics import bootstrap_interval
 from agents.problems import PROBLEMS
+from agents.statistics import task_intervals
+from experiments.measured import is_measured, old_protocol_line
+from experiments.measured_report import (
+    aggregate_lines,
+    algorithm_lines,
+    efficiency_lines,
+    robustness_lines,
+    selected_final_lines,
+)
 from experiments.report_tools import (
     Rows,
     agent_label,
@@ -26,20 +34,25 @@ from experiments.report_tools import (
     is_searched,
     pyplot,
     replay_at_env_steps,
+    row_name,
     runs_of,
     save_figure,
     seeds_text,
 )
 from experiments.result_files import (
     ERRATA_PREFIX,
+    check,
     load_agent,
     load_curve,
     load_errata,
     load_evaluation,
     load_meta,
     load_reference,
+    names,
+    read_json,
 )
 from experiments.sections import SECTIONS
+from experiments.summary import results_summary
 from experiments.tracks import track_lines
 
 __all__ = ["agent_rows", "build_report", "decision_period", "load_results", "replay_at_env_steps"]
@@ -67,7 +80,7 @@ def load_results(folder: str | Path) -> dict[str, Any]:
         for stem, problem in curve_names.items()
         if (folder / "references" / f"{stem}.json").exists()
     }
-    agents = [load_agent(path) for path in sorted((folder / "agents").glob("*.json"))] if (folder / "agents").is_dir() else []
+    agents = [read_agent(path) for path in sorted((folder / "agents").glob("*.json"))]
     evaluations = [load_evaluation(path) for path in sorted((folder / "evaluations").glob("*.json"))]
     meta_file = folder / "meta.json"
     return {
@@ -83,6 +96,34 @@ def load_results(folder: str | Path) -> dict[str, Any]:
     }
 
 
+OLD_AGENT = {
+    "env_id": str,
+    "algo": str,
+    "seed": int,
+    "timesteps": int,
+    "train_seconds": (int, float),
+    "learning_curve": list,
+    "evaluation": {"summary": {"median": (int, float), "success_rate": (int, float)}, "episodes": list},
+    "config": {"hyperparams": dict},
+}
+"""What the report reads of a record of the old protocol (no test episodes): enough to list it and draw the tracks."""
+
+
+def read_agent(path: Path) -> dict[str, Any]:
+    """One agent record with its unit's name (the file's stem, as the track evaluations' ``job.agent`` names it).
+
+    A record of the measured protocol is checked against its schema (:func:`experiments.result_files.load_agent`);
+    one of the old protocol (neither ``selected`` nor ``test``) against :data:`OLD_AGENT`, to be named and not scored.
+    """
+    value = read_json(path)
+    if isinstance(value, dict) and "selected" not in value and "test" not in value:
+        record = names(path, check(path, value, OLD_AGENT), "env_id", "algo")
+    else:
+        record = load_agent(path)
+    record["unit"] = path.stem
+    return record
+
+
 def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
     """A run's learning curve as ``(x, score)``: x in agent decisions (``axis='decisions'``) or wall-clock minutes.
 
@@ -90,7 +131,11 @@ def curve_points(run: dict[str, Any], axis: str) -> list[tuple[float, float]]:
     recorded before that field has it reconstructed from the evaluation's time stamp, counting back from
     the run's total (exact unless the run was interrupted after that evaluation).
     """
-    entries = [e for e in run["learning_curve"] if "score" in e]
+    entries = [
+        {**e, "score": e["validation"]["median"]} if "score" not in e and isinstance(e.get("validation"), dict) else e
+        for e in run["learning_curve"]
+    ]
+    entries = [e for e in entries if "score" in e]  # the validation median (measured protocol) or the old score
     if axis == "decisions":
         return [(float(e["timesteps"]), float(e["score"])) for e in entries]
     if not entries:
@@ -134,7 +179,7 @@ def budget_lines(results: dict[str, Any]) -> list[str]:
         shares = [run["gradient_seconds"] / run["train_seconds"] for run in runs if run.get("gradient_seconds")]
         share = f"{np.median(shares):.0%} ({len(shares)} runs)" if shares else "not recorded"
         lines.append(
-            f"| {algorithm_title(label)} | {len(runs)} | {budget} | {minutes:.1f} | {decisions:,} | {rate:,.0f} | {share} |"
+            f"| {row_name(label, runs)} | {len(runs)} | {budget} | {minutes:.1f} | {decisions:,} | {rate:,.0f} | {share} |"
         )
     return [*lines, "", *machine_lines(results)]
 
@@ -224,8 +269,10 @@ def learning_curve_figure(results: dict[str, Any], env_id: str, path: Path) -> b
             title = algorithm_title(algo)
             panel.plot(grid, np.median(values, axis=0), color=color, label=f"{title}: median of {seeds_text(len(curves))}")
             if len(curves) > 1:
-                band = np.array([bootstrap_interval(column, statistic="median") for column in values.T])
-                panel.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: 95 % bootstrap CI")
+                intervals = task_intervals({str(i): column for i, column in enumerate(values.T)}, "median", seed=0)
+                band = np.array([[interval.low, interval.high] for interval in intervals.values()])
+                what = next(iter(intervals.values())).label
+                panel.fill_between(grid, band[:, 0], band[:, 1], color=color, alpha=0.2, label=f"{title}: {what}")
             drawn = True
         panel.axhline(1.0, color="k", lw=0.8, ls=":", label="optimum")
     if not drawn:
@@ -303,7 +350,10 @@ def row_kind_lines(labels: set[str]) -> list[str]:
 
 def build_report(results_folder: str | Path, out: str | Path) -> Path:
     """Write ``report.md`` and ``figures/*.png`` under ``out`` from the result files; returns the report path."""
-    results = load_results(results_folder)
+    everything = load_results(results_folder)
+    # the tables score the measured protocol's records only; the old protocol's are named in one line
+    results = {**everything, "agents": [run for run in everything["agents"] if is_measured(run)]}
+    summary = results_summary(everything)
     out = Path(out)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
@@ -322,8 +372,11 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
     lines += [f"- {PROBLEMS[name].score_definition}" for name in grouped if name in PROBLEMS]
     lines += [
         "",
-        "Agents are scored by their best model on one deterministic episode per seed; median, IQM and a bootstrap",
-        "95 % interval over seeds.",
+        "Agents are scored on their unit's test episodes (seeds disjoint from the validation episodes that chose the",
+        "selected model), every episode against its own optimum. The tables' headline is the selected model; the",
+        "final model (at the end of the budget) is given beside it. Every interval states what it is and its n: with",
+        "fewer than 5 seeds a bootstrap interval is a range of resamples, not a confidence interval.",
+        *old_protocol_line(everything["agents"]),
         *row_kind_lines({agent_label(run) for run in results["agents"]}),
         "",
         "## Summary",
@@ -338,9 +391,14 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [*section.table(results, rows, presets), ""]
         lines += section.table_notes(results, presets)
         lines += section.figures(results, rows, presets, figures)
+    lines += algorithm_lines(summary, results)
+    lines += selected_final_lines(summary, results)
+    lines += aggregate_lines(summary, figures)
+    lines += efficiency_lines(results)
+    lines += robustness_lines(results)
     lines += errata_lines(results)
-    lines += track_lines(results, figures)
-    lines += budget_lines(results)
+    lines += track_lines(everything, figures)
+    lines += budget_lines(everything)
     curve_lines = []
     for env_id in sorted({env_id for env_id, _ in rows}):
         name = f"learning_{env_id}.png"
@@ -350,7 +408,8 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
         lines += [
             "## Learning curves",
             "",
-            "Score of the deterministic policy against the optimum during training.",
+            "Score of the deterministic policy on the validation episodes during training (the median of its",
+            "episodes; the old protocol's records: its one scored episode), median over seeds with the band it states.",
             "",
             *curve_lines,
         ]

@@ -17,6 +17,7 @@ from agents.checks import check_env
 from agents.guided import GUIDED
 from agents.metrics import summarize
 from agents.rollout import decision_period as wrapped_period
+from agents.statistics import task_intervals
 from envs.wrappers import wrappers_from_spec
 
 Rows = dict[tuple[str, str], dict[str, Any]]
@@ -90,8 +91,30 @@ def algorithm_title(name: str) -> str:
     if is_guided(name):
         algo, method = name.split("+", 1)
         title = GUIDED[method].title if method in GUIDED else method
-        return f"{algorithm_title(algo)} + {title} (guided)"
+        # what the method is, not what happened: whether RL improved the clone is the row's name (row_name)
+        return f"{algorithm_title(algo)} + {title.removesuffix(', then RL')} (guided)"
     return ALGORITHMS[name].title if name in ALGORITHMS else name.upper()
+
+
+CLONE_NAMES = {"bc": "BC clone", "dagger": "DAgger clone"}
+"""How a row names the clone a guided method starts RL from."""
+
+
+def row_name(label: str, runs: list[dict[str, Any]]) -> str:
+    """The row's name by what happened: a guided row whose clone was always selected says RL did not improve it."""
+    if not is_guided(label):
+        return algorithm_title(label)
+    algo, method = label.split("+", 1)
+    title = algorithm_title(algo)
+    clone = CLONE_NAMES.get(method)
+    if clone is None or not all((run.get("guided") or {}).get("clone") for run in runs):
+        return algorithm_title(label)
+    chosen = sum(bool(run["guided"].get("selected_is_clone")) for run in runs)
+    if chosen == len(runs):
+        return f"{clone}; RL did not improve it"
+    if chosen == 0:
+        return f"{clone}, then {title}"
+    return f"{clone}, then {title} (the clone selected on {chosen} of {len(runs)} seeds)"
 
 
 def decision_period(run: dict[str, Any]) -> int:
@@ -181,10 +204,14 @@ def agent_rows(results: dict[str, Any]) -> Rows:
         scores = [run["evaluation"]["summary"]["median"] for run in runs]
         successes = [run["evaluation"]["summary"]["success_rate"] == 1.0 for run in runs]
         summary = summarize(scores, successes, statistic="median")
+        # the interval of the median over seeds, with what it is and its n (a range below 5 seeds, not a CI)
+        interval = task_intervals({"seeds": np.asarray(scores)}, "median", seed=0)["seeds"]
         best = max(runs, key=lambda run: run["evaluation"]["summary"]["median"])
         episode = best["evaluation"]["episodes"][0]
         rows[key] = {
             "summary": summary,
+            "name": row_name(key[1], runs),
+            "interval": interval,
             "scores": scores,
             "seeds": [run["seed"] for run in runs],
             "timesteps": int(np.median([run["timesteps"] for run in runs])),
@@ -193,7 +220,7 @@ def agent_rows(results: dict[str, Any]) -> Rows:
             "success_rate": float(np.mean([run["evaluation"]["summary"]["success_rate"] for run in runs])),
             "best": best,
             "best_episode": episode,
-            "times": [run["evaluation"]["episodes"][0]["time"] for run in runs],
+            "times": [run["evaluation"]["episodes"][0].get("time", float("nan")) for run in runs],
             "achieved": [run["evaluation"]["episodes"][0].get("achieved") for run in runs],
         }
     return rows
@@ -239,17 +266,23 @@ def reference_policy_row(title: str, label: str, evaluation: dict[str, Any], ext
 
 def agent_row(title: str, algo: str, row: dict[str, Any], extra: str) -> str:
     """A table row of an algorithm over seeds: score statistics, ``extra`` cells, budget and wall-clock."""
-    s = row["summary"]
+    s, interval = row["summary"], row["interval"]
     return (
-        f"| {title} | {algorithm_title(algo)} ({seeds_text(len(row['seeds']))}) | {s.median:.4f} | {s.iqm:.4f} | "
-        f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {extra} | {row['env_steps']:,} ({row['timesteps']:,}) | "
-        f"{row['minutes']:.1f} |"
+        f"| {title} | {row.get('name', algorithm_title(algo))} ({seeds_text(len(row['seeds']))}) | "
+        f"{s.median:.4f} | {s.iqm:.4f} | "
+        f"[{interval.low:.4f}, {interval.high:.4f}] ({interval.label}) | {extra} | "
+        f"{row['env_steps']:,} ({row['timesteps']:,}) | {row['minutes']:.1f} |"
     )
 
 
-def learned_episode(reference: dict[str, Any], best: dict[str, Any]) -> dict[str, Any]:
-    """The best agent's episode for a figure: actions per decision, states at every env step where the replay allows."""
+def learned_episode(reference: dict[str, Any], best: dict[str, Any]) -> dict[str, Any] | None:
+    """The best agent's episode for a figure: actions per decision, states at every env step where the replay allows.
+
+    None when the episode was recorded without its actions and states (the measured protocol's test episodes).
+    """
     episode = best["best_episode"]
+    if not episode.get("actions") or not episode.get("states"):
+        return None
     decision_dt = reference["dt"] * decision_period(best["best"])  # one recorded action and state per decision
     states, state_dt = np.asarray(episode["states"]), decision_dt
     replayed = replay_at_env_steps(best["best"], episode)

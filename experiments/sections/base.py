@@ -95,22 +95,19 @@ class ReportSection(ABC):
             reference = results["references"][env_id]
             optimal_actions = reference["policies"][self.optimum_policy]["episodes"][0]["actions"]
             episode = best["best_episode"]
-            saturated = (
-                float(sum(abs(a) > 0.95 for a in episode["actions"]) / len(episode["actions"]))
-                if episode["actions"]
-                else float("nan")
-            )
+            actions = episode.get("actions") or []  # the measured protocol's test episodes may not record them
+            saturated = float(sum(abs(a) > 0.95 for a in actions) / len(actions)) if actions else float("nan")
 
             lines.append(
                 f"- {title}, {reference['title']}: {algorithm_title(best_algo)} is closest, median score "
                 f"{best['summary'].median:.3f} over {seeds_text(len(best['seeds']))} ({gap:.1%} from the optimum"
                 f"{'; ' + others if others else ''}), success {best['success_rate']:.0%}. Its best run saturates "
                 f"the control (|u| > 0.95) on {saturated:.0%} of its decisions (one per {decision_period(best['best'])} "
-                f"env steps) and changes sign {sign_changes(episode['actions'])} times, against "
+                f"env steps) and changes sign {sign_changes(actions)} times, against "
                 f"{sign_changes(optimal_actions)} for {self.optimum_label}."
                 + (
                     " Trained with the optimum (not pure RL): "
-                    + ", ".join(f"{algorithm_title(a)} {row['summary'].median:.3f}" for a, row in guided.items())
+                    + ", ".join(f"{row['name']} {row['summary'].median:.3f}" for row in guided.values())
                     + "."
                     if guided
                     else ""

@@ -67,7 +67,8 @@ class PumpingSection(ReportSection):
     def header(self) -> list[str]:
         """Score, the objective reached and the energy stored at T."""
         return [
-            f"| preset | policy | score {self.quantity}/max: median | IQM | 95 % CI | {self.achieved_header} | "
+            f"| preset | policy | score {self.quantity}/max: median | IQM | interval (what it is, n) | "
+            f"{self.achieved_header} | "
             "stiff energy at T (J) | env steps (decisions) | wall-clock per agent (min) |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
@@ -99,8 +100,11 @@ class PumpingSection(ReportSection):
 
     def agent_cells(self, results: dict[str, Any], env_id: str, algo: str, row: dict[str, Any]) -> str:
         """Each seed's objective, the median stiff energy."""
-        achieved = ", ".join(f"{a:.3f}" for a in row["achieved"])
-        energies = [run["evaluation"]["episodes"][0]["potential_energy_stiff"] for run in runs_of(results, env_id, algo)]
+        achieved = ", ".join(f"{a:.3f}" if a is not None else "n/a" for a in row["achieved"])
+        energies = [
+            run["evaluation"]["episodes"][0].get("potential_energy_stiff", float("nan"))
+            for run in runs_of(results, env_id, algo)
+        ]
         return f"{achieved} | {np.median(energies):.3f}"
 
     def errata_text(self, errata: dict[str, Any]) -> list[str]:
@@ -137,7 +141,7 @@ class PumpingSection(ReportSection):
                 row = rows[(env_id, algo)]
                 axis.scatter(
                     [reference["optimum"]["final_time"]] * len(row["achieved"]),
-                    row["achieved"],
+                    [np.nan if a is None else a for a in row["achieved"]],
                     marker=_MARKERS[algos.index(algo) % len(_MARKERS)],
                     color=_SPRING_COLORS.get(reference["spring"], "C7"),
                     edgecolor="k",
@@ -163,8 +167,8 @@ class PumpingSection(ReportSection):
         axes[0].step(t, samples["u"], where="post", color="C0", label="optimal u*(t)")
         index, ylabel = self.plotted_state
         axes[1].plot(t, x[:, index], color="C0", label=f"optimal {ylabel.split()[0]}(t)")
-        if best is not None:
-            learned = learned_episode(reference, best)
+        learned = learned_episode(reference, best) if best is not None else None
+        if learned is not None:
             label = f"{learned['algo']} (best seed)"
             axes[0].step(learned["action_times"], learned["actions"], where="post", color="C1", alpha=0.8, label=label)
             axes[1].plot(learned["state_times"], learned["states"][:, index], color="C1", ls="--", label=label)

@@ -61,7 +61,7 @@ class RestToRestSection(ReportSection):
     def header(self) -> list[str]:
         """Score, success, arrival time and score against the continuous optimum."""
         return [
-            "| preset | policy | score t_lp/t: median | IQM | 95 % CI | success | time t (s) | t_f*/t | "
+            "| preset | policy | score t_lp/t: median | IQM | interval (what it is, n) | success | time t (s) | t_f*/t | "
             "env steps (decisions) | wall-clock per agent (min) |",
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
@@ -81,7 +81,10 @@ class RestToRestSection(ReportSection):
         """Success over seeds, each seed's arrival time, the median t_f*/t."""
         times = ", ".join(f"{t:.2f}" for t in row["times"])
         continuous = np.median(
-            [run["evaluation"]["summary"]["median_score_continuous"] for run in runs_of(results, env_id, algo)]
+            [
+                run["evaluation"]["summary"].get("median_score_continuous", float("nan"))
+                for run in runs_of(results, env_id, algo)
+            ]
         )
         return f"{row['success_rate']:.0%} | {times} | {continuous:.4f}"
 
@@ -206,8 +209,8 @@ def _figure(reference: dict[str, Any], best: dict[str, Any] | None, path: Path) 
     axes[1].plot(x[:, 1], x[:, 3], color="C0", label="optimum")
     axes[2].step(t, u, where="post", color="C0", label="optimal u*(t)")
     axes[2].plot(t, sigma / max(np.max(np.abs(sigma)), 1e-12), color="C3", label="switching function (scaled)")
-    if best is not None:
-        learned = learned_episode(reference, best)
+    learned = learned_episode(reference, best) if best is not None else None
+    if learned is not None:
         states = learned["states"]
         label = f"{learned['algo']} (best seed, t = {learned['episode']['time']:.2f} s)"
         axes[0].plot(states[:, 0], states[:, 2], color="C1", ls="--", label=label)

@@ -1,0 +1,239 @@
+"""``ejgym report`` on the measured protocol (issue 26): selected and final models on test episodes, honest intervals.
+
+A small results folder is written by hand from the record schema (``/work/notes/record_schema.md``): two
+energy-pumping presets (their reference files copied from results/full), PPO on 5 seeds and SAC on 3
+seeds per preset, and a guided row (PPO after a BC clone, 3 seeds) whose clone is the selected model
+on every seed; 100 test episodes per unit with scores chosen here. Every expected value is computed in
+this file from those scores (sorting, slicing, ``statistics.median``), never by the code under test.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import statistics
+from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+PRESETS = ("VSAEnergyPumpingLinearT2-v0", "VSAEnergyPumpingCubicT2-v0")
+EPISODES = 100
+FIRST_TEST_SEED = 1_000_000
+SEEDS = {"ppo": 5, "sac": 3, "ppo+bc": 3}
+
+
+def _cli(argv: list) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        status = main([str(a) for a in argv])
+    return status, out.getvalue(), err.getvalue()
+
+
+def scores_of(preset: int, label: str, seed: int, part: str) -> list[float]:
+    """Per-episode test scores of one unit: a seed-dependent level plus a spread over the episodes (all in [0, 1])."""
+    level = {"ppo": 0.80, "sac": 0.60, "ppo+bc": 0.90}[label] + 0.02 * seed - 0.05 * preset
+    level -= {"selected": 0.0, "final": 0.07, "clone": 0.0}[part]
+    return [round(min(1.0, max(0.0, level + 0.001 * ((7 * i) % 41) - 0.02)), 6) for i in range(EPISODES)]
+
+
+def evaluation(scores: list[float]) -> dict:
+    episodes = [
+        {"seed": FIRST_TEST_SEED + i, "score": s, "success": True, "time": 4.0, "actions": [0.5, -0.5], "states": [[0.0] * 4] * 3}
+        for i, s in enumerate(scores)
+    ]
+    summary = {"median": statistics.median(scores), "iqm": 0.0, "success_rate": 1.0, "count": len(scores)}
+    summary |= {"ci95_low": min(scores), "ci95_high": max(scores)}
+    return {"policy": "agent", "env_id": "", "env_kwargs": {}, "summary": summary, "episodes": episodes}
+
+
+def record(folder: Path, preset: int, label: str, seed: int) -> dict:
+    env_id, algo = PRESETS[preset], label.split("+")[0]
+    method = label.split("+")[1] if "+" in label else None
+    unit = f"{env_id}__{algo}{'__' + method if method else ''}__{seed}"
+    shipped = {part: folder / "shipped" / unit / part for part in ("selected", "final")}
+    for path in shipped.values():
+        path.mkdir(parents=True)
+    parts = {
+        part: {
+            "timesteps": 1000 if part == "selected" else 4000,
+            "validation_median": 0.9,
+            "evaluation": evaluation(scores_of(preset, label, seed, part)),
+            "nominal": evaluation([scores_of(preset, label, seed, part)[0]]),
+        }
+        for part in ("selected", "final")
+    }
+    curve = [
+        {"timesteps": t, "validation": {"median": 0.5, "scores": [0.5]}, "test": {"median": 0.1 * k + 0.01 * seed}}
+        for k, t in enumerate((1000, 2000, 3000, 4000), start=1)
+    ]
+    data = {
+        "job": {"env_id": env_id, "algo": algo, "seed": seed, "env_kwargs": [], "guided": [["method", method]] if method else []},
+        "env_id": env_id,
+        "algo": algo,
+        "seed": seed,
+        "kind": "guided" if method else "agent",
+        "pure_rl": method is None,
+        "budget": {"decisions": 4000, "update_ratio": None if algo == "ppo" else 0.25, "source": f"{algo}.yml"},
+        "timesteps": 4000,
+        "train_seconds": 60.0,
+        "cpu_seconds": 55.0,
+        "learning_curve": curve,
+        "checkpoints_compared": 4,
+        "validation": {"episodes": 10, "first_seed": 10_000},
+        "test": {"episodes": EPISODES, "first_seed": FIRST_TEST_SEED},
+        **parts,
+        "evaluation": parts["selected"]["evaluation"],
+        "shipped": {part: str(path) for part, path in shipped.items()},
+        "guided": None,
+        "config": {"hyperparams": {}, "decision_period": 1},
+        "run_dir": str(folder / "runs" / unit),
+    }
+    if method:
+        data["guided"] = {
+            "method": method,
+            "clone": {"timesteps": 0, "validation_median": 0.9, "evaluation": parts["selected"]["evaluation"]},
+            "selected_is_clone": True,
+        }
+    (folder / "agents" / f"{unit}.json").write_text(json.dumps(data))
+    return data
+
+
+@pytest.fixture
+def results(tmp_path):
+    folder = tmp_path / "results" / "full"
+    (folder / "agents").mkdir(parents=True)
+    (folder / "references").mkdir()
+    for env_id in PRESETS:
+        shutil.copy(ROOT / "results" / "full" / "references" / f"{env_id}.json", folder / "references")
+    for preset in range(len(PRESETS)):
+        for label, count in SEEDS.items():
+            for seed in range(count):
+                record(folder, preset, label, seed)
+    return folder
+
+
+def summary_of(folder: Path) -> dict:
+    status, out, err = _cli(["report", folder, "--json"])
+    assert status == 0, err
+    return json.loads(out)
+
+
+def iqm(values: list[float]) -> float:
+    """The 25 % trimmed mean by hand: drop int(N/4) of the sorted values at each end, average the rest."""
+    ordered, cut = sorted(values), len(values) // 4
+    middle = ordered[cut : len(ordered) - cut]
+    return sum(middle) / len(middle)
+
+
+def test_the_json_carries_every_rows_measured_fields(results):
+    summary = summary_of(results)
+    for preset, env_id in enumerate(PRESETS):
+        for label, count in SEEDS.items():
+            row = summary["presets"][env_id][label]
+            assert row["seeds"] == count and row["test_episodes"] == EPISODES
+            assert row["budget_decisions"] == 4000 and row["checkpoints_compared"] == 4
+            assert row["update_ratio"] == (None if label.startswith("ppo") else 0.25)
+            assert row["pure_rl"] is ("+" not in label)
+            for part in ("selected", "final"):
+                per_seed = [statistics.median(scores_of(preset, label, seed, part)) for seed in range(count)]
+                assert [entry[part] for entry in row["per_seed"]] == pytest.approx(per_seed, abs=1e-12)
+                assert row[part]["median"] == pytest.approx(statistics.median(per_seed), abs=1e-12)
+                pooled = [s for seed in range(count) for s in scores_of(preset, label, seed, part)]
+                assert row[part]["iqm"] == pytest.approx(iqm(pooled), abs=1e-12)
+                interval = row[part]["ci95"]
+                assert interval["n_runs"] == count
+                if count == 5:
+                    assert interval["label"] == "95 % CI, n = 5 runs" and interval["level"] == 0.95
+                else:
+                    # 3 seeds: P(a resample is the lowest seed thrice) = 1/27 > 2.5 %, so the ends are min and max
+                    assert interval["label"] == "bootstrap range, n = 3 runs: not a CI" and interval["level"] is None
+                    assert (interval["low"], interval["high"]) == pytest.approx((min(per_seed), max(per_seed)), abs=1e-12)
+            nominal = [scores_of(preset, label, seed, "selected")[0] for seed in range(count)]
+            assert row["nominal"]["median"] == pytest.approx(statistics.median(nominal), abs=1e-12)
+            assert len(row["shipped"]) == count
+            assert all(Path(entry[part]).is_dir() for entry in row["shipped"] for part in ("selected", "final"))
+
+
+def test_the_guided_row_says_the_clone_was_selected(results):
+    row = summary_of(results)["presets"][PRESETS[0]]["ppo+bc"]
+    assert row["row"] == "BC clone; RL did not improve it" and row["kind"] == "guided"
+    assert row["selected_is_clone"] == {"seeds": 3, "of": 3}
+    clone = [statistics.median(scores_of(0, "ppo+bc", seed, "clone")) for seed in range(3)]
+    assert row["clone"]["median"] == pytest.approx(statistics.median(clone), abs=1e-12)
+    # RL's checkpoint selected on one seed: the row names RL, and says on how many seeds the clone won
+    path = results / "agents" / f"{PRESETS[0]}__ppo__bc__1.json"
+    data = json.loads(path.read_text())
+    data["guided"]["selected_is_clone"] = False
+    path.write_text(json.dumps(data))
+    row = summary_of(results)["presets"][PRESETS[0]]["ppo+bc"]
+    assert row["row"] == "BC clone, then PPO (the clone selected on 2 of 3 seeds)"
+    assert summary_of(results)["presets"][PRESETS[1]]["ppo+bc"]["row"] == "BC clone; RL did not improve it"
+
+
+def test_the_problem_aggregate_and_the_probability_of_improvement(results):
+    problem = summary_of(results)["problems"]["energy-pumping"]
+    assert problem["presets"] == sorted(PRESETS)
+    means = {
+        label: {p: [float(np.mean(scores_of(p, label, seed, "selected"))) for seed in range(SEEDS[label])] for p in (0, 1)}
+        for label in SEEDS
+    }
+    # the aggregate IQM pools runs x presets (each run: the mean of its episodes), 10 values for PPO: cut 2 each end
+    assert problem["rows"]["ppo"]["iqm"]["estimate"] == pytest.approx(iqm(means["ppo"][0] + means["ppo"][1]), abs=1e-12)
+    assert problem["rows"]["ppo"]["iqm"]["label"] == "95 % CI, n = 5 runs x 2 tasks"
+    assert problem["rows"]["sac"]["iqm"]["label"] == "bootstrap range, n = 3 runs x 2 tasks: not a CI"
+
+    def improvement(x: str, y: str) -> float:
+        per_preset = []
+        for p in (0, 1):
+            wins = [(a > b) + 0.5 * (a == b) for a in means[x][p] for b in means[y][p]]
+            per_preset.append(sum(wins) / len(wins))
+        return sum(per_preset) / 2
+
+    pure = problem["probability_of_improvement"]
+    assert list(pure) == ["ppo > sac"] and pure["ppo > sac"]["estimate"] == pytest.approx(improvement("ppo", "sac"))
+    guided = problem["guided_vs_pure"]
+    assert set(guided) == {"ppo+bc > ppo", "ppo+bc > sac"}  # the guided row is compared apart, never pooled
+    assert guided["ppo+bc > sac"]["estimate"] == pytest.approx(improvement("ppo+bc", "sac"))
+
+
+def test_the_readme_table_says_what_the_headline_is(results, tmp_path):
+    readme = tmp_path / "README.md"
+    from experiments.summary import END, START
+
+    readme.write_text(f"# title\n\n{START}\nstale\n{END}\n")
+    status, out, err = _cli(["report", results, "--readme", readme])
+    assert status == 0, err
+    text = readme.read_text()
+    assert "stale" not in text
+    assert "the **selected** model of each seed, chosen on validation episodes only among 4 checkpoints" in text
+    ppo = next(line for line in text.splitlines() if line.startswith("| PPO |"))
+    per_seed = [statistics.median(scores_of(0, "ppo", seed, "selected")) for seed in range(5)]
+    final = [statistics.median(scores_of(0, "ppo", seed, "final")) for seed in range(5)]
+    assert f"| {statistics.median(per_seed):.3f} [" in ppo and "(95 % CI, n = 5 runs); final " in ppo
+    assert f"; final {statistics.median(final):.3f}" in ppo
+    sac = next(line for line in text.splitlines() if line.startswith("| SAC |"))
+    assert "(bootstrap range, n = 3 runs: not a CI)" in sac and "95 % CI" not in sac
+    assert any(line.startswith("| BC clone; RL did not improve it | no |") for line in text.splitlines())
+
+
+def test_the_report_names_the_rows_and_keeps_old_records_out(results, tmp_path):
+    old = json.loads((ROOT / "results" / "full" / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__0.json").read_text())
+    (results / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__7.json").write_text(json.dumps({**old, "seed": 7}))
+    summary = summary_of(results)
+    assert summary["presets"][PRESETS[0]]["ppo"]["seeds"] == 5  # the old record is not pooled
+    assert summary["not_scored"]["units"] == ["VSAEnergyPumpingLinearT2-v0__ppo__7"]
+    status, _, err = _cli(["report", results, "--out", tmp_path / "report"])
+    assert status == 0, err
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "1 agent record (`VSAEnergyPumpingLinearT2-v0__ppo__7`): record of the old protocol (no test episodes): not scored" in text
+    assert "| BC clone; RL did not improve it | no | 100 x 3 | 4 |" in text
+    assert "## Sample efficiency" in text and "## Algorithms and budgets" in text
+    assert "95 % CI, n = 3" not in text  # three seeds are never a 95 % CI
+    assert "then RL" not in text  # RL's checkpoints were selected on no seed: nothing says RL contributed
+    assert "- P(BC clone; RL did not improve it > SAC) (guided vs pure RL): " in text
