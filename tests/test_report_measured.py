@@ -237,3 +237,107 @@ def test_the_report_names_the_rows_and_keeps_old_records_out(results, tmp_path):
     assert "95 % CI, n = 3" not in text  # three seeds are never a 95 % CI
     assert "then RL" not in text  # RL's checkpoints were selected on no seed: nothing says RL contributed
     assert "- P(BC clone; RL did not improve it > SAC) (guided vs pure RL): " in text
+
+
+# ---------------------------------------------------------------------- --reevaluate on a real shipped agent
+REEVALUATED = "VSAEnergyPumpingLinearT2-v0"
+TEST_EPISODES = 5
+
+
+def _independent_scores(run_dir: Path, stem: str, record: dict) -> list[dict]:
+    """The model's own test episodes: SB3's ``predict`` behind the run's own VecNormalize, scored against each optimum."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.rollout import run_episodes
+    from agents.scoring import score_episodes
+    from envs.wrappers import wrappers_from_spec
+
+    model = PPO.load(run_dir / f"{stem}_model.zip", device="cpu")
+    env = gym.make(REEVALUATED, **record["env_kwargs"])
+    for wrapper, kwargs in wrappers_from_spec(record["hyperparams"].get("env_wrapper"), "test"):
+        env = wrapper(env, **kwargs)
+    statistics_file = run_dir / f"{stem}_vecnormalize.pkl"
+    normalize = None
+    if statistics_file.exists():
+        normalize = VecNormalize.load(str(statistics_file), DummyVecEnv([lambda: gym.make(REEVALUATED)])).normalize_obs
+    records = run_episodes(model, env, TEST_EPISODES, seed=FIRST_TEST_SEED, normalize_observation=normalize)
+    scores = score_episodes(records)
+    return [{"seed": r.seed, "score": s["score"], "success": bool(r.success)} for r, s in zip(records, scores, strict=True)]
+
+
+@pytest.fixture(scope="module")
+def shipped_unit(tmp_path_factory):
+    """A tiny PPO (256 steps, net_arch [8]) trained, shipped, and recorded with independently scored test episodes."""
+    torch = pytest.importorskip("torch")
+    from agents.shipping import export_run
+    from agents.train import train
+    from agents.train_config import TrainConfig
+
+    torch.set_num_threads(1)
+    root = tmp_path_factory.mktemp("reevaluate")
+    config = TrainConfig(
+        algo="ppo",
+        env_id=REEVALUATED,
+        timesteps=256,
+        out=str(root / "runs"),
+        run_name="run",
+        eval_freq=128,
+        eval_episodes=1,
+        progress_bar=False,
+        overrides={"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 2, "policy_kwargs": "dict(net_arch=[8])"},
+    )
+    run_dir = train(config, scorer=lambda records: [{"score": 0.5} for _ in records])
+    unit = f"{REEVALUATED}__ppo__0"
+    folder = root / "results" / "tiny"
+    (folder / "agents").mkdir(parents=True)
+    shipped = export_run(run_dir, folder / "shipped" / unit)
+    run_record = json.loads((run_dir / "config.json").read_text())
+    parts = {}
+    for part, stem in (("selected", "best"), ("final", "final")):
+        episodes = _independent_scores(run_dir, stem, run_record)
+        values = [e["score"] for e in episodes]
+        summary = {"median": statistics.median(values), "success_rate": 0.0, "count": len(values)}
+        parts[part] = {"timesteps": 256, "evaluation": {"summary": summary, "episodes": episodes}}
+    data = {
+        "job": {"env_id": REEVALUATED, "algo": "ppo", "seed": 0, "env_kwargs": sorted(run_record["env_kwargs"].items())},
+        "env_id": REEVALUATED,
+        "algo": "ppo",
+        "seed": 0,
+        "timesteps": 256,
+        "train_seconds": 1.0,
+        "learning_curve": [],
+        "budget": {"decisions": 256, "update_ratio": None},
+        "checkpoints_compared": 2,
+        "test": {"episodes": TEST_EPISODES, "first_seed": FIRST_TEST_SEED},
+        **parts,
+        "evaluation": parts["selected"]["evaluation"],
+        "shipped": {part: str(path) for part, path in shipped.items()},
+        "config": {"hyperparams": run_record["hyperparams"]},
+    }
+    return {"folder": folder, "unit": unit, "record": data}
+
+
+def test_reevaluate_rescores_the_shipped_agents_and_names_a_unit_that_differs(shipped_unit):
+    folder, unit, data = shipped_unit["folder"], shipped_unit["unit"], shipped_unit["record"]
+    path = folder / "agents" / f"{unit}.json"
+    path.write_text(json.dumps(data))
+    status, out, err = _cli(["report", folder, "--reevaluate"])
+    assert status == 0, out + err
+    assert f"{unit} selected: recorded test median" in out and f"{unit} final: recorded test median" in out
+    # one recorded score off by 1e-6: the unit is named and the exit code is 1
+    tampered = json.loads(json.dumps(data))
+    tampered["selected"]["evaluation"]["episodes"][2]["score"] += 1e-6
+    other = f"{REEVALUATED}__ppo__1"
+    (folder / "agents" / f"{other}.json").write_text(json.dumps(tampered))
+    status, out, _ = _cli(["report", folder, "--reevaluate"])
+    assert status == 1
+    assert f"{other} selected:" in out and "DIFFERS" in out
+    assert out.strip().splitlines()[-1].endswith(other)  # the closing line names the unit, and only it
+    # --units limits the re-scoring to the units its glob matches
+    status, out, _ = _cli(["report", folder, "--reevaluate", "--units", "*__0"])
+    assert status == 0 and other not in out
+    status, _, err = _cli(["report", folder, "--reevaluate", "--units", "nothing*"])
+    assert status == 2 and "--units" in err and "Traceback" not in err
+    (folder / "agents" / f"{other}.json").unlink()
