@@ -16,13 +16,13 @@ import numpy.typing as npt
 from envs.models import validation
 from envs.models.visco_elastic import PARAMETER_NAMES
 
-REST_TO_REST_OPTIONS = ("target", "parameters", "initial_state", "initial_decoupled_state")
+REST_TO_REST_OPTIONS = ("target", "parameters", "initial_state", "initial_decoupled_state", "start")
 """The reset options of the rest-to-rest environments."""
 
 JOINT_PARAMETERS = PARAMETER_NAMES
 """The names ``options["parameters"]`` may set (the joint's :data:`~envs.models.visco_elastic.PARAMETER_NAMES`)."""
 
-VSA_OPTIONS = ("initial_state", "start_step")
+VSA_OPTIONS = ("initial_state", "start_step", "start")
 """The reset options of the energy-pumping environments."""
 
 
@@ -41,9 +41,33 @@ def checked_options(options: object, admissible: Sequence[str]) -> dict[str, Any
     return dict(options)
 
 
+START_VALUES = ("nominal",)
+"""The values of ``options["start"]``: ``"nominal"``, the paper's exact start instead of one drawn from the start region."""
+
+
+def nominal_start(checked: dict[str, Any], *states: str) -> bool:
+    """Whether checked options ask for the nominal start (``options["start"] == "nominal"``), refusing other values.
+
+    ``states`` are the options that set the start themselves, which ``start`` may not accompany.
+    """
+    if "start" not in checked:
+        return False
+    value = checked["start"]
+    if not isinstance(value, str) or value not in START_VALUES:
+        raise ValueError(
+            f"options['start'] must be 'nominal' (the paper's exact start; leave it out for the start drawn at reset), "
+            f"got {value!r}"
+        )
+    given = [name for name in states if name in checked]
+    if given:
+        raise ValueError(f"give options['start'] or options['{given[0]}'], not both (each sets the start)")
+    return True
+
+
 def rest_to_rest_options(options: object) -> dict[str, Any]:
     """The checked options of the rest-to-rest environments (the values are checked by the task and the joint)."""
     checked = checked_options(options, REST_TO_REST_OPTIONS)
+    nominal_start(checked, "initial_state", "initial_decoupled_state")
     if "parameters" in checked:
         parameters = checked["parameters"]
         if not isinstance(parameters, Mapping):
@@ -63,9 +87,16 @@ def rest_to_rest_options(options: object) -> dict[str, Any]:
     return checked
 
 
-def vsa_initial_state(options: object, default: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """The initial state the energy-pumping options ask for (``default`` without ``initial_state``)."""
+def vsa_initial_state(
+    options: object, default: npt.NDArray[np.float64] | None, nominal: npt.NDArray[np.float64] | None = None
+) -> npt.NDArray[np.float64] | None:
+    """The initial state the energy-pumping options ask for (``default`` without ``initial_state`` or ``start``).
+
+    ``options["start"] == "nominal"`` gives ``nominal``, the task's own start (not one drawn from its start region).
+    """
     checked = checked_options(options, VSA_OPTIONS)
+    if nominal_start(checked, "initial_state"):
+        return nominal
     if "initial_state" not in checked:
         return default
     state = validation.finite_vector("initial_state", checked["initial_state"], 2)

@@ -90,7 +90,12 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
 
     ## Starting State
 
-    At rest at the origin, ``x = 0``, unless ``reset(options=...)`` sets ``initial_state``
+    At rest at the origin, ``x = 0`` -- or, with ``start_range=(low, high)`` (m), at rest and
+    undeformed at :math:`r(0)` drawn uniformly in it, after every other draw (the fixed presets
+    ``ViscoElasticRestToRest{A,B,C}-v0`` draw their start so, as Gymnasium's classic-control envs
+    do; their region and its sizing rule are in docs/environments.md); ``reset(options={"start":
+    "nominal"})`` gives the origin, the paper's exact start, on any of them -- unless
+    ``reset(options=...)`` sets ``initial_state``
     (physical ``(q, theta, q', theta')``) or ``initial_decoupled_state``; ``target`` and
     ``parameters`` (a mapping of any of ``m, b, k, d, u_max``) can be set the same way; any other
     option, or a value of the wrong kind, raises ``ValueError`` naming it. With ``target_range`` or
@@ -146,7 +151,8 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     ``d``, ``u_max``, ``target`` (explicit values override the case), ``dt`` (default 0.05 s),
     ``time_limit`` (s), ``tolerance`` (a fraction, or four: distance, deflection, speed, rate),
     ``shaping``, ``shaping_weight``, ``shaping_gamma``, ``target_range`` (``(low, high)`` in m, one
-    side of 0: each episode draws ``r_f`` uniformly), ``render_mode`` (``"human"`` or
+    side of 0: each episode draws ``r_f`` uniformly), ``start_range`` (``(low, high)`` in m: each episode
+    starts at rest at :math:`r(0)` drawn uniformly in it; see Starting State), ``render_mode`` (``"human"`` or
     ``"rgb_array"``; needs the ``render`` extra), and:
 
     * ``parameter_spread``: a relative spread in ``[0, 1)`` for all of ``m, b, k, d``, or a mapping
@@ -244,10 +250,14 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Start an episode at rest (or as ``options`` say); see the class docstring."""
         super().reset(seed=seed)
-        target, joint, state = self.task.episode_options(rest_to_rest_options(options), self.np_random)
+        options = rest_to_rest_options(options)
+        target, joint, state = self.task.episode_options(options, self.np_random)
         disturbance = (
             self.task.sample_disturbance(joint, self.np_random) if self._disturbed else EpisodeDisturbance(joint, -1, 0.0)
         )
+        drawn = self.task.sample_start(options, self.np_random)  # last: the other draws are a task's without it
+        if drawn is not None:
+            state = drawn
         self._set_episode(target, joint, state, disturbance)
         info = self._info(bool(self.task.in_goal(*self._reported(), target)))
         info["parameters"] = joint.parameters()

@@ -124,6 +124,9 @@ class RestToRestConfig:
     draws each uniformly in ``nominal * [1 - spread, 1 + spread]`` (0: nominal)."""
     observe_parameters: bool = True
     """Whether the observation carries the randomised quantities (``False``: a partially observed task)."""
+    start_range: tuple[float, float] | None = None
+    """``(low, high)`` in m, low < high: each episode starts at rest, undeformed, at the centre-of-mass position
+    :math:`r(0)` drawn uniformly in it, after every other draw (``None``: at the origin; the fixed presets' start region)."""
     force_noise: float = 0.0
     """Standard deviation, >= 0, of a Gaussian force added to the motor's at every step, as a fraction of ``u_max``
     (N per N; 0: off)."""

@@ -1,4 +1,4 @@
-r"""The episodes of a rest-to-rest task: what each draws (target, joint, disturbances) and what reset options set.
+r"""The episodes of a rest-to-rest task: what each draws (target, joint, disturbances, start) and what reset options set.
 
 The functions behind :meth:`envs.rest_to_rest_task.RestToRestTask.sample_episode`, ``episode_extras``,
 ``sample_disturbance`` and ``episode_options``; every draw comes from the generator passed in, in a fixed order.
@@ -97,6 +97,26 @@ def sample_disturbance(task: EpisodeTask, joint: ViscoElasticJoint, rng: np.rand
     return EpisodeDisturbance(plant_joint=plant, impulse_step=step, impulse_velocity=velocity)
 
 
+START_OPTIONS = ("initial_state", "initial_decoupled_state", "start")
+"""The reset options that set an episode's start themselves (no start is then taken from ``start_range``)."""
+
+
+def sample_start(task: EpisodeTask, options: Mapping[str, Any] | None, rng: np.random.Generator) -> FloatArray | None:
+    """Draw an episode's start, at rest and undeformed at :math:`r(0)` uniform in ``start_range``; or ``None``.
+
+    Drawn after every other draw of the episode (target, parameters, disturbances), so that those are the draws of
+    a task without ``start_range``; nothing is drawn without it. The start is drawn, then replaced, when a reset
+    option sets it (``initial_state``, ``initial_decoupled_state`` or ``start="nominal"``): ``None`` is returned
+    then, and the generator moves on as after a drawn start.
+    """
+    if task.start_range is None:
+        return None
+    position = float(rng.uniform(*task.start_range))
+    if options and any(name in options for name in START_OPTIONS):
+        return None
+    return np.array([position, 0.0, 0.0, 0.0])
+
+
 def episode_options(
     task: EpisodeTask, options: Mapping[str, Any] | None, rng: np.random.Generator
 ) -> tuple[float, ViscoElasticJoint, FloatArray]:
@@ -104,14 +124,17 @@ def episode_options(
 
     Recognised keys: ``target`` (m), ``parameters`` (a mapping of ``m, b, k, d, u_max``
     overriding the episode's joint), ``initial_state`` (physical ``(q, theta, q', theta')``) or
-    ``initial_decoupled_state`` (``(r, phi, r', phi')``). Anything not given is drawn as in
-    :meth:`sample_episode` (or nominal).
+    ``initial_decoupled_state`` (``(r, phi, r', phi')``), ``start`` (``"nominal"``: at rest at the origin, not
+    drawn from ``start_range``; checked by :func:`envs.reset_options.rest_to_rest_options`). Anything not given is
+    drawn as in :meth:`sample_episode` (or nominal); the start of ``start_range`` comes later, from
+    :func:`sample_start`.
     """
     options = dict(options or {})
-    unknown = set(options) - {"target", "parameters", "initial_state", "initial_decoupled_state"}
+    unknown = set(options) - {"target", "parameters", "initial_state", "initial_decoupled_state", "start"}
     if unknown:
         raise ValueError(
-            f"unknown reset option(s) {sorted(unknown)}; expected target, parameters, initial_state, initial_decoupled_state"
+            f"unknown reset option(s) {sorted(unknown)}; expected target, parameters, initial_state, "
+            "initial_decoupled_state, start"
         )
     target, joint = task.sample_episode(rng)
     if "target" in options:
@@ -164,3 +187,39 @@ def _check_options_finite(
             f"which must lie within +-({widths[0]:.3g} m, {widths[1]:.3g} m, {widths[2]:.3g} m/s, {widths[3]:.3g} m/s) "
             f"({limit:.3g} natural scales) for every step of the episode to stay finite"
         )
+
+
+def checked_start_range(start_range: Any) -> tuple[float, float] | None:
+    """``start_range`` checked: ``None`` or ``(low, high)`` of finite positions in m with ``low < high``."""
+    if start_range is None:
+        return None
+    admissible = "None or a pair (low, high) of centre-of-mass positions in m with low < high"
+    try:
+        pair = list(start_range)
+        if len(pair) != 2:
+            raise ValueError
+        low = validation.real_number("start_range[0]", pair[0])
+        high = validation.real_number("start_range[1]", pair[1])
+    except (TypeError, ValueError):
+        raise ValueError(f"start_range must be {admissible}, got {start_range!r}") from None
+    if not low < high:
+        raise ValueError(f"start_range must be {admissible}, got {start_range!r}")
+    return (low, high)
+
+
+def check_start_range(task: EpisodeTask) -> None:
+    """Refuse a ``start_range`` whose ends would start an episode too far for its steps to stay finite."""
+    if task.start_range is None:
+        return
+    targets = [task.target] if task.target_range is None else list(task.target_range)
+    with np.errstate(all="ignore"):
+        limit = start_error_limit(task)
+    distance = float(task.scales.as_array()[0])
+    widest = limit * distance
+    for end in task.start_range:
+        for target in targets:
+            if not abs(end - target) / distance <= limit:
+                raise ValueError(
+                    f"start_range = {task.start_range!r} must keep every start within {widest:.3g} m of the target "
+                    f"{target:g} m for the steps of the episode to stay finite, got the end {end:g} m"
+                )

@@ -48,6 +48,8 @@ class LimitsTask(Protocol):
     """Whether the randomised quantities are observed."""
     disturbances: Disturbances
     """Force noise, impulse and model mismatch."""
+    start_range: tuple[float, float] | None
+    """The range episodes draw their start :math:`r(0)` from (at rest), or ``None`` (the origin)."""
     scales: _Scales
     """The natural scales of the errors."""
 
@@ -252,7 +254,7 @@ def joint_accepted(task: LimitsTask, joint: ViscoElasticJoint, name: str, value:
 
 
 def observation_bound(task: LimitsTask) -> FloatArray:
-    r"""Bounds on the observation, guaranteed from rest within the time limit.
+    r"""Bounds on the observation, guaranteed from rest within the time limit (from any start of ``start_range``).
 
     For :math:`|u| \le 1`: :math:`|\dot r| \le u_{max} t / M`, :math:`|r - r_f| \le |r_f| +
     u_{max} t^2/(2M)`, and the deflection energy
@@ -277,6 +279,8 @@ def observation_bound(task: LimitsTask) -> FloatArray:
     corners = _corners(task)
     for joint, target in corners:
         worst = np.maximum(worst, worst_motion(joint, target, horizon, kick))
+    if task.start_range is not None:  # a start at rest at r(0) moves the distance to the goal by |r(0)| at most
+        worst[0] += max(abs(task.start_range[0]), abs(task.start_range[1]))
     if task.disturbances.model_mismatch > 0.0:
         ratios = [joint.b / joint.total_mass for joint, _ in corners]
         shift = max(ratios) - min(ratios)

@@ -131,6 +131,9 @@ class RestToRestTask:
     """Whether the observation carries the randomised quantities (False: a partially observed task)."""
     disturbances: Disturbances = field(default_factory=Disturbances)
     """Force noise, impulse and model mismatch (:class:`Disturbances`; off by default)."""
+    start_range: tuple[float, float] | None = None
+    """If set, each episode starts at rest, undeformed, at :math:`r(0)` drawn uniformly in this range (m), after
+    every other draw (:meth:`sample_start`); ``None``: at the origin."""
     scales: Scales = field(init=False)
     """Natural scales of the nominal joint and target (fixed for the whole environment)."""
 
@@ -194,6 +197,10 @@ class RestToRestTask:
     def sample_episode(self, rng: np.random.Generator) -> tuple[float, ViscoElasticJoint]:
         """Draw an episode's target and joint (:func:`envs.rest_to_rest_episodes.sample_episode`)."""
         return episodes.sample_episode(self, rng)
+
+    def sample_start(self, options: Mapping[str, Any] | None, rng: np.random.Generator) -> FloatArray | None:
+        """Draw an episode's start from :attr:`start_range`, or ``None`` (:func:`envs.rest_to_rest_episodes.sample_start`)."""
+        return episodes.sample_start(self, options, rng)
 
     def episode_extras(self, target: float, joint: ViscoElasticJoint) -> FloatArray:
         """The observed randomised quantities of an episode (:func:`envs.rest_to_rest_episodes.episode_extras`)."""
@@ -343,6 +350,7 @@ def _make_task(config: RestToRestConfig) -> RestToRestTask:
     joint, r_f = _preset_joint(config)
     dt = validation.positive("dt", config.dt)
     target_range = _target_range(config.target_range)
+    start_range = episodes.checked_start_range(config.start_range)
     spreads = spread_vector(config.parameter_spread)
     if not isinstance(config.observe_parameters, bool | np.bool_):
         raise ValueError(f"observe_parameters must be True or False, got {config.observe_parameters!r}")
@@ -359,7 +367,7 @@ def _make_task(config: RestToRestConfig) -> RestToRestTask:
     disturbances = make_disturbances(
         config.force_noise, config.impulse, config.model_mismatch, dt, steps_covering(time_limit, dt)
     )
-    return RestToRestTask(
+    task = RestToRestTask(
         joint=joint,
         target=r_f,
         dt=dt,
@@ -372,7 +380,10 @@ def _make_task(config: RestToRestConfig) -> RestToRestTask:
         parameter_spread=spreads,
         observe_parameters=bool(config.observe_parameters),
         disturbances=disturbances,
+        start_range=start_range,
     )
+    episodes.check_start_range(task)
+    return task
 
 
 def _task_or_reason(arguments: Mapping[str, Any]) -> tuple[RestToRestTask | None, str | None]:

@@ -40,7 +40,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
     (bool), the entries of the single env's ``info["disturbance"]``. Episodes never outlive their end: a
     finished copy restarts (autoreset). No rendering.
 
-    Randomness: copy ``i`` draws its episodes (target, parameters, impulse, mismatch) and its force
+    Randomness: copy ``i`` draws its episodes (target, parameters, impulse, mismatch, start) and its force
     noise from its own generator, seeded with ``seed + i`` by ``reset(seed=seed)`` (as Gymnasium's
     ``SyncVectorEnv`` seeds its copies), in the order the single env draws them, and a copy that
     restarts draws no noise for the step it ignores: copy ``i`` equals a single env reset with
@@ -187,7 +187,7 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
         task = self.task
         if options is not None:
             options = rest_to_rest_options(options)
-        if task.randomized or options or self._disturbed:
+        if task.randomized or options or self._disturbed or task.start_range is not None:
             rngs = self._copy_rngs()
             for i in indices:
                 target, joint, state = task.episode_options(options, rngs[i])
@@ -204,6 +204,9 @@ class ViscoElasticRestToRestVectorEnv(TaskVectorEnv):
                         plant.b / plant.total_mass * disturbance.impulse_velocity,
                         disturbance.impulse_velocity,
                     )
+                drawn = task.sample_start(options, rngs[i])  # last, as in the single env
+                if drawn is not None:
+                    state = drawn
                 self._plants[i] = plant
                 if plant is not joint:
                     shift = joint.b / joint.total_mass - plant.b / plant.total_mass

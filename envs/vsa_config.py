@@ -72,6 +72,9 @@ class VSAConfig:
     """Relative spread in [0, 1): each episode draws its inertia uniformly in ``inertia * [1 - s, 1 + s]``."""
     initial_rate_range: tuple[float, float] | None = None
     r"""``(low, high)`` in rad/s, low < high: each episode draws :math:`\dot\phi(0)` uniformly in it."""
+    initial_angle_range: tuple[float, float] | None = None
+    r"""``(low, high)`` in rad, low < high: each episode draws :math:`\phi(0)` uniformly in it (after every other draw;
+    with ``initial_rate_range``, the start region of the fixed presets)."""
     observe_parameters: bool = True
     """Whether the observation carries the randomised final time and inertia (``False``: partially observed)."""
     torque_noise: float = 0.0

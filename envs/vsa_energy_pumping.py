@@ -103,9 +103,16 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ## Starting State
 
     :math:`\phi(0) = 0`, :math:`\dot\phi(0) = 1` rad/s (``initial_deflection``, ``initial_rate``,
-    or ``reset(options={"initial_state": (phi, phi_dot)})``; any option other than ``initial_state``
-    and ``start_step`` raises ``ValueError``). A start at rest at zero deflection is rejected: no
+    or ``reset(options={"initial_state": (phi, phi_dot)})``; any option other than ``initial_state``,
+    ``start_step`` and ``start`` raises ``ValueError``). A start at rest at zero deflection is rejected: no
     stiffness can move it.
+
+    The fixed presets (``VSAEnergyPumping{Linear,Cubic}T{2,4}-v0``, ``VSAThrowing...``) draw their start
+    at each reset from a small region around this one (``initial_angle_range`` and
+    ``initial_rate_range``, see the registration in :mod:`envs` and docs/environments.md), as
+    Gymnasium's classic-control envs do, so that different seeds give different episodes;
+    ``reset(options={"start": "nominal"})`` gives the paper's exact start (the task's
+    ``initial_deflection``, ``initial_rate``) instead, every other draw unchanged.
 
     ``reset(options={"initial_state": x, "start_step": s})`` starts the episode part-way, at
     :math:`t = s\,dt` in the state ``x`` (e.g. on the optimal trajectory, for a start-state
@@ -127,10 +134,11 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ``low <= N dt <= high``; ``inertia_spread=s`` (in [0, 1)): the inertia uniform in
     :math:`[1 - s, 1 + s]` times ``inertia``; ``initial_rate_range=(low, high)`` (rad/s):
     :math:`\dot\phi(0)` uniform in it (:math:`\phi(0)` stays ``initial_deflection``; the range may
-    not contain 0 when that is 0). An ``initial_state`` reset option replaces the drawn start after
-    the draws. ``VSAEnergyPumpingLinearRandom-v0`` and ``VSAEnergyPumpingCubicRandom-v0`` are the
-    families of issue 11: ``T`` in [1, 4] s, ``M`` +-20 % around 1 kg m^2, :math:`\dot\phi(0)` in
-    [0.5, 1.5] rad/s.
+    not contain 0 when that is 0); ``initial_angle_range=(low, high)`` (rad): :math:`\phi(0)` uniform in
+    it, drawn after everything else (after the disturbances' draws too). An ``initial_state`` or
+    ``start="nominal"`` reset option replaces the drawn start after the draws.
+    ``VSAEnergyPumpingLinearRandom-v0`` and ``VSAEnergyPumpingCubicRandom-v0`` are the families of
+    issue 11: ``T`` in [1, 4] s, ``M`` +-20 % around 1 kg m^2, :math:`\dot\phi(0)` in [0.5, 1.5] rad/s.
 
     ``episode_task`` (set at every reset) is the current episode's own task -- its joint, final
     time, ``dt``, initial state and objective, nothing randomised -- from which the episode's
@@ -194,7 +202,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     default 0.01), ``initial_deflection``, ``initial_rate``, ``objective``
     (``"deflection"`` or ``"link_velocity"``), ``reward`` (``"dense"`` or ``"terminal"``), ``reward_gamma``,
     ``reward_measure`` (``"objective"``, ``"energy"`` or ``"total_energy"``), ``integrator_rtol`` (general profiles and
-    disturbed cubic steps), ``final_time_range``, ``inertia_spread``, ``initial_rate_range``,
+    disturbed cubic steps), ``final_time_range``, ``inertia_spread``, ``initial_rate_range``, ``initial_angle_range``,
     ``observe_parameters``, ``torque_noise``, ``model_mismatch`` (above), ``render_mode``. Every bad
     value raises ``ValueError`` naming the keyword and its admissible range.
 
@@ -260,7 +268,7 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         ``s`` of the episode's clock the start is at (see the class docstring, Starting State).
         """
         super().reset(seed=seed)
-        state = vsa_initial_state(options, None)  # type: ignore[arg-type]
+        state = vsa_initial_state(options, None, self.task.initial_state)
         if state is not None:
             check_start(self.task, state)
         start_step = vsa_start_step(options, self.task.step_range[0])

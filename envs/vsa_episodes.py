@@ -41,6 +41,8 @@ class EpisodeTask(Protocol):
     """The relative spread of the inertia episodes draw."""
     initial_rate_range: tuple[float, float] | None
     """The range episodes draw :math:`\\dot\\phi(0)` from, or ``None``."""
+    initial_angle_range: tuple[float, float] | None
+    """The range episodes draw :math:`\\phi(0)` from (after every other draw), or ``None``."""
     torque_noise: float
     """Standard deviation in N m of the torque noise."""
     model_mismatch: float
@@ -67,7 +69,9 @@ def sample_episode(
     ``inertia_spread``, the inertia factor (``rng.uniform``); 3. with ``initial_rate_range``,
     :math:`\dot\phi(0)` (``rng.uniform``); 4. with ``model_mismatch``, three factors for the plant's
     inertia, soft and stiff constants (``rng.uniform(size=3)``); 5. with ``torque_noise``, one
-    torque per step of the episode (``rng.normal(size=N)``, N m). Nothing is drawn for what is off,
+    torque per step of the episode (``rng.normal(size=N)``, N m); 6. with ``initial_angle_range``,
+    :math:`\phi(0)` (``rng.uniform``, last, so that the draws before it are those of a task without it). Nothing is
+    drawn for what is off,
     so without randomisation and disturbances the episode task is ``task`` and the plant its joint.
     ``initial_state`` (from the reset options) replaces the drawn start, after the draws.
 
@@ -90,6 +94,8 @@ def sample_episode(
         factors = rng.uniform(1.0 - task.model_mismatch, 1.0 + task.model_mismatch, size=3)
         plant = joint.perturbed(float(factors[0]), float(factors[1]), float(factors[2]))  # power springs: checked
     noise = rng.normal(0.0, task.torque_noise, size=steps) if task.torque_noise > 0.0 else _NO_NOISE
+    if task.initial_angle_range is not None:
+        state = np.array([float(rng.uniform(*task.initial_angle_range)), state[1]])
     if initial_state is not None:
         state = np.asarray(initial_state, dtype=np.float64)
     if not task.randomized and initial_state is None:
@@ -102,6 +108,7 @@ def sample_episode(
         final_time_range=None,
         inertia_spread=0.0,
         initial_rate_range=None,
+        initial_angle_range=None,
         observe_parameters=True,  # nothing randomised: no effect, and the same episode task either way
     )
     return episode, plant, noise

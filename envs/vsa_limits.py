@@ -31,6 +31,8 @@ class LimitsTask(Protocol):
     """``(phi(0), phi_dot(0))`` in rad and rad/s."""
     initial_rate_range: tuple[float, float] | None
     """The range episodes draw :math:`\\dot\\phi(0)` from, or ``None``."""
+    initial_angle_range: tuple[float, float] | None
+    """The range episodes draw :math:`\\phi(0)` from, or ``None``."""
     inertia_spread: float
     """The relative spread of the inertia episodes draw."""
     model_mismatch: float
@@ -109,18 +111,20 @@ def finite_task_violation(task: LimitsTask) -> str | None:
 
     The scales (the initial energy :math:`E_0`, the amplitude and the peak rate it gives) are normal doubles, the
     observations and rewards divide by them; and :func:`start_violation` holds at every start the task draws
-    (its initial state, with the ends of ``initial_rate_range``).
+    (its initial state, with the ends of ``initial_rate_range`` and ``initial_angle_range``).
     """
     tiny, huge = validation.FLOAT_TINY, validation.FLOAT_MAX
     rates = [float(task.initial_state[1])] if task.initial_rate_range is None else list(task.initial_rate_range)
+    angles = [float(task.initial_state[0])] if task.initial_angle_range is None else list(task.initial_angle_range)
     horizon = task.step_range[1] * task.dt
-    for rate in rates:
-        for plant in plant_corners(task):
-            reason = finite_step_violation(
-                plant, task.dt, float(task.initial_state[0]), rate, task.torque_noise * validation.GAUSSIAN_MAX, horizon
-            )
-            if reason is not None:
-                return reason
+    for angle in angles:
+        for rate in rates:
+            for plant in plant_corners(task):
+                reason = finite_step_violation(
+                    plant, task.dt, angle, rate, task.torque_noise * validation.GAUSSIAN_MAX, horizon
+                )
+                if reason is not None:
+                    return reason
     for name, value in (
         ("the initial energy E_0 (soft profile)", task.initial_energy),
         ("the deflection scale (the soft amplitude at E_0)", task.deflection_scale),
@@ -131,10 +135,11 @@ def finite_task_violation(task: LimitsTask) -> str | None:
                 f"{name} = {value:.3g} is not a normal double (outside [{tiny:.3g}, {huge:.3g}]); "
                 "the observation divides by it"
             )
-    for rate in rates:
-        reason = start_violation(task, float(task.initial_state[0]), rate)
-        if reason is not None:
-            return reason
+    for angle in angles:
+        for rate in rates:
+            reason = start_violation(task, angle, rate)
+            if reason is not None:
+                return reason
     return None
 
 

@@ -106,7 +106,9 @@ class VSATask:
     """If positive, each episode draws its inertia uniformly in ``(1 +- spread)`` times :attr:`joint`'s."""
     initial_rate_range: tuple[float, float] | None = None
     r"""If set, each episode draws :math:`\dot\phi(0)` uniformly from this range (rad/s); :math:`\phi(0)`
-    stays ``initial_state[0]``."""
+    stays ``initial_state[0]`` unless :attr:`initial_angle_range` is set."""
+    initial_angle_range: tuple[float, float] | None = None
+    r"""If set, each episode draws :math:`\phi(0)` uniformly from this range (rad), after every other draw."""
     observe_parameters: bool = True
     """Whether the observation carries the randomised final time and inertia (fully observed); ``False``
     hides them (partially observed). No effect when neither is randomised."""
@@ -134,7 +136,7 @@ class VSATask:
     def __post_init__(self) -> None:
         """Derive the number of steps and the scales."""
         object.__setattr__(self, "steps", whole_steps(self.final_time, self.dt))
-        object.__setattr__(self, "observation_bound", RANDOMISED_OBSERVATION_BOUND if self.randomized else OBSERVATION_BOUND)
+        object.__setattr__(self, "observation_bound", RANDOMISED_OBSERVATION_BOUND if self.family else OBSERVATION_BOUND)
         if self.final_time_range is None:
             object.__setattr__(self, "step_range", (self.steps, self.steps))
         else:
@@ -206,8 +208,24 @@ class VSATask:
     # ------------------------------------------------------------------ randomised episodes, disturbances
     @property
     def randomized(self) -> bool:
-        """Whether episodes draw their own final time, inertia or initial rate."""
-        return self.final_time_range is not None or self.inertia_spread > 0.0 or self.initial_rate_range is not None
+        """Whether episodes draw their own final time, inertia, initial rate or initial angle."""
+        return (
+            self.final_time_range is not None
+            or self.inertia_spread > 0.0
+            or self.initial_rate_range is not None
+            or self.initial_angle_range is not None
+        )
+
+    @property
+    def family(self) -> bool:
+        """Whether the task randomises more than a start region: its horizon, inertia, or its rate alone.
+
+        A start region (both :attr:`initial_rate_range` and :attr:`initial_angle_range`, as the fixed presets
+        draw it) keeps the fixed task's :data:`OBSERVATION_BOUND`, so that a preset's observation space is the
+        same with and without it; an initial-rate range alone keeps the randomised bound it always had.
+        """
+        rate_alone = self.initial_rate_range is not None and self.initial_angle_range is None
+        return self.final_time_range is not None or self.inertia_spread > 0.0 or rate_alone
 
     @property
     def disturbed(self) -> bool:
@@ -376,6 +394,23 @@ def _initial_rate_range(config: VSAConfig, initial: FloatArray) -> tuple[float, 
     )
 
 
+def _initial_angle_range(
+    config: VSAConfig, initial: FloatArray, rate_range: tuple[float, float] | None
+) -> tuple[float, float] | None:
+    """``initial_angle_range`` checked: ``None`` or ``low < high``, excluding 0 when the rate can start at 0."""
+    rates = (float(initial[1]), float(initial[1])) if rate_range is None else rate_range
+    rate_can_vanish = rates[0] <= 0.0 <= rates[1]
+    angle_range = "None or a pair (low, high) of angles in rad with low < high"
+    if rate_can_vanish:
+        angle_range += ", on one side of 0 when the initial rate can be 0 (at rest at zero deflection nothing can be pumped)"
+    return range_in(
+        "initial_angle_range",
+        config.initial_angle_range,
+        angle_range,
+        lambda low, high: low < high and (not rate_can_vanish or not low <= 0.0 <= high),
+    )
+
+
 def _model_mismatch(config: VSAConfig, joint: VariableStiffnessJoint) -> float:
     """``model_mismatch`` checked: below the spread that keeps the perturbed soft constant under the stiff one."""
     if joint.exact_kind is not None:
@@ -403,6 +438,7 @@ def _make_task(config: VSAConfig) -> VSATask:
     final_time_range = _final_time_range(config, dt)
     inertia_spread = number_in("inertia_spread", config.inertia_spread, "[0, 1)", lambda x: 0.0 <= x < 1.0)
     initial_rate_range = _initial_rate_range(config, initial)
+    initial_angle_range = _initial_angle_range(config, initial, initial_rate_range)
     if not isinstance(config.observe_parameters, bool | np.bool_):
         raise ValueError(f"observe_parameters must be True or False, got {config.observe_parameters!r}")
     torque_noise = number_in("torque_noise", config.torque_noise, "[0, inf) N m", lambda x: x >= 0.0)
@@ -419,6 +455,7 @@ def _make_task(config: VSAConfig) -> VSATask:
         final_time_range=final_time_range,
         inertia_spread=inertia_spread,
         initial_rate_range=initial_rate_range,
+        initial_angle_range=initial_angle_range,
         observe_parameters=bool(config.observe_parameters),
         torque_noise=torque_noise,
         model_mismatch=_model_mismatch(config, joint),

@@ -27,7 +27,7 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
     ``potential_energy_stiff`` and ``objective`` (and ``disturbance`` with its per-copy ``torque``
     when a disturbance is on). No rendering.
 
-    ``reset(options=...)`` takes the single env's options (``initial_state``, ``start_step``) and applies
+    ``reset(options=...)`` takes the single env's options (``initial_state``, ``start_step``, ``start``) and applies
     them to every copy; the copies restarted by the autoreset start at the task's own start, at t = 0.
 
     When the task draws anything (a randomised family, torque noise, model mismatch), each copy has
@@ -115,7 +115,7 @@ class VSAEnergyPumpingVectorEnv(TaskVectorEnv):
                     self.episode_tasks[i] = task
                 self._optioned = len(indices) < self.num_envs
         else:
-            chosen = None if options is None else vsa_initial_state(options, None)  # type: ignore[arg-type]
+            chosen = None if options is None else vsa_initial_state(options, None, task.initial_state)
             if chosen is not None:
                 check_start(task, chosen)
             start_step = 0 if options is None else vsa_start_step(options, task.step_range[0])

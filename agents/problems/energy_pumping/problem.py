@@ -219,7 +219,11 @@ class VSAProblem(Problem):
         return seed_001_errata()
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
-        """The optimum sampled on 401 points of ``[0, T]``, from one solve."""
+        """The optimum sampled on 401 points of ``[0, T]``, from one solve, of the nominal episode (the paper's).
+
+        ``env`` is reset with ``options={"start": "nominal"}`` first (a preset draws its start otherwise).
+        """
+        env.reset(options={"start": "nominal"})
         task: VSATask = env.unwrapped.task
         solution = self.optimum(self.episode(env))
         t, x, u = solution.sample(np.linspace(0.0, task.final_time, 401))

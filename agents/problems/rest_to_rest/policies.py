@@ -38,11 +38,12 @@ def _from_the_start(policy: str, episode: RestToRestEpisode) -> None:
 
 
 def continuous_actions(problem: Any, env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
-    """The certified continuous optimum's mean over each step, from the episode's start at rest."""
+    """The certified continuous optimum's mean over each step, from the episode's start at rest (at any position)."""
     _from_the_start("optimal", episode)
     optimum = problem.optimum(episode)
     if not optimum.certified:
-        raise RuntimeError(f"no certified optimum for this episode: {optimum.continuous.message}")
+        reason = "it starts neither at rest nor undeformed" if optimum.continuous is None else optimum.continuous.message
+        raise RuntimeError(f"no certified optimum for this episode: {reason}")
     return optimum.continuous.env_actions(episode.task.dt).reshape(-1).astype(np.float64)
 
 

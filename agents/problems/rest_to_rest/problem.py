@@ -163,7 +163,12 @@ class RestToRest(Problem):
         return {"initial_decoupled_state": [float(v) for v in state]}
 
     def solve(self, episode: Any) -> RestToRestOptimum:
-        """The LP bound from the episode's start and the certified continuous optimum (from rest)."""
+        """The LP bound from the episode's start and the certified continuous optimum (from rest, at any position).
+
+        The continuous optimum of seed 000 is from rest: a start at rest and undeformed at :math:`r_0` (a drawn
+        start of the fixed presets) is the problem of the target :math:`r_f - r_0` from the origin, and it is
+        solved for that; from any other start there is none (NaN, not certified). The LP bound starts from any state.
+        """
         task, joint = episode.task, episode.joint
         # The bound may lie beyond the env's time limit (then no policy arrives and every score is 0,
         # but the bound is still reported): search up to 20 rigid-body times too.
@@ -172,7 +177,15 @@ class RestToRest(Problem):
         discrete = solve_discrete_rest_to_rest(problem, initial_state=np.asarray(episode.initial_state), max_steps=horizon)
         if not discrete.success:
             raise RuntimeError(f"no discrete-time optimum for this episode: {discrete.message}")
-        continuous = solve_rest_to_rest(RestToRestProblem(joint, episode.target))
+        r0, *rest = episode.initial_state
+        if any(rest):  # not at rest and undeformed: no continuous optimum of seed 000 from there
+            return RestToRestOptimum(
+                lp_steps=discrete.diagnostics.steps,
+                lp_time=discrete.final_time,
+                lp_controls=discrete.diagnostics.controls,
+                discrete=discrete,
+            )
+        continuous = solve_rest_to_rest(RestToRestProblem(joint, episode.target - r0))
         certified = continuous.diagnostics.certified
         return RestToRestOptimum(
             lp_steps=discrete.diagnostics.steps,
@@ -229,7 +242,11 @@ class RestToRest(Problem):
         return {"three_switchings": three_switchings_erratum()}
 
     def reference(self, env: gym.Env) -> dict[str, Any]:
-        """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each."""
+        """The certified optimum sampled for Figs. 2-4 and the LP's sequence, from one solve of each.
+
+        Of the nominal episode, the paper's: ``env`` is reset with ``options={"start": "nominal"}`` first.
+        """
+        env.reset(options={"start": "nominal"})
         optimum = self.optimum(self.episode(env))
         solution, discrete = optimum.continuous, optimum.discrete
         certificate, lp = solution.diagnostics, discrete.diagnostics
