@@ -1,4 +1,4 @@
-"""The algorithms, in one table: name -> class, on- or off-policy, default budgets.
+"""The algorithms, in one table: name -> class, on- or off-policy, quick budgets, evaluation intervals, tuning.
 
 Everything else (``ejgym train --algo``, the hyperparameter files, the benchmark protocols, the
 report) looks algorithms up here, as rl-baselines3-zoo keeps its ``ALGOS`` dict. A new algorithm is
@@ -8,7 +8,7 @@ one entry below plus its zoo-format file ``agents/hyperparams/<name>.yml``.
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -25,11 +25,18 @@ class AlgorithmSpec:
     off_policy: bool
     """Whether it learns from a replay buffer (then its checkpoints include the buffer)."""
     eval_freq: int
-    """Default interval between evaluations during training, in agent decisions."""
-    quick_timesteps: int
-    """Budget of one agent in the quick benchmark, in agent decisions (about 3 minutes here)."""
+    """Default interval between evaluations during training, in agent decisions (an env outside the problems);
+    a problem's own: :func:`eval_freq`."""
     title: str
     """How the report names it."""
+    tuning: str = ""
+    """What tuning procedure its YAML blocks got, in one line (docs/tuning.md has the record)."""
+    quick_budgets: dict[str, int] = field(default_factory=dict)
+    """Budget of one agent of the quick job, in agent decisions, by problem name (:data:`agents.problems.PROBLEMS`):
+    about ``QUICK_SECONDS`` of training on the reference run (``ejgym bench budgets``, :data:`CALIBRATION`)."""
+    eval_freqs: dict[str, int] = field(default_factory=dict)
+    """Agent decisions between two validation evaluations, by problem name: the problem's budget (the YAML block's
+    ``n_timesteps``) / 11, for 10-12 evaluations per unit."""
     benchmarked: bool = True
     """Whether the benchmark protocols train it on the fixed presets (CrossQ is not: TQC won the tuning, docs/tuning.md)."""
     search_space: str | None = None
@@ -51,6 +58,13 @@ class AlgorithmSpec:
         return getattr(module, self.class_name)
 
 
+CALIBRATION = (
+    "ejgym bench budgets, 40 s per algorithm and problem on its last preset, one torch thread, 2026-12-23 17:06-17:12 UTC, "
+    "this project's machine (2 shared cores, load average 0.43 before, 2.76 after): budget = decisions of 150 s, "
+    "quick = of 60 s, 2 significant figures"
+)
+"""The reference run the budgets were calibrated on (``ejgym bench budgets``; docs/tuning.md, "Budgets in decisions")."""
+
 ALGORITHMS: dict[str, AlgorithmSpec] = {
     spec.name: spec
     for spec in (
@@ -59,9 +73,15 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             "stable_baselines3",
             "PPO",
             False,
-            eval_freq=50_000,
-            quick_timesteps=400_000,
+            eval_freq=43_000,
             title="PPO",
+            tuning=(
+                "by hand on the presets' scored episodes (docs/tuning.md, 2026-12-13 to 22); one block per problem since "
+                "issue 26, its per-preset tweaks dropped; Optuna space sample_ppo, no study run yet"
+            ),
+            quick_budgets={"rest-to-rest": 190_000, "energy-pumping": 200_000, "throwing": 190_000},
+            eval_freqs={"rest-to-rest": 44_000, "energy-pumping": 45_000, "throwing": 43_000},
+            search_space="agents.search_spaces:sample_ppo",
             output_layer_search=True,
         ),
         AlgorithmSpec(
@@ -69,9 +89,14 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             "stable_baselines3",
             "SAC",
             True,
-            eval_freq=2_000,
-            quick_timesteps=16_000,
+            eval_freq=1_300,
             title="SAC",
+            tuning=(
+                "by hand, a few settings on rest-to-rest A and VSA linear T2 (docs/tuning.md, 2026-12-13); Optuna space "
+                "sample_sac, no study run yet"
+            ),
+            quick_budgets={"rest-to-rest": 7_300, "energy-pumping": 5_700, "throwing": 6_500},
+            eval_freqs={"rest-to-rest": 1_600, "energy-pumping": 1_300, "throwing": 1_500},
             search_space="agents.search_spaces:sample_sac",
         ),
         AlgorithmSpec(
@@ -79,9 +104,14 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             "sb3_contrib",
             "TQC",
             off_policy=True,
-            eval_freq=2_000,
-            quick_timesteps=16_000,
+            eval_freq=1_300,
             title="TQC",
+            tuning=(
+                "Optuna, 12 trials x 3 min of wall-clock on rest-to-rest C and energy pumping cubic T4 (issue 13), scored "
+                "on the preset's then fixed episode; the winner is every problem's block"
+            ),
+            quick_budgets={"rest-to-rest": 8_000, "energy-pumping": 6_800, "throwing": 5_500},
+            eval_freqs={"rest-to-rest": 1_800, "energy-pumping": 1_500, "throwing": 1_300},
             search_space="agents.search_spaces:sample_tqc",
             on_tracks=False,
             in_quick=False,
@@ -92,8 +122,11 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             "CrossQ",
             off_policy=True,
             eval_freq=2_000,
-            quick_timesteps=16_000,
             title="CrossQ",
+            tuning=(
+                "Optuna, 12 trials x 3 min of wall-clock each on rest-to-rest C and energy pumping cubic T4 (issue 13), "
+                "scored on the preset's then fixed episode; not benchmarked, budgets not calibrated"
+            ),
             search_space="agents.search_spaces:sample_crossq",
             benchmarked=False,
             on_tracks=False,
@@ -114,3 +147,23 @@ def algorithm(name: str) -> AlgorithmSpec:
     if name not in ALGORITHMS:
         raise ValueError(f"algo must be one of {', '.join(ALGORITHMS)}, got {name!r}")
     return ALGORITHMS[name]
+
+
+def _by_problem(spec: AlgorithmSpec, table: dict[str, int], what: str, problem_name: str) -> int:
+    if not table:
+        raise ValueError(f"algo {spec.name!r} has no calibrated {what} (it is not benchmarked)")
+    if problem_name not in table:
+        raise ValueError(f"problem_name must be one of {', '.join(table)}, got {problem_name!r}")
+    return table[problem_name]
+
+
+def quick_budget(algo: str, problem_name: str) -> int:
+    """Decisions of one quick-job agent of ``algo`` on the presets of ``problem_name`` (a key of ``PROBLEMS``)."""
+    spec = algorithm(algo)
+    return _by_problem(spec, spec.quick_budgets, "quick budget", problem_name)
+
+
+def eval_freq(algo: str, problem_name: str) -> int:
+    """Decisions between two validation evaluations of ``algo`` on ``problem_name``: 10-12 per unit's budget."""
+    spec = algorithm(algo)
+    return _by_problem(spec, spec.eval_freqs, "evaluation interval", problem_name)

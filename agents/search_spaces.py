@@ -1,9 +1,11 @@
-"""The hyperparameter search spaces of the off-policy algorithms, for :mod:`experiments.tuning` (issue 13).
+"""The hyperparameter search spaces of the benchmarked algorithms (and CrossQ), for :mod:`experiments.tuning`.
 
-Each algorithm's entry in :data:`agents.algorithms.ALGORITHMS` names its sampler (``search_space``).
-They follow rl-baselines3-zoo's ``hyperparams_opt.py`` (SAC, TQC, CrossQ), trimmed to what a 2-core
-CPU can afford and extended by what an equal wall-clock budget makes a choice: the number of envs
-per gradient step and the update-to-data ratio (``train_freq``, ``gradient_steps``).
+Each algorithm's entry in :data:`agents.algorithms.ALGORITHMS` names its sampler (``search_space``). They
+follow rl-baselines3-zoo's ``hyperparams_opt.py``, trimmed to what a 2-core CPU can afford. What a unit's
+budget is made of is not searched (issue 26, item 3): the number of envs and, off policy, the update ratio
+(``n_envs``, ``train_freq``, ``gradient_steps``) stay those of the YAML block, so that every trial of a study
+spends the same budget in decisions and in gradient steps. Nor is the env side (wrappers, reward, observation
+normalisation; item 4): only its discount follows the sampled ``gamma`` (:func:`experiments.tuning.trial_overrides`).
 """
 
 from __future__ import annotations
@@ -17,20 +19,29 @@ def _net(trial: Any, name: str = "net_arch") -> str:
 
 
 def _off_policy_common(trial: Any) -> dict[str, Any]:
-    """What SAC, TQC and CrossQ share: learning rate, batch, discount, envs per update, updates per data."""
-    n_envs = trial.suggest_categorical("n_envs", [1, 4])
-    train_freq = trial.suggest_categorical("train_freq", [1, 4])
-    ratio = trial.suggest_categorical("updates_per_step", [0.25, 1.0])
-    # gradient steps per collection of train_freq steps of n_envs envs: ratio x the decisions collected
-    gradient_steps = max(1, round(ratio * train_freq * n_envs))
+    """What SAC, TQC and CrossQ share: learning rate, batch, discount, the decisions before learning starts."""
     return {
-        "n_envs": n_envs,
-        "train_freq": train_freq,
-        "gradient_steps": gradient_steps,
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
         "batch_size": trial.suggest_categorical("batch_size", [128, 256, 512]),
         "gamma": trial.suggest_categorical("gamma", [0.98, 0.99, 0.995]),
         "learning_starts": trial.suggest_categorical("learning_starts", [1000, 5000]),
+    }
+
+
+def sample_ppo(trial: Any) -> dict[str, Any]:
+    """PPO: learning rate, rollout length, minibatch, epochs, GAE lambda, discount, entropy bonus, the network.
+
+    The minibatch sizes divide every rollout (``n_steps`` x the block's 16 envs: 1024 to 8192 decisions).
+    """
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-4, 1e-3, log=True),
+        "n_steps": trial.suggest_categorical("n_steps", [64, 128, 256, 512]),
+        "batch_size": trial.suggest_categorical("batch_size", [256, 512, 1024]),
+        "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.99]),
+        "gamma": trial.suggest_categorical("gamma", [0.99, 0.995, 0.999, 1.0]),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 0.05, log=True),
+        "policy_kwargs": f"dict(net_arch={_net(trial)})",
     }
 
 

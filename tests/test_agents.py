@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -291,18 +292,20 @@ def test_set_tolerance_changes_the_goal_of_the_running_episode():
     assert env.step(np.zeros(1, dtype=np.float32))[2]
 
 
-def test_throwing_cubic_t4_trains_ppo_on_three_forces_and_its_guided_units_on_the_continuous_force():
-    """The YAML's three forces are pure PPO's; the guided job's overrides give the clone its continuous force back."""
+def test_throwing_cubic_t4_trains_ppo_on_the_problems_block_and_its_guided_units_on_the_continuous_force():
+    """Pure PPO gets the throwing problem's one block (issue 26: no per-preset tweaks); the guided job's overrides keep
+    the continuous force and no entropy bonus."""
     from agents.train import make_evaluation_env
     from experiments.benchmark import full_protocol
 
     env_id = "VSAThrowingCubicT4-v0"
+    assert load_hyperparams("ppo", env_id) == load_hyperparams("ppo", "VSAThrowingLinearT2-v0")
     plain = Hyperparams.from_block(load_hyperparams("ppo", env_id))
-    assert plain.model_kwargs["ent_coef"] == 0.05
+    assert plain.model_kwargs.get("ent_coef", 0.0) == 0.0
     env = make_evaluation_env(env_id, plain, plain.env_kwargs)
-    assert env.action_space == gym.spaces.Discrete(3)
+    assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
     guided = [job for job in full_protocol().training if job.env_id == env_id and job.guided]
-    assert len(guided) == 3
+    assert guided  # the protocol's guided units of this preset (one per seed)
     for job in guided:
         block = load_hyperparams("ppo", env_id) | dict(job.overrides)
         hyperparams = Hyperparams.from_block(block)
@@ -312,10 +315,13 @@ def test_throwing_cubic_t4_trains_ppo_on_three_forces_and_its_guided_units_on_th
 
 
 def test_ppo_on_three_forces_trains_and_is_scored_by_the_forces_it_applies(tmp_path):
-    """A short run under the throwing cubic T4 block: the saved model chooses, the evaluation scores the forces."""
+    """A short run on throwing cubic T4 with three forces (an override: no block uses them since issue 26): the saved
+    model chooses, the evaluation scores the forces."""
     from agents.evaluate import evaluate_model
 
     config = tiny("ppo", "VSAThrowingCubicT4-v0", tmp_path, timesteps=64)
+    three_forces = [{"envs.wrappers.DiscreteActions": {"n": 3}}, {"envs.wrappers.ActionRepeat": {"repeat": 4}}]
+    config = replace(config, overrides={**config.overrides, "env_wrapper": three_forces})
     run_dir = Trainer(config, scorer=constant_scorer).run()
     evaluation = evaluate_model(run_dir / "final_model.zip", episodes=1, record_trajectory=True)
     episode = evaluation.episodes[0]

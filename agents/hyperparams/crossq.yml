@@ -6,13 +6,16 @@
 # validation score 0.271: lr 7.4e-4, gamma 0.98, policy delay 1, critic 512x512); cubic VSA at 4 s:
 # 0.327 (trial 3: lr 2.8e-3, gamma 0.995, policy delay 1, learning starts 5000). Both below TQC's
 # winner (0.520, 0.426), so TQC is the third algorithm of the full protocol and CrossQ is not benchmarked.
+# The env side as for the benchmarked algorithms (ppo.yml), each discount its gamma ** (1/4). Not benchmarked,
+# so its budgets were not calibrated (issue 26): n_timesteps is the tuning's 4e4 decisions.
 # `python -m rl_zoo3.train --algo crossq --env <id> --gym-packages envs --conf-file agents/hyperparams/crossq.yml`.
 
 ViscoElasticRestToRest-v0: &rest_to_rest
   n_timesteps: !!float 4e4
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  env_kwargs: {shaping: time, shaping_gamma: 0.9975}
+  # shaping discount = gamma ** (1/4) = 0.98 ** 0.25 per env step
+  env_kwargs: {shaping: time, shaping_gamma: 0.9949620563926881}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   learning_starts: 1000
@@ -34,8 +37,8 @@ VSAEnergyPumping-v0: &vsa
   n_timesteps: !!float 4e4
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  # dense reward discounted like the agent: 0.99 per decision = 0.9975 per env step
-  env_kwargs: {reward_gamma: 0.9975}
+  # dense reward discount = gamma ** (1/4) = 0.995 ** 0.25 per env step
+  env_kwargs: {reward_gamma: 0.9987476493904754}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   learning_starts: 5000
@@ -54,11 +57,13 @@ VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
 VSAEnergyPumpingCubicT4-v0: *vsa
 
-# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own.
-VSAThrowingLinearT2-v0: *vsa
-VSAThrowingLinearT4-v0: *vsa
-VSAThrowingCubicT2-v0: *vsa
-VSAThrowingCubicT4-v0: *vsa
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, with the problem's own budget.
+VSAThrowingLinearT2-v0: &throwing
+  <<: *vsa
+  n_timesteps: !!float 4e4
+VSAThrowingLinearT4-v0: *throwing
+VSAThrowingCubicT2-v0: *throwing
+VSAThrowingCubicT4-v0: *throwing
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.

@@ -1,23 +1,37 @@
-# PPO hyperparameters in rl-baselines3-zoo's format, one block per env id.
+# PPO hyperparameters in rl-baselines3-zoo's format, one block per problem (issue 26, items 3 and 4).
 # `python -m rl_zoo3.train --algo ppo --env <id> --gym-packages envs --conf-file agents/hyperparams/ppo.yml`
 # trains with these settings too; `ejgym train --algo ppo --env <id>` reads the same file.
-# Presets have their own ids (ViscoElasticRestToRestA-v0, VSAEnergyPumpingLinearT2-v0, ...) because the
-# zoo keys hyperparameters by env id alone; YAML anchors share the common settings.
+# The zoo keys hyperparameters by env id alone, so every preset has its id (ViscoElasticRestToRestA-v0, ...), but
+# the presets of a problem share ONE block (a YAML alias): nothing is tuned on a scored preset.
 #
-# Tuning record (what was tried, with numbers): docs/tuning.md. In short: a 256x256 network, 16 envs,
-# batch 1024 and a decision every 4 env steps (ActionRepeat, free in the bound) took PPO from a
-# local optimum (VSA 0.69 of the optimum; rest-to-rest case A 13 s against an LP bound of 9.1 s)
-# to about 0.99 (VSA) and 0.95 (case A). Budgets are in decisions (env steps / 4), sized to about
-# 8-10 minutes per agent on this project's 2-core machine with two agents training at once.
+# Equal for every benchmarked algorithm (PPO, SAC, TQC; tests/test_equal_tuning.py): the env side, a decision
+# every 4 env steps (ActionRepeat 4), normalised observations, rest-to-rest's shaping on a lower estimate of the
+# time to go, the VSA's dense reward, each discounted per env step by the agent's gamma ** (1/4), so that the
+# shaping telescopes over a decision and leaves the optimal policy unchanged.
+#
+# Budgets (n_timesteps) are agent decisions (env steps / 4): `ejgym bench budgets` (40 s per algorithm and problem,
+# one torch thread, OMP_NUM_THREADS=1), 2026-12-23 17:06-17:12 UTC, this project's machine (Linux x86_64, 2 shared
+# cores, Python 3.11.7), load average 0.43 before and 2.76 after (other jobs started during it). Measured: PPO
+# decided 3225, 3314, 3118 times per second on rest-to-rest C, energy pumping cubic T4, throwing cubic T4, so
+# budgets of 480,000, 500,000, 470,000 decisions. A budget is what the algorithm decides in 150 s there (the
+# protocol's reference unit length: every algorithm about the same wall-clock on that one run), to 2 significant
+# figures. It is frozen: a unit trains for it on any machine and under any load, and its wall-clock is measured,
+# not used to stop it (docs/tuning.md, "Budgets in decisions").
+#
+# Tuning record: docs/tuning.md. A 256x256 network, 16 envs, batch 1024 and ActionRepeat 4 took PPO from a local
+# optimum (VSA 0.69 of the optimum; case A 13 s against an LP bound of 9.1 s) to about 0.99 (VSA) and 0.95 (A).
+# The per-preset tweaks of earlier rounds (energy pumping cubic T4: gae_lambda 0.99, EnergyWarmup, the
+# total-energy reward; throwing linear T4: gae_lambda 0.99; throwing cubic T4: those and DiscreteActions n=3 with
+# ent_coef 0.05) were chosen by looking at the scored episode, and SAC and TQC got none of them: they are no longer
+# used (docs/tuning.md, "Equal tuning").
 
 ViscoElasticRestToRest-v0: &rest_to_rest
   n_envs: 16
-  n_timesteps: !!float 1.5e6
+  n_timesteps: 480000  # 3224.7 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
-  # potential-based shaping on a lower estimate of the time to go (optimal policy unchanged);
-  # its discount is 0.995 per decision = 0.99875 per env step
-  env_kwargs: {shaping: time, shaping_gamma: 0.99875}
+  # shaping discount = gamma ** (1/4) = 0.995 ** 0.25 per env step
+  env_kwargs: {shaping: time, shaping_gamma: 0.9987476493904754}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   n_steps: 256
@@ -28,20 +42,17 @@ ViscoElasticRestToRest-v0: &rest_to_rest
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[256, 256])"
 
-# Three forces (DiscreteActions n=3: -1, 0, +1) instead of the continuous force: B seed 0 0.975 in a probe (the
-# optimum's final pulse, where the continuous force brakes early and settles with small forces), but the protocol's
-# units B seeds 0 and 1 0.902 and 0.902, A and C seed 0 0.812 and 0.780 (coasting at 0 at the end), against 0.912,
-# 0.892 and 0.910 with the continuous force on the same machine; so every case keeps the continuous force
-# (docs/tuning.md, "Three forces").
 ViscoElasticRestToRestA-v0: *rest_to_rest
 ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: 500000  # 3314.1 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
+  # dense reward discount = gamma ** (1/4) = 1.0 (the env's default, written out)
+  env_kwargs: {reward_gamma: 1.0}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   n_steps: 256
@@ -54,46 +65,15 @@ VSAEnergyPumping-v0: &vsa
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
-# Cubic springs at T = 4 s: both algorithms stop after one pump (1.2 rad of the optimum's 2.37) with
-# gae_lambda 0.95; 0.99 (or 1.0) lifts PPO to a second plateau, 1.47 rad (score 0.618, seeds 0 and
-# 1 alike, against 0.46-0.51); docs/tuning.md V9-V12. The third pump came with the final energy first
-# (EnergyWarmup: for the first half of the run the last step pays the energy reach, not the
-# deflection) and the reward shaped on the total energy: 0.990 (seed 0, 5 min, 584 k decisions;
-# docs/tuning.md, "The final energy first").
-VSAEnergyPumpingCubicT4-v0:
-  <<: *vsa
-  gae_lambda: 0.99
-  env_kwargs: {reward_measure: total_energy}
-  env_wrapper:
-    - envs.wrappers.EnergyWarmup: {until: 0.5}
-    - envs.wrappers.ActionRepeat: {repeat: 4}
+VSAEnergyPumpingCubicT4-v0: *vsa
 
-# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own, except:
-VSAThrowingLinearT2-v0: *vsa
-# Linear springs at T = 4 s: gae_lambda 0.99 (as energy pumping cubic T4) took PPO from 0.964 (0.95, seed 0) to
-# 0.990 / 0.992 / 0.993 (seeds 0-2), 5 min each, 0.69-0.91 M decisions (2026-12-22, docs/tuning.md); on throwing
-# cubic T4 it changed nothing (0.169, seed 0).
-VSAThrowingLinearT4-v0:
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, with the problem's own budget.
+VSAThrowingLinearT2-v0: &throwing
   <<: *vsa
-  gae_lambda: 0.99
-VSAThrowingCubicT2-v0: *vsa
-# Cubic springs at T = 4 s: one pump (0.167) with the VSA settings, and with gae_lambda 0.99 alone (0.169); the
-# final energy first and the total-energy reward (as energy pumping cubic T4) found all four pumps, 0.919 with
-# gae_lambda 0.95 and 0.947 with 0.99 (seed 0, 5 min, 0.58-0.70 M decisions; docs/tuning.md, "The final energy
-# first"). Deciding every 0.02 s (ActionRepeat 2) was worse, 0.902. With the continuous force the protocol's
-# seeds scored 0.965 / 0.868 / 0.955: each lost the last switch to stiff by a decision because PPO's Gaussian
-# mean there sat at -2.7 (std 0.37), where no sample reaches the other bound. Three forces (-1, 0, +1, a
-# categorical policy) with an entropy bonus of 0.05 keep that choice explored: 0.9863 / 0.9875 / 0.9866 in the
-# protocol (docs/tuning.md, "Throwing cubic T = 4 s: a choice the Gaussian cannot explore").
-VSAThrowingCubicT4-v0:
-  <<: *vsa
-  gae_lambda: 0.99
-  ent_coef: 0.05
-  env_kwargs: {reward_measure: total_energy}
-  env_wrapper:
-    - envs.wrappers.EnergyWarmup: {until: 0.5}
-    - envs.wrappers.DiscreteActions: {n: 3}
-    - envs.wrappers.ActionRepeat: {repeat: 4}
+  n_timesteps: 470000  # 3117.8 decisions/s x 150 s
+VSAThrowingLinearT4-v0: *throwing
+VSAThrowingCubicT2-v0: *throwing
+VSAThrowingCubicT4-v0: *throwing
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.

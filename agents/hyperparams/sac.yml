@@ -1,17 +1,31 @@
-# SAC hyperparameters in rl-baselines3-zoo's format, one block per env id (see ppo.yml).
+# SAC hyperparameters in rl-baselines3-zoo's format, one block per problem (see ppo.yml: the presets of a
+# problem share one block, and the env side is the same for every benchmarked algorithm).
 #
-# Tuning record: docs/tuning.md. SAC needs its rewards scaled (VecNormalize norm_reward: its entropy
-# bonus otherwise swamps rewards of -0.05 per step) and lr 3e-4 to be stable; action repeat 4
-# divides the cost per simulated second by four. A 256x256 network was three times slower and no
-# better on the VSA. Budgets in decisions, about 6-8 minutes per agent here.
+# Budgets (n_timesteps) are agent decisions (env steps / 4) at a fixed update ratio of one gradient step per
+# decision (gradient_steps / (train_freq * n_envs) = 1): `ejgym bench budgets` (40 s per algorithm and problem, one
+# torch thread, OMP_NUM_THREADS=1), 2026-12-23 17:06-17:12 UTC, this project's machine (Linux x86_64, 2 shared
+# cores, Python 3.11.7), load average 0.43 before and 2.76 after (other jobs started during it). Measured: SAC
+# decided 122, 95, 109 times per second on rest-to-rest C, energy pumping cubic T4, throwing cubic T4, so budgets
+# of 18,000, 14,000, 16,000 decisions. A budget is what the algorithm decides in 150 s there (the protocol's
+# reference unit length: every algorithm about the same wall-clock on that one run), to 2 significant figures. It
+# is frozen: a unit trains for it on any machine and under any load, and its wall-clock is measured, not used to
+# stop it (docs/tuning.md, "Budgets in decisions").
+#
+# Tuning record: docs/tuning.md. SAC needs its rewards scaled (VecNormalize norm_reward: its entropy bonus
+# otherwise swamps rewards of -0.05 per step) and lr 3e-4 to be stable. A 256x256 network was three times slower
+# and no better on the VSA.
 
 ViscoElasticRestToRest-v0: &rest_to_rest
-  n_timesteps: !!float 4e4
+  n_timesteps: 18000  # 122.4 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  env_kwargs: {shaping: time, shaping_gamma: 0.9975}
+  # shaping discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
+  env_kwargs: {shaping: time, shaping_gamma: 0.9974905699336811}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
+  n_envs: 1
+  train_freq: 1
+  gradient_steps: 1
   learning_starts: 1000
   gamma: 0.99
   learning_rate: !!float 3e-4
@@ -24,13 +38,16 @@ ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
-  n_timesteps: !!float 4e4
+  n_timesteps: 14000  # 95.1 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  # dense reward discounted like the agent: 0.99 per decision = 0.9975 per env step
-  env_kwargs: {reward_gamma: 0.9975}
+  # dense reward discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
+  env_kwargs: {reward_gamma: 0.9974905699336811}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
+  n_envs: 1
+  train_freq: 1
+  gradient_steps: 1
   learning_starts: 1000
   gamma: 0.99
   learning_rate: !!float 3e-4
@@ -43,11 +60,13 @@ VSAEnergyPumpingLinearT4-v0: *vsa
 VSAEnergyPumpingCubicT2-v0: *vsa
 VSAEnergyPumpingCubicT4-v0: *vsa
 
-# The throwing task of seed 001 (objective link_velocity): the VSA settings, not tuned on their own.
-VSAThrowingLinearT2-v0: *vsa
-VSAThrowingLinearT4-v0: *vsa
-VSAThrowingCubicT2-v0: *vsa
-VSAThrowingCubicT4-v0: *vsa
+# The throwing task of seed 001 (objective link_velocity): the VSA settings, with the problem's own budget.
+VSAThrowingLinearT2-v0: &throwing
+  <<: *vsa
+  n_timesteps: 16000  # 108.6 decisions/s x 150 s
+VSAThrowingLinearT4-v0: *throwing
+VSAThrowingCubicT2-v0: *throwing
+VSAThrowingCubicT4-v0: *throwing
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.
