@@ -42,9 +42,12 @@ def scores_of(preset: int, label: str, seed: int, part: str) -> list[float]:
     return [round(min(1.0, max(0.0, level + 0.001 * ((7 * i) % 41) - 0.02)), 6) for i in range(EPISODES)]
 
 
+STATES = [[0.0] * 4] * 3
+
+
 def evaluation(scores: list[float]) -> dict:
     episodes = [
-        {"seed": FIRST_TEST_SEED + i, "score": s, "success": True, "time": 4.0, "actions": [0.5, -0.5], "states": [[0.0] * 4] * 3}
+        {"seed": FIRST_TEST_SEED + i, "score": s, "success": True, "time": 4.0, "actions": [0.5, -0.5], "states": STATES}
         for i, s in enumerate(scores)
     ]
     summary = {"median": statistics.median(scores), "iqm": 0.0, "success_rate": 1.0, "count": len(scores)}
@@ -73,7 +76,7 @@ def record(folder: Path, preset: int, label: str, seed: int) -> dict:
         for k, t in enumerate((1000, 2000, 3000, 4000), start=1)
     ]
     data = {
-        "job": {"env_id": env_id, "algo": algo, "seed": seed, "env_kwargs": [], "guided": [["method", method]] if method else []},
+        "job": {"env_id": env_id, "algo": algo, "seed": seed, "env_kwargs": [], "guided": [["method", method]] * bool(method)},
         "env_id": env_id,
         "algo": algo,
         "seed": seed,
@@ -207,7 +210,7 @@ def test_the_readme_table_says_what_the_headline_is(results, tmp_path):
     from experiments.summary import END, START
 
     readme.write_text(f"# title\n\n{START}\nstale\n{END}\n")
-    status, out, err = _cli(["report", results, "--readme", readme])
+    status, _, err = _cli(["report", results, "--readme", readme])
     assert status == 0, err
     text = readme.read_text()
     assert "stale" not in text
@@ -231,7 +234,8 @@ def test_the_report_names_the_rows_and_keeps_old_records_out(results, tmp_path):
     status, _, err = _cli(["report", results, "--out", tmp_path / "report"])
     assert status == 0, err
     text = (tmp_path / "report" / "report.md").read_text()
-    assert "1 agent record (`VSAEnergyPumpingLinearT2-v0__ppo__7`): record of the old protocol (no test episodes): not scored" in text
+    old_line = "1 agent record (`VSAEnergyPumpingLinearT2-v0__ppo__7`): record of the old protocol (no test episodes)"
+    assert f"{old_line}: not scored" in text
     assert "| BC clone; RL did not improve it | no | 100 x 3 | 4 |" in text
     assert "## Sample efficiency" in text and "## Algorithms and budgets" in text
     assert "95 % CI, n = 3" not in text  # three seeds are never a 95 % CI
