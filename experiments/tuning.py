@@ -1,41 +1,47 @@
-"""Hyperparameter search with Optuna on the project's presets, at a wall-clock budget per trial (issue 13).
+"""Hyperparameter search with Optuna on the project's presets, at a budget in decisions per trial (issue 13, 26).
 
-A study tunes one algorithm on one env id. Each trial trains one agent with sampled hyperparameters
-(on top of the env's YAML block) for the same wall-clock budget, evaluates it during training on
-the validation episodes, and returns the best validation score (what the benchmark's model
-selection keeps). Trials are compared at equal wall-clock: the intermediate values that the median
-pruner compares are indexed by the share of the budget spent, not by steps, so that a fast,
-data-hungry setting and a slow, sample-efficient one are judged at the same cost.
+A study tunes one algorithm on one env id (a tuning preset). Every benchmarked algorithm gets the same
+procedure (issue 26, item 4): the same number of trials, each trained for the problem's budget in agent
+decisions (the YAML block's ``n_timesteps``, calibrated once: ``ejgym bench budgets``) at the block's update
+ratio, evaluated during training on the VALIDATION episodes (:data:`agents.episode_sets.VALIDATION_SEED`, never
+the test seeds), and scored by its best validation score (what the benchmark's model selection keeps). The
+intermediate values that the median pruner compares are indexed by the share of the decisions spent, so a
+trial is judged against the others at the same number of decisions, on any machine and under any load.
+
+The sampled hyperparameters are the algorithm's own (:mod:`agents.search_spaces`); the env side is not
+searched, except that its discount follows the sampled ``gamma`` (``gamma ** (1 / decision period)`` per env
+step, :func:`trial_overrides`), so that the shaping keeps leaving the optimal policy unchanged.
 
 The study is stored in an Optuna journal file (text, appended trial by trial): an interrupted study
 resumes where it stopped (a trial cut off mid-run is marked failed and sampled again), and the
 journal can be committed as it grows. ``ejgym tune --show`` prints its trials.
-
-The search spaces are the algorithms' own (:mod:`agents.search_spaces`, named by each entry of
-:data:`agents.algorithms.ALGORITHMS`).
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from agents.algorithms import ALGORITHMS
+from agents.episode_sets import VALIDATION_EPISODES
+from agents.hyperparams import Hyperparams, load_hyperparams
+from agents.rollout import decision_period
 from agents.train import TrainConfig, Trainer
-from experiments.benchmark import STEP_CAP  # the protocol's step cap: the wall-clock ends a trial
+from agents.training_envs import make_evaluation_env
 
 PRUNING_POINTS = 10
-"""The budget is cut into this many equal shares; a trial reports its best score so far at each."""
+"""The budget is cut into this many equal shares of its decisions; a trial reports its best score so far at each."""
+ENV_DISCOUNTS = ("shaping_gamma", "reward_gamma")
+"""The env arguments that discount per env step with the agent (a potential shaping's, a dense reward's)."""
 
 
 def search_spaces() -> dict[str, Callable[[Any], dict[str, Any]]]:
     """The algorithms with a search space (their ``search_space`` in :mod:`agents.algorithms`), by name."""
-    import importlib
-
     spaces = {}
     for name, spec in ALGORITHMS.items():
         if spec.search_space is not None:
@@ -50,28 +56,49 @@ SEARCH_SPACES = search_spaces()
 
 @dataclass(frozen=True)
 class StudySpec:
-    """One study: an algorithm on an env id, its number of trials and the budget of each."""
+    """One study: an algorithm on an env id, its number of trials and the budget of each, in decisions."""
 
     algo: str
     env_id: str
     trials: int
-    wall_clock: float
-    """Seconds of wall-clock per trial (training and validation evaluations)."""
-    eval_freq: int = 5_000
-    """Env steps between two validation evaluations."""
+    decisions: int | None = None
+    """Agent decisions per trial; ``None``: the budget of the env's YAML block (``n_timesteps``)."""
+    eval_freq: int | None = None
+    """Decisions between two validation evaluations; ``None``: one per share of the budget (``PRUNING_POINTS``)."""
     seed: int = 0
     """The seed of every trial's training (common random numbers across trials) and of the sampler."""
+    discount: str = field(init=False, default="")
+    """The env argument that follows the sampled ``gamma`` (one of :data:`ENV_DISCOUNTS`, from the block)."""
+    period: int = field(init=False, default=1)
+    """Env steps per decision of the block's wrappers."""
 
     def __post_init__(self) -> None:
-        """Refuse what cannot be tuned."""
+        """Refuse what cannot be tuned; fill the budget, the evaluation interval and the env's discount from the block."""
         if self.algo not in SEARCH_SPACES:
             raise ValueError(f"--algo must be one of {', '.join(SEARCH_SPACES)} (a search space exists), got {self.algo!r}")
         if self.trials < 1:
             raise ValueError(f"--trials must be >= 1, got {self.trials}")
-        if not 0.0 < self.wall_clock < float("inf"):
-            raise ValueError(f"--wall-clock must be a number of minutes > 0, got {self.wall_clock / 60}")
-        if self.eval_freq < 1:
-            raise ValueError(f"--eval-freq must be >= 1, got {self.eval_freq}")
+        block = load_hyperparams(self.algo, self.env_id)
+        hyperparams = Hyperparams.from_block(block)
+        decisions = hyperparams.n_timesteps if self.decisions is None else self.decisions
+        if decisions < 1:
+            raise ValueError(f"--decisions must be >= 1, got {decisions}")
+        interval = max(1, decisions // PRUNING_POINTS) if self.eval_freq is None else self.eval_freq
+        if interval < 1:
+            raise ValueError(f"--eval-freq must be >= 1, got {interval}")
+        discounts = [key for key in ENV_DISCOUNTS if key in hyperparams.env_kwargs]
+        if len(discounts) != 1:
+            raise ValueError(
+                f"the {self.algo} block of {self.env_id} must set one env-side discount ({' or '.join(ENV_DISCOUNTS)}) "
+                f"for the sampled gamma to follow, got {discounts or 'none'}"
+            )
+        env = make_evaluation_env(self.env_id, hyperparams, hyperparams.env_kwargs)
+        try:
+            period = decision_period(env)
+        finally:
+            env.close()
+        for name, value in (("decisions", decisions), ("eval_freq", interval), ("discount", discounts[0]), ("period", period)):
+            object.__setattr__(self, name, value)
 
     @property
     def name(self) -> str:
@@ -127,28 +154,40 @@ def _existing_study(path: Path, name: str | None) -> Any:
     return optuna.load_study(study_name=wanted, storage=storage)
 
 
+def trial_overrides(spec: StudySpec, sampled: dict[str, Any]) -> dict[str, Any]:
+    """The sampled hyperparameters, with the block's env kwargs whose discount follows the sampled ``gamma``.
+
+    ``gamma`` is per decision; the env discounts per env step, ``gamma ** (1 / period)`` with ``period`` env
+    steps per decision, so that the shaping (the dense reward) telescopes over a decision.
+    """
+    overrides = dict(sampled)
+    if "gamma" in overrides:
+        env_kwargs = dict(load_hyperparams(spec.algo, spec.env_id).get("env_kwargs") or {})
+        env_kwargs[spec.discount] = float(overrides["gamma"]) ** (1.0 / spec.period)
+        overrides["env_kwargs"] = env_kwargs
+    return overrides
+
+
 def objective(spec: StudySpec, runs: Path) -> Callable[[Any], float]:
-    """Train one agent with the trial's hyperparameters for the budget; its best validation score."""
+    """Train one agent with the trial's hyperparameters for the budget in decisions; its best validation score."""
     import optuna  # the optional extra "tune": imported when a study runs
 
     def run_trial(trial: Any) -> float:
-        overrides = SEARCH_SPACES[spec.algo](trial)
+        overrides = trial_overrides(spec, SEARCH_SPACES[spec.algo](trial))
         trial.set_user_attr("overrides", overrides)
         config = TrainConfig(
             algo=spec.algo,
             env_id=spec.env_id,
             seed=spec.seed,
-            timesteps=STEP_CAP,
+            timesteps=spec.decisions,
             overrides=overrides,
             out=str(runs),
             run_name=f"{spec.name}__trial{trial.number}",
             eval_freq=spec.eval_freq,
-            eval_episodes=1,
-            checkpoint_freq=0,
+            eval_episodes=VALIDATION_EPISODES,
             progress_bar=False,
-            wall_clock_budget=spec.wall_clock,
         )
-        trainer = PrunedTrainer(config, trial, spec.wall_clock)
+        trainer = PrunedTrainer(config, trial)
         try:
             trainer.run()
         except optuna.TrialPruned:
@@ -156,20 +195,19 @@ def objective(spec: StudySpec, runs: Path) -> Callable[[Any], float]:
             raise
         trial.set_user_attr("decisions", trainer.decisions)
         trial.set_user_attr("train_seconds", trainer.train_seconds())
-        trial.set_user_attr("gradient_seconds", trainer.gradient_seconds)
         return float(trainer.best_score)
 
     class PrunedTrainer(Trainer):
-        """A trainer that reports its best score at equal shares of the budget and stops when the pruner says so."""
+        """A trainer that reports its best score at equal shares of the decisions and stops when the pruner says so."""
 
-        def __init__(self, config: TrainConfig, trial: Any, budget: float) -> None:
+        def __init__(self, config: TrainConfig, trial: Any) -> None:
             super().__init__(config)
-            self.trial, self.budget, self.reported, self.decisions = trial, budget, -1, 0
+            self.trial, self.reported, self.decisions = trial, -1, 0
 
         def record_evaluation(self, model: Any, logger: Any, final: bool = False) -> None:
             super().record_evaluation(model, logger, final)
             self.decisions = int(model.num_timesteps)
-            share = min(PRUNING_POINTS - 1, int(self.train_seconds() / self.budget * PRUNING_POINTS))
+            share = min(PRUNING_POINTS - 1, self.decisions * PRUNING_POINTS // int(spec.decisions or 1))
             if final or share <= self.reported:
                 return
             self.reported = share

@@ -37,7 +37,7 @@ def folder(tmp_path, monkeypatch):
     (run / "checkpoint" / "state.json").write_text(json.dumps({"num_timesteps": 64}))
     from experiments.tuning import StudySpec, open_study
 
-    open_study(tmp_path / "journal.log", StudySpec("sac", VSA, 1, 60.0))
+    open_study(tmp_path / "journal.log", StudySpec("sac", VSA, 1, 60))
     return tmp_path
 
 
@@ -100,7 +100,7 @@ CASES = [
     ([*TRAIN, "--wall-clock", "nan", "--set", TINY], ["--wall-clock"]),
     ([*TRAIN, "--timesteps", "1e3"], ["--timesteps"]),
     (["evaluate", "--policy", "stiff", "--env", VSA, "--episodes", "1000000000000"], ["--episodes"]),
-    (["tune", "--algo", "sac", "--env", VSA, "--wall-clock", "1e308"], ["--wall-clock"]),
+    (["tune", "--algo", "sac", "--env", VSA, "--decisions", "1e308"], ["--decisions"]),
     (["tune", "--algo", "sac", "--env", VSA, "--json"], ["--json"]),
     (["bench", "rest-to-rest", "--lp-dt", "1e-320"], ["--lp-dt"]),
     (["bench", "rest-to-rest", "--lp-dt", "inf"], ["--lp-dt"]),

@@ -1,4 +1,4 @@
-"""``ejgym tune``: an Optuna search of an off-policy algorithm's hyperparameters on one preset (issue 13)."""
+"""``ejgym tune``: an Optuna search of an algorithm's hyperparameters on one preset, at a budget in decisions (issue 26)."""
 
 from __future__ import annotations
 
@@ -8,20 +8,22 @@ from pathlib import Path
 
 from agents.checks import registered_env
 from agents.problems import PROBLEMS
-from experiments.commands.arguments import SEED_MAX, folder, integer, path, real
-from experiments.commands.train import MAX_WALL_CLOCK
+from experiments.commands.arguments import SEED_MAX, folder, integer, path
 from experiments.processes import commit_file
 from experiments.tuning import SEARCH_SPACES, StudySpec, best_block, open_study, run_study, trials_table
 
 PARENT = None
 """A top-level command (:mod:`experiments.cli` finds it here)."""
 
+MAX_DECISIONS = 1_000_000_000
+"""The most decisions a trial may be given (far beyond any calibrated budget)."""
+
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) a study, or print the trials of a journal."""
     if args.show is not None:
         # --show reads a journal and runs nothing: a flag of a study would be ignored, so it is refused
-        for flag in ("algo", "env", "trials", "wall_clock", "eval_freq", "seed", "out", "runs"):
+        for flag in ("algo", "env", "trials", "decisions", "eval_freq", "seed", "out", "runs"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--show prints a journal and runs no study: it takes no --{flag.replace('_', '-')}")
         if args.commit:
@@ -44,13 +46,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("tune needs --algo and --env (or --show JOURNAL)")
     if args.json:
         raise ValueError("--json prints the trials of --show JOURNAL; a study prints its best block")
-    defaults = {"trials": 12, "wall_clock": 3.0, "eval_freq": 5_000, "seed": 0, "out": "results/tuning"}
+    defaults = {"trials": 12, "seed": 0, "out": "results/tuning"}
     defaults["runs"] = "runs/tuning"
     for key, value in defaults.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
     registered_env(args.env, "--env")
-    spec = StudySpec(args.algo, args.env, args.trials, args.wall_clock * 60.0, args.eval_freq, args.seed)
+    spec = StudySpec(args.algo, args.env, args.trials, args.decisions, args.eval_freq, args.seed)
 
     def commit(journal: Path, line: str) -> None:
         # two studies may run in one checkout: a busy index is retried, a failed commit only reported
@@ -66,11 +68,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym tune``."""
     parser = subparsers.add_parser(
         "tune",
-        help="search an off-policy algorithm's hyperparameters with Optuna, at a wall-clock budget per trial",
+        help="search an algorithm's hyperparameters with Optuna, every trial at the problem's budget in decisions",
         description=(
             "Tune one algorithm on one env id with Optuna (TPE sampler, median pruner at equal shares of the "
-            "wall-clock budget). Each trial trains an agent with sampled hyperparameters on top of the YAML block "
-            "for --wall-clock minutes and scores its best validation episode against the optimum. The study is "
+            "decisions). Each trial trains an agent with sampled hyperparameters on top of the YAML block for "
+            "--decisions agent decisions (default the block's budget, n_timesteps) at the block's number of envs and "
+            "update ratio, with the env's discount following the sampled gamma, and scores its best evaluation on the "
+            "validation episodes (never the test episodes) against the optimum. The study is "
             "kept in an Optuna journal (--out/<algo>__<env>.log): rerun the same command to resume it. The record "
             "of the searches so far is docs/tuning.md."
         ),
@@ -81,12 +85,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--trials", type=integer(1, 100_000), help="finished trials (complete or pruned) to reach (default 12)"
     )
     parser.add_argument(
-        "--wall-clock",
-        type=real(0.0, MAX_WALL_CLOCK, low_open=True),
-        metavar="MINUTES",
-        help="budget per trial (default 3)",
+        "--decisions",
+        type=integer(1, MAX_DECISIONS),
+        help="agent decisions per trial (default: the YAML block's budget, n_timesteps)",
     )
-    parser.add_argument("--eval-freq", type=integer(1), help="env steps between validation evaluations (default 5000)")
+    parser.add_argument(
+        "--eval-freq",
+        type=integer(1, MAX_DECISIONS),
+        help="decisions between validation evaluations (default: a tenth of the budget, one per pruning point)",
+    )
     parser.add_argument("--seed", type=integer(0, SEED_MAX), help="seed of every trial's training and of the sampler")
     parser.add_argument("--out", type=folder, help="folder of the journals (default results/tuning)")
     parser.add_argument("--runs", type=folder, help="folder of the trials' runs (default runs/tuning)")
