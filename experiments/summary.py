@@ -27,7 +27,7 @@ def results_summary(results: dict[str, Any]) -> dict[str, Any]:
     ``{"presets": {env id: {name: entry}}, "problems": {problem: aggregates}, "not_scored": {...}}``.
     Reference and baseline policies (``kind`` ``"reference"``/``"baseline"``) keep their recorded
     summary (``median``, ``iqm``, ``ci95``, ``success_rate``). Each agent or guided row (keyed by its
-    label, e.g. ``"ppo"``, ``"ppo+bc"``) is :func:`experiments.measured.measured_row`: ``test_episodes``,
+    label, ``"<algo>"`` or ``"<algo>+<guided method>"``) is :func:`experiments.measured.measured_row`: ``test_episodes``,
     ``seeds``, ``per_seed``, ``selected`` and ``final`` (``median``, ``iqm``, ``ci95`` with its label and
     n), ``budget_decisions``, ``update_ratio``, ``checkpoints_compared``, ``shipped``, ``nominal``,
     ``pure_rl``, and for guided rows ``clone`` and ``selected_is_clone``. The aggregates are
