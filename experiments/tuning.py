@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.algorithms import ALGORITHMS
+from agents.checks import env_parameters
 from agents.episode_sets import VALIDATION_EPISODES
 from agents.hyperparams import Hyperparams, load_hyperparams
 from agents.rollout import decision_period
@@ -68,7 +69,7 @@ class StudySpec:
     seed: int = 0
     """The seed of every trial's training (common random numbers across trials) and of the sampler."""
     discount: str = field(init=False, default="")
-    """The env argument that follows the sampled ``gamma`` (one of :data:`ENV_DISCOUNTS`, from the block)."""
+    """The env argument that follows the sampled ``gamma`` (the one of :data:`ENV_DISCOUNTS` the env takes)."""
     period: int = field(init=False, default=1)
     """Env steps per decision of the block's wrappers."""
 
@@ -86,11 +87,11 @@ class StudySpec:
         interval = max(1, decisions // PRUNING_POINTS) if self.eval_freq is None else self.eval_freq
         if interval < 1:
             raise ValueError(f"--eval-freq must be >= 1, got {interval}")
-        discounts = [key for key in ENV_DISCOUNTS if key in hyperparams.env_kwargs]
+        discounts = [key for key in ENV_DISCOUNTS if key in (env_parameters(self.env_id) or ())]
         if len(discounts) != 1:
             raise ValueError(
-                f"the {self.algo} block of {self.env_id} must set one env-side discount ({' or '.join(ENV_DISCOUNTS)}) "
-                f"for the sampled gamma to follow, got {discounts or 'none'}"
+                f"{self.env_id} must take one env-side discount ({' or '.join(ENV_DISCOUNTS)}) for the sampled gamma "
+                f"to follow, it takes {discounts or 'none'}"
             )
         env = make_evaluation_env(self.env_id, hyperparams, hyperparams.env_kwargs)
         try:

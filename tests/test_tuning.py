@@ -63,7 +63,13 @@ def test_pruning_points_are_equal_shares_of_the_decisions_and_the_env_discount_f
 
 
 @pytest.mark.parametrize(
-    "algo, env_id, key", [("tqc", REST, "shaping_gamma"), ("ppo", REST, "shaping_gamma"), ("sac", ENV, "reward_gamma")]
+    "algo, env_id, key",
+    [
+        ("tqc", REST, "shaping_gamma"),
+        ("ppo", REST, "shaping_gamma"),
+        ("sac", ENV, "reward_gamma"),
+        ("ppo", ENV, "reward_gamma"),
+    ],
 )
 def test_a_trial_keeps_the_blocks_env_side_and_moves_only_its_discount(algo, env_id, key):
     import optuna
@@ -78,7 +84,7 @@ def test_a_trial_keeps_the_blocks_env_side_and_moves_only_its_discount(algo, env
     for _ in range(6):
         trial = study.ask()
         overrides = trial_overrides(spec, SEARCH_SPACES[algo](trial))
-        expected = {**block["env_kwargs"], key: trial.params["gamma"] ** 0.25}
+        expected = {**(block.get("env_kwargs") or {}), key: trial.params["gamma"] ** 0.25}
         assert set(overrides["env_kwargs"]) == set(expected)
         for name, value in expected.items():
             assert overrides["env_kwargs"][name] == (pytest.approx(value, abs=1e-12) if name == key else value)

@@ -51,8 +51,7 @@ VSAEnergyPumping-v0: &vsa
   n_timesteps: 500000  # 3314.1 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
-  # dense reward discount = gamma ** (1/4) = 1.0 (the env's default, written out)
-  env_kwargs: {reward_gamma: 1.0}
+  # dense reward discount = gamma ** (1/4) = 1, the env's default reward_gamma
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   n_steps: 256
