@@ -348,6 +348,18 @@ def row_kind_lines(labels: set[str]) -> list[str]:
     return ["", *lines] if lines else []
 
 
+def _preamble(results: dict[str, Any], grouped: dict[str, list[str]], name: str, out: Path) -> list[str]:
+    """The title, the invocations that made the results, and the score of each problem."""
+    meta = results["meta"]
+    lines = [f"# elastic-joint-gym benchmark: `{meta.get('protocol', name)}` protocol", ""]
+    invocations = invocations_of(meta)
+    lines += invocation_lines(invocations)
+    if invocations:
+        lines += [f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`", ""]
+    lines += ["Scores (1.0 = optimal):", ""]
+    return lines + [f"- {PROBLEMS[problem].score_definition}" for problem in grouped if problem in PROBLEMS]
+
+
 def build_report(results_folder: str | Path, out: str | Path) -> Path:
     """Write ``report.md`` and ``figures/*.png`` under ``out`` from the result files; returns the report path."""
     everything = load_results(results_folder)
@@ -362,14 +374,7 @@ def build_report(results_folder: str | Path, out: str | Path) -> Path:
     unknown = sorted(set(grouped) - set(SECTIONS))
     if unknown:
         raise ValueError(f"{results['folder']}: result files of problems without a report section: {', '.join(unknown)}")
-    meta = results["meta"]
-    lines = [f"# elastic-joint-gym benchmark: `{meta.get('protocol', Path(results_folder).name)}` protocol", ""]
-    invocations = invocations_of(meta)
-    lines += invocation_lines(invocations)
-    if invocations:
-        lines += [f"- rebuild this report from the result files: `ejgym report {results['folder']} --out {out}`", ""]
-    lines += ["Scores (1.0 = optimal):", ""]
-    lines += [f"- {PROBLEMS[name].score_definition}" for name in grouped if name in PROBLEMS]
+    lines = _preamble(results, grouped, Path(results_folder).name, out)
     lines += [
         "",
         "Agents are scored on their unit's test episodes (seeds disjoint from the validation episodes that chose the",
