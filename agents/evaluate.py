@@ -64,12 +64,14 @@ def evaluate_named_policy(
     episodes: int = 1,
     seed: int = 0,
     record_trajectory: bool = False,
+    reset_options: dict[str, Any] | None = None,
 ) -> Evaluation:
-    """Evaluate a reference or baseline policy (see :mod:`agents.reference`)."""
+    """Evaluate a reference or baseline policy (see :mod:`agents.reference`); ``reset_options`` go to every reset."""
     env_kwargs = dict(env_kwargs or {})
     env = check_env(env_id, env_kwargs)
     policy = make_policy(name, env)
-    records = run_episodes(policy, env, episodes, seed=seed, record_actions=record_trajectory, record_states=record_trajectory)
+    trajectory = {"record_actions": record_trajectory, "record_states": record_trajectory}
+    records = run_episodes(policy, env, episodes, seed=seed, reset_options=reset_options, **trajectory)
     scored, summary = _scored(records)
     return Evaluation(name, env_id, env_kwargs, scored, summary)
 
@@ -123,6 +125,7 @@ def evaluate_model(
     env_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     record_trajectory: bool = False,
+    reset_options: dict[str, Any] | None = None,
 ) -> Evaluation:
     """Evaluate a saved agent (deterministic actions) on its training env, or on ``env_id``/``env_kwargs``.
 
@@ -132,7 +135,7 @@ def evaluate_model(
     recorded wrappers (registry names) go around it, and the episodes are run and scored alike.
     """
     if Path(model_path).is_dir():
-        return evaluate_shipped(model_path, episodes, seed, env_id, env_kwargs, record_trajectory)
+        return evaluate_shipped(model_path, episodes, seed, env_id, env_kwargs, record_trajectory, reset_options)
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     run = load_run(model_path)
@@ -148,7 +151,7 @@ def evaluate_model(
         normalize = normalizer.normalize_obs
     algo, train_seed = record["config"]["algo"], record["config"]["seed"]
     agent = (run["model"], normalize, algo, train_seed)
-    return _evaluate_agent(agent, model_path, env, env_id, kwargs, episodes, seed, record_trajectory)
+    return _evaluate_agent(agent, model_path, env, env_id, kwargs, episodes, seed, record_trajectory, reset_options)
 
 
 def load_shipped(folder: str | Path) -> ShippedPolicy:
@@ -172,6 +175,7 @@ def evaluate_shipped(
     env_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     record_trajectory: bool = False,
+    reset_options: dict[str, Any] | None = None,
 ) -> Evaluation:
     """Evaluate a shipped agent (:mod:`agents.shipping`) as :func:`evaluate_model` does a ``.zip`` model.
 
@@ -190,7 +194,7 @@ def evaluate_shipped(
     if isinstance(train_seed, bool) or not isinstance(train_seed, int):
         train_seed = None  # free-form metadata: echoed only when it is a seed
     agent = (policy, None, policy.algorithm, train_seed)
-    return _evaluate_agent(agent, folder, env, env_id, kwargs, episodes, seed, record_trajectory)
+    return _evaluate_agent(agent, folder, env, env_id, kwargs, episodes, seed, record_trajectory, reset_options)
 
 
 def _agent_env(
@@ -213,6 +217,7 @@ def _evaluate_agent(
     episodes: int,
     seed: int,
     record_trajectory: bool,
+    reset_options: dict[str, Any] | None = None,
 ) -> Evaluation:
     """Run and score the episodes of ``agent`` (policy, observation normaliser or None, algo, training seed)."""
     policy, normalize, algo, train_seed = agent
@@ -224,6 +229,7 @@ def _evaluate_agent(
         normalize_observation=normalize,
         record_actions=record_trajectory,
         record_states=record_trajectory,
+        reset_options=reset_options,
     )
     scored, summary = _scored(records)
     extra = {"model": str(model_path), "algo": algo, "train_seed": train_seed}

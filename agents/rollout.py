@@ -24,19 +24,21 @@ def run_episodes(
     deterministic: bool = True,
     record_actions: bool = False,
     record_states: bool = False,
+    reset_options: dict[str, Any] | None = None,
 ) -> list[EpisodeRecord]:
     """Run ``episodes`` episodes of ``policy`` in ``env`` (reset with seeds ``seed, seed+1, ...``).
 
     ``policy.predict`` receives the observation (normalised by ``normalize_observation`` if given,
     e.g. ``VecNormalize.normalize_obs``), the recurrent ``state`` it returned last and the
-    ``episode_start`` flag, as in ``evaluate_policy``.
+    ``episode_start`` flag, as in ``evaluate_policy``. ``reset_options`` go to every reset (e.g.
+    ``{"start": "nominal"}``: a preset's paper start).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
     problem = problem_of(env)
     records = []
     for episode in range(episodes):
-        observation, reset_info = env.reset(seed=seed + episode)
+        observation, reset_info = env.reset(seed=seed + episode, options=reset_options)
         spec = problem.episode(env)
         state, start = None, np.ones(1, dtype=bool)
         total, steps, actions = 0.0, 0, []

@@ -57,7 +57,7 @@ from agents.checks import (
     check_model_kwargs,
     check_out_folder,
 )
-from agents.episode_sets import VALIDATION_SEED
+from agents.episode_sets import TEST_SEED, VALIDATION_SEED
 from agents.evaluate import Scorer, validation_summary
 from agents.guided import GuidedContext, guided_method
 from agents.locks import FolderLock
@@ -132,6 +132,8 @@ class Trainer:
         self.best_score = -np.inf
         self.train_seconds_before = 0.0  # wall-clock of the earlier parts of a resumed run
         self._segment_started = time.time()
+        self.cpu_seconds_before = 0.0
+        self._segment_cpu = time.process_time()
         self.stopped_by = "timesteps"
         self.gradient_seconds = 0.0  # of the wall-clock, spent in the algorithm's train() (gradient updates)
         self.guided = self._guided_method()
@@ -169,6 +171,10 @@ class Trainer:
     def train_seconds(self) -> float:
         """Wall-clock time of the run so far, over all its resumed parts."""
         return self.train_seconds_before + (time.time() - self._segment_started)
+
+    def cpu_seconds(self) -> float:
+        """CPU time of this process's run so far (all threads), over all its resumed parts: measured, never a budget."""
+        return self.cpu_seconds_before + (time.process_time() - self._segment_cpu)
 
     def _stopped_by_wall_clock(self) -> None:
         self.stopped_by = "wall_clock"
@@ -217,6 +223,7 @@ class Trainer:
                 "best_score": self.best_score,
                 "gradient_seconds": self.gradient_seconds,
                 "train_seconds": self.train_seconds(),
+                "cpu_seconds": self.cpu_seconds(),
             }
 
         save_model_checkpoint(self.checkpoint_dir, model, state)
@@ -231,14 +238,21 @@ class Trainer:
         if normalize is None:
             normalizer = model.get_vec_normalize_env()
             normalize = normalizer.normalize_obs if normalizer is not None else None
-        seed = VALIDATION_SEED + self.config.seed
-        records = run_episodes(model, env, self.config.eval_episodes, seed=seed, normalize_observation=normalize)
+        records = run_episodes(model, env, self.config.eval_episodes, seed=VALIDATION_SEED, normalize_observation=normalize)
         entry: dict[str, Any] = {
             "timesteps": int(model.num_timesteps),
             "wall_time": time.time(),
             "train_seconds": self.train_seconds(),
+            "cpu_seconds": self.cpu_seconds(),
         }
         entry.update(validation_summary(records, self.scorer))
+        entry["validation_scores"] = [float(s["score"]) for s in self.scorer(records)]
+        if self.config.curve_test_episodes:
+            # The first test episodes, for the learning curve on test episodes: recorded, never compared.
+            tests = run_episodes(model, env, self.config.curve_test_episodes, seed=TEST_SEED, normalize_observation=normalize)
+            scores = [float(s["score"]) for s in self.scorer(tests)]
+            entry["test"] = {"median": float(np.median(scores)), "mean": float(np.mean(scores)), "scores": scores}
+        env.close()
         return entry
 
     def record_evaluation(self, model: Any, logger: Any, final: bool = False) -> None:
@@ -267,6 +281,7 @@ class Trainer:
         """Train (or continue) to the budget; returns the run folder."""
         config = self.config
         self._segment_started = time.time()  # the run's clock: model set-up and a guided pretraining count
+        self._segment_cpu = time.process_time()
         _require_training_extras(config.progress_bar)
         torch.set_num_threads(config.torch_threads)
         set_random_seed(config.seed)
@@ -307,6 +322,7 @@ class Trainer:
         self.best_score = state["best_score"]
         self.gradient_seconds = float(state.get("gradient_seconds", 0.0))
         self.train_seconds_before = recorded_train_seconds(self.run_dir, state)
+        self.cpu_seconds_before = float(state.get("cpu_seconds", 0.0))
         return model, vec_env
 
     def _start(self, algorithm: type, vec_env: Any) -> tuple[Any, Any]:
@@ -337,6 +353,8 @@ class Trainer:
         atomic_write_text(self.run_dir / "guided.json", json.dumps(report, indent=2, default=float))
         if self.guided.pretrains:  # the pretrained policy's score starts the learning curve (and may be the best)
             self.record_evaluation(model, quiet_logger())
+            self.evaluations[-1]["clone"] = True
+            self._save_model(model, "clone")  # scored on the test episodes beside the selected and final models
         self.save_checkpoint(model)  # an interruption from here on keeps the pretrained policy
 
     def _learn(self, model: Any, vec_env: Any, resume: bool) -> None:
@@ -390,10 +408,14 @@ class Trainer:
     def _save_final(self, model: Any) -> None:
         """The last checkpoint, ``final_model.zip`` and ``final_vecnormalize.pkl``."""
         self.save_checkpoint(model)
-        atomic_save(self.run_dir / "final_model.zip", model.save)
+        self._save_model(model, "final")
+
+    def _save_model(self, model: Any, name: str) -> None:
+        """``<name>_model.zip`` and, with a normaliser, ``<name>_vecnormalize.pkl`` in the run folder."""
+        atomic_save(self.run_dir / f"{name}_model.zip", model.save)
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:
-            atomic_save(self.run_dir / "final_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
+            atomic_save(self.run_dir / f"{name}_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
 
     def search_best_model(self, algorithm: type) -> dict[str, Any]:
         """The output-layer search on the best model, in what is left of the budget; a better model replaces it.
@@ -406,7 +428,7 @@ class Trainer:
             self.run_dir, algorithm, config.device, lambda: gym.make(config.env_id, **self.env_kwargs)
         )
         env = make_evaluation_env(config.env_id, self.hyperparams, self.env_kwargs)
-        score = validation_scorer(env, config.eval_episodes, VALIDATION_SEED + config.seed, normalize, self.scorer)
+        score = validation_scorer(env, config.eval_episodes, VALIDATION_SEED, normalize, self.scorer)
         seconds = max(0.0, float(config.wall_clock_budget or 0.0) - self.train_seconds())
         rng = np.random.default_rng(config.seed)
         report = search_output_layer(model, score, seconds, dict(config.search or {}), rng)
@@ -425,6 +447,7 @@ class Trainer:
         summary = {
             "timesteps": int(model.num_timesteps),
             "train_seconds": self.train_seconds(),
+            "cpu_seconds": self.cpu_seconds(),
             "stopped_by": self.stopped_by,
             "gradient_seconds": self.gradient_seconds,
             "wall_clock_budget": self.config.wall_clock_budget,

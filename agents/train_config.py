@@ -42,7 +42,11 @@ class TrainConfig:
     eval_freq: int = 20_000
     """Evaluate every this many environment steps (0: never during training)."""
     eval_episodes: int = 3
-    """Deterministic episodes per evaluation."""
+    """Deterministic validation episodes per evaluation (seeds ``VALIDATION_SEED + i``, :mod:`agents.episode_sets`):
+    the ones that choose the selected model (``best_model.zip``)."""
+    curve_test_episodes: int = 0
+    """Also score each evaluation's policy on the first this many test episodes (``TEST_SEED + i``), for the
+    learning curve on test episodes; never used to choose anything (0: not scored)."""
     checkpoint_freq: int = 50_000
     """Rewrite the latest checkpoint every this many environment steps."""
     torch_threads: int = 1
@@ -81,6 +85,8 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.eval_episodes < 1:
             raise ValueError(f"eval_episodes must be >= 1, got {self.eval_episodes!r}")
+        if self.curve_test_episodes < 0:
+            raise ValueError(f"curve_test_episodes must be >= 0, got {self.curve_test_episodes!r}")
         if self.timesteps is not None and self.timesteps < 1:
             raise ValueError(f"timesteps must be >= 1, got {self.timesteps!r}")
         if self.torch_threads < 1:

@@ -13,9 +13,13 @@ from agents.checkpoint import load_part
 from agents.shipping.files import canonical_wrappers
 from agents.shipping.writing import export
 
-CHECKPOINTS: dict[str, str] = {"selected": "best_model.zip", "final": "final_model.zip"}
+CHECKPOINTS: dict[str, str] = {"selected": "best_model.zip", "final": "final_model.zip", "clone": "clone_model.zip"}
 """The models of a run folder that :func:`export_run` ships, by the name of the sub-folder they go to."""
-_NORMALIZERS = {"best_model.zip": "best_vecnormalize.pkl", "final_model.zip": "final_vecnormalize.pkl"}
+_NORMALIZERS = {
+    "best_model.zip": "best_vecnormalize.pkl",
+    "final_model.zip": "final_vecnormalize.pkl",
+    "clone_model.zip": "clone_vecnormalize.pkl",
+}
 
 
 def export_run(run_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
@@ -32,7 +36,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
         A folder written by ``ejgym train`` (``config.json``, ``best_model.zip`` with
         ``best_vecnormalize.pkl``, ``final_model.zip`` with ``final_vecnormalize.pkl``).
     out_dir
-        Receives ``selected/`` and ``final/``, each a shipped policy (:func:`export`).
+        Receives ``selected/`` and ``final/`` (and ``clone/`` for a guided run that saved its pretrained policy,
+        ``clone_model.zip``), each a shipped policy (:func:`export`).
 
     Returns
     -------
@@ -45,8 +50,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
     config = record["config"]
     spec = algorithm_spec(config["algo"])
     present = {name: run_dir / file for name, file in CHECKPOINTS.items() if (run_dir / file).exists()}
-    if not present:
-        raise ValueError(f"run_dir: {run_dir} has neither {' nor '.join(CHECKPOINTS.values())}")
+    if not {"selected", "final"} & set(present):
+        raise ValueError(f"run_dir: {run_dir} has neither {CHECKPOINTS['selected']} nor {CHECKPOINTS['final']}")
     shipped: dict[str, Path] = {}
     for checkpoint, model_path in present.items():
         model, normalizer = _load_checkpoint(spec, model_path, run_dir / _NORMALIZERS[model_path.name])
