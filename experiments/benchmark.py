@@ -29,17 +29,62 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from agents.algorithms import ALGORITHMS
-from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED
-from agents.problems import PROBLEMS
+from agents.algorithms import ALGORITHMS, eval_freq, quick_budget
+from agents.episode_sets import (
+    CURVE_TEST_EPISODES,
+    HELD_OUT_EPISODES,
+    HELD_OUT_SEED,
+    TEST_EPISODES,
+    TEST_SEED,
+    TRAINING_SEED_LIMIT,
+    VALIDATION_EPISODES,
+)
+from agents.problems import PROBLEMS, problem_of_id
 from agents.search import SEARCH_ALGORITHM, check_search
-from experiments.protocol_schema import HELD_OUT, PROTOCOLS_FILE, all_presets, protocol_names, read_protocols
+from experiments.protocol_schema import HELD_OUT, PROTOCOLS_FILE, ROWS, all_presets, protocol_names, read_protocols
 
 ALL_PRESETS = all_presets()
 """Every registered problem's presets, in the registry's order."""
 
 STEP_CAP = 50_000_000
 """The step cap of a wall-clock-budgeted agent: far beyond what minutes reach, so that the clock ends the run."""
+
+QUICK_EVALUATIONS = 10
+"""Validation evaluations of a quick-job agent (every ``budget // 10`` decisions, and at the end)."""
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What a protocol's agents train for: decisions (of their YAML block, or the quick job's), or legacy wall-clock.
+
+    ``"yaml"``: each agent's ``n_timesteps`` (agent decisions) of its YAML block, the budget calibrated once
+    on a stated reference run (``agents/hyperparams/*.yml``, ``ejgym bench budgets``); ``"quick"``: the quick
+    job's budget of each algorithm on each problem (:func:`agents.algorithms.quick_budget`), calibrated the same
+    way; ``"wall_clock"``: ``seconds`` of wall-clock per agent with a step cap far beyond (the old protocols:
+    what a unit learns then depends on the machine and its load).
+    """
+
+    kind: str = "yaml"
+    seconds: float | None = None
+    validation_episodes: int = VALIDATION_EPISODES
+    test_episodes: int = TEST_EPISODES
+
+    def decisions(self, env_id: str, algo: str, env_kwargs: dict[str, Any] | None = None) -> int | None:
+        """The agent's budget in decisions (``None``: the YAML block's, resolved by the trainer)."""
+        if self.kind == "wall_clock":
+            return STEP_CAP
+        if self.kind == "quick":
+            return quick_budget(algo, problem_of_id(env_id, dict(env_kwargs or {})).name)
+        return None
+
+    def eval_freq(self, env_id: str, algo: str, env_kwargs: dict[str, Any] | None = None) -> int:
+        """Decisions between validation evaluations: 10-12 per unit (:func:`agents.algorithms.eval_freq`)."""
+        if self.kind == "wall_clock":
+            return ALGORITHMS[algo].eval_freq
+        problem = problem_of_id(env_id, dict(env_kwargs or {})).name
+        if self.kind == "quick":
+            return max(1, quick_budget(algo, problem) // QUICK_EVALUATIONS)
+        return eval_freq(algo, problem)
 
 
 @dataclass(frozen=True)
@@ -58,10 +103,12 @@ class TrainingJob:
     """Hyperparameters replacing those of the YAML block, as ``(key, value)`` pairs."""
     env_kwargs: tuple[tuple[str, Any], ...] = ()
     """Env keyword arguments on top of the YAML block's (e.g. a disturbance to train under)."""
-    test_episodes: int = 1
-    """Episodes the best model is scored on after training (one suffices for a fixed preset: it is deterministic)."""
-    test_seed: int = 0
-    """Seed of the first of them: :data:`agents.evaluate.HELD_OUT_SEED` for a randomised family's held-out set."""
+    test_episodes: int = TEST_EPISODES
+    """Test episodes the selected and the final model are each scored on after training."""
+    test_seed: int = TEST_SEED
+    """Seed of the first of them (:mod:`agents.episode_sets`: never a validation or training seed)."""
+    curve_test_episodes: int = CURVE_TEST_EPISODES
+    """The first test episodes, also scored at every validation evaluation (the learning curve on test episodes)."""
     tag: str = ""
     """Appended to the name when the same (env, algo, seed) is trained twice in one protocol (``'disturbed'``)."""
     wall_clock_budget: float | None = None
@@ -121,8 +168,13 @@ class Protocol:
     """Policies scored on the tracks' episode sets, after the training."""
     errata: tuple[str, ...] | None = None
     """The problems whose errata the protocol computes (``None``: every problem with a preset in ``presets``)."""
-    wall_clock: float | None = None
-    """Seconds of wall-clock per agent, the same for every algorithm (``None``: each agent's step budget)."""
+    budget: Budget = Budget()
+    """What every agent of the protocol trains for (decisions, or the old wall-clock)."""
+
+    @property
+    def wall_clock(self) -> float | None:
+        """Seconds of wall-clock per agent of a wall-clock protocol (``None``: budgets in decisions)."""
+        return self.budget.seconds if self.budget.kind == "wall_clock" else None
 
     @property
     def errata_problems(self) -> tuple[str, ...]:
@@ -135,9 +187,9 @@ class Protocol:
 def load_protocol(name: str, path: Path = PROTOCOLS_FILE) -> Protocol:
     """The protocol ``name`` of the data file ``path``, checked against its schema and expanded into jobs."""
     spec = read_protocols(path)[name]
-    wall_clock = None if spec["wall_clock"] is None else float(spec["wall_clock"])
-    training = tuple(job for row in spec["training"] for job in row_jobs(row, wall_clock))
-    track_training, evaluations = track_jobs(spec["tracks"], wall_clock) if "tracks" in spec else ((), ())
+    budget = protocol_budget(spec)
+    training = tuple(job for row in spec["training"] for job in row_jobs(row, budget))
+    track_training, evaluations = track_jobs(spec["tracks"], budget, training) if "tracks" in spec else ((), ())
     given: dict[str, Any] = {key: tuple(spec[key]) for key in ("curves", "errata") if key in spec}
     if spec.get("presets", "all") != "all":
         given["presets"] = tuple(spec["presets"])
@@ -146,9 +198,17 @@ def load_protocol(name: str, path: Path = PROTOCOLS_FILE) -> Protocol:
         training + track_training,
         curve_points=spec["curve_points"],
         evaluations=evaluations,
-        wall_clock=wall_clock,
+        budget=budget,
         **given,
     )
+
+
+def protocol_budget(spec: dict[str, Any]) -> Budget:
+    """The :class:`Budget` of a checked protocol: ``wall_clock`` seconds (the old protocols) or ``budget``."""
+    episodes = {key: int(spec[key]) for key in ("validation_episodes", "test_episodes") if key in spec}
+    if spec.get("wall_clock") is not None:
+        return Budget("wall_clock", float(spec["wall_clock"]), **episodes)
+    return Budget(str(spec.get("budget", "yaml")), **episodes)
 
 
 PROTOCOLS: dict[str, Callable[[], Protocol]] = {name: partial(load_protocol, name) for name in protocol_names()}
@@ -165,11 +225,23 @@ def full_protocol() -> Protocol:
     return load_protocol("full")
 
 
-def budgeted(env_id: str, algo: str, seed: int, wall_clock: float | None, **fields: Any) -> TrainingJob:
-    """An agent with a wall-clock budget (``None``: the step budget of its YAML block)."""
-    spec = ALGORITHMS[algo]
-    timesteps = STEP_CAP if wall_clock is not None else None
-    return TrainingJob(env_id, algo, seed, timesteps, spec.eval_freq, wall_clock_budget=wall_clock, **fields)
+def budgeted(env_id: str, algo: str, seed: int, budget: Budget, **fields: Any) -> TrainingJob:
+    """An agent trained for ``budget``, validated on its validation episodes and scored on its test episodes."""
+    if not 0 <= seed < TRAINING_SEED_LIMIT // 1000:
+        limit = TRAINING_SEED_LIMIT // 1000
+        raise ValueError(f"seeds must lie in [0, {limit}) (their envs' seeds stay below the validation seeds), got {seed!r}")
+    kwargs = dict(fields.get("env_kwargs", ()))
+    job = TrainingJob(
+        env_id,
+        algo,
+        seed,
+        budget.decisions(env_id, algo, kwargs),
+        budget.eval_freq(env_id, algo, kwargs),
+        eval_episodes=budget.validation_episodes,
+        test_episodes=budget.test_episodes,
+        wall_clock_budget=budget.seconds if budget.kind == "wall_clock" else None,
+    )
+    return replace(job, **fields)
 
 
 def algorithms(selector: list[str] | dict[str, list[str]]) -> tuple[str, ...]:
@@ -188,43 +260,46 @@ def presets(selector: str | list[str]) -> tuple[str, ...]:
     return tuple(selector)
 
 
-def row_jobs(row: dict[str, Any], wall_clock: float | None) -> tuple[TrainingJob, ...]:
+def row_jobs(row: dict[str, Any], budget: Budget) -> tuple[TrainingJob, ...]:
     """The agents of one training row of a protocol (in the order presets, then algorithms, then seeds)."""
     seeds = tuple(row["seeds"])
     if row["kind"] == "searched":
-        return search_jobs(wall_clock, seeds)
+        return search_jobs(budget, seeds)
     if row["kind"] == "guided":
-        return guided_jobs(wall_clock, seeds)
+        return guided_jobs(budget, seeds)
     overrides = tuple(row.get("overrides", {}).items())
     steps = {key: row[key] for key in ("timesteps", "eval_freq") if key in row}
     return tuple(
-        replace(budgeted(env_id, algo, seed, wall_clock, overrides=overrides), **steps)
+        replace(budgeted(env_id, algo, seed, budget, overrides=overrides), **steps)
         for env_id in presets(row["presets"])
         for algo in algorithms(row["algorithms"])
         for seed in seeds
     )
 
 
-def track_jobs(tracks: dict[str, Any], wall_clock: float | None) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
+def track_jobs(
+    tracks: dict[str, Any], budget: Budget, rows: tuple[TrainingJob, ...] = ()
+) -> tuple[tuple[TrainingJob, ...], tuple[EvaluationJob, ...]]:
     """The generalisation and robustness tracks of every problem (issue 11), as a protocol's ``tracks`` give them.
 
     Generalisation: each randomised family of a problem, its reference policies on its held-out set and,
-    with ``training``, agents trained on the family (the best model chosen on validation episodes), with
+    with ``training``, agents trained on the family (the selected model chosen on validation episodes), with
     their worst held-out episodes replayed. Robustness: each problem's quick presets under its default
-    disturbance: the open-loop and the feedback optimum, the ``agents`` trained without the disturbance and,
-    with ``training``, agents trained under it. ``wall_clock``: the agents' budget (``None``: their YAML steps).
+    disturbance: the open-loop and the feedback optimum, the ``agents`` trained without the disturbance
+    (``rows``: every agent of the protocol's training ``rows`` on those presets, pure RL and guided) and,
+    with ``training``, agents trained under it.
     """
     training: list[TrainingJob] = []
     evaluations: list[EvaluationJob] = []
     for problem in PROBLEMS.values():
-        _generalisation(problem, tracks["generalisation"], wall_clock, training, evaluations)
+        _generalisation(problem, tracks["generalisation"], budget, training, evaluations)
         if problem.disturbance:
-            _robustness(problem, tracks["robustness"], wall_clock, training, evaluations)
+            _robustness(problem, tracks["robustness"], budget, rows, training, evaluations)
     return tuple(training), tuple(evaluations)
 
 
 def _generalisation(
-    problem: Any, spec: dict[str, Any], wall_clock: float | None, training: list[TrainingJob], evaluations: list[EvaluationJob]
+    problem: Any, spec: dict[str, Any], budget: Budget, training: list[TrainingJob], evaluations: list[EvaluationJob]
 ) -> None:
     """One problem's generalisation track, appended to ``training`` and ``evaluations``."""
     held_out = HELD_OUT_EPISODES if spec["episodes"] == HELD_OUT else spec["episodes"]
@@ -238,7 +313,7 @@ def _generalisation(
             continue
         for algo in algorithms(train["algorithms"]):
             for seed in train["seeds"]:
-                job = budgeted(family, algo, seed, wall_clock, eval_episodes=train["validation_episodes"])
+                job = budgeted(family, algo, seed, budget, eval_episodes=train["validation_episodes"])
                 training.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
                 worst = train["worst"]
                 evaluations.append(
@@ -249,7 +324,12 @@ def _generalisation(
 
 
 def _robustness(
-    problem: Any, spec: dict[str, Any], wall_clock: float | None, training: list[TrainingJob], evaluations: list[EvaluationJob]
+    problem: Any,
+    spec: dict[str, Any],
+    budget: Budget,
+    rows: tuple[TrainingJob, ...],
+    training: list[TrainingJob],
+    evaluations: list[EvaluationJob],
 ) -> None:
     """One problem's robustness track (its quick presets under its default disturbance), appended to the lists."""
     disturbed = tuple(sorted(problem.disturbance.items()))
@@ -261,23 +341,26 @@ def _robustness(
             evaluations.append(
                 EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy)
             )
-        for algo in algorithms(agents["algorithms"]):
-            for seed in agents["seeds"]:
-                agent = budgeted(env_id, algo, seed, wall_clock).name
-                evaluations.append(
-                    EvaluationJob(f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent)
-                )
+        if agents == ROWS:
+            names = [job.name for job in rows if job.env_id == env_id and not job.env_kwargs and not job.tag]
+        else:
+            chosen = [(algo, seed) for algo in algorithms(agents["algorithms"]) for seed in agents["seeds"]]
+            names = [budgeted(env_id, algo, seed, budget).name for algo, seed in chosen]
+        for agent in names:
+            evaluations.append(
+                EvaluationJob(f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent)
+            )
         if train is None:
             continue
         validation = train["validation_episodes"]
         for algo in algorithms(train["algorithms"]):
             for seed in train["seeds"]:
-                job = budgeted(env_id, algo, seed, wall_clock, eval_episodes=validation, env_kwargs=disturbed)
+                job = budgeted(env_id, algo, seed, budget, eval_episodes=validation, env_kwargs=disturbed)
                 training.append(replace(job, test_episodes=count, test_seed=HELD_OUT_SEED, tag="disturbed"))
 
 
-def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """Each fixed preset's guided agents, 3 seeds.
+def guided_jobs(budget: Budget, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
+    """Each fixed preset's guided agents, one per seed.
 
     The problem names the method, its settings and the fine-tuning's hyperparameters
     (:attr:`Problem.guided_training`, :attr:`Problem.guided_settings`, :attr:`Problem.guided_hyperparameters`),
@@ -299,17 +382,18 @@ def guided_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
             hyperparameters = {**problem.guided_hyperparameters, **problem.guided_preset_hyperparameters.get(env_id, {})}
             overrides = tuple(sorted(hyperparameters.items()))
             for seed in seeds:
-                jobs.append(budgeted(env_id, algo, seed, wall_clock, guided=guided, overrides=overrides))
+                jobs.append(budgeted(env_id, algo, seed, budget, guided=guided, overrides=overrides))
     return tuple(jobs)
 
 
-def search_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
-    """RL followed by the output-layer search (pure RL) on the problems' searched presets, 3 seeds.
+def search_jobs(budget: Budget, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[TrainingJob, ...]:
+    """RL followed by the output-layer search (pure RL) on the problems' searched presets, one per seed.
 
-    :attr:`Problem.searched_presets` names them; :mod:`agents.search` is the search. Each unit gets the
-    same wall-clock budget as every agent, RL and the search within it. The job holds every setting of
-    the search (its defaults and the problem's), so that a changed default trains the unit again.
+    :attr:`Problem.searched_presets` names them; :mod:`agents.search` is the search. It runs in a share of a
+    wall-clock budget only (the old protocols): a protocol budgeted in decisions has no searched row.
     """
+    if budget.kind != "wall_clock":
+        raise ValueError("a searched row needs a wall_clock protocol: the output-layer search runs in a share of its seconds")
     jobs = []
     for problem in PROBLEMS.values():
         unknown = sorted(set(problem.searched_presets) - set(problem.presets))
@@ -323,5 +407,5 @@ def search_jobs(wall_clock: float | None, seeds: tuple[int, ...] = (0, 1, 2)) ->
         settings = tuple(sorted(check_search(dict(problem.search_settings)).items()))
         for env_id in problem.searched_presets:
             for seed in seeds:
-                jobs.append(budgeted(env_id, SEARCH_ALGORITHM, seed, wall_clock, search=settings))
+                jobs.append(budgeted(env_id, SEARCH_ALGORITHM, seed, budget, search=settings))
     return tuple(jobs)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -126,18 +127,27 @@ class BenchmarkRun:
             f"{len(self.protocol.evaluations) - len(pending)} of {len(self.protocol.evaluations)} track evaluations finished"
         )
         for job in pending:
-            if job.agent is not None and not (runs_dir / job.agent / "best_model.zip").exists():
-                self.log(f"skipped: {job.name} (no trained model {job.agent} in {runs_dir})")
+            model = self.agent_model(job.agent) if job.agent is not None else None
+            if job.agent is not None and model is None:
+                self.log(f"skipped: {job.name} (no trained model {job.agent} in {self.folder / 'shipped'} or {runs_dir})")
                 continue
             if job.worst:
                 agent_file = self.folder / "agents" / f"{job.agent}.json"
                 if not self._complete(agent_file, load_agent):
                     self.log(f"skipped: {job.name} (no result file {agent_file})")
                     continue
-                result = worst_episodes_result(job, str(runs_dir), load_agent(agent_file))
+                result = worst_episodes_result(job, model, load_agent(agent_file))
             else:
-                result = evaluation_result(job, str(runs_dir))
+                result = evaluation_result(job, model)
             self._finished(self.evaluation_path(job), result, job.name)
+
+    def agent_model(self, agent: str) -> Path | None:
+        """The selected model of the protocol's unit ``agent``: shipped (data) if it is, else the run's ``best_model.zip``."""
+        shipped = self.shipped_path(agent) / "selected"
+        if (shipped / "policy.json").exists():
+            return shipped
+        pickled = self.runs_dir / self.protocol.name / agent / "best_model.zip"
+        return pickled if pickled.exists() else None
 
     def pending_training(self) -> list[TrainingJob]:
         """The training jobs without a result file, or whose file was trained under another job (redone)."""
@@ -177,13 +187,13 @@ class BenchmarkRun:
             self.log(f"warning: {problem}; its unit is redone")
         return complete
 
-    def _finished(self, path: Path, data: Any, label: str) -> None:
+    def _finished(self, path: Path, data: Any, label: str, extra: Iterable[Path] = ()) -> None:
         write_json(path, data)
         self.done.append(str(path))
         finished = len(self.protocol.training) - len(self.pending_training())
         self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
         if self.commit:
-            self._commit(path, f"benchmark {self.protocol.name}: {label}")
+            self._commit(path, f"benchmark {self.protocol.name}: {label}", [p for p in extra if p.exists()])
 
     def _trained(self, job: TrainingJob, result: dict[str, Any]) -> None:
         """Write a trained agent's file; the evaluations of the agent it replaces are stale: removed, to be redone."""
@@ -201,17 +211,34 @@ class BenchmarkRun:
                     subprocess.run(["git", "rm", "-q", "--cached", "--", str(path)], capture_output=True)
                     message = f"benchmark {self.protocol.name}: {path.stem} is stale (its agent was trained again)"
                     subprocess.run(["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True)
-        self._finished(self.agent_path(job), result, job.name)
+        result = self._ship(job, result)
+        self._finished(self.agent_path(job), result, job.name, extra=[self.shipped_path(job)])
 
-    def _commit(self, path: Path, message: str) -> None:
-        """Commit one file and only it (:func:`experiments.processes.commit_file`); a failure is only logged."""
-        if not commit_file(path, message):
+    def shipped_path(self, job: TrainingJob | str) -> Path:
+        """``<results>/<protocol>/shipped/<unit>/``: the unit's shipped models (``selected/``, ``final/``, ``clone/``)."""
+        return self.folder / "shipped" / (job if isinstance(job, str) else job.name)
+
+    def _ship(self, job: TrainingJob, result: dict[str, Any]) -> dict[str, Any]:
+        """Copy the unit's shipped models from its run folder into the results; the record names them relative to it."""
+        target = self.shipped_path(job)
+        if target.exists():
+            shutil.rmtree(target)
+        shipped = {}
+        for name, source in dict(result.get("shipped") or {}).items():
+            shutil.copytree(source, target / name)
+            shipped[name] = str((target / name).relative_to(self.folder))
+        return {**result, "shipped": shipped}
+
+    def _commit(self, path: Path, message: str, extra: Iterable[Path] = ()) -> None:
+        """Commit one file (and the folders ``extra``) and only them (:func:`experiments.processes.commit_file`)."""
+        if not commit_file([path, *extra], message):
             self.log(f"warning: could not commit {path}; it stays in the work tree")
 
     def run_references(self) -> None:
         """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
         for env_id in self.pending_references():
-            self._finished(self.reference_path(env_id), reference_result(env_id), f"optimum of {env_id}")
+            result = reference_result(env_id, self.protocol.budget.test_episodes)
+            self._finished(self.reference_path(env_id), result, f"optimum of {env_id}")
         for name in self.protocol.curves:
             path = self.folder / "references" / f"{PROBLEMS[name].curve_name}.json"
             if not self._complete(path, load_curve):

@@ -263,8 +263,8 @@ def _stop(running: dict[str, Any], results: Any, on_result: Callable[[str, Any],
             signal.signal(signal.SIGINT, previous)
 
 
-def commit_file(path: str | Path, message: str, attempts: int = 10) -> bool:
-    """``git commit`` one file and only it; True when it is committed as it is now.
+def commit_file(path: str | Path | Sequence[str | Path], message: str, attempts: int = 10) -> bool:
+    """``git commit`` one file (or several files and folders) and only it; True when it is committed as it is now.
 
     A sweep runs for hours beside other work in the same checkout (a second sweep, a study, the
     developer's own git commands), so a busy index is retried with a growing pause, and a commit
@@ -273,13 +273,14 @@ def commit_file(path: str | Path, message: str, attempts: int = 10) -> bool:
     """
     import subprocess
 
+    paths = [str(path)] if isinstance(path, str | Path) else [str(item) for item in path]
     for attempt in range(attempts):
-        added = subprocess.run(["git", "add", "--", str(path)], capture_output=True, text=True)
+        added = subprocess.run(["git", "add", "--", *paths], capture_output=True, text=True)
         if added.returncode == 0:
-            staged = subprocess.run(["git", "diff", "--cached", "--quiet", "--", str(path)], capture_output=True)
+            staged = subprocess.run(["git", "diff", "--cached", "--quiet", "--", *paths], capture_output=True)
             if staged.returncode == 0:
                 return True  # nothing to commit: the file is already committed as it is
-            committed = subprocess.run(["git", "commit", "-q", "-m", message, "--", str(path)], capture_output=True, text=True)
+            committed = subprocess.run(["git", "commit", "-q", "-m", message, "--", *paths], capture_output=True, text=True)
             if committed.returncode == 0:
                 return True
         time.sleep(1.0 + attempt)

@@ -24,11 +24,17 @@ PROTOCOLS_FILE = Path(__file__).with_name("protocols.yml")
 FLAGS = tuple(item.name for item in fields(AlgorithmSpec) if item.type in ("bool", bool))
 """The flags of an algorithm a row may select on (``{with: [benchmarked, in_quick]}``)."""
 
+BUDGETS = ("yaml", "quick")
+"""A protocol's ``budget`` in decisions: each agent's YAML block (``n_timesteps``) or the quick job's."""
+
+ROWS = "rows"
+"""The robustness track's ``agents`` that stand for every agent of the protocol's training rows."""
+
 HELD_OUT = "held_out"
 """The ``episodes`` of a track that stand for its whole held-out set."""
 
-PROTOCOL_KEYS = {"curve_points": True, "wall_clock": True, "training": True, "tracks": False}
-PROTOCOL_KEYS |= {"presets": False, "curves": False, "errata": False}
+PROTOCOL_KEYS = {"curve_points": True, "wall_clock": False, "budget": False, "training": True, "tracks": False}
+PROTOCOL_KEYS |= {"presets": False, "curves": False, "errata": False, "validation_episodes": False, "test_episodes": False}
 """A protocol's keys, each with whether it is required."""
 
 ROW_KEYS = {
@@ -81,9 +87,16 @@ def check_protocol(path: Path, name: str, spec: Any) -> dict[str, Any]:
     """``spec``, the protocol ``name`` of ``path``, if it follows the schema; a :class:`ProtocolError` otherwise."""
     _keys(path, name, spec, PROTOCOL_KEYS)
     _integer(path, f"{name}.curve_points", spec["curve_points"], 0)
-    wall_clock = spec["wall_clock"]
+    wall_clock = spec.get("wall_clock")
     if wall_clock is not None and (not _number(wall_clock) or wall_clock <= 0):
         raise ProtocolError(path, f"{name}.wall_clock", f"must be a number of seconds > 0 or null, got {wall_clock!r}")
+    if "budget" in spec and (spec["budget"] not in BUDGETS or wall_clock is not None):
+        raise ProtocolError(
+            path, f"{name}.budget", f"must be one of {', '.join(BUDGETS)}, without a wall_clock, got {spec['budget']!r}"
+        )
+    for key in ("validation_episodes", "test_episodes"):
+        if key in spec:
+            _integer(path, f"{name}.{key}", spec[key], 1)
     if "presets" in spec and spec["presets"] != "all":
         _names(path, f"{name}.presets", spec["presets"], all_presets(), "all or a list of presets")
     for key in ("curves", "errata"):
@@ -130,7 +143,9 @@ def _tracks(path: Path, where: str, tracks: Any) -> None:
         _keys(path, f"{where}.{track}", spec, keys)
         if spec["episodes"] != HELD_OUT or track != "generalisation":
             _integer(path, f"{where}.{track}.episodes", spec["episodes"], 1)
-        if "agents" in spec:
+        if spec.get("agents") == ROWS and track == "robustness":
+            pass
+        elif "agents" in spec:
             _keys(path, f"{where}.{track}.agents", spec["agents"], {"algorithms": True, "seeds": True})
             _algorithms(path, f"{where}.{track}.agents.algorithms", spec["agents"]["algorithms"])
             _seeds(path, f"{where}.{track}.agents.seeds", spec["agents"]["seeds"])

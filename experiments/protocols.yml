@@ -6,32 +6,37 @@
 #
 # A protocol's keys:
 #   curve_points   final times of each problem's optimal curve (Fig. 6 of seed 001); 0: none
-#   wall_clock     seconds of wall-clock per agent, the same for every algorithm and guided method (issue 13),
-#                  with a step cap far beyond it; null: the step budget of each agent's YAML block
+#   budget         what every agent trains for, in agent decisions (issue 26): yaml (default): the n_timesteps of
+#                  its YAML block, calibrated once on a stated reference run (agents/hyperparams/*.yml,
+#                  `ejgym bench budgets`); quick: the quick job's budgets (agents.algorithms). A unit then learns
+#                  the same on any machine under any load; its wall-clock and CPU time are measured, not used
+#   wall_clock     (old protocols only) seconds of wall-clock per agent instead of a budget in decisions
+#   validation_episodes  episodes that choose each agent's selected model among its checkpoints (default 10)
+#   test_episodes  episodes its selected and final models are scored on (default 100; agents.episode_sets)
 #   presets        the presets whose optimum and reference policies are solved: all (default) or a list of ids
 #   curves         the problems whose optimal curve is computed (default: every problem that has one)
 #   errata         the problems whose papers' errata are computed (default: every problem with a solved preset)
 #   training       rows of agents, in order; each row one of
 #                    kind: presets    presets (all | quick: each problem's quick presets | a list of ids)
 #                                     x algorithms (a list of names | {with: [flags of agents.algorithms]})
-#                                     x seeds; optional timesteps, eval_freq, overrides (a step-budgeted row)
-#                    kind: searched   PPO then the output-layer search on each problem's searched presets x seeds
+#                                     x seeds; optional timesteps, eval_freq, overrides
 #                    kind: guided     each preset's guided method (the problem's settings) x seeds
+#                    kind: searched   (wall_clock protocols only) PPO then the output-layer search
 #   tracks         the generalisation and robustness tracks of every problem (issue 11); their agents come
 #                  after the rows
 #     generalisation   episodes: of each family's held-out set (held_out: agents.episode_sets.HELD_OUT_EPISODES);
 #                      training (optional): agents trained on each family: algorithms, seeds,
-#                      validation_episodes (choosing the best model), worst (episodes replayed for the figure)
+#                      validation_episodes (choosing the selected model), worst (episodes replayed for the figure)
 #     robustness       episodes: of each quick preset under its problem's default disturbance;
-#                      agents: the preset agents scored under the disturbance (algorithms, seeds);
-#                      training (optional): agents trained under it: algorithms, seeds, validation_episodes
+#                      agents: rows (every agent of the training rows on those presets, pure RL and guided) or
+#                      {algorithms, seeds}; training (optional): agents trained under it
 
-# The README's main job: every preset solved; each problem's quick presets x the benchmarked algorithms of
-# the quick job, 90 s each, two at a time (under 10 minutes in all); a slice of the tracks: the reference
-# policies on a few held-out and disturbed episodes, the quick agents disturbed.
+# The README's main job: every preset solved; each problem's quick presets x the quick job's algorithms, on
+# the quick budgets in decisions (about a minute each on the reference machine, two at a time), each selected
+# on 10 validation episodes and scored on 100 test episodes; a slice of the tracks.
 quick:
   curve_points: 100
-  wall_clock: 90.0
+  budget: quick
   training:
     - kind: presets
       presets: quick
@@ -41,44 +46,43 @@ quick:
     generalisation:
       episodes: 10
     robustness:
-      episodes: 2
-      agents: {algorithms: {with: [benchmarked, on_tracks]}, seeds: [0]}
+      episodes: 10
+      agents: rows
 
-# Every preset x the benchmarked algorithms x 3 seeds, PPO with the output-layer search on each problem's
-# searched presets, a guided method per preset, and the tracks; 5 min per agent, pure RL or guided, on a
-# preset or on a track: with --jobs 2 on two cores, about 7.5 hours in all.
+# The measured protocol (issue 26): every preset x the benchmarked algorithms x 5 seeds and a guided row per
+# preset x 5 seeds, each agent on its budget in decisions, selected on 10 validation episodes, its selected and
+# final models scored on 100 test episodes and shipped; the tracks, with every row scored under the disturbance.
 full:
   curve_points: 200
-  wall_clock: 300.0
+  budget: yaml
   training:
     - kind: presets
       presets: all
       algorithms: {with: [benchmarked]}
-      seeds: [0, 1, 2]
-    - kind: searched
-      seeds: [0, 1, 2]
+      seeds: [0, 1, 2, 3, 4]
     - kind: guided
-      seeds: [0, 1, 2]
+      seeds: [0, 1, 2, 3, 4]
   tracks:
     generalisation:
       episodes: held_out
       training:
         algorithms: {with: [benchmarked, on_tracks]}
-        seeds: [0, 1, 2]
+        seeds: [0, 1, 2, 3, 4]
         validation_episodes: 10
         worst: 3
     robustness:
-      episodes: 20
-      agents: {algorithms: {with: [benchmarked, on_tracks]}, seeds: [0, 1, 2]}
+      episodes: 100
+      agents: rows
       training:
         algorithms: {with: [benchmarked, on_tracks]}
-        seeds: [0, 1, 2]
-        validation_episodes: 5
+        seeds: [0, 1, 2, 3, 4]
+        validation_episodes: 10
 
 # For the fault tests: two 64-step PPO units with tiny networks on the cheapest preset, no curve, no errata.
 smoke:
   curve_points: 0
-  wall_clock: null
+  validation_episodes: 1
+  test_episodes: 2
   presets: [VSAEnergyPumpingLinearT2-v0]
   curves: []
   errata: []

@@ -26,6 +26,9 @@ INTEGER = int
 
 _EPISODE = {"time": NUMBER, "actions": list, "states": list}
 _EVALUATION = {"summary": {"median": NUMBER, "success_rate": NUMBER, "count": NUMBER}, "episodes": [_EPISODE]}
+_SCORED_EPISODE = {"seed": INTEGER, "score": NUMBER, "success": bool}
+_TEST = {"summary": {"median": NUMBER, "success_rate": NUMBER, "count": NUMBER}, "episodes": [_SCORED_EPISODE]}
+_MODEL = {"evaluation": _TEST, "timesteps": INTEGER}
 
 AGENT = {
     "env_id": str,
@@ -34,10 +37,17 @@ AGENT = {
     "timesteps": INTEGER,
     "train_seconds": NUMBER,
     "learning_curve": list,
-    "evaluation": _EVALUATION,
+    "budget": {"decisions": INTEGER},
+    "checkpoints_compared": INTEGER,
+    "test": {"episodes": INTEGER, "first_seed": INTEGER},
+    "selected": _MODEL,
+    "final": _MODEL,
+    "shipped": {"selected": str, "final": str},
+    "evaluation": _TEST,
     "config": {"hyperparams": dict},
 }
-"""``agents/<env>__<algo>__<seed>.json``: one trained agent."""
+"""``agents/<env>__<algo>__<seed>.json``: one trained agent, its selected and final models scored on the test
+episodes (every episode's seed and score kept) and shipped (``shipped/<unit>/``)."""
 
 REFERENCE = {
     "env_id": str,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import MISSING, asdict, fields
@@ -15,36 +16,51 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import envs  # noqa: F401  (registers the env ids)
 from agents.algorithms import algorithm as algorithm_spec
 from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
-from agents.evaluate import evaluate_model, evaluate_named_policy
+from agents.episode_sets import TEST_EPISODES, TEST_SEED, VALIDATION_SEED
+from agents.evaluate import evaluate_model, evaluate_named_policy, evaluate_shipped
 from agents.guided import GUIDED
 from agents.hyperparams import load_hyperparams
 from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import seed_optima
+from agents.shipping import export_run
 from agents.train import TrainConfig, Trainer
 from experiments.benchmark import EvaluationJob, TrainingJob
 from experiments.machine import machine_info, speed_probe
 from experiments.result_files import json_default
 
-
 # ---------------------------------------------------------------------- references
-def reference_result(env_id: str) -> dict[str, Any]:
-    """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored."""
+NOMINAL = {"start": "nominal"}
+"""The reset options of a fixed preset's paper start (its episodes otherwise start in a region around it)."""
+
+
+def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[str, Any]:
+    """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored.
+
+    The policies are scored on the paper's exact start (``policies``, with trajectories) and on the first
+    ``test_episodes`` test episodes of the preset (``test_policies``), those its agents are scored on.
+    """
     started = time.perf_counter()
     env = gym.make(env_id)
     problem = problem_of(env)
     result: dict[str, Any] = {"env_id": env_id, "kind": problem.name, **problem.reference(env)}
     env.close()
     result["optimum_inputs"] = reference_identity(env_id)["optimum_inputs"]
-    # The policies' episodes are the preset's nominal one: they reuse the optimum solved above (cached).
+    # The policies on the paper's exact start (the optimum solved above, cached), with their trajectories, and on
+    # the test episodes every agent of the preset is scored on (each against its own optimum).
+    names = [name for name, spec in problem.policies.items() if spec.in_references]
     result["policies"] = {
-        name: evaluate_named_policy(name, env_id, record_trajectory=True).as_dict()
-        for name, spec in problem.policies.items()
-        if spec.in_references
+        name: evaluate_named_policy(name, env_id, record_trajectory=True, reset_options=NOMINAL).as_dict() for name in names
+    }
+    result["test"] = {"episodes": test_episodes, "first_seed": TEST_SEED}
+    result["test_policies"] = {
+        name: slim_evaluation(evaluate_named_policy(name, env_id, episodes=test_episodes, seed=TEST_SEED).as_dict())
+        for name in names
     }
     result["seconds"] = time.perf_counter() - started
     return result
@@ -144,6 +160,7 @@ def train_config(job: TrainingJob, runs_dir: str) -> TrainConfig:
         run_name=job.name,
         eval_freq=job.eval_freq,
         eval_episodes=job.eval_episodes,
+        curve_test_episodes=job.curve_test_episodes,
         overrides=dict(job.overrides),
         env_kwargs=dict(job.env_kwargs),
         progress_bar=False,
@@ -154,33 +171,131 @@ def train_config(job: TrainingJob, runs_dir: str) -> TrainConfig:
     )
 
 
+EPISODE_FIELDS = ("seed", "score", "score_continuous", "success", "time")
+"""What a result record keeps of each test episode of its final and clone models (its seed replays it; its score is
+against its own optimum)."""
+BULKY_FIELDS = ("actions", "states", "final_state", "task", "episode", "episode_return")
+"""What a record leaves out of its selected model's test episodes (which keep the problem's own fields: a family's
+episode parameters, for the generalisation track's groups)."""
+
+
 def _trained_record(job: TrainingJob, run_dir: Path, machine: dict[str, Any]) -> dict[str, Any]:
-    """The result record of a finished run: its summary, its best model evaluated on the job's test episodes."""
+    """The result record of a finished run: its budget, learning curve and its models scored on the test episodes.
+
+    The run's selected (chosen on validation episodes), final and, for a guided run, clone models are shipped
+    as data (:func:`agents.shipping.export_run`, into ``<run>/shipped/``) and each is scored from its shipped
+    files on the job's test episodes, so that ``ejgym report --reevaluate`` re-scores exactly what is recorded.
+    """
     summary = json.loads((run_dir / "evaluations.json").read_text())
-    evaluation = evaluate_model(
-        run_dir / "best_model.zip", episodes=job.test_episodes, seed=job.test_seed, record_trajectory=job.test_episodes <= 10
-    )
     record = json.loads((run_dir / "config.json").read_text())
+    shipped_dir = run_dir / "shipped"
+    if shipped_dir.exists():
+        shutil.rmtree(shipped_dir)
+    shipped = export_run(run_dir, shipped_dir)
+    curve = [entry for entry in summary["evaluations"] if not entry.get("search")]
+    selected_at = _selected_entry(curve)
+    models = {name: _scored_model(job, folder, minimal=name != "selected") for name, folder in shipped.items()}
+    for name, entry in (("selected", selected_at), ("final", curve[-1] if curve else None)):
+        if name in models and entry is not None:
+            models[name].update(timesteps=int(entry["timesteps"]), validation_median=float(entry["score"]))
+    guided = json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None
+    if guided is not None and "clone" in models:
+        clone = next((entry for entry in curve if entry.get("clone")), None)
+        models["clone"].update(timesteps=0, validation_median=float(clone["score"]) if clone else None)
+        guided = {**guided, "clone": models.pop("clone"), "selected_is_clone": bool(selected_at and selected_at.get("clone"))}
+    spec = algorithm_spec(job.algo)
+    decisions = int(record["timesteps"])
     return {
         "job": asdict(job),
         "env_id": job.env_id,
         "algo": job.algo,
         "seed": job.seed,
+        "kind": "guided" if job.guided else "agent",
+        "pure_rl": not job.guided,
+        "budget": {
+            "decisions": decisions,
+            "update_ratio": update_ratio(record["hyperparams"]) if spec.off_policy else None,
+            "source": "the job's timesteps" if job.timesteps is not None else f"n_timesteps of its block in {job.algo}.yml",
+        },
         "timesteps": summary["timesteps"],
         "train_seconds": summary["train_seconds"],  # over all parts of a resumed run
+        "cpu_seconds": summary.get("cpu_seconds"),
         "stopped_by": summary.get("stopped_by", "timesteps"),
         "gradient_seconds": summary.get("gradient_seconds"),
         "wall_clock_budget": job.wall_clock_budget,
-        "kind": "guided" if job.guided else "agent",
-        "guided": json.loads((run_dir / "guided.json").read_text()) if (run_dir / "guided.json").exists() else None,
+        "guided": guided,
         "guided_settings": current_guided_settings(job),
         "search": json.loads((run_dir / "search.json").read_text()) if (run_dir / "search.json").exists() else None,
-        "learning_curve": summary["evaluations"],
-        "evaluation": evaluation.as_dict(),
+        "learning_curve": [_curve_point(entry) for entry in curve],
+        "checkpoints_compared": len(curve),
+        "validation": {"episodes": job.eval_episodes, "first_seed": VALIDATION_SEED},
+        "test": {"episodes": job.test_episodes, "first_seed": job.test_seed},
+        "selected": models.get("selected"),
+        "final": models.get("final"),
+        "evaluation": (models.get("selected") or models["final"])["evaluation"],
+        "shipped": {name: str(folder) for name, folder in shipped.items()},
         "config": record,
         "run_dir": str(run_dir),
         "machine": machine,
     }
+
+
+def _selected_entry(curve: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The evaluation whose model is ``best_model.zip``: the first with the best validation score (as the trainer keeps it)."""
+    best: dict[str, Any] | None = None
+    for entry in curve:
+        if best is None or entry["score"] > best["score"]:
+            best = entry
+    return best
+
+
+def _scored_model(job: TrainingJob, folder: Path, minimal: bool) -> dict[str, Any]:
+    """A shipped model scored on the job's test episodes and, on a fixed preset, on the paper's exact start."""
+    kwargs = dict(job.env_kwargs) if job.env_kwargs else None
+    test = evaluate_shipped(folder, job.test_episodes, job.test_seed, env_id=job.env_id, env_kwargs=kwargs)
+    scored: dict[str, Any] = {"evaluation": slim_evaluation(test.as_dict(), minimal)}
+    if job.env_id in problem_of_id(job.env_id, dict(job.env_kwargs)).presets and not job.env_kwargs:
+        nominal = evaluate_shipped(folder, 1, job.test_seed, env_id=job.env_id, reset_options=NOMINAL)
+        scored["nominal"] = nominal.as_dict()
+    return scored
+
+
+def slim_evaluation(evaluation: dict[str, Any], minimal: bool = True) -> dict[str, Any]:
+    """An evaluation with only :data:`EPISODE_FIELDS` of each episode (``minimal``) or without :data:`BULKY_FIELDS`.
+
+    100 test episodes of up to three models per record stay small this way.
+    """
+    kept = (lambda key: key in EPISODE_FIELDS) if minimal else (lambda key: key not in BULKY_FIELDS)
+    episodes = [{key: value for key, value in episode.items() if kept(key)} for episode in evaluation["episodes"]]
+    return {**evaluation, "episodes": episodes}
+
+
+def _curve_point(entry: dict[str, Any]) -> dict[str, Any]:
+    """A learning-curve point: decisions, clocks, the validation scores (and the test subset's)."""
+    point = {key: entry[key] for key in ("timesteps", "train_seconds", "cpu_seconds", "success_rate", "score") if key in entry}
+    scores = entry.get("validation_scores")
+    if scores:
+        point["validation"] = {"median": float(np.median(scores)), "mean": float(np.mean(scores)), "scores": scores}
+    if "test" in entry:
+        point["test"] = entry["test"]
+    point["clone"] = bool(entry.get("clone", False))
+    point["final"] = bool(entry.get("final", False))
+    return point
+
+
+def update_ratio(hyperparams: dict[str, Any]) -> float:
+    """Gradient steps per decision of an off-policy block: ``gradient_steps / (train_freq * n_envs)``.
+
+    SB3's defaults (``train_freq`` 1, ``gradient_steps`` 1, one env) where the block is silent; a
+    ``gradient_steps`` of -1 means as many as decisions collected (ratio 1).
+    """
+    n_envs = int(hyperparams.get("n_envs", 1))
+    frequency = hyperparams.get("train_freq", 1)
+    frequency = int(frequency[0] if isinstance(frequency, list | tuple) else frequency)
+    steps = int(hyperparams.get("gradient_steps", 1))
+    if steps < 0:
+        return 1.0
+    return steps / (frequency * n_envs)
 
 
 def _set_aside(run_dir: Path, job: TrainingJob) -> Path:
@@ -254,17 +369,17 @@ def _remote_training(job: TrainingJob, runs_dir: str) -> dict[str, Any]:
     return training_result(job, runs_dir)
 
 
-def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, Any]) -> dict[str, Any]:
+def worst_episodes_result(job: EvaluationJob, model: Path, agent: dict[str, Any]) -> dict[str, Any]:
     """The agent's ``job.worst`` lowest-scoring held-out episodes replayed with trajectories, and the optimum's.
 
-    ``agent`` is the agent's result file (its per-episode scores). Each episode is replayed by its seed
+    ``model`` is the agent's selected model (shipped folder or ``.zip``), ``agent`` its result file (its
+    per-episode scores). Each episode is replayed by its seed
     (the policy is deterministic and the episode is drawn from the seed, so it is the scored episode);
     the reference policy, the first of the problem's generalisation track, runs the same seeds.
     """
     started = time.perf_counter()
     episodes = sorted(agent["evaluation"]["episodes"], key=lambda episode: episode["score"])[: job.worst]
     seeds = [int(episode["seed"]) for episode in episodes]
-    model = Path(runs_dir) / str(job.agent) / "best_model.zip"
     kwargs = dict(job.env_kwargs)
     policy = problem_of_id(job.env_id, kwargs).track_policies["generalisation"][0]
     replays, optima = [], []
@@ -290,14 +405,15 @@ def worst_episodes_result(job: EvaluationJob, runs_dir: str, agent: dict[str, An
     }
 
 
-def evaluation_result(job: EvaluationJob, runs_dir: str) -> dict[str, Any]:
-    """Score a reference policy or a trained agent on the job's episodes (each against its own optimum)."""
+def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str, Any]:
+    """Score a reference policy or a trained agent (its selected ``model``) on the job's episodes, each against its optimum."""
     kwargs = dict(job.env_kwargs)
     started = time.perf_counter()
     if job.policy is not None:
         evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=job.episodes, seed=job.seed)
     else:
-        model = Path(runs_dir) / str(job.agent) / "best_model.zip"
+        if model is None:
+            raise ValueError(f"evaluation {job.name}: the agent {job.agent} has no model to score")
         evaluation = evaluate_model(model, episodes=job.episodes, seed=job.seed, env_id=job.env_id, env_kwargs=kwargs)
     return {
         "job": asdict(job),

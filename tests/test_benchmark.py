@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from agents.problems import PROBLEMS
 from experiments import benchmark as bench
 from experiments import orchestration, units
 from experiments.benchmark import Protocol, TrainingJob
@@ -21,11 +22,11 @@ from experiments.result_files import json_default
 
 def tiny_protocol(name: str = "tiny") -> Protocol:
     jobs = (
-        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
-        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 64, 32),
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, test_episodes=3),
+        TrainingJob("VSAEnergyPumpingLinearT2-v0", "sac", 0, 64, 32, test_episodes=3),
     )
     presets = ("ViscoElasticRestToRestA-v0", "VSAEnergyPumpingLinearT2-v0", "VSAThrowingLinearT2-v0")
-    return Protocol(name, jobs, curve_points=4, presets=presets)
+    return Protocol(name, jobs, curve_points=4, presets=presets, budget=bench.Budget(validation_episodes=1, test_episodes=3))
 
 
 def shrink(resolved_hyperparams):
@@ -228,7 +229,7 @@ def test_a_presets_own_guided_settings_and_hyperparameters_apply_to_it_alone(mon
     first, *others = problem.presets
     monkeypatch.setattr(type(problem), "guided_preset_settings", {first: {"epochs": 7}})
     monkeypatch.setattr(type(problem), "guided_preset_hyperparameters", {first: {"gamma": 0.9}})
-    jobs = [job for job in bench.guided_jobs(300.0) if job.env_id in problem.presets]
+    jobs = [job for job in bench.guided_jobs(bench.Budget()) if job.env_id in problem.presets]
     for job in jobs:
         settings, overrides = dict(job.guided), dict(job.overrides)
         mine = job.env_id == first
@@ -241,21 +242,21 @@ def test_a_presets_own_guided_settings_and_hyperparameters_apply_to_it_alone(mon
     assert {job.env_id for job in jobs} == {first, *others}
     monkeypatch.setattr(type(problem), "guided_preset_settings", {"ViscoElasticRestToRestZ-v0": {"epochs": 7}})
     with pytest.raises(ValueError, match=r"guided_preset_settings names ViscoElasticRestToRestZ-v0, not among its presets"):
-        bench.guided_jobs(300.0)
+        bench.guided_jobs(bench.Budget())
 
 
 def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     protocol = bench.full_protocol()
     presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag and not job.guided]
     assert {(job.env_id, job.algo, job.seed) for job in presets} == {
-        (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac", "tqc") for seed in (0, 1, 2)
+        (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac", "tqc") for seed in range(5)
     }  # TQC: the tuned third algorithm (docs/tuning.md), on the fixed presets only
     assert {job.algo for job in protocol.training if job.tag or job.env_id not in bench.ALL_PRESETS} == {"ppo", "sac"}
     from agents.guided import GUIDED
     from agents.problems import PROBLEMS
 
     guided = [job for job in protocol.training if job.guided]
-    assert {(job.env_id, job.seed) for job in guided} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
+    assert {(job.env_id, job.seed) for job in guided} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
     assert all(job.guided_method in GUIDED for job in guided)
     from agents.guided import GuidedContext, guided_method
 
@@ -270,12 +271,9 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
         env_id for problem in PROBLEMS.values() if problem.disturbance for env_id in problem.quick_presets
     }
     assert len({job.name for job in protocol.training}) == len(protocol.training)
-    # one wall-clock budget for every agent, pure RL or guided, on a preset or a track; the step cap never binds
-    assert {job.wall_clock_budget for job in protocol.training} == {protocol.wall_clock}
-    assert all(job.timesteps == bench.STEP_CAP for job in protocol.training)
-    assert protocol.wall_clock <= 600  # at most 10 minutes per agent (issue 13)
-    hours = len(protocol.training) * protocol.wall_clock / 2 / 3600  # two at a time
-    assert hours <= 8.0
+    # every agent, pure RL or guided, on a preset or a track, trains for its YAML block's decisions (issue 26)
+    assert protocol.wall_clock is None and {job.wall_clock_budget for job in protocol.training} == {None}
+    assert all(job.timesteps is None for job in protocol.training)
     assert all(job.test_episodes == 100 for job in tracks if not job.tag)  # a family's held-out set
     quick = bench.quick_protocol()
     assert {job.env_id for job in quick.training} == {
@@ -284,9 +282,14 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
         "VSAThrowingLinearT2-v0",
     }
     assert {job.algo for job in quick.training} == {"ppo", "sac"}
-    assert {job.wall_clock_budget for job in quick.training} == {quick.wall_clock}
-    assert len(quick.training) * quick.wall_clock / 2 <= 6 * 60  # training leaves minutes for the rest
+    from agents.algorithms import quick_budget
 
+    assert all(job.timesteps == quick_budget(job.algo, PROBLEMS_OF[job.env_id]) for job in quick.training)
+    assert {job.wall_clock_budget for job in quick.training} == {None}
+
+
+PROBLEMS_OF = {env_id: name for name, problem in PROBLEMS.items() for env_id in problem.presets}
+"""Each preset's problem name."""
 
 TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "dict(net_arch=[8])"))
 
@@ -294,13 +297,14 @@ TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "d
 def test_parallel_jobs_and_ray_give_result_files(tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is in the 'cluster' extra")
     protocol = Protocol(
-        "parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32, overrides=TINY),), 2, presets=()
+        "parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32, overrides=TINY, test_episodes=1),), 2, presets=()
     )
     pooled = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lambda _: None)
     pooled.run_training()
     assert len(pooled.done) == 1
     # The same sweep on a local Ray instance (a cluster of one machine).
-    protocol = Protocol("ray", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 1, 32, 32, overrides=TINY),), 2, presets=())
+    job = TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 1, 32, 32, overrides=TINY, test_episodes=1)
+    protocol = Protocol("ray", (job,), 2, presets=())
     on_ray = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=1, ray_address="local", log=lambda _: None)
     try:
         on_ray.run_training()
@@ -441,9 +445,8 @@ def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
     monkeypatch.setitem(ALGORITHMS, "tqc", dataclasses.replace(ALGORITHMS["tqc"], benchmarked=True))
     protocol = bench.full_protocol()
     tqc = [job for job in protocol.training if job.algo == "tqc"]
-    assert {(job.env_id, job.seed) for job in tqc} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in (0, 1, 2)}
+    assert {(job.env_id, job.seed) for job in tqc} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
     assert not any(job.tag or job.guided for job in tqc)  # neither the tracks nor the guided rows
-    assert len(protocol.training) * protocol.wall_clock / 2 / 3600 <= 8.0  # still within the issue's 8 hours
     assert {job.algo for job in bench.quick_protocol().training} == {"ppo", "sac"}  # the quick job keeps its 10 minutes
 
 
@@ -452,7 +455,7 @@ def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_pat
 
     from agents.guided.dagger import DAgger
 
-    job = bench.budgeted("ViscoElasticRestToRestA-v0", "ppo", 0, 300.0, guided=(("method", "dagger"),))
+    job = bench.budgeted("ViscoElasticRestToRestA-v0", "ppo", 0, bench.Budget(), guided=(("method", "dagger"),))
     lines: list[str] = []
     runner = BenchmarkRun(Protocol("g", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
@@ -540,26 +543,29 @@ def test_decision_counts_are_written_in_two_significant_figures():
     assert {count: decisions_text(count) for count in cases} == cases
 
 
-def test_the_full_protocol_adds_a_searched_ppo_row_on_each_problems_searched_presets(monkeypatch):
+WALL_CLOCK = bench.Budget("wall_clock", 300.0)
+"""The old protocols' budget: the output-layer search runs in a share of its seconds."""
+
+
+def test_the_searched_row_is_a_wall_clock_protocols_and_the_measured_protocol_has_none(monkeypatch):
     from agents.problems import PROBLEMS
     from agents.search import SEARCH_DEFAULTS
 
-    protocol = bench.full_protocol()
-    searched = [job for job in protocol.training if job.search]
+    assert not [job for job in bench.full_protocol().training if job.search]  # a post-RL search for all or none: none
+    with pytest.raises(ValueError, match="a searched row needs a wall_clock protocol"):
+        bench.search_jobs(bench.Budget())
+    searched = bench.search_jobs(WALL_CLOCK, (0, 1, 2))
     assert {(job.env_id, job.seed) for job in searched} == {
         (env_id, seed) for problem in PROBLEMS.values() for env_id in problem.searched_presets for seed in (0, 1, 2)
     }
     assert searched and all(job.algo == "ppo" and not job.guided and not job.tag for job in searched)  # pure RL
     assert all(job.name.endswith("__search") for job in searched)
-    assert all(job.wall_clock_budget == protocol.wall_clock for job in searched)  # the budget of every agent
+    assert all(job.wall_clock_budget == 300.0 and job.timesteps == bench.STEP_CAP for job in searched)
     assert all(set(dict(job.search)) == set(SEARCH_DEFAULTS) for job in searched)  # every setting is in the job
-    # the plain PPO units of the same presets are still there, under their own names
-    names = {job.name for job in protocol.training}
-    assert all(job.name.removesuffix("__search") in names for job in searched)
     problem = PROBLEMS["rest-to-rest"]
     monkeypatch.setattr(type(problem), "searched_presets", ("ViscoElasticRestToRestZ-v0",))
     with pytest.raises(ValueError, match=r"searched_presets names ViscoElasticRestToRestZ-v0, not among its presets"):
-        bench.search_jobs(300.0)
+        bench.search_jobs(WALL_CLOCK)
 
 
 def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path, monkeypatch):
@@ -567,7 +573,7 @@ def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path
 
     from agents import search
 
-    (job,) = [job for job in bench.search_jobs(300.0) if job.env_id == "ViscoElasticRestToRestB-v0" and job.seed == 1]
+    (job,) = [job for job in bench.search_jobs(WALL_CLOCK) if job.env_id == "ViscoElasticRestToRestB-v0" and job.seed == 1]
     lines: list[str] = []
     runner = BenchmarkRun(Protocol("s", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=lines.append)
     path = tmp_path / "agent.json"
@@ -579,7 +585,7 @@ def test_a_searched_unit_is_trained_again_when_a_search_default_changes(tmp_path
     path.write_text(json.dumps(record))
     assert runner._same_job(path, job)
     monkeypatch.setitem(search.SEARCH_DEFAULTS, "sigma", 0.1)
-    (changed,) = [j for j in bench.search_jobs(300.0) if j.name == job.name]
+    (changed,) = [j for j in bench.search_jobs(WALL_CLOCK) if j.name == job.name]
     assert dict(changed.search)["sigma"] == 0.1
     assert not runner._same_job(path, changed)
     assert any("search differ" in line for line in lines)
@@ -626,32 +632,6 @@ def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, caps
 
 
 # ---------------------------------------------------------------------- the protocols as data
-FROZEN_JOBS = Path(__file__).parent / "data" / "protocol_jobs_before_data.json"
-
-
-def test_the_protocols_data_expands_to_exactly_the_jobs_the_code_it_replaced_built():
-    """Every protocol of ``experiments/protocols.yml`` expands to the jobs the protocols written as code built.
-
-    ``tests/data/protocol_jobs_before_data.json`` is the OLD code's output, not the new code's: it was
-    generated once from ``experiments/benchmark.py`` as committed at 04d0db1 (before the protocols became
-    data), run from a temporary worktree of that commit (``git worktree add /tmp/old-bench 04d0db1``,
-    ``PYTHONPATH=/tmp/old-bench``), each job written as its ``repr`` (so a tuple that became a list, or an
-    int that became a float, differs). It is an independent reference: the jobs, their order and every
-    field, which the fingerprints of the result files are made of.
-    """
-    frozen = json.loads(FROZEN_JOBS.read_text())
-    assert list(bench.PROTOCOLS) == list(frozen)
-    for name, expected in frozen.items():
-        protocol = bench.PROTOCOLS[name]()
-        assert protocol.name == expected["name"]
-        assert protocol.curve_points == expected["curve_points"]
-        assert list(protocol.presets) == expected["presets"]
-        assert list(protocol.curves) == expected["curves"]
-        assert list(protocol.errata_problems) == expected["errata_problems"]
-        assert [repr(job) for job in protocol.training] == expected["training"], name
-        assert [repr(job) for job in protocol.evaluations] == expected["evaluations"], name
-
-
 def _protocols_file(tmp_path: Path, edit) -> Path:
     """A copy of the protocols' data file with ``edit`` applied to its parsed content."""
     data = yaml.safe_load(PROTOCOLS_FILE.read_text())
@@ -700,6 +680,8 @@ def _delete(*keys):
         (_set("smoke", "presets", "some"), "smoke.presets must be all or a list of presets, got 'some'"),
         (_set("smoke", "errata", ["no-problem"]), "smoke.errata names 'no-problem', not one of"),
         (_set("full", "training", 1, "kind", "other"), "full.training[1].kind must be one of presets, searched, guided"),
+        (_set("full", "budget", "seconds"), "full.budget must be one of yaml, quick, without a wall_clock, got 'seconds'"),
+        (_set("smoke", "test_episodes", 0), "smoke.test_episodes must be an integer >= 1, got 0"),
         (_set("full", "tracks", "robustness", "episodes", "held_out"), "full.tracks.robustness.episodes must be an integer"),
         (_delete("full", "tracks", "generalisation", "training", "worst"), "full.tracks.generalisation.training.worst is"),
         (_set("smoke", "training", 0, "overrides", [1, 2]), "smoke.training[0].overrides must map hyperparameters to values"),
@@ -729,8 +711,10 @@ def test_the_protocols_jobs_follow_their_data(tmp_path):
     """A changed row changes the jobs: the data, not code, says which agents a protocol trains."""
     path = _protocols_file(tmp_path, _set("smoke", "training", 0, "seeds", [3, 4, 5]))
     assert [job.seed for job in bench.load_protocol("smoke", path).training] == [3, 4, 5]
-    path = _protocols_file(tmp_path, _set("quick", "wall_clock", 45.0))
-    assert {job.wall_clock_budget for job in bench.load_protocol("quick", path).training} == {45.0}
+    path = _protocols_file(tmp_path, _set("smoke", "test_episodes", 7))
+    assert {job.test_episodes for job in bench.load_protocol("smoke", path).training} == {7}
+    path = _protocols_file(tmp_path, _set("full", "budget", "quick"))
+    assert all(job.timesteps for job in bench.load_protocol("full", path).training)
     path = _protocols_file(tmp_path, _set("full", "tracks", "robustness", "training", "validation_episodes", 7))
     disturbed = [job for job in bench.load_protocol("full", path).training if job.tag == "disturbed"]
     assert disturbed and {job.eval_episodes for job in disturbed} == {7}
