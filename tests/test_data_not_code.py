@@ -30,7 +30,7 @@ from envs.wrappers import WRAPPER_ALIASES, WRAPPERS, ActionRepeat, DiscreteActio
 from experiments.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "results" / "full"
+RESULTS = ROOT / "results" / "archive" / "full-wall-clock"  # the old protocol's committed files, as test data
 VSA = "VSAEnergyPumpingLinearT2-v0"
 TINY = "n_envs=2,n_steps=16,batch_size=32,policy_kwargs='dict(net_arch=[8])'"
 

@@ -294,7 +294,7 @@ def test_a_damaged_checkpoint_starts_the_unit_again_with_one_warning(smoke, tmp_
 def test_a_reference_file_of_another_preset_is_redone(smoke, tmp_path, capsys):
     folder = copy_of(smoke, tmp_path)
     path = folder / "results" / "smoke" / "references" / f"{PRESET}.json"
-    committed = Path(__file__).resolve().parents[1] / "results" / "full" / "references"
+    committed = Path(__file__).resolve().parents[1] / "results" / "archive" / "full-wall-clock" / "references"
     shutil.copy(committed / "VSAEnergyPumpingLinearT4-v0.json", path)  # a valid file, of the T = 4 s preset
     capsys.readouterr()
     assert main(smoke_command(folder)) == 0
