@@ -87,7 +87,7 @@ def test_the_held_feedback_arrives_at_the_held_optimum_under_the_action_repeat(c
     env = ActionRepeat(gym.make(f"ViscoElasticRestToRest{case}-v0"), repeat=4)
     task = env.unwrapped.task
     feedback = RestToRestFeedback(lp_problem(task), hold=4)
-    env.reset(seed=0)
+    env.reset(seed=0, options={"start": "nominal"})  # the held optimum below is from the paper's start
     warm = []
     while True:
         decision = feedback.decide(env.unwrapped.state)

@@ -25,6 +25,9 @@ from envs.wrappers import ActionRepeat
 from experiments.cli import main
 from experiments.sections import SECTIONS
 
+# The presets' region switched off: the paper's start at every seed (the presets draw theirs from a region, issue 26).
+NOMINAL_REST_TO_REST = {"start_range": None}
+NOMINAL_VSA = {"initial_angle_range": None, "initial_rate_range": None}
 THROWING = ["VSAThrowingLinearT2-v0", "VSAThrowingLinearT4-v0", "VSAThrowingCubicT2-v0", "VSAThrowingCubicT4-v0"]
 
 
@@ -69,12 +72,12 @@ def test_the_throwing_score_of_a_hand_rollout():
     from optimal.vsa import PumpingProblem, preset_joint, solve_indirect
 
     env = gym.make("VSAThrowingCubicT2-v0")
-    env.reset(seed=0)
+    env.reset(seed=0, options={"start": "nominal"})  # the paper's start, whose optimum is solved below
     terminated = False
     while not terminated:
         _, _, terminated, _, info = env.step(np.ones(1, dtype=np.float32))
     optimum = solve_indirect(PumpingProblem(preset_joint("cubic"), 2.0, objective="link_velocity"))
-    (episode,) = evaluate_named_policy("stiff", "VSAThrowingCubicT2-v0").episodes
+    (episode,) = evaluate_named_policy("stiff", "VSAThrowingCubicT2-v0", NOMINAL_VSA).episodes
     assert episode["score"] == pytest.approx(abs(info["link_velocity"]) / optimum.max_link_velocity, rel=1e-12)
     assert episode["score"] < 0.9  # never switching does not throw
 
@@ -261,7 +264,7 @@ class _PushedActions(gym.Wrapper):
 def test_the_lp_feedback_replans_where_the_open_loop_sequence_misses():
     """Nominal: both arrive in exactly N* steps. Pushed at every step: the feedback still arrives, re-planning."""
     for name in ("lp", "lp-open-loop"):
-        (episode,) = evaluate_named_policy(name, "ViscoElasticRestToRestC-v0").episodes
+        (episode,) = evaluate_named_policy(name, "ViscoElasticRestToRestC-v0", NOMINAL_REST_TO_REST).episodes
         assert episode["success"] and episode["steps"] == episode["lp_steps"] == 142
     arrived = {}
     for name in ("lp", "lp-open-loop"):

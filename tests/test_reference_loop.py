@@ -35,15 +35,27 @@ def _short(problem_name: str, kwargs: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
+# The presets' start regions switched off: the paper's start at every seed (a preset draws its own, issue 26).
+NOMINAL_START = {
+    "rest-to-rest": {"start_range": None},
+    "energy-pumping": {"initial_angle_range": None, "initial_rate_range": None},
+    "throwing": {"initial_angle_range": None, "initial_rate_range": None},
+}
+
 # Every problem's quick preset with every policy name, nominal and under the robustness track's disturbance
 # (which makes the VSA's 'optimal' the re-solving feedback), plus the cubic T = 4 s preset the issue measured.
 CASES = [
     pytest.param(problem.quick_presets[0], kwargs, name, id=f"{problem.quick_presets[0]}-{label}-{name}")
     for problem in PROBLEMS.values()
-    for label, kwargs in (("nominal", {}), ("disturbed", _short(problem.name, dict(problem.disturbance))))
+    for label, kwargs in (
+        ("nominal", NOMINAL_START[problem.name]),
+        ("disturbed", _short(problem.name, dict(problem.disturbance))),
+    )
     for name in problem.policies
 ] + [
-    pytest.param("VSAEnergyPumpingCubicT4-v0", {}, name, id=f"VSAEnergyPumpingCubicT4-v0-nominal-{name}")
+    pytest.param(
+        "VSAEnergyPumpingCubicT4-v0", NOMINAL_START["energy-pumping"], name, id=f"VSAEnergyPumpingCubicT4-v0-nominal-{name}"
+    )
     for name in ("optimal", "open-loop")
 ]
 
@@ -111,12 +123,13 @@ def test_the_plain_predict_loop_plays_and_scores_what_evaluate_does(env_id, kwar
     np.testing.assert_array_equal(info["state"], expected["final_state"])
     assert _scored(env, spec, 0, steps, info, terminated, truncated) == expected["score"]
     # The feedbacks keep one decision per step of the episode (warm-started from the last), not one per call.
+    nominal = kwargs == NOMINAL_START[problem_of(env).name]
     if hasattr(policy, "decisions"):
         assert len(policy.decisions) == steps
-        assert all(d.warm for d in policy.decisions[1:]) or kwargs  # nominal: each decision on the last plan
+        assert all(d.warm for d in policy.decisions[1:]) or not nominal  # nominal: each decision on the last plan
     if hasattr(policy, "decision_seconds"):
         assert len(policy.decision_seconds) == steps
-    if (env_id, name) in KNOWN and not kwargs:
+    if (env_id, name) in KNOWN and nominal:
         field, optimum = KNOWN[env_id, name]
         assert abs(info[field]) == pytest.approx(optimum, abs=5e-4 if optimum < 2 else 1e-3)
 
@@ -207,10 +220,10 @@ def test_a_vsa_episode_taken_mid_way_is_the_rest_of_it_over_the_time_left():
     Over the time left the optimum from there is the rest of the optimum (Bellman): a policy first asked
     there ends where evaluate's episode ends, at the README's optimum 2.3741 rad.
     """
-    env_id = "VSAEnergyPumpingCubicT4-v0"
-    (expected,) = evaluate_named_policy("open-loop", env_id, episodes=1, seed=0, record_trajectory=True).episodes
+    env_id, nominal = "VSAEnergyPumpingCubicT4-v0", NOMINAL_START["energy-pumping"]
+    (expected,) = evaluate_named_policy("open-loop", env_id, nominal, episodes=1, seed=0, record_trajectory=True).episodes
     for name in ("open-loop", "optimal"):
-        env = gym.make(env_id)
+        env = gym.make(env_id, **nominal)
         problem = problem_of(env)
         observation, info = _replay(env, expected["actions"], 162)
         episode = problem.episode(env)
@@ -233,11 +246,11 @@ def test_a_vsa_episode_taken_after_its_end_is_refused():
 
 def test_a_rest_to_rest_episode_taken_mid_way_carries_the_steps_left():
     """Case A after 60 of the LP's steps: the LP from there arrives at N* = 182; the sequences from rest refuse."""
-    env_id = "ViscoElasticRestToRestA-v0"
-    (expected,) = evaluate_named_policy("lp-open-loop", env_id, episodes=1, seed=0, record_trajectory=True).episodes
+    env_id, nominal = "ViscoElasticRestToRestA-v0", NOMINAL_START["rest-to-rest"]
+    (expected,) = evaluate_named_policy("lp-open-loop", env_id, nominal, episodes=1, seed=0, record_trajectory=True).episodes
     assert expected["steps"] == 182
     for name in ("lp", "lp-open-loop"):
-        env = gym.make(env_id)
+        env = gym.make(env_id, **nominal)
         observation, info = _replay(env, expected["actions"], 60)
         episode = problem_of(env).episode(env)
         assert episode.elapsed_steps == 60 and episode.steps_left == env.unwrapped.task.max_steps - 60
@@ -245,7 +258,7 @@ def test_a_rest_to_rest_episode_taken_mid_way_carries_the_steps_left():
         steps, info = _finish(env, make_policy(name, env), observation)
         assert info["is_success"] and steps == 182
     for name in ("optimal", "rigid"):
-        env = gym.make(env_id)
+        env = gym.make(env_id, **nominal)
         observation, _ = _replay(env, expected["actions"], 60)
         with pytest.raises(ValueError, match=rf"'{name}' policy .* first asked at step 60 \(t = 3 s\)"):
             make_policy(name, env).predict(observation)

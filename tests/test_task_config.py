@@ -50,8 +50,11 @@ def test_the_env_keeps_its_config_and_builds_the_same_task_as_the_builder():
     assert (task.joint, task.target, task.dt, task.time_limit) == (env.task.joint, -3.0, 0.02, env.task.time_limit)
     assert task.joint == ViscoElasticJoint(m=0.5, b=0.5, k=2.0, d=1.0)
     vsa = gym.make("VSAEnergyPumpingCubicT4-v0").unwrapped
-    assert vsa.config == VSAConfig(spring="cubic", final_time=4.0)
-    assert vsa.task == build_vsa_task(VSAConfig(spring="cubic", final_time=4.0)) == make_vsa_task("cubic", final_time=4.0)
+    a = envs.START_REGIONS["VSAEnergyPumpingCubicT4-v0"]  # the preset draws its start from its region (issue 26)
+    region = {"initial_angle_range": (-a, a), "initial_rate_range": (0.7, 1.3)}
+    assert vsa.config == VSAConfig(spring="cubic", final_time=4.0, **region)
+    assert vsa.task == build_vsa_task(VSAConfig(spring="cubic", final_time=4.0, **region))
+    assert vsa.task == make_vsa_task("cubic", final_time=4.0, **region)
 
 
 def test_the_energy_pumping_start_defaults_to_the_one_of_the_paper_and_of_the_solvers():

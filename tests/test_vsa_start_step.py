@@ -84,7 +84,8 @@ def test_the_optimum_of_the_rest_of_an_optimal_episode_is_its_tail() -> None:
     The env's optimal trajectory is the optimum's sign per step (not the continuous optimum), which reaches
     its objective to 2e-6 (score 0.999998 on this preset): the tolerance.
     """
-    env = gym.make("VSAEnergyPumpingLinearT2-v0")
+    # The paper's start at every seed (the preset draws its start from a region otherwise, issue 26).
+    env = gym.make("VSAEnergyPumpingLinearT2-v0", initial_angle_range=None, initial_rate_range=None)
     problem = problem_of(env)
     env.reset()
     whole = problem.optimum(problem.episode(env))
