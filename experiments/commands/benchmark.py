@@ -18,6 +18,7 @@ from experiments.benchmark import PROTOCOLS, Protocol
 from experiments.machine import machine_line
 from experiments.orchestration import BenchmarkRun
 from experiments.processes import FolderLock, WorkerError, sigterm_as_interrupt
+from experiments.reevaluate import TOLERANCE, measured_units, rescore
 from experiments.report import build_report
 from experiments.result_files import ResultFileError, load_meta, write_json
 
@@ -182,11 +183,55 @@ def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> 
     runner.log("scoring the tracks (held-out families, disturbed presets) ...")
     runner.run_evaluations()
     report = build_report(runner.folder, out)
+    if protocol.budget.kind == "quick":
+        _rescore_measured(runner, Path(args.results) / "full", report)
     runner.log(f"report written to {report}")
     if not args.quiet:
         print()
         print("\n## ".join(report.read_text().split("\n## ")[:2]).rstrip())  # the header and the summary
     return 0
+
+
+def _rescore_measured(runner: Any, measured: Path, report: Path) -> None:
+    """The quick job's last step: the measured protocol's shipped agents of the quick presets, re-scored here.
+
+    Each selected model of ``measured`` (the committed ``results/full``) whose preset the quick job trains on is
+    scored again from its shipped files on its own test episodes, and the report gains a table of the recorded
+    and the re-scored medians, so that a new user sees the real table's agents reproduced on their machine.
+    Nothing happens when ``measured`` holds no unit yet.
+    """
+    presets = {job.env_id for job in runner.protocol.training}
+    units = [(unit, record) for unit, record in _measured_units(measured) if record["env_id"] in presets]
+    if not units:
+        return
+    runner.log(f"re-scoring the {len(units)} selected models of {measured} on the quick presets ...")
+    outcomes = [rescore(record, "selected", measured) for _, record in units]
+    lines = [
+        "",
+        f"## The measured protocol's agents, re-scored on this machine ({measured})",
+        "",
+        f"Each selected model of the measured protocol on the quick presets, loaded from its shipped files (data, no "
+        f"pickle) and scored again on its own {units[0][1]['test']['episodes']} test episodes: the recorded median, "
+        f"the median here, and the largest difference of one episode's score ({sum(o.passed for o in outcomes)} of "
+        f"{len(outcomes)} within {TOLERANCE:g}).",
+        "",
+        "| unit | recorded test median | re-scored here | largest per-episode difference |",
+        "|---|---|---|---|",
+    ]
+    for outcome in outcomes:
+        if outcome.problem is not None:
+            lines.append(f"| {outcome.unit} | | | not compared: {outcome.problem} |")
+        else:
+            difference = f"{outcome.largest_difference:.2g}"
+            lines.append(f"| {outcome.unit} | {outcome.recorded_median:.4f} | {outcome.rescored_median:.4f} | {difference} |")
+    report.write_text(report.read_text().rstrip() + "\n" + "\n".join(lines) + "\n")
+
+
+def _measured_units(folder: Path) -> list[tuple[str, dict[str, Any]]]:
+    """The measured units of ``folder`` (none when it has no agents)."""
+    if not (folder / "agents").is_dir():
+        return []
+    return measured_units(folder)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
