@@ -63,12 +63,12 @@ START_REGIONS: dict[str, float] = {
     "ViscoElasticRestToRestC-v0": 0.25,
     "VSAEnergyPumpingLinearT2-v0": 0.7,
     "VSAEnergyPumpingLinearT4-v0": 0.7,
-    "VSAEnergyPumpingCubicT2-v0": 0.5,
-    "VSAEnergyPumpingCubicT4-v0": 0.3,
+    "VSAEnergyPumpingCubicT2-v0": 0.6,
+    "VSAEnergyPumpingCubicT4-v0": 0.1,
     "VSAThrowingLinearT2-v0": 0.5,
     "VSAThrowingLinearT4-v0": 0.6,
-    "VSAThrowingCubicT2-v0": 0.5,
-    "VSAThrowingCubicT4-v0": 0.2,
+    "VSAThrowingCubicT2-v0": 0.6,
+    "VSAThrowingCubicT4-v0": 0.1,
 }
 """The half-width of each fixed preset's start region: rest-to-rest ``delta`` in m (``start_range = (-delta,
 delta)``: r(0) uniform in it, at rest and undeformed), VSA ``a`` in rad (``initial_angle_range = (-a, a)``, with
