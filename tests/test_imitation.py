@@ -114,7 +114,7 @@ def test_the_decision_period_expert_arrives_within_a_decision_of_the_env_optimum
     env = method.context.make_env()
     assert make_expert(env, "decision").period == 4 and make_expert(env, "step").period == 1
     expert = make_expert(env, "decision")
-    env.reset(seed=0)
+    env.reset(seed=0, options={"start": "nominal"})  # the held optimum below is from the paper's start
     episode = problem_of(env).episode(env)
     expert.start()
     while True:

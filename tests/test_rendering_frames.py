@@ -48,7 +48,8 @@ def _env_frames(env_id: str) -> list[np.ndarray]:
     """The frame after ``reset(seed=0)`` and after each of 5 steps of seeded random actions."""
     env = gym.make(env_id, render_mode="rgb_array")
     try:
-        env.reset(seed=0)
+        # a fixed preset's paper start, as drawn before the presets drew their starts (issue 26)
+        env.reset(seed=0, options={"start": "nominal"} if env_id in envs.START_REGIONS else None)
         env.action_space.seed(0)
         shown = [env.render()]
         for _ in range(5):
