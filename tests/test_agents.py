@@ -103,7 +103,8 @@ def test_rigid_body_baseline_misses_the_rest_state_of_a_damped_joint_early():
 
 
 def test_vsa_baselines_by_their_definition():
-    env = gym.make("VSAEnergyPumpingLinearT2-v0")
+    # the paper's start at every seed (the preset draws its start from a region otherwise, issue 26)
+    env = gym.make("VSAEnergyPumpingLinearT2-v0", initial_angle_range=None, initial_rate_range=None)
     (stiff,) = run_episodes(constant_policy(1.0, 3), env, episodes=1, record_actions=True)
     assert stiff.actions == [1.0] * 200
     # Never switching keeps the energy of the stiff spring: 1/2 M phi'^2 = 0.5 J at every instant.
