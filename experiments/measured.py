@@ -151,11 +151,14 @@ def _common(values: list[Any]) -> Any:
 
 
 def resolve_path(path: str, folder: Path) -> Path | None:
-    """A recorded path as it exists: absolute, from the working directory, or from the results folder's ancestors."""
+    """A recorded path as it exists: absolute, or from the protocol folder, the working directory or its ancestors.
+
+    The benchmark records its shipped models relative to the protocol folder ``folder``.
+    """
     candidate = Path(path)
     places = [candidate]
     if not candidate.is_absolute():
-        places = [Path.cwd() / candidate, *(ancestor / candidate for ancestor in folder.resolve().parents)]
+        places = [folder / candidate, Path.cwd() / candidate, *(ancestor / candidate for ancestor in folder.resolve().parents)]
     return next((place for place in places if place.exists()), None)
 
 
@@ -170,8 +173,9 @@ def _shipped(runs: list[dict[str, Any]], folder: Path) -> tuple[list[dict[str, A
         entry: dict[str, Any] = {"seed": run["seed"], "unit": unit_name(run)}
         for part in ("selected", "final"):
             path = (run.get("shipped") or {}).get(part)
-            entry[part] = path
-            if path is None or resolve_path(str(path), folder) is None:
+            found = resolve_path(str(path), folder) if path is not None else None
+            entry[part] = str(found) if found is not None else path  # a path that exists from here, or the recorded one
+            if found is None:
                 missing.append(f"{unit_name(run)}: {part} ({path or 'not recorded'})")
         shipped.append(entry)
     return shipped, missing
