@@ -146,13 +146,33 @@ def decision_period(run: dict[str, Any]) -> int:
         env.close()
 
 
-def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[np.ndarray, float] | None:
+NOMINAL_START = {"start": "nominal"}
+"""The reset options of a fixed preset's paper start: a record's ``selected.nominal`` episode was played from it."""
+
+
+def learned_source(run: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """The episode of an agent record that the figures draw, and the reset options that replay it.
+
+    The selected model's episode from the paper's exact start (``selected.nominal``: the start the optimum
+    of the figures is drawn from, recorded with its trajectory), with :data:`NOMINAL_START`; for a record
+    without it (a family's, or the old protocol's), its first test episode, from its seed alone.
+    """
+    nominal = ((run.get("selected") or {}).get("nominal") or {}).get("episodes") or []
+    if nominal:
+        return nominal[0], dict(NOMINAL_START)
+    return run["evaluation"]["episodes"][0], None
+
+
+def replay_at_env_steps(
+    run: dict[str, Any], episode: dict[str, Any], reset_options: dict[str, Any] | None = None
+) -> tuple[np.ndarray, float] | None:
     """The learned episode's states at every env step: its recorded actions, each held for the decision period.
 
     The result file records one state per agent decision; the figures draw the trajectory between them by
     replaying the recorded actions in the same (deterministic) env, built from the run's env id and keyword
-    arguments. The replay must pass through every recorded state; if it does not (a randomised env, a
-    changed model), None, and the figures fall back to the recorded decision points.
+    arguments and reset with the episode's seed and ``reset_options`` (:func:`learned_source`'s). The
+    replay must pass through every recorded state; if it does not (another start, a changed model), None,
+    and the figures fall back to the recorded decision points.
     """
     gym.register_envs(envs)
     repeat = decision_period(run)
@@ -162,7 +182,7 @@ def replay_at_env_steps(run: dict[str, Any], episode: dict[str, Any]) -> tuple[n
         return None
     env = gym.make(run["env_id"], **(run["evaluation"].get("env_kwargs") or {})).unwrapped
     try:
-        _, info = env.reset(seed=0)
+        _, info = env.reset(seed=int(episode.get("seed", 0)), options=reset_options)
         states = [np.asarray(info["state"], dtype=float)]
         dt = None
         done = False
@@ -207,7 +227,7 @@ def agent_rows(results: dict[str, Any]) -> Rows:
         # the interval of the median over seeds, with what it is and its n (a range below 5 seeds, not a CI)
         interval = task_intervals({"seeds": np.asarray(scores)}, "median", seed=0)["seeds"]
         best = max(runs, key=lambda run: run["evaluation"]["summary"]["median"])
-        episode = best["evaluation"]["episodes"][0]
+        episode, options = learned_source(best)
         rows[key] = {
             "summary": summary,
             "name": row_name(key[1], runs),
@@ -220,6 +240,7 @@ def agent_rows(results: dict[str, Any]) -> Rows:
             "success_rate": float(np.mean([run["evaluation"]["summary"]["success_rate"] for run in runs])),
             "best": best,
             "best_episode": episode,
+            "best_episode_options": options,
             "times": [run["evaluation"]["episodes"][0].get("time", float("nan")) for run in runs],
             "achieved": [run["evaluation"]["episodes"][0].get("achieved") for run in runs],
         }
@@ -278,14 +299,15 @@ def agent_row(title: str, algo: str, row: dict[str, Any], extra: str) -> str:
 def learned_episode(reference: dict[str, Any], best: dict[str, Any]) -> dict[str, Any] | None:
     """The best agent's episode for a figure: actions per decision, states at every env step where the replay allows.
 
-    None when the episode was recorded without its actions and states (the measured protocol's test episodes).
+    The episode is :func:`learned_source`'s (the selected model's from the paper's start); None when it was
+    recorded without its actions and states.
     """
     episode = best["best_episode"]
     if not episode.get("actions") or not episode.get("states"):
         return None
     decision_dt = reference["dt"] * decision_period(best["best"])  # one recorded action and state per decision
     states, state_dt = np.asarray(episode["states"]), decision_dt
-    replayed = replay_at_env_steps(best["best"], episode)
+    replayed = replay_at_env_steps(best["best"], episode, best.get("best_episode_options"))
     if replayed is not None:
         states, state_dt = replayed  # the same trajectory at every env step, not only at the decisions
     actions = np.asarray(episode["actions"])
