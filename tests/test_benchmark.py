@@ -65,7 +65,7 @@ def test_report_tables_hold_the_numbers_of_the_run_files(finished):
     folder = finished["runner"].folder
     for path in sorted((folder / "agents").glob("*.json")):
         result = json.loads(path.read_text())
-        score = result["evaluation"]["summary"]["median"]
+        score = result["selected"]["evaluation"]["summary"]["median"]  # the headline: the selected model
         algo = result["algo"].upper()
         rows = [line for line in text.splitlines() if f"| {algo} (1 seed) |" in line]
         assert rows, f"no row for {algo}"
@@ -115,10 +115,23 @@ def test_report_json_holds_the_numbers_of_the_run_files(finished, capsys):
     for path in sorted((folder / "agents").glob("*.json")):
         result = json.loads(path.read_text())
         entry = summary[result["env_id"]][result["algo"]]
-        assert entry["kind"] == "agent" and entry["seeds"] == 1
-        assert entry["median"] == result["evaluation"]["summary"]["median"]
-        assert entry["decisions"] == result["timesteps"]
-        assert entry["wall_clock_min"] == pytest.approx(result["train_seconds"] / 60.0)
+        assert entry["kind"] == "agent" and entry["seeds"] == 1 and entry["pure_rl"] is True
+        # the selected and the final model, each scored on the unit's test episodes
+        assert entry["test_episodes"] == result["test"]["episodes"] == len(result["selected"]["evaluation"]["episodes"])
+        for part in ("selected", "final"):
+            assert entry[part]["median"] == result[part]["evaluation"]["summary"]["median"], part
+            assert entry[part]["ci95"]["n_runs"] == 1 and entry[part]["ci95"]["level"] is None  # one seed: no CI
+        (seed,) = entry["per_seed"]
+        assert seed["seed"] == result["seed"] and seed["selected"] == result["selected"]["evaluation"]["summary"]["median"]
+        assert seed["final"] == result["final"]["evaluation"]["summary"]["median"]
+        assert entry["decisions"] == result["timesteps"] and entry["budget_decisions"] == result["budget"]["decisions"]
+        assert entry["checkpoints_compared"] == result["checkpoints_compared"]
+        # the measured clocks (which no longer stop a unit: its budget is in decisions)
+        assert entry["train_seconds"] == pytest.approx(result["train_seconds"])
+        assert entry["cpu_seconds"] == pytest.approx(result["cpu_seconds"])
+        # the shipped models, found from the protocol folder the record names them relative to
+        assert entry["shipped_missing"] == []
+        assert all(Path(entry["shipped"][0][part]).is_dir() for part in ("selected", "final"))
     reference = json.loads((folder / "references" / "VSAThrowingLinearT2-v0.json").read_text())
     throwing = summary["VSAThrowingLinearT2-v0"]
     assert throwing["optimal"]["kind"] == "reference" and throwing["stiff"]["kind"] == "baseline"
@@ -134,8 +147,13 @@ def test_report_rewrites_the_readme_table_from_the_json(finished, tmp_path, caps
     text = readme.read_text()
     assert "stale" not in text and text.startswith("# title") and text.endswith("after\n")
     result = json.loads((finished["runner"].folder / "agents" / "VSAEnergyPumpingLinearT2-v0__sac__0.json").read_text())
-    row = next(line for line in text.splitlines() if "`VSAEnergyPumpingLinearT2-v0`" in line)
-    assert f"{result['evaluation']['summary']['median']:.3f} (1 seed, {result['timesteps']} decisions)" in row
+    header = next(line for line in text.splitlines() if line.startswith("| row | pure RL |"))
+    column = [cell.strip() for cell in header.split("|")].index("`VSAEnergyPumpingLinearT2-v0`")
+    row = next(line for line in text.splitlines() if line.startswith("| SAC | yes |"))  # pure RL
+    cell = [cell.strip() for cell in row.split("|")][column]
+    selected, final = (result[part]["evaluation"]["summary"]["median"] for part in ("selected", "final"))
+    assert cell.startswith(f"{selected:.3f} [") and "(bootstrap range, n = 1 run: not a CI)" in cell  # 1 seed: no CI
+    assert cell.endswith(f"; final {final:.3f}; {result['budget']['decisions']} decisions"), cell
     assert "rewritten" in capsys.readouterr().out
     assert main(["report", str(finished["runner"].folder), "--readme", str(readme)]) == 0
     assert "already up to date" in capsys.readouterr().out
@@ -149,11 +167,15 @@ def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
     import copy
 
     from experiments.report import decision_period, replay_at_env_steps
+    from experiments.report_tools import learned_source
 
     for path in sorted((finished["runner"].folder / "agents").glob("*.json")):
         run = json.loads(path.read_text())
-        episode = run["evaluation"]["episodes"][0]
-        replayed = replay_at_env_steps(run, episode)
+        # the figures draw the selected model's episode from the paper's exact start, the optimum's start
+        episode, options = learned_source(run)
+        assert episode is run["selected"]["nominal"]["episodes"][0] and options == {"start": "nominal"}, path.name
+        assert episode["actions"], f"{path.name}: the selected model's nominal episode records no trajectory"
+        replayed = replay_at_env_steps(run, episode, options)
         assert replayed is not None, path.name
         states, _ = replayed
         repeat = decision_period(run)
@@ -162,7 +184,8 @@ def test_the_figures_replay_the_learned_episode_at_every_env_step(finished):
         assert states[-1].tolist() == pytest.approx(episode["states"][-1])
         tampered = copy.deepcopy(episode)
         tampered["actions"][0] = -tampered["actions"][0] if tampered["actions"][0] != 0 else 1.0
-        assert replay_at_env_steps(run, tampered) is None
+        assert replay_at_env_steps(run, tampered, options) is None
+        assert replay_at_env_steps(run, episode) is None  # from the start the seed draws, it is another episode
 
 
 def test_a_rerun_on_finished_runs_does_no_training(finished, monkeypatch):
@@ -297,7 +320,10 @@ TINY = (("n_envs", 2), ("n_steps", 16), ("batch_size", 16), ("policy_kwargs", "d
 def test_parallel_jobs_and_ray_give_result_files(tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is in the 'cluster' extra")
     protocol = Protocol(
-        "parallel", (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32, overrides=TINY, test_episodes=1),), 2, presets=()
+        "parallel",
+        (TrainingJob("VSAEnergyPumpingLinearT2-v0", "ppo", 0, 32, 32, overrides=TINY, test_episodes=1),),
+        2,
+        presets=(),
     )
     pooled = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lambda _: None)
     pooled.run_training()
@@ -367,7 +393,7 @@ def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, 
 
     def record(job, runs_dir):
         trained.append(job.name)
-        return json.loads(runner.agent_path(job).read_text())
+        return as_trained(runner, job)
 
     import shutil
 
@@ -385,6 +411,13 @@ def test_only_trains_the_matching_agents_of_the_protocol(finished, monkeypatch, 
     assert "--only nothing* matches none" in capsys.readouterr().err
 
 
+def as_trained(runner, job) -> dict:
+    """The finished unit's record as ``units.training_result`` returns it, before the sweep ships it: its shipped
+    models' folders absolute (the record names them relative to the protocol folder)."""
+    result = json.loads(runner.agent_path(job).read_text())
+    return {**result, "shipped": {part: str(runner.folder / path) for part, path in result["shipped"].items()}}
+
+
 def with_variant(finished, tmp_path, suffix, field, value, median):
     """A copy of the finished results with a variant of the pure PPO agent on rest-to-rest A: the job's
     ``field`` set to ``value`` and another median, under the name ``..__suffix``; returns (results, pure)."""
@@ -396,7 +429,13 @@ def with_variant(finished, tmp_path, suffix, field, value, median):
     pure = json.loads((folder / "ViscoElasticRestToRestA-v0__ppo__0.json").read_text())
     variant = json.loads(json.dumps(pure))
     variant["job"][field] = value
-    variant["evaluation"]["summary"]["median"] = median
+    if field == "guided":  # a guided unit's record says so
+        variant.update(kind="guided", pure_rl=False)
+    evaluation = variant["selected"]["evaluation"]  # the selected model's test episodes, each scoring ``median``
+    for episode in evaluation["episodes"]:
+        episode["score"] = median
+    evaluation["summary"].update(median=median, mean=median, iqm=median, minimum=median, maximum=median)
+    variant["evaluation"] = evaluation  # the record's copy of the selected model's, for old readers
     (folder / f"ViscoElasticRestToRestA-v0__ppo__0__{suffix}.json").write_text(json.dumps(variant))
     return results, pure
 
@@ -407,8 +446,8 @@ def test_guided_agents_get_rows_of_their_own_and_the_summary_labels_them(finishe
     assert main(["report", str(results / "tiny"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
     assert summary["ppo"]["kind"] == "agent" and summary["ppo+curriculum"]["kind"] == "guided"
-    assert summary["ppo+curriculum"]["median"] == 0.5
-    assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
+    assert summary["ppo+curriculum"]["selected"]["median"] == 0.5 and summary["ppo+curriculum"]["pure_rl"] is False
+    assert summary["ppo"]["selected"]["median"] == pure["selected"]["evaluation"]["summary"]["median"]
     report = build_report(results / "tiny", tmp_path / "report").read_text()
     assert "PPO + start-state curriculum (guided)" in report
     assert "Rows marked (guided) used the optimum in training" in report
@@ -597,15 +636,22 @@ def test_a_searched_unit_records_its_search_and_counts_as_pure_rl(tmp_path):
 
     settings = tuple(sorted(check_search({"share": 0.5, "candidates": 4}).items()))
     job = TrainingJob(
-        "VSAEnergyPumpingLinearT2-v0", "ppo", 0, bench.STEP_CAP, 32, overrides=TINY, wall_clock_budget=6.0, search=settings
-    )
+        "VSAEnergyPumpingLinearT2-v0", "ppo", 0, bench.STEP_CAP, 32, overrides=TINY, wall_clock_budget=6.0, search=settings,
+        test_episodes=3,
+    )  # fmt: skip
     result = units.training_result(job, str(tmp_path / "runs"))
     assert result["kind"] == "agent" and dict(result["job"]["search"]) == dict(settings)
     assert result["search"]["candidates"] >= 1 and result["search"]["score"] >= result["search"]["score_before"]
     assert (tmp_path / "runs" / "VSAEnergyPumpingLinearT2-v0__ppo__0__search" / "search.json").exists()
     assert agent_label(result) == "ppo-search"
-    # the best model the result scores is the searched one: its held-out score is the search's (a fixed preset)
-    assert result["evaluation"]["summary"]["median"] == pytest.approx(result["search"]["score"], abs=1e-9)
+    # the selected model the result ships and scores is the searched one: on the validation episodes the search
+    # scored it on, it scores the search's result (its test episodes are others, from other starts)
+    from agents.episode_sets import TEST_SEED, VALIDATION_SEED
+    from agents.evaluate import evaluate_shipped
+
+    again = evaluate_shipped(result["shipped"]["selected"], job.eval_episodes, VALIDATION_SEED, env_id=job.env_id)
+    assert again.as_dict()["summary"]["median"] == pytest.approx(result["search"]["score"], abs=1e-9)
+    assert [e["seed"] for e in result["selected"]["evaluation"]["episodes"]] == [TEST_SEED + i for i in range(3)]
 
 
 def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, capsys):
@@ -616,8 +662,9 @@ def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, caps
     results, pure = with_variant(finished, tmp_path, "search", "search", settings, 0.999)
     assert main(["report", str(results / "tiny"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["presets"]["ViscoElasticRestToRestA-v0"]
-    assert summary["ppo-search"]["kind"] == "agent" and summary["ppo-search"]["median"] == 0.999
-    assert summary["ppo"]["median"] == pure["evaluation"]["summary"]["median"]
+    assert summary["ppo-search"]["kind"] == "agent" and summary["ppo-search"]["selected"]["median"] == 0.999
+    assert summary["ppo-search"]["pure_rl"] is True
+    assert summary["ppo"]["selected"]["median"] == pure["selected"]["evaluation"]["summary"]["median"]
     report = build_report(results / "tiny", tmp_path / "report").read_text()
     assert "Rows '... + output-layer search' are pure RL" in report  # the report says what the row is
     assert "Rows marked (guided)" not in report  # and says nothing of rows it does not have
@@ -627,8 +674,9 @@ def test_searched_agents_get_a_pure_rl_row_of_their_own(finished, tmp_path, caps
     assert "Trained with the optimum" not in sentence
     from experiments.report import load_results
 
-    header = readme_table(load_results(results / "tiny")).splitlines()[0]
-    assert header.index("| PPO |") < header.index("| PPO + output-layer search |")
+    lines = readme_table(load_results(results / "tiny")).splitlines()  # one row per algorithm, pure PPO first
+    pure_row = next(i for i, line in enumerate(lines) if line.startswith("| PPO | yes |"))
+    assert pure_row < next(i for i, line in enumerate(lines) if line.startswith("| PPO + output-layer search | yes |"))
 
 
 # ---------------------------------------------------------------------- the protocols as data

@@ -11,7 +11,7 @@ from experiments import benchmark as bench
 from experiments.benchmark import EvaluationJob, Protocol, TrainingJob
 from experiments.orchestration import BenchmarkRun
 from experiments.report import build_report, load_results
-from tests.test_benchmark import shrink
+from tests.test_benchmark import as_trained, shrink
 
 FAMILY = (("case", "C"), ("target_range", (5.0, 15.0)), ("parameter_spread", 0.3))
 OTHER = (("tolerance", 0.02),)  # stands in for a disturbance: the machinery only sees env keyword arguments
@@ -19,7 +19,7 @@ OTHER = (("tolerance", 0.02),)  # stands in for a disturbance: the machinery onl
 
 def tracks_protocol() -> Protocol:
     training = (
-        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),
+        TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, test_episodes=3),
         TrainingJob(
             "ViscoElasticRestToRest-v0", "ppo", 0, 64, 32, env_kwargs=FAMILY, test_episodes=3, test_seed=HELD_OUT_SEED
         ),
@@ -42,7 +42,10 @@ def tracks_protocol() -> Protocol:
             worst=2,
         ),
     )
-    return Protocol("tracks", training, 0, presets=("ViscoElasticRestToRestA-v0",), curves=(), evaluations=evaluations)
+    budget = bench.Budget(validation_episodes=1, test_episodes=3)  # small episode sets: the tests stay fast
+    return Protocol(
+        "tracks", training, 0, presets=("ViscoElasticRestToRestA-v0",), curves=(), evaluations=evaluations, budget=budget
+    )
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +135,7 @@ def test_an_agent_trained_again_makes_its_evaluations_stale(finished, tmp_path):
     agent = runner.protocol.training[0]
     evaluation = next(job for job in runner.protocol.evaluations if job.agent == agent.name)
     assert copy.evaluation_path(evaluation).exists()
-    copy._trained(agent, json.loads(copy.agent_path(agent).read_text()))
+    copy._trained(agent, as_trained(runner, agent))  # as training returns it: its shipped models in the run's folder
     assert not copy.evaluation_path(evaluation).exists()
     assert evaluation in copy.pending_evaluations()
     others = [job for job in runner.protocol.evaluations if job.agent != agent.name]
@@ -191,11 +194,12 @@ def test_no_training_scores_the_references_and_trains_nothing(tmp_path, monkeypa
     job = EvaluationJob("A__rigid", "robustness", "ViscoElasticRestToRestA-v0", OTHER, 1, HELD_OUT_SEED, policy="rigid")
     protocol = Protocol(
         "notrain",
-        (TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32),),
+        (TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, test_episodes=3),),
         0,
         presets=("ViscoElasticRestToRestA-v0",),
         curves=(),
         evaluations=(job,),
+        budget=bench.Budget(validation_episodes=1, test_episodes=3),
     )
     monkeypatch.setitem(bench.PROTOCOLS, "full", lambda: protocol)
     monkeypatch.setattr("experiments.orchestration.training_result", forbidden)
