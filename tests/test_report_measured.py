@@ -1,7 +1,7 @@
 """``ejgym report`` on the measured protocol (issue 26): selected and final models on test episodes, honest intervals.
 
 A small results folder is written by hand from the record schema (``/work/notes/record_schema.md``): two
-energy-pumping presets (their reference files copied from results/full), PPO on 5 seeds and SAC on 3
+energy-pumping presets (their reference files copied from results/archive/full-wall-clock), PPO on 5 seeds and SAC on 3
 seeds per preset, and a guided row (PPO after a BC clone, 3 seeds) whose clone is the selected model
 on every seed; 100 test episodes per unit with scores chosen here. Every expected value is computed in
 this file from those scores (sorting, slicing, ``statistics.median``), never by the code under test.
@@ -22,6 +22,7 @@ import pytest
 from experiments.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+ARCHIVE = ROOT / "results" / "archive" / "full-wall-clock"  # the old protocol's committed files, as test data
 PRESETS = ("VSAEnergyPumpingLinearT2-v0", "VSAEnergyPumpingCubicT2-v0")
 EPISODES = 100
 FIRST_TEST_SEED = 1_000_000
@@ -113,7 +114,7 @@ def results(tmp_path):
     (folder / "agents").mkdir(parents=True)
     (folder / "references").mkdir()
     for env_id in PRESETS:
-        shutil.copy(ROOT / "results" / "full" / "references" / f"{env_id}.json", folder / "references")
+        shutil.copy(ARCHIVE / "references" / f"{env_id}.json", folder / "references")
     for preset in range(len(PRESETS)):
         for label, count in SEEDS.items():
             for seed in range(count):
@@ -226,7 +227,7 @@ def test_the_readme_table_says_what_the_headline_is(results, tmp_path):
 
 
 def test_the_report_names_the_rows_and_keeps_old_records_out(results, tmp_path):
-    old = json.loads((ROOT / "results" / "full" / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__0.json").read_text())
+    old = json.loads((ARCHIVE / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__0.json").read_text())
     (results / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__7.json").write_text(json.dumps({**old, "seed": 7}))
     summary = summary_of(results)
     assert summary["presets"][PRESETS[0]]["ppo"]["seeds"] == 5  # the old record is not pooled
