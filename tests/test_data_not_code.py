@@ -72,6 +72,21 @@ def hostile_agent_file(tmp_path: Path, marker: Path) -> dict:
     return run
 
 
+def as_measured(run: dict) -> dict:
+    """An old record with the measured protocol's fields (its scored episode as the selected and final models'
+    test episode), so that the report reads it instead of naming it as the old protocol's and not scoring it."""
+    model = {"evaluation": run["evaluation"], "timesteps": run["timesteps"]}
+    return {
+        **run,
+        "budget": {"decisions": run["timesteps"]},
+        "checkpoints_compared": 1,
+        "test": {"episodes": 1, "first_seed": 1_000_000},
+        "selected": model,
+        "final": model,
+        "shipped": {"selected": "shipped/unit/selected", "final": "shipped/unit/final"},
+    }
+
+
 def test_an_agent_result_file_runs_no_command_through_report(tmp_path, capsys):
     marker = tmp_path / "report-ran-it"
     results = tmp_path / "results"
@@ -79,7 +94,12 @@ def test_an_agent_result_file_runs_no_command_through_report(tmp_path, capsys):
     (results / "agents").mkdir()
     shutil.copy(RESULTS / "references" / "ViscoElasticRestToRestA-v0.json", results / "references")
     agent = hostile_agent_file(tmp_path, marker)
-    (results / "agents" / "ViscoElasticRestToRestA-v0__ppo__0.json").write_text(json.dumps(agent))
+    path = results / "agents" / "ViscoElasticRestToRestA-v0__ppo__0.json"
+    path.write_text(json.dumps(agent))  # the old protocol's: named, not scored, its config not read
+    status, _, err = run_cli(["report", results, "--out", tmp_path / "old"], capsys)
+    assert status == 0 and not marker.exists(), err
+    assert "record of the old protocol (no test episodes): not scored" in (tmp_path / "old" / "report.md").read_text()
+    path.write_text(json.dumps(as_measured(agent)))  # a record the report scores: its wrappers are read as data
     status, last, err = run_cli(["report", results, "--out", tmp_path / "report"], capsys)
     assert_refused(status, last, err, marker, "env_wrapper", "'pydoc.pipepager'", "ActionRepeat")
 
