@@ -245,8 +245,9 @@ class Trainer:
             "train_seconds": self.train_seconds(),
             "cpu_seconds": self.cpu_seconds(),
         }
-        entry.update(validation_summary(records, self.scorer))
-        entry["validation_scores"] = [float(s["score"]) for s in self.scorer(records)]
+        scores = self.scorer(records)  # once: a scorer may be costly, or count its calls
+        entry.update(validation_summary(records, lambda _: scores))
+        entry["validation_scores"] = [float(s["score"]) for s in scores]
         if self.config.curve_test_episodes:
             # The first test episodes, for the learning curve on test episodes: recorded, never compared.
             tests = run_episodes(model, env, self.config.curve_test_episodes, seed=TEST_SEED, normalize_observation=normalize)

@@ -19,8 +19,8 @@ from agents.problems import problem_of
 from agents.train import TrainConfig, Trainer
 from envs.wrappers import ActionRepeat
 
-REST_TO_REST = "ViscoElasticRestToRestA-v0"
-VSA = "VSAEnergyPumpingLinearT2-v0"
+REST_TO_REST = "ViscoElasticRestToRest-v0"  # case A at the paper's start: the curriculum needs one episode
+VSA = "VSAEnergyPumping-v0"  # linear springs, T = 2 s, at the paper's start
 TINY = {"n_envs": 2, "n_steps": 16, "batch_size": 16, "policy_kwargs": "dict(net_arch=[8])"}
 
 
@@ -223,8 +223,11 @@ def test_bad_settings_are_refused_by_name(settings: dict[str, Any], match: str) 
         guided_method({"method": "curriculum", **settings}, context(REST_TO_REST))
 
 
-@pytest.mark.parametrize("env_id", ["ViscoElasticRestToRestRandom-v0", "VSAEnergyPumpingLinearRandom-v0"])
-def test_a_randomised_family_is_refused(env_id: str) -> None:
+@pytest.mark.parametrize(
+    "env_id",
+    ["ViscoElasticRestToRestRandom-v0", "VSAEnergyPumpingLinearRandom-v0", "ViscoElasticRestToRestA-v0", "VSAThrowingCubicT4-v0"],
+)
+def test_a_randomised_family_or_a_preset_s_start_region_is_refused(env_id: str) -> None:
     method = StartCurriculum(context(env_id), {})
     with pytest.raises(ValueError, match=r"one episode.*randomised family"):
         method.wrap_env(gym.make(env_id))

@@ -312,7 +312,9 @@ def test_the_trainer_gives_pretraining_its_clock(tmp_path: Any, monkeypatch: pyt
     # The trainer's clock, one second a look (a real one would make the test depend on the machine's speed: the
     # VSA expert took 0.7-50 ms a decision on these machines)
     looks = iter(range(10**9))
-    fake_time = types.SimpleNamespace(time=lambda: float(next(looks)), perf_counter=real_time.perf_counter)
+    fake_time = types.SimpleNamespace(
+        time=lambda: float(next(looks)), perf_counter=real_time.perf_counter, process_time=real_time.process_time
+    )
     monkeypatch.setattr(agents.train, "time", fake_time)
     guided = {"method": "bc", "budget_share": 0.5}
     run_dir = Trainer(
@@ -416,14 +418,19 @@ def test_the_clones_observation_statistics_stay_frozen_through_rl_and_a_save(tmp
 
 
 def test_the_rest_to_rest_clone_fitted_to_its_tolerance_replays_the_held_optimum(tmp_path: Any) -> None:
-    """Case C seed 1: with 2000 epochs its fit stopped at 2e-6 and the clone never arrived (2026-12-21)."""
-    from agents.problems.rest_to_rest import RestToRest
+    """Case C seed 1: with 2000 epochs its fit stopped at 2e-6 and the clone never arrived (2026-12-21).
 
-    guided = {"method": "bc", **RestToRest.guided_settings}
+    On the paper's start (no start region), where the expert's one episode is the validation episode: the property
+    is that a clone fitted to its tolerance replays its expert's episode, not that it generalises to other starts.
+    """
+    from agents.problems.base import EXACT_CLONE
+
+    guided = {"method": "bc", **EXACT_CLONE, "log_std": -2.0, "budget_share": 0.5}
     trainer = Trainer(
         TrainConfig(
             algo="ppo",
             env_id="ViscoElasticRestToRestC-v0",
+            env_kwargs={"start_range": None},
             seed=1,
             timesteps=16,
             out=str(tmp_path),

@@ -89,8 +89,10 @@ def optimal_trajectory(env_id: str, env_kwargs: Mapping[str, Any], seed: int, po
             episodes.add(problem.episode(env))
         if len(episodes) > 1:
             raise ValueError(
-                f"the curriculum guided method needs an env with one episode (a fixed preset), but {env_id} draws a new "
-                "episode at each reset (a randomised family); use it on a fixed preset"
+                f"the curriculum guided method needs an env with one episode, but {env_id} draws a new episode at each "
+                "reset (a randomised family, or a preset's start region); use it on a generic id at the paper's start "
+                "(e.g. ViscoElasticRestToRest-v0 with case=..., VSAEnergyPumping-v0) or turn the region off "
+                "(start_range=None; initial_angle_range=None, initial_rate_range=None)"
             )
         references = [name for name, spec in problem.policies.items() if spec.kind == "reference"]
         names = references if policy == "best" else [policy]

@@ -21,6 +21,12 @@ from agents.problems.records import EpisodeRecord
 
 PolicyKind = Literal["reference", "baseline"]
 
+MEASURED_CLONE: dict[str, Any] = {"episodes": 20, "action_noise": 0.1, "epochs": 2_000, "fit_tolerance": 1e-10}
+"""Guided settings of behaviour cloning (``bc``) in the measured protocol (issue 26): the expert's episodes from 20
+starts of the training seeds' draws (a fixed preset's start is drawn from its region, so one episode is one start
+of many), each but the first under an action noise of 0.1 with the expert's labels (DART), fitted for 2000 epochs
+at most (or until the fit loss is 1e-10). Set once for every problem, before any of its test episodes was scored."""
+
 EXACT_CLONE: dict[str, Any] = {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10}
 """Guided settings of behaviour cloning (``bc``) that clone the expert's own noise-free episode, fitted until the
 fit loss is at most 1e-10 (20000 epochs at most): the clone then replays the expert's episode (docs/tuning.md,

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from agents.problems.energy_pumping.episode import PumpingEpisode
 from agents.problems.energy_pumping.errata import seed_001_errata
 from agents.problems.energy_pumping.expert import VSAExpert
@@ -55,7 +55,7 @@ class VSAProblem(Problem):
     # The clone of the expert's noise-free episode fitted until its loss is at most 1e-10 (1110-1170 epochs, 13-15 s)
     # scores the expert's own episode: cubic T4 0.9974 (seeds 0, 1), linear T4 0.9993 (seed 0), where the default 10
     # episodes under action noise 0.2 fitted for 200 epochs gave the protocol 0.985-0.994 (2026-12-22, docs/tuning.md).
-    guided_settings: ClassVar[dict[str, Any]] = dict(EXACT_CLONE)
+    guided_settings: ClassVar[dict[str, Any]] = dict(MEASURED_CLONE)  # 20 drawn starts (issue 26), not the paper's one
     expert = VSAExpert
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset

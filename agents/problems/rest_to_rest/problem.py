@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import EXACT_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from agents.problems.records import EpisodeRecord
 from agents.problems.rest_to_rest.episode import RestToRestEpisode, RestToRestOptimum
 from agents.problems.rest_to_rest.errata import three_switchings_erratum
@@ -65,7 +65,9 @@ class RestToRest(Problem):
     # PPO's fine-tuning from the clone, case A, 3 min, 2026-12-15: with the YAML's exploration (log std 0) and
     # learning rate (5e-4) every run (6 of 6) stopped arriving from the first evaluation after cloning on; with
     # log std -2 and 5e-5 both runs kept arriving (0.94-0.97 at the end; best 0.989, the clone, and 0.984).
-    guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "log_std": -2.0, "budget_share": 0.5}
+    # The measured protocol (issue 26) clones 20 expert episodes from drawn starts (MEASURED_CLONE): the clone of the
+    # paper's one episode above replays that episode and nothing else.
+    guided_settings: ClassVar[dict[str, Any]] = {**MEASURED_CLONE, "log_std": -2.0}
     guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
     # PPO's own exploration noise makes settling its optimum, not the optimum's pulse (docs/tuning.md,
     # "Rest-to-rest: a search on the deterministic policy, after PPO"): a row with the search after PPO.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from agents.problems.base import EXACT_CLONE
+from agents.problems.base import MEASURED_CLONE
 from agents.problems.energy_pumping.problem import VSAProblem
 from agents.problems.records import EpisodeRecord
 
@@ -40,13 +40,9 @@ class ThrowingProblem(VSAProblem):
     # under action noise 0.1 before: 0.9986 and 0.9966-0.9988); linear T4 1500 epochs, 17 s, 0.9981 (0.9915-0.9945);
     # cubic T4 2980-3220 epochs, 31-34 s, the teacher's 0.9967 at 0.02 s (docs/tuning.md "Throwing cubic T = 4 s
     # decides every 0.02 s").
-    guided_settings: ClassVar[dict[str, Any]] = {**EXACT_CLONE, "budget_share": 0.5}
-    # Cubic springs at T = 4 s: the expert deciding every 0.04 s (the YAML's ActionRepeat 4) scores 0.9867 itself,
-    # deciding every 0.02 s 0.9967; its guided units decide every 0.02 s, with the continuous force the clone
-    # is fitted to and no entropy bonus (the YAML's three forces and bonus are for pure PPO's exploration).
-    guided_preset_hyperparameters: ClassVar[dict[str, dict[str, Any]]] = {
-        "VSAThrowingCubicT4-v0": {"env_wrapper": [{"envs.wrappers.ActionRepeat": {"repeat": 2}}], "ent_coef": 0.0},
-    }
+    guided_settings: ClassVar[dict[str, Any]] = dict(MEASURED_CLONE)  # 20 drawn starts (issue 26), not the paper's one
+    # The guided units of cubic T = 4 s decided every 0.02 s before issue 26 (a per-preset env choice, made on the
+    # scored episode); the measured protocol gives every row of a problem the same env side (ActionRepeat 4).
     score_definition = "VSA throwing: `|q'(T)| / max |q'(T)|` against the optimum of seed 001's indirect method."
 
     def errata(self) -> None:
