@@ -255,7 +255,9 @@ def _scored_model(job: TrainingJob, folder: Path, minimal: bool) -> dict[str, An
     test = evaluate_shipped(folder, job.test_episodes, job.test_seed, env_id=job.env_id, env_kwargs=kwargs)
     scored: dict[str, Any] = {"evaluation": slim_evaluation(test.as_dict(), minimal)}
     if job.env_id in problem_of_id(job.env_id, dict(job.env_kwargs)).presets and not job.env_kwargs:
-        nominal = evaluate_shipped(folder, 1, job.test_seed, env_id=job.env_id, reset_options=NOMINAL)
+        # the selected model's episode from the paper's start is the figures' learned episode: with its trajectory
+        options = {"reset_options": NOMINAL, "record_trajectory": not minimal}
+        nominal = evaluate_shipped(folder, 1, job.test_seed, env_id=job.env_id, **options)
         scored["nominal"] = nominal.as_dict()
     return scored
 
