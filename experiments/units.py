@@ -43,7 +43,8 @@ def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[st
     """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored.
 
     The policies are scored on the paper's exact start (``policies``, with trajectories) and on the first
-    ``test_episodes`` test episodes of the preset (``test_policies``), those its agents are scored on.
+    ``test_episodes`` test episodes of the preset (``test_policies``), those its agents are scored on (0: none, for
+    a preset on which the protocol trains no agent).
     """
     started = time.perf_counter()
     env = gym.make(env_id)
@@ -60,7 +61,7 @@ def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[st
     result["test"] = {"episodes": test_episodes, "first_seed": TEST_SEED}
     result["test_policies"] = {
         name: slim_evaluation(evaluate_named_policy(name, env_id, episodes=test_episodes, seed=TEST_SEED).as_dict())
-        for name in names
+        for name in (names if test_episodes else [])
     }
     result["seconds"] = time.perf_counter() - started
     return result
