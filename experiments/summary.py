@@ -39,14 +39,19 @@ def results_summary(results: dict[str, Any]) -> dict[str, Any]:
     for env_id, reference in sorted(results["references"].items()):
         problem = PROBLEMS.get(reference["kind"])
         entries: dict[str, Any] = {}
+        tested = reference.get("test_policies") or {}
         for name, evaluation in reference["policies"].items():
-            s = evaluation["summary"]
+            # on the preset's test episodes, as its agents are, when the reference has them; else on the paper's start
+            s = tested[name]["summary"] if name in tested else evaluation["summary"]
             entries[name] = {
                 "kind": problem.policies[name].kind if problem is not None and name in problem.policies else "reference",
+                "episodes": "test" if name in tested else "nominal",
+                "test_episodes": int(s.get("count", 1)),
                 "median": s["median"],
                 "iqm": s["iqm"],
                 "ci95": [s["ci95_low"], s["ci95_high"]],
                 "success_rate": s["success_rate"],
+                "nominal": evaluation["summary"]["median"],
             }
         entries.update(rows.get(env_id, {}))
         presets[env_id] = entries

@@ -60,7 +60,7 @@ def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[st
     }
     result["test"] = {"episodes": test_episodes, "first_seed": TEST_SEED}
     result["test_policies"] = {
-        name: slim_evaluation(evaluate_named_policy(name, env_id, episodes=test_episodes, seed=TEST_SEED).as_dict())
+        name: slim_evaluation(evaluate_named_policy(name, env_id, episodes=test_episodes, seed=TEST_SEED).as_dict(), False)
         for name in (names if test_episodes else [])
     }
     result["seconds"] = time.perf_counter() - started

@@ -59,8 +59,11 @@ class ReportSection(ABC):
             reference = results["references"][env_id]
             title = reference["title"]
             lines.append(self.optimum_row(title, reference))
+            tested = reference.get("test_policies") or {}
             for name, evaluation in reference["policies"].items():
                 label = self.policy_titles.get(name, name)
+                if name in tested:  # on the test episodes the agents are scored on, as the agents' rows are
+                    evaluation, label = tested[name], f"{label} (test episodes)"
                 lines.append(reference_policy_row(title, label, evaluation, self.policy_cells(evaluation)))
             for algo in algorithms_on(rows, env_id):
                 row = rows[(env_id, algo)]
