@@ -327,3 +327,21 @@ def test_the_replay_of_the_nominal_episode_itself_scores_one():
     assert actions.size == PAPER[env_id][1]
     scores = bench_starts.replay_scores(env_id, {"start_range": (-1e-9, 1e-9)}, actions, 3)
     assert scores == [1.0, 1.0, 1.0]
+
+
+@pytest.mark.parametrize("env_id", ["ViscoElasticRestToRestA-v0", "ViscoElasticRestToRestC-v0"])
+def test_the_rigid_baseline_plans_the_distance_from_the_drawn_start(env_id):
+    """From a start at rest at r0 the rigid body must travel r_f - r0 (it planned r_f, and never arrived)."""
+    from agents.evaluate import evaluate_named_policy
+    from agents.problems.rest_to_rest.policies import rigid_body_policy
+
+    evaluation = evaluate_named_policy("rigid", env_id, episodes=3, seed=1_000_000, record_trajectory=True)
+    env = gym.make(env_id)
+    for episode in evaluation.episodes:
+        env.reset(seed=episode["seed"])
+        r0 = float(env.unwrapped.state[0])
+        assert r0 != 0.0
+        task = env.unwrapped.task
+        planned = rigid_body_policy(env.unwrapped.episode_joint, task.target - r0, task.dt).actions
+        assert episode["actions"][: len(planned)] == pytest.approx(list(planned), abs=1e-6)
+        assert episode["success"], episode["seed"]

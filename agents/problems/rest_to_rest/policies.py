@@ -103,9 +103,19 @@ def lp_actions(problem: Any, env: gym.Env, episode: RestToRestEpisode) -> np.nda
 
 
 def rigid_actions(problem: Any, env: gym.Env, episode: RestToRestEpisode) -> np.ndarray:
-    """The rigid-body baseline's per-step actions for the episode's joint and target."""
+    """The rigid-body baseline's per-step actions for the episode's joint and distance to go.
+
+    From a start at rest and undeformed at :math:`r_0` (a preset's drawn start) the distance is
+    :math:`r_f - r_0`, as for the optimum; a start that is not at rest has no rigid-body plan.
+    """
     _from_the_start("rigid", episode)
-    return rigid_body_policy(episode.joint, episode.target, episode.task.dt).actions
+    r0, *rest = episode.initial_state
+    if any(rest):
+        raise ValueError(
+            f"the 'rigid' baseline plans a motion from rest, but the episode starts at (r - r_f, phi, r', phi') = "
+            f"{(r0 - episode.target, *rest)}; use 'lp' or 'lp-open-loop', which start from any state"
+        )
+    return rigid_body_policy(episode.joint, episode.target - r0, episode.task.dt).actions
 
 
 def rigid_body_policy(joint: ViscoElasticJoint, target: float, dt: float) -> OpenLoopPolicy:
