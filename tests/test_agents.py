@@ -293,9 +293,10 @@ def test_set_tolerance_changes_the_goal_of_the_running_episode():
     assert env.step(np.zeros(1, dtype=np.float32))[2]
 
 
-def test_throwing_cubic_t4_trains_ppo_on_the_problems_block_and_its_guided_units_on_the_continuous_force():
-    """Pure PPO gets the throwing problem's one block (issue 26: no per-preset tweaks); the guided job's overrides keep
-    the continuous force and no entropy bonus."""
+def test_throwing_cubic_t4_trains_ppo_and_its_guided_units_on_the_problems_one_env_side():
+    """Pure PPO gets the throwing problem's one block (issue 26: no per-preset tweaks); the guided units keep the
+    continuous force, no entropy bonus and the same decision period (they decided every 0.02 s before issue 26)."""
+    from agents.rollout import decision_period
     from agents.train import make_evaluation_env
     from experiments.benchmark import full_protocol
 
@@ -305,14 +306,16 @@ def test_throwing_cubic_t4_trains_ppo_on_the_problems_block_and_its_guided_units
     assert plain.model_kwargs.get("ent_coef", 0.0) == 0.0
     env = make_evaluation_env(env_id, plain, plain.env_kwargs)
     assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
+    period = decision_period(env)
     guided = [job for job in full_protocol().training if job.env_id == env_id and job.guided]
     assert guided  # the protocol's guided units of this preset (one per seed)
     for job in guided:
         block = load_hyperparams("ppo", env_id) | dict(job.overrides)
         hyperparams = Hyperparams.from_block(block)
-        assert hyperparams.model_kwargs["ent_coef"] == 0.0
+        assert hyperparams.model_kwargs.get("ent_coef", 0.0) == 0.0
         env = make_evaluation_env(env_id, hyperparams, hyperparams.env_kwargs)
         assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
+        assert decision_period(env) == period == 4
 
 
 def test_ppo_on_three_forces_trains_and_is_scored_by_the_forces_it_applies(tmp_path):

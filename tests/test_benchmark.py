@@ -73,7 +73,8 @@ def test_report_tables_hold_the_numbers_of_the_run_files(finished):
         assert any(f"{result['timesteps']:,}" in row for row in rows)
     reference = json.loads((folder / "references" / "ViscoElasticRestToRestA-v0.json").read_text())
     assert f"{reference['optimum']['final_time']:.4f}" in text
-    assert f"| {reference['discrete']['final_time']:.2f} |" in text
+    # the LP's row is on the preset's test episodes, as the agents' rows are: its first test episode's arrival time
+    assert f"| {reference['test_policies']['lp']['episodes'][0]['time']:.2f} |" in text
     for figure in re.findall(r"\(figures/([^)]+)\)", text):
         assert (finished["report"].parent / "figures" / figure).exists(), figure
 

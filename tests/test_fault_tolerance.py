@@ -252,7 +252,7 @@ def copy_of(smoke: Path, tmp_path: Path) -> Path:
 def comparable(path: Path) -> dict:
     """What does not depend on how the unit got there: the evaluation and the learning curve without clocks."""
     result = load_agent(path)
-    clocks = ("wall_time", "train_seconds")
+    clocks = ("wall_time", "train_seconds", "cpu_seconds")
     curve = [{k: v for k, v in entry.items() if k not in clocks} for entry in result["learning_curve"]]
     evaluation = {k: v for k, v in result["evaluation"].items() if k != "model"}
     return {"timesteps": result["timesteps"], "evaluation": evaluation, "learning_curve": curve}

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from experiments.benchmark import load_protocol
 from experiments.cli import main
 from experiments.processes import FolderLock, pid_alive
 from experiments.result_files import load_agent, load_reference
@@ -77,7 +78,7 @@ def finish(folder: Path) -> None:
 def comparable(path: Path) -> dict:
     """What must not depend on interruptions: the evaluation and the learning curve without wall-clock times."""
     result = load_agent(path)
-    clocks = ("wall_time", "train_seconds")
+    clocks = ("wall_time", "train_seconds", "cpu_seconds")
     curve = [{k: v for k, v in entry.items() if k not in clocks} for entry in result["learning_curve"]]
     evaluation = {k: v for k, v in result["evaluation"].items() if k != "model"}  # the model file's path
     return {"timesteps": result["timesteps"], "evaluation": evaluation, "learning_curve": curve}
@@ -154,7 +155,8 @@ def test_ctrl_c_saves_what_runs_starts_nothing_and_exits_in_one_line(clean, tmp_
     finish(tmp_path)
     for unit in UNITS:
         result = load_agent(tmp_path / "results" / "smoke" / "agents" / f"{unit}.json")
-        assert result["timesteps"] >= 64 and result["evaluation"]["summary"]["count"] == 1
+        episodes = load_protocol("smoke").budget.test_episodes  # the selected model's test episodes
+        assert result["timesteps"] >= 64 and result["evaluation"]["summary"]["count"] == episodes == 2
 
 
 def test_a_second_benchmark_on_the_same_results_refuses_to_start(clean, tmp_path, capsys):

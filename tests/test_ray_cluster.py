@@ -145,7 +145,7 @@ def reference_results(folder: Path) -> dict[str, dict]:
 
 def comparable(path: Path) -> dict:
     result = load_agent(path)
-    clocks = ("wall_time", "train_seconds")
+    clocks = ("wall_time", "train_seconds", "cpu_seconds")
     curve = [{k: v for k, v in entry.items() if k not in clocks} for entry in result["learning_curve"]]
     evaluation = {k: v for k, v in result["evaluation"].items() if k != "model"}
     return {"timesteps": result["timesteps"], "evaluation": evaluation, "learning_curve": curve}

@@ -90,9 +90,9 @@ def optimal_trajectory(env_id: str, env_kwargs: Mapping[str, Any], seed: int, po
         if len(episodes) > 1:
             raise ValueError(
                 f"the curriculum guided method needs an env with one episode, but {env_id} draws a new episode at each "
-                "reset (a randomised family, or a preset's start region); use it on a generic id at the paper's start "
-                "(e.g. ViscoElasticRestToRest-v0 with case=..., VSAEnergyPumping-v0) or turn the region off "
-                "(start_range=None; initial_angle_range=None, initial_rate_range=None)"
+                "reset (a randomised family, or a preset's start region); use it on an env with one start: its "
+                "problem's generic id at the paper's start, or a preset with its start region set to None "
+                "(docs/environments.md, 'Seeded starts of the fixed presets')"
             )
         references = [name for name, spec in problem.policies.items() if spec.kind == "reference"]
         names = references if policy == "best" else [policy]
