@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from experiments.benchmark import load_protocol
 from experiments.result_files import load_agent
 
 pytest.importorskip("ray", reason="Ray is in the 'cluster' extra")
@@ -193,7 +194,8 @@ def test_ctrl_c_cancels_the_ray_tasks_and_keeps_what_runs(cluster, tmp_path):
     assert again.returncode == 0, err
     for unit in UNITS:
         result = load_agent(tmp_path / "results" / "smoke" / "agents" / f"{unit}.json")
-        assert result["timesteps"] == 64 and result["evaluation"]["summary"]["count"] == 1
+        episodes = load_protocol("smoke").budget.test_episodes  # the selected model's test episodes
+        assert result["timesteps"] == 64 and result["evaluation"]["summary"]["count"] == episodes == 2
     assert json.loads((tmp_path / "results" / "smoke" / "meta.json").read_text())["invocations"][-1]
 
 
