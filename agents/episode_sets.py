@@ -40,7 +40,10 @@ HELD_OUT_EPISODES = TEST_EPISODES
 """Episodes of a randomised family's held-out set."""
 
 TRAINING_SEED_LIMIT = VALIDATION_SEED
-"""Training runs' seeds (times their envs) stay below the validation range."""
+"""Training envs' seeds stay below the validation range."""
+MAX_TRAINING_ENVS = 1000
+"""A run's envs are seeded ``seed + rank`` (stable-baselines3's ``make_vec_env``), ``rank`` below this many: a
+benchmark unit's seed must leave room for them below :data:`TRAINING_SEED_LIMIT`."""
 
 
 def validation_seeds(episodes: int = VALIDATION_EPISODES) -> range:

@@ -42,6 +42,8 @@ def checked_options(options: object, admissible: Sequence[str]) -> dict[str, Any
 
 
 START_VALUES = ("nominal",)
+NOMINAL_START: dict[str, str] = {"start": "nominal"}
+"""The reset options of a preset's paper start: ``env.reset(seed=..., options=NOMINAL_START)``."""
 """The values of ``options["start"]``: ``"nominal"``, the paper's exact start instead of one drawn from the start region."""
 
 

@@ -34,6 +34,7 @@ from agents.episode_sets import (
     CURVE_TEST_EPISODES,
     HELD_OUT_EPISODES,
     HELD_OUT_SEED,
+    MAX_TRAINING_ENVS,
     TEST_EPISODES,
     TEST_SEED,
     TRAINING_SEED_LIMIT,
@@ -227,8 +228,8 @@ def full_protocol() -> Protocol:
 
 def budgeted(env_id: str, algo: str, seed: int, budget: Budget, **fields: Any) -> TrainingJob:
     """An agent trained for ``budget``, validated on its validation episodes and scored on its test episodes."""
-    if not 0 <= seed < TRAINING_SEED_LIMIT // 1000:
-        limit = TRAINING_SEED_LIMIT // 1000
+    limit = TRAINING_SEED_LIMIT - MAX_TRAINING_ENVS
+    if not 0 <= seed < limit:
         raise ValueError(f"seeds must lie in [0, {limit}) (their envs' seeds stay below the validation seeds), got {seed!r}")
     kwargs = dict(fields.get("env_kwargs", ()))
     job = TrainingJob(

@@ -236,8 +236,8 @@ class BenchmarkRun:
 
     def run_references(self) -> None:
         """Solve and evaluate every preset, the curves of their problems and their papers' errata (cheap, in this process)."""
+        trained = {job.env_id for job in self.protocol.training}  # their agents' test episodes, scored by the policies too
         for env_id in self.pending_references():
-            trained = {job.env_id for job in self.protocol.training}  # their agents' test episodes, scored by the policies too
             result = reference_result(env_id, self.protocol.budget.test_episodes if env_id in trained else 0)
             self._finished(self.reference_path(env_id), result, f"optimum of {env_id}")
         for name in self.protocol.curves:

@@ -18,6 +18,7 @@ from agents.guided import GUIDED
 from agents.metrics import summarize
 from agents.rollout import decision_period as wrapped_period
 from agents.statistics import task_intervals
+from envs.reset_options import NOMINAL_START
 from envs.wrappers import wrappers_from_spec
 
 Rows = dict[tuple[str, str], dict[str, Any]]
@@ -144,10 +145,6 @@ def decision_period(run: dict[str, Any]) -> int:
         return wrapped_period(env)
     finally:
         env.close()
-
-
-NOMINAL_START = {"start": "nominal"}
-"""The reset options of a fixed preset's paper start: a record's ``selected.nominal`` episode was played from it."""
 
 
 def learned_source(run: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any] | None]:

@@ -30,15 +30,13 @@ from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import seed_optima
 from agents.shipping import export_run
 from agents.train import TrainConfig, Trainer
+from envs.reset_options import NOMINAL_START
 from experiments.benchmark import EvaluationJob, TrainingJob
 from experiments.machine import machine_info, speed_probe
 from experiments.result_files import json_default
 
+
 # ---------------------------------------------------------------------- references
-NOMINAL = {"start": "nominal"}
-"""The reset options of a fixed preset's paper start (its episodes otherwise start in a region around it)."""
-
-
 def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[str, Any]:
     """The optimum of one preset (one solve, sampled for the figures) and its problem's policies scored.
 
@@ -55,9 +53,8 @@ def reference_result(env_id: str, test_episodes: int = TEST_EPISODES) -> dict[st
     # The policies on the paper's exact start (the optimum solved above, cached), with their trajectories, and on
     # the test episodes every agent of the preset is scored on (each against its own optimum).
     names = [name for name, spec in problem.policies.items() if spec.in_references]
-    result["policies"] = {
-        name: evaluate_named_policy(name, env_id, record_trajectory=True, reset_options=NOMINAL).as_dict() for name in names
-    }
+    nominal = {"record_trajectory": True, "reset_options": NOMINAL_START}
+    result["policies"] = {name: evaluate_named_policy(name, env_id, **nominal).as_dict() for name in names}
     result["test"] = {"episodes": test_episodes, "first_seed": TEST_SEED}
     result["test_policies"] = {
         name: slim_evaluation(evaluate_named_policy(name, env_id, episodes=test_episodes, seed=TEST_SEED).as_dict(), False)
@@ -257,7 +254,7 @@ def _scored_model(job: TrainingJob, folder: Path, minimal: bool) -> dict[str, An
     scored: dict[str, Any] = {"evaluation": slim_evaluation(test.as_dict(), minimal)}
     if job.env_id in problem_of_id(job.env_id, dict(job.env_kwargs)).presets and not job.env_kwargs:
         # the selected model's episode from the paper's start is the figures' learned episode: with its trajectory
-        options = {"reset_options": NOMINAL, "record_trajectory": not minimal}
+        options = {"reset_options": NOMINAL_START, "record_trajectory": not minimal}
         nominal = evaluate_shipped(folder, 1, job.test_seed, env_id=job.env_id, **options)
         scored["nominal"] = nominal.as_dict()
     return scored

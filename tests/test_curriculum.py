@@ -225,7 +225,12 @@ def test_bad_settings_are_refused_by_name(settings: dict[str, Any], match: str) 
 
 @pytest.mark.parametrize(
     "env_id",
-    ["ViscoElasticRestToRestRandom-v0", "VSAEnergyPumpingLinearRandom-v0", "ViscoElasticRestToRestA-v0", "VSAThrowingCubicT4-v0"],
+    [
+        "ViscoElasticRestToRestRandom-v0",
+        "VSAEnergyPumpingLinearRandom-v0",
+        "ViscoElasticRestToRestA-v0",
+        "VSAThrowingCubicT4-v0",
+    ],
 )
 def test_a_randomised_family_or_a_preset_s_start_region_is_refused(env_id: str) -> None:
     method = StartCurriculum(context(env_id), {})

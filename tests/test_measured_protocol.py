@@ -11,6 +11,7 @@ import pytest
 
 from agents.episode_sets import (
     CURVE_TEST_EPISODES,
+    MAX_TRAINING_ENVS,
     SIZING_SEED,
     TEST_SEED,
     TEST_SPAN,
@@ -34,8 +35,8 @@ def test_validation_test_and_sizing_seeds_never_overlap_and_training_seeds_stay_
     assert not validation & test
     assert max(validation) < TEST_SEED and VALIDATION_SEED + VALIDATION_SPAN <= TEST_SEED
     assert TEST_SEED + TEST_SPAN <= SIZING_SEED
-    # a unit's training envs are seeded seed, seed + 1, ... seed + n_envs - 1 (SB3) with seeds below 10
-    assert max(job.seed for job in FULL.training) * 1000 + 999 < TRAINING_SEED_LIMIT <= VALIDATION_SEED
+    # a unit's training envs are seeded seed, seed + 1, ... seed + n_envs - 1 (SB3), n_envs below MAX_TRAINING_ENVS
+    assert max(job.seed for job in FULL.training) + MAX_TRAINING_ENVS <= TRAINING_SEED_LIMIT <= VALIDATION_SEED
     with pytest.raises(ValueError, match="validation episodes must lie in"):
         validation_seeds(VALIDATION_SPAN + 1)
 

@@ -33,6 +33,7 @@ from agents.policies import OpenLoopPolicy
 from agents.problems import PROBLEMS, problem_of
 from agents.rollout import run_episodes
 from agents.scoring import score_episodes
+from envs.reset_options import NOMINAL_START
 from experiments.commands.arguments import integer
 from experiments.machine import machine_info
 
@@ -76,7 +77,7 @@ def nominal_actions(env_id: str) -> np.ndarray:
     env = gym.make(env_id)
     problem = problem_of(env)
     policy = problem.policies["lp-open-loop" if is_rest_to_rest(env_id) else "open-loop"].make(env)
-    observation, _ = env.reset(options={"start": "nominal"})
+    observation, _ = env.reset(options=NOMINAL_START)
     actions, state, start = [], None, np.ones(1, dtype=bool)
     while True:
         action, state = policy.predict(observation, state=state, episode_start=start, deterministic=True)

@@ -24,6 +24,7 @@ from agents.problems.energy_pumping.expert import VSAExpert
 from agents.problems.energy_pumping.policies import VSAFeedbackPolicy, open_loop, outward, stiff
 from agents.problems.records import EpisodeRecord
 from envs.models.vsa import preset_joint
+from envs.reset_options import NOMINAL_START
 from envs.vsa_task import VSATask
 from optimal.vsa import PumpingProblem, optimal_curve, solve_indirect
 
@@ -223,7 +224,7 @@ class VSAProblem(Problem):
 
         ``env`` is reset with ``options={"start": "nominal"}`` first (a preset draws its start otherwise).
         """
-        env.reset(options={"start": "nominal"})
+        env.reset(options=NOMINAL_START)
         task: VSATask = env.unwrapped.task
         solution = self.optimum(self.episode(env))
         t, x, u = solution.sample(np.linspace(0.0, task.final_time, 401))

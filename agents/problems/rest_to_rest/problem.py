@@ -33,6 +33,7 @@ from agents.problems.rest_to_rest.policies import (
     search_horizon,
 )
 from envs.models.visco_elastic import ViscoElasticJoint
+from envs.reset_options import NOMINAL_START
 from envs.rest_to_rest_task import RestToRestTask
 from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
 
@@ -248,7 +249,7 @@ class RestToRest(Problem):
 
         Of the nominal episode, the paper's: ``env`` is reset with ``options={"start": "nominal"}`` first.
         """
-        env.reset(options={"start": "nominal"})
+        env.reset(options=NOMINAL_START)
         optimum = self.optimum(self.episode(env))
         solution, discrete = optimum.continuous, optimum.discrete
         certificate, lp = solution.diagnostics, discrete.diagnostics
