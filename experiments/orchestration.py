@@ -12,6 +12,7 @@ from typing import Any
 
 from agents.problems import PROBLEMS
 from agents.problems.base import cached_optima
+from agents.shipping import same_policy
 from experiments.benchmark import EvaluationJob, Protocol, TrainingJob
 from experiments.processes import Interrupted, Task, commit_file, run_in_workers
 from experiments.ray_cluster import connect_ray, run_on_ray
@@ -223,10 +224,15 @@ class BenchmarkRun:
         target = self.shipped_path(job)
         if target.exists():
             shutil.rmtree(target)
-        shipped = {}
+        shipped: dict[str, str] = {}
         for name, source in dict(result.get("shipped") or {}).items():
-            shutil.copytree(source, target / name)
-            shipped[name] = str((target / name).relative_to(self.folder))
+            # A model equal to one already shipped (the final model that is the selected one, a clone that
+            # RL did not change) is named by that folder instead of being copied twice.
+            same = next((folder for earlier, folder in shipped.items() if same_policy(source, result["shipped"][earlier])), None)
+            if same is None:
+                shutil.copytree(source, target / name)
+                same = str((target / name).relative_to(self.folder))
+            shipped[name] = same
         return {**result, "shipped": shipped}
 
     def _commit(self, path: Path, message: str, extra: Iterable[Path] = ()) -> None:

@@ -476,6 +476,39 @@ def test_export_run_ships_the_selected_and_the_final_model(run_folder, tmp_path)
             env.close()
 
 
+def test_same_policy_ignores_metadata_and_sees_any_changed_weight(run_folder, tmp_path):
+    from agents.shipping import same_policy
+
+    shipped = export_run(run_folder, tmp_path / "shipped")
+    copy = tmp_path / "copy"
+    shutil.copytree(shipped["selected"], copy)
+    config = json.loads((copy / "policy.json").read_text())
+    config["metadata"]["checkpoint"] = "final"
+    (copy / "policy.json").write_text(json.dumps(config))
+    assert same_policy(shipped["selected"], copy)
+    arrays = dict(np.load(copy / "policy.npz"))
+    key = sorted(arrays)[0]
+    arrays[key] = arrays[key].copy()
+    arrays[key].flat[0] = np.nextafter(arrays[key].flat[0], np.inf)  # one ulp of one weight
+    np.savez(copy / "policy.npz", **arrays)
+    assert not same_policy(shipped["selected"], copy)
+
+
+def test_a_unit_ships_a_model_equal_to_an_earlier_one_once(run_folder, tmp_path):
+    from experiments.benchmark import load_protocol
+    from experiments.orchestration import BenchmarkRun
+
+    shipped = export_run(run_folder, tmp_path / "run-shipped")
+    twin = tmp_path / "twin"
+    shutil.copytree(shipped["selected"], twin)  # e.g. the clone that RL did not change
+    run = BenchmarkRun(load_protocol("smoke"), tmp_path / "results", tmp_path / "runs", log=lambda _: None)
+    job = run.protocol.training[0]
+    record = run._ship(job, {"shipped": {"selected": str(shipped["selected"]), "final": str(shipped["final"]), "clone": str(twin)}})
+    unit = f"shipped/{job.name}"
+    assert record["shipped"]["selected"] == f"{unit}/selected" and record["shipped"]["clone"] == f"{unit}/selected"
+    assert sorted(p.name for p in (run.folder / unit).iterdir()) == sorted({"selected", Path(record["shipped"]["final"]).name})
+
+
 def test_export_run_refuses_a_folder_without_models(run_folder, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()

@@ -44,7 +44,7 @@ only (about 1e-7 relative on the networks used here).
 from agents.shipping.actors import ACTORS
 from agents.shipping.files import ACTIVATIONS, FORMAT, OUTPUT_RULES, POLICY_JSON, POLICY_NPZ, VERSION, canonical_wrappers
 from agents.shipping.policy import ShippedPolicy
-from agents.shipping.reading import load
+from agents.shipping.reading import load, same_policy
 from agents.shipping.runs import CHECKPOINTS, export_run
 from agents.shipping.writing import export
 
@@ -62,4 +62,5 @@ __all__ = [
     "export",
     "export_run",
     "load",
+    "same_policy",
 ]

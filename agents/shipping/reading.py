@@ -68,6 +68,19 @@ def load(path_dir: str | Path) -> ShippedPolicy:
     return ShippedPolicy(folder, config, arrays, (observation_space, action_space))
 
 
+def same_policy(first: str | Path, second: str | Path) -> bool:
+    """Whether two shipped folders hold the same policy: equal arrays and equal ``policy.json`` but for ``metadata``.
+
+    Two checkpoints of one run are the same policy when no update came between them (the final model is
+    the selected one, or RL never changed the clone); a unit ships such a model once.
+    """
+    one, other = load(first), load(second)
+    if {k: v for k, v in one.config.items() if k != "metadata"} != {k: v for k, v in other.config.items() if k != "metadata"}:
+        return False
+    a, b = one._arrays, other._arrays
+    return a.keys() == b.keys() and all(a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]) for key in a)
+
+
 def _check_fields(config: dict[str, Any], json_file: Path) -> None:
     """The keys of ``policy.json`` and their types, its format, version, algorithm, output rule and layers."""
     for key, types in _CONFIG_KEYS.items():
