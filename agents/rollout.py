@@ -40,6 +40,8 @@ def run_episodes(
     for episode in range(episodes):
         observation, reset_info = env.reset(seed=seed + episode, options=reset_options)
         spec = problem.episode(env)
+        drawn = problem.realised_disturbance(env)
+        disturbance = None if drawn is None else {"drawn": drawn, "steps": []}
         state, start = None, np.ones(1, dtype=bool)
         total, steps, actions = 0.0, 0, []
         states = [[float(v) for v in reset_info["state"]]] if record_states else []
@@ -55,6 +57,8 @@ def run_episodes(
             steps += 1
             if record_states:
                 states.append([float(v) for v in info["state"]])
+            if disturbance is not None:
+                disturbance["steps"].append(info.get("disturbance"))
             if terminated or truncated:
                 break
         outcome = problem.outcome(spec, bool(terminated), bool(truncated), info)
@@ -71,6 +75,7 @@ def run_episodes(
                 outcome=outcome.fields,
                 actions=actions,
                 states=states,
+                disturbance=disturbance,
                 episode_spec=spec,
             )
         )

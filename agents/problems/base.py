@@ -134,6 +134,15 @@ class Problem(ABC):
         """
         raise NotImplementedError(f"the {self.title} problem cannot start its episodes part-way")
 
+    def realised_disturbance(self, env: gym.Env) -> Any | None:
+        """What the disturbances of the episode ``env`` has just been reset to drew and hide from the policy.
+
+        E.g. the perturbed plant of a model mismatch, an impulse's step, noise drawn at the reset; the
+        per-step disturbance the env reports in ``info["disturbance"]`` is recorded beside it by the
+        rollout (:attr:`EpisodeRecord.disturbance`). ``None``: the episode has no disturbance.
+        """
+        return None
+
     # ------------------------------------------------------------------ the optimum
     @abstractmethod
     def solve(self, episode: Hashable) -> Any:
@@ -147,6 +156,15 @@ class Problem(ABC):
         return _OPTIMA[key]
 
     # ------------------------------------------------------------------ scoring
+    def clairvoyant(self, record: EpisodeRecord) -> dict[str, Any] | None:
+        """The disturbed episode ``record`` scored against the best any policy could have done in it.
+
+        The bound knows the realised disturbance (:attr:`EpisodeRecord.disturbance`) in advance, so no
+        causal policy can beat it: ``{"score_clairvoyant": ... <= 1, ...}`` beside the nominal-optimum
+        score. ``None``: the episode is not disturbed, or the problem has no such bound.
+        """
+        return None
+
     @abstractmethod
     def score(self, record: EpisodeRecord) -> dict[str, Any]:
         """``{"score": ..., ...}``: one episode against its own optimum (1.0 = optimal)."""

@@ -32,6 +32,11 @@ class EpisodeRecord:
     """The actions taken, when recorded."""
     states: list[list[float]] = field(default_factory=list)
     """The states (``info["state"]``) from the reset to the end, when recorded."""
+    disturbance: dict[str, Any] | None = field(default=None, repr=False)
+    """A disturbed episode's realised disturbance (``None`` without): ``{"drawn": ...}``, what the problem's
+    :meth:`Problem.realised_disturbance` read at the reset, and ``{"steps": [...]}``, the env's
+    ``info["disturbance"]`` of each step. What the clairvoyant bound is computed from; not written to
+    the result files."""
     episode_spec: Hashable = field(default=None, repr=False)
     """The episode as its problem sees it (:meth:`Problem.episode`): what its optimum is computed from.
     Not written to the result files."""
