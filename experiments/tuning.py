@@ -123,14 +123,17 @@ def open_study(path: Path, spec: StudySpec | None = None, name: str | None = Non
         return _existing_study(path, name)
     path.parent.mkdir(parents=True, exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(path)))
-    return optuna.create_study(
+    study = optuna.create_study(
         study_name=spec.name,
         storage=storage,
         load_if_exists=True,
         direction="maximize",
-        sampler=optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=5, multivariate=True),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3),
     )
+    # Seeded by the trials already in the journal: a resumed study draws new settings, not its first
+    # ones again (a sampler seeded alike on every start repeats its random start-up trials).
+    study.sampler = optuna.samplers.TPESampler(seed=spec.seed + len(study.trials), n_startup_trials=5, multivariate=True)
+    return study
 
 
 def _existing_study(path: Path, name: str | None) -> Any:
@@ -234,9 +237,11 @@ def run_study(
 
     path = journal_path(folder, spec)
     study = open_study(path, spec)
-    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
-        study.tell(trial.number, state=TrialState.FAIL)  # cut off by an interruption: sampled again
-        log(f"trial {trial.number} was interrupted; marked failed")
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        study.tell(trial.number, state=TrialState.FAIL)  # cut off by an interruption: run again, first
+        if trial.params:
+            study.enqueue_trial(trial.params)
+        log(f"trial {trial.number} was interrupted; marked failed, its settings run again")
     run = objective(spec, Path(runs))
     while True:
         done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))

@@ -43,11 +43,18 @@ def test_a_study_runs_its_trials_at_the_budget_in_decisions_and_resumes_from_its
     assert max(episode_seeds) < TEST_SEED
     # a trial left running by an interruption is failed and sampled again; the study resumes to 2 trials
     reopened = open_study(journal_path(tmp_path / "journals", spec), spec)
-    reopened.ask()
+    SEARCH_SPACES[spec.algo](reopened.ask())  # settings sampled, then the process was cut off
     more = run_study(replace(spec, trials=2), tmp_path / "journals", tmp_path / "runs", log=lines.append)
     states = [t.state.name for t in more.trials]
     assert states.count("COMPLETE") == 2 and states.count("FAIL") == 1
     assert any("interrupted" in line for line in lines)
+    # the interrupted settings are the ones run again; a resumed study does not repeat its first trial
+    failed = next(t for t in more.trials if t.state.name == "FAIL")
+    assert more.trials[-1].params == failed.params
+    assert more.trials[-1].params != trial.params and failed.params != trial.params
+    third = run_study(replace(spec, trials=3), tmp_path / "journals", tmp_path / "runs", log=lines.append)
+    complete = [t.params for t in third.trials if t.state.name == "COMPLETE"]
+    assert len(complete) == 3 and all(complete[i] != complete[j] for i in range(3) for j in range(i))
 
 
 def test_pruning_points_are_equal_shares_of_the_decisions_and_the_env_discount_follows_gamma(tmp_path):
