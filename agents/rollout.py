@@ -40,8 +40,8 @@ def run_episodes(
     for episode in range(episodes):
         observation, reset_info = env.reset(seed=seed + episode, options=reset_options)
         spec = problem.episode(env)
-        drawn = problem.realised_disturbance(env)
-        disturbance = None if drawn is None else {"drawn": drawn, "steps": []}
+        disturbed = problem.realised_disturbance(env) is not None
+        applied: list[float] = []  # each decision's action, for the clairvoyant bound of a disturbed episode
         state, start = None, np.ones(1, dtype=bool)
         total, steps, actions = 0.0, 0, []
         states = [[float(v) for v in reset_info["state"]]] if record_states else []
@@ -52,16 +52,23 @@ def run_episodes(
             action = np.asarray(action).reshape(env.action_space.shape).astype(env.action_space.dtype)
             if record_actions:
                 actions.append(_recorded_action(env, action))
+            if disturbed:
+                applied.append(_recorded_action(env, action))
             observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1
             if record_states:
                 states.append([float(v) for v in info["state"]])
-            if disturbance is not None:
-                disturbance["steps"].append(info.get("disturbance"))
             if terminated or truncated:
                 break
         outcome = problem.outcome(spec, bool(terminated), bool(truncated), info)
+        disturbance = None
+        if disturbed:  # what the episode drew, read once it is over (noise drawn step by step included)
+            disturbance = {
+                "drawn": problem.realised_disturbance(env),
+                "actions": applied,
+                "decision_period": decision_period(env),
+            }
         records.append(
             EpisodeRecord(
                 episode=episode,

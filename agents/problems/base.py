@@ -135,11 +135,11 @@ class Problem(ABC):
         raise NotImplementedError(f"the {self.title} problem cannot start its episodes part-way")
 
     def realised_disturbance(self, env: gym.Env) -> Any | None:
-        """What the disturbances of the episode ``env`` has just been reset to drew and hide from the policy.
+        """What the disturbances of ``env``'s current episode drew and hide from the policy, so far.
 
-        E.g. the perturbed plant of a model mismatch, an impulse's step, noise drawn at the reset; the
-        per-step disturbance the env reports in ``info["disturbance"]`` is recorded beside it by the
-        rollout (:attr:`EpisodeRecord.disturbance`). ``None``: the episode has no disturbance.
+        E.g. the perturbed plant of a model mismatch, an impulse's step, the noise of every env step
+        taken. The rollout asks after the reset (``None``: the episode has no disturbance) and again
+        once the episode is over, and records the answer (:attr:`EpisodeRecord.disturbance`).
         """
         return None
 

@@ -33,10 +33,11 @@ class EpisodeRecord:
     states: list[list[float]] = field(default_factory=list)
     """The states (``info["state"]``) from the reset to the end, when recorded."""
     disturbance: dict[str, Any] | None = field(default=None, repr=False)
-    """A disturbed episode's realised disturbance (``None`` without): ``{"drawn": ...}``, what the problem's
-    :meth:`Problem.realised_disturbance` read at the reset, and ``{"steps": [...]}``, the env's
-    ``info["disturbance"]`` of each step. What the clairvoyant bound is computed from; not written to
-    the result files."""
+    """A disturbed episode's realised disturbance (``None`` without): ``"drawn"``, what the problem's
+    :meth:`Problem.realised_disturbance` read from the env once the episode was over (e.g. the plant, the
+    impulse's step, the noise of every env step), ``"actions"``, each decision's action as the env
+    received it, and ``"decision_period"``, the env steps each was held for. What the clairvoyant bound
+    is computed from; not written to the result files."""
     episode_spec: Hashable = field(default=None, repr=False)
     """The episode as its problem sees it (:meth:`Problem.episode`): what its optimum is computed from.
     Not written to the result files."""
