@@ -16,7 +16,8 @@ import numpy as np
 
 from agents.algorithms import ALGORITHMS
 from agents.metrics import summarize
-from experiments.report_tools import algorithm_title, pyplot, save_figure, seeds_text
+from experiments.measured import policy_statistics, unit_name
+from experiments.report_tools import agent_label, algorithm_title, is_guided, pyplot, save_figure, seeds_text
 from experiments.sections import SECTIONS, ReportSection
 
 TRACKS = {
@@ -26,23 +27,81 @@ TRACKS = {
 
 
 def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[str, Any]]]:
-    """Per env id, the policies of a track: label, kind, and every scored episode (pooled over an agent's seeds)."""
+    """Per env id, the policies of a track: label, kind, and every scored episode (pooled over an agent's seeds).
+
+    ``kind`` is ``"reference"`` (a policy of the problem), ``"agent"`` (pure RL) or ``"guided"`` (trained with the
+    optimum); a guided agent is never pooled with the pure-RL agents of its algorithm.
+    """
     entries: dict[str, list[dict[str, Any]]] = {}
+    trained = {unit_name(run): run for run in results["agents"]}
     for item in results["evaluations"]:
         if item["track"] != track or item["kind"] == "worst":
             continue
         if item["kind"] == "policy":
             label, kind = item["policy"], "reference"
         else:  # an agent of the fixed presets, scored under the disturbance
-            label, kind = f"{algorithm_title(item['evaluation']['algo'])}, trained undisturbed", "agent"
+            agent = trained.get(str(item["job"].get("agent")))
+            row = agent_label(agent) if agent is not None else str(item["evaluation"]["algo"])
+            label, kind = f"{algorithm_title(row)}, trained undisturbed", "guided" if is_guided(row) else "agent"
         _add(entries, item["env_id"], label, kind, item["evaluation"]["episodes"], item["job"].get("agent"))
     for run in results["track_agents"]:
         tag = run["job"].get("tag", "")
         if (track == "robustness") != (tag == "disturbed"):
             continue
-        label = f"{algorithm_title(run['algo'])}" + (", trained disturbed" if tag == "disturbed" else "")
-        _add(entries, run["env_id"], label, "agent", run["evaluation"]["episodes"], run["seed"])
+        row = agent_label(run)
+        label = f"{algorithm_title(row)}" + (", trained disturbed" if tag == "disturbed" else "")
+        kind = "guided" if is_guided(row) else "agent"
+        _add(entries, run["env_id"], label, kind, run["evaluation"]["episodes"], run["seed"])
     return entries
+
+
+def track_summary(results: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
+    """The tracks for the JSON summary: per track, env id and row, its statistics over seeds and episodes.
+
+    Each row: ``kind``, ``seeds`` (runs; 1 for a reference policy), ``episodes`` per run, ``median`` (of the
+    per-seed medians, with ``ci95`` over seeds, labelled with its n), ``iqm`` (pooled), ``p05`` (5th percentile
+    of the pooled episodes), ``success_rate``, ``per_seed`` medians, and where every episode has one (a
+    disturbed episode of a problem with a bound) ``clairvoyant``: the same statistics of ``score_clairvoyant``,
+    the score against the best any policy could have done knowing the episode's disturbance.
+    """
+    summary: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
+    for track in TRACKS:
+        entries = track_entries(results, track)
+        if entries:
+            summary[track] = {
+                env_id: {row["label"]: _track_row(row) for row in _order(rows)} for env_id, rows in sorted(entries.items())
+            }
+    return summary
+
+
+def _track_row(row: dict[str, Any]) -> dict[str, Any]:
+    by_run: dict[Any, list[dict[str, Any]]] = {}
+    for episode in row["episodes"]:
+        by_run.setdefault(episode["run"], []).append(episode)
+    runs = list(by_run.values())
+    count = min(len(episodes) for episodes in runs)
+
+    def statistics(key: str) -> dict[str, Any]:
+        matrix = np.array([[float(e[key]) for e in episodes[:count]] for episodes in runs])
+        stats = policy_statistics(matrix)
+        return {
+            "median": stats["median"],
+            "iqm": stats["iqm"],
+            "p05": float(np.percentile(matrix, 5)),
+            "ci95": stats["ci95"],
+            "per_seed": [float(np.median(values)) for values in matrix],
+        }
+
+    entry: dict[str, Any] = {
+        "kind": row["kind"],
+        "seeds": len(runs),
+        "episodes": count,
+        **statistics("score"),
+        "success_rate": float(np.mean([bool(e["success"]) for episodes in runs for e in episodes[:count]])),
+    }
+    if all("score_clairvoyant" in e for e in row["episodes"]):
+        entry["clairvoyant"] = statistics("score_clairvoyant")
+    return entry
 
 
 def _add(entries: dict[str, list[dict[str, Any]]], env_id: str, label: str, kind: str, episodes: list[Any], run: Any) -> None:
@@ -57,11 +116,14 @@ def _add(entries: dict[str, list[dict[str, Any]]], env_id: str, label: str, kind
 
 
 def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """References first, then the agents in the algorithm table's order."""
+    """References first, then the pure-RL agents in the algorithm table's order, then the guided agents."""
     references = [row for row in rows if row["kind"] == "reference"]
-    agents = [row for row in rows if row["kind"] == "agent"]
     titles = {spec.title: index for index, spec in enumerate(ALGORITHMS.values())}
-    agents.sort(key=lambda row: (titles.get(row["label"].split(",")[0], 99), row["label"]))
+    order = {"agent": 0, "guided": 1}
+    agents = sorted(
+        (row for row in rows if row["kind"] in order),
+        key=lambda row: (order[row["kind"]], titles.get(row["label"].split(",")[0].split(" + ")[0], 99), row["label"]),
+    )
     return references + agents
 
 
@@ -73,19 +135,29 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
         if not entries:
             continue
         lines += [f"## {title}", ""]
+        bounded = any("score_clairvoyant" in e for rows in entries.values() for row in rows for e in row["episodes"])
         lines += [
-            "| env | policy | episodes (seeds) | score: median | IQM | 95 % CI | min | success |",
-            "|---|---|---|---|---|---|---|---|",
+            "| env | policy | episodes (seeds) | score: median | IQM | 95 % CI | min | success |"
+            + (" clairvoyant: median | min |" if bounded else ""),
+            "|---|---|---|---|---|---|---|---|" + ("---|---|" if bounded else ""),
         ]
         for env_id, rows in sorted(entries.items()):
             for row in _order(rows):
                 scores = [episode["score"] for episode in row["episodes"]]
                 s = summarize(scores, [episode["success"] for episode in row["episodes"]])
-                runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] == "agent" else ""
-                lines.append(
+                runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] != "reference" else ""
+                line = (
                     f"| `{env_id}` | {row['label']} | {len(scores)}{runs} | {s.median:.4f} | {s.iqm:.4f} | "
                     f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {s.minimum:.4f} | {s.success_rate:.0%} |"
                 )
+                if bounded:
+                    clairvoyant = [e["score_clairvoyant"] for e in row["episodes"] if "score_clairvoyant" in e]
+                    line += (
+                        f" {np.median(clairvoyant):.4f} | {min(clairvoyant):.4f} |"
+                        if len(clairvoyant) == len(scores)
+                        else " - | - |"
+                    )
+                lines.append(line)
         lines.append("")
         for env_id, rows in sorted(entries.items()):
             name = f"{track}_{env_id}.png"

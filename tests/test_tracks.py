@@ -216,3 +216,55 @@ def test_no_training_scores_the_references_and_trains_nothing(tmp_path, monkeypa
     assert "1 agents left to train another time" in capsys.readouterr().out
     assert (tmp_path / "results" / "notrain" / "evaluations" / "A__rigid.json").exists()
     assert not (tmp_path / "results" / "notrain" / "agents").exists()
+
+
+def _episode(seed, score, clairvoyant=None):
+    episode = {"seed": seed, "score": score, "success": score > 0, "task": "rest-to-rest"}
+    if clairvoyant is not None:
+        episode["score_clairvoyant"] = clairvoyant
+    return episode
+
+
+def test_the_json_summary_gives_every_track_row_its_median_p05_and_clairvoyant_score():
+    from experiments.tracks import track_summary
+
+    def agent(seed, scores, clairvoyant, guided):
+        job = {"tag": "", "guided": [["method", "dagger"]] if guided else []}
+        unit = f"F-v0__ppo__{seed}" + ("__dagger" if guided else "")
+        episodes = [_episode(1000 + i, s, c) for i, (s, c) in enumerate(zip(scores, clairvoyant, strict=True))]
+        return {"unit": unit, "env_id": "F-v0", "algo": "ppo", "seed": seed, "job": job, "evaluation": {"episodes": episodes}}
+
+    results = {
+        "agents": [],
+        "evaluations": [
+            {
+                "track": "robustness",
+                "kind": "policy",
+                "policy": "lp",
+                "env_id": "A-v0",
+                "job": {"agent": None},
+                "evaluation": {"episodes": [_episode(1, 1.05, 1.0), _episode(2, 0.9, 0.8), _episode(3, 1.0, 0.95)]},
+            }
+        ],
+        "track_agents": [
+            agent(0, [0.2, 0.4, 0.6], [0.1, 0.3, 0.5], True),
+            agent(1, [0.8, 1.0, 0.0], [0.7, 0.9, 0.0], True),
+            agent(0, [0.5, 0.5, 0.5], [0.5, 0.5, 0.5], False),
+        ],
+    }
+    summary = track_summary(results)
+    lp = summary["robustness"]["A-v0"]["lp"]
+    assert lp["kind"] == "reference" and lp["seeds"] == 1 and lp["median"] == 1.0
+    assert lp["clairvoyant"]["median"] == 0.95
+    assert lp["p05"] == pytest.approx(0.9 + 0.1 * (1.0 - 0.9))  # 5 % of the way from the lowest to the next
+    rows = summary["generalisation"]["F-v0"]
+    guided = next(row for label, row in rows.items() if "guided" in label)
+    pure = next(row for label, row in rows.items() if "guided" not in label)
+    assert guided["kind"] == "guided" and pure["kind"] == "agent"  # never pooled with pure RL
+    assert guided["seeds"] == 2 and guided["episodes"] == 3
+    assert guided["per_seed"] == [0.4, 0.8] and guided["median"] == pytest.approx(0.6)  # median of the seeds' medians
+    # pooled 0.0 0.2 0.4 0.6 0.8 1.0: the 5th percentile is a quarter of the way from 0.0 to 0.2
+    assert guided["p05"] == pytest.approx(0.05)
+    assert guided["clairvoyant"]["per_seed"] == [0.3, 0.7]
+    assert guided["success_rate"] == pytest.approx(5 / 6)
+    assert pure["median"] == 0.5 and pure["seeds"] == 1
