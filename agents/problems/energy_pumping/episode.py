@@ -23,3 +23,13 @@ class PumpingEpisode:
     """The env's step in s."""
     steps: int
     """Steps of the episode (those left when taken mid-way)."""
+
+
+@dataclass(frozen=True)
+class VSADisturbance:
+    """What a disturbed VSA episode drew and hides from the policy (hashable: part of the clairvoyant bound's key)."""
+
+    plant: VariableStiffnessJoint
+    """The joint the env steps: the episode's, or the perturbed one of a ``model_mismatch``."""
+    noise: tuple[float, ...]
+    """The torque on the link in N m held over each env step of the episode, from its start on (``()``: no noise)."""

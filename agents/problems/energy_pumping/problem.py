@@ -11,6 +11,7 @@ objective.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -18,7 +19,7 @@ import numpy as np
 
 from agents.policies import episode_step
 from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
-from agents.problems.energy_pumping.episode import PumpingEpisode
+from agents.problems.energy_pumping.episode import PumpingEpisode, VSADisturbance
 from agents.problems.energy_pumping.errata import seed_001_errata
 from agents.problems.energy_pumping.expert import VSAExpert
 from agents.problems.energy_pumping.policies import VSAFeedbackPolicy, open_loop, outward, stiff
@@ -27,8 +28,9 @@ from envs.models.vsa import preset_joint
 from envs.reset_options import NOMINAL_START
 from envs.vsa_task import VSATask
 from optimal.vsa import PumpingProblem, optimal_curve, solve_indirect
+from optimal.vsa.clairvoyant import ClairvoyantBound, ClairvoyantProblem, polish_with_policy, solve_clairvoyant
 
-__all__ = ["PROBLEM", "PumpingEpisode", "VSAProblem"]
+__all__ = ["PROBLEM", "PumpingEpisode", "VSADisturbance", "VSAProblem"]
 
 
 class VSAProblem(Problem):
@@ -159,6 +161,60 @@ class VSAProblem(Problem):
         """``initial_state`` at ``start_step``: the episode goes on to its final time with the whole episode's clock."""
         return {"initial_state": [float(v) for v in state], "start_step": int(step)}
 
+    def realised_disturbance(self, env: gym.Env) -> VSADisturbance | None:
+        """The plant the env steps and the noise torque of every env step of the episode (``None``: undisturbed).
+
+        Both are drawn at the reset (:func:`envs.vsa_episodes.sample_episode`), so the answer is the same after the
+        reset and once the episode is over; after a reset at ``start_step`` the noise is that of the steps left.
+        """
+        base = env.unwrapped
+        if not base.task.disturbed:
+            return None
+        noise = np.asarray(base._noise)  # drawn at the reset, one torque per step of the whole episode's clock
+        steps = int(base.episode_task.steps)
+        return VSADisturbance(base.plant_joint, as_float_tuple(noise[noise.size - steps :]) if noise.size else ())
+
+    def clairvoyant(self, record: EpisodeRecord) -> dict[str, Any] | None:
+        """The episode against the best objective any control reaches knowing its plant and noise in advance.
+
+        :mod:`optimal.vsa.clairvoyant`: the plant's certified optimum without noise; with noise, the direct method
+        with the realised torques (a search over continuous switching times, cached per episode and noise: the same
+        for every policy), polished once more from this policy's own schedule and never below its replay, so
+        ``score_clairvoyant <= 1`` by construction. ``clairvoyant_tolerance``: the bound's relative tolerance
+        (1e-9 for linear springs, closed form; ``rtol`` times the steps where the pieces are integrated).
+        """
+        drawn = (record.disturbance or {}).get("drawn")
+        if drawn is None:
+            return None
+        episode: PumpingEpisode = record.episode_spec  # type: ignore[assignment]
+        period = int(record.disturbance["decision_period"])  # type: ignore[index]
+        commands = np.repeat(np.asarray(record.disturbance["actions"], dtype=np.float64), period)[: episode.steps]  # type: ignore[index]
+        if commands.size != episode.steps:
+            raise ValueError(f"record: {commands.size} commands for an episode of {episode.steps} env steps")
+        problem = ClairvoyantProblem(
+            drawn.plant, episode.initial_state, episode.dt, drawn.noise or (0.0,) * episode.steps, episode.objective
+        )
+        bound = polish_with_policy(problem, self.clairvoyant_bound(problem, episode), commands.tolist())
+        achieved = self.achieved(record)
+        return {
+            "score_clairvoyant": achieved / bound.objective_value,
+            "clairvoyant_objective": bound.objective_value,
+            "clairvoyant_tolerance": bound.tolerance,
+        }
+
+    def clairvoyant_bound(self, problem: ClairvoyantProblem, episode: PumpingEpisode) -> ClairvoyantBound:
+        """The bound of ``problem`` before any policy's schedule, solved once per distinct episode and noise.
+
+        Started also from the nominal optimum's schedule, and from the plant's optimum's under a model mismatch.
+        """
+        if problem not in _BOUNDS:
+            guesses = [self.optimum(episode)]
+            if any(problem.noise) and problem.plant != episode.joint:
+                guesses.append(self.optimum(replace(episode, joint=problem.plant)))
+            schedules = [(float(s.control_signs[0]), s.switching_times) for s in guesses]
+            _BOUNDS[problem] = solve_clairvoyant(problem, schedules)
+        return _BOUNDS[problem]
+
     def solve(self, episode: Any) -> Any:
         """The indirect method of seed 001 (a :class:`optimal.vsa.PumpingSolution`)."""
         problem = PumpingProblem(episode.joint, episode.final_time, episode.initial_state, episode.objective)
@@ -249,5 +305,8 @@ class VSAProblem(Problem):
             },
         }
 
+
+_BOUNDS: dict[ClairvoyantProblem, ClairvoyantBound] = {}
+"""The clairvoyant bounds solved in this process, by episode and noise (every policy's episodes of a seed share one)."""
 
 PROBLEM = VSAProblem()
