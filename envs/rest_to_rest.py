@@ -170,7 +170,9 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     * ``force_noise`` (default 0): standard deviation of a Gaussian force added to the motor's, as a
       fraction of ``u_max`` (N per N), drawn at every step and held over it, so the ZOH step stays
       exact; the force applied is ``u_max * (clip(action) + force_noise * z)``, ``z ~ N(0, 1)``, and
-      may exceed ``u_max``. ``force_noise=0.1`` with ``u_max = 1`` N is a noise of 0.1 N rms.
+      may exceed ``u_max``. ``force_noise=0.1`` with ``u_max = 1`` N is a noise of 0.1 N rms. The noise
+      of every step of the current episode (in N, as ``info["disturbance"]``) is kept in
+      :attr:`force_noise_drawn`, also under an action repeat, whose ``info`` shows only its last step.
     * ``impulse`` (default ``None``): ``(velocity, (t_low, t_high))``, a kick of ``velocity`` m/s to
       the motor speed :math:`\dot\theta` (an impulse of ``b * velocity`` N s on the motor, which
       changes :math:`\dot r` by ``b/M * velocity`` and :math:`\dot\phi` by ``velocity``), once per
@@ -231,6 +233,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         r, self._phi, v, self._w = (float(value) for value in state)
         self._r, self._v = (r - self._shift * self._phi, v - self._shift * self._w) if self._mismatched else (r, v)
         self._steps = 0
+        self._noise_drawn: list[float] = []
         self._errors = self.task.errors(*self._reported(), target)
 
     def _reported(self) -> tuple[float, float, float, float]:
@@ -304,6 +307,7 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
         if self._noise > 0.0:
             noise = self._noise * float(self.np_random.standard_normal())
             u = u + noise
+            self._noise_drawn.append(noise * self.episode_joint.u_max)
         fired = self._steps == self._impulse_step
         if fired:
             self._v = self._v + self._kick[0]
@@ -324,6 +328,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
     def state(self) -> npt.NDArray[np.float64]:
         """The decoupled state ``(r, phi, r', phi')`` (in the coordinates of :attr:`episode_joint`)."""
         return np.array(self._reported())
+
+    @property
+    def force_noise_drawn(self) -> tuple[float, ...]:
+        """The force noise of every step of the current episode so far, in N (empty without ``force_noise``)."""
+        return tuple(self._noise_drawn)
 
     @property
     def elapsed_time(self) -> float:
