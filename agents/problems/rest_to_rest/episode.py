@@ -1,4 +1,4 @@
-"""One rest-to-rest episode as the problem sees it (the optimum's cache key) and its two yardsticks."""
+"""One rest-to-rest episode as the problem sees it (the optimum's cache key), its two yardsticks and its drawn disturbance."""
 
 from __future__ import annotations
 
@@ -60,3 +60,17 @@ class RestToRestOptimum:
     """The :class:`optimal.rest_to_rest.RestToRestSolution` of method ``"certified"`` itself."""
     discrete: Any = field(default=None, compare=False, repr=False)
     """The :class:`optimal.rest_to_rest.RestToRestSolution` of method ``"discrete"`` itself."""
+
+
+@dataclass(frozen=True)
+class RestToRestDisturbance:
+    """What a disturbed episode drew and hides from the policy (:meth:`RestToRest.realised_disturbance`); hashable."""
+
+    plant_joint: ViscoElasticJoint
+    """The simulated joint (the episode's own unless ``model_mismatch`` perturbs it)."""
+    impulse_step: int
+    """The step whose start receives the impulse's kick (-1: no impulse)."""
+    impulse_velocity: float
+    """The kick to the motor speed in m/s (0 without impulse)."""
+    force_noise: tuple[float, ...]
+    """The force noise of every env step so far, in N (empty without ``force_noise``)."""

@@ -5,12 +5,18 @@ environment from the episode's own start, target and joint (LP, :mod:`optimal.re
 the best any policy can do there), and ``score_continuous = t_f* / t`` against the certified
 continuous optimum of seed 000 (:mod:`optimal.rest_to_rest`; a goal box lets a policy beat it, so it
 can exceed 1). An episode that never reaches the goal box scores 0 on both.
+
+A disturbed episode also scores ``score_clairvoyant = N_c dt / t``: :math:`N_c` is the least number of steps in
+which any control sequence could have brought the simulated plant into the goal box with the episode's realised
+disturbance (force noise, impulse, mismatched plant) known in advance (:mod:`optimal.rest_to_rest.clairvoyant`),
+so no causal policy arrives earlier and the score is at most 1.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from functools import partial
 from typing import Any, ClassVar
 
@@ -20,7 +26,7 @@ import numpy as np
 from agents.policies import episode_step
 from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
 from agents.problems.records import EpisodeRecord
-from agents.problems.rest_to_rest.episode import RestToRestEpisode, RestToRestOptimum
+from agents.problems.rest_to_rest.episode import RestToRestDisturbance, RestToRestEpisode, RestToRestOptimum
 from agents.problems.rest_to_rest.errata import three_switchings_erratum
 from agents.problems.rest_to_rest.expert import RestToRestExpert
 from agents.problems.rest_to_rest.policies import (
@@ -36,6 +42,7 @@ from envs.models.visco_elastic import ViscoElasticJoint
 from envs.reset_options import NOMINAL_START
 from envs.rest_to_rest_task import RestToRestTask
 from optimal.rest_to_rest import RestToRestProblem, solve_discrete_rest_to_rest, solve_rest_to_rest
+from optimal.rest_to_rest.clairvoyant import ClairvoyantBound, clairvoyant_steps
 
 __all__ = ["PROBLEM", "RestToRest", "RestToRestEpisode", "RestToRestOptimum", "episode_feedback"]
 
@@ -165,6 +172,20 @@ class RestToRest(Problem):
         """
         return {"initial_decoupled_state": [float(v) for v in state]}
 
+    def realised_disturbance(self, env: gym.Env) -> RestToRestDisturbance | None:
+        """The plant, the impulse's step and kick and the force noise of every env step so far (``None``: undisturbed)."""
+        base = env.unwrapped
+        disturbances = base.task.disturbances
+        if not disturbances.active:
+            return None
+        impulse = base.impulse_time is not None
+        return RestToRestDisturbance(
+            plant_joint=base.plant_joint,
+            impulse_step=round(base.impulse_time / base.task.dt) if impulse else -1,
+            impulse_velocity=float(disturbances.impulse[0]) if impulse else 0.0,
+            force_noise=base.force_noise_drawn,
+        )
+
     def solve(self, episode: Any) -> RestToRestOptimum:
         """The LP bound from the episode's start and the certified continuous optimum (from rest, at any position).
 
@@ -209,6 +230,25 @@ class RestToRest(Problem):
             "lp_time": optimum.lp_time,
             "lp_steps": optimum.lp_steps,
             "continuous_time": optimum.continuous_time,
+        }
+
+    def clairvoyant(self, record: EpisodeRecord) -> dict[str, Any] | None:
+        """``score_clairvoyant = N_c dt / t`` (0 for an episode that never arrives), with :math:`N_c` and its LP counts.
+
+        :math:`N_c` is searched up to the episode's own arrival step (feasible there: the episode's controls are a
+        solution), or up to its last step if it never arrived (``clairvoyant_steps`` 0 when not reachable there).
+        """
+        if record.disturbance is None or record.disturbance.get("drawn") is None:
+            return None
+        bound = clairvoyant_bound(record)
+        dt = record.episode_spec.task.dt
+        found = record.success and bound.found
+        return {
+            "score_clairvoyant": bound.steps * dt / record.time if found else 0.0,
+            "clairvoyant_steps": bound.steps,
+            "clairvoyant_time": bound.steps * dt if bound.found else math.nan,
+            "clairvoyant_inflation": bound.inflation,
+            "clairvoyant_lps": bound.lps,
         }
 
     def summary(self, records: Sequence[EpisodeRecord], scores: Sequence[dict[str, Any]]) -> dict[str, float]:
@@ -281,6 +321,59 @@ class RestToRest(Problem):
                 "inflation_below": lp.inflation_below,
             },
         }
+
+
+_CLAIRVOYANT: dict[tuple[Any, ...], list[tuple[tuple[float, ...], ClairvoyantBound]]] = {}
+"""Clairvoyant bounds solved in this process, by episode and drawn plant and impulse, each with the noise prefix
+it depends on: :math:`N_c` depends on the noise of its first :math:`N_c` steps only, which a seed draws alike for
+every policy (the noise does not depend on the actions), so every policy arriving later reuses it."""
+
+
+def clairvoyant_bound(record: EpisodeRecord) -> ClairvoyantBound:
+    """The clairvoyant bound of a disturbed record, from the cache when an equal episode and noise prefix was solved."""
+    episode: RestToRestEpisode = record.episode_spec
+    drawn: RestToRestDisturbance = record.disturbance["drawn"]  # type: ignore[index]
+    if episode.elapsed_steps:
+        raise ValueError(
+            f"the clairvoyant bound needs the episode from its reset, got one taken at step {episode.elapsed_steps}"
+        )
+    steps = round(record.time / episode.task.dt)  # env steps taken (a decision may hold several)
+    noise = drawn.force_noise
+    if noise and len(noise) != steps:
+        raise ValueError(f"the episode took {steps} env steps but its disturbance holds the noise of {len(noise)}")
+    key = (episode, drawn.plant_joint, drawn.impulse_step, drawn.impulse_velocity)
+    for prefix, bound in _CLAIRVOYANT.get(key, []):
+        if bound.found and steps >= bound.steps and noise[: bound.steps] == prefix:
+            return bound
+        if not bound.found and not record.success and steps <= bound.limit and noise == prefix[:steps]:
+            return replace(bound, limit=steps, lower_bounds=bound.lower_bounds[:steps])
+    bound = _solve_clairvoyant(record, episode, drawn, steps)
+    _CLAIRVOYANT.setdefault(key, []).append((noise[: bound.steps] if bound.found else noise, bound))
+    return bound
+
+
+def _solve_clairvoyant(
+    record: EpisodeRecord, episode: RestToRestEpisode, drawn: RestToRestDisturbance, steps: int
+) -> ClairvoyantBound:
+    """Solve the bound of one record: the plant in its own coordinates, the goal box in the episode joint's."""
+    joint, plant, task = episode.joint, drawn.plant_joint, episode.task
+    grid = task.discretisation(episode.target)
+    # The env simulates the plant in its own coordinates and reports r = r_plant + shift * phi (and the speeds alike).
+    shift = joint.b / joint.total_mass - plant.b / plant.total_mass
+    output = np.eye(4)
+    output[0, 1] = output[2, 3] = shift
+    r, phi, v, w = episode.initial_state
+    start = (r - shift * phi, phi, v - shift * w, w)
+    kick = (0.0, 0.0, plant.b / plant.total_mass * drawn.impulse_velocity, drawn.impulse_velocity)
+    controls = None
+    if record.success:
+        period = int(record.disturbance["decision_period"])  # type: ignore[index]
+        controls = np.repeat(np.asarray(record.disturbance["actions"], dtype=np.float64), period)[:steps]  # type: ignore[index]
+    noise = np.asarray(drawn.force_noise, dtype=np.float64) / joint.u_max if drawn.force_noise else None
+    return clairvoyant_steps(
+        plant, grid.dt, grid.goal_box, start, steps, noise=noise, impulse_step=drawn.impulse_step, kick=kick,
+        output=output, episode_controls=controls,
+    )  # fmt: skip
 
 
 _EIGENVALUES = {"real-distinct": "real eigenvalues", "coincident": "coincident eigenvalues", "complex": "complex eigenvalues"}
