@@ -7,6 +7,7 @@ import itertools
 import gymnasium as gym
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
 import envs  # noqa: F401  (registers the ids)
 from agents.problems import problem_of
@@ -18,7 +19,7 @@ from agents.scoring import score_episodes
 from envs.models.vsa import preset_joint
 from envs.vsa_energy_pumping import VSAEnergyPumpingEnv
 from optimal.vsa import PumpingProblem, solve_indirect
-from optimal.vsa.clairvoyant import CLOSED_FORM_TOLERANCE, ClairvoyantProblem, replay, solve_clairvoyant
+from optimal.vsa.clairvoyant import CLOSED_FORM_TOLERANCE, ClairvoyantProblem, final_states, replay, solve_clairvoyant
 
 FIELDS = {"score_clairvoyant", "clairvoyant_objective", "clairvoyant_tolerance"}
 
@@ -81,7 +82,7 @@ def test_the_direct_method_beats_every_per_step_schedule_of_a_coarse_grid():
     assert fine == pytest.approx(bound.objective_value, rel=1e-12)
 
 
-def _resimulate(drawn, state, dt, first, times):
+def _resimulate(drawn, state, dt, first, times, objective="deflection"):
     """A bang-bang schedule stepped piece by piece with the env's step, each env step cut at the switchings inside it."""
     phi, rate = (float(v) for v in state)
     for k, torque in enumerate(drawn.noise):
@@ -90,7 +91,7 @@ def _resimulate(drawn, state, dt, first, times):
         for a, b in itertools.pairwise(cuts):
             sign = first * (-1.0) ** sum(t <= a for t in times)
             phi, rate = drawn.plant.propagate_disturbed(phi, rate, sign, b - a, torque)
-    return abs(phi)
+    return abs(phi) if objective == "deflection" else abs(rate)
 
 
 @pytest.mark.parametrize(
@@ -122,8 +123,32 @@ def test_the_optimal_feedback_never_beats_its_clairvoyant_bound(env_id, kwargs, 
             bound = _BOUNDS[clairvoyant]
             assert bound.objective_value >= score["achieved"] * (1.0 - score["clairvoyant_tolerance"])
             drawn = record.disturbance["drawn"]
-            fine = _resimulate(drawn, record.episode_spec.initial_state, 0.01, bound.first_control, bound.switching_times)
+            episode = record.episode_spec
+            fine = _resimulate(
+                drawn, episode.initial_state, episode.dt, bound.first_control, bound.switching_times, episode.objective
+            )
             assert fine == pytest.approx(bound.objective_value, rel=1e-12)
+
+
+def test_an_integrated_spring_pair_is_bounded_with_the_envs_integrator():
+    """Cubic springs under noise: searched with RK4, reported by DOP853 at the env's rtol (tolerance rtol x steps)."""
+    env = gym.make("VSAEnergyPumping-v0", spring="cubic", final_time=0.5, torque_noise=0.3)
+    problem = problem_of(env)
+    record = run_episodes(problem.policy("open-loop", env), env, 1, seed=3)[0]
+    score = score_episodes([record])[0]
+    assert score["clairvoyant_tolerance"] == pytest.approx(50 * env.unwrapped.plant_joint.rtol)
+    assert score["score_clairvoyant"] <= 1.0 + score["clairvoyant_tolerance"]
+    clairvoyant, commands = _problem_of_record(record)
+    assert replay(clairvoyant, commands) == score["achieved"]
+    bound = _BOUNDS[clairvoyant]
+    assert bound.objective_value >= score["achieved"] * (1.0 - score["clairvoyant_tolerance"])
+    drawn = record.disturbance["drawn"]
+    fine = _resimulate(drawn, record.episode_spec.initial_state, 0.01, bound.first_control, bound.switching_times)
+    assert fine == pytest.approx(bound.objective_value, rel=score["clairvoyant_tolerance"])
+    # the search's RK4 model is the env's dynamics: on the bound's schedule it agrees with DOP853 (measured 1e-9)
+    schedule = np.array([bound.switching_times])
+    model = final_states(clairvoyant, [bound.first_control], schedule, accurate=False)
+    assert_allclose(model, final_states(clairvoyant, [bound.first_control], schedule), rtol=1e-7)
 
 
 def test_a_blended_policy_is_bounded_by_its_own_replay():

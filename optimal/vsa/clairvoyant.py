@@ -28,13 +28,17 @@ bound is the best of that replay and every polished schedule: ``clairvoyant_obje
 construction. A score against it can still overstate the policy if the search missed the global optimum.
 
 **Tolerance** (relative to the objective, stated in every result as ``tolerance``): for two linear springs each
-piece of a schedule (a constant command over a constant torque) is advanced in closed form, so the objective is
-exact up to rounding over the episode's pieces (measured below 1e-13 relative against the env's own replay);
+piece of a schedule (a constant command over a constant torque) is advanced in closed form -- the search composes
+whole env steps as precomputed affine maps -- so the objective is exact up to rounding (measured: 2.4e-15 relative
+against the env's own replay of the same schedule, 20 episodes of ``VSAEnergyPumpingLinearT2-v0``);
 :data:`CLOSED_FORM_TOLERANCE` = 1e-9 bounds it with room for the optimiser's convergence (``ftol`` 1e-15). Any other
-spring pair is integrated piece by piece with DOP853 at the plant's ``rtol`` (the env's own ``integrator_rtol``, so
-a replay of the env's commands reproduces the env's integration), and the tolerance is ``rtol`` times the number of
-env steps (the per-piece local errors summed, an estimate, not a guarantee). Integrated schedules cost a solve of
-the ODE per piece, so their search screens :data:`INTEGRATED_RANDOM_STARTS` random schedules per count, not 300.
+spring pair (the cubic presets) is searched with a vectorised RK4 model (:data:`SEARCH_SUBSTEPS` steps per piece,
+measured 1e-9 relative to DOP853 on ``VSAEnergyPumpingCubicT2-v0``), but every objective it reports is the found
+schedule integrated piece by piece with the plant's DOP853 at its ``rtol`` (the env's own integrator and
+``integrator_rtol``); its tolerance is ``rtol`` times the number of env steps (the per-piece errors summed, an
+estimate, not a guarantee; measured 2e-16 between ``rtol`` 1e-10 and 1e-13 on that preset). An integrated episode
+still costs tens of seconds (about 5 s a polish): its search screens :data:`INTEGRATED_RANDOM_STARTS` schedules per
+count and sign and polishes only the best :data:`INTEGRATED_POLISHED` of them with the guesses.
 """
 
 from __future__ import annotations
@@ -68,12 +72,16 @@ CLOSED_FORM_TOLERANCE = 1e-9
 """Relative tolerance of the bound for two linear springs (closed-form pieces; see the module docstring)."""
 RANDOM_STARTS = 300
 """Random schedules screened per switching count and first sign (closed-form pieces)."""
-INTEGRATED_RANDOM_STARTS = 4
-"""The same where the pieces are integrated (each schedule costs one ODE solve per piece)."""
+INTEGRATED_RANDOM_STARTS = 100
+"""The same where the pieces are integrated (screened with the search's RK4 model, :func:`final_states`)."""
+INTEGRATED_POLISHED = 4
+"""Screened schedules polished per growth of the switching count where the pieces are integrated (the best of all)."""
 POLISH = 2
 """Screened schedules polished per switching count and first sign."""
 SWITCH_CAP = 48
 """Most switchings the growing search allows."""
+SEARCH_SUBSTEPS = 4
+"""RK4 steps per piece (at most one env step) of the search's model of an integrated pair (:func:`final_states`)."""
 
 
 @dataclass(frozen=True)
@@ -185,17 +193,24 @@ def _segment_integrated(problem: ClairvoyantProblem, state: FloatArray, sign: fl
     return np.array([phi, rate])
 
 
-def final_states(problem: ClairvoyantProblem, first_controls: npt.ArrayLike, switching_times: npt.ArrayLike) -> FloatArray:
+def final_states(
+    problem: ClairvoyantProblem, first_controls: npt.ArrayLike, switching_times: npt.ArrayLike, *, accurate: bool = True
+) -> FloatArray:
     """States at the final time of a batch of bang-bang schedules under the episode's torques, ``(batch, 2)``.
 
     ``switching_times`` ``(batch, N)`` (clipped to ``[0, T]`` and sorted here), ``first_controls`` ``(batch,)`` of ±1.
+    Two linear springs: closed-form pieces either way. Other pairs: ``accurate`` integrates each piece with the
+    plant's DOP853 at its ``rtol`` (the env's integrator, one schedule at a time); ``accurate=False`` with
+    :data:`SEARCH_SUBSTEPS` RK4 steps per piece, all schedules at once (the search's fast, approximate model).
     """
     final_time = problem.final_time
     times = np.sort(np.clip(np.atleast_2d(np.asarray(switching_times, dtype=np.float64)), 0.0, final_time), axis=1)
     batch, count = times.shape
     signs = np.broadcast_to(np.asarray(first_controls, dtype=np.float64), (batch,)).copy()
-    edges = np.concatenate([np.zeros((batch, 1)), times, np.full((batch, 1), final_time)], axis=1)
     state = np.broadcast_to(np.asarray(problem.initial_state, dtype=np.float64), (batch, 2)).copy()
+    if not problem.exact and not accurate:
+        return _stepped_rk4(problem, state, signs, times)
+    edges = np.concatenate([np.zeros((batch, 1)), times, np.full((batch, 1), final_time)], axis=1)
     for segment in range(count + 1):
         if problem.exact:
             state = _segment_exact(problem, state, signs, edges[:, segment], edges[:, segment + 1])
@@ -203,6 +218,31 @@ def final_states(problem: ClairvoyantProblem, first_controls: npt.ArrayLike, swi
             for i in range(batch):
                 state[i] = _segment_integrated(problem, state[i], signs[i], edges[i, segment], edges[i, segment + 1])
         signs = -signs
+    return state
+
+
+def _stepped_rk4(problem: ClairvoyantProblem, state: FloatArray, first: FloatArray, times: FloatArray) -> FloatArray:
+    """:func:`final_states` of the search for integrated pairs: env step by env step, each cut at the switchings inside."""
+    plant, dt, last = problem.plant, problem.dt, problem.steps - 1
+    for k, torque in enumerate(problem.noise):
+        start, end = k * dt, (problem.final_time if k == last else (k + 1) * dt)
+        inside = (times > start) & (times < end)
+        cuts = np.sort(np.where(inside, times, end), axis=1)[:, : int(inside.sum(axis=1).max(initial=0))]
+        edges = np.concatenate([np.full((len(state), 1), start), cuts, np.full((len(state), 1), end)], axis=1)
+        switched = (times <= start).sum(axis=1)
+        for piece in range(edges.shape[1] - 1):
+            u = first * np.where((switched + piece) % 2 == 0, 1.0, -1.0)
+            h = (edges[:, piece + 1] - edges[:, piece]) / SEARCH_SUBSTEPS
+
+            def rhs(y: FloatArray, u: FloatArray = u, torque: float = torque) -> FloatArray:
+                return np.stack([y[:, 1], -(plant.torque(y[:, 0], u) + torque) / plant.inertia], axis=1)
+
+            for _ in range(SEARCH_SUBSTEPS):
+                k1 = rhs(state)
+                k2 = rhs(state + 0.5 * h[:, None] * k1)
+                k3 = rhs(state + 0.5 * h[:, None] * k2)
+                k4 = rhs(state + h[:, None] * k3)
+                state = state + (h[:, None] / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return state
 
 
@@ -255,7 +295,9 @@ def _polish(problem: ClairvoyantProblem, first: float, start: FloatArray) -> _Lo
     """L-BFGS-B over the switching times from ``start`` (central differences, one batch per gradient)."""
     n, final_time = start.size, problem.final_time
     if n == 0:
-        return _Local(float(_value(problem, final_states(problem, [first], np.zeros((1, 0))))[0]), first, start)
+        return _Local(
+            float(_value(problem, final_states(problem, [first], np.zeros((1, 0)), accurate=False))[0]), first, start
+        )
     step = 1e-6 * final_time
 
     def objective(times: FloatArray) -> tuple[float, FloatArray]:
@@ -264,7 +306,7 @@ def _polish(problem: ClairvoyantProblem, first: float, start: FloatArray) -> _Lo
         upper = np.minimum(batch[1 + offsets, offsets] + step, final_time)
         lower = np.maximum(batch[1 + n + offsets, offsets] - step, 0.0)
         batch[1 + offsets, offsets], batch[1 + n + offsets, offsets] = upper, lower
-        values = _value(problem, final_states(problem, np.full(2 * n + 1, first), batch))
+        values = _value(problem, final_states(problem, np.full(2 * n + 1, first), batch, accurate=False))
         return -float(values[0]), -(values[1 : 1 + n] - values[1 + n :]) / (upper - lower)
 
     result = optimize.minimize(
@@ -276,20 +318,24 @@ def _polish(problem: ClairvoyantProblem, first: float, start: FloatArray) -> _Lo
         options={"maxiter": 600, "ftol": 1e-15, "gtol": 1e-10, "maxcor": 30},
     )
     times = np.sort(result.x)
-    return _Local(float(_value(problem, final_states(problem, [first], times[None, :]))[0]), first, times)
+    return _Local(float(_value(problem, final_states(problem, [first], times[None, :], accurate=False))[0]), first, times)
 
 
 def _screen(
     problem: ClairvoyantProblem, rng: np.random.Generator, counts: range, samples: int
 ) -> list[tuple[float, FloatArray]]:
-    """The best :data:`POLISH` random schedules of each switching count and first sign, as ``(first, times)``."""
+    """The best :data:`POLISH` random schedules of each switching count and first sign, as ``(first, times)``.
+
+    For an integrated pair only the best :data:`INTEGRATED_POLISHED` of them all (its polish costs ~5 s).
+    """
     out = []
     for n in counts:
         for first in (-1.0, 1.0):
             times = np.sort(rng.uniform(0.0, problem.final_time, size=(samples if n else 1, n)), axis=1)
-            values = _value(problem, final_states(problem, np.full(times.shape[0], first), times))
-            out += [(first, times[i]) for i in np.argsort(values)[::-1][:POLISH]]
-    return out
+            values = _value(problem, final_states(problem, np.full(times.shape[0], first), times, accurate=False))
+            out += [(float(values[i]), first, times[i]) for i in np.argsort(values)[::-1][:POLISH]]
+    out.sort(key=lambda row: -row[0])
+    return [(first, times) for _, first, times in (out if problem.exact else out[:INTEGRATED_POLISHED])]
 
 
 def solve_clairvoyant(
@@ -342,8 +388,8 @@ def solve_clairvoyant(
             if times.size <= high - 3 or high >= SWITCH_CAP:
                 break
             low, high = high + 1, min(SWITCH_CAP, high + 4)
-    value = float(_value(problem, final_states(problem, [first], times[None, :]))[0])
-    return ClairvoyantBound(max(value, best.value), problem.tolerance, first, tuple(times.tolist()), "direct", polished)
+    value = float(_value(problem, final_states(problem, [first], times[None, :]))[0])  # the env's integrator
+    return ClairvoyantBound(value, problem.tolerance, first, tuple(times.tolist()), "direct", polished)
 
 
 def policy_schedule(commands: Sequence[float], dt: float) -> tuple[float, FloatArray]:
@@ -365,10 +411,11 @@ def polish_with_policy(problem: ClairvoyantProblem, bound: ClairvoyantBound, com
     if any(problem.noise) and times.size <= SWITCH_CAP:
         with _one_blas_thread():
             local = _polish(problem, first, times)
-        if local.value > best.objective_value:
-            first, cleaned = _clean(local.first, local.times, problem.final_time, 1e-9 * problem.final_time)
+        first, cleaned = _clean(local.first, local.times, problem.final_time, 1e-9 * problem.final_time)
+        value = float(_value(problem, final_states(problem, [first], cleaned[None, :]))[0])  # the env's integrator
+        if value > best.objective_value:
             best = ClairvoyantBound(
-                local.value, bound.tolerance, first, tuple(cleaned.tolist()), "direct", bound.polished_starts + 1
+                value, bound.tolerance, first, tuple(cleaned.tolist()), "direct", bound.polished_starts + 1
             )
     if achieved > best.objective_value:
         best = ClairvoyantBound(achieved, bound.tolerance, float("nan"), (), "policy replay", best.polished_starts)
