@@ -310,6 +310,8 @@ def _generalisation(
             evaluations.append(
                 EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
             )
+        if "distilled" in spec and problem.distillation is not None and problem.expert is not None:
+            training += _distilled(problem, family, spec["distilled"], budget, held_out)
         if train is None:
             continue
         for algo in algorithms(train["algorithms"]):
@@ -322,6 +324,22 @@ def _generalisation(
                         f"{job.name}__worst", "generalisation", family, (), worst, HELD_OUT_SEED, agent=job.name, worst=worst
                     )
                 )
+
+
+def _distilled(problem: Any, family: str, spec: dict[str, Any], budget: Budget, held_out: int) -> list[TrainingJob]:
+    """The agents that distil the problem's optimal feedback over ``family`` (:attr:`Problem.distillation`), one per seed.
+
+    Guided agents (trained with the optimum, reported apart), scored on the family's held-out episodes.
+    """
+    algo, method = problem.distillation
+    guided = (("method", method), *sorted(problem.distillation_settings.items()))
+    overrides = tuple(sorted(problem.distillation_hyperparameters.items()))
+    jobs = []
+    for seed in spec["seeds"]:
+        validation = spec["validation_episodes"]
+        job = budgeted(family, algo, seed, budget, guided=guided, overrides=overrides, eval_episodes=validation)
+        jobs.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+    return jobs
 
 
 def _robustness(

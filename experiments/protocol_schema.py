@@ -46,7 +46,7 @@ ROW_KEYS = {
 """The keys of each kind of training row."""
 
 TRACK_KEYS = {
-    "generalisation": {"episodes": True, "training": False},
+    "generalisation": {"episodes": True, "training": False, "distilled": False},
     "robustness": {"episodes": True, "agents": False, "training": False},
 }
 TRACK_TRAINING_KEYS = {
@@ -149,6 +149,11 @@ def _tracks(path: Path, where: str, tracks: Any) -> None:
             _keys(path, f"{where}.{track}.agents", spec["agents"], {"algorithms": True, "seeds": True})
             _algorithms(path, f"{where}.{track}.agents.algorithms", spec["agents"]["algorithms"])
             _seeds(path, f"{where}.{track}.agents.seeds", spec["agents"]["seeds"])
+        if "distilled" in spec:
+            distilled = spec["distilled"]
+            _keys(path, f"{where}.{track}.distilled", distilled, {"seeds": True, "validation_episodes": True})
+            _seeds(path, f"{where}.{track}.distilled.seeds", distilled["seeds"])
+            _integer(path, f"{where}.{track}.distilled.validation_episodes", distilled["validation_episodes"], 1)
         if "training" in spec:
             training = spec["training"]
             _keys(path, f"{where}.{track}.training", training, TRACK_TRAINING_KEYS[track])

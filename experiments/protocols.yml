@@ -70,6 +70,9 @@ full:
         seeds: [0, 1, 2, 3, 4]
         validation_episodes: 10
         worst: 3
+      distilled:
+        seeds: [0, 1, 2, 3, 4]
+        validation_episodes: 10
     robustness:
       episodes: 100
       agents: rows

@@ -168,6 +168,17 @@ def test_a_guided_run_trains_end_to_end_and_writes_its_report(tmp_path: Any, alg
     assert first["timesteps"] == 0 and not first["final"] and 0.0 <= first["score"] <= 1.0 + 1e-9
 
 
+def test_dagger_distils_over_a_family_with_the_randomised_quantities_observed(tmp_path: Any) -> None:
+    guided = {"method": "dagger", "iterations": 2, "episodes": 2, "epochs": 2, "max_queries": 400}
+    model, method = fresh_model(tmp_path, "ViscoElasticRestToRestRandom-v0", "ppo", guided)
+    report = method.pretrain(model)
+    assert len(report["iterations"]) == 2 and report["expert_failures"] == 0
+    assert report["expert_queries"] == report["dataset_size"] <= 400
+    observations = np.asarray(method.dataset.observations)
+    # the episodes are of different joints and targets: the observed parameters differ between them
+    assert np.unique(np.round(observations[:, -4:], 9), axis=0).shape[0] > 1
+
+
 def test_a_dagger_run_writes_its_iterations(tmp_path: Any) -> None:
     guided = {"method": "dagger", "iterations": 2, "episodes": 1, "epochs": 2}
     run_dir = Trainer(config(tmp_path, VSA, "ppo", guided)).run()

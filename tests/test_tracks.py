@@ -153,6 +153,24 @@ def test_the_protocols_hold_the_tracks():
     assert all(not job.tag for job in quick.training)  # the quick protocol trains nothing for the tracks
 
 
+def test_the_full_protocol_distils_the_optimal_feedback_over_every_family():
+    from agents.problems import PROBLEMS
+
+    full = bench.full_protocol()
+    distilled = [job for job in full.training if dict(job.guided).get("method") == "dagger"]
+    families = {family for problem in PROBLEMS.values() if problem.expert is not None for family in problem.families}
+    assert families == {"ViscoElasticRestToRestRandom-v0", "VSAEnergyPumpingLinearRandom-v0", "VSAEnergyPumpingCubicRandom-v0"}
+    assert {job.env_id for job in distilled} == families
+    for family in families:
+        jobs = [job for job in distilled if job.env_id == family]
+        assert sorted(job.seed for job in jobs) == [0, 1, 2, 3, 4]
+        # scored on the family's held-out episodes, chosen on its validation episodes, at the PPO block's budget
+        assert all(job.test_seed == HELD_OUT_SEED and job.test_episodes == 100 and job.eval_episodes == 10 for job in jobs)
+        pure = next(job for job in full.training if job.env_id == family and job.algo == "ppo" and not job.guided)
+        assert all(job.timesteps == pure.timesteps for job in jobs)
+    assert len({job.name for job in full.training}) == len(full.training)
+
+
 def test_the_issue_checks_on_the_families(capsys):
     """`evaluate --policy lp` on the rest-to-rest family and `--policy optimal` on the cubic VSA family, per episode."""
     from experiments.cli import main

@@ -27,6 +27,30 @@ starts of the training seeds' draws (a fixed preset's start is drawn from its re
 of many), each but the first under an action noise of 0.1 with the expert's labels (DART), fitted for 2000 epochs
 at most (or until the fit loss is 1e-10). Set once for every problem, before any of its test episodes was scored."""
 
+MEASURED_DAGGER: dict[str, Any] = {
+    "iterations": 10,
+    "episodes": 20,
+    "beta": 1.0,
+    "beta_decay": 0.5,
+    "action_noise": 0.1,
+    "max_queries": 12_000,
+    "epochs": 300,
+    "batch_size": 256,
+    "validate_every": 50,
+    "select": True,
+    "log_std": -2.0,
+}
+"""Guided settings of DAgger (``dagger``) distilling the optimal feedback over a randomised family (issue 28):
+10 iterations of 20 episodes of the family (its joints, targets and starts drawn from the training seeds), the
+first the expert's own (beta 1, halved each iteration), every visited state labelled by the expert, 12 000 labels
+in all, each refit 300 epochs on the whole dataset; the clone that validates best on the validation episodes is
+kept, and the RL that follows starts from it with a small log std. Set once for every problem, from the expert's
+cost per label (tens of ms) and before any test episode of a family was scored by a distilled policy."""
+
+DISTILLATION_HYPERPARAMETERS: dict[str, Any] = {"learning_rate": "lin_5e-5"}
+"""The RL after the distillation: the family's PPO block with a small learning rate, so that it refines the
+distilled policy rather than replacing it (the guided rest-to-rest row's setting)."""
+
 EXACT_CLONE: dict[str, Any] = {"episodes": 1, "action_noise": 0.0, "epochs": 20_000, "fit_tolerance": 1e-10}
 """Guided settings of behaviour cloning (``bc``) that clone the expert's own noise-free episode, fitted until the
 fit loss is at most 1e-10 (20000 epochs at most): the clone then replays the expert's episode (docs/tuning.md,
@@ -83,6 +107,12 @@ class Problem(ABC):
     expert: ClassVar[Callable[..., Any] | None] = None
     """The optimal-feedback expert that behaviour cloning and DAgger imitate: ``expert(env, problem, period)``
     builds an :class:`agents.guided.experts.ProblemExpert`; ``None``: the problem has none."""
+    distillation: ClassVar[tuple[str, str] | None] = ("ppo", "dagger")
+    """The full protocol's distilled agents of this problem's families: ``(algorithm, guided method)``, trained with
+    :attr:`distillation_settings` and :attr:`distillation_hyperparameters` (``None``: none; a problem without an
+    :attr:`expert` or without families has none either)."""
+    distillation_settings: ClassVar[dict[str, Any]] = MEASURED_DAGGER
+    distillation_hyperparameters: ClassVar[dict[str, Any]] = DISTILLATION_HYPERPARAMETERS
     guided_training: ClassVar[tuple[str, str]] = ("ppo", "curriculum")
     """The full protocol's guided agents of this problem's presets: ``(algorithm, guided method)`` (:mod:`agents.guided`)."""
     guided_settings: ClassVar[dict[str, Any]] = {}
