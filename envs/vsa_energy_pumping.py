@@ -331,6 +331,14 @@ class VSAEnergyPumpingEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         return np.array([self._deflection, self._rate])
 
     @property
+    def torque_noise_drawn(self) -> npt.NDArray[np.float64]:
+        """The noise torque of every step of the episode's whole clock in N m, drawn at the reset (a copy).
+
+        Empty without ``torque_noise``. After a reset at ``start_step`` the steps already gone come first.
+        """
+        return np.array(self._noise, dtype=np.float64)
+
+    @property
     def elapsed_time(self) -> float:
         """Time since the reset, in s (``info["time"]`` minus ``start_step * dt``: the time into :attr:`episode_task`)."""
         return (self._steps - self._start_step) * self.task.dt

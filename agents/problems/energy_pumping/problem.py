@@ -170,7 +170,7 @@ class VSAProblem(Problem):
         base = env.unwrapped
         if not base.task.disturbed:
             return None
-        noise = np.asarray(base._noise)  # drawn at the reset, one torque per step of the whole episode's clock
+        noise = base.torque_noise_drawn  # drawn at the reset, one torque per step of the whole episode's clock
         steps = int(base.episode_task.steps)
         return VSADisturbance(base.plant_joint, as_float_tuple(noise[noise.size - steps :]) if noise.size else ())
 
