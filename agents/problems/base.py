@@ -83,6 +83,38 @@ class Outcome:
     """Problem-specific values (e.g. ``target`` and ``parameters``, or ``deflection``), JSON-ready."""
 
 
+@dataclass(frozen=True)
+class StartSizing:
+    """How ``ejgym bench starts`` sizes the seeded start regions of a problem's fixed presets (issue 26, item 1).
+
+    A region has one size, its half-width around the nominal start, tried on the grid ``step, 2 step, ...``.
+    The command replays the problem's :attr:`replay_policy` recorded on the nominal episode over the region's
+    episodes, and checks the optimum's switching structure at the :attr:`probes` of the region.
+    """
+
+    step: float
+    """The grid's step (in :attr:`unit`)."""
+    unit: str
+    """The size's unit, for the text output (``'m'``)."""
+    symbol: str
+    """The size's name, for the text output (``'delta'``)."""
+    replay_policy: str
+    """The name (a key of :attr:`Problem.policies`) of the open-loop optimum recorded on the nominal episode."""
+    nominal_start: tuple[float, ...]
+    """The start (as :attr:`structure_at` takes it) of the paper: the structure every region must keep."""
+    region: Callable[[float], dict[str, Any]]
+    """``region(size)``: the env keyword arguments of the region of that half-width around the nominal start."""
+    probes: Callable[[float], list[tuple[float, ...]]]
+    """``probes(size)``: the starts at which the structure is checked over the region of that size."""
+    structure_at: Callable[[str, tuple[float, ...]], Hashable | None]
+    """``structure_at(env_id, start)``: the optimum's switching structure from ``start`` (JSON-ready), or
+    ``None`` where there is no optimum from there."""
+    grid: str
+    """The grid in words, for ``--help`` (problems that share it give the same words)."""
+    rule: dict[str, float]
+    """The grid's constants as the JSON output's ``rule`` states them (problems that share them give the same)."""
+
+
 class Problem(ABC):
     """One optimal-control problem: its environments, its optimum per episode, its score, its policies."""
 
@@ -171,6 +203,10 @@ class Problem(ABC):
         taken. The rollout asks after the reset (``None``: the episode has no disturbance) and again
         once the episode is over, and records the answer (:attr:`EpisodeRecord.disturbance`).
         """
+        return None
+
+    def start_sizing(self) -> StartSizing | None:
+        """How ``ejgym bench starts`` sizes the start regions of the fixed presets; ``None``: no seeded starts."""
         return None
 
     # ------------------------------------------------------------------ the optimum

@@ -18,7 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, StartSizing, as_float_tuple
+from agents.problems.energy_pumping import starts
 from agents.problems.energy_pumping.episode import PumpingEpisode, VSADisturbance
 from agents.problems.energy_pumping.errata import seed_001_errata
 from agents.problems.energy_pumping.expert import VSAExpert
@@ -114,6 +115,10 @@ class VSAProblem(Problem):
             "stiff": PolicySpec("stiff", "baseline", "never switch, u = +1", stiff),
             "outward": PolicySpec("outward", "baseline", "stiff while |phi| grows, soft while it shrinks", outward),
         }
+
+    def start_sizing(self) -> StartSizing:
+        """The sizing of the presets' start regions (:mod:`.starts`)."""
+        return starts.start_sizing(self)
 
     def handles(self, env: gym.Env) -> bool:
         """VSA environments whose objective is this problem's."""

@@ -24,8 +24,9 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, as_float_tuple
+from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, StartSizing, as_float_tuple
 from agents.problems.records import EpisodeRecord
+from agents.problems.rest_to_rest import starts
 from agents.problems.rest_to_rest.episode import RestToRestDisturbance, RestToRestEpisode, RestToRestOptimum
 from agents.problems.rest_to_rest.errata import three_switchings_erratum
 from agents.problems.rest_to_rest.expert import RestToRestExpert
@@ -137,6 +138,10 @@ class RestToRest(Problem):
                 lambda env: open_loop(env, self, rigid_actions),
             ),
         }
+
+    def start_sizing(self) -> StartSizing:
+        """The sizing of the presets' start regions (:mod:`.starts`)."""
+        return starts.start_sizing(self)
 
     def handles(self, env: gym.Env) -> bool:
         """Environments whose task is a :class:`RestToRestTask`."""
