@@ -36,13 +36,7 @@ ALLOWED = {
 # Files that are generic but still name a problem, an env id or an algorithm, as of the merge of issue 29's
 # item 1 (owned by other engineers at the time: to be fixed after the merge, and their entry removed).
 # The test fails once an entry no longer offends, so that the dict only shrinks.
-KNOWN_OFFENDERS: dict[str, str] = {
-    "experiments/commands/bench_starts.py": (
-        "ejgym bench starts (issue 26, item 1) writes each problem's start-region grid, replay policy and switching "
-        "count itself; they belong on each Problem (its start region, its open-loop policy, its structure), so that "
-        "the command iterates over problems: not done yet"
-    ),
-}
+KNOWN_OFFENDERS: dict[str, str] = {}
 
 
 def generic_modules() -> list[Path]:

@@ -2,19 +2,18 @@
 
 Each fixed preset draws its start at ``reset(seed=...)`` from a small region around the paper's start
 (:data:`envs.START_REGIONS`). The rule that sizes it (issue 26, item 1; docs/environments.md): the region is the
-smallest on a grid such that
+smallest on its problem's grid such that
 
-* replaying the nominal optimal open-loop sequence (rest-to-rest: the problem's ``lp-open-loop`` policy, VSA:
-  its ``open-loop`` policy, recorded on the episode of ``reset(options={"start": "nominal"})``) on the sizing
-  episodes (reset seeds :data:`SIZING_SEED` ... ``+ N - 1``, a range used for nothing else) scores a median
-  of at most :data:`REPLAY_MEDIAN`, so that a memorised trajectory does not pass for a policy;
-* and the optimal control keeps the paper's switching structure over the region: rest-to-rest, the certified
-  solution's structure and number of switchings at ``r_f - delta`` and ``r_f + delta`` (a start at rest at
-  ``r0`` is the target ``r_f - r0`` from the origin) are the nominal ones; VSA, the number of switchings of the
-  optimum at the four corners of the box and at its edge midpoints is the nominal one.
+* replaying the nominal optimal open-loop sequence (the problem's replay policy, recorded on the episode of
+  ``reset(options={"start": "nominal"})``) on the sizing episodes (reset seeds :data:`SIZING_SEED` ...
+  ``+ N - 1``, a range used for nothing else) scores a median of at most :data:`REPLAY_MEDIAN`, so that a
+  memorised trajectory does not pass for a policy;
+* and the optimal control keeps the paper's switching structure over the region, checked at the region's probes.
 
 If the structure changes before the replay median reaches the threshold, the region is the largest that keeps
-it, and the preset is reported as a miss of the rule.
+it, and the preset is reported as a miss of the rule. What the grid, the region, the replay policy, the
+structure and its probes are is each problem's (:meth:`agents.problems.base.Problem.start_sizing`); the command
+sizes the presets of every problem that has one.
 """
 
 from __future__ import annotations
@@ -30,7 +29,8 @@ import numpy as np
 
 import envs
 from agents.policies import OpenLoopPolicy
-from agents.problems import PROBLEMS, problem_of
+from agents.problems import PROBLEMS
+from agents.problems.base import Problem, StartSizing
 from agents.rollout import run_episodes
 from agents.scoring import score_episodes
 from envs.reset_options import NOMINAL_START
@@ -45,38 +45,38 @@ SIZING_SEED = 3_000_000
 SIZING_EPISODES = 100
 REPLAY_MEDIAN = 0.9
 """The replay median a region must reach (at most)."""
-REST_TO_REST_STEP = 0.05
-"""The rest-to-rest grid: ``start_range = (-delta, delta)``, delta = 0.05, 0.10, ... m."""
-VSA_ANGLE_STEP = 0.1
-"""The VSA grid: ``initial_angle_range = (-a, a)``, a = 0.1, 0.2, ... rad, with ``initial_rate_range = (1 - b, 1 + b)``."""
-VSA_RATE_SPREAD = envs.VSA_RATE_SPREAD
-"""``b``, fixed (0.3 rad/s around the paper's 1 rad/s)."""
 GRID_POINTS = 30
-"""The most grid values tried per preset (delta up to 1.5 m, a up to 3 rad)."""
+"""The most grid values tried per preset (``step, 2 step, ..., 30 step``)."""
 
 
-def is_rest_to_rest(env_id: str) -> bool:
-    """Whether ``env_id`` is a rest-to-rest preset (else a VSA one)."""
-    return env_id.startswith("ViscoElasticRestToRest")
+def sized_problems() -> list[tuple[Problem, StartSizing]]:
+    """Every problem with seeded starts and its sizing, in the registry's order."""
+    return [(problem, sizing) for problem in PROBLEMS.values() if (sizing := problem.start_sizing()) is not None]
 
 
 def fixed_presets() -> list[str]:
-    """Every problem's fixed presets, in the registry's order."""
-    return [env_id for problem in PROBLEMS.values() for env_id in problem.presets]
+    """Every fixed preset of those problems, in the registry's order."""
+    return [env_id for problem, _ in sized_problems() for env_id in problem.presets]
+
+
+def preset_sizing(env_id: str) -> tuple[Problem, StartSizing]:
+    """The problem of the fixed preset ``env_id`` and its sizing."""
+    for problem, sizing in sized_problems():
+        if env_id in problem.presets:
+            return problem, sizing
+    raise ValueError(f"not a fixed preset with seeded starts: {env_id!r}; those: {', '.join(fixed_presets())}")
 
 
 def region_kwargs(env_id: str, size: float) -> dict[str, Any]:
-    """The env keywords of the region of half-width ``size`` (delta in m, or a in rad) around the nominal start."""
-    if is_rest_to_rest(env_id):
-        return {"start_range": (-size, size)}
-    return {"initial_angle_range": (-size, size), "initial_rate_range": (1.0 - VSA_RATE_SPREAD, 1.0 + VSA_RATE_SPREAD)}
+    """The env keywords of the region of half-width ``size`` (in its problem's unit) around the nominal start."""
+    return preset_sizing(env_id)[1].region(size)
 
 
 def nominal_actions(env_id: str) -> np.ndarray:
     """The preset's optimal open-loop policy recorded on its nominal episode (``start="nominal"``)."""
+    problem, sizing = preset_sizing(env_id)
     env = gym.make(env_id)
-    problem = problem_of(env)
-    policy = problem.policies["lp-open-loop" if is_rest_to_rest(env_id) else "open-loop"].make(env)
+    policy = problem.policies[sizing.replay_policy].make(env)
     observation, _ = env.reset(options=NOMINAL_START)
     actions, state, start = [], None, np.ones(1, dtype=bool)
     while True:
@@ -99,34 +99,14 @@ def replay_scores(env_id: str, kwargs: dict[str, Any], actions: np.ndarray, epis
     return [float(entry["score"]) for entry in score_episodes(records)]
 
 
-def structure_at(env_id: str, start: tuple[float, ...]) -> tuple[str, int] | int | None:
-    """The optimum's switching structure from ``start``: rest-to-rest ``(structure, switchings)``, VSA ``switchings``.
-
-    ``start``: rest-to-rest ``(r0,)`` at rest (the certified optimum of ``r_f - r0``), VSA ``(phi, phi')``.
-    ``None`` where there is no optimum (not certified; a hardening spring's energy unbounded before ``T``).
-    """
-    env = gym.make(env_id)
-    problem = problem_of(env)
-    if is_rest_to_rest(env_id):
-        env.reset(options={"initial_decoupled_state": [start[0], 0.0, 0.0, 0.0]})
-        optimum = problem.optimum(problem.episode(env))
-        if not optimum.certified:
-            return None
-        diagnostics = optimum.continuous.diagnostics
-        return (str(diagnostics.structure), len(diagnostics.switching_times))
-    env.reset(options={"initial_state": list(start)})
-    try:
-        return len(problem.optimum(problem.episode(env)).switching_times)
-    except RuntimeError:  # no optimum from there
-        return None
+def structure_at(env_id: str, start: tuple[float, ...]) -> Any:
+    """The optimum's switching structure from ``start`` (as the problem's sizing states both); ``None``: no optimum."""
+    return preset_sizing(env_id)[1].structure_at(env_id, start)
 
 
 def probes(env_id: str, size: float) -> list[tuple[float, ...]]:
-    """Where the structure is checked: rest-to-rest ``r0 = -+delta``; VSA the box's corners and edge midpoints."""
-    if is_rest_to_rest(env_id):
-        return [(size,), (-size,)]  # the targets r_f - delta and r_f + delta
-    b = VSA_RATE_SPREAD
-    return [(a, 1.0 + r) for a in (-size, 0.0, size) for r in (-b, 0.0, b) if (a, r) != (0.0, 0.0)]
+    """Where the structure is checked over the region of half-width ``size``: the problem's probes."""
+    return preset_sizing(env_id)[1].probes(size)
 
 
 def size_preset(env_id: str, episodes: int = SIZING_EPISODES, log: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -139,13 +119,13 @@ def size_preset(env_id: str, episodes: int = SIZING_EPISODES, log: Callable[[str
     to it, else ``structure_size`` (a miss).
     """
     started = time.perf_counter()
-    step = REST_TO_REST_STEP if is_rest_to_rest(env_id) else VSA_ANGLE_STEP
-    nominal = structure_at(env_id, (0.0,) if is_rest_to_rest(env_id) else (0.0, 1.0))
+    sizing = preset_sizing(env_id)[1]
+    nominal = structure_at(env_id, sizing.nominal_start)
     actions = nominal_actions(env_id)
     tried: list[dict[str, Any]] = []
     replay_size, structure_size, changed = None, 0.0, False
     for k in range(1, GRID_POINTS + 1):
-        size = round(k * step, 10)
+        size = round(k * sizing.step, 10)
         found = {str(p): structure_at(env_id, p) for p in probes(env_id, size)}
         entry: dict[str, Any] = {"size": size, "structure_kept": all(value == nominal for value in found.values())}
         if not entry["structure_kept"]:
@@ -189,9 +169,7 @@ def measure(episodes: int = SIZING_EPISODES, presets: list[str] | None = None, v
         "rule": {
             "replay_median_at_most": REPLAY_MEDIAN,
             "sizing_seeds": [SIZING_SEED, SIZING_SEED + episodes - 1],
-            "rest_to_rest_grid_m": REST_TO_REST_STEP,
-            "vsa_angle_grid_rad": VSA_ANGLE_STEP,
-            "vsa_rate_spread": VSA_RATE_SPREAD,
+            **{name: value for _, sizing in sized_problems() for name, value in sizing.rule.items()},
         },
         "presets": {env_id: size_preset(env_id, episodes, log) for env_id in (presets or fixed_presets())},
     }
@@ -201,8 +179,8 @@ def measure(episodes: int = SIZING_EPISODES, presets: list[str] | None = None, v
 
 def _line(entry: dict[str, Any]) -> str:
     """One preset's result as a line."""
-    unit = "m" if is_rest_to_rest(entry["env_id"]) else "rad"
-    name = "delta" if is_rest_to_rest(entry["env_id"]) else "a"
+    sizing = preset_sizing(entry["env_id"])[1]
+    unit, name = sizing.unit, sizing.symbol
     replay = (
         f"replay median {entry['replay_median']:.3f} at {name} = {entry['replay_size']:g} {unit}"
         if entry["replay_size"] is not None
@@ -228,13 +206,13 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ejgym bench starts``."""
+    grids = "; ".join(dict.fromkeys(sizing.grid for _, sizing in sized_problems()))
     parser = subparsers.add_parser(
         "starts",
         help="size the fixed presets' start regions by their rule (replay median and switching structure)",
         description=(
-            "For each fixed preset, scan its grid of start regions (rest-to-rest delta = 0.05, 0.10, ... m; VSA "
-            f"a = 0.1, 0.2, ... rad with b = {VSA_RATE_SPREAD:g}) and print the smallest whose replay of the nominal "
-            f"optimal open-loop sequence on the sizing episodes (seeds {SIZING_SEED:,} on) scores a median <= "
+            f"For each fixed preset, scan its grid of start regions ({grids}) and print the smallest whose replay of "
+            f"the nominal optimal open-loop sequence on the sizing episodes (seeds {SIZING_SEED:,} on) scores a median <= "
             f"{REPLAY_MEDIAN:g} while the optimum keeps the paper's switching structure, beside the registered one."
         ),
     )
