@@ -47,19 +47,22 @@ ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
+  # equal tuning (issue 26): trial 1 of results/tuning-measured/ppo__VSAEnergyPumpingCubicT4-v0.log, validation 0.550 vs 0.456 for the block before;
+  # dense reward discount = gamma ** (1/4) = 1, the env's default reward_gamma
   n_envs: 16
   n_timesteps: 500000  # 3314.1 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=False)"
-  # dense reward discount = gamma ** (1/4) = 1, the env's default reward_gamma
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
-  n_steps: 256
-  batch_size: 1024
+  n_steps: 128
+  batch_size: 512
   gamma: 1.0
   gae_lambda: 0.95
-  learning_rate: lin_5e-4
+  learning_rate: 0.0006297360623126973
   policy_kwargs: "dict(net_arch=[256, 256])"
+  n_epochs: 20
+  ent_coef: 0.0003693973129903335
 
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa

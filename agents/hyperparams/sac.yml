@@ -12,36 +12,40 @@
 # stop it (docs/tuning.md, "Budgets in decisions").
 #
 # Tuning record: docs/tuning.md. SAC needs its rewards scaled (VecNormalize norm_reward: its entropy bonus
-# otherwise swamps rewards of -0.05 per step) and lr 3e-4 to be stable. A 256x256 network was three times slower
-# and no better on the VSA.
+# otherwise swamps rewards of -0.05 per step). The blocks below are the equal tuning's winners (issue 26): 256x256
+# networks, slower per decision than the 64x64 of the calibration, so a SAC unit now trains longer than 150 s for
+# the same budget in decisions (its wall-clock is measured and reported).
 
 ViscoElasticRestToRest-v0: &rest_to_rest
+  # equal tuning (issue 26): trial 0 of results/tuning-measured/sac__ViscoElasticRestToRestC-v0.log, validation 0.452 vs 0.387 for the block before;
+  # shaping discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
   n_timesteps: 18000  # 122.4 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  # shaping discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
   env_kwargs: {shaping: time, shaping_gamma: 0.9974905699336811}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
   n_envs: 1
   train_freq: 1
   gradient_steps: 1
-  learning_starts: 1000
+  learning_starts: 5000
   gamma: 0.99
-  learning_rate: !!float 3e-4
-  batch_size: 256
+  learning_rate: 0.0006466422717414558
+  batch_size: 128
   buffer_size: 300000
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  tau: 0.01
 
 ViscoElasticRestToRestA-v0: *rest_to_rest
 ViscoElasticRestToRestB-v0: *rest_to_rest
 ViscoElasticRestToRestC-v0: *rest_to_rest
 
 VSAEnergyPumping-v0: &vsa
+  # equal tuning (issue 26): trial 4 of results/tuning-measured/sac__VSAEnergyPumpingCubicT4-v0.log, validation 0.397 vs 0.336 for the block before;
+  # dense reward discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
   n_timesteps: 14000  # 95.1 decisions/s x 150 s
   policy: 'MlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  # dense reward discount = gamma ** (1/4) = 0.99 ** 0.25 per env step
   env_kwargs: {reward_gamma: 0.9974905699336811}
   env_wrapper:
     - envs.wrappers.ActionRepeat: {repeat: 4}
@@ -50,10 +54,11 @@ VSAEnergyPumping-v0: &vsa
   gradient_steps: 1
   learning_starts: 1000
   gamma: 0.99
-  learning_rate: !!float 3e-4
-  batch_size: 256
+  learning_rate: 0.0005899745093938507
+  batch_size: 512
   buffer_size: 300000
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  tau: 0.01
 
 VSAEnergyPumpingLinearT2-v0: *vsa
 VSAEnergyPumpingLinearT4-v0: *vsa
