@@ -145,7 +145,7 @@ def evaluate_model(
     env = _agent_env(run["model"], env_id, kwargs, run["hyperparams"].env_wrappers, record["config"]["env_id"])
     normalize = None
     if run["normalizer"] is not None:
-        statistics = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])
+        statistics = DummyVecEnv([lambda: env])  # the wrapped env: a wrapper may change the observation's shape
         normalizer = load_part(run["normalizer"], lambda: VecNormalize.load(str(run["normalizer"]), statistics))
         normalizer.training = False
         normalize = normalizer.normalize_obs

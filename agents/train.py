@@ -425,10 +425,9 @@ class Trainer:
         so its result is the best model's score or above; ``search.json`` records what it did.
         """
         config = self.config
-        model, normalize = load_best_model(
-            self.run_dir, algorithm, config.device, lambda: gym.make(config.env_id, **self.env_kwargs)
-        )
         env = make_evaluation_env(config.env_id, self.hyperparams, self.env_kwargs)
+        # the statistics' holder is the wrapped env: a wrapper may change the observation's shape (ObservationHistory)
+        model, normalize = load_best_model(self.run_dir, algorithm, config.device, lambda: env)
         score = validation_scorer(env, config.eval_episodes, VALIDATION_SEED, normalize, self.scorer)
         seconds = max(0.0, float(config.wall_clock_budget or 0.0) - self.train_seconds())
         rng = np.random.default_rng(config.seed)
