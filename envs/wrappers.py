@@ -1,8 +1,9 @@
-"""Wrappers for training: action repeat, discrete actions, and a reward curriculum for the VSA tasks.
+"""Wrappers for training: action repeat, discrete actions, a reward curriculum for the VSA tasks, a history.
 
 :class:`ActionRepeat` gives a coarser decision period on the env's exact step; :class:`DiscreteActions`
 lets the agent choose among a few evenly spaced values of a one-dimensional action; :class:`EnergyWarmup`
-pays the final energy first and the task's objective after.
+pays the final energy first and the task's objective after; :class:`ObservationHistory` gives an MLP
+policy its recent observations and actions, to infer a joint it does not observe.
 
 A hyperparameter block, ``--set env_wrapper=...`` and a recorded run name their wrappers by a key of
 :data:`WRAPPERS` (or its zoo name in :data:`WRAPPER_ALIASES`, ``envs.wrappers.ActionRepeat``), with
@@ -155,16 +156,116 @@ class EnergyWarmup(gym.Wrapper):
         return observation, reward, terminated, truncated, info
 
 
+def _bounds_with_zero(low: Any, high: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Flat float32 bounds widened to contain 0 (the padding; the project's spaces all contain it already)."""
+    low = np.minimum(np.asarray(low, dtype=np.float64).reshape(-1), 0.0)
+    high = np.maximum(np.asarray(high, dtype=np.float64).reshape(-1), 0.0)
+    return low.astype(np.float32), high.astype(np.float32)
+
+
+class ObservationHistory(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    r"""The last ``length`` observations and (``actions``) the ``length - 1`` actions between them, as one flat Box.
+
+    For a partially observed family (``observe_parameters=False``) an MLP policy cannot see the
+    randomised joint, but it can infer it from how the joint responded to what it did: this wrapper
+    gives it that history. The observation after the env's step :math:`k` is
+
+    .. math:: (o_{k-L+1}, \dots, o_k,\; a_{k-L+1}, \dots, a_{k-1})
+
+    with :math:`L` = ``length``: the wrapped env's observations flattened, oldest first and newest
+    last, then (with ``actions``, the default) the actions applied between them, :math:`a_j` taking
+    :math:`o_j` to :math:`o_{j+1}`, also newest last. An action is recorded as the wrapped env received
+    it, in its action space's units: a ``Box`` action clipped to the space's bounds (as the project's
+    envs clip what they apply), a ``Discrete`` choice as its number. Entries before the episode's start
+    are zeros: at the reset the observation is ``L - 1`` zero observations, then :math:`o_0`, then
+    ``L - 1`` zero actions; a reset clears the history. The bounds are the wrapped observation space's
+    bounds repeated ``L`` times and the action space's ``L - 1`` times (widened to contain 0, the
+    padding, for a space that does not: none of the project's); the dtype is float32. Nothing is drawn
+    at random, so equal seeds and actions give equal observations. Rewards, ends and ``info`` pass
+    through unchanged.
+
+    Put it outside :class:`ActionRepeat` (after it in a YAML block's ``env_wrapper`` list, which goes
+    innermost first): its history is then of decisions, one entry per action the policy chose:
+    ``env_wrapper: [{envs.wrappers.ActionRepeat: {repeat: 4}}, {envs.wrappers.ObservationHistory: {length: 8}}]``.
+    Inside it (listed before ``ActionRepeat``) the history is of env steps, each held action appearing
+    ``repeat`` times. Either way the decision period is the ``repeat`` and ``agents.rollout.applied_action``
+    passes through this wrapper (it is no ``ActionWrapper`` and has no ``repeat``).
+    """
+
+    @staticmethod
+    def check_arguments(length: Any = None, actions: Any = True) -> None:
+        """``ValueError`` unless ``length`` is an integer >= 2 and ``actions`` is true or false."""
+        if isinstance(length, bool) or not isinstance(length, int | np.integer) or length < 2:
+            raise ValueError(f"length must be an integer >= 2 (the observations in the history), got {length!r}")
+        if not isinstance(actions, bool | np.bool_):
+            raise ValueError(f"actions must be true or false (whether the history holds the actions), got {actions!r}")
+
+    def __init__(self, env: gym.Env, length: int, actions: bool = True) -> None:
+        """Wrap an env with a ``Box`` observation (and, with ``actions``, a ``Box`` or ``Discrete`` action)."""
+        self.check_arguments(length, actions)
+        seen, acted = env.observation_space, env.action_space
+        if not isinstance(seen, gym.spaces.Box):
+            raise ValueError(f"ObservationHistory needs a Box observation space, got {seen!r}")
+        if actions and not isinstance(acted, gym.spaces.Box | gym.spaces.Discrete):
+            raise ValueError(f"ObservationHistory with actions needs a Box or Discrete action space, got {acted!r}")
+        gym.utils.RecordConstructorArgs.__init__(self, length=length, actions=actions)  # env.spec can remake it
+        gym.Wrapper.__init__(self, env)
+        self.length = int(length)
+        self.actions = bool(actions)
+        observation_low, observation_high = _bounds_with_zero(seen.low, seen.high)
+        if not self.actions:
+            action_low = action_high = np.zeros(0, dtype=np.float32)
+        elif isinstance(acted, gym.spaces.Box):
+            action_low, action_high = _bounds_with_zero(acted.low, acted.high)
+        else:
+            action_low, action_high = _bounds_with_zero([acted.start], [acted.start + acted.n - 1])
+        self._observations = np.zeros((self.length, observation_low.size), dtype=np.float32)
+        self._actions = np.zeros((self.length - 1, action_low.size), dtype=np.float32)
+        low = np.concatenate([np.tile(observation_low, self.length), np.tile(action_low, self.length - 1)])
+        high = np.concatenate([np.tile(observation_high, self.length), np.tile(action_high, self.length - 1)])
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+
+    def _history(self) -> np.ndarray:
+        return np.concatenate([self._observations.reshape(-1), self._actions.reshape(-1)])
+
+    def _applied(self, action: Any) -> np.ndarray:
+        """``action`` as the wrapped env applied it: a Box action clipped to its bounds, a Discrete choice's number."""
+        space = self.env.action_space
+        if isinstance(space, gym.spaces.Discrete):
+            return np.array([int(np.asarray(action).reshape(-1)[0])], dtype=np.float32)
+        flat = np.asarray(action, dtype=np.float64).reshape(-1)
+        return np.clip(flat, space.low.reshape(-1), space.high.reshape(-1)).astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env and the history: zeros, then the reset's observation."""
+        observation, info = self.env.reset(seed=seed, options=options)
+        self._observations[:] = 0.0
+        self._actions[:] = 0.0
+        self._observations[-1] = np.asarray(observation, dtype=np.float32).reshape(-1)
+        return self._history(), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Step the env and push its observation and the applied action onto the history (an invalid action: no push)."""
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        if self.actions:
+            self._actions = np.roll(self._actions, -1, axis=0)
+            self._actions[-1] = self._applied(action)
+        self._observations = np.roll(self._observations, -1, axis=0)
+        self._observations[-1] = np.asarray(observation, dtype=np.float32).reshape(-1)
+        return self._history(), reward, terminated, truncated, info
+
+
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "ActionRepeat": ActionRepeat,
     "DiscreteActions": DiscreteActions,
     "EnergyWarmup": EnergyWarmup,
     "ClipAction": gym.wrappers.ClipAction,
+    "ObservationHistory": ObservationHistory,
 }
 """The env wrappers a hyperparameter block, ``--set`` or a recorded run may name: the allow-list."""
 
 WRAPPER_ALIASES: dict[str, str] = {
-    **{f"envs.wrappers.{name}": name for name in ("ActionRepeat", "DiscreteActions", "EnergyWarmup")},
+    **{f"envs.wrappers.{name}": name for name in ("ActionRepeat", "DiscreteActions", "EnergyWarmup", "ObservationHistory")},
     "gymnasium.wrappers.ClipAction": "ClipAction",
 }
 """The zoo's names of the wrappers (what ``rl_zoo3`` imports), read as the registry keys they stand for.
@@ -195,8 +296,7 @@ def wrapper_parameters(wrapper: type[gym.Wrapper]) -> list[str]:
 
 
 def _check_kwargs(name: str, wrapper: type[gym.Wrapper], kwargs: Any, where: str) -> dict[str, Any]:
-    if kwargs is None:
-        return {}
+    kwargs = {} if kwargs is None else kwargs  # no arguments: still checked (ObservationHistory's length has no default)
     if not isinstance(kwargs, dict):
         raise ValueError(f"{where}: the arguments of {name} must be a mapping of name: value, got {kwargs!r}")
     accepted = wrapper_parameters(wrapper)
