@@ -294,8 +294,9 @@ def test_set_tolerance_changes_the_goal_of_the_running_episode():
 
 
 def test_throwing_cubic_t4_trains_ppo_and_its_guided_units_on_the_problems_one_env_side():
-    """Pure PPO gets the throwing problem's one block (issue 26: no per-preset tweaks); the guided units keep the
-    continuous force, no entropy bonus and the same decision period (they decided every 0.02 s before issue 26)."""
+    """Pure PPO gets the throwing problem's one block (issue 26: no per-preset tweaks), the VSA block's settings with
+    its own budget; the guided units keep the continuous force and the same decision period (they decided every
+    0.02 s before issue 26)."""
     from agents.rollout import decision_period
     from agents.train import make_evaluation_env
     from experiments.benchmark import full_protocol
@@ -303,7 +304,10 @@ def test_throwing_cubic_t4_trains_ppo_and_its_guided_units_on_the_problems_one_e
     env_id = "VSAThrowingCubicT4-v0"
     assert load_hyperparams("ppo", env_id) == load_hyperparams("ppo", "VSAThrowingLinearT2-v0")
     plain = Hyperparams.from_block(load_hyperparams("ppo", env_id))
-    assert plain.model_kwargs.get("ent_coef", 0.0) == 0.0
+    pumping = load_hyperparams("ppo", "VSAEnergyPumpingCubicT4-v0")
+    assert {k: v for k, v in load_hyperparams("ppo", env_id).items() if k != "n_timesteps"} == {
+        k: v for k, v in pumping.items() if k != "n_timesteps"
+    }
     env = make_evaluation_env(env_id, plain, plain.env_kwargs)
     assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
     period = decision_period(env)
@@ -312,7 +316,6 @@ def test_throwing_cubic_t4_trains_ppo_and_its_guided_units_on_the_problems_one_e
     for job in guided:
         block = load_hyperparams("ppo", env_id) | dict(job.overrides)
         hyperparams = Hyperparams.from_block(block)
-        assert hyperparams.model_kwargs.get("ent_coef", 0.0) == 0.0
         env = make_evaluation_env(env_id, hyperparams, hyperparams.env_kwargs)
         assert isinstance(env.action_space, gym.spaces.Box) and env.action_space.shape == (1,)
         assert decision_period(env) == period == 4

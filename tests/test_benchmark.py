@@ -280,7 +280,14 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     from agents.problems import PROBLEMS
 
     guided = [job for job in protocol.training if job.guided]
-    assert {(job.env_id, job.seed) for job in guided} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
+    families = {family for problem in PROBLEMS.values() for family in problem.families}
+    on_presets = [job for job in guided if job.env_id in bench.ALL_PRESETS]
+    assert {(job.env_id, job.seed) for job in on_presets} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
+    # and the distilled agents of the families (issue 28): DAgger, 5 seeds each
+    distilled = [job for job in guided if job.env_id not in bench.ALL_PRESETS]
+    assert {(job.env_id, job.seed, job.guided_method) for job in distilled} == {
+        (family, seed, "dagger") for family in families for seed in range(5)
+    }
     assert all(job.guided_method in GUIDED for job in guided)
     from agents.guided import GuidedContext, guided_method
 
@@ -288,7 +295,6 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
         context = GuidedContext(job.env_id, {}, job.seed, 64, lambda: None)  # type: ignore[arg-type,return-value]
         method = guided_method(dict(job.guided), context)
         assert method.settings == units.current_guided_settings(job)
-    families = {family for problem in PROBLEMS.values() for family in problem.families}
     tracks = [job for job in protocol.training if job not in presets and not job.guided]
     assert {job.env_id for job in tracks if not job.tag} == families
     assert {job.env_id for job in tracks if job.tag == "disturbed"} == {
