@@ -40,6 +40,7 @@ from agents.episode_sets import (
     TRAINING_SEED_LIMIT,
     VALIDATION_EPISODES,
 )
+from agents.hyperparams import load_hyperparams
 from agents.problems import PROBLEMS, problem_of_id
 from agents.search import SEARCH_ALGORITHM, check_search
 from experiments.protocol_schema import HELD_OUT, PROTOCOLS_FILE, ROWS, all_presets, protocol_names, read_protocols
@@ -312,6 +313,8 @@ def _generalisation(
             )
         if "distilled" in spec and problem.distillation is not None and problem.expert is not None:
             training += _distilled(problem, family, spec["distilled"], budget, held_out)
+        if "hidden" in spec:
+            training += _hidden(problem, family, spec["hidden"], budget, held_out)
         if train is None:
             continue
         for algo in algorithms(train["algorithms"]):
@@ -339,6 +342,43 @@ def _distilled(problem: Any, family: str, spec: dict[str, Any], budget: Budget, 
         validation = spec["validation_episodes"]
         job = budgeted(family, algo, seed, budget, guided=guided, overrides=overrides, eval_episodes=validation)
         jobs.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED))
+    return jobs
+
+
+HIDDEN = (("observe_parameters", False),)
+"""The env keyword arguments of a family whose randomised quantities the policy does not observe."""
+
+HIDDEN_TAG = "hidden"
+"""The tag of the units trained and scored on a family with its parameters hidden (issue 28 item 3)."""
+
+
+def history_wrappers(algo: str, env_id: str, length: int) -> list[dict[str, Any]]:
+    """The block's wrappers of ``algo`` on ``env_id`` with an observation history of ``length`` decisions outermost."""
+    block = load_hyperparams(algo, env_id)
+    return [*list(block.get("env_wrapper") or []), {"envs.wrappers.ObservationHistory": {"length": int(length)}}]
+
+
+def _hidden(problem: Any, family: str, spec: dict[str, Any], budget: Budget, held_out: int) -> list[TrainingJob]:
+    """The agents of ``family`` with its parameters hidden: each given a history of its observations and actions.
+
+    The policy must infer the joint from how it responds (issue 28 item 3): pure RL of ``spec["algorithms"]`` and,
+    where the problem has one, its distillation, each with the block's wrappers and an
+    :class:`envs.wrappers.ObservationHistory` of ``spec["history"]`` decisions, tagged :data:`HIDDEN_TAG`.
+    """
+    validation, length = spec["validation_episodes"], spec["history"]
+    rows: list[tuple[str, dict[str, Any]]] = [(algo, {}) for algo in algorithms(spec["algorithms"])]
+    if problem.distillation is not None and problem.expert is not None:
+        algo, method = problem.distillation
+        guided = (("method", method), *sorted(problem.distillation_settings.items()))
+        rows.append((algo, {"guided": guided, "extra": tuple(sorted(problem.distillation_hyperparameters.items()))}))
+    jobs = []
+    for algo, fields in rows:
+        overrides = (*fields.pop("extra", ()), ("env_wrapper", history_wrappers(algo, family, length)))
+        for seed in spec["seeds"]:
+            job = budgeted(
+                family, algo, seed, budget, env_kwargs=HIDDEN, overrides=overrides, eval_episodes=validation, **fields
+            )
+            jobs.append(replace(job, test_episodes=held_out, test_seed=HELD_OUT_SEED, tag=HIDDEN_TAG))
     return jobs
 
 

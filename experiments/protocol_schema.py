@@ -46,7 +46,7 @@ ROW_KEYS = {
 """The keys of each kind of training row."""
 
 TRACK_KEYS = {
-    "generalisation": {"episodes": True, "training": False, "distilled": False},
+    "generalisation": {"episodes": True, "training": False, "distilled": False, "hidden": False},
     "robustness": {"episodes": True, "agents": False, "training": False},
 }
 TRACK_TRAINING_KEYS = {
@@ -154,6 +154,14 @@ def _tracks(path: Path, where: str, tracks: Any) -> None:
             _keys(path, f"{where}.{track}.distilled", distilled, {"seeds": True, "validation_episodes": True})
             _seeds(path, f"{where}.{track}.distilled.seeds", distilled["seeds"])
             _integer(path, f"{where}.{track}.distilled.validation_episodes", distilled["validation_episodes"], 1)
+        if "hidden" in spec:
+            hidden = spec["hidden"]
+            keys = {"algorithms": True, "seeds": True, "validation_episodes": True, "history": True}
+            _keys(path, f"{where}.{track}.hidden", hidden, keys)
+            _algorithms(path, f"{where}.{track}.hidden.algorithms", hidden["algorithms"])
+            _seeds(path, f"{where}.{track}.hidden.seeds", hidden["seeds"])
+            _integer(path, f"{where}.{track}.hidden.validation_episodes", hidden["validation_episodes"], 1)
+            _integer(path, f"{where}.{track}.hidden.history", hidden["history"], 2)
         if "training" in spec:
             training = spec["training"]
             _keys(path, f"{where}.{track}.training", training, TRACK_TRAINING_KEYS[track])

@@ -73,6 +73,11 @@ full:
       distilled:
         seeds: [0, 1, 2, 3, 4]
         validation_episodes: 10
+      hidden:
+        algorithms: {with: [benchmarked, on_tracks]}
+        seeds: [0, 1, 2, 3, 4]
+        validation_episodes: 10
+        history: 8
     robustness:
       episodes: 100
       agents: rows

@@ -26,6 +26,10 @@ TRACKS = {
 }
 
 
+TAG_LABELS = {"disturbed": ", trained disturbed", "hidden": ", parameters hidden (a history of its observations)"}
+"""How a track row names the units of a tag (:data:`experiments.benchmark.HIDDEN_TAG`, the disturbed ones)."""
+
+
 def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[str, Any]]]:
     """Per env id, the policies of a track: label, kind, and every scored episode (pooled over an agent's seeds).
 
@@ -49,7 +53,7 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
         if (track == "robustness") != (tag == "disturbed"):
             continue
         row = agent_label(run)
-        label = f"{algorithm_title(row)}" + (", trained disturbed" if tag == "disturbed" else "")
+        label = f"{algorithm_title(row)}" + TAG_LABELS.get(tag, f", {tag}" if tag else "")
         kind = "guided" if is_guided(row) else "agent"
         _add(entries, run["env_id"], label, kind, run["evaluation"]["episodes"], run["seed"])
     return entries

@@ -286,3 +286,43 @@ def test_the_json_summary_gives_every_track_row_its_median_p05_and_clairvoyant_s
     assert guided["clairvoyant"]["per_seed"] == [0.3, 0.7]
     assert guided["success_rate"] == pytest.approx(5 / 6)
     assert pure["median"] == 0.5 and pure["seeds"] == 1
+
+
+def test_the_full_protocol_trains_every_family_with_its_parameters_hidden_and_a_history():
+    from envs.wrappers import wrappers_from_spec
+
+    full = bench.full_protocol()
+    hidden = [job for job in full.training if job.tag == bench.HIDDEN_TAG]
+    observed = {
+        (job.env_id, job.algo, job.guided_method) for job in full.training if job.env_id.endswith("Random-v0") and not job.tag
+    }
+    # every observed family row (pure RL and distilled) has its hidden twin, 5 seeds, on the same held-out episodes
+    assert {(job.env_id, job.algo, job.guided_method) for job in hidden} == observed
+    for job in hidden:
+        assert dict(job.env_kwargs) == {"observe_parameters": False}
+        assert job.test_seed == HELD_OUT_SEED and job.test_episodes == 100
+        wrappers = dict(job.overrides)["env_wrapper"]
+        assert list(wrappers[-1]) == ["envs.wrappers.ObservationHistory"] and wrappers[-1][
+            "envs.wrappers.ObservationHistory"
+        ] == {"length": 8}
+        assert wrappers_from_spec(wrappers)  # a spec the trainer accepts
+    assert len(hidden) == 5 * len(observed)
+
+
+def test_a_hidden_family_row_is_its_own_row_on_the_track():
+    from experiments.tracks import track_entries
+
+    def run(tag):
+        episodes = [_episode(1000, 0.5)]
+        return {
+            "unit": f"F-v0__ppo__0{'__' + tag if tag else ''}",
+            "env_id": "F-v0",
+            "algo": "ppo",
+            "seed": 0,
+            "job": {"tag": tag},
+            "evaluation": {"episodes": episodes},
+        }
+
+    entries = track_entries({"agents": [], "evaluations": [], "track_agents": [run(""), run("hidden")]}, "generalisation")
+    labels = sorted(row["label"] for row in entries["F-v0"])
+    assert labels == ["PPO", "PPO, parameters hidden (a history of its observations)"]
