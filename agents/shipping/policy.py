@@ -51,6 +51,12 @@ class ShippedPolicy:
         self.metadata: dict[str, Any] = config["metadata"]
         self._layers: list[dict[str, Any]] = config["layers"]
         self._arrays = arrays
+        # the float64 weights, converted once (the same arrays, in the same layout, that each call converted)
+        self._weights = {
+            k: arrays[f"layers.{k}.weight"].astype(np.float64)
+            for k, layer in enumerate(self._layers)
+            if layer["type"] == "linear"
+        }
         self._output: str = config["output"]
         self._normalizer: dict[str, Any] | None = config["normalizer"]
         if self._output != "argmax":
@@ -77,7 +83,7 @@ class ShippedPolicy:
         for k, layer in enumerate(self._layers):
             kind = layer["type"]
             if kind == "linear":
-                x = x @ arrays[f"layers.{k}.weight"].astype(np.float64).T
+                x = x @ self._weights[k].T
                 if layer["bias"]:
                     x = x + arrays[f"layers.{k}.bias"]
             elif kind == "activation":
