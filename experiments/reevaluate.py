@@ -71,12 +71,20 @@ def _env(record: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     return str(job.get("env_id", record["env_id"])), dict(kwargs)
 
 
-def rescore(record: dict[str, Any], part: str, folder: Path) -> Rescored:
-    """Re-score the shipped ``part`` (``"selected"`` or ``"final"``) of one record on its test episodes."""
+def rescore(record: dict[str, Any], part: str, folder: Path, episodes: int | None = None) -> Rescored:
+    """Re-score the shipped ``part`` (``"selected"`` or ``"final"``) of one record on its test episodes.
+
+    ``episodes``: only the first so many test episodes (all without it), compared with their recorded scores; the
+    medians are then those of these episodes.
+    """
     unit = unit_name(record)
     recorded_evaluation = (record.get(part) or {}).get("evaluation")
     if not isinstance(recorded_evaluation, dict):
         return Rescored(unit, part, None, None, None, f"the record has no {part}.evaluation")
+    if episodes is not None:
+        if episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes!r}")
+        recorded_evaluation = {**recorded_evaluation, "episodes": recorded_evaluation["episodes"][:episodes]}
     recorded = episode_scores(recorded_evaluation, f"{unit}: {part}.evaluation")
     path = (record.get("shipped") or {}).get(part)
     shipped = resolve_path(str(path), folder) if path else None
@@ -87,9 +95,8 @@ def rescore(record: dict[str, Any], part: str, folder: Path) -> Rescored:
     test = record["test"]
     env_id, kwargs = _env(record)
     try:
-        evaluation = evaluate_shipped(
-            shipped, episodes=int(test["episodes"]), seed=int(test["first_seed"]), env_id=env_id, env_kwargs=kwargs
-        )
+        count = int(test["episodes"]) if episodes is None else min(int(test["episodes"]), episodes)
+        evaluation = evaluate_shipped(shipped, episodes=count, seed=int(test["first_seed"]), env_id=env_id, env_kwargs=kwargs)
     except ValueError as error:
         return Rescored(unit, part, float(np.median(recorded)), None, None, str(error))
     rescored = episode_scores(evaluation.as_dict(), f"{unit}: re-scored {part}")

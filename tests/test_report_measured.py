@@ -346,3 +346,20 @@ def test_reevaluate_rescores_the_shipped_agents_and_names_a_unit_that_differs(sh
     status, _, err = _cli(["report", folder, "--reevaluate", "--units", "nothing*"])
     assert status == 2 and "--units" in err and "Traceback" not in err
     (folder / "agents" / f"{other}.json").unlink()
+
+
+def test_rescoring_the_first_test_episodes_compares_those_episodes_only(shipped_unit):
+    from experiments.reevaluate import rescore
+
+    folder, data = shipped_unit["folder"], shipped_unit["record"]
+    outcome = rescore(data, "selected", folder, episodes=2)
+    recorded = [e["score"] for e in data["selected"]["evaluation"]["episodes"][:2]]
+    assert outcome.passed and outcome.recorded_median == statistics.median(recorded)
+    late = json.loads(json.dumps(data))
+    late["selected"]["evaluation"]["episodes"][2]["score"] += 1e-6  # an episode it does not re-score
+    assert rescore(late, "selected", folder, episodes=2).passed
+    early = json.loads(json.dumps(data))
+    early["selected"]["evaluation"]["episodes"][1]["score"] += 1e-6
+    assert not rescore(early, "selected", folder, episodes=2).passed
+    with pytest.raises(ValueError, match="episodes"):
+        rescore(data, "selected", folder, episodes=0)

@@ -192,6 +192,10 @@ def _run_locked(runner: Any, name: str, out: Path, args: argparse.Namespace) -> 
     return 0
 
 
+QUICK_RESCORED_EPISODES = 10
+"""Test episodes of each measured agent that the quick job re-scores (the first ones; the full set: ``--reevaluate``)."""
+
+
 def _rescore_measured(runner: Any, measured: Path, report: Path) -> None:
     """The quick job's last step: the measured protocol's shipped agents of the quick presets, re-scored here.
 
@@ -205,15 +209,17 @@ def _rescore_measured(runner: Any, measured: Path, report: Path) -> None:
     if not units:
         return
     runner.log(f"re-scoring the {len(units)} selected models of {measured} on the quick presets ...")
-    outcomes = [rescore(record, "selected", measured) for _, record in units]
+    outcomes = [rescore(record, "selected", measured, episodes=QUICK_RESCORED_EPISODES) for _, record in units]
     lines = [
         "",
         f"## The measured protocol's agents, re-scored on this machine ({measured})",
         "",
         f"Each selected model of the measured protocol on the quick presets, loaded from its shipped files (data, no "
-        f"pickle) and scored again on its own {units[0][1]['test']['episodes']} test episodes: the recorded median, "
-        f"the median here, and the largest difference of one episode's score ({sum(o.passed for o in outcomes)} of "
-        f"{len(outcomes)} within {TOLERANCE:g}).",
+        f"pickle) and scored again on the first {QUICK_RESCORED_EPISODES} of its "
+        f"{units[0][1]['test']['episodes']} test episodes (so the main job stays short; `ejgym report results/full "
+        f"--reevaluate` re-scores all of them): the recorded median of these episodes, the median here, and the "
+        f"largest difference of one episode's score ({sum(o.passed for o in outcomes)} of {len(outcomes)} within "
+        f"{TOLERANCE:g}).",
         "",
         "| unit | recorded test median | re-scored here | largest per-episode difference |",
         "|---|---|---|---|",
