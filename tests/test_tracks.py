@@ -14,6 +14,7 @@ from experiments.report import build_report, load_results
 from tests.test_benchmark import as_trained, shrink
 
 FAMILY = (("case", "C"), ("target_range", (5.0, 15.0)), ("parameter_spread", 0.3))
+HISTORY = [{"envs.wrappers.ActionRepeat": {"repeat": 4}}, {"envs.wrappers.ObservationHistory": {"length": 3}}]
 OTHER = (("tolerance", 0.02),)  # stands in for a disturbance: the machinery only sees env keyword arguments
 
 
@@ -24,6 +25,29 @@ def tracks_protocol() -> Protocol:
             "ViscoElasticRestToRest-v0", "ppo", 0, 64, 32, env_kwargs=FAMILY, test_episodes=3, test_seed=HELD_OUT_SEED
         ),
         TrainingJob("ViscoElasticRestToRestA-v0", "ppo", 0, 64, 32, env_kwargs=OTHER, test_episodes=2, tag="disturbed"),
+        TrainingJob(
+            "ViscoElasticRestToRest-v0",
+            "ppo",
+            0,
+            64,
+            32,
+            env_kwargs=(*FAMILY, ("observe_parameters", False)),
+            overrides=(("env_wrapper", HISTORY),),
+            test_episodes=2,
+            test_seed=HELD_OUT_SEED,
+            tag="hidden",
+        ),
+        TrainingJob(
+            "ViscoElasticRestToRest-v0",
+            "ppo",
+            0,
+            64,
+            32,
+            env_kwargs=FAMILY,
+            test_episodes=2,
+            test_seed=HELD_OUT_SEED,
+            guided=(("method", "dagger"), ("iterations", 2), ("episodes", 1), ("epochs", 2), ("max_queries", 200)),
+        ),
     )
     evaluations = (
         EvaluationJob("family__lp", "generalisation", "ViscoElasticRestToRest-v0", FAMILY, 3, HELD_OUT_SEED, policy="lp"),
@@ -90,7 +114,7 @@ def test_the_report_keeps_track_agents_out_of_the_preset_tables_and_shows_the_tr
     text = finished["report"].read_text()
     results = load_results(finished["runner"].folder)
     assert not any(run["job"].get("tag") for run in results["agents"])  # the disturbed one is a track's only
-    assert {run["job"].get("tag", "") for run in results["track_agents"]} == {"", "disturbed"}
+    assert {run["job"].get("tag", "") for run in results["track_agents"]} == {"", "disturbed", "hidden"}
     preset_table = text.split("## Generalisation")[0]
     assert preset_table.count("| PPO (1 seed) |") == 1
     assert "## Generalisation: randomised families, held-out episodes" in text
@@ -98,6 +122,26 @@ def test_the_report_keeps_track_agents_out_of_the_preset_tables_and_shows_the_tr
     assert "| `ViscoElasticRestToRest-v0` | lp | 3 | 1.0000 |" in text
     assert "PPO, trained disturbed" in text and "PPO, trained undisturbed" in text
     assert (finished["report"].parent / "figures" / "generalisation_ViscoElasticRestToRest-v0.png").exists()
+
+
+def test_a_hidden_family_unit_and_a_distilled_one_train_ship_and_show_as_their_own_rows(finished):
+    from agents.shipping import load
+    from experiments.tracks import track_summary
+
+    folder = finished["runner"].folder
+    hidden = json.loads((folder / "agents" / "ViscoElasticRestToRest-v0__ppo__0__hidden.json").read_text())
+    assert ["observe_parameters", False] in hidden["job"]["env_kwargs"]
+    policy = load(folder / hidden["shipped"]["selected"])
+    assert policy.wrappers[-1] == {"name": "ObservationHistory", "kwargs": {"length": 3}}
+    assert policy.observation_space.shape == (3 * 4 + 2,)  # 3 observations of the hidden family and 2 actions
+    assert [e["seed"] for e in hidden["selected"]["evaluation"]["episodes"]] == [HELD_OUT_SEED, HELD_OUT_SEED + 1]
+    distilled = json.loads((folder / "agents" / "ViscoElasticRestToRest-v0__ppo__0__dagger.json").read_text())
+    assert distilled["guided"]["clone"]["evaluation"]["episodes"]
+    rows = track_summary(load_results(folder))["generalisation"]["ViscoElasticRestToRest-v0"]
+    assert rows["PPO + DAgger (guided)"]["kind"] == "guided" and rows["PPO + DAgger (guided)"]["episodes"] == 2
+    assert rows["PPO, parameters hidden (a history of its observations)"]["kind"] == "agent"
+    text = finished["report"].read_text()
+    assert "PPO, parameters hidden (a history of its observations)" in text and "PPO + DAgger (guided)" in text
 
 
 def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished):
@@ -157,7 +201,7 @@ def test_the_full_protocol_distils_the_optimal_feedback_over_every_family():
     from agents.problems import PROBLEMS
 
     full = bench.full_protocol()
-    distilled = [job for job in full.training if dict(job.guided).get("method") == "dagger"]
+    distilled = [job for job in full.training if dict(job.guided).get("method") == "dagger" and not job.tag]
     families = {family for problem in PROBLEMS.values() if problem.expert is not None for family in problem.families}
     assert families == {"ViscoElasticRestToRestRandom-v0", "VSAEnergyPumpingLinearRandom-v0", "VSAEnergyPumpingCubicRandom-v0"}
     assert {job.env_id for job in distilled} == families
