@@ -145,7 +145,10 @@ def evaluate_model(
     env = _agent_env(run["model"], env_id, kwargs, run["hyperparams"].env_wrappers, record["config"]["env_id"])
     normalize = None
     if run["normalizer"] is not None:
-        statistics = DummyVecEnv([lambda: env])  # the wrapped env: a wrapper may change the observation's shape
+        # another wrapped env (a wrapper may change the observation's shape), not the one the episodes run in
+        statistics = DummyVecEnv(
+            [lambda: _agent_env(run["model"], env_id, kwargs, run["hyperparams"].env_wrappers, record["config"]["env_id"])]
+        )
         normalizer = load_part(run["normalizer"], lambda: VecNormalize.load(str(run["normalizer"]), statistics))
         normalizer.training = False
         normalize = normalizer.normalize_obs

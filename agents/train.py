@@ -426,8 +426,12 @@ class Trainer:
         """
         config = self.config
         env = make_evaluation_env(config.env_id, self.hyperparams, self.env_kwargs)
-        # the statistics' holder is the wrapped env: a wrapper may change the observation's shape (ObservationHistory)
-        model, normalize = load_best_model(self.run_dir, algorithm, config.device, lambda: env)
+        # the statistics' holder is another wrapped env (a wrapper may change the observation's shape), not the one
+        # the search scores on: sharing it would let the holder touch the episodes the search compares
+        def holder() -> gym.Env:
+            return make_evaluation_env(config.env_id, self.hyperparams, self.env_kwargs)
+
+        model, normalize = load_best_model(self.run_dir, algorithm, config.device, holder)
         score = validation_scorer(env, config.eval_episodes, VALIDATION_SEED, normalize, self.scorer)
         seconds = max(0.0, float(config.wall_clock_budget or 0.0) - self.train_seconds())
         rng = np.random.default_rng(config.seed)
