@@ -657,7 +657,9 @@ def test_a_searched_unit_records_its_search_and_counts_as_pure_rl(tmp_path):
     from agents.evaluate import evaluate_shipped
 
     again = evaluate_shipped(result["shipped"]["selected"], job.eval_episodes, VALIDATION_SEED, env_id=job.env_id)
-    assert again.as_dict()["summary"]["median"] == pytest.approx(result["search"]["score"], abs=1e-9)
+    # the search scored the torch model (float32 layers), the shipped one runs them in float64: they agree to float32
+    # rounding (agents/shipping, about 1e-7 relative), as test_measured_protocol compares them; 1e-9 held by luck only
+    assert again.as_dict()["summary"]["median"] == pytest.approx(result["search"]["score"], rel=1e-6, abs=1e-9)
     assert [e["seed"] for e in result["selected"]["evaluation"]["episodes"]] == [TEST_SEED + i for i in range(3)]
 
 
