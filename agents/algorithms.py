@@ -65,6 +65,16 @@ CALIBRATION = (
 )
 """The reference run the budgets were calibrated on (``ejgym bench budgets``; docs/tuning.md, "Budgets in decisions")."""
 
+QUICK_CALIBRATION = (
+    "ejgym benchmark --quick at d067b98 (the tuned blocks), 2026-12-23, this project's machine with nothing else "
+    "running, two units at a time: quick budget = the budget then x 60 s / the unit's measured train_seconds, "
+    "2 significant figures"
+)
+"""The reference run the quick budgets were calibrated on (again) after the equal tuning made the blocks slower per
+decision: the main job's own quiet run, two units at a time as it trains them, not ``ejgym bench budgets``' one
+40-second unit at a time, so each quick unit trains for about 60 s as the main job runs it (docs/tuning.md,
+"Quick budgets after the equal tuning")."""
+
 ALGORITHMS: dict[str, AlgorithmSpec] = {
     spec.name: spec
     for spec in (
@@ -76,10 +86,11 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             eval_freq=43_000,
             title="PPO",
             tuning=(
-                "by hand on the presets' scored episodes (docs/tuning.md, 2026-12-13 to 22); one block per problem since "
-                "issue 26, its per-preset tweaks dropped; Optuna space sample_ppo, no study run yet"
+                "equal tuning (issue 26): 4 Optuna trials (sample_ppo) + the hand-tuned block, at the budget in decisions, "
+                "on the validation episodes of rest-to-rest C and energy pumping cubic T4; the VSA block is trial 1, "
+                "rest-to-rest kept its block (docs/tuning.md)"
             ),
-            quick_budgets={"rest-to-rest": 190_000, "energy-pumping": 200_000, "throwing": 190_000},
+            quick_budgets={"rest-to-rest": 110_000, "energy-pumping": 70_000, "throwing": 69_000},  # QUICK_CALIBRATION
             eval_freqs={"rest-to-rest": 44_000, "energy-pumping": 45_000, "throwing": 43_000},
             search_space="agents.search_spaces:sample_ppo",
             output_layer_search=True,
@@ -92,10 +103,11 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             eval_freq=1_300,
             title="SAC",
             tuning=(
-                "by hand, a few settings on rest-to-rest A and VSA linear T2 (docs/tuning.md, 2026-12-13); Optuna space "
-                "sample_sac, no study run yet"
+                "equal tuning (issue 26): 4 Optuna trials (sample_sac) + the hand-tuned block, at the budget in decisions, "
+                "on the validation episodes of rest-to-rest C and energy pumping cubic T4; rest-to-rest is trial 0, "
+                "the VSA trial 4 (docs/tuning.md)"
             ),
-            quick_budgets={"rest-to-rest": 7_300, "energy-pumping": 5_700, "throwing": 6_500},
+            quick_budgets={"rest-to-rest": 5_600, "energy-pumping": 1_800, "throwing": 1_900},  # QUICK_CALIBRATION
             eval_freqs={"rest-to-rest": 1_600, "energy-pumping": 1_300, "throwing": 1_500},
             search_space="agents.search_spaces:sample_sac",
         ),
@@ -107,8 +119,9 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
             eval_freq=1_300,
             title="TQC",
             tuning=(
-                "Optuna, 12 trials x 3 min of wall-clock on rest-to-rest C and energy pumping cubic T4 (issue 13), scored "
-                "on the preset's then fixed episode; the winner is every problem's block"
+                "equal tuning (issue 26): 4 Optuna trials (sample_tqc) + its block (issue 13's Optuna winner), at the budget "
+                "in decisions, on the validation episodes of rest-to-rest C and energy pumping cubic T4; both blocks kept "
+                "(docs/tuning.md)"
             ),
             quick_budgets={"rest-to-rest": 8_000, "energy-pumping": 6_800, "throwing": 5_500},
             eval_freqs={"rest-to-rest": 1_800, "energy-pumping": 1_500, "throwing": 1_300},
