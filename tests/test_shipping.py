@@ -387,6 +387,10 @@ def test_bad_observations_and_stochastic_requests_are_refused(trained, tmp_path)
         policy.predict(np.zeros(3))
     with pytest.raises(ValueError, match="observation: must hold finite"):
         policy.predict(np.array([0.0, np.nan, 0.0, 0.0]))
+    for not_real in (np.zeros(4, dtype=bool), np.zeros(4, dtype=complex), np.array(["0", "1", "2", "3"]), np.zeros(4, dtype=object)):
+        with pytest.raises(ValueError, match="observation: must hold finite real numbers"):
+            policy.predict(not_real)
+    assert policy.predict(np.zeros(4, dtype=np.int64))[0].shape == policy.action_space.shape  # integers are numbers
     with pytest.raises(ValueError, match="deterministic"):
         policy.predict(np.zeros(4), deterministic=False)
 

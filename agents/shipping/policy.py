@@ -62,6 +62,34 @@ class ShippedPolicy:
         if self._output != "argmax":
             self._low = np.asarray(self.action_space.low, dtype=np.float64)
             self._high = np.asarray(self.action_space.high, dtype=np.float64)
+            self._bounds = (self._low.reshape(-1), self._high.reshape(-1), (self._high - self._low).reshape(-1))
+        self._plan = self._compile()
+
+    def _compile(self) -> tuple[Any, ...]:
+        """What one call computes, prepared once: the normaliser's mean and scale, each layer's arrays and function.
+
+        The same NumPy operations on the same arrays as :meth:`normalize_observation` and :meth:`_network` perform
+        (``tests/test_shipping.py`` checks the actions bit for bit), without their per-call look-ups: a deployed
+        controller's cost per decision is the arithmetic, not the bookkeeping (issue 28's cost goal).
+        """
+        normalizer = self._normalizer
+        if normalizer is not None and normalizer["norm_obs"]:
+            mean = self._arrays["obs_rms.mean"]
+            scale = np.sqrt(self._arrays["obs_rms.var"] + normalizer["epsilon"])
+            clip = float(normalizer["clip_obs"])
+            norm: tuple[Any, ...] | None = (mean, scale, -clip, clip)
+        else:
+            norm = None
+        steps: list[tuple[str, Any, Any]] = []
+        for k, layer in enumerate(self._layers):
+            if layer["type"] == "linear":
+                steps.append(("linear", self._weights[k].T, self._arrays[f"layers.{k}.bias"] if layer["bias"] else None))
+            elif layer["type"] == "activation":
+                parameters, function = ACTIVATIONS[layer["name"]]
+                steps.append(("activation", function, {name: layer[name] for name in parameters}))
+            else:
+                steps.append(("other", k, layer))
+        return norm, tuple(steps), int(np.prod(self.observation_space.shape))
 
     def normalize_observation(self, observation: npt.ArrayLike) -> npt.NDArray[np.float32]:
         """``observation`` as the network sees it: ``VecNormalize.normalize_obs`` (if the run normalised), as float32.
@@ -69,32 +97,27 @@ class ShippedPolicy:
         ``observation`` is one observation or a batch of them; the result has its shape.
         """
         x = np.asarray(observation, dtype=np.float64)
-        normalizer = self._normalizer
-        if normalizer is not None and normalizer["norm_obs"]:
-            shape = self.observation_space.shape
-            flat = x.reshape((-1, int(np.prod(shape))))
-            mean, var = self._arrays["obs_rms.mean"], self._arrays["obs_rms.var"]
-            clip = normalizer["clip_obs"]
-            x = np.clip((flat - mean) / np.sqrt(var + normalizer["epsilon"]), -clip, clip).reshape(x.shape)
+        norm, _, size = self._plan
+        if norm is not None:
+            mean, scale, low, high = norm
+            x = np.minimum(np.maximum((x.reshape((-1, size)) - mean) / scale, low), high).reshape(x.shape)
         return x.astype(np.float32)
 
     def _network(self, x: Array) -> Array:
         arrays = self._arrays
-        for k, layer in enumerate(self._layers):
-            kind = layer["type"]
+        for kind, first, second in self._plan[1]:
             if kind == "linear":
-                x = x @ self._weights[k].T
-                if layer["bias"]:
-                    x = x + arrays[f"layers.{k}.bias"]
-            elif kind == "activation":
-                parameters, function = ACTIVATIONS[layer["name"]]
-                x = function(x, **{name: layer[name] for name in parameters})
-            else:  # batch_renorm in evaluation mode: the running statistics
-                x = (x - arrays[f"layers.{k}.ra_mean"]) / np.sqrt(
-                    arrays[f"layers.{k}.ra_var"].astype(np.float64) + layer["eps"]
-                )
-                if layer["affine"]:
-                    x = arrays[f"layers.{k}.scale"] * x + arrays[f"layers.{k}.bias"]
+                x = x @ first
+                if second is not None:
+                    x = x + second
+                continue
+            if kind == "activation":
+                x = first(x, **second)
+                continue
+            k, layer = first, second  # batch_renorm in evaluation mode: the running statistics
+            x = (x - arrays[f"layers.{k}.ra_mean"]) / np.sqrt(arrays[f"layers.{k}.ra_var"].astype(np.float64) + layer["eps"])
+            if layer["affine"]:
+                x = arrays[f"layers.{k}.scale"] * x + arrays[f"layers.{k}.bias"]
         return x
 
     def predict(
@@ -149,11 +172,7 @@ class ShippedPolicy:
             vectorized = True
         else:
             raise ValueError(f"observation: shape {obs.shape} is neither {shape} nor (batch, {', '.join(map(str, shape))})")
-        if (
-            not np.issubdtype(obs.dtype, np.number)
-            or np.issubdtype(obs.dtype, np.complexfloating)
-            or not np.all(np.isfinite(obs))
-        ):
+        if obs.dtype.kind not in "iuf" or not np.isfinite(obs).all():  # integers and reals; not bool, complex, objects
             raise ValueError("observation: must hold finite real numbers")
         return obs, vectorized
 
@@ -161,10 +180,11 @@ class ShippedPolicy:
         """The batch of actions the network's outputs ``y`` (batch, outputs) stand for, by the shipped action rule."""
         if self._output == "argmax":
             return np.argmax(y, axis=1).astype(np.int64)
+        low, high, span = self._bounds
         if self._output == "tanh_scale":
-            y = self._low.reshape(-1) + 0.5 * (np.tanh(y) + 1.0) * (self._high - self._low).reshape(-1)
+            y = low + 0.5 * (np.tanh(y) + 1.0) * span
         else:
-            y = np.clip(y, self._low.reshape(-1), self._high.reshape(-1))
+            y = np.minimum(np.maximum(y, low), high)
         return y.astype(self.action_space.dtype).reshape((-1, *self.action_space.shape))
 
     def make_env(self, env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None) -> Any:
