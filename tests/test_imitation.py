@@ -387,7 +387,42 @@ BAD = [
     ("dagger", "beta_decay", -0.5),
     ("dagger", "select", 1),
     ("dagger", "validate_every", -1),
+    ("dagger", "learning_rate_final", 0.0),
+    ("dagger", "learning_rate_final", 2e-3),  # above the learning rate (1e-3 by default): not a decay
+    ("bc", "learning_rate_final", float("nan")),
 ]
+
+
+def test_the_fit_decays_its_learning_rate_by_a_cosine_to_the_final_one() -> None:
+    """Written out by hand: lr_e = final + (start - final) (1 + cos(pi e / (E - 1))) / 2 for the E epochs e = 0 .. E-1."""
+    from agents.guided.fit import _learning_rate
+
+    rate = _learning_rate({"learning_rate": 1e-3, "learning_rate_final": 1e-5, "epochs": 5})
+    expected = [1e-3, 1e-5 + 0.99e-3 * (1 + 0.5**0.5) / 2, 1e-5 + 0.99e-3 / 2, 1e-5 + 0.99e-3 * (1 - 0.5**0.5) / 2, 1e-5]
+    assert [rate(epoch) for epoch in range(5)] == pytest.approx(expected, rel=1e-12)
+    constant = _learning_rate({"learning_rate": 1e-3, "learning_rate_final": None, "epochs": 5})
+    assert {constant(epoch) for epoch in range(5)} == {1e-3}
+
+
+def test_a_decayed_fit_ends_on_its_final_learning_rate(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The optimiser's learning rate at each epoch of a real fit is the schedule's (spied on Adam's step)."""
+    import torch
+
+    seen: list[float] = []
+    step = torch.optim.Adam.step
+
+    def spy(self: Any, *args: Any, **kwargs: Any) -> Any:
+        seen.append(self.param_groups[0]["lr"])
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.Adam, "step", spy)
+    settings = {"method": "bc", "episodes": 1, "action_noise": 0.0, "epochs": 3, "batch_size": 1_000_000,
+                "learning_rate": 1e-3, "learning_rate_final": 1e-4}
+    model, method = fresh_model(tmp_path, VSA, "ppo", settings)
+    seen.clear()
+    report = method.pretrain(model)
+    assert report["epochs"] == 3
+    assert seen == pytest.approx([1e-3, 5.5e-4, 1e-4], rel=1e-12)  # one batch per epoch: one step each
 
 
 @pytest.mark.parametrize(("name", "setting", "value"), BAD)

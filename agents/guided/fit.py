@@ -102,7 +102,8 @@ def fit(
 ) -> dict[str, float]:
     """Fit the deterministic action (and an ``ActorCriticPolicy``'s value) to the dataset by mean squared error.
 
-    Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()`` or, with a
+    The learning rate is ``settings["learning_rate"]``, or with ``settings["learning_rate_final"]`` a cosine down
+    to it over the epochs (:func:`_learning_rate`). Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()`` or, with a
     ``settings["fit_tolerance"]``, once the action loss on the whole dataset is at most that tolerance (looked at
     every ``TOLERANCE_EVERY`` epochs); ``after_epoch(epochs)`` is called after each (e.g. to validate the policy).
     Returns the losses before and after, the epochs run and why the fit stopped (``fit_stopped``: ``"tolerance"``,
@@ -113,6 +114,7 @@ def fit(
     rewards_scaled = normalizer is not None and normalizer.norm_reward  # the returns would need its scale
     losses = _Losses(model, dataset, isinstance(policy, ActorCriticPolicy) and bool(settings["value"]) and not rewards_scaled)
     optimizer = torch.optim.Adam(policy.parameters(), lr=float(settings["learning_rate"]))
+    rate = _learning_rate(settings)
     before, value_before = losses.full()
     tolerance = settings.get("fit_tolerance")
     stopped = "tolerance" if tolerance is not None and before <= tolerance else "epochs"
@@ -122,6 +124,8 @@ def fit(
         if epochs and out_of_time():
             stopped = "out_of_time"
             break
+        for group in optimizer.param_groups:
+            group["lr"] = rate(epochs)
         epochs += 1
         losses.epoch(optimizer, rng, int(settings["batch_size"]))
         if after_epoch is not None:
@@ -139,6 +143,17 @@ def fit(
     if losses.fit_value:
         result.update(value_loss_before=value_before, value_loss=value_after)
     return result
+
+
+def _learning_rate(settings: dict[str, Any]) -> Callable[[int], float]:
+    """The fit's learning rate at each epoch (0-based): ``learning_rate`` throughout, or, with a
+    ``learning_rate_final``, a cosine from ``learning_rate`` at the first epoch to ``learning_rate_final`` at the
+    last of ``epochs`` (so that every fit ends on small steps instead of where Adam's noise left it)."""
+    start, final, total = float(settings["learning_rate"]), settings.get("learning_rate_final"), int(settings["epochs"])
+    if final is None or total <= 1:
+        return lambda epoch: start
+    end = float(final)
+    return lambda epoch: end + 0.5 * (start - end) * (1.0 + math.cos(math.pi * min(epoch, total - 1) / (total - 1)))
 
 
 def set_log_std(model: Any, value: float | None) -> None:

@@ -66,6 +66,7 @@ class Imitation(GuidedMethod):
         "fit_tolerance": None,
         "batch_size": 64,
         "learning_rate": 1e-3,
+        "learning_rate_final": None,
         "max_queries": 20_000,
         "value": True,
         "log_std": None,
@@ -87,6 +88,8 @@ class Imitation(GuidedMethod):
         check_int("epochs", s["epochs"], 1, 100_000)
         check_int("batch_size", s["batch_size"], 2, 1_000_000)
         check_float("learning_rate", s["learning_rate"], 0.0, 1.0, low_open=True)
+        if s["learning_rate_final"] is not None:
+            check_float("learning_rate_final", s["learning_rate_final"], 0.0, float(s["learning_rate"]), low_open=True)
         check_int("max_queries", s["max_queries"], 1, 10_000_000)
         check_bool("value", s["value"])
         check_bool("replay", s["replay"])
