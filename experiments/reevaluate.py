@@ -71,11 +71,15 @@ def _env(record: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     return str(job.get("env_id", record["env_id"])), dict(kwargs)
 
 
-def rescore(record: dict[str, Any], part: str, folder: Path, episodes: int | None = None) -> Rescored:
+def rescore(
+    record: dict[str, Any], part: str, folder: Path, episodes: int | None = None, played: dict[Any, Any] | None = None
+) -> Rescored:
     """Re-score the shipped ``part`` (``"selected"`` or ``"final"``) of one record on its test episodes.
 
     ``episodes``: only the first so many test episodes (all without it), compared with their recorded scores; the
-    medians are then those of these episodes.
+    medians are then those of these episodes. ``played``: evaluations already run in this pass, by shipped folder,
+    env and episodes (a unit whose final model is its selected one ships one folder, played once and compared with
+    both records).
     """
     unit = unit_name(record)
     recorded_evaluation = (record.get(part) or {}).get("evaluation")
@@ -96,7 +100,12 @@ def rescore(record: dict[str, Any], part: str, folder: Path, episodes: int | Non
     env_id, kwargs = _env(record)
     try:
         count = int(test["episodes"]) if episodes is None else min(int(test["episodes"]), episodes)
-        evaluation = evaluate_shipped(shipped, episodes=count, seed=int(test["first_seed"]), env_id=env_id, env_kwargs=kwargs)
+        key = (str(Path(shipped).resolve()), env_id, repr(sorted(kwargs.items())), count, int(test["first_seed"]))
+        evaluation = None if played is None else played.get(key)
+        if evaluation is None:
+            evaluation = evaluate_shipped(shipped, episodes=count, seed=key[4], env_id=env_id, env_kwargs=kwargs)
+            if played is not None:
+                played[key] = evaluation
     except ValueError as error:
         return Rescored(unit, part, float(np.median(recorded)), None, None, str(error))
     rescored = episode_scores(evaluation.as_dict(), f"{unit}: re-scored {part}")
@@ -122,10 +131,11 @@ def reevaluate(folder: str | Path, units: str | None = None, log: Callable[[str]
             f"--reevaluate: {folder / 'agents'} holds no unit of the measured protocol{what} "
             "(records with test episodes and shipped agents)"
         )
-    outcomes = []
+    outcomes: list[Rescored] = []
     for _, record in found:
+        played: dict[Any, Any] = {}  # one unit's: its selected and final folder may be one
         for part in ("selected", "final"):
-            outcome = rescore(record, part, folder)
+            outcome = rescore(record, part, folder, played=played)
             log(outcome.line())
             outcomes.append(outcome)
     return outcomes

@@ -363,3 +363,27 @@ def test_rescoring_the_first_test_episodes_compares_those_episodes_only(shipped_
     assert not rescore(early, "selected", folder, episodes=2).passed
     with pytest.raises(ValueError, match="episodes"):
         rescore(data, "selected", folder, episodes=0)
+
+
+def test_a_unit_whose_final_model_is_its_selected_one_is_played_once_and_compared_twice(shipped_unit, monkeypatch):
+    """Both records point at one shipped folder: one evaluation, each part compared with its own recorded scores."""
+    import experiments.reevaluate as reevaluate_module
+
+    folder, data = shipped_unit["folder"], shipped_unit["record"]
+    one = json.loads(json.dumps(data))
+    one["shipped"]["final"] = one["shipped"]["selected"]
+    one["final"] = json.loads(json.dumps(one["selected"]))
+    one["final"]["evaluation"]["episodes"][3]["score"] += 1e-6  # the final record differs: it must still be compared
+    calls = []
+    real = reevaluate_module.evaluate_shipped
+    monkeypatch.setattr(reevaluate_module, "evaluate_shipped", lambda *a, **k: calls.append(a) or real(*a, **k))
+    played: dict = {}
+    selected = reevaluate_module.rescore(one, "selected", folder, played=played)
+    final = reevaluate_module.rescore(one, "final", folder, played=played)
+    assert len(calls) == 1 and selected.passed and not final.passed
+    # the unit's own selected and final folders, when they differ, are each played
+    calls.clear()
+    played = {}
+    assert reevaluate_module.rescore(data, "selected", folder, played=played).passed
+    assert reevaluate_module.rescore(data, "final", folder, played=played).passed
+    assert len(calls) == 2
