@@ -121,9 +121,27 @@ def rescore(
     return Rescored(unit, part, float(np.median(recorded)), float(np.median(rescored)), difference)
 
 
-def reevaluate(folder: str | Path, units: str | None = None, log: Callable[[str], None] = print) -> list[Rescored]:
-    """Re-score every shipped agent (selected and final) of the measured units of ``folder``; one line each."""
+def _rescore_units(folder: Path, records: list[dict[str, Any]]) -> list[Rescored]:
+    """Both shipped agents of each record, in order (a worker's task: the units of one env share its optima)."""
+    outcomes: list[Rescored] = []
+    for record in records:
+        played: dict[Any, Any] = {}  # one unit's: its selected and final folder may be one
+        outcomes.extend(rescore(record, part, folder, played=played) for part in ("selected", "final"))
+    return outcomes
+
+
+def reevaluate(
+    folder: str | Path, units: str | None = None, log: Callable[[str], None] = print, jobs: int = 1
+) -> list[Rescored]:
+    """Re-score every shipped agent (selected and final) of the measured units of ``folder``; one line each.
+
+    ``jobs`` > 1: the units of each env (and keyword arguments) are one task, run ``jobs`` at a time in spawned
+    processes (:func:`experiments.processes.run_in_workers`), so that each episode's optimum is solved once per
+    task; the lines are logged as each task ends, and the outcomes returned in the units' order.
+    """
     folder = Path(folder)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"--jobs must be an integer >= 1, got {jobs!r}")
     found = measured_units(folder, units)
     if not found:
         what = f" matching --units {units!r}" if units is not None else ""
@@ -131,11 +149,26 @@ def reevaluate(folder: str | Path, units: str | None = None, log: Callable[[str]
             f"--reevaluate: {folder / 'agents'} holds no unit of the measured protocol{what} "
             "(records with test episodes and shipped agents)"
         )
-    outcomes: list[Rescored] = []
-    for _, record in found:
-        played: dict[Any, Any] = {}  # one unit's: its selected and final folder may be one
-        for part in ("selected", "final"):
-            outcome = rescore(record, part, folder, played=played)
+    if jobs == 1:
+        outcomes: list[Rescored] = []
+        for _, record in found:
+            for outcome in _rescore_units(folder, [record]):
+                log(outcome.line())
+                outcomes.append(outcome)
+        return outcomes
+    from experiments.processes import Task, run_in_workers
+
+    groups: dict[str, list[tuple[str, dict[str, Any]]]] = {}
+    for stem, record in found:
+        env_id, kwargs = _env(record)
+        groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append((stem, record))
+    done: dict[str, Rescored] = {}
+
+    def finished(_key: str, outcomes: list[Rescored]) -> None:
+        for outcome in outcomes:
             log(outcome.line())
-            outcomes.append(outcome)
-    return outcomes
+            done[f"{outcome.unit} {outcome.part}"] = outcome
+
+    tasks = [Task(key, _rescore_units, (folder, [record for _, record in members])) for key, members in groups.items()]
+    run_in_workers(tasks, jobs, on_result=finished)
+    return [done[f"{unit_name(record)} {part}"] for _, record in found for part in ("selected", "final")]

@@ -387,3 +387,30 @@ def test_a_unit_whose_final_model_is_its_selected_one_is_played_once_and_compare
     assert reevaluate_module.rescore(data, "selected", folder, played=played).passed
     assert reevaluate_module.rescore(data, "final", folder, played=played).passed
     assert len(calls) == 2
+
+
+def test_reevaluate_in_two_processes_gives_the_outcomes_of_one(shipped_unit):
+    """--jobs 2: the same outcomes in the units' order (the lines come as each env's task ends); bad --jobs exit 2."""
+    from experiments.reevaluate import reevaluate
+
+    folder, unit, data = shipped_unit["folder"], shipped_unit["unit"], shipped_unit["record"]
+    (folder / "agents" / f"{unit}.json").write_text(json.dumps(data))
+    other = f"{REEVALUATED}__ppo__7"
+    tampered = json.loads(json.dumps(data))
+    tampered["final"]["evaluation"]["episodes"][0]["score"] += 1e-6
+    (folder / "agents" / f"{other}.json").write_text(json.dumps(tampered))
+    try:
+        lines: list[str] = []
+        one = reevaluate(folder, log=lambda line: None)
+        two = reevaluate(folder, log=lines.append, jobs=2)
+        assert two == one and len(lines) == 4
+        assert [(o.unit, o.part, o.passed) for o in two] == [
+            (unit, "selected", True), (unit, "final", True), (other, "selected", True), (other, "final", False)
+        ]  # fmt: skip
+        for bad in ("0", "65", "two"):
+            status, _, err = _cli(["report", folder, "--reevaluate", "--jobs", bad])
+            assert status == 2 and "--jobs" in err and "Traceback" not in err
+        status, _, err = _cli(["report", folder, "--json", "--jobs", "2"])
+        assert status == 2 and "--jobs" in err
+    finally:
+        (folder / "agents" / f"{other}.json").unlink()

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from agents.checks import check_out_folder
-from experiments.commands.arguments import folder, path
+from experiments.commands.arguments import folder, integer, path
 from experiments.reevaluate import TOLERANCE, reevaluate
 from experiments.report import build_report, load_results
 from experiments.summary import results_summary, rewrite_readme
@@ -22,10 +22,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"results: no such folder {args.results}")
     if args.units is not None and not args.reevaluate:
         raise ValueError("--units limits --reevaluate: give --reevaluate as well")
+    if args.jobs is not None and not args.reevaluate:
+        raise ValueError("--jobs runs --reevaluate in processes: give --reevaluate as well")
     if args.reevaluate:
         if args.out is not None or args.json or args.readme is not None:
             raise ValueError("--reevaluate re-scores the shipped agents and takes no --out, --json or --readme")
-        return _reevaluate(Path(args.results), args.units)
+        return _reevaluate(Path(args.results), args.units, args.jobs)
     if args.out is None and not args.json and args.readme is None:
         raise ValueError("give --out FOLDER (the report), --json (the results as JSON), --readme README.md or --reevaluate")
     if args.readme is not None and not Path(args.readme).is_file():
@@ -53,9 +55,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reevaluate(folder: Path, units: str | None) -> int:
+def _reevaluate(folder: Path, units: str | None, jobs: int | None) -> int:
     """Re-score every shipped agent; 0 when all re-score to their recorded scores, else 1 naming the units."""
-    outcomes = reevaluate(folder, units)
+    outcomes = reevaluate(folder, units, jobs=1 if jobs is None else jobs)
     failed = sorted({outcome.unit for outcome in outcomes if not outcome.passed})
     if failed:
         print(
@@ -95,6 +97,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"every episode re-scores to its recorded score within {TOLERANCE:g}, else 1 naming the units",
     )
     parser.add_argument("--units", metavar="GLOB", help="with --reevaluate: only the units whose name matches GLOB")
+    parser.add_argument(
+        "--jobs",
+        type=integer(1, 64),
+        help="with --reevaluate: processes at once, 1 to 64 (default 1); the units of one env are one process's task",
+    )
     parser.add_argument(
         "--readme", metavar="README.md", type=path, help="rewrite the results table between its markers in this file"
     )
