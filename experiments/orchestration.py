@@ -228,7 +228,9 @@ class BenchmarkRun:
         for name, source in dict(result.get("shipped") or {}).items():
             # A model equal to one already shipped (the final model that is the selected one, a clone that
             # RL did not change) is named by that folder instead of being copied twice.
-            same = next((folder for earlier, folder in shipped.items() if same_policy(source, result["shipped"][earlier])), None)
+            same = next(
+                (folder for earlier, folder in shipped.items() if same_policy(source, result["shipped"][earlier])), None
+            )
             if same is None:
                 shutil.copytree(source, target / name)
                 same = str((target / name).relative_to(self.folder))

@@ -282,7 +282,8 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     guided = [job for job in protocol.training if job.guided]
     families = {family for problem in PROBLEMS.values() for family in problem.families}
     on_presets = [job for job in guided if job.env_id in bench.ALL_PRESETS]
-    assert {(job.env_id, job.seed) for job in on_presets} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
+    expected = {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
+    assert {(job.env_id, job.seed) for job in on_presets} == expected
     # and the distilled agents of the families (issue 28): DAgger, 5 seeds each
     distilled = [job for job in guided if job.env_id not in bench.ALL_PRESETS]
     assert {(job.env_id, job.seed, job.guided_method) for job in distilled} == {

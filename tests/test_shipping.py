@@ -387,7 +387,9 @@ def test_bad_observations_and_stochastic_requests_are_refused(trained, tmp_path)
         policy.predict(np.zeros(3))
     with pytest.raises(ValueError, match="observation: must hold finite"):
         policy.predict(np.array([0.0, np.nan, 0.0, 0.0]))
-    for not_real in (np.zeros(4, dtype=bool), np.zeros(4, dtype=complex), np.array(["0", "1", "2", "3"]), np.zeros(4, dtype=object)):
+    text = np.array(["0", "1", "2", "3"])
+    not_reals = (np.zeros(4, dtype=bool), np.zeros(4, dtype=complex), text, np.zeros(4, dtype=object))
+    for not_real in not_reals:
         with pytest.raises(ValueError, match="observation: must hold finite real numbers"):
             policy.predict(not_real)
     assert policy.predict(np.zeros(4, dtype=np.int64))[0].shape == policy.action_space.shape  # integers are numbers
@@ -507,7 +509,8 @@ def test_a_unit_ships_a_model_equal_to_an_earlier_one_once(run_folder, tmp_path)
     shutil.copytree(shipped["selected"], twin)  # e.g. the clone that RL did not change
     run = BenchmarkRun(load_protocol("smoke"), tmp_path / "results", tmp_path / "runs", log=lambda _: None)
     job = run.protocol.training[0]
-    record = run._ship(job, {"shipped": {"selected": str(shipped["selected"]), "final": str(shipped["final"]), "clone": str(twin)}})
+    parts = {"selected": str(shipped["selected"]), "final": str(shipped["final"]), "clone": str(twin)}
+    record = run._ship(job, {"shipped": parts})
     unit = f"shipped/{job.name}"
     assert record["shipped"]["selected"] == f"{unit}/selected" and record["shipped"]["clone"] == f"{unit}/selected"
     assert sorted(p.name for p in (run.folder / unit).iterdir()) == sorted({"selected", Path(record["shipped"]["final"]).name})

@@ -103,7 +103,8 @@ def fit(
     """Fit the deterministic action (and an ``ActorCriticPolicy``'s value) to the dataset by mean squared error.
 
     The learning rate is ``settings["learning_rate"]``, or with ``settings["learning_rate_final"]`` a cosine down
-    to it over the epochs (:func:`_learning_rate`). Runs ``settings["epochs"]`` epochs, or fewer (at least one) once ``out_of_time()`` or, with a
+    to it over the epochs (:func:`_learning_rate`). Runs ``settings["epochs"]`` epochs, or fewer (at least one)
+    once ``out_of_time()`` or, with a
     ``settings["fit_tolerance"]``, once the action loss on the whole dataset is at most that tolerance (looked at
     every ``TOLERANCE_EVERY`` epochs); ``after_epoch(epochs)`` is called after each (e.g. to validate the policy).
     Returns the losses before and after, the epochs run and why the fit stopped (``fit_stopped``: ``"tolerance"``,
@@ -146,9 +147,12 @@ def fit(
 
 
 def _learning_rate(settings: dict[str, Any]) -> Callable[[int], float]:
-    """The fit's learning rate at each epoch (0-based): ``learning_rate`` throughout, or, with a
-    ``learning_rate_final``, a cosine from ``learning_rate`` at the first epoch to ``learning_rate_final`` at the
-    last of ``epochs`` (so that every fit ends on small steps instead of where Adam's noise left it)."""
+    """The fit's learning rate at each epoch (0-based).
+
+    ``learning_rate`` throughout, or, with a ``learning_rate_final``, a cosine from ``learning_rate`` at the first
+    epoch to ``learning_rate_final`` at the last of ``epochs`` (so that every fit ends on small steps instead of
+    where Adam's noise left it).
+    """
     start, final, total = float(settings["learning_rate"]), settings.get("learning_rate_final"), int(settings["epochs"])
     if final is None or total <= 1:
         return lambda epoch: start

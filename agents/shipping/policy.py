@@ -63,9 +63,10 @@ class ShippedPolicy:
             self._low = np.asarray(self.action_space.low, dtype=np.float64)
             self._high = np.asarray(self.action_space.high, dtype=np.float64)
             self._bounds = (self._low.reshape(-1), self._high.reshape(-1), (self._high - self._low).reshape(-1))
-        self._plan = self._compile()
+        self._norm, self._steps = self._compile()
+        self._size = int(np.prod(self.observation_space.shape))
 
-    def _compile(self) -> tuple[Any, ...]:
+    def _compile(self) -> tuple[tuple[Any, ...] | None, tuple[tuple[str, Any, Any], ...]]:
         """What one call computes, prepared once: the normaliser's mean and scale, each layer's arrays and function.
 
         The same NumPy operations on the same arrays as :meth:`normalize_observation` and :meth:`_network` perform
@@ -89,7 +90,7 @@ class ShippedPolicy:
                 steps.append(("activation", function, {name: layer[name] for name in parameters}))
             else:
                 steps.append(("other", k, layer))
-        return norm, tuple(steps), int(np.prod(self.observation_space.shape))
+        return norm, tuple(steps)
 
     def normalize_observation(self, observation: npt.ArrayLike) -> npt.NDArray[np.float32]:
         """``observation`` as the network sees it: ``VecNormalize.normalize_obs`` (if the run normalised), as float32.
@@ -97,15 +98,14 @@ class ShippedPolicy:
         ``observation`` is one observation or a batch of them; the result has its shape.
         """
         x = np.asarray(observation, dtype=np.float64)
-        norm, _, size = self._plan
-        if norm is not None:
-            mean, scale, low, high = norm
-            x = np.minimum(np.maximum((x.reshape((-1, size)) - mean) / scale, low), high).reshape(x.shape)
+        if self._norm is not None:
+            mean, scale, low, high = self._norm
+            x = np.minimum(np.maximum((x.reshape((-1, self._size)) - mean) / scale, low), high).reshape(x.shape)
         return x.astype(np.float32)
 
     def _network(self, x: Array) -> Array:
         arrays = self._arrays
-        for kind, first, second in self._plan[1]:
+        for kind, first, second in self._steps:
             if kind == "linear":
                 x = x @ first
                 if second is not None:
