@@ -43,6 +43,23 @@ class TrainingInterrupted(KeyboardInterrupt):
         return str(self.args[0]) if self.args else "interrupted"
 
 
+MODEL_SUFFIX = "_model.zip"
+"""A run folder's saved models are ``<name>_model.zip`` (``best``, ``final``, ``clone``); its checkpoint's is ``model.zip``."""
+
+
+def normalizer_file(model_file: str) -> str:
+    """The file name of the observation statistics saved beside the model file ``model_file`` (a name, not a path).
+
+    ``<name>_model.zip`` (how a run saves ``best``, ``final`` and ``clone``) has ``<name>_vecnormalize.pkl``; the
+    checkpoint's ``model.zip`` has ``vecnormalize.pkl``; any other ``X.zip`` has ``X_vecnormalize.pkl``.
+    """
+    if model_file == "model.zip":
+        return "vecnormalize.pkl"
+    if model_file.endswith(MODEL_SUFFIX) and len(model_file) > len(MODEL_SUFFIX):
+        return model_file[: -len(MODEL_SUFFIX)] + "_vecnormalize.pkl"
+    return Path(model_file).stem + "_vecnormalize.pkl"
+
+
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
     path = Path(path)

@@ -13,10 +13,10 @@ import numpy as np
 
 import envs  # noqa: F401  (registers the ids)
 from agents.algorithms import algorithm
-from agents.checkpoint import load_part
+from agents.checkpoint import load_part, normalizer_file
 from agents.checks import check_env
 from agents.episode_sets import HELD_OUT_EPISODES, HELD_OUT_SEED, VALIDATION_SEED  # noqa: F401 (re-exported)
-from agents.hyperparams import ALGOS, Hyperparams
+from agents.hyperparams import ALGOS, Hyperparams, parse_zoo_expression
 from agents.reference import make_policy
 from agents.rollout import EpisodeRecord, run_episodes
 from agents.scoring import score_episodes, summarize_episodes
@@ -76,14 +76,21 @@ def evaluate_named_policy(
     return Evaluation(name, env_id, env_kwargs, scored, summary)
 
 
-def _normalizer_beside(model_path: Path) -> Path | None:
-    names = {
-        "best_model.zip": "best_vecnormalize.pkl",
-        "final_model.zip": "final_vecnormalize.pkl",
-        "model.zip": "vecnormalize.pkl",
-    }
-    candidate = model_path.parent / names.get(model_path.name, model_path.stem + "_vecnormalize.pkl")
-    return candidate if candidate.exists() else None
+def _normalizer_beside(model_path: Path, normalizes: bool) -> Path | None:
+    """The observation statistics saved beside ``model_path`` (``None`` for a run that does not normalise them).
+
+    A run that normalises its observations but whose statistics are not beside the model is a ``ValueError``: the
+    policy would be fed raw observations and score nothing, silently.
+    """
+    candidate = model_path.parent / normalizer_file(model_path.name)
+    if candidate.exists():
+        return candidate
+    if normalizes:
+        raise ValueError(
+            f"--model: {model_path} was trained with normalised observations, but its statistics "
+            f"{candidate.name} are not beside it"
+        )
+    return None
 
 
 def load_run(model_path: str | Path) -> dict[str, Any]:
@@ -109,11 +116,12 @@ def load_run(model_path: str | Path) -> dict[str, Any]:
     hyperparams = Hyperparams.from_block(_raw_block(record), f"--model: {config_file}: hyperparameters")
     # SB3 model files are pickles: loading one runs the code it holds. Load only runs you made or trust.
     model = load_part(model_path, lambda: algorithm(algo).load_class().load(model_path, device="cpu"))
+    normalizes = _normalizes_observations(record["hyperparams"].get("normalize", False), f"--model: {config_file}")
     return {
         "model": model,
         "run_dir": run_dir,
         "record": record,
-        "normalizer": _normalizer_beside(model_path),
+        "normalizer": _normalizer_beside(model_path, normalizes),
         "hyperparams": hyperparams,
     }
 
@@ -248,6 +256,14 @@ def _check_spaces(model: Any, env: gym.Env, trained_on: str, env_id: str) -> Non
                 f"--env: the model was trained on {trained_on}, whose {name.replace('_', ' ')} {theirs} differs from "
                 f"{ours} of {env_id}; evaluate it on an env with the same spaces"
             )
+
+
+def _normalizes_observations(recorded: Any, where: str) -> bool:
+    """Whether a recorded ``normalize`` setting (a literal or ``dict(...)``, parsed as data) normalises observations."""
+    value = parse_zoo_expression(recorded, "normalize", where)
+    if isinstance(value, dict):
+        return bool(value.get("norm_obs", True))
+    return value is True
 
 
 def _raw_block(record: dict[str, Any]) -> dict[str, Any]:

@@ -50,7 +50,7 @@ from agents.callbacks import (
     save_model_checkpoint,
     tolerance_schedule,
 )
-from agents.checkpoint import atomic_save, atomic_write_text, recorded_train_seconds
+from agents.checkpoint import MODEL_SUFFIX, atomic_save, atomic_write_text, normalizer_file, recorded_train_seconds
 from agents.checks import (
     check_counts,
     check_env,
@@ -413,10 +413,11 @@ class Trainer:
 
     def _save_model(self, model: Any, name: str) -> None:
         """``<name>_model.zip`` and, with a normaliser, ``<name>_vecnormalize.pkl`` in the run folder."""
-        atomic_save(self.run_dir / f"{name}_model.zip", model.save)
+        model_file = name + MODEL_SUFFIX
+        atomic_save(self.run_dir / model_file, model.save)
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:
-            atomic_save(self.run_dir / f"{name}_vecnormalize.pkl", lambda path: normalizer.save(str(path)))
+            atomic_save(self.run_dir / normalizer_file(model_file), lambda path: normalizer.save(str(path)))
 
     def search_best_model(self, algorithm: type) -> dict[str, Any]:
         """The output-layer search on the best model, in what is left of the budget; a better model replaces it.

@@ -524,3 +524,33 @@ def test_export_run_refuses_a_folder_without_models(run_folder, tmp_path):
         export_run(empty, tmp_path / "out")
     with pytest.raises(ValueError, match=r"run_dir: .*config\.json is missing"):
         export_run(tmp_path / "nowhere", tmp_path / "out")
+
+
+def test_normalizer_file_names_follow_how_a_run_saves_its_models():
+    from agents.checkpoint import normalizer_file
+
+    assert normalizer_file("best_model.zip") == "best_vecnormalize.pkl"
+    assert normalizer_file("final_model.zip") == "final_vecnormalize.pkl"
+    assert normalizer_file("clone_model.zip") == "clone_vecnormalize.pkl"
+    assert normalizer_file("model.zip") == "vecnormalize.pkl"  # a checkpoint's
+    assert normalizer_file("mine.zip") == "mine_vecnormalize.pkl"
+    assert normalizer_file("_model.zip") == "_model_vecnormalize.pkl"
+
+
+def test_evaluate_finds_a_clone_models_statistics_and_refuses_a_model_without_them(run_folder, tmp_path):
+    """``clone_model.zip`` is scored under ``clone_vecnormalize.pkl`` (it was once scored on raw observations)."""
+    import shutil
+
+    from agents.evaluate import evaluate_model, load_run
+
+    folder = tmp_path / "run"
+    shutil.copytree(run_folder, folder)
+    shutil.copy(folder / "best_model.zip", folder / "clone_model.zip")
+    shutil.copy(folder / "best_vecnormalize.pkl", folder / "clone_vecnormalize.pkl")
+    assert load_run(folder / "clone_model.zip")["normalizer"] == folder / "clone_vecnormalize.pkl"
+    clone = evaluate_model(folder / "clone_model.zip", episodes=1, seed=10_000, record_trajectory=True)
+    best = evaluate_model(folder / "best_model.zip", episodes=1, seed=10_000, record_trajectory=True)
+    assert clone.episodes[0]["actions"] == best.episodes[0]["actions"]
+    (folder / "clone_vecnormalize.pkl").unlink()
+    with pytest.raises(ValueError, match=r"--model: .*clone_model.zip .*normalised observations.*clone_vecnormalize.pkl"):
+        load_run(folder / "clone_model.zip")

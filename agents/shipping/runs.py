@@ -9,17 +9,12 @@ from typing import Any
 import gymnasium as gym
 
 from agents.algorithms import algorithm as algorithm_spec
-from agents.checkpoint import load_part
+from agents.checkpoint import load_part, normalizer_file
 from agents.shipping.files import canonical_wrappers
 from agents.shipping.writing import export
 
 CHECKPOINTS: dict[str, str] = {"selected": "best_model.zip", "final": "final_model.zip", "clone": "clone_model.zip"}
 """The models of a run folder that :func:`export_run` ships, by the name of the sub-folder they go to."""
-_NORMALIZERS = {
-    "best_model.zip": "best_vecnormalize.pkl",
-    "final_model.zip": "final_vecnormalize.pkl",
-    "clone_model.zip": "clone_vecnormalize.pkl",
-}
 
 
 def export_run(run_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
@@ -54,7 +49,7 @@ def export_run(run_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
         raise ValueError(f"run_dir: {run_dir} has neither {CHECKPOINTS['selected']} nor {CHECKPOINTS['final']}")
     shipped: dict[str, Path] = {}
     for checkpoint, model_path in present.items():
-        model, normalizer = _load_checkpoint(spec, model_path, run_dir / _NORMALIZERS[model_path.name])
+        model, normalizer = _load_checkpoint(spec, model_path, run_dir / normalizer_file(model_path.name))
         metadata = {
             "checkpoint": checkpoint,
             "source": model_path.name,
