@@ -242,6 +242,11 @@ class ViscoElasticRestToRestEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.
             return self._r + self._shift * self._phi, self._phi, self._v + self._shift * self._w, self._w
         return self._r, self._phi, self._v, self._w
 
+    @property
+    def goal_tolerance(self) -> npt.NDArray[np.float64]:
+        """The goal box's half-widths in the units of the observation's first four entries (the scaled errors)."""
+        return np.asarray(self.task.tolerance, dtype=np.float64)
+
     def set_tolerance(self, tolerance: float | Sequence[float]) -> None:
         """Change the goal box's tolerance at once (a curriculum tightens it during training)."""
         self.task = self.task.with_tolerance(tolerance)

@@ -255,17 +255,77 @@ class ObservationHistory(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._history(), reward, terminated, truncated, info
 
 
+class GoalZoom(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    r"""The observation with its goal errors appended again, seen at the scale of the goal box.
+
+    A goal-box task's observation starts with the errors to the goal divided by their scales (the
+    rest-to-rest envs: distance, deflection, speed and rate), and its box is
+    :math:`|e_i| \le \tau_i` with :math:`\tau_i` of order 0.01. Normalised over a whole episode,
+    those errors are nearly equal at every state near the goal, where a time-optimal policy must act
+    most precisely (a policy that cannot tell them apart settles on a cycle just outside the box).
+    This wrapper appends :math:`\tanh(e_i / (\text{factor}\,\tau_i))` for each error: about
+    :math:`e_i/(\text{factor}\,\tau_i)` within a few times ``factor`` boxes, saturating at
+    :math:`\pm 1` beyond. :math:`\tau` is read from the env at every step (a curriculum may change
+    it). The observation space is the wrapped one's with those entries, in :math:`[-1, 1]`, appended;
+    it is float32, and nothing is drawn at random. Two of them (``factor`` 3, then 30) give two scales:
+    the outer one zooms the same errors, still the observation's first entries.
+
+    Needs an env with a goal box, exposing ``goal_tolerance`` (the rest-to-rest envs); put it inside
+    :class:`ObservationHistory` (before it in a YAML block's ``env_wrapper`` list) so that the history
+    holds the appended entries too.
+    """
+
+    @staticmethod
+    def check_arguments(factor: Any = 3.0) -> None:
+        """``ValueError`` unless ``factor`` is a number in [0.1, 1000]."""
+        if isinstance(factor, bool) or not isinstance(factor, int | float | np.integer | np.floating):
+            raise ValueError(f"factor must be a number in [0.1, 1000] (goal boxes per unit of the zoom), got {factor!r}")
+        if not 0.1 <= float(factor) <= 1000.0:
+            raise ValueError(f"factor must lie in [0.1, 1000] (goal boxes per unit of the zoom), got {factor!r}")
+
+    def __init__(self, env: gym.Env, factor: float = 3.0) -> None:
+        """Wrap a goal-box env with a flat ``Box`` observation whose first entries are its goal errors."""
+        self.check_arguments(factor)
+        tolerance = getattr(env.unwrapped, "goal_tolerance", None)
+        seen = env.observation_space
+        if tolerance is None:
+            spec = getattr(env.unwrapped, "spec", None)
+            name = spec.id if spec is not None else type(env.unwrapped).__name__
+            raise ValueError(f"GoalZoom needs an env with a goal box (goal_tolerance: the rest-to-rest envs); {name} has none")
+        if not isinstance(seen, gym.spaces.Box) or len(seen.shape) != 1 or seen.shape[0] < np.size(tolerance):
+            raise ValueError(f"GoalZoom needs a flat Box observation holding the goal errors first, got {seen!r}")
+        gym.utils.RecordConstructorArgs.__init__(self, factor=factor)
+        gym.ObservationWrapper.__init__(self, env)
+        self.factor = float(factor)
+        self._errors = int(np.size(tolerance))
+        zoom = np.ones(self._errors, dtype=np.float32)
+        low = np.concatenate([seen.low.astype(np.float32), -zoom])
+        high = np.concatenate([seen.high.astype(np.float32), zoom])
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        """The observation, then ``tanh(error / (factor * tolerance))`` of each goal error."""
+        flat = np.asarray(observation, dtype=np.float64).reshape(-1)
+        tolerance = np.asarray(self.env.unwrapped.goal_tolerance, dtype=np.float64).reshape(-1)
+        zoom = np.tanh(flat[: self._errors] / (self.factor * tolerance))
+        return np.concatenate([flat, zoom]).astype(np.float32)
+
+
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "ActionRepeat": ActionRepeat,
     "DiscreteActions": DiscreteActions,
     "EnergyWarmup": EnergyWarmup,
     "ClipAction": gym.wrappers.ClipAction,
     "ObservationHistory": ObservationHistory,
+    "GoalZoom": GoalZoom,
 }
 """The env wrappers a hyperparameter block, ``--set`` or a recorded run may name: the allow-list."""
 
 WRAPPER_ALIASES: dict[str, str] = {
-    **{f"envs.wrappers.{name}": name for name in ("ActionRepeat", "DiscreteActions", "EnergyWarmup", "ObservationHistory")},
+    **{
+        f"envs.wrappers.{name}": name
+        for name in ("ActionRepeat", "DiscreteActions", "EnergyWarmup", "ObservationHistory", "GoalZoom")
+    },
     "gymnasium.wrappers.ClipAction": "ClipAction",
 }
 """The zoo's names of the wrappers (what ``rl_zoo3`` imports), read as the registry keys they stand for.
