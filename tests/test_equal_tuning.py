@@ -84,7 +84,11 @@ def test_the_env_side_choices_are_the_same_for_every_benchmarked_algorithm(env_i
     for algo, side in sides.items():
         for key in ("period", "reward", "wrappers", "env_kwargs", "norm_obs"):
             assert side[key] == first[key], (env_id, algo, key, side[key], first[key])
-    assert first["wrappers"] == [("ActionRepeat", {"repeat": 4})]
+    # over the rest-to-rest family every algorithm also sees the goal errors at 3 and 30 goal boxes (issue 28)
+    zooms = (
+        [("GoalZoom", {"factor": 3.0}), ("GoalZoom", {"factor": 30.0})] if env_id == "ViscoElasticRestToRestRandom-v0" else []
+    )
+    assert first["wrappers"] == [("ActionRepeat", {"repeat": 4}), *zooms]
     assert first["norm_obs"] is True
     # rest-to-rest: the shaping on a lower estimate of the time to go; the VSA: the dense reward of the objective
     expected = ("time",) if env_id.startswith("ViscoElastic") else ("dense", "objective")

@@ -41,7 +41,11 @@ def test_the_family_is_registered_with_its_kwargs_and_hyperparameters():
     for algo in ("ppo", "sac", "tqc", "crossq"):
         with open(f"agents/hyperparams/{algo}.yml") as file:
             blocks = yaml.load(file.read(), Loader=yaml.UnsafeLoader)
-        assert blocks[FAMILY] == blocks["ViscoElasticRestToRest-v0"]
+        family, preset = dict(blocks[FAMILY]), dict(blocks["ViscoElasticRestToRest-v0"])
+        # the preset's settings, and its wrappers with the goal errors at 3 and 30 goal boxes appended (issue 28)
+        zooms = [{"envs.wrappers.GoalZoom": {"factor": 3.0}}, {"envs.wrappers.GoalZoom": {"factor": 30.0}}]
+        assert family.pop("env_wrapper") == [*preset.pop("env_wrapper"), *zooms]
+        assert family == preset
 
 
 def test_the_ranges_are_respected_and_spanned_over_many_resets():

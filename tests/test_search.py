@@ -181,7 +181,7 @@ def test_the_search_runs_on_other_problems_and_on_a_family(tmp_path, env_id, eva
     model = PPO.load(run_dir / "best_model.zip", device="cpu")
     normalize = None
     if (run_dir / "best_vecnormalize.pkl").exists():
-        holder = DummyVecEnv([lambda: gym.make(env_id)])
+        holder = DummyVecEnv([lambda: make_evaluation_env(env_id, trainer.hyperparams, trainer.env_kwargs)])
         normalizer = VecNormalize.load(str(run_dir / "best_vecnormalize.pkl"), holder)
         normalizer.training = False
         normalize = normalizer.normalize_obs

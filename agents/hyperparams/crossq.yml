@@ -67,7 +67,15 @@ VSAThrowingCubicT4-v0: *throwing
 
 # The randomised family of issue 11 (k in [0.5, 2] N/m, d, m, b, r_f drawn per episode): the
 # rest-to-rest settings, not tuned on their own.
-ViscoElasticRestToRestRandom-v0: *rest_to_rest
+# Over the family the observation also holds the goal errors at 3 and at 30 goal boxes (envs.wrappers.GoalZoom,
+# issue 28): the same for every algorithm and for the distilled feedback, whose clone could not settle into the box
+# without them (docs/tuning.md, "Distilling over the rest-to-rest family: the observation near the goal").
+ViscoElasticRestToRestRandom-v0:
+  <<: *rest_to_rest
+  env_wrapper:
+    - envs.wrappers.ActionRepeat: {repeat: 4}
+    - envs.wrappers.GoalZoom: {factor: 3.0}
+    - envs.wrappers.GoalZoom: {factor: 30.0}
 # VSAEnergyPumpingLinearRandom-v0, VSAEnergyPumpingCubicRandom-v0 (randomised families, issue 11): the VSA settings, not tuned on their own.
 VSAEnergyPumpingLinearRandom-v0: *vsa
 VSAEnergyPumpingCubicRandom-v0: *vsa

@@ -47,6 +47,22 @@ in all, each refit 300 epochs on the whole dataset; the clone that validates bes
 kept, and the RL that follows starts from it with a small log std. Set once for every problem, from the expert's
 cost per label (tens of ms) and before any test episode of a family was scored by a distilled policy."""
 
+REST_TO_REST_DAGGER: dict[str, Any] = {
+    **MEASURED_DAGGER,
+    "episodes": 60,
+    "max_queries": 60_000,
+    "epochs": 100,
+    "batch_size": 512,
+    "learning_rate_final": 1e-5,
+    "validate_every": 0,
+}
+"""DAgger over the rest-to-rest family (issue 28): 10 iterations of 60 episodes (about 3,100 labels each, at
+7 ms a label), each refit 100 epochs on the whole dataset in batches of 512 with the learning rate decayed by a
+cosine from 1e-3 to 1e-5, each refit validated once and the best of the 10 kept. Chosen on validation episodes
+only (seeds 10000-10049, one training seed, six variants; docs/tuning.md, "Distilling over the rest-to-rest
+family: the observation near the goal"), with the family's observation holding the goal errors at 3 and 30
+goal boxes. The VSA families keep :data:`MEASURED_DAGGER`: their expert costs 20-100 ms a label."""
+
 DISTILLATION_HYPERPARAMETERS: dict[str, Any] = {"learning_rate": "lin_5e-5"}
 """The RL after the distillation: the family's PPO block with a small learning rate, so that it refines the
 distilled policy rather than replacing it (the guided rest-to-rest row's setting)."""

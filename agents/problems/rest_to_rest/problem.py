@@ -24,7 +24,15 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, StartSizing, as_float_tuple
+from agents.problems.base import (
+    MEASURED_CLONE,
+    REST_TO_REST_DAGGER,
+    Outcome,
+    PolicySpec,
+    Problem,
+    StartSizing,
+    as_float_tuple,
+)
 from agents.problems.records import EpisodeRecord
 from agents.problems.rest_to_rest import starts
 from agents.problems.rest_to_rest.episode import RestToRestDisturbance, RestToRestEpisode, RestToRestOptimum
@@ -78,6 +86,7 @@ class RestToRest(Problem):
     # paper's one episode above replays that episode and nothing else.
     guided_settings: ClassVar[dict[str, Any]] = {**MEASURED_CLONE, "log_std": -2.0}
     guided_hyperparameters: ClassVar[dict[str, Any]] = {"learning_rate": "lin_5e-5"}
+    distillation_settings: ClassVar[dict[str, Any]] = REST_TO_REST_DAGGER
     # PPO's own exploration noise makes settling its optimum, not the optimum's pulse (docs/tuning.md,
     # "Rest-to-rest: a search on the deterministic policy, after PPO"): a row with the search after PPO.
     searched_presets = presets
