@@ -18,7 +18,15 @@ import gymnasium as gym
 import numpy as np
 
 from agents.policies import episode_step
-from agents.problems.base import MEASURED_CLONE, Outcome, PolicySpec, Problem, StartSizing, as_float_tuple
+from agents.problems.base import (
+    ENERGY_PUMPING_DAGGER,
+    MEASURED_CLONE,
+    Outcome,
+    PolicySpec,
+    Problem,
+    StartSizing,
+    as_float_tuple,
+)
 from agents.problems.energy_pumping import starts
 from agents.problems.energy_pumping.episode import PumpingEpisode, VSADisturbance
 from agents.problems.energy_pumping.errata import seed_001_errata
@@ -60,6 +68,7 @@ class VSAProblem(Problem):
     # scores the expert's own episode: cubic T4 0.9974 (seeds 0, 1), linear T4 0.9993 (seed 0), where the default 10
     # episodes under action noise 0.2 fitted for 200 epochs gave the protocol 0.985-0.994 (2026-12-22, docs/tuning.md).
     guided_settings: ClassVar[dict[str, Any]] = dict(MEASURED_CLONE)  # 20 drawn starts (issue 26), not the paper's one
+    distillation_settings: ClassVar[dict[str, Any]] = ENERGY_PUMPING_DAGGER
     expert = VSAExpert
     disturbance: ClassVar[dict[str, Any]] = {"torque_noise": 0.2}
     """The robustness track's disturbance: Gaussian torque noise of 0.2 N m on the link at every step (the preset
