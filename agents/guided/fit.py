@@ -104,11 +104,10 @@ def fit(
 
     The learning rate is ``settings["learning_rate"]``, or with ``settings["learning_rate_final"]`` a cosine down
     to it over the epochs (:func:`_learning_rate`). Runs ``settings["epochs"]`` epochs, or fewer (at least one)
-    once ``out_of_time()`` or, with a
-    ``settings["fit_tolerance"]``, once the action loss on the whole dataset is at most that tolerance (looked at
-    every ``TOLERANCE_EVERY`` epochs); ``after_epoch(epochs)`` is called after each (e.g. to validate the policy).
-    Returns the losses before and after, the epochs run and why the fit stopped (``fit_stopped``: ``"tolerance"``,
-    ``"epochs"`` or ``"out_of_time"``).
+    once ``out_of_time()`` or, with a ``settings["fit_tolerance"]``, once the action loss on the whole dataset is
+    at most that tolerance (looked at every ``TOLERANCE_EVERY`` epochs); ``after_epoch(epochs)`` is called after
+    each (e.g. to validate the policy). Returns the losses before and after, the epochs run and why the fit stopped
+    (``fit_stopped``: ``"tolerance"``, ``"epochs"`` or ``"out_of_time"``).
     """
     policy = model.policy
     normalizer = model.get_vec_normalize_env()

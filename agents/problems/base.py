@@ -47,37 +47,30 @@ in all, each refit 300 epochs on the whole dataset; the clone that validates bes
 kept, and the RL that follows starts from it with a small log std. Set once for every problem, from the expert's
 cost per label (tens of ms) and before any test episode of a family was scored by a distilled policy."""
 
-REST_TO_REST_DAGGER: dict[str, Any] = {
+FAMILY_DAGGER: dict[str, Any] = {
     **MEASURED_DAGGER,
     "episodes": 60,
-    "max_queries": 60_000,
     "epochs": 100,
     "batch_size": 512,
     "learning_rate_final": 1e-5,
     "validate_every": 0,
 }
-"""DAgger over the rest-to-rest family (issue 28): 10 iterations of 60 episodes (about 3,100 labels each, at
-7 ms a label), each refit 100 epochs on the whole dataset in batches of 512 with the learning rate decayed by a
-cosine from 1e-3 to 1e-5, each refit validated once and the best of the 10 kept. Chosen on validation episodes
-only (seeds 10000-10049, one training seed, six variants; docs/tuning.md, "Distilling over the rest-to-rest
-family: the observation near the goal"), with the family's observation holding the goal errors at 3 and 30
-goal boxes. The energy-pumping families have their own, :data:`ENERGY_PUMPING_DAGGER`."""
+"""DAgger with more episodes and shorter refits (issue 28, 2026-12-24): 10 iterations of 60 episodes, each refit 100
+epochs on the whole dataset in batches of 512 with the learning rate decayed by a cosine from 1e-3 to 1e-5, each
+refit validated once and the best of the 10 kept. Each problem sets its expert's budget (``max_queries``)."""
 
-ENERGY_PUMPING_DAGGER: dict[str, Any] = {
-    **MEASURED_DAGGER,
-    "episodes": 60,
-    "max_queries": 36_000,
-    "epochs": 100,
-    "batch_size": 512,
-    "learning_rate_final": 1e-5,
-    "validate_every": 0,
-}
-"""DAgger over the energy-pumping families (issue 28): 10 iterations of 60 episodes (3,600 labels each), each refit
-100 epochs in batches of 512 with a cosine learning rate from 1e-3 to 1e-5, validated once per refit. On 50
-validation episodes of the linear family (seeds 10000-10049, one training seed) its clone scored a median of 0.999
-with 48 of 50 at 0.983 or more, where :data:`MEASURED_DAGGER`'s scored 0.998 with 10 of 50 below 0.97
-(docs/tuning.md, "Distilling over the energy-pumping family: more episodes per iteration"). The labels cost about
-15 ms each off the expert's own trajectory (linear family), so a unit's DAgger takes 10-15 min there."""
+REST_TO_REST_DAGGER: dict[str, Any] = {**FAMILY_DAGGER, "max_queries": 60_000}
+"""DAgger over the rest-to-rest family: :data:`FAMILY_DAGGER` (about 3,100 labels an iteration, at 7 ms a label).
+Chosen on validation episodes only (seeds 10000-10049, one training seed, six variants; docs/tuning.md,
+"Distilling over the rest-to-rest family: the observation near the goal"), with the family's observation holding
+the goal errors at 3 and 30 goal boxes."""
+
+ENERGY_PUMPING_DAGGER: dict[str, Any] = {**FAMILY_DAGGER, "max_queries": 36_000}
+"""DAgger over the energy-pumping families: :data:`FAMILY_DAGGER` (3,600 labels an iteration). On 50 validation
+episodes of the linear family (seeds 10000-10049, one training seed) its clone scored a median of 0.999 with 48 of
+50 at 0.983 or more, where :data:`MEASURED_DAGGER`'s scored 0.998 with 10 of 50 below 0.97 (docs/tuning.md,
+"Distilling over the energy-pumping family: more episodes per iteration"). The labels cost about 15 ms each off
+the expert's own trajectory (linear family), so a unit's DAgger takes 10-15 min there."""
 
 DISTILLATION_HYPERPARAMETERS: dict[str, Any] = {"learning_rate": "lin_5e-5"}
 """The RL after the distillation: the family's PPO block with a small learning rate, so that it refines the
