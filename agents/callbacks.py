@@ -30,6 +30,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.checkpoint import CheckpointError, TrainingInterrupted, checkpoint_ready, load_part, read_state, write_checkpoint
@@ -48,9 +50,37 @@ def instrumented(algorithm: type, run: Any) -> type:
     progress that drives the learning-rate and clip-range schedules is the fraction of the budget spent,
     so that a schedule annealed over the step budget ends where the run ends. The saved model is the
     algorithm's own (SB3 stores no class).
+
+    A run interrupted and resumed takes the same decisions and updates as one that was not
+    (:meth:`checkpoint_timesteps`): an on-policy algorithm's checkpoint counts the steps up to its last
+    whole rollout (the rollout in progress is not in the checkpoint: the resumed run collects it again),
+    and an off-policy algorithm resumed between two updates collects only the steps left to the next
+    one, so its updates stay at the step counts where an uninterrupted run makes them.
     """
 
     class Instrumented(algorithm):  # type: ignore[misc,valid-type]
+        _rollout_start: int | None = None  # an on-policy rollout's first step count while it is collected
+
+        def collect_rollouts(self, *args: Any, **kwargs: Any) -> Any:
+            if isinstance(self, OnPolicyAlgorithm):
+                self._rollout_start = int(self.num_timesteps)
+                collected = super().collect_rollouts(*args, **kwargs)
+                self._rollout_start = None  # not on an exception: an interrupted rollout's checkpoint needs it
+                return collected
+            frequency = kwargs.get("train_freq")
+            if isinstance(frequency, TrainFreq) and frequency.unit == TrainFrequencyUnit.STEP:
+                done = (int(self.num_timesteps) // self.n_envs) % frequency.frequency  # steps since the last update
+                if done:
+                    kwargs["train_freq"] = TrainFreq(frequency.frequency - done, frequency.unit)
+            return super().collect_rollouts(*args, **kwargs)
+
+        def checkpoint_timesteps(self) -> int:
+            """The step count a checkpoint saved now resumes from (an on-policy rollout in progress: its start)."""
+            return int(self.num_timesteps if self._rollout_start is None else self._rollout_start)
+
+        def _excluded_save_params(self) -> list[str]:
+            return [*super()._excluded_save_params(), "_rollout_start"]
+
         def train(self, *args: Any, **kwargs: Any) -> Any:
             started = time.perf_counter()
             try:
@@ -124,12 +154,23 @@ class EvaluationCallback(StepInterval):
 
 
 class CheckpointCallback(StepInterval):
-    """``save(model)`` every ``every`` steps: the latest checkpoint, rewritten atomically."""
+    """``save(model)`` at the first rollout's start after every ``every`` steps: the latest checkpoint, rewritten atomically.
+
+    At a rollout's start the last update is done and no step of the next one is taken, so the checkpoint
+    holds every step it counts (a checkpoint inside an on-policy rollout would count the rollout's steps
+    that it does not hold).
+    """
 
     def __init__(self, every: int, start: int, save: Callable[[Any], None]) -> None:
         """``save``: :meth:`agents.train.Trainer.save_checkpoint`."""
         super().__init__(every, start)
         self.save = save
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        super()._on_step()
 
     def _on_interval(self) -> None:
         self.save(self.model)

@@ -215,10 +215,11 @@ class Trainer:
 
     def save_checkpoint(self, model: Any) -> None:
         """Model (with optimiser), replay buffer, normalisation statistics and the learning curve so far."""
+        counted = getattr(model, "checkpoint_timesteps", lambda: int(model.num_timesteps))()
 
         def state() -> dict[str, Any]:
             return {
-                "num_timesteps": int(model.num_timesteps),
+                "num_timesteps": counted,
                 "evaluations": self.evaluations,
                 "best_score": self.best_score,
                 "gradient_seconds": self.gradient_seconds,
@@ -226,7 +227,11 @@ class Trainer:
                 "cpu_seconds": self.cpu_seconds(),
             }
 
-        save_model_checkpoint(self.checkpoint_dir, model, state)
+        steps, model.num_timesteps = model.num_timesteps, counted  # the model's own count, saved in model.zip
+        try:
+            save_model_checkpoint(self.checkpoint_dir, model, state)
+        finally:
+            model.num_timesteps = steps
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, model: Any, normalize: Callable[[np.ndarray], np.ndarray] | None = None) -> dict[str, Any]:
@@ -427,6 +432,7 @@ class Trainer:
         """
         config = self.config
         env = make_evaluation_env(config.env_id, self.hyperparams, self.env_kwargs)
+
         # the statistics' holder is another wrapped env (a wrapper may change the observation's shape), not the one
         # the search scores on: sharing it would let the holder touch the episodes the search compares
         def holder() -> gym.Env:
