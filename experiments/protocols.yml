@@ -65,8 +65,8 @@ full:
   tracks:
     generalisation:
       episodes: held_out
-      training:
-        algorithms: {with: [benchmarked, on_tracks]}
+      training:  # pure RL on each family: every benchmarked algorithm, as on the presets (issue 28)
+        algorithms: {with: [benchmarked]}
         seeds: [0, 1, 2, 3, 4]
         validation_episodes: 10
         worst: 3

@@ -274,8 +274,10 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     presets = [job for job in protocol.training if job.env_id in bench.ALL_PRESETS and not job.tag and not job.guided]
     assert {(job.env_id, job.algo, job.seed) for job in presets} == {
         (env_id, algo, seed) for env_id in bench.ALL_PRESETS for algo in ("ppo", "sac", "tqc") for seed in range(5)
-    }  # TQC: the tuned third algorithm (docs/tuning.md), on the fixed presets only
-    assert {job.algo for job in protocol.training if job.tag or job.env_id not in bench.ALL_PRESETS} == {"ppo", "sac"}
+    }  # TQC: the tuned third algorithm (docs/tuning.md)
+    families = [job for job in protocol.training if job.env_id not in bench.ALL_PRESETS and not job.tag and not job.guided]
+    assert {job.algo for job in families} == {"ppo", "sac", "tqc"}  # pure RL on the families: all three (issue 28)
+    assert {job.algo for job in protocol.training if job.tag} == {"ppo", "sac"}  # hidden and disturbed: two
     from agents.guided import GUIDED
     from agents.problems import PROBLEMS
 
@@ -484,16 +486,16 @@ def test_commit_file_reports_an_index_that_stays_busy_instead_of_raising(tmp_pat
     assert shown == "trial 0\ntrial 1\n"
 
 
-def test_a_tuned_third_algorithm_joins_the_full_presets_only(monkeypatch):
-    import dataclasses
+def test_a_tuned_third_algorithm_joins_the_presets_and_the_families_but_not_the_other_tracks():
+    from agents.problems import PROBLEMS
 
-    from agents.algorithms import ALGORITHMS
-
-    monkeypatch.setitem(ALGORITHMS, "tqc", dataclasses.replace(ALGORITHMS["tqc"], benchmarked=True))
     protocol = bench.full_protocol()
     tqc = [job for job in protocol.training if job.algo == "tqc"]
-    assert {(job.env_id, job.seed) for job in tqc} == {(env_id, seed) for env_id in bench.ALL_PRESETS for seed in range(5)}
-    assert not any(job.tag or job.guided for job in tqc)  # neither the tracks nor the guided rows
+    families = {family for problem in PROBLEMS.values() for family in problem.families}
+    assert {(job.env_id, job.seed) for job in tqc} == {
+        (env_id, seed) for env_id in (*bench.ALL_PRESETS, *families) for seed in range(5)
+    }
+    assert not any(job.tag or job.guided for job in tqc)  # neither the hidden or disturbed tracks nor the guided rows
     assert {job.algo for job in bench.quick_protocol().training} == {"ppo", "sac"}  # the quick job keeps its 10 minutes
 
 

@@ -337,10 +337,15 @@ def test_the_full_protocol_trains_every_family_with_its_parameters_hidden_and_a_
 
     full = bench.full_protocol()
     hidden = [job for job in full.training if job.tag == bench.HIDDEN_TAG]
+    from agents.algorithms import ALGORITHMS
+
     observed = {
-        (job.env_id, job.algo, job.guided_method) for job in full.training if job.env_id.endswith("Random-v0") and not job.tag
+        (job.env_id, job.algo, job.guided_method)
+        for job in full.training
+        if job.env_id.endswith("Random-v0") and not job.tag and (job.guided or ALGORITHMS[job.algo].on_tracks)
     }
-    # every observed family row (pure RL and distilled) has its hidden twin, 5 seeds, on the same held-out episodes
+    # every observed family row (pure RL of the on_tracks algorithms, and distilled) has its hidden twin, 5 seeds,
+    # on the same held-out episodes
     assert {(job.env_id, job.algo, job.guided_method) for job in hidden} == observed
     for job in hidden:
         assert dict(job.env_kwargs) == {"observe_parameters": False}
