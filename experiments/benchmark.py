@@ -289,7 +289,8 @@ def track_jobs(
     their worst held-out episodes replayed. Robustness: each problem's quick presets under its default
     disturbance: the open-loop and the feedback optimum, the ``agents`` trained without the disturbance
     (``rows``: every agent of the protocol's training ``rows`` on those presets, pure RL and guided) and,
-    with ``training``, agents trained under it.
+    with ``training``, agents trained under it; and each family under the same disturbance, its references and
+    the generalisation track's agents (:func:`_family_robustness`).
     """
     training: list[TrainingJob] = []
     evaluations: list[EvaluationJob] = []
@@ -297,7 +298,35 @@ def track_jobs(
         _generalisation(problem, tracks["generalisation"], budget, training, evaluations)
         if problem.disturbance:
             _robustness(problem, tracks["robustness"], budget, rows, training, evaluations)
+            if tracks["robustness"].get("families", False):
+                _family_robustness(problem, tracks["robustness"], training, evaluations)
     return tuple(training), tuple(evaluations)
+
+
+def _family_robustness(
+    problem: Any, spec: dict[str, Any], training: list[TrainingJob], evaluations: list[EvaluationJob]
+) -> None:
+    """Each family of the problem under its default disturbance: its robustness references and its observed agents.
+
+    Issue 28 asks the distilled policy's score under the default disturbance, beside the pure-RL and optimal rows
+    of the family (item 5): the family's held-out starts, joints and targets, each episode disturbed, scored
+    against its nominal optimum and its clairvoyant bound. The family's agents are the generalisation track's
+    (pure RL and distilled, trained undisturbed; the hidden-parameter rows are not scored here).
+    """
+    disturbed = tuple(sorted(problem.disturbance.items()))
+    count = spec["episodes"]
+    for family in problem.families:
+        for policy in problem.track_policies["robustness"]:
+            evaluations.append(
+                EvaluationJob(f"{family}__{policy}__disturbed", "robustness", family, disturbed, count, HELD_OUT_SEED, policy)
+            )
+        for job in training:
+            if job.env_id == family and not job.tag and not job.env_kwargs:
+                evaluations.append(
+                    EvaluationJob(
+                        f"{job.name}__disturbed", "robustness", family, disturbed, count, HELD_OUT_SEED, agent=job.name
+                    )
+                )
 
 
 def _generalisation(

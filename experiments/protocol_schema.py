@@ -47,7 +47,7 @@ ROW_KEYS = {
 
 TRACK_KEYS = {
     "generalisation": {"episodes": True, "training": False, "distilled": False, "hidden": False},
-    "robustness": {"episodes": True, "agents": False, "training": False},
+    "robustness": {"episodes": True, "agents": False, "training": False, "families": False},
 }
 TRACK_TRAINING_KEYS = {
     "generalisation": {"algorithms": True, "seeds": True, "validation_episodes": True, "worst": True},
@@ -149,6 +149,8 @@ def _tracks(path: Path, where: str, tracks: Any) -> None:
             _keys(path, f"{where}.{track}.agents", spec["agents"], {"algorithms": True, "seeds": True})
             _algorithms(path, f"{where}.{track}.agents.algorithms", spec["agents"]["algorithms"])
             _seeds(path, f"{where}.{track}.agents.seeds", spec["agents"]["seeds"])
+        if "families" in spec and not isinstance(spec["families"], bool):
+            raise ProtocolError(path, f"{where}.{track}.families", f"must be true or false, got {_kind(spec['families'])}")
         if "distilled" in spec:
             distilled = spec["distilled"]
             _keys(path, f"{where}.{track}.distilled", distilled, {"seeds": True, "validation_episodes": True})

@@ -29,7 +29,9 @@
 #                      validation_episodes (choosing the selected model), worst (episodes replayed for the figure)
 #     robustness       episodes: of each quick preset under its problem's default disturbance;
 #                      agents: rows (every agent of the training rows on those presets, pure RL and guided) or
-#                      {algorithms, seeds}; training (optional): agents trained under it
+#                      {algorithms, seeds}; training (optional): agents trained under it; families (optional,
+#                      default false): each randomised family's held-out episodes under the same disturbance, its
+#                      robustness references and the generalisation track's agents (pure RL and distilled)
 
 # The README's main job: every preset solved; each problem's quick presets x the quick job's algorithms, on
 # the quick budgets in decisions (about a minute each on the reference machine, two at a time), each selected
@@ -81,6 +83,7 @@ full:
     robustness:
       episodes: 100
       agents: rows
+      families: true  # each family under the disturbance too: its references and its observed agents (issue 28)
       training:
         algorithms: {with: [benchmarked, on_tracks]}
         seeds: [0, 1, 2, 3, 4]

@@ -22,7 +22,7 @@ from experiments.sections import SECTIONS, ReportSection
 
 TRACKS = {
     "generalisation": "Generalisation: randomised families, held-out episodes",
-    "robustness": "Robustness: the presets under their default disturbance",
+    "robustness": "Robustness: the presets and the families under their default disturbance",
 }
 
 
@@ -236,9 +236,7 @@ def _worst(rows: list[dict[str, Any]], section: ReportSection | None) -> list[st
         described = section.episode_text(episode) if section is not None else ""
         run = episode.get("run")
         agent = f" (agent seed {str(run).rsplit('__', 1)[-1]})" if run is not None else ""
-        lines.append(
-            f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{described}"
-        )
+        lines.append(f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{described}")
     return [*lines, ""]
 
 

@@ -744,6 +744,7 @@ def _delete(*keys):
         (_set("smoke", "test_episodes", 0), "smoke.test_episodes must be an integer >= 1, got 0"),
         (_set("full", "tracks", "robustness", "episodes", "held_out"), "full.tracks.robustness.episodes must be an integer"),
         (_delete("full", "tracks", "generalisation", "training", "worst"), "full.tracks.generalisation.training.worst is"),
+        (_set("full", "tracks", "robustness", "families", "yes"), "full.tracks.robustness.families must be true or false"),
         (_set("smoke", "training", 0, "overrides", [1, 2]), "smoke.training[0].overrides must map hyperparameters to values"),
         (_set("smoke", "training", "rows"), "smoke.training must be a list of rows"),
     ],

@@ -11,6 +11,7 @@ import pytest
 
 from agents.episode_sets import (
     CURVE_TEST_EPISODES,
+    HELD_OUT_SEED,
     MAX_TRAINING_ENVS,
     SIZING_SEED,
     TEST_SEED,
@@ -110,3 +111,17 @@ def test_a_shipped_agent_rescores_to_its_recorded_test_scores(smoke_results):
     torch_scores = [e["score"] for e in evaluate_model(model, 2, TEST_SEED).episodes]
     recorded = [episode["score"] for episode in record["final"]["evaluation"]["episodes"]]
     assert torch_scores == pytest.approx(recorded, rel=1e-6, abs=1e-9)
+
+
+def test_every_family_row_of_the_full_protocol_is_scored_under_the_disturbance_too():
+    """Issue 28 asks the distilled policy's score under the default disturbance beside the pure-RL and optimal rows."""
+    for problem in PROBLEMS.values():
+        for family in problem.families if problem.disturbance else ():
+            disturbed = [job for job in FULL.evaluations if job.track == "robustness" and job.env_id == family]
+            assert all(dict(job.env_kwargs) == problem.disturbance for job in disturbed)
+            assert all(job.episodes >= 100 and job.seed == HELD_OUT_SEED for job in disturbed)
+            assert {job.policy for job in disturbed if job.policy} == set(problem.track_policies["robustness"])
+            observed = {job.name for job in FULL.training if job.env_id == family and not job.tag}
+            assert {job.agent for job in disturbed if job.agent} == observed
+            assert any(job.guided for job in FULL.training if job.name in observed)  # the distilled rows among them
+    assert not any(job.env_id.endswith("Random-v0") for job in QUICK.evaluations if job.track == "robustness")

@@ -118,7 +118,7 @@ def test_the_report_keeps_track_agents_out_of_the_preset_tables_and_shows_the_tr
     preset_table = text.split("## Generalisation")[0]
     assert preset_table.count("| PPO (1 seed) |") == 1
     assert "## Generalisation: randomised families, held-out episodes" in text
-    assert "## Robustness: the presets under their default disturbance" in text
+    assert "## Robustness: the presets and the families under their default disturbance" in text
     assert "| `ViscoElasticRestToRest-v0` | lp | 3 | 1.0000 |" in text
     assert "PPO, trained disturbed" in text and "PPO, trained undisturbed" in text
     assert (finished["report"].parent / "figures" / "generalisation_ViscoElasticRestToRest-v0.png").exists()
