@@ -30,6 +30,7 @@ from experiments.result_files import (
 )
 from experiments.units import (
     _remote_training,
+    _worker_evaluations,
     _worker_training,
     current_guided_settings,
     current_hyperparameters,
@@ -119,28 +120,70 @@ class BenchmarkRun:
         return True
 
     def run_evaluations(self) -> None:
-        """Score the tracks' policies (in this process: reference policies and trained models, no training)."""
+        """Score the tracks' policies: reference policies and trained models, no training.
+
+        With ``jobs`` > 1, in worker processes, the evaluations of one env (and disturbance) one worker's task, the
+        largest groups first (:func:`experiments.units._worker_evaluations`); else in this process.
+        """
         pending = self.pending_evaluations()
+        if self.commit:  # a worker interrupted after some of its evaluations: their files, written, not yet committed
+            finished = [self.evaluation_path(job) for job in self.protocol.evaluations if job not in pending]
+            if finished:
+                self._commit(finished[0], f"benchmark {self.protocol.name}: track evaluations", finished[1:])
         if not pending:
             return
-        runs_dir = self.runs_dir / self.protocol.name
         self.log(
             f"{len(self.protocol.evaluations) - len(pending)} of {len(self.protocol.evaluations)} track evaluations finished"
         )
-        for job in pending:
-            model = self.agent_model(job.agent) if job.agent is not None else None
-            if job.agent is not None and model is None:
-                self.log(f"skipped: {job.name} (no trained model {job.agent} in {self.folder / 'shipped'} or {runs_dir})")
-                continue
-            if job.worst:
-                agent_file = self.folder / "agents" / f"{job.agent}.json"
-                if not self._complete(agent_file, load_agent):
-                    self.log(f"skipped: {job.name} (no result file {agent_file})")
-                    continue
-                result = worst_episodes_result(job, model, load_agent(agent_file))
-            else:
-                result = evaluation_result(job, model)
-            self._finished(self.evaluation_path(job), result, job.name)
+        ready = [(job, model) for job in pending for model in [self._evaluated_model(job)] if model is not False]
+        groups: dict[str, list[tuple[EvaluationJob, Path | None]]] = {}
+        for job, model in ready:
+            groups.setdefault(f"{job.env_id}{list(job.env_kwargs) or ''}", []).append((job, model))
+        if self.jobs <= 1 or len(groups) <= 1:
+            for job, model in ready:
+                if job.worst:
+                    result = worst_episodes_result(job, model, load_agent(self.folder / "agents" / f"{job.agent}.json"))
+                else:
+                    result = evaluation_result(job, model)
+                self._finished(self.evaluation_path(job), result, job.name)
+            return
+        names = {str(self.evaluation_path(job)): job.name for job, _ in ready}
+        order = sorted(groups.items(), key=lambda group: -len(group[1]))  # the longest first: the others fill in
+        optima = cached_optima()  # one solve per preset per benchmark, as for the trainings
+        tasks = []
+        for key, items in order:
+            work = [(job, _text(model), str(self.evaluation_path(job))) for job, model in items]
+            tasks.append(Task(key, _worker_evaluations, (work, optima)))
+
+        def written(key: str, paths: list[str]) -> None:
+            for path in paths:
+                self.done.append(path)
+                self.log(f"done: {names[path]} -> {path}")
+                if self.commit:
+                    self._commit(Path(path), f"benchmark {self.protocol.name}: {names[path]}")
+
+        run_in_workers(
+            tasks,
+            self.jobs,
+            on_result=written,
+            on_start=lambda key, pid: self.log(f"evaluating {key} ({len(groups[key])} evaluations) in worker pid {pid} ..."),
+        )
+
+    def _evaluated_model(self, job: EvaluationJob) -> Path | bool | None:
+        """The model an evaluation scores (``None``: a reference policy), or ``False`` when it cannot run yet (logged)."""
+        if job.agent is None:
+            return None
+        model = self.agent_model(job.agent)
+        if model is None:
+            runs_dir = self.runs_dir / self.protocol.name
+            self.log(f"skipped: {job.name} (no trained model {job.agent} in {self.folder / 'shipped'} or {runs_dir})")
+            return False
+        if job.worst:
+            agent_file = self.folder / "agents" / f"{job.agent}.json"
+            if not self._complete(agent_file, load_agent):
+                self.log(f"skipped: {job.name} (no result file {agent_file})")
+                return False
+        return model
 
     def agent_model(self, agent: str) -> Path | None:
         """The selected model of the protocol's unit ``agent``: shipped (data) if it is, else the run's ``best_model.zip``."""
@@ -308,6 +351,10 @@ class BenchmarkRun:
             str(Path(runs_dir).resolve()),  # the workers do not run in this folder
             on_result=lambda name, result: self._trained(jobs[name], result),
         )
+
+
+def _text(model: Path | None) -> str | None:
+    return None if model is None else str(model)
 
 
 def _short(value: Any, limit: int = 120) -> str:

@@ -426,6 +426,28 @@ def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str
     }
 
 
+def _worker_evaluations(items: list[tuple[EvaluationJob, str | None, str]], optima: dict[Any, Any]) -> list[str]:
+    """A worker's evaluations of one env (``(job, model, result file)`` in turn); returns the files it wrote.
+
+    One env's evaluations share a process, so that what they have in common (each episode's optimum, a disturbed
+    episode's clairvoyant bound) is solved once. Each file is written as soon as its evaluation is done: after
+    Ctrl-C the finished ones stay and are not redone.
+    """
+    from experiments.result_files import load_agent, write_json
+
+    _worker_start(optima)
+    written = []
+    for job, model, path in items:
+        if job.worst:
+            agent = load_agent(Path(path).parents[1] / "agents" / f"{job.agent}.json")
+            result = worst_episodes_result(job, Path(str(model)), agent)
+        else:
+            result = evaluation_result(job, Path(model) if model is not None else None)
+        write_json(Path(path), result)
+        written.append(path)
+    return written
+
+
 def _worker_training(job: TrainingJob, runs_dir: str, optima: dict[Any, Any]) -> dict[str, Any]:
     _worker_start(optima)
     return training_result(job, runs_dir)

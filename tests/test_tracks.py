@@ -375,3 +375,39 @@ def test_a_hidden_family_row_is_its_own_row_on_the_track():
     entries = track_entries({"agents": [], "evaluations": [], "track_agents": [run(""), run("hidden")]}, "generalisation")
     labels = sorted(row["label"] for row in entries["F-v0"])
     assert labels == ["PPO", "PPO, parameters hidden (a history of its observations)"]
+
+
+def test_evaluations_in_two_workers_score_what_one_process_scores(finished, tmp_path):
+    """``jobs`` 2: each env's evaluations are one worker's task; every file is the one the sequential run wrote."""
+    import shutil
+
+    runner = finished["runner"]
+    results = tmp_path / "results"
+    shutil.copytree(runner.results_dir, results)
+    shutil.rmtree(results / runner.protocol.name / "evaluations")
+    lines: list[str] = []
+    copy = BenchmarkRun(runner.protocol, results, runner.runs_dir, jobs=2, log=lines.append)
+    groups = {(job.env_id, job.env_kwargs) for job in copy.pending_evaluations()}
+    assert len(groups) >= 2  # so that the workers do run
+    copy.run_evaluations()
+    assert copy.pending_evaluations() == []
+    assert sum("in worker pid" in line for line in lines) == len(groups)
+    for job in runner.protocol.evaluations:
+        ours, theirs = (json.loads(run.evaluation_path(job).read_text()) for run in (copy, runner))
+        for record in (ours, theirs):
+            record.pop("seconds", None)
+            record["evaluation"].pop("model", None)  # the copy's own folder
+        assert ours == theirs, (job.name, _difference(ours, theirs))
+
+
+def _difference(first, second, where=""):
+    """The first path at which two JSON values differ, with both values (for the assertion's message)."""
+    if isinstance(first, dict) and isinstance(second, dict):
+        for key in sorted(set(first) | set(second)):
+            if first.get(key) != second.get(key):
+                return _difference(first.get(key), second.get(key), f"{where}.{key}")
+    if isinstance(first, list) and isinstance(second, list) and len(first) == len(second):
+        for index, (a, b) in enumerate(zip(first, second, strict=True)):
+            if a != b:
+                return _difference(a, b, f"{where}[{index}]")
+    return where, first, second
