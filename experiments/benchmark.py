@@ -341,7 +341,15 @@ def _generalisation(
                 EvaluationJob(f"{family}__{policy}", "generalisation", family, (), held_out, HELD_OUT_SEED, policy=policy)
             )
         if "distilled" in spec and problem.distillation is not None and problem.expert is not None:
-            training += _distilled(problem, family, spec["distilled"], budget, held_out)
+            distilled = _distilled(problem, family, spec["distilled"], budget, held_out)
+            training += distilled
+            worst = spec["distilled"].get("worst", 0)
+            for job in distilled if worst else ():  # where the distilled policy loses (issue 28), beside the optimum
+                evaluations.append(
+                    EvaluationJob(
+                        f"{job.name}__worst", "generalisation", family, (), worst, HELD_OUT_SEED, agent=job.name, worst=worst
+                    )
+                )
         if "hidden" in spec:
             training += _hidden(problem, family, spec["hidden"], budget, held_out)
         if train is None:

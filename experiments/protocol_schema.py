@@ -153,7 +153,9 @@ def _tracks(path: Path, where: str, tracks: Any) -> None:
             raise ProtocolError(path, f"{where}.{track}.families", f"must be true or false, got {_kind(spec['families'])}")
         if "distilled" in spec:
             distilled = spec["distilled"]
-            _keys(path, f"{where}.{track}.distilled", distilled, {"seeds": True, "validation_episodes": True})
+            _keys(path, f"{where}.{track}.distilled", distilled, {"seeds": True, "validation_episodes": True, "worst": False})
+            if "worst" in distilled:
+                _integer(path, f"{where}.{track}.distilled.worst", distilled["worst"], 0)
             _seeds(path, f"{where}.{track}.distilled.seeds", distilled["seeds"])
             _integer(path, f"{where}.{track}.distilled.validation_episodes", distilled["validation_episodes"], 1)
         if "hidden" in spec:

@@ -26,7 +26,8 @@
 #                  after the rows
 #     generalisation   episodes: of each family's held-out set (held_out: agents.episode_sets.HELD_OUT_EPISODES);
 #                      training (optional): agents trained on each family: algorithms, seeds,
-#                      validation_episodes (choosing the selected model), worst (episodes replayed for the figure)
+#                      validation_episodes (choosing the selected model), worst (episodes replayed for the figure);
+#                      distilled (optional): the distilled agents: seeds, validation_episodes, worst (optional)
 #     robustness       episodes: of each quick preset under its problem's default disturbance;
 #                      agents: rows (every agent of the training rows on those presets, pure RL and guided) or
 #                      {algorithms, seeds}; training (optional): agents trained under it; families (optional,
@@ -75,6 +76,7 @@ full:
       distilled:
         seeds: [0, 1, 2, 3, 4]
         validation_episodes: 10
+        worst: 3
       hidden:
         algorithms: {with: [benchmarked, on_tracks]}
         seeds: [0, 1, 2, 3, 4]

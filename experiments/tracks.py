@@ -52,11 +52,15 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
         tag = run["job"].get("tag", "")
         if (track == "robustness") != (tag == "disturbed"):
             continue
-        row = agent_label(run)
-        label = f"{algorithm_title(row)}" + TAG_LABELS.get(tag, f", {tag}" if tag else "")
-        kind = "guided" if is_guided(row) else "agent"
-        _add(entries, run["env_id"], label, kind, run["evaluation"]["episodes"], run["seed"])
+        kind = "guided" if is_guided(agent_label(run)) else "agent"
+        _add(entries, run["env_id"], _track_label(run), kind, run["evaluation"]["episodes"], run["seed"])
     return entries
+
+
+def _track_label(run: dict[str, Any]) -> str:
+    """The track row of an agent trained for a track: its algorithm (and guided method), and its tag."""
+    tag = run["job"].get("tag", "")
+    return f"{algorithm_title(agent_label(run))}" + TAG_LABELS.get(tag, f", {tag}" if tag else "")
 
 
 def track_summary(results: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
@@ -168,22 +172,60 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
             kind = _kind_of(results, env_id)
             _figure(env_id, _order(rows), SECTIONS.get(kind) if kind else None, folder / name, title)
             lines += [f"![{track} {env_id}](figures/{name})", ""]
-            lines += _worst(rows, SECTIONS.get(kind) if kind else None)
-            lines += _worst_figure(results, env_id, rows, SECTIONS.get(kind) if kind else None, folder)
+            section = SECTIONS.get(kind) if kind else None
+            lines += _regimes(rows, section)
+            for row_kind in ("agent", "guided"):  # the best pure-RL row, then the best row trained with the optimum
+                lines += _worst(rows, section, row_kind)
+                if track == "generalisation":
+                    lines += _worst_figure(results, env_id, rows, section, folder, row_kind)
     return lines
 
 
-def _worst_figure(results: dict[str, Any], env_id: str, rows: list[dict[str, Any]], section: Any, folder: Path) -> list[str]:
-    """The best agent's three worst held-out episodes, each beside the optimum of the same episode (state and u)."""
-    agents = [row for row in rows if row["kind"] == "agent"]
-    replays = [item for item in results["evaluations"] if item["kind"] == "worst" and item["env_id"] == env_id]
-    if not agents or not replays or section is None:
+def _regimes(rows: list[dict[str, Any]], section: Any) -> list[str]:
+    """Each row's median score and arrivals per group of the family's parameter (rest-to-rest: the eigenvalue regime)."""
+    axis_of = getattr(section, "family_axis", None)
+    if not axis_of or not all(section.family_value(e) is not None for row in rows for e in row["episodes"]):
         return []
-    best = max(agents, key=lambda row: float(np.median([e["score"] for e in row["episodes"]])))
+    groups = list(axis_of[1])
+    lines = [
+        "Per regime (median score, the share of episodes that arrive, and how many episodes of the pooled runs):",
+        "",
+        "| policy | " + " | ".join(groups) + " |",
+        "|---|" + "---|" * len(groups),
+    ]
+    for row in rows:
+        cells = []
+        for group in groups:
+            chosen = [e for e in row["episodes"] if section.family_group(e) == group]
+            if not chosen:
+                cells.append("-")
+                continue
+            median = float(np.median([e["score"] for e in chosen]))
+            arrived = float(np.mean([bool(e["success"]) for e in chosen]))
+            cells.append(f"{median:.3f}, {arrived:.0%} arrive ({len(chosen)})")
+        lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def _best(rows: list[dict[str, Any]], kind: str) -> dict[str, Any] | None:
+    """The row of ``kind`` (``"agent"``: pure RL; ``"guided"``) with the highest median score, if any."""
+    chosen = [row for row in rows if row["kind"] == kind]
+    return max(chosen, key=lambda row: float(np.median([e["score"] for e in row["episodes"]]))) if chosen else None
+
+
+def _worst_figure(
+    results: dict[str, Any], env_id: str, rows: list[dict[str, Any]], section: Any, folder: Path, kind: str = "agent"
+) -> list[str]:
+    """The best ``kind`` row's three worst held-out episodes, each beside the optimum of the same episode (state and u)."""
+    best = _best(rows, kind)
+    replays = [item for item in results["evaluations"] if item["kind"] == "worst" and item["env_id"] == env_id]
+    if best is None or not replays or section is None:
+        return []
+    labels = {unit_name(run): _track_label(run) for run in results["track_agents"]}
     pairs = [
         (episode, optimum)
         for item in replays
-        if algorithm_title(item["algo"]) == best["label"]
+        if labels.get(str(item["job"].get("agent")), algorithm_title(item["algo"])) == best["label"]
         for episode, optimum in zip(item["evaluation"]["episodes"], item["optimum"], strict=True)
     ]
     if not pairs:
@@ -205,14 +247,14 @@ def _worst_figure(results: dict[str, Any], env_id: str, rows: list[dict[str, Any
             row_axes[-1].step(np.arange(actions.size) * step, actions, where="post", ls=style, label=text)
             row_axes[-1].set(xlabel="t (s)", ylabel="u")
         row_axes[0].set_title(f"seed {episode['seed']}")
-    name = f"worst_{env_id}.png"
+    name = f"worst_{env_id}.png" if kind == "agent" else f"worst_{kind}_{env_id}.png"
     save_figure(
         fig, axes.ravel(), f"{best['label']}: the worst held-out episodes of {env_id}, beside their optimum", folder / name
     )
     return [
         f"The three worst of them, beside the optimum ({replays[0]['reference_policy']}) of the same episode:",
         "",
-        f"![worst episodes {env_id}](figures/{name})",
+        f"![worst episodes of {best['label']} on {env_id}](figures/{name})",
         "",
     ]
 
@@ -224,12 +266,11 @@ def _kind_of(results: dict[str, Any], env_id: str) -> str | None:
     return None
 
 
-def _worst(rows: list[dict[str, Any]], section: ReportSection | None) -> list[str]:
-    """The three worst episodes of the best agent, with what made them hard (as the problem's section states it)."""
-    agents = [row for row in rows if row["kind"] == "agent"]
-    if not agents:
+def _worst(rows: list[dict[str, Any]], section: ReportSection | None, kind: str = "agent") -> list[str]:
+    """The three worst episodes of the best ``kind`` row, with what made them hard (as the problem's section states it)."""
+    best = _best(rows, kind)
+    if best is None:
         return []
-    best = max(agents, key=lambda row: float(np.median([e["score"] for e in row["episodes"]])))
     worst = sorted(best["episodes"], key=lambda e: e["score"])[:3]
     lines = [f"Worst episodes of {best['label']}:", ""]
     for episode in worst:

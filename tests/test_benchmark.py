@@ -745,6 +745,7 @@ def _delete(*keys):
         (_set("full", "tracks", "robustness", "episodes", "held_out"), "full.tracks.robustness.episodes must be an integer"),
         (_delete("full", "tracks", "generalisation", "training", "worst"), "full.tracks.generalisation.training.worst is"),
         (_set("full", "tracks", "robustness", "families", "yes"), "full.tracks.robustness.families must be true or false"),
+        (_set("full", "tracks", "generalisation", "distilled", "worst", -1), "full.tracks.generalisation.distilled.worst"),
         (_set("smoke", "training", 0, "overrides", [1, 2]), "smoke.training[0].overrides must map hyperparameters to values"),
         (_set("smoke", "training", "rows"), "smoke.training must be a list of rows"),
     ],

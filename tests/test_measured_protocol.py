@@ -125,3 +125,10 @@ def test_every_family_row_of_the_full_protocol_is_scored_under_the_disturbance_t
             assert {job.agent for job in disturbed if job.agent} == observed
             assert any(job.guided for job in FULL.training if job.name in observed)  # the distilled rows among them
     assert not any(job.env_id.endswith("Random-v0") for job in QUICK.evaluations if job.track == "robustness")
+
+
+def test_every_distilled_family_unit_has_its_worst_episodes_replayed_beside_the_optimum():
+    distilled = [job for job in FULL.training if job.guided and job.env_id.endswith("Random-v0") and not job.tag]
+    worst = {job.agent: job for job in FULL.evaluations if job.worst}
+    assert distilled and all(job.name in worst and worst[job.name].worst == 3 for job in distilled)
+    assert all(worst[job.name].env_id == job.env_id and not worst[job.name].env_kwargs for job in distilled)

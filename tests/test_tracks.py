@@ -411,3 +411,34 @@ def _difference(first, second, where=""):
             if a != b:
                 return _difference(a, b, f"{where}[{index}]")
     return where, first, second
+
+
+def test_the_report_gives_each_family_row_its_score_per_eigenvalue_regime():
+    """Issue 28: where a policy loses, per regime of k. Joints chosen by hand: with m = b = 1 the reduced mass is
+    mu = 1/2, so d = 1 gives zeta = d / (2 mu) = 1 against omega = sqrt(k / mu): real eigenvalues for k < 1/2,
+    coincident at k = 1/2, complex above."""
+    from experiments.sections import SECTIONS
+    from experiments.tracks import _regimes
+
+    def episode(k, score):
+        parameters = {"m": 1.0, "b": 1.0, "k": k, "d": 1.0, "u_max": 1.0}
+        return {**_episode(0, score), "parameters": parameters}
+
+    rows = [
+        {
+            "label": "PPO + DAgger",
+            "kind": "guided",
+            "episodes": [episode(0.25, 0.9), episode(0.25, 0.7), episode(0.5, 0.0), episode(2.0, 0.95)],
+        }
+    ]
+    section = SECTIONS["rest-to-rest"]
+    assert [section.family_group(e) for e in rows[0]["episodes"]] == [
+        "real eigenvalues",
+        "real eigenvalues",
+        "coincident eigenvalues",
+        "complex eigenvalues",
+    ]
+    lines = _regimes(rows, section)
+    assert lines[2] == "| policy | real eigenvalues | coincident eigenvalues | complex eigenvalues |"
+    assert lines[4] == "| PPO + DAgger | 0.800, 100% arrive (2) | 0.000, 0% arrive (1) | 0.950, 100% arrive (1) |"
+    assert _regimes([{**rows[0], "episodes": [_episode(0, 0.5)]}], section) == []  # episodes without parameters
