@@ -107,7 +107,11 @@ def test_the_network_plays_the_episode_and_both_sides_are_timed_at_each_of_its_d
     assert episode["return"] == pytest.approx(reference["episode_return"], rel=1e-12, abs=1e-12)
     assert episode["time"] == pytest.approx(reference["time"], rel=1e-12)
     # the feedback was asked once per decision, at the states the network's episode went through
-    assert len(asked["network_calls"]) == steps
+    # and the network once at each decision beside it, then once more on the same observations, alone
+    calls = asked["network_calls"]
+    assert len(calls) == 2 * steps
+    np.testing.assert_array_equal(np.array(calls[:steps]), np.array(calls[steps:]))
+    assert len(result["network_alone"]["wall"]) == 3
     np.testing.assert_allclose(np.array(asked["feedback_states"]), np.array(reference["states"][:-1]), rtol=0, atol=0)
     assert result["feedback"]["expert"] == ENVS[env_id]
     assert result["decision_period"] == 4  # the presets' ActionRepeat 4 (their YAML blocks)
@@ -118,7 +122,7 @@ def test_the_timings_are_all_there_and_the_ratios_are_of_the_reported_numbers(sh
     status, out, err = _cli(["bench", "decisions", "--model", folder, "--episodes", "1", "--json"])
     assert status == 0, err
     result = json.loads(out)
-    for side in ("network", "feedback"):
+    for side in ("network", "feedback", "network_alone"):
         for clock in ("wall", "cpu"):
             numbers = result[side][clock]
             assert set(numbers) == {"median_s", "mean_s", "p95_s"}
@@ -128,8 +132,11 @@ def test_the_timings_are_all_there_and_the_ratios_are_of_the_reported_numbers(sh
         for kind in ("median", "mean"):
             expected = result["network"][clock][f"{kind}_s"] / result["feedback"][clock][f"{kind}_s"]
             assert result["ratio"][clock][kind] == pytest.approx(expected, rel=1e-12)
+            alone = result["network_alone"][clock][f"{kind}_s"] / result["feedback"][clock][f"{kind}_s"]
+            assert result["ratio_alone"][clock][kind] == pytest.approx(alone, rel=1e-12)
     assert result["goal_ratio"] == 0.01
     assert result["meets_goal"] == (result["ratio"]["wall"]["median"] <= 0.01)
+    assert result["meets_goal_alone"] == (result["ratio_alone"]["wall"]["median"] <= 0.01)
     assert result["feedback"]["failures"] == sum(e["feedback_failures"] for e in result["per_episode"])
     assert result["feedback"]["setup_s"]["wall"] > 0
     assert result["command"] == f"ejgym bench decisions --model {folder} --episodes 1 --json"

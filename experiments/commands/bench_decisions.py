@@ -10,6 +10,11 @@ first and second at successive decisions, so that the machine's noise (a campaig
 both alike, each with ``time.perf_counter`` (wall) and ``time.process_time`` (this process's CPU time). The
 feedback's per-episode set-up (the expert's ``start``: binding its LP or indirect method to the episode's joint and
 target) is reported apart, not in the per-decision times.
+
+Alternating, the feedback's solve between two calls of the network evicts the network's arrays from the caches,
+which a controller that runs the network alone keeps warm: after each episode the network is timed again on that
+episode's observations, one call after another (``network_alone``, checked to give the same actions), and both
+ratios are reported, each beside the same feedback times.
 """
 
 from __future__ import annotations
@@ -45,6 +50,8 @@ GOAL_RATIO = 0.01
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
 """``wall``: elapsed time; ``cpu``: this process's CPU time (leaves out what the scheduler gives to others)."""
 SIDES = ("network", "feedback")
+ALONE = "network_alone"
+"""The network timed again on each episode's observations in turn, with no feedback solve between two calls."""
 
 
 def shipped_agent(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | None) -> tuple[ShippedPolicy, Any, Expert]:
@@ -94,6 +101,7 @@ def _episode(
     _, setup_wall, setup_cpu = _timed(expert.start)
     failures_before = expert.failures
     decisions, total = 0, 0.0
+    played: list[tuple[Any, np.ndarray]] = []
     while True:
         state_before = np.array(env.unwrapped.state, dtype=np.float64, copy=True)
         calls = {
@@ -111,11 +119,18 @@ def _episode(
         if not np.array_equal(np.asarray(env.unwrapped.state, dtype=np.float64), state_before):
             raise RuntimeError(f"the {expert.name} moved the env's state when asked for its action")  # a bug of ours
         action = np.asarray(action).reshape(env.action_space.shape).astype(env.action_space.dtype)
+        played.append((observation, action))
         observation, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         decisions += 1
         if terminated or truncated:
             break
+    for seen, acted in played:  # the network alone, as a controller runs it: no solve between two calls
+        value, wall, cpu = _timed(lambda obs=seen: policy.predict(obs, deterministic=True)[0])
+        if not np.array_equal(np.asarray(value).reshape(env.action_space.shape).astype(env.action_space.dtype), acted):
+            raise RuntimeError("the shipped network gave another action for the same observation")  # a bug of ours
+        times[ALONE]["wall"].append(wall)
+        times[ALONE]["cpu"].append(cpu)
     return {
         "seed": seed,
         "decisions": decisions,
@@ -144,20 +159,24 @@ def measure(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | None, 
     if not isinstance(seed, int) or not 0 <= seed <= SEED_MAX - MAX_EPISODES:
         raise ValueError(f"--seed must be an integer in [0, {SEED_MAX - MAX_EPISODES}], got {seed!r}")
     policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
-    times: dict[str, dict[str, list[float]]] = {side: {clock: [] for clock in CLOCKS} for side in SIDES}
+    times: dict[str, dict[str, list[float]]] = {side: {clock: [] for clock in CLOCKS} for side in (*SIDES, ALONE)}
     try:
         played = [_episode(policy, env, expert, seed + index, times) for index in range(episodes)]
     finally:
         env.close()
-    sides = {side: {clock: _statistics(times[side][clock]) for clock in CLOCKS} for side in SIDES}
-    ratios = {
-        clock: {
-            kind: _ratio(sides["network"][clock][f"{kind}_s"], sides["feedback"][clock][f"{kind}_s"])
-            for kind in ("median", "mean")
+    sides = {side: {clock: _statistics(times[side][clock]) for clock in CLOCKS} for side in (*SIDES, ALONE)}
+
+    def ratios_of(network: str) -> dict[str, dict[str, float | None]]:
+        return {
+            clock: {
+                kind: _ratio(sides[network][clock][f"{kind}_s"], sides["feedback"][clock][f"{kind}_s"])
+                for kind in ("median", "mean")
+            }
+            for clock in CLOCKS
         }
-        for clock in CLOCKS
-    }
-    median = ratios["wall"]["median"]
+
+    ratios, alone = ratios_of("network"), ratios_of(ALONE)
+    median, median_alone = ratios["wall"]["median"], alone["wall"]["median"]
     return {
         "model": str(folder),
         "algorithm": policy.algorithm,
@@ -169,6 +188,7 @@ def measure(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | None, 
         "episodes": episodes,
         "decisions": sum(episode["decisions"] for episode in played),
         "network": sides["network"],
+        ALONE: sides[ALONE],
         "feedback": {
             "expert": expert.name,
             **sides["feedback"],
@@ -177,8 +197,10 @@ def measure(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | None, 
             "setup_s": {clock: sum(e["feedback_setup_s"][clock] for e in played) for clock in CLOCKS},
         },
         "ratio": ratios,
+        "ratio_alone": alone,
         "goal_ratio": GOAL_RATIO,
         "meets_goal": median is not None and median <= GOAL_RATIO,
+        "meets_goal_alone": median_alone is not None and median_alone <= GOAL_RATIO,
         "per_episode": played,
     }
 
@@ -192,11 +214,14 @@ def _text(result: dict[str, Any]) -> str:
     net, feedback, ratio = result["network"]["wall"], result["feedback"]["wall"], result["ratio"]
     cpu = ratio["cpu"]["median"]
     cpu_text = "n/a" if cpu is None else f"{cpu:.3g}"
+    alone = result[ALONE]["wall"]
     return (
         f"{result['algorithm']} ({Path(result['model']).name}) on {result['env_id']}: {result['episodes']} episodes, "
         f"{result['decisions']} decisions; per decision median network {micro(net['median_s'])}, "
         f"{result['feedback']['expert']} {micro(feedback['median_s'])}; ratio {ratio['wall']['median']:.3g} wall, "
-        f"{cpu_text} cpu (goal <= {GOAL_RATIO:g}: {'met' if result['meets_goal'] else 'not met'}); {result['machine']['date']}"
+        f"{cpu_text} cpu (goal <= {GOAL_RATIO:g}: {'met' if result['meets_goal'] else 'not met'}); the network alone "
+        f"{micro(alone['median_s'])}, ratio {result['ratio_alone']['wall']['median']:.3g} wall "
+        f"({'met' if result['meets_goal_alone'] else 'not met'}); {result['machine']['date']}"
     )
 
 
