@@ -182,9 +182,9 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
 
 
 def _regimes(rows: list[dict[str, Any]], section: Any) -> list[str]:
-    """Each row's median score and arrivals per group of the family's parameter (rest-to-rest: the eigenvalue regime)."""
+    """Each row's median score and arrivals per group of the family's parameter (the section's regimes)."""
     axis_of = getattr(section, "family_axis", None)
-    if not axis_of or len(axis_of[1]) < 2:  # one group (the VSA's final time): nothing to split
+    if not axis_of or len(axis_of[1]) < 2:  # a single group: nothing to split
         return []
     if not all(section.family_value(e) is not None for row in rows for e in row["episodes"]):
         return []
