@@ -138,7 +138,8 @@ class BenchmarkRun:
         ready = [(job, model) for job in pending for model in [self._evaluated_model(job)] if model is not False]
         groups: dict[str, list[tuple[EvaluationJob, Path | None]]] = {}
         for job, model in ready:
-            groups.setdefault(f"{job.env_id}{list(job.env_kwargs) or ''}", []).append((job, model))
+            under = ", ".join(f"{key}={value}" for key, value in job.env_kwargs)
+            groups.setdefault(f"{job.env_id} under {under}" if under else job.env_id, []).append((job, model))
         if self.jobs <= 1 or len(groups) <= 1:
             for job, model in ready:
                 if job.worst:
