@@ -42,7 +42,9 @@ class AlgorithmSpec:
     search_space: str | None = None
     """``"module:function"`` sampling its hyperparameters from an Optuna trial (``ejgym tune``); ``None``: not tuned."""
     on_tracks: bool = True
-    """Whether the full protocol's hidden-parameter and disturbance tracks also train it (every benchmarked algorithm trains on the families)."""
+    """Whether the full protocol's hidden-parameter and disturbance tracks also train it.
+
+    Every benchmarked algorithm trains on the families, whatever this flag says."""
     in_quick: bool = True
     """Whether the quick benchmark trains it too (its 10 minutes hold two algorithms on the quick presets)."""
     output_layer_search: bool = False
