@@ -132,10 +132,14 @@ class StepInterval(BaseCallback):
         self.next_step = (start // every + 1) * every if every else None
 
     def _on_step(self) -> bool:
+        self._tick()
+        return True
+
+    def _tick(self) -> None:
+        """:meth:`_on_interval` if the step count has reached the next multiple of ``every``."""
         if self.next_step is not None and self.num_timesteps >= self.next_step:
             self.next_step += self.every
             self._on_interval()
-        return True
 
     def _on_interval(self) -> None:
         raise NotImplementedError
@@ -167,10 +171,10 @@ class CheckpointCallback(StepInterval):
         self.save = save
 
     def _on_step(self) -> bool:
-        return True
+        return True  # not inside a rollout: at its start
 
     def _on_rollout_start(self) -> None:
-        super()._on_step()
+        self._tick()
 
     def _on_interval(self) -> None:
         self.save(self.model)

@@ -313,20 +313,22 @@ def _family_robustness(
     against its nominal optimum and its clairvoyant bound. The family's agents are the generalisation track's
     (pure RL and distilled, trained undisturbed; the hidden-parameter rows are not scored here).
     """
-    disturbed = tuple(sorted(problem.disturbance.items()))
-    count = spec["episodes"]
     for family in problem.families:
-        for policy in problem.track_policies["robustness"]:
-            evaluations.append(
-                EvaluationJob(f"{family}__{policy}__disturbed", "robustness", family, disturbed, count, HELD_OUT_SEED, policy)
-            )
-        for job in training:
-            if job.env_id == family and not job.tag and not job.env_kwargs:
-                evaluations.append(
-                    EvaluationJob(
-                        f"{job.name}__disturbed", "robustness", family, disturbed, count, HELD_OUT_SEED, agent=job.name
-                    )
-                )
+        agents = [job.name for job in training if job.env_id == family and not job.tag and not job.env_kwargs]
+        evaluations += _disturbed(problem, family, spec["episodes"], agents)
+
+
+def _disturbed(problem: Any, env_id: str, count: int, agents: list[str]) -> list[EvaluationJob]:
+    """``env_id``'s held-out episodes under the problem's default disturbance: its robustness references, then ``agents``."""
+    disturbed = tuple(sorted(problem.disturbance.items()))
+    jobs = [
+        EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy)
+        for policy in problem.track_policies["robustness"]
+    ]
+    return jobs + [
+        EvaluationJob(f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent)
+        for agent in agents
+    ]
 
 
 def _generalisation(
@@ -433,19 +435,12 @@ def _robustness(
     agents = spec.get("agents", {"algorithms": [], "seeds": []})
     train = spec.get("training")
     for env_id in problem.quick_presets:
-        for policy in problem.track_policies["robustness"]:
-            evaluations.append(
-                EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, policy)
-            )
         if agents == ROWS:
             names = [job.name for job in rows if job.env_id == env_id and not job.env_kwargs and not job.tag]
         else:
             chosen = [(algo, seed) for algo in algorithms(agents["algorithms"]) for seed in agents["seeds"]]
             names = [budgeted(env_id, algo, seed, budget).name for algo, seed in chosen]
-        for agent in names:
-            evaluations.append(
-                EvaluationJob(f"{agent}__disturbed", "robustness", env_id, disturbed, count, HELD_OUT_SEED, agent=agent)
-            )
+        evaluations += _disturbed(problem, env_id, count, names)
         if train is None:
             continue
         validation = train["validation_episodes"]

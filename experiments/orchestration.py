@@ -37,11 +37,10 @@ from experiments.units import (
     curve_result,
     errata_result,
     evaluation_identity,
-    evaluation_result,
     reference_identity,
     reference_result,
+    track_evaluation,
     training_result,
-    worst_episodes_result,
 )
 
 
@@ -142,10 +141,7 @@ class BenchmarkRun:
             groups.setdefault(f"{job.env_id} under {under}" if under else job.env_id, []).append((job, model))
         if self.jobs <= 1 or len(groups) <= 1:
             for job, model in ready:
-                if job.worst:
-                    result = worst_episodes_result(job, model, load_agent(self.folder / "agents" / f"{job.agent}.json"))
-                else:
-                    result = evaluation_result(job, model)
+                result = track_evaluation(job, model, self._agent_file(job))
                 self._finished(self.evaluation_path(job), result, job.name)
             return
         names = {str(self.evaluation_path(job)): job.name for job, _ in ready}
@@ -153,7 +149,7 @@ class BenchmarkRun:
         optima = cached_optima()  # one solve per preset per benchmark, as for the trainings
         tasks = []
         for key, items in order:
-            work = [(job, _text(model), str(self.evaluation_path(job))) for job, model in items]
+            work = [(job, _text(model), str(self.evaluation_path(job)), str(self._agent_file(job))) for job, model in items]
             tasks.append(Task(key, _worker_evaluations, (work, optima)))
 
         def written(key: str, paths: list[str]) -> None:
@@ -180,11 +176,15 @@ class BenchmarkRun:
             self.log(f"skipped: {job.name} (no trained model {job.agent} in {self.folder / 'shipped'} or {runs_dir})")
             return False
         if job.worst:
-            agent_file = self.folder / "agents" / f"{job.agent}.json"
+            agent_file = self._agent_file(job)
             if not self._complete(agent_file, load_agent):
                 self.log(f"skipped: {job.name} (no result file {agent_file})")
                 return False
         return model
+
+    def _agent_file(self, job: EvaluationJob) -> Path:
+        """The result file of the agent an evaluation scores (the worst episodes' replays read its scores)."""
+        return self.folder / "agents" / f"{job.agent}.json"
 
     def agent_model(self, agent: str) -> Path | None:
         """The selected model of the protocol's unit ``agent``: shipped (data) if it is, else the run's ``best_model.zip``."""

@@ -426,24 +426,32 @@ def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str
     }
 
 
-def _worker_evaluations(items: list[tuple[EvaluationJob, str | None, str]], optima: dict[Any, Any]) -> list[str]:
-    """A worker's evaluations of one env (``(job, model, result file)`` in turn); returns the files it wrote.
+def track_evaluation(job: EvaluationJob, model: Path | None, agent_file: Path) -> dict[str, Any]:
+    """The result of one track evaluation, in this process or a worker's.
+
+    The worst episodes' replays (``job.worst``; the agent's result file ``agent_file`` names them) or the scores of
+    a reference policy or of an agent's selected ``model``.
+    """
+    if job.worst:
+        from experiments.result_files import load_agent
+
+        return worst_episodes_result(job, Path(str(model)), load_agent(agent_file))
+    return evaluation_result(job, model)
+
+
+def _worker_evaluations(items: list[tuple[EvaluationJob, str | None, str, str]], optima: dict[Any, Any]) -> list[str]:
+    """A worker's evaluations of one env (``(job, model, result file, agent file)`` in turn); returns the files it wrote.
 
     One env's evaluations share a process, so that what they have in common (each episode's optimum, a disturbed
     episode's clairvoyant bound) is solved once. Each file is written as soon as its evaluation is done: after
     Ctrl-C the finished ones stay and are not redone.
     """
-    from experiments.result_files import load_agent, write_json
+    from experiments.result_files import write_json
 
     _worker_start(optima)
     written = []
-    for job, model, path in items:
-        if job.worst:
-            agent = load_agent(Path(path).parents[1] / "agents" / f"{job.agent}.json")
-            result = worst_episodes_result(job, Path(str(model)), agent)
-        else:
-            result = evaluation_result(job, Path(model) if model is not None else None)
-        write_json(Path(path), result)
+    for job, model, path, agent_file in items:
+        write_json(Path(path), track_evaluation(job, None if model is None else Path(model), Path(agent_file)))
         written.append(path)
     return written
 
