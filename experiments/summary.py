@@ -33,7 +33,8 @@ def results_summary(results: dict[str, Any]) -> dict[str, Any]:
     n), ``budget_decisions``, ``update_ratio``, ``checkpoints_compared``, ``shipped``, ``nominal``,
     ``pure_rl``, and for guided rows ``clone`` and ``selected_is_clone``. The aggregates are
     :func:`experiments.aggregates.problem_aggregates`; ``tracks`` is :func:`experiments.tracks.track_summary`
-    (per track, env id and row; robustness rows carry ``clairvoyant``). Records of the old protocol are
+    (per track, env id and row; robustness rows carry ``clairvoyant``, the rows of agents trained for a track their
+    units' ``selected``, ``final``, budget and ``shipped`` as above). Records of the old protocol are
     listed under ``not_scored``, never scored.
     """
     rows = measured_rows(results)

@@ -16,7 +16,7 @@ import numpy as np
 
 from agents.algorithms import ALGORITHMS
 from agents.metrics import summarize
-from experiments.measured import policy_statistics, unit_name
+from experiments.measured import is_measured, measured_row, policy_statistics, unit_name
 from experiments.report_tools import agent_label, algorithm_title, is_guided, pyplot, save_figure, seeds_text
 from experiments.sections import SECTIONS, ReportSection
 
@@ -53,7 +53,7 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
         if (track == "robustness") != (tag == "disturbed"):
             continue
         kind = "guided" if is_guided(agent_label(run)) else "agent"
-        _add(entries, run["env_id"], _track_label(run), kind, run["evaluation"]["episodes"], run["seed"])
+        _add(entries, run["env_id"], _track_label(run), kind, run["evaluation"]["episodes"], run["seed"], run)
     return entries
 
 
@@ -63,6 +63,29 @@ def _track_label(run: dict[str, Any]) -> str:
     return f"{algorithm_title(agent_label(run))}" + TAG_LABELS.get(tag, f", {tag}" if tag else "")
 
 
+UNIT_FIELDS = (
+    "test_episodes",
+    "test_first_seed",
+    "selected",
+    "final",
+    "budget_decisions",
+    "update_ratio",
+    "budget_source",
+    "decisions",
+    "checkpoints_compared",
+    "train_seconds",
+    "cpu_seconds",
+    "shipped",
+    "shipped_missing",
+    "pure_rl",
+    "clone",
+    "selected_is_clone",
+)
+"""What a row of agents trained for the track adds from its units' records, as a preset's agent row has them
+(:func:`experiments.measured.measured_row`); its ``per_seed`` stays the per-seed medians, the units' own entries are
+under ``units``."""
+
+
 def track_summary(results: dict[str, Any]) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
     """The tracks for the JSON summary: per track, env id and row, its statistics over seeds and episodes.
 
@@ -70,19 +93,23 @@ def track_summary(results: dict[str, Any]) -> dict[str, dict[str, dict[str, dict
     per-seed medians, with ``ci95`` over seeds, labelled with its n), ``iqm`` (pooled), ``p05`` (5th percentile
     of the pooled episodes), ``success_rate``, ``per_seed`` medians, and where every episode has one (a
     disturbed episode of a problem with a bound) ``clairvoyant``: the same statistics of ``score_clairvoyant``,
-    the score against the best any policy could have done knowing the episode's disturbance.
+    the score against the best any policy could have done knowing the episode's disturbance. A row of agents trained
+    for the track (a family's, or trained disturbed) also has the :data:`UNIT_FIELDS` of its units (the selected and
+    the final model on the test episodes, the budget, the shipped models) and their per-seed entries as ``units``.
     """
+    folder = Path(results.get("folder", "."))
     summary: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
     for track in TRACKS:
         entries = track_entries(results, track)
         if entries:
             summary[track] = {
-                env_id: {row["label"]: _track_row(row) for row in _order(rows)} for env_id, rows in sorted(entries.items())
+                env_id: {row["label"]: _track_row(row, folder) for row in _order(rows)}
+                for env_id, rows in sorted(entries.items())
             }
     return summary
 
 
-def _track_row(row: dict[str, Any]) -> dict[str, Any]:
+def _track_row(row: dict[str, Any], folder: Path) -> dict[str, Any]:
     by_run: dict[Any, list[dict[str, Any]]] = {}
     for episode in row["episodes"]:
         by_run.setdefault(episode["run"], []).append(episode)
@@ -109,18 +136,34 @@ def _track_row(row: dict[str, Any]) -> dict[str, Any]:
     }
     if all("score_clairvoyant" in e for e in row["episodes"]):
         entry["clairvoyant"] = statistics("score_clairvoyant")
+    records = sorted(row["records"], key=lambda run: run["seed"])
+    if records and all(is_measured(run) for run in records):
+        measured = measured_row(agent_label(records[0]), records, folder)
+        entry.update({key: measured[key] for key in UNIT_FIELDS if key in measured})
+        entry["units"] = measured["per_seed"]
     return entry
 
 
-def _add(entries: dict[str, list[dict[str, Any]]], env_id: str, label: str, kind: str, episodes: list[Any], run: Any) -> None:
+def _add(
+    entries: dict[str, list[dict[str, Any]]],
+    env_id: str,
+    label: str,
+    kind: str,
+    episodes: list[Any],
+    run: Any,
+    record: dict[str, Any] | None = None,
+) -> None:
+    """Pool ``episodes`` (played by ``run``) into the row ``label``; ``record``: the unit's result, for a track's own agent."""
     rows = entries.setdefault(env_id, [])
     episodes = [{**episode, "run": run} for episode in episodes]  # which agent (seed) played it, once pooled
+    records = [record] if record is not None else []
     for row in rows:
         if row["label"] == label:
             row["episodes"] += episodes
             row["runs"].add(run)
+            row["records"] += records
             return
-    rows.append({"label": label, "kind": kind, "episodes": list(episodes), "runs": {run}})
+    rows.append({"label": label, "kind": kind, "episodes": list(episodes), "runs": {run}, "records": records})
 
 
 def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

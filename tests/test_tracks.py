@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -442,3 +443,59 @@ def test_the_report_gives_each_family_row_its_score_per_eigenvalue_regime():
     assert lines[2] == "| policy | real eigenvalues | coincident eigenvalues | complex eigenvalues |"
     assert lines[4] == "| PPO + DAgger | 0.800, 100% arrive (2) | 0.000, 0% arrive (1) | 0.950, 100% arrive (1) |"
     assert _regimes([{**rows[0], "episodes": [_episode(0, 0.5)]}], section) == []  # episodes without parameters
+
+
+def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_shipped_folders(tmp_path):
+    """A family's agent row carries what a preset's agent row has (issue 26's fields), from its units' records."""
+    from experiments.tracks import track_summary
+
+    def evaluation(scores):
+        return {"episodes": [_episode(1_000_000 + i, s) for i, s in enumerate(scores)]}
+
+    def unit(seed, selected, final, clone):
+        name = f"F-v0__ppo__{seed}__dagger"
+        shipped = {}
+        for part in ("selected", "final"):
+            (tmp_path / "shipped" / name / part).mkdir(parents=True)
+            shipped[part] = f"shipped/{name}/{part}"
+        return {
+            "unit": name,
+            "env_id": "F-v0",
+            "algo": "ppo",
+            "seed": seed,
+            "job": {"tag": "", "guided": [["method", "dagger"]]},
+            "pure_rl": False,
+            "timesteps": 1024,
+            "budget": {"decisions": 1000, "source": "n_timesteps of its block in ppo.yml"},
+            "checkpoints_compared": 7,
+            "test": {"first_seed": 1_000_000},
+            "evaluation": evaluation(selected),
+            "selected": {"evaluation": evaluation(selected), "timesteps": 512},
+            "final": {"evaluation": evaluation(final), "timesteps": 1024},
+            "guided": {"clone": {"evaluation": evaluation(clone)}, "selected_is_clone": seed == 0},
+            "shipped": shipped,
+        }
+
+    results = {
+        "folder": str(tmp_path),
+        "agents": [],
+        "evaluations": [],
+        "track_agents": [
+            unit(1, [0.8, 1.0, 0.0], [0.1, 0.2, 0.3], [0.0, 0.0, 0.9]),
+            unit(0, [0.2, 0.4, 0.6], [0.9, 0.9, 0.9], [0.2, 0.4, 0.6]),
+        ],
+    }
+    row = next(iter(track_summary(results)["generalisation"]["F-v0"].values()))
+    assert row["kind"] == "guided" and row["pure_rl"] is False
+    assert row["test_episodes"] == 3 and row["test_first_seed"] == 1_000_000
+    assert row["median"] == row["selected"]["median"] == pytest.approx(0.6)  # the track's score is the selected model's
+    assert row["final"]["median"] == pytest.approx((0.2 + 0.9) / 2)  # medians 0.9 (seed 0) and 0.2 (seed 1)
+    assert row["clone"]["median"] == pytest.approx((0.4 + 0.0) / 2)
+    assert row["selected_is_clone"] == {"seeds": 1, "of": 2}
+    assert row["budget_decisions"] == 1000 and row["decisions"] == 1024 and row["checkpoints_compared"] == 7
+    assert [entry["seed"] for entry in row["units"]] == [0, 1]
+    assert [entry["final"] for entry in row["units"]] == [pytest.approx(0.9), pytest.approx(0.2)]
+    assert row["shipped_missing"] == []
+    for entry in row["shipped"]:
+        for part in ("selected", "final"):
+            assert Path(entry[part]).is_dir() and entry[part].endswith(f"F-v0__ppo__{entry['seed']}__dagger/{part}")
