@@ -348,13 +348,18 @@ def current_guided_settings(job: TrainingJob) -> dict[str, Any] | None:
     """The settings ``job``'s guided method would train with now (its defaults and the job's), JSON-ready; ``None``: pure RL.
 
     Recorded with each guided agent: a changed default of the method (a new setting, another value)
-    makes the benchmark train the unit again, as a changed YAML block does.
+    makes the benchmark train the unit again, as a changed YAML block does. A setting added since (a key of the
+    method's ``settings_introduced``) is left out while it has the value that does what the method did before it
+    existed, so that the units recorded before it are not trained again for nothing.
     """
     if not job.guided:
         return None
     settings = dict(job.guided)
     method = GUIDED[settings.pop("method")].load_class()
-    return json.loads(json.dumps({**method.settings_defaults, **settings}, default=str))
+    effective = {**method.settings_defaults, **settings}
+    introduced = method.settings_introduced
+    kept = {key: value for key, value in effective.items() if key not in introduced or value != introduced[key]}
+    return json.loads(json.dumps(kept, default=str))
 
 
 def current_hyperparameters(job: TrainingJob) -> dict[str, Any]:

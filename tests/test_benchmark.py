@@ -297,7 +297,8 @@ def test_the_full_protocol_covers_every_preset_algorithm_and_seed():
     for job in guided:  # every problem's guided settings are its method's, in range (the method checks them by name)
         context = GuidedContext(job.env_id, {}, job.seed, 64, lambda: None)  # type: ignore[arg-type,return-value]
         method = guided_method(dict(job.guided), context)
-        assert method.settings == units.current_guided_settings(job)
+        # a setting introduced since units were recorded is left out of the record at its neutral value
+        assert method.settings == {**method.settings_introduced, **units.current_guided_settings(job)}
     tracks = [job for job in protocol.training if job not in presets and not job.guided]
     assert {job.env_id for job in tracks if not job.tag} == families
     assert {job.env_id for job in tracks if job.tag == "disturbed"} == {
@@ -522,6 +523,36 @@ def test_a_guided_unit_is_trained_again_when_its_methods_defaults_change(tmp_pat
     record.pop("guided_settings")  # a guided agent from before the settings were recorded: redone too
     path.write_text(json.dumps(record))
     assert not runner._same_job(path, job)
+
+
+def test_a_setting_introduced_later_redoes_only_the_units_that_set_it_to_another_value(tmp_path, monkeypatch):
+    """``interior_weight`` did not exist when the first distilled units were recorded: at its neutral value (1, the
+    fit as it was) they are the same job; a job that sets another value is another job."""
+    from dataclasses import asdict
+
+    from agents.guided.imitation import Imitation
+
+    assert Imitation.settings_introduced == {"interior_weight": 1.0}
+    assert Imitation.settings_defaults["interior_weight"] == 1.0
+    job = bench.budgeted("ViscoElasticRestToRestA-v0", "ppo", 0, bench.Budget(), guided=(("method", "dagger"),))
+    runner = BenchmarkRun(Protocol("g", (job,), 2, presets=()), tmp_path / "results", tmp_path / "runs", log=print)
+    settings = units.current_guided_settings(job)
+    assert "interior_weight" not in settings and settings["freeze_statistics"] is True
+    path = tmp_path / "agent.json"
+    record = {
+        "job": json.loads(json.dumps(asdict(job), default=json_default)),
+        "config": {"hyperparams": units.current_hyperparameters(job)},
+        "guided_settings": settings,  # as a unit recorded before the setting existed has them
+    }
+    path.write_text(json.dumps(record))
+    assert runner._same_job(path, job)
+    weighted = bench.budgeted(
+        "ViscoElasticRestToRestA-v0", "ppo", 0, bench.Budget(), guided=(("method", "dagger"), ("interior_weight", 10.0))
+    )
+    assert units.current_guided_settings(weighted)["interior_weight"] == 10.0
+    record["job"] = json.loads(json.dumps(asdict(weighted), default=json_default))
+    path.write_text(json.dumps(record))
+    assert not runner._same_job(path, weighted)
 
 
 def test_a_run_folder_of_another_job_is_moved_aside_not_resumed(tmp_path):

@@ -390,7 +390,37 @@ BAD = [
     ("dagger", "learning_rate_final", 0.0),
     ("dagger", "learning_rate_final", 2e-3),  # above the learning rate (1e-3 by default): not a decay
     ("bc", "learning_rate_final", float("nan")),
+    ("dagger", "interior_weight", 0.0),
+    ("bc", "interior_weight", -1.0),
+    ("dagger", "interior_weight", float("nan")),
 ]
+
+
+@pytest.mark.parametrize("weight", [1.0, 5.0])
+def test_the_action_loss_weights_labels_inside_the_bounds_by_the_interior_weight(tmp_path: Any, weight: float) -> None:
+    """Worked out by hand from the policy's own actions: a bound label past which the action goes costs nothing,
+    an interior label's squared residual counts ``interior_weight`` times, and the loss is the weighted mean."""
+    import torch
+
+    from agents.guided.dataset import Dataset
+    from agents.guided.fit import _Losses
+
+    model, _ = fresh_model(tmp_path, REST, "ppo", {"method": "dagger"})
+    rng = np.random.default_rng(3)
+    observations = [rng.normal(size=model.observation_space.shape) for _ in range(4)]
+    labels = [1.0, -1.0, 0.3, -0.2]
+    dataset = Dataset(observations=observations, labels=labels, returns=[0.0] * 4)
+    losses = _Losses(model, dataset, fit_value=False, interior_weight=weight)
+    model.policy.set_training_mode(False)
+    with torch.no_grad():
+        actions = model.policy._predict(losses.obs, deterministic=True).numpy().reshape(-1).astype(np.float64)
+    residuals = actions - np.array(labels)
+    residuals[0] = min(residuals[0], 0.0)  # above the upper bound label: free
+    residuals[1] = max(residuals[1], 0.0)  # below the lower bound label: free
+    weights = np.array([1.0, 1.0, weight, weight])
+    expected = float(np.sum(weights * residuals**2) / np.sum(weights))
+    assert losses.full()[0] == pytest.approx(expected, rel=1e-5)
+    assert expected > 0.0
 
 
 def test_the_fit_decays_its_learning_rate_by_a_cosine_to_the_final_one() -> None:

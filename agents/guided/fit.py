@@ -50,14 +50,19 @@ def deterministic_actions(model: Any, observations: npt.ArrayLike) -> FloatArray
 class _Losses:
     """The dataset as tensors, and the action and value losses of the model's policy on (part of) it."""
 
-    def __init__(self, model: Any, dataset: Dataset, fit_value: bool) -> None:
-        """Normalise the observations as the model does; labels scaled to a squashed policy's output."""
+    def __init__(self, model: Any, dataset: Dataset, fit_value: bool, interior_weight: float = 1.0) -> None:
+        """Normalise the observations as the model does; labels scaled to a squashed policy's output.
+
+        ``interior_weight``: the weight of a label strictly inside the action bounds against 1 for a bound label.
+        """
         policy = self.policy = model.policy
         self.obs = _observation_tensor(model, np.asarray(dataset.observations))
         target = torch.as_tensor(np.asarray(dataset.labels, dtype=np.float32), device=policy.device).reshape(-1, 1)
         if getattr(policy, "squash_output", False):
             target = torch.as_tensor(policy.scale_action(target.cpu().numpy()), device=policy.device)
         self.target, self.upper, self.lower = target, target >= 1.0, target <= -1.0
+        interior = ~(self.upper | self.lower)
+        self.weights = None if interior_weight == 1.0 else torch.where(interior, float(interior_weight), 1.0).float()
         self.fit_value = fit_value
         self.returns = torch.as_tensor(np.asarray(dataset.returns, dtype=np.float32), device=policy.device).reshape(-1, 1)
 
@@ -67,7 +72,11 @@ class _Losses:
         # the env clips the action to [-1, 1]: going past a bound label in its own direction costs nothing
         residual = torch.where(self.upper[index], torch.clamp(residual, max=0.0), residual)
         residual = torch.where(self.lower[index], torch.clamp(residual, min=0.0), residual)
-        action_loss = torch.mean(residual**2)
+        if self.weights is None:
+            action_loss = torch.mean(residual**2)
+        else:
+            weights = self.weights[index]
+            action_loss = torch.sum(weights * residual**2) / torch.sum(weights)
         if not self.fit_value:
             return action_loss, None
         return action_loss, torch.mean((self.policy.predict_values(self.obs[index]) - self.returns[index]) ** 2)
@@ -112,7 +121,8 @@ def fit(
     policy = model.policy
     normalizer = model.get_vec_normalize_env()
     rewards_scaled = normalizer is not None and normalizer.norm_reward  # the returns would need its scale
-    losses = _Losses(model, dataset, isinstance(policy, ActorCriticPolicy) and bool(settings["value"]) and not rewards_scaled)
+    fit_value = isinstance(policy, ActorCriticPolicy) and bool(settings["value"]) and not rewards_scaled
+    losses = _Losses(model, dataset, fit_value, float(settings.get("interior_weight", 1.0)))
     optimizer = torch.optim.Adam(policy.parameters(), lr=float(settings["learning_rate"]))
     rate = _learning_rate(settings)
     before, value_before = losses.full()

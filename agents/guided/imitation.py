@@ -67,6 +67,7 @@ class Imitation(GuidedMethod):
         "batch_size": 64,
         "learning_rate": 1e-3,
         "learning_rate_final": None,
+        "interior_weight": 1.0,
         "max_queries": 20_000,
         "value": True,
         "log_std": None,
@@ -74,6 +75,8 @@ class Imitation(GuidedMethod):
         "budget_share": 0.25,
         "freeze_statistics": True,
     }
+    settings_introduced: ClassVar[dict[str, Any]] = {"interior_weight": 1.0}
+    """``interior_weight`` (issue 28, 2026-12-24): 1, every label weighs alike, is the fit before it existed."""
 
     def __init__(self, context: Any, settings: Any) -> None:
         """Check every setting by name and range."""
@@ -90,6 +93,7 @@ class Imitation(GuidedMethod):
         check_float("learning_rate", s["learning_rate"], 0.0, 1.0, low_open=True)
         if s["learning_rate_final"] is not None:
             check_float("learning_rate_final", s["learning_rate_final"], 0.0, float(s["learning_rate"]), low_open=True)
+        check_float("interior_weight", s["interior_weight"], 0.0, 1e6, low_open=True)
         check_int("max_queries", s["max_queries"], 1, 10_000_000)
         check_bool("value", s["value"])
         check_bool("replay", s["replay"])

@@ -39,6 +39,9 @@ class GuidedMethod:
 
     settings_defaults: ClassVar[dict[str, Any]] = {}
     """The method's settings and their defaults; any other key is refused."""
+    settings_introduced: ClassVar[dict[str, Any]] = {}
+    """Settings added after units were recorded without them, each with the value that does what the method did
+    before it (the benchmark leaves such a setting out of a unit's recorded settings while it has that value)."""
     pretrains: ClassVar[bool] = False
     """Whether :meth:`pretrain` changes the policy (then its score is evaluated before RL starts)."""
     wraps_env: ClassVar[bool] = False
