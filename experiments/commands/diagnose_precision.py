@@ -1,0 +1,235 @@
+"""``ejgym diagnose precision``: how precise a policy must be to score like the optimal feedback, and how precise it is.
+
+A distilled policy imitates the problem's optimal feedback (the expert of :mod:`agents.guided.experts`). Two
+measurements on the same episodes tell whether its fit is precise enough (issue 28: where the policy loses):
+
+- **The expert with errors.** The optimal feedback itself plays each episode, with an independent Gaussian error
+  of standard deviation ``sigma`` (a share of the action range's half-width) added to each decision's force and
+  the sum clipped to the action bounds. It re-solves from every state it reaches, so the score it keeps at a given
+  ``sigma`` is what a policy whose actions are that far off the optimum's, at random, can reach.
+- **The network's errors.** The shipped network plays the same episodes; at every decision the expert is asked
+  for its action at the same state (it only reads the env's state), and the distance between the two, in the same
+  unit, is summarised over all decisions, those where the expert's action is at a bound and those where it is
+  inside (the switches and the final approach, where a bang-bang optimum needs an exact force).
+
+The episodes default to the validation seeds (:data:`agents.episode_sets.VALIDATION_SEED` onwards): a diagnosis
+that shapes a method must not look at the test episodes. Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from agents.episode_sets import VALIDATION_SEED
+from agents.guided.experts import Expert
+from agents.rollout import run_episodes
+from agents.scoring import score_episodes
+from agents.shipping import POLICY_JSON, POLICY_NPZ
+from experiments.commands.arguments import SEED_MAX, integer, path
+from experiments.commands.bench_decisions import shipped_agent
+from experiments.commands.train import parse_kwargs
+
+PARENT = "diagnose"
+"""Below ``ejgym diagnose`` (:mod:`experiments.cli` finds it here)."""
+
+MAX_EPISODES = 1_000
+DEFAULT_EPISODES = 20
+DEFAULT_SIGMAS = (0.0, 0.01, 0.03, 0.1)
+MAX_SIGMA = 2.0
+"""Largest error asked for: twice the half-width spans the whole action range."""
+
+
+class ExpertWithErrors:
+    """The expert as a policy (SB3's ``predict``), its action moved by a Gaussian error and clipped to the bounds."""
+
+    def __init__(self, expert: Expert, space: spaces.Box, sigma: float, seed: int) -> None:
+        """``sigma``: the error's standard deviation as a share of the action range's half-width."""
+        self.expert, self.sigma = expert, sigma
+        self.low = np.asarray(space.low, dtype=np.float64).reshape(-1)
+        self.high = np.asarray(space.high, dtype=np.float64).reshape(-1)
+        self.rng = np.random.default_rng(seed)
+        self.shape, self.dtype = space.shape, space.dtype
+        self.unlabelled = 0
+        """Decisions the expert had no action for (played at the range's centre)."""
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        """The expert's action at the env's state (a new episode starts the expert), plus the error."""
+        if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
+            self.expert.start()
+        label = self.expert.label()
+        centre = 0.5 * (self.low + self.high)
+        if label is None:
+            self.unlabelled += 1
+        action = centre if label is None else np.full_like(centre, float(label))
+        if self.sigma > 0.0:
+            action = action + self.sigma * 0.5 * (self.high - self.low) * self.rng.standard_normal(action.shape)
+        return np.clip(action, self.low, self.high).astype(self.dtype).reshape(self.shape), state
+
+
+def _scores(records: list[Any]) -> dict[str, Any]:
+    scored = score_episodes(records)
+    values = np.array([float(episode["score"]) for episode in scored])
+    return {
+        "median": float(np.median(values)),
+        "p05": float(np.percentile(values, 5)),
+        "minimum": float(values.min()),
+        "success_rate": float(np.mean([bool(record.success) for record in records])),
+    }
+
+
+def _network_errors(policy: Any, env: Any, expert: Expert, episodes: int, seed: int) -> tuple[list[Any], dict[str, Any]]:
+    """The network's episodes (as records) and its distance to the expert's action at every decision, summarised."""
+    space = env.action_space
+    half = 0.5 * (np.asarray(space.high, dtype=np.float64) - np.asarray(space.low, dtype=np.float64)).reshape(-1)
+    low, high = np.asarray(space.low, dtype=np.float64).reshape(-1), np.asarray(space.high, dtype=np.float64).reshape(-1)
+    errors: list[float] = []
+    inside: list[bool] = []
+
+    class Watched:
+        """The network, with the expert asked at the same state before each of its actions."""
+
+        def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+            if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
+                expert.start()
+            action, state = policy.predict(observation, deterministic=True)
+            label = expert.label()
+            if label is not None:
+                played = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), low, high)
+                errors.append(float(np.max(np.abs(played - float(label)) / half)))
+                inside.append(bool(np.all((low < float(label)) & (float(label) < high))))
+            return action, state
+
+    records = run_episodes(Watched(), env, episodes, seed=seed)
+    distance, interior = np.array(errors), np.array(inside, dtype=bool)
+
+    def summary(mask: np.ndarray) -> dict[str, Any]:
+        values = distance[mask]
+        if values.size == 0:
+            return {"decisions": 0}
+        return {
+            "decisions": int(values.size),
+            "rms": float(np.sqrt(np.mean(values**2))),
+            "median": float(np.median(values)),
+            "p90": float(np.percentile(values, 90)),
+            "share_above": {f"{s:g}": float(np.mean(values > s)) for s in (0.003, 0.01, 0.03, 0.1)},
+        }
+
+    return records, {
+        "all": summary(np.ones(distance.shape, dtype=bool)),
+        "expert_at_a_bound": summary(~interior),
+        "expert_inside": summary(interior),
+    }
+
+
+def diagnose(
+    folder: str,
+    env_id: str | None,
+    env_kwargs: dict[str, Any] | None,
+    episodes: int,
+    seed: int,
+    sigmas: tuple[float, ...],
+    noise_seed: int = 0,
+) -> dict[str, Any]:
+    """Both measurements on episodes ``seed, seed + 1, ...`` of the shipped agent's env (see the module's doc)."""
+    if not isinstance(episodes, int) or not 1 <= episodes <= MAX_EPISODES:
+        raise ValueError(f"--episodes must be an integer in [1, {MAX_EPISODES}], got {episodes!r}")
+    if not isinstance(seed, int) or not 0 <= seed <= SEED_MAX - MAX_EPISODES:
+        raise ValueError(f"--seed must be an integer in [0, {SEED_MAX - MAX_EPISODES}], got {seed!r}")
+    if not sigmas or any(not (0.0 <= s <= MAX_SIGMA) for s in sigmas):  # also refuses NaN
+        raise ValueError(f"--sigma must be one or more numbers in [0, {MAX_SIGMA:g}], got {list(sigmas)!r}")
+    policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
+    try:
+        if not isinstance(env.action_space, spaces.Box):
+            raise ValueError(
+                f"--model: {folder} acts on a {type(env.action_space).__name__} action space; an error of a force "
+                "is measured on a continuous (Box) action space only"
+            )
+        rows = []
+        for index, sigma in enumerate(sigmas):
+            player = ExpertWithErrors(expert, env.action_space, float(sigma), noise_seed + index)
+            rows.append({"sigma": float(sigma), **_scores(run_episodes(player, env, episodes, seed=seed)),
+                         "unlabelled": player.unlabelled})  # fmt: skip
+        records, errors = _network_errors(policy, env, expert, episodes, seed)
+        network = _scores(records)
+    finally:
+        env.close()
+    return {
+        "model": str(folder),
+        "algorithm": policy.algorithm,
+        "env_id": env.spec.id if env.spec is not None else (env_id or policy.env_id),
+        "expert": expert.name,
+        "decision_period": expert.period,
+        "seed": seed,
+        "episodes": episodes,
+        "validation_episodes": VALIDATION_SEED <= seed,
+        "error_unit": "share of the action range's half-width",
+        "expert_with_errors": rows,
+        "network": network,
+        "network_errors": errors,
+    }
+
+
+def _sigmas(text: str) -> tuple[float, ...]:
+    """A comma-separated list of errors in [0, MAX_SIGMA]."""
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {MAX_SIGMA:g}], got {text!r}") from None
+    if not values or any(not (0.0 <= v <= MAX_SIGMA) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {MAX_SIGMA:g}], got {text!r}")
+    return values
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the diagnosis as one JSON object."""
+    env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
+    result = diagnose(args.model, args.env, env_kwargs, args.episodes, args.seed, args.sigma, args.noise_seed)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``precision`` under ``ejgym diagnose``."""
+    parser = subparsers.add_parser(
+        "precision",
+        help="the score the optimal feedback keeps with errors on its actions, beside a network's own errors",
+        description=(
+            "On the same episodes (by default validation episodes): the optimal feedback with a Gaussian error of "
+            "each --sigma (a share of the action range's half-width) on every decision, and a shipped network with "
+            "its distance to the feedback's action at every state it visits (all decisions; where the feedback is "
+            "at a bound; where it is inside). Tells how precise a distilled policy must be, and how precise it is."
+        ),
+    )
+    parser.add_argument(
+        "--model", type=path, required=True, help=f"a shipped agent's folder ({POLICY_JSON} and {POLICY_NPZ}: data, no pickle)"
+    )
+    parser.add_argument("--env", help="env id (default: the one the agent was trained on)")
+    parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default: the agent's training ones)")
+    parser.add_argument(
+        "--episodes",
+        type=integer(1, MAX_EPISODES),
+        default=DEFAULT_EPISODES,
+        help=f"episodes, 1 to {MAX_EPISODES} (default {DEFAULT_EPISODES})",
+    )
+    parser.add_argument(
+        "--seed",
+        type=integer(0, SEED_MAX - MAX_EPISODES),
+        default=VALIDATION_SEED,
+        help=f"seed of the first episode's reset (default {VALIDATION_SEED}, the validation episodes' first)",
+    )
+    parser.add_argument(
+        "--sigma",
+        type=_sigmas,
+        default=DEFAULT_SIGMAS,
+        help=f"errors of the feedback, comma-separated, each in [0, {MAX_SIGMA:g}] "
+        f"(default {','.join(f'{s:g}' for s in DEFAULT_SIGMAS)})",
+    )
+    parser.add_argument(
+        "--noise-seed", type=integer(0, SEED_MAX - 100), default=0, help="seed of the errors' generator (default 0)"
+    )
+    parser.set_defaults(handler=run)
