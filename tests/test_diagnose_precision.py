@@ -165,3 +165,10 @@ def test_bad_input_is_one_line_naming_the_flag(extra, flag, vsa_folder, tmp_path
     assert status == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert err.startswith("ejgym: error:") and flag in err, err
+
+
+def test_episodes_off_the_validation_seeds_are_said_to_be(vsa_folder):
+    status, out, err = _cli(["diagnose", "precision", "--model", vsa_folder, "--episodes", "1", "--sigma", "0",
+                             "--seed", "1000000"])  # fmt: skip
+    assert status == 0, err
+    assert json.loads(out)["validation_episodes"] is False  # the test episodes' first seed

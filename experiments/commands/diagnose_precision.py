@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from agents.episode_sets import VALIDATION_SEED
+from agents.episode_sets import VALIDATION_SEED, VALIDATION_SPAN
 from agents.guided.experts import Expert
 from agents.rollout import run_episodes
 from agents.scoring import score_episodes
@@ -166,7 +166,7 @@ def diagnose(
         "decision_period": expert.period,
         "seed": seed,
         "episodes": episodes,
-        "validation_episodes": VALIDATION_SEED <= seed,
+        "validation_episodes": VALIDATION_SEED <= seed and seed + episodes <= VALIDATION_SEED + VALIDATION_SPAN,
         "error_unit": "share of the action range's half-width",
         "expert_with_errors": rows,
         "network": network,
