@@ -178,6 +178,30 @@ def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return references + agents
 
 
+def _table_line(env_id: str, row: dict[str, Any], bounded: bool) -> str:
+    """One row of a track's table: its statistics over seeds when it has several, over its episodes otherwise."""
+    scores = [episode["score"] for episode in row["episodes"]]
+    s = summarize(scores, [episode["success"] for episode in row["episodes"]])
+    runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] != "reference" else ""
+    clairvoyant = [e["score_clairvoyant"] for e in row["episodes"] if "score_clairvoyant" in e]
+    bound = len(clairvoyant) == len(scores)
+    if len(row["runs"]) > 1:
+        entry = _track_row({**row, "records": []}, Path("."))
+        c = entry["ci95"]
+        median, interval, iqm = entry["median"], f"[{c['low']:.4f}, {c['high']:.4f}] ({c['label']})", entry["iqm"]
+        clairvoyant_median = entry["clairvoyant"]["median"] if bound else None
+    else:
+        median, interval, iqm = s.median, f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] (95 % CI, n = {len(scores)} episodes)", s.iqm
+        clairvoyant_median = float(np.median(clairvoyant)) if bound else None
+    line = (
+        f"| `{env_id}` | {row['label']} | {len(scores)}{runs} | {median:.4f} | {interval} | {iqm:.4f} | "
+        f"{s.minimum:.4f} | {s.success_rate:.0%} |"
+    )
+    if bounded:
+        line += f" {clairvoyant_median:.4f} | {min(clairvoyant):.4f} |" if clairvoyant_median is not None else " - | - |"
+    return line
+
+
 def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
     """The tracks' tables, box plots and parameter scatter plots (nothing when the protocol has no track)."""
     lines: list[str] = []
@@ -188,28 +212,20 @@ def track_lines(results: dict[str, Any], folder: Path) -> list[str]:
         lines += [f"## {title}", ""]
         bounded = any("score_clairvoyant" in e for rows in entries.values() for row in rows for e in row["episodes"])
         lines += [
-            "| env | policy | episodes (seeds) | score: median | IQM | 95 % CI | min | success |"
+            "| env | policy | episodes (seeds) | score: median | interval of the median | IQM | min | success |"
             + (" clairvoyant: median | min |" if bounded else ""),
             "|---|---|---|---|---|---|---|---|" + ("---|---|" if bounded else ""),
         ]
         for env_id, rows in sorted(entries.items()):
             for row in _order(rows):
-                scores = [episode["score"] for episode in row["episodes"]]
-                s = summarize(scores, [episode["success"] for episode in row["episodes"]])
-                runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] != "reference" else ""
-                line = (
-                    f"| `{env_id}` | {row['label']} | {len(scores)}{runs} | {s.median:.4f} | {s.iqm:.4f} | "
-                    f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] | {s.minimum:.4f} | {s.success_rate:.0%} |"
-                )
-                if bounded:
-                    clairvoyant = [e["score_clairvoyant"] for e in row["episodes"] if "score_clairvoyant" in e]
-                    line += (
-                        f" {np.median(clairvoyant):.4f} | {min(clairvoyant):.4f} |"
-                        if len(clairvoyant) == len(scores)
-                        else " - | - |"
-                    )
-                lines.append(line)
-        lines.append("")
+                lines.append(_table_line(env_id, row, bounded))
+        lines += [
+            "",
+            "A row of several seeds gives the median of its seeds' medians, with a percentile bootstrap over the seeds "
+            "(a 95 % CI from 5 runs on, a range of resamples below), and the IQM of its pooled episodes, as `ejgym "
+            "report --json` does; a policy or a single run, the median of its episodes with a bootstrap over them.",
+            "",
+        ]
         for env_id, rows in sorted(entries.items()):
             name = f"{track}_{env_id}.png"
             kind = _kind_of(results, env_id)

@@ -499,3 +499,23 @@ def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_s
     for entry in row["shipped"]:
         for part in ("selected", "final"):
             assert Path(entry[part]).is_dir() and entry[part].endswith(f"F-v0__ppo__{entry['seed']}__dagger/{part}")
+
+
+def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy_its_interval_over_episodes():
+    """Two seeds of medians 0.4 and 0.8: the row's median is 0.6 with an interval over n = 2 runs (not over its six
+    pooled episodes, which would ignore the spread between seeds); a policy's is over its episodes."""
+    from experiments.tracks import _table_line
+
+    def episodes(run, scores):
+        return [{**_episode(1000 + i, s), "run": run} for i, s in enumerate(scores)]
+
+    seeded = {"label": "PPO", "kind": "agent", "runs": {0, 1}, "records": [],
+              "episodes": episodes(0, [0.2, 0.4, 0.6]) + episodes(1, [0.8, 1.0, 0.0])}  # fmt: skip
+    cells = [cell.strip() for cell in _table_line("F-v0", seeded, False).split("|")[1:-1]]
+    assert cells[2] == "6 (2 seeds)" and cells[3] == "0.6000"  # not the pooled median 0.5
+    assert cells[4].endswith("(bootstrap range, n = 2 runs: not a CI)")  # two seeds: not called a 95 % CI
+    low, high = (float(v) for v in cells[4].split("]")[0].strip("[").split(","))
+    assert 0.4 <= low <= 0.6 <= high <= 0.8  # a resample of the two seeds' medians
+    policy = {"label": "lp", "kind": "reference", "runs": {None}, "records": [], "episodes": episodes(None, [0.9, 1.0, 0.95])}
+    cells = [cell.strip() for cell in _table_line("F-v0", policy, False).split("|")[1:-1]]
+    assert cells[2] == "3" and cells[3] == "0.9500" and cells[4].endswith("(95 % CI, n = 3 episodes)")
