@@ -85,6 +85,23 @@ def shipped_agent(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | 
     return policy, env, expert
 
 
+def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--model`` (a shipped agent's folder), ``--env`` and ``--env-kwargs``: what :func:`shipped_agent` reads."""
+    parser.add_argument(
+        "--model", type=path, required=True, help=f"a shipped agent's folder ({POLICY_JSON} and {POLICY_NPZ}: data, no pickle)"
+    )
+    parser.add_argument("--env", help="env id (default: the one the agent was trained on)")
+    parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default: the agent's training ones)")
+
+
+def check_episodes(episodes: Any, seed: Any) -> None:
+    """``ValueError`` naming the flag unless ``episodes`` lies in [1, MAX_EPISODES] and all their seeds from ``seed`` are."""
+    if not isinstance(episodes, int) or not 1 <= episodes <= MAX_EPISODES:
+        raise ValueError(f"--episodes must be an integer in [1, {MAX_EPISODES}], got {episodes!r}")
+    if not isinstance(seed, int) or not 0 <= seed <= SEED_MAX - MAX_EPISODES:
+        raise ValueError(f"--seed must be an integer in [0, {SEED_MAX - MAX_EPISODES}], got {seed!r}")
+
+
 def _timed(call: Callable[[], Any]) -> tuple[Any, float, float]:
     """``call()``, its wall-clock and its CPU seconds."""
     wall, cpu = time.perf_counter(), time.process_time()
@@ -154,10 +171,7 @@ def _ratio(numerator: float, denominator: float) -> float | None:
 
 def measure(folder: str, env_id: str | None, env_kwargs: dict[str, Any] | None, episodes: int, seed: int) -> dict[str, Any]:
     """Play ``episodes`` episodes of the shipped network (seeds ``seed, seed+1, ...``) and time both sides per decision."""
-    if not isinstance(episodes, int) or not 1 <= episodes <= MAX_EPISODES:
-        raise ValueError(f"--episodes must be an integer in [1, {MAX_EPISODES}], got {episodes!r}")
-    if not isinstance(seed, int) or not 0 <= seed <= SEED_MAX - MAX_EPISODES:
-        raise ValueError(f"--seed must be an integer in [0, {SEED_MAX - MAX_EPISODES}], got {seed!r}")
+    check_episodes(episodes, seed)
     policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
     times: dict[str, dict[str, list[float]]] = {side: {clock: [] for clock in CLOCKS} for side in (*SIDES, ALONE)}
     try:
@@ -250,11 +264,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             f"ratio network / feedback of the medians and of the means (issue 28's goal: <= {GOAL_RATIO:g})."
         ),
     )
-    parser.add_argument(
-        "--model", type=path, required=True, help=f"a shipped agent's folder ({POLICY_JSON} and {POLICY_NPZ}: data, no pickle)"
-    )
-    parser.add_argument("--env", help="env id (default: the one the agent was trained on)")
-    parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default: the agent's training ones)")
+    add_agent_arguments(parser)
     parser.add_argument(
         "--episodes",
         type=integer(1, MAX_EPISODES),

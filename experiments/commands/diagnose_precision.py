@@ -29,15 +29,13 @@ from agents.episode_sets import VALIDATION_SEED, VALIDATION_SPAN
 from agents.guided.experts import Expert
 from agents.rollout import run_episodes
 from agents.scoring import score_episodes
-from agents.shipping import POLICY_JSON, POLICY_NPZ
-from experiments.commands.arguments import SEED_MAX, integer, path
-from experiments.commands.bench_decisions import shipped_agent
+from experiments.commands.arguments import SEED_MAX, integer
+from experiments.commands.bench_decisions import MAX_EPISODES, add_agent_arguments, check_episodes, shipped_agent
 from experiments.commands.train import parse_kwargs
 
 PARENT = "diagnose"
 """Below ``ejgym diagnose`` (:mod:`experiments.cli` finds it here)."""
 
-MAX_EPISODES = 1_000
 DEFAULT_EPISODES = 20
 DEFAULT_SIGMAS = (0.0, 0.01, 0.03, 0.1)
 MAX_SIGMA = 2.0
@@ -136,10 +134,7 @@ def diagnose(
     noise_seed: int = 0,
 ) -> dict[str, Any]:
     """Both measurements on episodes ``seed, seed + 1, ...`` of the shipped agent's env (see the module's doc)."""
-    if not isinstance(episodes, int) or not 1 <= episodes <= MAX_EPISODES:
-        raise ValueError(f"--episodes must be an integer in [1, {MAX_EPISODES}], got {episodes!r}")
-    if not isinstance(seed, int) or not 0 <= seed <= SEED_MAX - MAX_EPISODES:
-        raise ValueError(f"--seed must be an integer in [0, {SEED_MAX - MAX_EPISODES}], got {seed!r}")
+    check_episodes(episodes, seed)
     if not sigmas or any(not (0.0 <= s <= MAX_SIGMA) for s in sigmas):  # also refuses NaN
         raise ValueError(f"--sigma must be one or more numbers in [0, {MAX_SIGMA:g}], got {list(sigmas)!r}")
     policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
@@ -205,11 +200,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "at a bound; where it is inside). Tells how precise a distilled policy must be, and how precise it is."
         ),
     )
-    parser.add_argument(
-        "--model", type=path, required=True, help=f"a shipped agent's folder ({POLICY_JSON} and {POLICY_NPZ}: data, no pickle)"
-    )
-    parser.add_argument("--env", help="env id (default: the one the agent was trained on)")
-    parser.add_argument("--env-kwargs", help="env keyword arguments key=value,... (default: the agent's training ones)")
+    add_agent_arguments(parser)
     parser.add_argument(
         "--episodes",
         type=integer(1, MAX_EPISODES),
