@@ -38,6 +38,10 @@ class Evaluation:
     episodes: list[dict[str, Any]]
     summary: dict[str, float]
     extra: dict[str, Any] = field(default_factory=dict)
+    records: list[EpisodeRecord] = field(default_factory=list, repr=False, compare=False)
+    """The episodes as played (not in :meth:`as_dict`): what ``episodes`` was made of, with ``scores``."""
+    scores: list[dict[str, Any]] = field(default_factory=list, repr=False, compare=False)
+    """Each episode's scores, as :func:`agents.scoring.score_episodes` gave them (merged into ``episodes``)."""
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict for JSON."""
@@ -51,10 +55,11 @@ class Evaluation:
         }
 
 
-def _scored(records: list[EpisodeRecord]) -> tuple[list[dict[str, Any]], dict[str, float]]:
+def _scored(records: list[EpisodeRecord]) -> tuple[list[dict[str, Any]], dict[str, float], dict[str, Any]]:
+    """The episodes' JSON entries (each record with its scores), their summary, and the records and scores themselves."""
     scores = score_episodes(records)
     episodes = [{**record.as_dict(), **score} for record, score in zip(records, scores, strict=True)]
-    return episodes, summarize_episodes(records, scores)
+    return episodes, summarize_episodes(records, scores), {"records": records, "scores": scores}
 
 
 def evaluate_named_policy(
@@ -72,8 +77,8 @@ def evaluate_named_policy(
     policy = make_policy(name, env)
     trajectory = {"record_actions": record_trajectory, "record_states": record_trajectory}
     records = run_episodes(policy, env, episodes, seed=seed, reset_options=reset_options, **trajectory)
-    scored, summary = _scored(records)
-    return Evaluation(name, env_id, env_kwargs, scored, summary)
+    scored, summary, played = _scored(records)
+    return Evaluation(name, env_id, env_kwargs, scored, summary, **played)
 
 
 def _normalizer_beside(model_path: Path, normalizes: bool) -> Path | None:
@@ -242,9 +247,9 @@ def _evaluate_agent(
         record_states=record_trajectory,
         reset_options=reset_options,
     )
-    scored, summary = _scored(records)
+    scored, summary, played = _scored(records)
     extra = {"model": str(model_path), "algo": algo, "train_seed": train_seed}
-    return Evaluation(f"{algo} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra)
+    return Evaluation(f"{algo} ({Path(model_path).name})", env_id, kwargs, scored, summary, extra, **played)
 
 
 def _check_spaces(model: Any, env: gym.Env, trained_on: str, env_id: str) -> None:

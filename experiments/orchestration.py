@@ -30,8 +30,10 @@ from experiments.result_files import (
 )
 from experiments.units import (
     _remote_training,
+    _worker_evaluation_parts,
     _worker_evaluations,
     _worker_training,
+    assembled_evaluation,
     current_guided_settings,
     current_hyperparameters,
     curve_result,
@@ -55,8 +57,16 @@ class BenchmarkRun:
     ray_address: str | None = None
     commit: bool = False
     log: Callable[[str], None] = print
+    evaluation_part_episodes: int = 25
+    """Episodes per part of an evaluation run in workers (:meth:`run_evaluations`)."""
     done: list[str] = field(default_factory=list)
     warned: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        """``ValueError`` unless the parts of an evaluation hold at least one episode."""
+        size = self.evaluation_part_episodes
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+            raise ValueError(f"evaluation_part_episodes must be an integer >= 1, got {size!r}")
 
     @property
     def folder(self) -> Path:
@@ -121,8 +131,11 @@ class BenchmarkRun:
     def run_evaluations(self) -> None:
         """Score the tracks' policies: reference policies and trained models, no training.
 
-        With ``jobs`` > 1, in worker processes, the evaluations of one env (and disturbance) one worker's task, the
-        largest groups first (:func:`experiments.units._worker_evaluations`); else in this process.
+        With ``jobs`` > 1, in worker processes: each evaluation's episodes in parts of ``evaluation_part_episodes``,
+        one task per env (and disturbance) and part, so that the parts of one long evaluation run side by side while
+        what the evaluations of one episode share (its optimum, its clairvoyant bound) is solved once, in one worker;
+        each evaluation's file is put together from its parts (:func:`experiments.units.assembled_evaluation`) once
+        they are all written. The worst episodes' replays stay one task per env. Else all in this process.
         """
         pending = self.pending_evaluations()
         if self.commit:  # a worker interrupted after some of its evaluations: their files, written, not yet committed
@@ -135,36 +148,98 @@ class BenchmarkRun:
             f"{len(self.protocol.evaluations) - len(pending)} of {len(self.protocol.evaluations)} track evaluations finished"
         )
         ready = [(job, model) for job in pending for model in [self._evaluated_model(job)] if model is not False]
-        groups: dict[str, list[tuple[EvaluationJob, Path | None]]] = {}
-        for job, model in ready:
-            under = ", ".join(f"{key}={value}" for key, value in job.env_kwargs)
-            groups.setdefault(f"{job.env_id} under {under}" if under else job.env_id, []).append((job, model))
-        if self.jobs <= 1 or len(groups) <= 1:
+        if self.jobs <= 1:
             for job, model in ready:
                 result = track_evaluation(job, model, self._agent_file(job))
                 self._finished(self.evaluation_path(job), result, job.name)
             return
-        names = {str(self.evaluation_path(job)): job.name for job, _ in ready}
-        order = sorted(groups.items(), key=lambda group: -len(group[1]))  # the longest first: the others fill in
+        tasks, names = self._replay_tasks([(job, model) for job, model in ready if job.worst])
+        parted = {job.name: (job, model) for job, model in ready if not job.worst}
+        owner: dict[str, str] = {}  # part file -> its evaluation's name
+        part_groups: dict[tuple[str, int, int], list[tuple[EvaluationJob, str | None, str]]] = {}
+        for job, model in parted.values():
+            for start, stop in self.parts_of(job):
+                path = self.part_path(job, start, stop)
+                owner[str(path)] = job.name
+                if not self._part_written(path, job, model, start, stop):
+                    part_groups.setdefault((_group(job), start, stop), []).append((job, _text(model), str(path)))
+        for name in [name for name, (job, model) in parted.items() if self._all_parts_written(job, model)]:
+            self._assemble(*parted.pop(name))  # every part written by an interrupted run
         optima = cached_optima()  # one solve per preset per benchmark, as for the trainings
-        tasks = []
-        for key, items in order:
-            work = [(job, _text(model), str(self.evaluation_path(job)), str(self._agent_file(job))) for job, model in items]
-            tasks.append(Task(key, _worker_evaluations, (work, optima)))
+        for (key, start, stop), items in part_groups.items():
+            task_key = f"{key}, episodes {start}-{stop - 1}"
+            names[task_key] = len(items)
+            tasks.append((len(items) * (stop - start), Task(task_key, _worker_evaluation_parts, (items, start, stop, optima))))
+        tasks.sort(key=lambda task: -task[0])  # the longest first: the others fill in
 
         def written(key: str, paths: list[str]) -> None:
             for path in paths:
-                self.done.append(path)
-                self.log(f"done: {names[path]} -> {path}")
-                if self.commit:
-                    self._commit(Path(path), f"benchmark {self.protocol.name}: {names[path]}")
+                if path in owner:
+                    name = owner[path]
+                    if name in parted and self._all_parts_written(*parted[name]):
+                        self._assemble(*parted.pop(name))
+                    continue
+                self._finished(Path(path), read_json(Path(path)), Path(path).stem, commit_only=True)
 
         run_in_workers(
-            tasks,
+            [task for _, task in tasks],
             self.jobs,
             on_result=written,
-            on_start=lambda key, pid: self.log(f"evaluating {key} ({len(groups[key])} evaluations) in worker pid {pid} ..."),
+            on_start=lambda key, pid: self.log(f"evaluating {key} ({names[key]} evaluations) in worker pid {pid} ..."),
         )
+
+    def _replay_tasks(self, ready: list[tuple[EvaluationJob, Path | None]]) -> tuple[list[tuple[int, Task]], dict[str, int]]:
+        """The worst episodes' replays, one task per env (they share its optima); each with its size, and the counts."""
+        groups: dict[str, list[tuple[EvaluationJob, Path | None]]] = {}
+        for job, model in ready:
+            groups.setdefault(_group(job), []).append((job, model))
+        optima = cached_optima()
+        tasks = []
+        for key, items in groups.items():
+            work = [(job, _text(model), str(self.evaluation_path(job)), str(self._agent_file(job))) for job, model in items]
+            tasks.append((sum(job.worst for job, _ in items), Task(key, _worker_evaluations, (work, optima))))
+        return tasks, {key: len(items) for key, items in groups.items()}
+
+    def parts_of(self, job: EvaluationJob) -> list[tuple[int, int]]:
+        """The episode ranges ``(start, stop)`` of an evaluation's parts (``evaluation_part_episodes`` each)."""
+        size = self.evaluation_part_episodes
+        return [(start, min(start + size, job.episodes)) for start in range(0, job.episodes, size)]
+
+    def parts_folder(self, job: EvaluationJob) -> Path:
+        """``<runs>/<protocol>/evaluation_parts/<evaluation>/``: its parts until they are put together (not committed)."""
+        return self.runs_dir / self.protocol.name / "evaluation_parts" / job.name
+
+    def part_path(self, job: EvaluationJob, start: int, stop: int) -> Path:
+        """The file of one part of an evaluation: its episodes ``start`` to ``stop - 1``."""
+        return self.parts_folder(job) / f"{start:06d}-{stop:06d}.json"
+
+    def _all_parts_written(self, job: EvaluationJob, model: Path | None) -> bool:
+        return all(self._part_written(self.part_path(job, *part), job, model, *part) for part in self.parts_of(job))
+
+    def _part_written(self, path: Path, job: EvaluationJob, model: Path | None, start: int, stop: int) -> bool:
+        """Whether ``path`` is a written part of this very evaluation (its job, episodes and model as recorded)."""
+        if not path.exists():
+            return False
+        try:
+            record = read_json(path)
+        except (OSError, ValueError):
+            return False
+        expected = json.loads(json.dumps(asdict(job), default=json_default))
+        return (
+            isinstance(record, dict)
+            and record.get("job") == expected
+            and record.get("start") == start
+            and record.get("stop") == stop
+            and record.get("model") == _text(model)
+            and isinstance(record.get("records"), list)
+            and isinstance(record.get("scores"), list)
+        )
+
+    def _assemble(self, job: EvaluationJob, model: Path | None) -> None:
+        """Write (and commit) an evaluation's file from its parts, then remove them."""
+        parts = [read_json(self.part_path(job, start, stop)) for start, stop in self.parts_of(job)]
+        self._finished(self.evaluation_path(job), assembled_evaluation(job, parts), job.name)
+        shutil.rmtree(self.parts_folder(job), ignore_errors=True)
 
     def _evaluated_model(self, job: EvaluationJob) -> Path | bool | None:
         """The model an evaluation scores (``None``: a reference policy), or ``False`` when it cannot run yet (logged)."""
@@ -232,8 +307,10 @@ class BenchmarkRun:
             self.log(f"warning: {problem}; its unit is redone")
         return complete
 
-    def _finished(self, path: Path, data: Any, label: str, extra: Iterable[Path] = ()) -> None:
-        write_json(path, data)
+    def _finished(self, path: Path, data: Any, label: str, extra: Iterable[Path] = (), commit_only: bool = False) -> None:
+        """Write a unit's file (``commit_only``: a worker wrote it), log it and commit it."""
+        if not commit_only:
+            write_json(path, data)
         self.done.append(str(path))
         finished = len(self.protocol.training) - len(self.pending_training())
         self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
@@ -247,6 +324,9 @@ class BenchmarkRun:
             for evaluation in self.protocol.evaluations
             if evaluation.agent == job.name and self.evaluation_path(evaluation).exists()
         ]
+        for evaluation in self.protocol.evaluations:  # parts of an evaluation of the agent trained before
+            if evaluation.agent == job.name and self.parts_folder(evaluation).exists():
+                shutil.rmtree(self.parts_folder(evaluation))
         for path in stale:
             path.unlink()
             self.log(f"removed: {path.name} (an evaluation of the agent {job.name} trained before)")
@@ -352,6 +432,12 @@ class BenchmarkRun:
             str(Path(runs_dir).resolve()),  # the workers do not run in this folder
             on_result=lambda name, result: self._trained(jobs[name], result),
         )
+
+
+def _group(job: EvaluationJob) -> str:
+    """The env (and disturbance) of an evaluation: what its episodes share with the others'."""
+    under = ", ".join(f"{key}={value}" for key, value in job.env_kwargs)
+    return f"{job.env_id} under {under}" if under else job.env_id
 
 
 def _text(model: Path | None) -> str | None:

@@ -11,7 +11,7 @@ import os
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import MISSING, asdict, fields
+from dataclasses import MISSING, asdict, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,11 +23,13 @@ import envs  # noqa: F401  (registers the env ids)
 from agents.algorithms import algorithm as algorithm_spec
 from agents.checkpoint import CheckpointError, atomic_write_text, checkpoint_problem, checkpoint_ready
 from agents.episode_sets import TEST_EPISODES, TEST_SEED, VALIDATION_SEED
-from agents.evaluate import evaluate_model, evaluate_named_policy, evaluate_shipped
+from agents.evaluate import Evaluation, evaluate_model, evaluate_named_policy, evaluate_shipped
 from agents.guided import GUIDED
 from agents.hyperparams import load_hyperparams
 from agents.problems import PROBLEMS, problem_of, problem_of_id
 from agents.problems.base import seed_optima
+from agents.problems.records import EpisodeRecord
+from agents.scoring import summarize_episodes
 from agents.shipping import export_run
 from agents.train import TrainConfig, Trainer
 from envs.reset_options import NOMINAL_START
@@ -431,6 +433,75 @@ def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str
     }
 
 
+def evaluation_part(job: EvaluationJob, model: Path | None, start: int, stop: int) -> dict[str, Any]:
+    """Episodes ``start`` to ``stop - 1`` of an evaluation (seeds ``job.seed + start`` ...), scored: a part of its file.
+
+    What :func:`evaluation_result` computes for those episodes, kept as data (the records and their scores apart)
+    so that :func:`assembled_evaluation` can put the parts together into the file one process would have written.
+    """
+    if not 0 <= start < stop <= job.episodes:
+        raise ValueError(f"evaluation {job.name}: episodes {start} to {stop} are not within its {job.episodes}")
+    part = replace(job, episodes=stop - start, seed=job.seed + start)
+    started = time.perf_counter()
+    kwargs = dict(job.env_kwargs)
+    if job.policy is not None:
+        evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=part.episodes, seed=part.seed)
+    else:
+        if model is None:
+            raise ValueError(f"evaluation {job.name}: the agent {job.agent} has no model to score")
+        evaluation = evaluate_model(model, episodes=part.episodes, seed=part.seed, env_id=job.env_id, env_kwargs=kwargs)
+    records = []
+    for record in evaluation.records:
+        entry = record.as_dict()
+        entry["episode"] += start  # its index in the whole evaluation
+        records.append(entry)
+    return {
+        "job": asdict(job),
+        "start": start,
+        "stop": stop,
+        "model": None if model is None else str(model),
+        "policy": evaluation.policy,
+        "extra": evaluation.extra,
+        "records": records,
+        "scores": evaluation.scores,
+        "seconds": time.perf_counter() - started,
+    }
+
+
+def assembled_evaluation(job: EvaluationJob, parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """The result of an evaluation from its parts (:func:`evaluation_part`, covering its episodes once, in any order).
+
+    The episodes, their scores and the summary over all of them are those :func:`evaluation_result` gives in one
+    process (``tests/test_tracks.py`` checks it file for file); ``seconds`` is the parts' sum.
+    """
+    parts = sorted(parts, key=lambda part: part["start"])
+    covered = [(part["start"], part["stop"]) for part in parts]
+    if [a for a, _ in covered] != [0, *(b for _, b in covered[:-1])] or covered[-1][1] != job.episodes:
+        raise ValueError(f"evaluation {job.name}: its parts cover episodes {covered}, not 0 to {job.episodes} once")
+    records = [EpisodeRecord.from_dict(entry) for part in parts for entry in part["records"]]
+    scores = [score for part in parts for score in part["scores"]]
+    if len(records) != job.episodes or len(scores) != job.episodes:
+        raise ValueError(f"evaluation {job.name}: its parts hold {len(records)} records and {len(scores)} scores")
+    first = parts[0]
+    evaluation = Evaluation(
+        first["policy"],
+        job.env_id,
+        dict(job.env_kwargs),
+        [{**record.as_dict(), **score} for record, score in zip(records, scores, strict=True)],
+        summarize_episodes(records, scores),
+        first["extra"],
+    )
+    return {
+        "job": asdict(job),
+        "track": job.track,
+        "env_id": job.env_id,
+        "policy": job.policy or job.agent,
+        "kind": "agent" if job.policy is None else "policy",
+        "evaluation": evaluation.as_dict(),
+        "seconds": sum(float(part["seconds"]) for part in parts),
+    }
+
+
 def track_evaluation(job: EvaluationJob, model: Path | None, agent_file: Path) -> dict[str, Any]:
     """The result of one track evaluation, in this process or a worker's.
 
@@ -457,6 +528,24 @@ def _worker_evaluations(items: list[tuple[EvaluationJob, str | None, str, str]],
     written = []
     for job, model, path, agent_file in items:
         write_json(Path(path), track_evaluation(job, None if model is None else Path(model), Path(agent_file)))
+        written.append(path)
+    return written
+
+
+def _worker_evaluation_parts(
+    items: list[tuple[EvaluationJob, str | None, str]], start: int, stop: int, optima: dict[Any, Any]
+) -> list[str]:
+    """A worker's parts of one env's evaluations: episodes ``start`` to ``stop - 1`` of each (``(job, model, part file)``).
+
+    They share a process, so that each of those episodes' optimum and clairvoyant bound is solved once; each part
+    file is written as soon as it is done (after Ctrl-C the finished ones stay and are not redone).
+    """
+    from experiments.result_files import write_json
+
+    _worker_start(optima)
+    written = []
+    for job, model, path in items:
+        write_json(Path(path), evaluation_part(job, None if model is None else Path(model), start, stop))
         written.append(path)
     return written
 

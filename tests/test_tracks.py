@@ -387,12 +387,19 @@ def test_evaluations_in_two_workers_score_what_one_process_scores(finished, tmp_
     shutil.copytree(runner.results_dir, results)
     shutil.rmtree(results / runner.protocol.name / "evaluations")
     lines: list[str] = []
-    copy = BenchmarkRun(runner.protocol, results, runner.runs_dir, jobs=2, log=lines.append)
-    groups = {(job.env_id, job.env_kwargs) for job in copy.pending_evaluations()}
-    assert len(groups) >= 2  # so that the workers do run
+    # parts of 2 episodes: the 3-episode evaluations in two parts (episodes 0-1 and 2), the 2-episode ones in one
+    copy = BenchmarkRun(runner.protocol, results, tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2)
+    pending = copy.pending_evaluations()
+    replays = {(job.env_id, job.env_kwargs) for job in pending if job.worst}
+    parts = {(job.env_id, job.env_kwargs, start) for job in pending if not job.worst for start in range(0, job.episodes, 2)}
+    assert replays and any(job.episodes == 3 and not job.worst for job in pending)  # so that both kinds of task run
     copy.run_evaluations()
     assert copy.pending_evaluations() == []
-    assert sum("in worker pid" in line for line in lines) == len(groups)
+    assert sum("in worker pid" in line for line in lines) == len(replays) + len(parts)
+    assert any(", episodes 2-2 (" in line for line in lines)
+    assert not (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").exists() or not any(
+        (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").iterdir()
+    )  # put together, then removed
     for job in runner.protocol.evaluations:
         ours, theirs = (json.loads(run.evaluation_path(job).read_text()) for run in (copy, runner))
         for record in (ours, theirs):
@@ -519,3 +526,91 @@ def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy
     policy = {"label": "lp", "kind": "reference", "runs": {None}, "records": [], "episodes": episodes(None, [0.9, 1.0, 0.95])}
     cells = [cell.strip() for cell in _table_line("F-v0", policy, False).split("|")[1:-1]]
     assert cells[2] == "3" and cells[3] == "0.9500" and cells[4].endswith("(95 % CI, n = 3 episodes)")
+
+
+DISTURBED = (
+    ("ViscoElasticRestToRestA-v0", (("force_noise", 0.1),), ("lp", "lp-open-loop")),
+    ("VSAEnergyPumpingLinearT2-v0", (("torque_noise", 0.2),), ("open-loop", "optimal")),
+)
+
+
+def _fresh_caches(monkeypatch):
+    """Empty optimum and clairvoyant caches, as a worker process starts with (a bound reused from another test's
+    episode records that test's LP count, not the one a fresh solve gives)."""
+    from agents.problems import base
+    from agents.problems.energy_pumping import problem as pumping
+    from agents.problems.rest_to_rest import problem as rest
+
+    monkeypatch.setattr(base, "_OPTIMA", {})
+    monkeypatch.setattr(rest, "_CLAIRVOYANT", {})
+    monkeypatch.setattr(pumping, "_BOUNDS", {})
+
+
+def test_evaluations_in_parts_give_disturbed_episodes_the_scores_and_bounds_of_one_process(tmp_path, monkeypatch):
+    """Issue 28's clairvoyant bounds are cached per episode and shared by the policies scored on it; in parts (here
+    of 2 of 3 episodes, each part one worker's task) every file is the one-process file, episode for episode."""
+    evaluations = tuple(
+        EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, kwargs, 3, HELD_OUT_SEED, policy=policy)
+        for env_id, kwargs, policies in DISTURBED
+        for policy in policies
+    )
+    protocol = Protocol("parts", (), 0, presets=(), curves=(), evaluations=evaluations)
+    _fresh_caches(monkeypatch)
+    one = BenchmarkRun(protocol, results_dir=tmp_path / "one", runs_dir=tmp_path / "runs", log=lambda _: None)
+    one.run_evaluations()
+    lines: list[str] = []
+    parted = BenchmarkRun(
+        protocol, tmp_path / "parted", tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2
+    )
+    parted.run_evaluations()
+    assert sum("in worker pid" in line for line in lines) == 4  # two envs, two parts each
+    for job in evaluations:
+        ours, theirs = (json.loads(run.evaluation_path(job).read_text()) for run in (parted, one))
+        assert [e["episode"] for e in ours["evaluation"]["episodes"]] == [0, 1, 2]
+        assert all("score_clairvoyant" in e for e in ours["evaluation"]["episodes"])
+        for record in (ours, theirs):
+            record.pop("seconds")
+        assert ours == theirs, (job.name, _difference(ours, theirs))
+
+
+def test_an_interrupted_evaluations_written_parts_are_kept_and_a_stale_part_is_redone(tmp_path):
+    """After an interruption the parts already written are put together without running them again; a part of
+    another model (or job) is not taken for one of this evaluation's."""
+    from experiments.units import evaluation_part
+
+    job = EvaluationJob(
+        "A__lp", "robustness", "ViscoElasticRestToRestA-v0", (("force_noise", 0.1),), 3, HELD_OUT_SEED, policy="lp"
+    )
+    protocol = Protocol("parts", (), 0, presets=(), curves=(), evaluations=(job,))
+    lines: list[str] = []
+    run = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2)
+    written = evaluation_part(job, None, 0, 2)
+    run.part_path(job, 0, 2).parent.mkdir(parents=True)
+    run.part_path(job, 0, 2).write_text(json.dumps(written))
+    stale = evaluation_part(job, None, 2, 3)
+    stale["model"] = "somewhere/else"  # the part of another model: redone
+    run.part_path(job, 2, 3).write_text(json.dumps(stale))
+    run.run_evaluations()
+    assert (
+        [line for line in lines if "in worker pid" in line]
+        == [line for line in lines if "episodes 2-2 (1 evaluations) in worker pid" in line]
+        != []
+    )  # only the stale part ran
+    result = json.loads(run.evaluation_path(job).read_text())
+    assert [e["seed"] for e in result["evaluation"]["episodes"]] == [HELD_OUT_SEED, HELD_OUT_SEED + 1, HELD_OUT_SEED + 2]
+    assert result["evaluation"]["episodes"][:2] == [
+        {**record, **score} for record, score in zip(written["records"], written["scores"], strict=True)
+    ]
+    assert not run.parts_folder(job).exists()
+
+
+def test_parts_that_do_not_cover_an_evaluation_once_are_refused():
+    from experiments.units import assembled_evaluation
+
+    job = EvaluationJob("A__lp", "robustness", "ViscoElasticRestToRestA-v0", (), 4, HELD_OUT_SEED, policy="lp")
+    part = {"policy": "lp", "extra": {}, "records": [], "scores": [], "seconds": 0.0}
+    for ranges in ([(0, 2)], [(0, 2), (1, 4)], [(0, 2), (3, 4)], [(0, 2), (2, 5)]):
+        with pytest.raises(ValueError, match="cover episodes"):
+            assembled_evaluation(job, [{**part, "start": a, "stop": b} for a, b in ranges])
+    with pytest.raises(ValueError, match="evaluation_part_episodes"):
+        BenchmarkRun(Protocol("parts", (), 0, presets=(), curves=()), Path("r"), Path("s"), evaluation_part_episodes=0)

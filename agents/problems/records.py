@@ -6,9 +6,9 @@ imports the other for it.
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 
 @dataclass
@@ -41,6 +41,20 @@ class EpisodeRecord:
     episode_spec: Hashable = field(default=None, repr=False)
     """The episode as its problem sees it (:meth:`Problem.episode`): what its optimum is computed from.
     Not written to the result files."""
+
+    GENERIC: ClassVar[tuple[str, ...]] = (
+        "episode", "seed", "task", "steps", "time", "episode_return", "success", "final_state", "actions", "states",
+    )  # fmt: skip
+    """The keys of :meth:`as_dict` that are fields; every other key is one of ``outcome``'s."""
+
+    @classmethod
+    def from_dict(cls, entry: Mapping[str, Any]) -> EpisodeRecord:
+        """The record whose :meth:`as_dict` is ``entry`` (without ``disturbance`` and ``episode_spec``, never written)."""
+        missing = [key for key in cls.GENERIC if key not in entry]
+        if missing:
+            raise ValueError(f"an episode record needs {', '.join(missing)}")
+        outcome = {key: value for key, value in entry.items() if key not in cls.GENERIC}
+        return cls(**{key: entry[key] for key in cls.GENERIC}, outcome=outcome)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict for JSON: the generic fields with the problem's own fields beside them."""
