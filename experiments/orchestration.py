@@ -57,7 +57,7 @@ class BenchmarkRun:
     ray_address: str | None = None
     commit: bool = False
     log: Callable[[str], None] = print
-    evaluation_part_episodes: int = 25
+    evaluation_part_episodes: int = 10
     """Episodes per part of an evaluation run in workers (:meth:`run_evaluations`)."""
     done: list[str] = field(default_factory=list)
     warned: set[str] = field(default_factory=set)
