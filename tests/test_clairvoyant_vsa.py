@@ -175,3 +175,51 @@ def test_an_undisturbed_episode_gets_no_clairvoyant_fields():
     assert record.disturbance is None
     assert not FIELDS & set(score_episodes([record])[0])
     assert problem.clairvoyant(record) is None
+
+
+def _stacked_rk4(problem: ClairvoyantProblem, state, first, times):
+    """The search's RK4 model in its plain form: the stacked state, the joint's own torque at every stage."""
+    plant, dt, last = problem.plant, problem.dt, problem.steps - 1
+    for k, torque in enumerate(problem.noise):
+        start, end = k * dt, (problem.final_time if k == last else (k + 1) * dt)
+        inside = (times > start) & (times < end)
+        cuts = np.sort(np.where(inside, times, end), axis=1)[:, : int(inside.sum(axis=1).max(initial=0))]
+        edges = np.concatenate([np.full((len(state), 1), start), cuts, np.full((len(state), 1), end)], axis=1)
+        switched = (times <= start).sum(axis=1)
+        for piece in range(edges.shape[1] - 1):
+            u = first * np.where((switched + piece) % 2 == 0, 1.0, -1.0)
+            h = (edges[:, piece + 1] - edges[:, piece]) / 4
+
+            def rhs(y, u=u, torque=torque):
+                return np.stack([y[:, 1], -(plant.torque(y[:, 0], u) + torque) / plant.inertia], axis=1)
+
+            for _ in range(4):
+                k1 = rhs(state)
+                k2 = rhs(state + 0.5 * h[:, None] * k1)
+                k3 = rhs(state + 0.5 * h[:, None] * k2)
+                k4 = rhs(state + h[:, None] * k3)
+                state = state + (h[:, None] / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return state
+
+
+@pytest.mark.parametrize("spring", ["cubic", "linear"])
+def test_the_searchs_rk4_model_gives_the_bits_of_its_plain_form(spring):
+    """The search's model of an integrated pair (angle and rate apart, each piece's spring weights once) is the
+    plain RK4 of the joint's torque on the stacked state, bit for bit, on random schedules of 0 to 9 switchings
+    (some inside one env step) under a drawn noise; a linear pair's stepped model (not the search's) too."""
+    from optimal.vsa import clairvoyant
+
+    assert clairvoyant.SEARCH_SUBSTEPS == 4  # the plain form above is written for it
+    rng = np.random.default_rng(7)
+    joint = preset_joint(spring)
+    problem = ClairvoyantProblem(joint, (0.05, -0.2), 0.01, tuple(rng.normal(0.0, 0.3, 60)), "deflection")
+    for count in range(10):
+        times = np.sort(rng.uniform(0.0, problem.final_time, (5, count)), axis=1)
+        if count >= 2:
+            times[0, 1] = times[0, 0] + 0.001  # two switchings in one env step
+        first = rng.choice([-1.0, 1.0], 5)
+        start = np.broadcast_to(np.asarray(problem.initial_state), (5, 2)).copy()
+        ours = clairvoyant._stepped_rk4(problem, start.copy(), first, times)
+        np.testing.assert_array_equal(ours, _stacked_rk4(problem, start.copy(), first, times))
+    if spring == "cubic":
+        assert not problem.exact  # final_states(accurate=False) is this model for the cubic pair

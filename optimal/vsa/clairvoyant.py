@@ -222,28 +222,44 @@ def final_states(
 
 
 def _stepped_rk4(problem: ClairvoyantProblem, state: FloatArray, first: FloatArray, times: FloatArray) -> FloatArray:
-    """:func:`final_states` of the search for integrated pairs: env step by env step, each cut at the switchings inside."""
+    """:func:`final_states` of the search for integrated pairs: env step by env step, each cut at the switchings inside.
+
+    The angle and the rate are kept apart and each piece's spring weights are worked out once, which spares the
+    per-stage stacking and look-ups (a polish of a cubic family episode: 8.6-11.6 s of CPU against 16-17 s, three
+    runs each beside the campaign, 2026-12-24) and gives the same bits as stepping the stacked state with
+    :meth:`VariableStiffnessJoint.torque`: the same operations on the same numbers, element by element
+    (``tests/test_clairvoyant_vsa.py`` checks it against that plain form).
+    """
     plant, dt, last = problem.plant, problem.dt, problem.steps - 1
+    stiff, soft, inertia = plant.stiff.torque, plant.soft.torque, plant.inertia
+    phi, rate = state[:, 0].copy(), state[:, 1].copy()
     for k, torque in enumerate(problem.noise):
         start, end = k * dt, (problem.final_time if k == last else (k + 1) * dt)
         inside = (times > start) & (times < end)
         cuts = np.sort(np.where(inside, times, end), axis=1)[:, : int(inside.sum(axis=1).max(initial=0))]
-        edges = np.concatenate([np.full((len(state), 1), start), cuts, np.full((len(state), 1), end)], axis=1)
+        edges = np.concatenate([np.full((len(phi), 1), start), cuts, np.full((len(phi), 1), end)], axis=1)
         switched = (times <= start).sum(axis=1)
         for piece in range(edges.shape[1] - 1):
             u = first * np.where((switched + piece) % 2 == 0, 1.0, -1.0)
+            weight_stiff, weight_soft = 0.5 * (1.0 + u), 0.5 * (1.0 - u)  # VariableStiffnessJoint.torque's weights
             h = (edges[:, piece + 1] - edges[:, piece]) / SEARCH_SUBSTEPS
+            half, sixth = 0.5 * h, h / 6.0
 
-            def rhs(y: FloatArray, u: FloatArray = u, torque: float = torque) -> FloatArray:
-                return np.stack([y[:, 1], -(plant.torque(y[:, 0], u) + torque) / plant.inertia], axis=1)
+            def acceleration(
+                angle: FloatArray, ws: FloatArray = weight_stiff, wf: FloatArray = weight_soft, torque: float = torque
+            ) -> FloatArray:
+                return -(ws * stiff(angle) + wf * soft(angle) + torque) / inertia
 
             for _ in range(SEARCH_SUBSTEPS):
-                k1 = rhs(state)
-                k2 = rhs(state + 0.5 * h[:, None] * k1)
-                k3 = rhs(state + 0.5 * h[:, None] * k2)
-                k4 = rhs(state + h[:, None] * k3)
-                state = state + (h[:, None] / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return state
+                a1 = acceleration(phi)
+                p2, r2 = phi + half * rate, rate + half * a1
+                a2 = acceleration(p2)
+                p3, r3 = phi + half * r2, rate + half * a2
+                a3 = acceleration(p3)
+                p4, r4 = phi + h * r3, rate + h * a3
+                a4 = acceleration(p4)
+                phi, rate = phi + sixth * (rate + 2.0 * r2 + 2.0 * r3 + r4), rate + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return np.stack([phi, rate], axis=1)
 
 
 def _value(problem: ClairvoyantProblem, states: FloatArray) -> FloatArray:
