@@ -17,7 +17,7 @@ import numpy as np
 from agents.algorithms import ALGORITHMS
 from agents.metrics import summarize
 from experiments.measured import is_measured, measured_row, policy_statistics, unit_name
-from experiments.report_tools import agent_label, algorithm_title, is_guided, pyplot, save_figure, seeds_text
+from experiments.report_tools import agent_label, algorithm_title, is_guided, pyplot, row_name, save_figure, seeds_text
 from experiments.sections import SECTIONS, ReportSection
 
 TRACKS = {
@@ -41,13 +41,14 @@ def track_entries(results: dict[str, Any], track: str) -> dict[str, list[dict[st
     for item in results["evaluations"]:
         if item["track"] != track or item["kind"] == "worst":
             continue
+        agent = None
         if item["kind"] == "policy":
             label, kind = item["policy"], "reference"
         else:  # an agent of the fixed presets, scored under the disturbance
             agent = trained.get(str(item["job"].get("agent")))
             row = agent_label(agent) if agent is not None else str(item["evaluation"]["algo"])
             label, kind = f"{algorithm_title(row)}, trained undisturbed", "guided" if is_guided(row) else "agent"
-        _add(entries, item["env_id"], label, kind, item["evaluation"]["episodes"], item["job"].get("agent"))
+        _add(entries, item["env_id"], label, kind, item["evaluation"]["episodes"], item["job"].get("agent"), named_by=agent)
     for run in results["track_agents"]:
         tag = run["job"].get("tag", "")
         if (track == "robustness") != (tag == "disturbed"):
@@ -129,6 +130,7 @@ def _track_row(row: dict[str, Any], folder: Path) -> dict[str, Any]:
 
     entry: dict[str, Any] = {
         "kind": row["kind"],
+        "row": display_name(row),
         "seeds": len(runs),
         "episodes": count,
         **statistics("score"),
@@ -152,18 +154,43 @@ def _add(
     episodes: list[Any],
     run: Any,
     record: dict[str, Any] | None = None,
+    named_by: dict[str, Any] | None = None,
 ) -> None:
-    """Pool ``episodes`` (played by ``run``) into the row ``label``; ``record``: the unit's result, for a track's own agent."""
+    """Pool ``episodes`` (played by ``run``) into the row ``label``; ``record``: the unit's result, for a track's own agent.
+
+    ``named_by``: the result of the unit that played them (``record`` if given), from which :func:`display_name`
+    names the row by what happened.
+    """
     rows = entries.setdefault(env_id, [])
     episodes = [{**episode, "run": run} for episode in episodes]  # which agent (seed) played it, once pooled
     records = [record] if record is not None else []
+    named = [unit] if (unit := record if record is not None else named_by) is not None else []
     for row in rows:
         if row["label"] == label:
             row["episodes"] += episodes
             row["runs"].add(run)
             row["records"] += records
+            row["named_by"] += named
             return
-    rows.append({"label": label, "kind": kind, "episodes": list(episodes), "runs": {run}, "records": records})
+    rows.append(
+        {"label": label, "kind": kind, "episodes": list(episodes), "runs": {run}, "records": records, "named_by": named}
+    )
+
+
+def display_name(row: dict[str, Any]) -> str:
+    """How the report names a track row: a guided one by what happened over its units, with its tag's words.
+
+    As every other table does (:func:`experiments.report_tools.row_name`: "DAgger clone; RL did not improve it"),
+    where each unit records its clone; otherwise, and for the other rows, the row's label.
+    """
+    units = row.get("named_by") or []
+    if row["kind"] != "guided" or not units:
+        return str(row["label"])
+    label = agent_label(units[0])
+    title = algorithm_title(label)
+    if not row["label"].startswith(title) or any(agent_label(unit) != label for unit in units):
+        return str(row["label"])
+    return row_name(label, units) + row["label"][len(title) :]
 
 
 def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -194,7 +221,7 @@ def _table_line(env_id: str, row: dict[str, Any], bounded: bool) -> str:
         median, interval, iqm = s.median, f"[{s.ci95_low:.4f}, {s.ci95_high:.4f}] (95 % CI, n = {len(scores)} episodes)", s.iqm
         clairvoyant_median = float(np.median(clairvoyant)) if bound else None
     line = (
-        f"| `{env_id}` | {row['label']} | {len(scores)}{runs} | {median:.4f} | {interval} | {iqm:.4f} | "
+        f"| `{env_id}` | {display_name(row)} | {len(scores)}{runs} | {median:.4f} | {interval} | {iqm:.4f} | "
         f"{s.minimum:.4f} | {s.success_rate:.0%} |"
     )
     if bounded:
@@ -264,7 +291,7 @@ def _regimes(rows: list[dict[str, Any]], section: Any) -> list[str]:
             median = float(np.median([e["score"] for e in chosen]))
             arrived = float(np.mean([bool(e["success"]) for e in chosen]))
             cells.append(f"{median:.3f}, {arrived:.0%} arrive ({len(chosen)})")
-        lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {display_name(row)} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
 
@@ -296,7 +323,7 @@ def _worst_figure(
     plt = pyplot()
     fig, axes = plt.subplots(len(pairs), len(panels) + 1, figsize=(5 * (len(panels) + 1), 3.2 * len(pairs)), squeeze=False)
     for row_axes, (episode, optimum) in zip(axes, pairs, strict=True):
-        for source, style, name in ((optimum, "-", "optimum"), (episode, "--", best["label"])):
+        for source, style, name in ((optimum, "-", "optimum"), (episode, "--", display_name(best))):
             states = np.asarray(source["states"])
             step = source["time"] / max(source["steps"], 1)  # a decision of this policy, in s
             times = np.arange(states.shape[0]) * step
@@ -309,13 +336,12 @@ def _worst_figure(
             row_axes[-1].set(xlabel="t (s)", ylabel="u")
         row_axes[0].set_title(f"seed {episode['seed']}")
     name = f"worst_{env_id}.png" if kind == "agent" else f"worst_{kind}_{env_id}.png"
-    save_figure(
-        fig, axes.ravel(), f"{best['label']}: the worst held-out episodes of {env_id}, beside their optimum", folder / name
-    )
+    title = f"{display_name(best)}: the worst held-out episodes of {env_id}, beside their optimum"
+    save_figure(fig, axes.ravel(), title, folder / name)
     return [
         f"The three worst of them, beside the optimum ({replays[0]['reference_policy']}) of the same episode:",
         "",
-        f"![worst episodes of {best['label']} on {env_id}](figures/{name})",
+        f"![worst episodes of {display_name(best)} on {env_id}](figures/{name})",
         "",
     ]
 
@@ -333,7 +359,7 @@ def _worst(rows: list[dict[str, Any]], section: ReportSection | None, kind: str 
     if best is None:
         return []
     worst = sorted(best["episodes"], key=lambda e: e["score"])[:3]
-    lines = [f"Worst episodes of {best['label']}:", ""]
+    lines = [f"Worst episodes of {display_name(best)}:", ""]
     for episode in worst:
         described = section.episode_text(episode) if section is not None else ""
         run = episode.get("run")

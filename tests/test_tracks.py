@@ -142,7 +142,11 @@ def test_a_hidden_family_unit_and_a_distilled_one_train_ship_and_show_as_their_o
     assert rows["PPO + DAgger (guided)"]["kind"] == "guided" and rows["PPO + DAgger (guided)"]["episodes"] == 2
     assert rows["PPO, parameters hidden (a history of its observations)"]["kind"] == "agent"
     text = finished["report"].read_text()
-    assert "PPO, parameters hidden (a history of its observations)" in text and "PPO + DAgger (guided)" in text
+    assert "PPO, parameters hidden (a history of its observations)" in text
+    # the distilled row is named by what happened to its one unit's clone
+    kept = distilled["guided"]["selected_is_clone"]
+    named = "DAgger clone; RL did not improve it" if kept else "DAgger clone, then PPO"
+    assert rows["PPO + DAgger (guided)"]["row"] == named and f"| {named} |" in text
 
 
 def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished):
@@ -499,6 +503,7 @@ def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_s
     assert row["final"]["median"] == pytest.approx((0.2 + 0.9) / 2)  # medians 0.9 (seed 0) and 0.2 (seed 1)
     assert row["clone"]["median"] == pytest.approx((0.4 + 0.0) / 2)
     assert row["selected_is_clone"] == {"seeds": 1, "of": 2}
+    assert row["row"] == "DAgger clone, then PPO (the clone selected on 1 of 2 seeds)"  # named by what happened
     assert row["budget_decisions"] == 1000 and row["decisions"] == 1024 and row["checkpoints_compared"] == 7
     assert [entry["seed"] for entry in row["units"]] == [0, 1]
     assert [entry["final"] for entry in row["units"]] == [pytest.approx(0.9), pytest.approx(0.2)]
@@ -506,6 +511,46 @@ def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_s
     for entry in row["shipped"]:
         for part in ("selected", "final"):
             assert Path(entry[part]).is_dir() and entry[part].endswith(f"F-v0__ppo__{entry['seed']}__dagger/{part}")
+
+
+def test_a_guided_track_row_is_named_by_what_happened_on_either_track():
+    """Issue 26 item 5 on the tracks: a distilled row whose clone every unit kept says RL did not improve it, in the
+    generalisation table and in the robustness table (there from the units scored under the disturbance)."""
+    from experiments.tracks import _table_line, track_entries, track_summary
+
+    def unit(seed):
+        episodes = [_episode(1_000_000 + i, 0.9) for i in range(3)]
+        return {
+            "unit": f"F-v0__ppo__{seed}__dagger",
+            "env_id": "F-v0",
+            "algo": "ppo",
+            "seed": seed,
+            "job": {"tag": "", "guided": [["method", "dagger"]]},
+            "evaluation": {"episodes": episodes},
+            "guided": {"clone": {"evaluation": {"episodes": episodes}}, "selected_is_clone": True},
+        }
+
+    units = [unit(0), unit(1)]
+    disturbed = [
+        {
+            "track": "robustness",
+            "kind": "agent",
+            "env_id": "F-v0",
+            "job": {"agent": run["unit"]},
+            "evaluation": {"algo": "ppo", "episodes": run["evaluation"]["episodes"]},
+        }
+        for run in units
+    ]
+    results = {"folder": ".", "agents": units, "evaluations": disturbed, "track_agents": units}
+    named = "DAgger clone; RL did not improve it"
+    assert [row["row"] for row in track_summary(results)["generalisation"]["F-v0"].values()] == [named]
+    assert [row["row"] for row in track_summary(results)["robustness"]["F-v0"].values()] == [f"{named}, trained undisturbed"]
+    for track, name in (("generalisation", named), ("robustness", f"{named}, trained undisturbed")):
+        (row,) = track_entries(results, track)["F-v0"]
+        assert _table_line("F-v0", row, False).split("|")[2].strip() == name
+    units[1]["guided"] = {}  # a unit that recorded no clone: the row is named by its method only
+    (row,) = track_entries(results, "generalisation")["F-v0"]
+    assert _table_line("F-v0", row, False).split("|")[2].strip() == "PPO + DAgger (guided)"
 
 
 def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy_its_interval_over_episodes():
