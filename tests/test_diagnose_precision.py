@@ -172,3 +172,48 @@ def test_episodes_off_the_validation_seeds_are_said_to_be(vsa_folder):
                              "--seed", "1000000"])  # fmt: skip
     assert status == 0, err
     assert json.loads(out)["validation_episodes"] is False  # the test episodes' first seed
+
+
+@pytest.fixture(scope="module")
+def rest_folder(tmp_path_factory):
+    """A tiny PPO shipped on a rest-to-rest preset."""
+    from agents.shipping import export_run
+    from agents.train import Trainer
+    from agents.train_config import TrainConfig
+
+    root = tmp_path_factory.mktemp("train_rest")
+    torch.set_num_threads(1)
+    config = TrainConfig(algo="ppo", env_id=REST, out=str(root), run_name="run", overrides=dict(TINY_PPO), timesteps=64,
+                         eval_freq=0, eval_episodes=1, checkpoint_freq=0, progress_bar=False)  # fmt: skip
+    return export_run(Trainer(config).run(), root / "shipped")["selected"]
+
+
+def test_the_feedback_moved_by_no_perturbation_gives_the_same_action_and_steps(rest_folder):
+    """``--perturb 0``: re-solved from the very state, fresh, the feedback changes nothing (the measurement's zero);
+    a move of a few goal boxes changes the steps somewhere and never gives a change outside the action range."""
+    result = precision.diagnose(rest_folder, None, None, 1, 10_000, (0.0,), perturbations=(0.0, 3.0))
+    assert result["perturbation_unit"].startswith("the goal box's half-width")
+    still, moved = result["label_sensitivity"]
+    assert still["perturbation"] == 0.0 and still["steps_changed"] == 0.0
+    decisions = still["expert_inside"]["decisions"] + still["expert_at_a_bound"]["decisions"]
+    assert decisions > 0
+    for part in ("expert_inside", "expert_at_a_bound"):
+        if still[part]["decisions"]:
+            assert still[part]["median"] == 0.0 and still[part]["share_above"] == {"0.01": 0.0, "0.1": 0.0}
+        if moved[part]["decisions"]:
+            assert 0.0 <= moved[part]["median"] <= 2.0
+    assert moved["expert_inside"]["decisions"] + moved["expert_at_a_bound"]["decisions"] <= decisions
+    assert moved["steps_changed"] > 0.0  # three goal boxes away the least number of steps is not always the same
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "0,x", "101"])
+def test_a_bad_perturbation_is_one_line_naming_the_flag(value, vsa_folder):
+    status, out, err = _cli(["diagnose", "precision", "--model", vsa_folder, "--episodes", "1", "--perturb", value])
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1 and "--perturb" in err, err
+
+
+def test_a_perturbation_asked_of_a_problem_without_a_goal_box_is_refused(vsa_folder):
+    status, out, err = _cli(["diagnose", "precision", "--model", vsa_folder, "--episodes", "1", "--sigma", "0",
+                             "--perturb", "0.1"])  # fmt: skip
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert "--perturb" in err and "goal box" in err and "Traceback" not in err

@@ -12,6 +12,12 @@ measurements on the same episodes tell whether its fit is precise enough (issue 
   unit, is summarised over all decisions, those where the expert's action is at a bound and those where it is
   inside (the switches and the final approach, where a bang-bang optimum needs an exact force).
 
+- **How fast the optimal action changes with the state** (``--perturb``, rest-to-rest): at every state the network
+  visits, the feedback is solved again from that state moved by a Gaussian of ``perturbation`` goal-box
+  half-widths in each coordinate, and the change of its action (same unit) and of its least number of steps is
+  summarised. A policy that locates the state only to within that much cannot be closer to the optimum's action
+  than that change, wherever the optimum is inside the bounds.
+
 The episodes default to the validation seeds (:data:`agents.episode_sets.VALIDATION_SEED` onwards): a diagnosis
 that shapes a method must not look at the test episodes. Prints one JSON object.
 """
@@ -40,6 +46,8 @@ DEFAULT_EPISODES = 20
 DEFAULT_SIGMAS = (0.0, 0.01, 0.03, 0.1)
 MAX_SIGMA = 2.0
 """Largest error asked for: twice the half-width spans the whole action range."""
+MAX_PERTURBATION = 100.0
+"""Largest move of the state asked for, in goal-box half-widths."""
 
 
 class ExpertWithErrors:
@@ -124,6 +132,64 @@ def _network_errors(policy: Any, env: Any, expert: Expert, episodes: int, seed: 
     }
 
 
+def _label_sensitivity(
+    policy: Any, env: Any, period: int, episodes: int, seed: int, perturbations: tuple[float, ...], noise_seed: int
+) -> list[dict[str, Any]]:
+    """The feedback's action and steps at each state the network visits, against those from the state moved a little.
+
+    Rest-to-rest only (a goal box): each coordinate of the state is moved by a Gaussian of ``perturbation`` times
+    the goal box's half-width in it, and the feedback (fresh, no warm start) solved from there.
+    """
+    from agents.problems import problem_of
+    from agents.problems.rest_to_rest.policies import episode_feedback
+
+    problem = problem_of(env)
+    if problem.name != "rest-to-rest":
+        raise ValueError(
+            f"--perturb: the {problem.title} problem has no goal box; the perturbation is measured on rest-to-rest"
+        )
+    rng = np.random.default_rng(noise_seed)
+    changes: dict[float, list[tuple[float, bool, bool]]] = {e: [] for e in perturbations}
+    for index in range(episodes):
+        observation, _ = env.reset(seed=seed + index)
+        episode = problem.episode(env)
+        feedback = episode_feedback(episode, hold=period)
+        half = np.asarray(episode.task.goal_box(episode.target).half_widths, dtype=np.float64)
+        while True:
+            state = np.array(env.unwrapped.state, dtype=np.float64)
+            feedback.reset()
+            here = feedback.decide(state)
+            if here.success:
+                inside = abs(float(here.action)) < 1.0
+                for perturbation in perturbations:
+                    feedback.reset()
+                    moved = feedback.decide(state + perturbation * half * rng.standard_normal(state.size))
+                    if moved.success:
+                        change = abs(float(moved.action) - float(here.action))  # the range [-1, 1]: half-width 1
+                        changes[perturbation].append((change, inside, moved.steps != here.steps))
+            action, _ = policy.predict(observation, deterministic=True)
+            observation, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+
+    def summary(values: list[float]) -> dict[str, Any]:
+        if not values:
+            return {"decisions": 0}
+        array = np.asarray(values)
+        return {"decisions": int(array.size), "median": float(np.median(array)),
+                "share_above": {f"{s:g}": float(np.mean(array > s)) for s in (0.01, 0.1)}}  # fmt: skip
+
+    return [
+        {
+            "perturbation": float(perturbation),
+            "expert_inside": summary([c for c, inside, _ in rows if inside]),
+            "expert_at_a_bound": summary([c for c, inside, _ in rows if not inside]),
+            "steps_changed": float(np.mean([steps for _, _, steps in rows])) if rows else None,
+        }
+        for perturbation, rows in changes.items()
+    ]
+
+
 def diagnose(
     folder: str,
     env_id: str | None,
@@ -132,13 +198,21 @@ def diagnose(
     seed: int,
     sigmas: tuple[float, ...],
     noise_seed: int = 0,
+    perturbations: tuple[float, ...] = (),
 ) -> dict[str, Any]:
-    """Both measurements on episodes ``seed, seed + 1, ...`` of the shipped agent's env (see the module's doc)."""
+    """The measurements on episodes ``seed, seed + 1, ...`` of the shipped agent's env (see the module's doc)."""
     check_episodes(episodes, seed)
     if not sigmas or any(not (0.0 <= s <= MAX_SIGMA) for s in sigmas):  # also refuses NaN
         raise ValueError(f"--sigma must be one or more numbers in [0, {MAX_SIGMA:g}], got {list(sigmas)!r}")
+    if any(not (0.0 <= e <= MAX_PERTURBATION) for e in perturbations):
+        raise ValueError(
+            f"--perturb must be numbers in [0, {MAX_PERTURBATION:g}] goal-box half-widths, got {list(perturbations)!r}"
+        )
     policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
+    sensitivity = None
     try:
+        if perturbations:  # first: a refusal (not rest-to-rest) before the longer measurements
+            sensitivity = _label_sensitivity(policy, env, expert.period, episodes, seed, perturbations, noise_seed)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(
                 f"--model: {folder} acts on a {type(env.action_space).__name__} action space; an error of a force "
@@ -166,24 +240,41 @@ def diagnose(
         "expert_with_errors": rows,
         "network": network,
         "network_errors": errors,
+        **(
+            {"perturbation_unit": "the goal box's half-width in each coordinate (Gaussian)", "label_sensitivity": sensitivity}
+            if sensitivity is not None
+            else {}
+        ),
     }
+
+
+def _numbers(text: str, largest: float) -> tuple[float, ...]:
+    """A comma-separated list of numbers in [0, largest]."""
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {largest:g}], got {text!r}") from None
+    if not values or any(not (0.0 <= v <= largest) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {largest:g}], got {text!r}")
+    return values
 
 
 def _sigmas(text: str) -> tuple[float, ...]:
     """A comma-separated list of errors in [0, MAX_SIGMA]."""
-    try:
-        values = tuple(float(part) for part in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {MAX_SIGMA:g}], got {text!r}") from None
-    if not values or any(not (0.0 <= v <= MAX_SIGMA) for v in values):
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers in [0, {MAX_SIGMA:g}], got {text!r}")
-    return values
+    return _numbers(text, MAX_SIGMA)
+
+
+def _perturbations(text: str) -> tuple[float, ...]:
+    """A comma-separated list of perturbations in [0, MAX_PERTURBATION] goal-box half-widths."""
+    return _numbers(text, MAX_PERTURBATION)
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the diagnosis as one JSON object."""
     env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
-    result = diagnose(args.model, args.env, env_kwargs, args.episodes, args.seed, args.sigma, args.noise_seed)
+    result = diagnose(
+        args.model, args.env, env_kwargs, args.episodes, args.seed, args.sigma, args.noise_seed, args.perturb or ()
+    )
     print(json.dumps(result, indent=1))
     return 0
 
@@ -222,5 +313,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--noise-seed", type=integer(0, SEED_MAX - 100), default=0, help="seed of the errors' generator (default 0)"
+    )
+    parser.add_argument(
+        "--perturb",
+        type=_perturbations,
+        help=f"rest-to-rest: also re-solve the feedback from each visited state moved by these many goal-box "
+        f"half-widths (comma-separated, each in [0, {MAX_PERTURBATION:g}]) and report how much its action changes",
     )
     parser.set_defaults(handler=run)
