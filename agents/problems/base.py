@@ -109,6 +109,23 @@ class Outcome:
 
 
 @dataclass(frozen=True)
+class StateProbe:
+    """The optimal feedback of one episode solved fresh from any state, and how far a unit move of the state is.
+
+    ``ejgym diagnose precision --perturb`` moves each state a network visits by ``scale`` times a Gaussian in each
+    coordinate and compares the feedback's action there with its action at the state itself.
+    """
+
+    scale: np.ndarray
+    """Per coordinate of the env's ``state``: the move of one unit of perturbation."""
+    unit: str
+    """What one unit is, in words (``'the goal box's half-width in each coordinate'``)."""
+    solve: Callable[[np.ndarray], tuple[float, int] | None]
+    """``solve(state)``: the feedback's action from ``state`` and its number of steps to go (no warm start), or
+    ``None`` where it finds none."""
+
+
+@dataclass(frozen=True)
 class StartSizing:
     """How ``ejgym bench starts`` sizes the seeded start regions of a problem's fixed presets (issue 26, item 1).
 
@@ -247,6 +264,13 @@ class Problem(ABC):
         return _OPTIMA[key]
 
     # ------------------------------------------------------------------ scoring
+    def state_probe(self, env: gym.Env, period: int) -> StateProbe | None:
+        """The optimal feedback of ``env``'s current episode (held ``period`` env steps) as a :class:`StateProbe`.
+
+        ``None`` (the default): the problem has no distance in its states to move them by (no goal box).
+        """
+        return None
+
     def clairvoyant(self, record: EpisodeRecord) -> dict[str, Any] | None:
         """The disturbed episode ``record`` scored against the best any policy could have done in it.
 

@@ -11,12 +11,12 @@ measurements on the same episodes tell whether its fit is precise enough (issue 
   for its action at the same state (it only reads the env's state), and the distance between the two, in the same
   unit, is summarised over all decisions, those where the expert's action is at a bound and those where it is
   inside (the switches and the final approach, where a bang-bang optimum needs an exact force).
-
-- **How fast the optimal action changes with the state** (``--perturb``, rest-to-rest): at every state the network
-  visits, the feedback is solved again from that state moved by a Gaussian of ``perturbation`` goal-box
-  half-widths in each coordinate, and the change of its action (same unit) and of its least number of steps is
-  summarised. A policy that locates the state only to within that much cannot be closer to the optimum's action
-  than that change, wherever the optimum is inside the bounds.
+- **How fast the optimal action changes with the state** (``--perturb``, a problem with a goal box): at every
+  state the network visits, the feedback is solved again from that state moved by a Gaussian of ``perturbation``
+  goal-box half-widths in each coordinate (:meth:`agents.problems.Problem.state_probe`), and the change of its
+  action (same unit) and of its least number of steps is summarised. A policy that locates the state only to
+  within that much cannot be closer to the optimum's action than that change, wherever the optimum is inside the
+  bounds.
 
 The episodes default to the validation seeds (:data:`agents.episode_sets.VALIDATION_SEED` onwards): a diagnosis
 that shapes a method must not look at the test episodes. Prints one JSON object.
@@ -134,39 +134,35 @@ def _network_errors(policy: Any, env: Any, expert: Expert, episodes: int, seed: 
 
 def _label_sensitivity(
     policy: Any, env: Any, period: int, episodes: int, seed: int, perturbations: tuple[float, ...], noise_seed: int
-) -> list[dict[str, Any]]:
+) -> tuple[str, list[dict[str, Any]]]:
     """The feedback's action and steps at each state the network visits, against those from the state moved a little.
 
-    Rest-to-rest only (a goal box): each coordinate of the state is moved by a Gaussian of ``perturbation`` times
-    the goal box's half-width in it, and the feedback (fresh, no warm start) solved from there.
+    The problem's :meth:`agents.problems.Problem.state_probe` solves the feedback afresh from any state and says how
+    far one unit moves each coordinate; each state is moved by a Gaussian of ``perturbation`` units. Returns the
+    unit, in words, and one summary per perturbation.
     """
     from agents.problems import problem_of
-    from agents.problems.rest_to_rest.policies import episode_feedback
 
     problem = problem_of(env)
-    if problem.name != "rest-to-rest":
-        raise ValueError(
-            f"--perturb: the {problem.title} problem has no goal box; the perturbation is measured on rest-to-rest"
-        )
     rng = np.random.default_rng(noise_seed)
     changes: dict[float, list[tuple[float, bool, bool]]] = {e: [] for e in perturbations}
+    unit = ""
     for index in range(episodes):
         observation, _ = env.reset(seed=seed + index)
-        episode = problem.episode(env)
-        feedback = episode_feedback(episode, hold=period)
-        half = np.asarray(episode.task.goal_box(episode.target).half_widths, dtype=np.float64)
+        probe = problem.state_probe(env, period)
+        if probe is None:
+            raise ValueError(f"--perturb: the {problem.title} problem has no goal box to measure a move of its states by")
+        unit = probe.unit
         while True:
             state = np.array(env.unwrapped.state, dtype=np.float64)
-            feedback.reset()
-            here = feedback.decide(state)
-            if here.success:
-                inside = abs(float(here.action)) < 1.0
+            here = probe.solve(state)
+            if here is not None:
+                inside = abs(here[0]) < 1.0
                 for perturbation in perturbations:
-                    feedback.reset()
-                    moved = feedback.decide(state + perturbation * half * rng.standard_normal(state.size))
-                    if moved.success:
-                        change = abs(float(moved.action) - float(here.action))  # the range [-1, 1]: half-width 1
-                        changes[perturbation].append((change, inside, moved.steps != here.steps))
+                    moved = probe.solve(state + perturbation * probe.scale * rng.standard_normal(state.size))
+                    if moved is not None:
+                        change = abs(moved[0] - here[0])  # the range [-1, 1]: half-width 1
+                        changes[perturbation].append((change, inside, moved[1] != here[1]))
             action, _ = policy.predict(observation, deterministic=True)
             observation, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
@@ -179,7 +175,7 @@ def _label_sensitivity(
         return {"decisions": int(array.size), "median": float(np.median(array)),
                 "share_above": {f"{s:g}": float(np.mean(array > s)) for s in (0.01, 0.1)}}  # fmt: skip
 
-    return [
+    return unit, [
         {
             "perturbation": float(perturbation),
             "expert_inside": summary([c for c, inside, _ in rows if inside]),
@@ -209,10 +205,10 @@ def diagnose(
             f"--perturb must be numbers in [0, {MAX_PERTURBATION:g}] goal-box half-widths, got {list(perturbations)!r}"
         )
     policy, env, expert = shipped_agent(folder, env_id, env_kwargs)
-    sensitivity = None
+    sensitivity, unit = None, ""
     try:
-        if perturbations:  # first: a refusal (not rest-to-rest) before the longer measurements
-            sensitivity = _label_sensitivity(policy, env, expert.period, episodes, seed, perturbations, noise_seed)
+        if perturbations:  # first: a refusal (a problem without a goal box) before the longer measurements
+            unit, sensitivity = _label_sensitivity(policy, env, expert.period, episodes, seed, perturbations, noise_seed)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(
                 f"--model: {folder} acts on a {type(env.action_space).__name__} action space; an error of a force "
@@ -240,11 +236,7 @@ def diagnose(
         "expert_with_errors": rows,
         "network": network,
         "network_errors": errors,
-        **(
-            {"perturbation_unit": "the goal box's half-width in each coordinate (Gaussian)", "label_sensitivity": sensitivity}
-            if sensitivity is not None
-            else {}
-        ),
+        **({"perturbation_unit": unit, "label_sensitivity": sensitivity} if sensitivity is not None else {}),
     }
 
 
@@ -317,7 +309,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--perturb",
         type=_perturbations,
-        help=f"rest-to-rest: also re-solve the feedback from each visited state moved by these many goal-box "
+        help=f"a problem with a goal box: also re-solve the feedback from each visited state moved by these many goal-box "
         f"half-widths (comma-separated, each in [0, {MAX_PERTURBATION:g}]) and report how much its action changes",
     )
     parser.set_defaults(handler=run)

@@ -31,6 +31,7 @@ from agents.problems.base import (
     PolicySpec,
     Problem,
     StartSizing,
+    StateProbe,
     as_float_tuple,
 )
 from agents.problems.records import EpisodeRecord
@@ -245,6 +246,19 @@ class RestToRest(Problem):
             "lp_steps": optimum.lp_steps,
             "continuous_time": optimum.continuous_time,
         }
+
+    def state_probe(self, env: gym.Env, period: int) -> StateProbe:
+        """The LP feedback of the episode (no warm start: each state solved afresh); a unit move is the goal box's."""
+        episode = self.episode(env)
+        feedback = episode_feedback(episode, hold=period)
+
+        def solve(state: np.ndarray) -> tuple[float, int] | None:
+            feedback.reset()
+            decision = feedback.decide(state)
+            return (float(decision.action), int(decision.steps)) if decision.success else None
+
+        half_widths = np.asarray(episode.task.goal_box(episode.target).half_widths, dtype=np.float64)
+        return StateProbe(half_widths, "the goal box's half-width in each coordinate (Gaussian)", solve)
 
     def clairvoyant(self, record: EpisodeRecord) -> dict[str, Any] | None:
         """``score_clairvoyant = N_c dt / t`` (0 for an episode that never arrives), with :math:`N_c` and its LP counts.
