@@ -142,7 +142,11 @@ def test_a_hidden_family_unit_and_a_distilled_one_train_ship_and_show_as_their_o
     assert rows["PPO + DAgger (guided)"]["kind"] == "guided" and rows["PPO + DAgger (guided)"]["episodes"] == 2
     assert rows["PPO, parameters hidden (a history of its observations)"]["kind"] == "agent"
     text = finished["report"].read_text()
-    assert "PPO, parameters hidden (a history of its observations)" in text and "PPO + DAgger (guided)" in text
+    assert "PPO, parameters hidden (a history of its observations)" in text
+    # the distilled row is named by what happened to its one unit's clone
+    kept = distilled["guided"]["selected_is_clone"]
+    named = "DAgger clone; RL did not improve it" if kept else "DAgger clone, then PPO"
+    assert rows["PPO + DAgger (guided)"]["row"] == named and f"| {named} |" in text
 
 
 def test_the_worst_held_out_episodes_are_replayed_beside_their_optimum(finished):
@@ -387,12 +391,19 @@ def test_evaluations_in_two_workers_score_what_one_process_scores(finished, tmp_
     shutil.copytree(runner.results_dir, results)
     shutil.rmtree(results / runner.protocol.name / "evaluations")
     lines: list[str] = []
-    copy = BenchmarkRun(runner.protocol, results, runner.runs_dir, jobs=2, log=lines.append)
-    groups = {(job.env_id, job.env_kwargs) for job in copy.pending_evaluations()}
-    assert len(groups) >= 2  # so that the workers do run
+    # parts of 2 episodes: the 3-episode evaluations in two parts (episodes 0-1 and 2), the 2-episode ones in one
+    copy = BenchmarkRun(runner.protocol, results, tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2)
+    pending = copy.pending_evaluations()
+    replays = {(job.env_id, job.env_kwargs) for job in pending if job.worst}
+    parts = {(job.env_id, job.env_kwargs, start) for job in pending if not job.worst for start in range(0, job.episodes, 2)}
+    assert replays and any(job.episodes == 3 and not job.worst for job in pending)  # so that both kinds of task run
     copy.run_evaluations()
     assert copy.pending_evaluations() == []
-    assert sum("in worker pid" in line for line in lines) == len(groups)
+    assert sum("in worker pid" in line for line in lines) == len(replays) + len(parts)
+    assert any(", episodes 2-2 (" in line for line in lines)
+    assert not (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").exists() or not any(
+        (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").iterdir()
+    )  # put together, then removed
     for job in runner.protocol.evaluations:
         ours, theirs = (json.loads(run.evaluation_path(job).read_text()) for run in (copy, runner))
         for record in (ours, theirs):
@@ -492,6 +503,7 @@ def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_s
     assert row["final"]["median"] == pytest.approx((0.2 + 0.9) / 2)  # medians 0.9 (seed 0) and 0.2 (seed 1)
     assert row["clone"]["median"] == pytest.approx((0.4 + 0.0) / 2)
     assert row["selected_is_clone"] == {"seeds": 1, "of": 2}
+    assert row["row"] == "DAgger clone, then PPO (the clone selected on 1 of 2 seeds)"  # named by what happened
     assert row["budget_decisions"] == 1000 and row["decisions"] == 1024 and row["checkpoints_compared"] == 7
     assert [entry["seed"] for entry in row["units"]] == [0, 1]
     assert [entry["final"] for entry in row["units"]] == [pytest.approx(0.9), pytest.approx(0.2)]
@@ -499,6 +511,46 @@ def test_a_track_agents_row_has_its_units_selected_and_final_models_budget_and_s
     for entry in row["shipped"]:
         for part in ("selected", "final"):
             assert Path(entry[part]).is_dir() and entry[part].endswith(f"F-v0__ppo__{entry['seed']}__dagger/{part}")
+
+
+def test_a_guided_track_row_is_named_by_what_happened_on_either_track():
+    """Issue 26 item 5 on the tracks: a distilled row whose clone every unit kept says RL did not improve it, in the
+    generalisation table and in the robustness table (there from the units scored under the disturbance)."""
+    from experiments.tracks import _table_line, track_entries, track_summary
+
+    def unit(seed):
+        episodes = [_episode(1_000_000 + i, 0.9) for i in range(3)]
+        return {
+            "unit": f"F-v0__ppo__{seed}__dagger",
+            "env_id": "F-v0",
+            "algo": "ppo",
+            "seed": seed,
+            "job": {"tag": "", "guided": [["method", "dagger"]]},
+            "evaluation": {"episodes": episodes},
+            "guided": {"clone": {"evaluation": {"episodes": episodes}}, "selected_is_clone": True},
+        }
+
+    units = [unit(0), unit(1)]
+    disturbed = [
+        {
+            "track": "robustness",
+            "kind": "agent",
+            "env_id": "F-v0",
+            "job": {"agent": run["unit"]},
+            "evaluation": {"algo": "ppo", "episodes": run["evaluation"]["episodes"]},
+        }
+        for run in units
+    ]
+    results = {"folder": ".", "agents": units, "evaluations": disturbed, "track_agents": units}
+    named = "DAgger clone; RL did not improve it"
+    assert [row["row"] for row in track_summary(results)["generalisation"]["F-v0"].values()] == [named]
+    assert [row["row"] for row in track_summary(results)["robustness"]["F-v0"].values()] == [f"{named}, trained undisturbed"]
+    for track, name in (("generalisation", named), ("robustness", f"{named}, trained undisturbed")):
+        (row,) = track_entries(results, track)["F-v0"]
+        assert _table_line("F-v0", row, False).split("|")[2].strip() == name
+    units[1]["guided"] = {}  # a unit that recorded no clone: the row is named by its method only
+    (row,) = track_entries(results, "generalisation")["F-v0"]
+    assert _table_line("F-v0", row, False).split("|")[2].strip() == "PPO + DAgger (guided)"
 
 
 def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy_its_interval_over_episodes():
@@ -519,3 +571,91 @@ def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy
     policy = {"label": "lp", "kind": "reference", "runs": {None}, "records": [], "episodes": episodes(None, [0.9, 1.0, 0.95])}
     cells = [cell.strip() for cell in _table_line("F-v0", policy, False).split("|")[1:-1]]
     assert cells[2] == "3" and cells[3] == "0.9500" and cells[4].endswith("(95 % CI, n = 3 episodes)")
+
+
+DISTURBED = (
+    ("ViscoElasticRestToRestA-v0", (("force_noise", 0.1),), ("lp", "lp-open-loop")),
+    ("VSAEnergyPumpingLinearT2-v0", (("torque_noise", 0.2),), ("open-loop", "optimal")),
+)
+
+
+def _fresh_caches(monkeypatch):
+    """Empty optimum and clairvoyant caches, as a worker process starts with (a bound reused from another test's
+    episode records that test's LP count, not the one a fresh solve gives)."""
+    from agents.problems import base
+    from agents.problems.energy_pumping import problem as pumping
+    from agents.problems.rest_to_rest import problem as rest
+
+    monkeypatch.setattr(base, "_OPTIMA", {})
+    monkeypatch.setattr(rest, "_CLAIRVOYANT", {})
+    monkeypatch.setattr(pumping, "_BOUNDS", {})
+
+
+def test_evaluations_in_parts_give_disturbed_episodes_the_scores_and_bounds_of_one_process(tmp_path, monkeypatch):
+    """Issue 28's clairvoyant bounds are cached per episode and shared by the policies scored on it; in parts (here
+    of 2 of 3 episodes, each part one worker's task) every file is the one-process file, episode for episode."""
+    evaluations = tuple(
+        EvaluationJob(f"{env_id}__{policy}__disturbed", "robustness", env_id, kwargs, 3, HELD_OUT_SEED, policy=policy)
+        for env_id, kwargs, policies in DISTURBED
+        for policy in policies
+    )
+    protocol = Protocol("parts", (), 0, presets=(), curves=(), evaluations=evaluations)
+    _fresh_caches(monkeypatch)
+    one = BenchmarkRun(protocol, results_dir=tmp_path / "one", runs_dir=tmp_path / "runs", log=lambda _: None)
+    one.run_evaluations()
+    lines: list[str] = []
+    parted = BenchmarkRun(
+        protocol, tmp_path / "parted", tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2
+    )
+    parted.run_evaluations()
+    assert sum("in worker pid" in line for line in lines) == 4  # two envs, two parts each
+    for job in evaluations:
+        ours, theirs = (json.loads(run.evaluation_path(job).read_text()) for run in (parted, one))
+        assert [e["episode"] for e in ours["evaluation"]["episodes"]] == [0, 1, 2]
+        assert all("score_clairvoyant" in e for e in ours["evaluation"]["episodes"])
+        for record in (ours, theirs):
+            record.pop("seconds")
+        assert ours == theirs, (job.name, _difference(ours, theirs))
+
+
+def test_an_interrupted_evaluations_written_parts_are_kept_and_a_stale_part_is_redone(tmp_path):
+    """After an interruption the parts already written are put together without running them again; a part of
+    another model (or job) is not taken for one of this evaluation's."""
+    from experiments.units import evaluation_part
+
+    job = EvaluationJob(
+        "A__lp", "robustness", "ViscoElasticRestToRestA-v0", (("force_noise", 0.1),), 3, HELD_OUT_SEED, policy="lp"
+    )
+    protocol = Protocol("parts", (), 0, presets=(), curves=(), evaluations=(job,))
+    lines: list[str] = []
+    run = BenchmarkRun(protocol, tmp_path / "results", tmp_path / "runs", jobs=2, log=lines.append, evaluation_part_episodes=2)
+    written = evaluation_part(job, None, 0, 2)
+    run.part_path(job, 0, 2).parent.mkdir(parents=True)
+    run.part_path(job, 0, 2).write_text(json.dumps(written))
+    stale = evaluation_part(job, None, 2, 3)
+    stale["model"] = "somewhere/else"  # the part of another model: redone
+    run.part_path(job, 2, 3).write_text(json.dumps(stale))
+    run.run_evaluations()
+    assert (
+        [line for line in lines if "in worker pid" in line]
+        == [line for line in lines if "episodes 2-2 (1 evaluations) in worker pid" in line]
+        != []
+    )  # only the stale part ran
+    result = json.loads(run.evaluation_path(job).read_text())
+    assert [e["seed"] for e in result["evaluation"]["episodes"]] == [HELD_OUT_SEED, HELD_OUT_SEED + 1, HELD_OUT_SEED + 2]
+    assert result["evaluation"]["episodes"][:2] == [
+        {**record, **score} for record, score in zip(written["records"], written["scores"], strict=True)
+    ]
+    assert not run.parts_folder(job).exists()
+
+
+def test_parts_that_do_not_cover_an_evaluation_once_are_refused():
+    from experiments.units import assembled_evaluation
+
+    job = EvaluationJob("A__lp", "robustness", "ViscoElasticRestToRestA-v0", (), 4, HELD_OUT_SEED, policy="lp")
+    part = {"policy": "lp", "extra": {}, "records": [], "scores": [], "seconds": 0.0}
+    for ranges in ([(0, 2)], [(0, 2), (1, 4)], [(0, 2), (3, 4)], [(0, 2), (2, 5)]):
+        with pytest.raises(ValueError, match="cover episodes"):
+            assembled_evaluation(job, [{**part, "start": a, "stop": b} for a, b in ranges])
+    with pytest.raises(ValueError, match="evaluation_part_episodes"):
+        BenchmarkRun(Protocol("parts", (), 0, presets=(), curves=()), Path("r"), Path("s"), evaluation_part_episodes=0)
