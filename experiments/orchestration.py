@@ -179,7 +179,7 @@ class BenchmarkRun:
                     if name in parted and self._all_parts_written(*parted[name]):
                         self._assemble(*parted.pop(name))
                     continue
-                self._finished(Path(path), read_json(Path(path)), Path(path).stem, commit_only=True)
+                self._finished(Path(path), None, Path(path).stem, commit_only=True)  # written by the worker
 
         run_in_workers(
             [task for _, task in tasks],

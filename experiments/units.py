@@ -11,7 +11,7 @@ import os
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import MISSING, asdict, fields, replace
+from dataclasses import MISSING, asdict, fields
 from pathlib import Path
 from typing import Any
 
@@ -412,16 +412,18 @@ def worst_episodes_result(job: EvaluationJob, model: Path, agent: dict[str, Any]
     }
 
 
-def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str, Any]:
-    """Score a reference policy or a trained agent (its selected ``model``) on the job's episodes, each against its optimum."""
+def _evaluation(job: EvaluationJob, model: Path | None, episodes: int, seed: int) -> Evaluation:
+    """The job's reference policy, or its agent's ``model``, scored on ``episodes`` episodes from ``seed``."""
     kwargs = dict(job.env_kwargs)
-    started = time.perf_counter()
     if job.policy is not None:
-        evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=job.episodes, seed=job.seed)
-    else:
-        if model is None:
-            raise ValueError(f"evaluation {job.name}: the agent {job.agent} has no model to score")
-        evaluation = evaluate_model(model, episodes=job.episodes, seed=job.seed, env_id=job.env_id, env_kwargs=kwargs)
+        return evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=episodes, seed=seed)
+    if model is None:
+        raise ValueError(f"evaluation {job.name}: the agent {job.agent} has no model to score")
+    return evaluate_model(model, episodes=episodes, seed=seed, env_id=job.env_id, env_kwargs=kwargs)
+
+
+def _evaluation_file(job: EvaluationJob, evaluation: Evaluation, seconds: float) -> dict[str, Any]:
+    """What a track evaluation's file holds: its job, what it scored and the scored episodes."""
     return {
         "job": asdict(job),
         "track": job.track,
@@ -429,8 +431,15 @@ def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str
         "policy": job.policy or job.agent,
         "kind": "agent" if job.policy is None else "policy",
         "evaluation": evaluation.as_dict(),
-        "seconds": time.perf_counter() - started,
+        "seconds": seconds,
     }
+
+
+def evaluation_result(job: EvaluationJob, model: Path | None = None) -> dict[str, Any]:
+    """Score a reference policy or a trained agent (its selected ``model``) on the job's episodes, each against its optimum."""
+    started = time.perf_counter()
+    evaluation = _evaluation(job, model, job.episodes, job.seed)
+    return _evaluation_file(job, evaluation, time.perf_counter() - started)
 
 
 def evaluation_part(job: EvaluationJob, model: Path | None, start: int, stop: int) -> dict[str, Any]:
@@ -441,15 +450,8 @@ def evaluation_part(job: EvaluationJob, model: Path | None, start: int, stop: in
     """
     if not 0 <= start < stop <= job.episodes:
         raise ValueError(f"evaluation {job.name}: episodes {start} to {stop} are not within its {job.episodes}")
-    part = replace(job, episodes=stop - start, seed=job.seed + start)
     started = time.perf_counter()
-    kwargs = dict(job.env_kwargs)
-    if job.policy is not None:
-        evaluation = evaluate_named_policy(job.policy, job.env_id, kwargs, episodes=part.episodes, seed=part.seed)
-    else:
-        if model is None:
-            raise ValueError(f"evaluation {job.name}: the agent {job.agent} has no model to score")
-        evaluation = evaluate_model(model, episodes=part.episodes, seed=part.seed, env_id=job.env_id, env_kwargs=kwargs)
+    evaluation = _evaluation(job, model, stop - start, job.seed + start)
     records = []
     for record in evaluation.records:
         entry = record.as_dict()
@@ -491,15 +493,7 @@ def assembled_evaluation(job: EvaluationJob, parts: list[dict[str, Any]]) -> dic
         summarize_episodes(records, scores),
         first["extra"],
     )
-    return {
-        "job": asdict(job),
-        "track": job.track,
-        "env_id": job.env_id,
-        "policy": job.policy or job.agent,
-        "kind": "agent" if job.policy is None else "policy",
-        "evaluation": evaluation.as_dict(),
-        "seconds": sum(float(part["seconds"]) for part in parts),
-    }
+    return _evaluation_file(job, evaluation, sum(float(part["seconds"]) for part in parts))
 
 
 def track_evaluation(job: EvaluationJob, model: Path | None, agent_file: Path) -> dict[str, Any]:
