@@ -218,16 +218,35 @@ def robustness_lines(results: dict[str, Any]) -> list[str]:
         "| preset | row | track | units | episodes | median | success |",
         "|---|---|---|---|---|---|---|",
     ]
-    missing = []
+    missing, replays = [], False
     for (env_id, label), runs in groups.items():
         tracks, name = robustness(results, runs), row_name(label, runs)
         if not tracks:
             missing.append(f"{name} on `{env_id}`")
         for track, entry in tracks.items():
+            replays = replays or track.endswith(WORST_SUFFIX)
             lines.append(
-                f"| `{env_id}` | {name} | {track} | {entry['units']} | {entry['episodes']} | {entry['median']:.4f} | "
-                f"{entry['success_rate']:.0%} |"
+                f"| `{env_id}` | {name} | {track_label(track)} | {entry['units']} | {entry['episodes']} | "
+                f"{entry['median']:.4f} | {entry['success_rate']:.0%} |"
             )
+    if replays:
+        lines += [
+            "",
+            "A row marked *worst episodes, replayed* holds only each unit's worst held-out episodes, played again to",
+            "record their trajectories: its median is the median of those worst episodes, not the row's score on the",
+            "track (that is in the track's own section, Generalisation or Robustness).",
+        ]
     if missing:
         lines += ["", f"No track evaluation in these results for: {', '.join(missing)}."]
     return [*lines, ""]
+
+
+WORST_SUFFIX = " (worst)"
+"""How :func:`experiments.measured.robustness` names a track's worst-episode replays (their ``kind`` is ``worst``)."""
+
+
+def track_label(track: str) -> str:
+    """A track key of :func:`experiments.measured.robustness` as the table shows it: the replays say what they hold."""
+    if track.endswith(WORST_SUFFIX):
+        return f"{track[: -len(WORST_SUFFIX)]}: worst episodes, replayed"
+    return track

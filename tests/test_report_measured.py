@@ -414,3 +414,51 @@ def test_reevaluate_in_two_processes_gives_the_outcomes_of_one(shipped_unit):
         assert status == 2 and "--jobs" in err
     finally:
         (folder / "agents" / f"{other}.json").unlink()
+
+
+def test_worst_episode_replays_are_named_for_what_they_hold():
+    """A track's worst-episode replays (median 0 by their nature) are not shown as the row's score on the track."""
+    from experiments.measured_report import robustness_lines
+
+    env_id = "ViscoElasticRestToRestRandom-v0"
+    runs = [
+        {
+            "unit": f"{env_id}__ppo__{seed}",
+            "env_id": env_id,
+            "algo": "ppo",
+            "seed": seed,
+            "job": {},
+            "test": {},
+            "selected": {"evaluation": {}},
+            "final": {},
+        }
+        for seed in (0, 1)
+    ]
+
+    def item(seed: int, track: str, kind: str, scores: list[float]) -> dict:
+        return {
+            "job": {"agent": f"{env_id}__ppo__{seed}"},
+            "track": track,
+            "kind": kind,
+            "evaluation": {
+                "episodes": [{"score": s} for s in scores],
+                "summary": {"median": statistics.median(scores), "success_rate": sum(s > 0 for s in scores) / len(scores)},
+            },
+        }
+
+    evaluations = [
+        item(0, "generalisation", "worst", [0.0, 0.0, 0.2]),
+        item(1, "generalisation", "worst", [0.0, 0.1, 0.3]),
+        item(0, "robustness", "agent", [0.6, 0.8, 0.7, 0.0]),
+        item(1, "robustness", "agent", [0.5, 0.9, 0.4, 0.3]),
+    ]
+    text = "\n".join(robustness_lines({"agents": runs, "evaluations": evaluations}))
+    rows = [line for line in text.splitlines() if line.startswith(f"| `{env_id}`")]
+    assert rows == [
+        # medians of the units' medians: (0.0 + 0.1) / 2, (0.65 + 0.45) / 2; success: mean of 1/3, 2/3 and of 3/4, 1
+        f"| `{env_id}` | PPO | generalisation: worst episodes, replayed | 2 | 6 | 0.0500 | 50% |",
+        f"| `{env_id}` | PPO | robustness (agent) | 2 | 8 | 0.5500 | 88% |",
+    ]
+    assert "its median is the median of those worst episodes, not the row's score" in " ".join(text.split())
+    without = "\n".join(robustness_lines({"agents": runs, "evaluations": evaluations[2:]}))
+    assert "replayed" not in without
