@@ -312,10 +312,19 @@ class BenchmarkRun:
         if not commit_only:
             write_json(path, data)
         self.done.append(str(path))
-        finished = len(self.protocol.training) - len(self.pending_training())
-        self.log(f"done: {label} -> {path} ({finished}/{len(self.protocol.training)} agents finished)")
+        self.log(f"done: {label} -> {path}{self._progress(path)}")
         if self.commit:
             self._commit(path, f"benchmark {self.protocol.name}: {label}", [p for p in extra if p.exists()])
+
+    def _progress(self, path: Path) -> str:
+        """`` (k/n agents finished)`` after an agent's file, `` (k/n track evaluations finished)`` after an evaluation's."""
+        if path.parent == self.folder / "agents":
+            total, pending = len(self.protocol.training), len(self.pending_training())
+            return f" ({total - pending}/{total} agents finished)"
+        if path.parent == self.folder / "evaluations":
+            total, pending = len(self.protocol.evaluations), len(self.pending_evaluations())
+            return f" ({total - pending}/{total} track evaluations finished)"
+        return ""
 
     def _trained(self, job: TrainingJob, result: dict[str, Any]) -> None:
         """Write a trained agent's file; the evaluations of the agent it replaces are stale: removed, to be redone."""

@@ -401,6 +401,10 @@ def test_evaluations_in_two_workers_score_what_one_process_scores(finished, tmp_
     assert copy.pending_evaluations() == []
     assert sum("in worker pid" in line for line in lines) == len(replays) + len(parts)
     assert any(", episodes 2-2 (" in line for line in lines)
+    done = [line for line in lines if line.startswith("done: ")]
+    total = len(runner.protocol.evaluations)
+    assert len(done) == total and not any("agents finished" in line for line in done)
+    assert done[-1].endswith(f"({total}/{total} track evaluations finished)")  # counted as evaluations, not agents
     assert not (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").exists() or not any(
         (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").iterdir()
     )  # put together, then removed
