@@ -265,6 +265,8 @@ def robustness(results: dict[str, Any], runs: list[dict[str, Any]]) -> dict[str,
             tracks[f"{item['track']} ({item['kind']})"].append(item)
     return {
         track: {
+            "track": items[0]["track"],
+            "kind": items[0]["kind"],
             "units": len(items),
             "episodes": int(sum(len(item["evaluation"]["episodes"]) for item in items)),
             "median": float(np.median([item["evaluation"]["summary"]["median"] for item in items])),

@@ -224,9 +224,9 @@ def robustness_lines(results: dict[str, Any]) -> list[str]:
         if not tracks:
             missing.append(f"{name} on `{env_id}`")
         for track, entry in tracks.items():
-            replays = replays or track.endswith(WORST_SUFFIX)
+            replays = replays or entry["kind"] == "worst"
             lines.append(
-                f"| `{env_id}` | {name} | {track_label(track)} | {entry['units']} | {entry['episodes']} | "
+                f"| `{env_id}` | {name} | {track_label(track, entry)} | {entry['units']} | {entry['episodes']} | "
                 f"{entry['median']:.4f} | {entry['success_rate']:.0%} |"
             )
     if replays:
@@ -241,12 +241,7 @@ def robustness_lines(results: dict[str, Any]) -> list[str]:
     return [*lines, ""]
 
 
-WORST_SUFFIX = " (worst)"
-"""How :func:`experiments.measured.robustness` names a track's worst-episode replays (their ``kind`` is ``worst``)."""
 
-
-def track_label(track: str) -> str:
-    """A track key of :func:`experiments.measured.robustness` as the table shows it: the replays say what they hold."""
-    if track.endswith(WORST_SUFFIX):
-        return f"{track[: -len(WORST_SUFFIX)]}: worst episodes, replayed"
-    return track
+def track_label(track: str, entry: dict[str, Any]) -> str:
+    """A track of :func:`experiments.measured.robustness` as the table shows it: the replays say what they hold."""
+    return f"{entry['track']}: worst episodes, replayed" if entry["kind"] == "worst" else track
