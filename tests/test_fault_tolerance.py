@@ -140,6 +140,37 @@ def test_a_lock_of_a_live_process_names_it_and_a_dead_ones_is_taken(tmp_path):
         assert lock.owner() == os.getpid()
 
 
+REPOSITORY = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
+def test_a_benchmarks_lock_does_not_mark_the_recorded_commit_dirty(tmp_path):
+    """A running benchmark holds ``results/<protocol>/.lock``; every unit it trains records the checkout's commit,
+    with ``+dirty`` when ``git status`` lists anything. The lock is the benchmark's own, not a change to the code:
+    the project's ``.gitignore`` must keep it out of ``git status``, in a results folder as in a run folder."""
+    repo = tmp_path / "checkout"
+    repo.mkdir()
+    shutil.copy(REPOSITORY / ".gitignore", repo / ".gitignore")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", ".gitignore"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "ignore"], check=True)
+    locks = [FolderLock(repo / "results" / "full", "a benchmark"), FolderLock(repo / "runs" / "full", "a benchmark")]
+    for lock in locks:
+        lock.acquire()
+    try:
+        assert all(lock.path.exists() for lock in locks)
+        status = subprocess.run([*git, "status", "--porcelain"], capture_output=True, text=True, check=True).stdout
+        assert status == ""
+        (repo / "results" / "full" / "agents").mkdir()
+        (repo / "results" / "full" / "agents" / "unit.json").write_text("{}")  # a result file is still seen
+        status = subprocess.run([*git, "status", "--porcelain"], capture_output=True, text=True, check=True).stdout
+        assert status.strip() == "?? results/"
+    finally:
+        for lock in locks:
+            lock.release()
+
+
 # ---------------------------------------------------------------------- run folders of `ejgym train`
 TINY = ["--set", "n_envs=2,n_steps=16,batch_size=32,policy_kwargs=dict(net_arch=[8])", "--eval-episodes", "1"]
 
