@@ -66,6 +66,16 @@ def tracks_protocol() -> Protocol:
             agent=training[1].name,
             worst=2,
         ),
+        EvaluationJob(  # a second replay on the same env: one worker writes both files before it returns
+            "family__dagger__worst",
+            "generalisation",
+            "ViscoElasticRestToRest-v0",
+            FAMILY,
+            2,
+            HELD_OUT_SEED,
+            agent=training[-1].name,
+            worst=1,
+        ),
     )
     budget = bench.Budget(validation_episodes=1, test_episodes=3)  # small episode sets: the tests stay fast
     return Protocol(
@@ -404,7 +414,10 @@ def test_evaluations_in_two_workers_score_what_one_process_scores(finished, tmp_
     done = [line for line in lines if line.startswith("done: ")]
     total = len(runner.protocol.evaluations)
     assert len(done) == total and not any("agents finished" in line for line in done)
-    assert done[-1].endswith(f"({total}/{total} track evaluations finished)")  # counted as evaluations, not agents
+    # counted as evaluations, not agents, one more on every line (a worker's batch of replays too)
+    assert [line.rsplit("(", 1)[1] for line in done] == [
+        f"{k}/{total} track evaluations finished)" for k in range(1, total + 1)
+    ]
     assert not (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").exists() or not any(
         (tmp_path / "runs" / runner.protocol.name / "evaluation_parts").iterdir()
     )  # put together, then removed
