@@ -84,14 +84,32 @@ def _require_training_extras(progress_bar: bool) -> None:
         )
 
 
-def git_commit() -> str | None:
-    """The commit of the checkout this package runs from, if it is one."""
+CODE_PATHS = ("envs", "optimal", "agents", "experiments", "pyproject.toml")
+"""What runs, relative to the checkout's root: its packages (their YAML settings too) and the project file."""
+
+
+def git_commit(root: Path | None = None) -> str | None:
+    """The commit of the checkout this package runs from (or of ``root``), if it is one.
+
+    ``+dirty`` when the code (:data:`CODE_PATHS`) differs from that commit, by a change, a new file or a deletion.
+    Result files, reports and the benchmark's own lock beside it are not code: a campaign that writes them as it
+    goes still runs the commit it names.
+    """
     try:
-        here = Path(__file__).resolve().parent
+        here = Path(__file__).resolve().parents[1] if root is None else Path(root)
         result = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
         if result.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10)
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", *CODE_PATHS],
+            cwd=top.stdout.strip() or here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+        if dirty.returncode != 0:
+            return None
         return result.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None

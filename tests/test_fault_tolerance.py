@@ -405,3 +405,44 @@ def test_a_refused_benchmark_leaves_none_of_the_folders_it_created(tmp_path, cap
     assert main(smoke_command(tmp_path, "--ray-address", "bogus:1")) == 2
     assert "--ray-address" in one_error_line(capsys)
     assert sorted(path.name for path in tmp_path.iterdir()) == ["runs"]
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
+def test_the_recorded_commit_is_dirty_when_the_code_differs_and_only_then(tmp_path):
+    """A campaign rewrites its report and result files as it goes: the units trained after that still run the
+    commit they name. A change to the code (a module, a YAML setting, the project file), a new module or a deleted
+    one is ``+dirty``."""
+    from agents.train import git_commit
+
+    repo = tmp_path / "checkout"
+    for name in ("agents/hyperparams/ppo.yml", "envs/core.py", "pyproject.toml", "reports/full/report.md", "README.md"):
+        (repo / name).parent.mkdir(parents=True, exist_ok=True)
+        (repo / name).write_text("x\n")
+    shutil.copy(REPOSITORY / ".gitignore", repo / ".gitignore")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "code"], check=True)
+    head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    assert git_commit(repo / "agents") == head  # asked from inside a package, as the trainer does
+    (repo / "reports" / "full" / "report.md").write_text("regenerated\n")
+    (repo / "results" / "full" / "agents").mkdir(parents=True)
+    (repo / "results" / "full" / "agents" / "unit.json").write_text("{}")
+    FolderLock(repo / "results" / "full", "a benchmark").acquire()
+    assert git_commit(repo) == head
+    for change in ("agents/hyperparams/ppo.yml", "pyproject.toml", "experiments/new_module.py", "envs/core.py"):
+        path = repo / change
+        saved = path.read_text() if path.exists() else None
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if change == "envs/core.py":
+            path.unlink()
+        else:
+            path.write_text("changed\n")
+        assert git_commit(repo) == head + "+dirty", change
+        if saved is None:
+            path.unlink()
+        else:
+            path.write_text(saved)
+        assert git_commit(repo) == head
+    (tmp_path / "elsewhere").mkdir()
+    assert git_commit(tmp_path / "elsewhere") is None  # not a checkout
