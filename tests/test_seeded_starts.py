@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -215,8 +219,11 @@ BEFORE = {
     ("ViscoElasticRestToRestRandom-v0", (("force_noise", 0.1),)): "feebab13b82e11d5",
     ("VSAEnergyPumpingLinearRandom-v0", ()): "a57581befbd265f3",
     ("VSAEnergyPumpingLinearRandom-v0", (("torque_noise", 0.2),)): "e69112d86013db55",
-    ("VSAEnergyPumpingCubicRandom-v0", ()): "42faa62e4cee63d9",
-    ("VSAEnergyPumpingCubicRandom-v0", (("torque_noise", 0.2),)): "46ebb04701659fd1",
+    # The cubic springs' torque, stiffness and amplitude no longer use ``**`` (2026-12-24: C's pow and NumPy's
+    # vectorised power differ in the last bit on AVX-512 machines): the same episodes are drawn (their starts and
+    # parameters hash as before), their steps differ in the last bits, so these two digests were recomputed.
+    ("VSAEnergyPumpingCubicRandom-v0", ()): "96ac6a9d45788fe2",
+    ("VSAEnergyPumpingCubicRandom-v0", (("torque_noise", 0.2),)): "dc3a0096771369a6",
     ("ViscoElasticRestToRest-v0", ()): "b54e612239562aea",
     ("ViscoElasticRestToRest-v0", (("force_noise", 0.1),)): "ef74cc21a6079e7f",
     ("VSAEnergyPumping-v0", ()): "c6c14725410ed62d",
@@ -251,6 +258,20 @@ def _family_digest(env_id: str, kwargs: dict) -> str:
 def test_families_and_generic_ids_keep_their_episodes(env_id, kwargs):
     """The randomised families (and the generic ids, disturbed or not) draw exactly what they drew before."""
     assert _family_digest(env_id, dict(kwargs)) == BEFORE[(env_id, kwargs)]
+
+
+def test_the_episodes_are_the_same_bits_without_the_machines_widest_vector_instructions():
+    """NumPy picks its loops by the CPU (AVX-512 or not), and some of them round differently: every family's and
+    generic id's trajectories must not depend on it. The same digests with AVX-512 disabled, in another process."""
+    script = (
+        "import sys; sys.path.insert(0, 'tests'); from test_seeded_starts import BEFORE, _family_digest; "
+        "print(' '.join(_family_digest(e, dict(k)) for e, k in BEFORE))"
+    )
+    environment = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR", "PYTHONWARNINGS": "ignore"}
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", script], cwd=root, env=environment, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == list(BEFORE.values())
 
 
 @pytest.mark.parametrize(

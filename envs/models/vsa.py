@@ -133,7 +133,8 @@ class PowerSpring(SpringProfile):
 
     def torque(self, deflection: npt.ArrayLike) -> FloatArray:
         r""":math:`c\phi^n`."""
-        return self.coefficient * np.asarray(deflection, dtype=np.float64) ** self.exponent
+        phi = deflection if isinstance(deflection, float) else np.asarray(deflection, dtype=np.float64)
+        return self.coefficient * numerics.integer_power(phi, self.exponent)  # same bits on every machine
 
     def potential(self, deflection: npt.ArrayLike) -> FloatArray:
         r""":math:`c\phi^{n+1}/(n+1)`."""
@@ -145,13 +146,20 @@ class PowerSpring(SpringProfile):
         r""":math:`n c\phi^{n-1}`."""
         n = self.exponent
         phi = np.asarray(deflection, dtype=np.float64)
-        return n * self.coefficient * phi ** (n - 1) if n > 1 else np.full_like(phi, self.coefficient)
+        return n * self.coefficient * numerics.integer_power(phi, n - 1) if n > 1 else np.full_like(phi, self.coefficient)
 
     def amplitude(self, energy: npt.ArrayLike) -> FloatArray:
         """Closed form :math:`((n+1)E/c)^{1/(n+1)}`."""
         n = self.exponent
         energies = np.maximum(np.asarray(energy, dtype=np.float64), 0.0)
-        return ((n + 1) * energies / self.coefficient) ** (1.0 / (n + 1))
+        scaled = (n + 1) * energies / self.coefficient
+        if n == 1:
+            return np.sqrt(scaled)
+        if n == 3:
+            return np.sqrt(np.sqrt(scaled))
+        # A float's ``**`` is C's pow, an array's NumPy's vectorised power, and they differ in the last bit
+        # on some machines (AVX-512): the same array operation for a float as for an array.
+        return (np.atleast_1d(scaled) ** (1.0 / (n + 1))).reshape(np.shape(scaled))[()]
 
 
 def linear_spring(k: float) -> PowerSpring:
