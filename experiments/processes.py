@@ -110,6 +110,7 @@ def die_with_parent(parent_pid: int) -> None:
 def _worker_main(key: str, function: Callable[..., Any], args: tuple[Any, ...], results: Any, parent_pid: int) -> None:
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, _on_sigint)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked since its start (_sigint_deferred)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if _state["interrupted"]:
         results.put((key, "interrupted", None))
@@ -170,7 +171,8 @@ def run_in_workers(
             while pending or running:
                 while pending and len(running) < jobs and not failures:
                     task = pending.pop(0)
-                    running[task.key] = _start(context, task, results)
+                    with _sigint_deferred():  # a Ctrl-C meanwhile stops it too: it is in ``running`` first
+                        running[task.key] = _start(context, task, results)
                     if on_start is not None:
                         on_start(task.key, running[task.key].pid)
                 if not running:
@@ -193,18 +195,37 @@ def run_in_workers(
 
 
 def _start(context: Any, task: Task, results: Any) -> Any:
+    """Start a worker (within :func:`_sigint_deferred`: it starts with SIGINT blocked)."""
     process = context.Process(
         target=_worker_main, args=(task.key, task.function, task.args, results, os.getpid()), name=task.key, daemon=True
     )
-    # Ctrl-C during the worker's start (its imports) must not print a traceback from the bootstrap: it
-    # starts with SIGINT ignored (inherited through exec) until _worker_main installs its handler.
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
-    try:
-        process.start()
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+    process.start()
     return process
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold a Ctrl-C back while a worker starts, and raise it (``KeyboardInterrupt``) once the worker is started.
+
+    SIGINT is blocked in this thread: the worker inherits the mask through exec, so that a Ctrl-C during its imports
+    prints no traceback from its bootstrap, and :func:`_worker_main` unblocks it once its own handler is installed
+    (a SIGINT sent meanwhile is then taken, not lost). Here, a SIGINT another thread takes in the meantime is
+    recorded by a handler, and a pending one is taken when the mask is lifted. (Ignoring SIGINT instead, as this
+    did before, discarded a Ctrl-C that arrived while a worker started: the sweep ran on.)
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending SIGINT goes to the recorder ...
+        signal.signal(signal.SIGINT, previous)  # ... which runs before the handler changes (CPython checks first)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def _collect(

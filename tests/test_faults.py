@@ -239,3 +239,29 @@ def test_a_damaged_curve_file_is_named_by_report(clean, tmp_path, capsys, conten
     assert main(["report", str(folder / "results" / "smoke"), "--out", str(folder / "report")]) == 2
     error = capsys.readouterr().err
     assert str(path) in error and "Traceback" not in error, error
+
+
+def test_a_ctrl_c_while_a_worker_starts_stops_the_sweep(monkeypatch):
+    """A SIGINT that arrives while a worker is being started is held back, not lost: once the worker is started,
+    the sweep stops it and raises ``Interrupted``. (It used to be ignored then, and the sweep ran on to the end.)"""
+    import multiprocessing.context
+
+    from experiments.processes import Interrupted, Task, run_in_workers
+
+    original = multiprocessing.context.SpawnProcess.start
+    started: list[int] = []
+
+    def start_with_a_ctrl_c(process):
+        if not started:
+            os.kill(os.getpid(), signal.SIGINT)  # the first Ctrl-C, in the middle of the first worker's start
+        original(process)
+        started.append(process.pid)
+
+    monkeypatch.setattr(multiprocessing.context.SpawnProcess, "start", start_with_a_ctrl_c)
+    results: list[str] = []
+    with pytest.raises(Interrupted):
+        run_in_workers([Task(f"sleep {k}", time.sleep, (30,)) for k in range(3)], 2, lambda key, _: results.append(key))
+    assert results == [] and len(started) == 1  # the first worker was interrupted, not slept out; no other started
+    assert not pid_alive(started[0])
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the sweep's own handler is gone
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())  # and so is the mask
