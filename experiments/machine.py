@@ -9,7 +9,7 @@ from typing import Any
 
 
 def machine_info(**extra: Any) -> dict[str, Any]:
-    """Platform, processor, cores, load average, Python and the numeric libraries' versions, and the date.
+    """Platform, processor, cores, load average, Python, the numeric and RL libraries' versions, and the date.
 
     ``extra`` adds (or overrides) fields, e.g. the number of rounds of a speed measurement.
     """
@@ -27,9 +27,27 @@ def machine_info(**extra: Any) -> dict[str, Any]:
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
         "gymnasium": gymnasium.__version__,
+        **{name: _installed(name) for name in ("torch", "stable-baselines3", "sb3-contrib")},
     }
     info.update(extra)
     return info
+
+
+def _installed(distribution: str) -> str | None:
+    """The installed version of ``distribution``, ``None`` if it is not installed.
+
+    Read from its metadata, without importing it; but an imported torch's own version, which names its build
+    (``2.14.1+cu130``, ``2.13.0+cpu``) where the metadata may not.
+    """
+    import sys
+    from importlib import metadata
+
+    if distribution == "torch" and "torch" in sys.modules:
+        return str(sys.modules["torch"].__version__)
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return None
 
 
 def machine_line(info: dict[str, Any] | None = None) -> str:

@@ -825,3 +825,18 @@ def test_the_generic_benchmark_code_names_no_problem_preset_or_algorithm():
         text = (root / module).read_text()
         found = sorted(name for name in names if re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text))
         assert not found, f"experiments/{module} names {found}"
+
+
+def test_the_machine_record_names_the_rl_libraries_and_torchs_build():
+    """A unit's ``machine`` record says which torch (and its build) and which stable-baselines3 trained it."""
+    from importlib import metadata
+
+    import torch
+
+    from experiments.machine import machine_info
+
+    info = machine_info()
+    assert info["torch"] == torch.__version__  # imported: its own version, with the build's tag if it has one
+    assert info["stable-baselines3"] == metadata.version("stable-baselines3")
+    assert info["sb3-contrib"] == metadata.version("sb3-contrib")
+    assert {"numpy", "scipy", "gymnasium", "python", "cpus"} <= set(info)
