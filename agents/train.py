@@ -97,20 +97,22 @@ def git_commit(root: Path | None = None) -> str | None:
     """
     try:
         here = Path(__file__).resolve().parents[1] if root is None else Path(root)
-        result = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        result = subprocess.run(
+            ["git", "rev-parse", "HEAD", "--show-toplevel"], cwd=here, capture_output=True, text=True, timeout=10
+        )
         if result.returncode != 0:
             return None
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True, text=True, timeout=10)
+        commit, top = result.stdout.splitlines()[:2]
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--", *CODE_PATHS],
-            cwd=top.stdout.strip() or here,
+            cwd=top,
             capture_output=True,
             text=True,
             timeout=10,
         )
         if dirty.returncode != 0:
             return None
-        return result.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+        return commit + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
 

@@ -241,7 +241,6 @@ def robustness_lines(results: dict[str, Any]) -> list[str]:
     return [*lines, ""]
 
 
-
 def track_label(track: str, entry: dict[str, Any]) -> str:
     """A track of :func:`experiments.measured.robustness` as the table shows it: the replays say what they hold."""
     return f"{entry['track']}: worst episodes, replayed" if entry["kind"] == "worst" else track

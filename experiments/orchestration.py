@@ -61,10 +61,8 @@ class BenchmarkRun:
     """Episodes per part of an evaluation run in workers (:meth:`run_evaluations`)."""
     done: list[str] = field(default_factory=list)
     warned: set[str] = field(default_factory=set)
-    evaluations_before: int | None = None
-    """Track evaluations finished when :meth:`run_evaluations` began (its log counts on from there) ..."""
-    evaluations_mark: int = 0
-    """... and the length of :attr:`done` then."""
+    evaluations_finished: int | None = None
+    """Track evaluations finished, counted by :meth:`run_evaluations` from its start on, one per file it logs."""
 
     def __post_init__(self) -> None:
         """``ValueError`` unless the parts of an evaluation hold at least one episode."""
@@ -148,8 +146,8 @@ class BenchmarkRun:
                 self._commit(finished[0], f"benchmark {self.protocol.name}: track evaluations", finished[1:])
         if not pending:
             return
-        self.evaluations_before, self.evaluations_mark = len(self.protocol.evaluations) - len(pending), len(self.done)
-        self.log(f"{self.evaluations_before} of {len(self.protocol.evaluations)} track evaluations finished")
+        self.evaluations_finished = len(self.protocol.evaluations) - len(pending)
+        self.log(f"{self.evaluations_finished} of {len(self.protocol.evaluations)} track evaluations finished")
         ready = [(job, model) for job in pending for model in [self._evaluated_model(job)] if model is not False]
         if self.jobs <= 1:
             for job, model in ready:
@@ -326,12 +324,12 @@ class BenchmarkRun:
             return f" ({total - pending}/{total} agents finished)"
         if path.parent == self.folder / "evaluations":
             total = len(self.protocol.evaluations)
-            if self.evaluations_before is None:
+            if self.evaluations_finished is None:
                 return f" ({total - len(self.pending_evaluations())}/{total} track evaluations finished)"
             # Counted as logged: a worker writes a batch of files (the worst episodes' replays of one env) before
             # it returns, and counting the files on disk would give every line of the batch the batch's last count.
-            logged = sum(Path(done).parent == path.parent for done in self.done[self.evaluations_mark :])
-            return f" ({self.evaluations_before + logged}/{total} track evaluations finished)"
+            self.evaluations_finished += 1
+            return f" ({self.evaluations_finished}/{total} track evaluations finished)"
         return ""
 
     def _trained(self, job: TrainingJob, result: dict[str, Any]) -> None:

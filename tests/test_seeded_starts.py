@@ -271,7 +271,9 @@ def test_the_episodes_are_the_same_bits_without_the_machines_widest_vector_instr
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, "-c", script], cwd=root, env=environment, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == list(BEFORE.values())
+    here = [_family_digest(env_id, dict(kwargs)) for env_id, kwargs in BEFORE]  # with whatever this CPU has
+    assert out.stdout.split() == here
+    assert here == list(BEFORE.values())
 
 
 @pytest.mark.parametrize(
