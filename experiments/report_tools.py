@@ -118,6 +118,22 @@ def row_name(label: str, runs: list[dict[str, Any]]) -> str:
     return f"{clone}, then {title} (the clone selected on {chosen} of {len(runs)} seeds)"
 
 
+def shared_row_name(label: str) -> str:
+    """A row's name over presets whose names (:func:`row_name`) differ: what the row is, each cell saying what happened.
+
+    A guided row's seeds may select the clone on one preset and RL's checkpoint on another, so no name
+    by what happened holds for the whole row; the README's table then names the method and each cell
+    says on how many seeds the clone was selected.
+    """
+    if not is_guided(label):
+        return algorithm_title(label)
+    algo, method = label.split("+", 1)
+    clone = CLONE_NAMES.get(method)
+    if clone is None:
+        return algorithm_title(label)
+    return f"{clone}, then {algorithm_title(algo)} (each cell: on how many seeds the clone was selected)"
+
+
 def decision_period(run: dict[str, Any]) -> int:
     """Env steps per agent decision of a trained agent, from its training config.
 

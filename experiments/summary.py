@@ -14,7 +14,7 @@ from typing import Any
 from agents.problems import PROBLEMS
 from experiments.aggregates import problem_aggregates
 from experiments.measured import OLD_PROTOCOL, measured_rows, old_protocol_line, old_records
-from experiments.report_tools import algorithm_order, decisions_text
+from experiments.report_tools import algorithm_order, decisions_text, shared_row_name
 from experiments.sections import SECTIONS
 from experiments.tracks import track_summary
 
@@ -76,14 +76,20 @@ def _cell(entry: dict[str, Any]) -> str:
     interval = selected["ci95"]
     text = f"{selected['median']:.3f} [{interval['low']:.3f}, {interval['high']:.3f}] ({interval['label']})"
     text += f"; final {final['median']:.3f}" if final is not None else "; no final model"
-    return text + (f"; {decisions_text(budget)} decisions" if isinstance(budget, int) else "")
+    text += f"; {decisions_text(budget)} decisions" if isinstance(budget, int) else ""
+    chosen = entry.get("selected_is_clone")
+    if chosen and entry.get("clone") is not None:
+        text += f"; clone selected on {chosen['seeds']} of {chosen['of']} seeds"
+    return text
 
 
 def readme_table(results: dict[str, Any]) -> str:
     """The README's table: one row per algorithm or guided row, one column per preset with measured rows.
 
     Each cell is the selected model's median test score over seeds with its interval and n, then the final
-    model's median and the budget in decisions. Above the table, a line saying what the headline is; below
+    model's median and the budget in decisions; a guided cell also says on how many seeds the clone was selected.
+    A row is named by what happened where that holds in every column, else by what it is
+    (:func:`experiments.report_tools.shared_row_name`). Above the table, a line saying what the headline is; below
     it, the records not scored.
     """
     summary = results_summary(results)
@@ -107,7 +113,9 @@ def readme_table(results: dict[str, Any]) -> str:
         ]
         for label in labels:
             cells = [summary["presets"][env_id].get(label) for env_id in presets]
-            name = next(cell["row"] for cell in cells if cell is not None)
+            names = {cell["row"] for cell in cells if cell is not None}
+            # a name by what happened is the row's only if it holds in every column
+            name = names.pop() if len(names) == 1 else shared_row_name(label)
             pure = next(cell["pure_rl"] for cell in cells if cell is not None)
             lines.append(f"| {name} | {'yes' if pure else 'no'} | " + " | ".join(_cell(c) if c else "" for c in cells) + " |")
     else:

@@ -226,6 +226,30 @@ def test_the_readme_table_says_what_the_headline_is(results, tmp_path):
     assert any(line.startswith("| BC clone; RL did not improve it | no |") for line in text.splitlines())
 
 
+def test_the_readme_names_a_guided_row_by_what_happened_only_where_it_holds_in_every_column(results, tmp_path):
+    readme = tmp_path / "README.md"
+    from experiments.summary import END, START
+
+    readme.write_text(f"{START}\n{END}\n")
+    assert _cli(["report", results, "--readme", readme])[0] == 0
+    guided = next(line for line in readme.read_text().splitlines() if "| no |" in line)
+    assert guided.startswith("| BC clone; RL did not improve it | no |")  # the clone selected on 3 of 3 seeds, both presets
+    assert guided.count("; clone selected on 3 of 3 seeds") == 2
+    # RL's checkpoint selected on one seed of one preset: that name no longer holds for the other column
+    path = results / "agents" / f"{PRESETS[0]}__ppo__bc__1.json"
+    data = json.loads(path.read_text())
+    data["guided"]["selected_is_clone"] = False
+    path.write_text(json.dumps(data))
+    assert _cli(["report", results, "--readme", readme])[0] == 0
+    guided = next(line for line in readme.read_text().splitlines() if "| no |" in line)
+    cells = [cell.strip() for cell in guided.strip("|").split("|")]
+    assert cells[0] == "BC clone, then PPO (each cell: on how many seeds the clone was selected)"
+    columns = sorted(PRESETS)  # the table's columns: env ids in sorted order
+    assert cells[2 + columns.index(PRESETS[0])].endswith("; clone selected on 2 of 3 seeds")
+    assert cells[2 + columns.index(PRESETS[1])].endswith("; clone selected on 3 of 3 seeds")
+    assert not any(line.startswith("| PPO |") and "clone selected" in line for line in readme.read_text().splitlines())
+
+
 def test_the_report_names_the_rows_and_keeps_old_records_out(results, tmp_path):
     old = json.loads((ARCHIVE / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__0.json").read_text())
     (results / "agents" / "VSAEnergyPumpingLinearT2-v0__ppo__7.json").write_text(json.dumps({**old, "seed": 7}))
