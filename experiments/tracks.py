@@ -208,7 +208,8 @@ def _order(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _table_line(env_id: str, row: dict[str, Any], bounded: bool) -> str:
     """One row of a track's table: its statistics over seeds when it has several, over its episodes otherwise."""
     scores = [episode["score"] for episode in row["episodes"]]
-    s = summarize(scores, [episode["success"] for episode in row["episodes"]])
+    # the column is the interval of the median: a policy's over its episodes (summarize's default is the IQM's)
+    s = summarize(scores, [episode["success"] for episode in row["episodes"]], statistic="median")
     runs = f" ({seeds_text(len(row['runs']))})" if row["kind"] != "reference" else ""
     clairvoyant = [e["score_clairvoyant"] for e in row["episodes"] if "score_clairvoyant" in e]
     bound = len(clairvoyant) == len(scores)

@@ -590,6 +590,21 @@ def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy
     assert cells[2] == "3" and cells[3] == "0.9500" and cells[4].endswith("(95 % CI, n = 3 episodes)")
 
 
+
+def test_a_policy_row_of_the_track_table_gives_the_interval_of_its_median_not_of_its_iqm():
+    """70 episodes at 1 and 30 at 0: the median is 1, and a resample of 100 has at most 50 ones with probability
+    below 1e-4, so the 95 % interval of the median is [1, 1]; the IQM (middle 50 episodes: 5 zeros) is 0.9 and its
+    interval lies below 1. The column is named the interval of the median (it had shown the IQM's)."""
+    from experiments.tracks import _table_line
+
+    scores = [1.0] * 70 + [0.0] * 30
+    policy = {"label": "lp", "kind": "reference", "runs": {None}, "records": [],
+              "episodes": [{**_episode(1000 + i, s), "run": None} for i, s in enumerate(scores)]}  # fmt: skip
+    cells = [cell.strip() for cell in _table_line("F-v0", policy, False).split("|")[1:-1]]
+    assert cells[3] == "1.0000" and cells[5] == "0.9000"
+    assert cells[4] == "[1.0000, 1.0000] (95 % CI, n = 100 episodes)"
+
+
 DISTURBED = (
     ("ViscoElasticRestToRestA-v0", (("force_noise", 0.1),), ("lp", "lp-open-loop")),
     ("VSAEnergyPumpingLinearT2-v0", (("torque_noise", 0.2),), ("open-loop", "optimal")),
