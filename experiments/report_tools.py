@@ -101,15 +101,21 @@ CLONE_NAMES = {"bc": "BC clone", "dagger": "DAgger clone"}
 """How a row names the clone a guided method starts RL from."""
 
 
+def _clone_and_title(label: str) -> tuple[str, str] | None:
+    """A guided label's clone name and its RL algorithm's title; ``None`` for a row without a named clone."""
+    if not is_guided(label):
+        return None
+    algo, method = label.split("+", 1)
+    clone = CLONE_NAMES.get(method)
+    return None if clone is None else (clone, algorithm_title(algo))
+
+
 def row_name(label: str, runs: list[dict[str, Any]]) -> str:
     """The row's name by what happened: a guided row whose clone was always selected says RL did not improve it."""
-    if not is_guided(label):
+    named = _clone_and_title(label)
+    if named is None or not all((run.get("guided") or {}).get("clone") for run in runs):
         return algorithm_title(label)
-    algo, method = label.split("+", 1)
-    title = algorithm_title(algo)
-    clone = CLONE_NAMES.get(method)
-    if clone is None or not all((run.get("guided") or {}).get("clone") for run in runs):
-        return algorithm_title(label)
+    clone, title = named
     chosen = sum(bool(run["guided"].get("selected_is_clone")) for run in runs)
     if chosen == len(runs):
         return f"{clone}; RL did not improve it"
@@ -125,13 +131,11 @@ def shared_row_name(label: str) -> str:
     by what happened holds for the whole row; the README's table then names the method and each cell
     says on how many seeds the clone was selected.
     """
-    if not is_guided(label):
+    named = _clone_and_title(label)
+    if named is None:
         return algorithm_title(label)
-    algo, method = label.split("+", 1)
-    clone = CLONE_NAMES.get(method)
-    if clone is None:
-        return algorithm_title(label)
-    return f"{clone}, then {algorithm_title(algo)} (each cell: on how many seeds the clone was selected)"
+    clone, title = named
+    return f"{clone}, then {title} (each cell: on how many seeds the clone was selected)"
 
 
 def decision_period(run: dict[str, Any]) -> int:

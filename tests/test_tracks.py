@@ -590,7 +590,6 @@ def test_the_track_table_gives_a_seeded_row_its_interval_over_seeds_and_a_policy
     assert cells[2] == "3" and cells[3] == "0.9500" and cells[4].endswith("(95 % CI, n = 3 episodes)")
 
 
-
 def test_a_policy_row_of_the_track_table_gives_the_interval_of_its_median_not_of_its_iqm():
     """70 episodes at 1 and 30 at 0: the median is 1, and a resample of 100 has at most 50 ones with probability
     below 1e-4, so the 95 % interval of the median is [1, 1]; the IQM (middle 50 episodes: 5 zeros) is 0.9 and its
