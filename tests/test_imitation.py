@@ -446,8 +446,15 @@ def test_a_decayed_fit_ends_on_its_final_learning_rate(tmp_path: Any, monkeypatc
         return step(self, *args, **kwargs)
 
     monkeypatch.setattr(torch.optim.Adam, "step", spy)
-    settings = {"method": "bc", "episodes": 1, "action_noise": 0.0, "epochs": 3, "batch_size": 1_000_000,
-                "learning_rate": 1e-3, "learning_rate_final": 1e-4}
+    settings = {
+        "method": "bc",
+        "episodes": 1,
+        "action_noise": 0.0,
+        "epochs": 3,
+        "batch_size": 1_000_000,
+        "learning_rate": 1e-3,
+        "learning_rate_final": 1e-4,
+    }
     model, method = fresh_model(tmp_path, VSA, "ppo", settings)
     seen.clear()
     report = method.pretrain(model)

@@ -16,6 +16,7 @@ def lp_problem(task):  # type: ignore[no-untyped-def]
     """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
     return RestToRestProblem(task.joint, task.target, task.discretisation())
 
+
 LIMIT = 40
 
 

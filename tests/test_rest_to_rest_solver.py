@@ -23,6 +23,7 @@ def lp_problem(task):  # type: ignore[no-untyped-def]
     """The rest-to-rest problem of ``task`` with its grid (dt, goal box, time limit), for the discrete-time methods."""
     return RestToRestProblem(task.joint, task.target, task.discretisation())
 
+
 # Sect. V of seed 000, as printed: (k, t_f*, alpha*, beta*); m = b = 0.5, d = 1, r_f = 10.
 PAPER = [(0.5, 9.2474, 2.7705, 1.1913), (1.0, 7.8747, 2.4626, 1.1383), (2.0, 7.1407, 2.2591, 1.0959)]
 
