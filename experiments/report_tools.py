@@ -296,10 +296,9 @@ def sign_changes(actions: list[float]) -> int:
 def reference_policy_row(title: str, label: str, evaluation: dict[str, Any], extra: str) -> str:
     """A table row of a reference or baseline policy: score statistics then ``extra`` cells."""
     s = evaluation["summary"]
-    return (
-        f"| {title} | {label} | {s['median']:.4f} | {s['iqm']:.4f} | [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | "
-        f"{extra} | | |"
-    )
+    # a reference's recorded interval is its IQM's over the episodes (``summarize``'s default), so it says so
+    interval = f"[{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] (95 % CI of the IQM, n = {int(s.get('count', 1))} episodes)"
+    return f"| {title} | {label} | {s['median']:.4f} | {s['iqm']:.4f} | {interval} | {extra} | | |"
 
 
 def agent_row(title: str, algo: str, row: dict[str, Any], extra: str) -> str:

@@ -27,7 +27,8 @@ def results_summary(results: dict[str, Any]) -> dict[str, Any]:
 
     ``{"presets": {env id: {name: entry}}, "problems": {problem: aggregates}, "tracks": {...}, "not_scored": {...}}``.
     Reference and baseline policies (``kind`` ``"reference"``/``"baseline"``) keep their recorded
-    summary (``median``, ``iqm``, ``ci95``, ``success_rate``). Each agent or guided row (keyed by its
+    summary (``median``, ``iqm``, ``iqm_ci95``: the 95 % bootstrap interval of the IQM over its ``test_episodes``
+    episodes, ``success_rate``). Each agent or guided row (keyed by its
     label, ``"<algo>"`` or ``"<algo>+<guided method>"``) is :func:`experiments.measured.measured_row`: ``test_episodes``,
     ``seeds``, ``per_seed``, ``selected`` and ``final`` (``median``, ``iqm``, ``ci95`` with its label and
     n), ``budget_decisions``, ``update_ratio``, ``checkpoints_compared``, ``shipped``, ``nominal``,
@@ -52,7 +53,7 @@ def results_summary(results: dict[str, Any]) -> dict[str, Any]:
                 "test_episodes": int(s.get("count", 1)),
                 "median": s["median"],
                 "iqm": s["iqm"],
-                "ci95": [s["ci95_low"], s["ci95_high"]],
+                "iqm_ci95": [s["ci95_low"], s["ci95_high"]],  # the IQM's interval over the episodes, as recorded
                 "success_rate": s["success_rate"],
                 "nominal": evaluation["summary"]["median"],
             }

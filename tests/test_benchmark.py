@@ -137,6 +137,12 @@ def test_report_json_holds_the_numbers_of_the_run_files(finished, capsys):
     throwing = summary["VSAThrowingLinearT2-v0"]
     assert throwing["optimal"]["kind"] == "reference" and throwing["stiff"]["kind"] == "baseline"
     assert throwing["optimal"]["median"] == reference["policies"]["optimal"]["summary"]["median"]
+    # a reference's recorded interval is its IQM's, and the summary names it so (an agent's ``ci95`` is its median's)
+    for name, entry in throwing.items():
+        if entry["kind"] in ("reference", "baseline"):
+            tested = reference.get("test_policies") or {}
+            s = (tested[name] if name in tested else reference["policies"][name])["summary"]
+            assert entry["iqm_ci95"] == [s["ci95_low"], s["ci95_high"]] and "ci95" not in entry, name
 
 
 def test_report_rewrites_the_readme_table_from_the_json(finished, tmp_path, capsys):

@@ -486,3 +486,17 @@ def test_worst_episode_replays_are_named_for_what_they_hold():
     assert "its median is the median of those worst episodes, not the row's score" in " ".join(text.split())
     without = "\n".join(robustness_lines({"agents": runs, "evaluations": evaluations[2:]}))
     assert "replayed" not in without
+
+
+def test_a_reference_row_says_its_interval_is_the_iqms_over_its_episodes():
+    from agents.metrics import bootstrap_interval, summarize
+    from experiments.report_tools import reference_policy_row
+
+    scores = [1.0] * 60 + [0.0] * 40  # median 1; IQM 0.7 (the middle 50: 15 zeros and 35 ones)
+    s = summarize(scores).as_dict()
+    assert s["median"] == 1.0 and s["iqm"] == pytest.approx(0.7)
+    low, high = bootstrap_interval(np.asarray(scores), statistic="iqm")
+    cells = [cell.strip() for cell in reference_policy_row("preset", "lp", {"summary": s}, "x").split("|")[1:-1]]
+    assert cells[2] == "1.0000" and cells[3] == "0.7000"
+    assert cells[4] == f"[{low:.4f}, {high:.4f}] (95 % CI of the IQM, n = 100 episodes)"
+    assert high < 1.0  # the median lies outside it: unlabelled, it would read as the median's interval

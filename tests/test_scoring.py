@@ -92,3 +92,14 @@ def test_evaluate_command_errors_are_one_line(capsys):
     assert main(["evaluate", "--policy", "stiff", "--env", "ViscoElasticRestToRestA-v0"]) == 2
     assert "VSA" in capsys.readouterr().err
     assert main(["evaluate", "--model", "nowhere/best_model.zip"]) == 2
+
+
+def test_evaluate_command_says_its_interval_is_the_iqms_and_gives_its_n(capsys):
+    args = ["evaluate", "--policy", "rigid", "--env", "ViscoElasticRestToRestB-v0", "--episodes", "3"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert main([*args, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["summary"]
+    interval = f"[{summary['ci95_low']:.4f}, {summary['ci95_high']:.4f}]"
+    # summarize's default interval is the IQM's: the line names it so, beside its n, not beside the median
+    assert f"IQM {summary['iqm']:.4f} (its 95 % CI {interval}, n = 3 episodes)" in text, text

@@ -40,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
     summary = result["summary"]
     print(f"{evaluation.policy} on {evaluation.env_id} {evaluation.env_kwargs or ''}: {summary['count']} episodes")
     print(
-        f"  score median {summary['median']:.4f}, IQM {summary['iqm']:.4f}, "
-        f"95% CI [{summary['ci95_low']:.4f}, {summary['ci95_high']:.4f}], success {summary['success_rate']:.0%}"
+        f"  score median {summary['median']:.4f}, IQM {summary['iqm']:.4f} (its 95 % CI [{summary['ci95_low']:.4f}, "
+        f"{summary['ci95_high']:.4f}], n = {summary['count']} episodes), success {summary['success_rate']:.0%}"
     )
     print(problem(evaluation.episodes[0]["task"]).summary_line(summary))
     return 0
