@@ -162,9 +162,10 @@ def _add(
     names the row by what happened.
     """
     rows = entries.setdefault(env_id, [])
-    episodes = [{**episode, "run": run} for episode in episodes]  # which agent (seed) played it, once pooled
-    records = [record] if record is not None else []
     named = [unit] if (unit := record if record is not None else named_by) is not None else []
+    seed = unit.get("seed") if unit is not None else None  # the training seed of the agent that played them
+    episodes = [{**episode, "run": run, "agent_seed": seed} for episode in episodes]  # which agent played it, once pooled
+    records = [record] if record is not None else []
     for row in rows:
         if row["label"] == label:
             row["episodes"] += episodes
@@ -363,8 +364,8 @@ def _worst(rows: list[dict[str, Any]], section: ReportSection | None, kind: str 
     lines = [f"Worst episodes of {display_name(best)}:", ""]
     for episode in worst:
         described = section.episode_text(episode) if section is not None else ""
-        run = episode.get("run")
-        agent = f" (agent seed {str(run).rsplit('__', 1)[-1]})" if run is not None else ""
+        seed, run = episode.get("agent_seed"), episode.get("run")
+        agent = f" (agent seed {seed})" if seed is not None else f" (agent {run})" if run is not None else ""
         lines.append(f"- episode seed {episode['seed']}{agent}: score {episode['score']:.3f}{described}")
     return [*lines, ""]
 

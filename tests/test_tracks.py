@@ -690,3 +690,23 @@ def test_parts_that_do_not_cover_an_evaluation_once_are_refused():
             assembled_evaluation(job, [{**part, "start": a, "stop": b} for a, b in ranges])
     with pytest.raises(ValueError, match="evaluation_part_episodes"):
         BenchmarkRun(Protocol("parts", (), 0, presets=(), curves=()), Path("r"), Path("s"), evaluation_part_episodes=0)
+
+
+def test_the_worst_episodes_of_an_agent_scored_under_a_disturbance_name_its_training_seed():
+    """An evaluation of a preset's agent under the disturbance names the agent by its unit (``..__ppo__3__bc``): the
+    worst episodes give the seed of the unit's record (3), not the last part of that name ("bc", as they did)."""
+    from experiments.tracks import _add, _worst
+
+    entries: dict = {}
+    for seed, scores in ((3, [0.9, 0.2]), (4, [0.5, 0.95])):
+        unit = {"seed": seed, "algo": "ppo"}
+        episodes = [_episode(1000 + i, s) for i, s in enumerate(scores)]
+        _add(entries, "F-v0", "BC clone, then PPO", "guided", episodes, f"F-v0__ppo__{seed}__bc", named_by=unit)
+    _add(entries, "F-v0", "PPO", "agent", [_episode(1000, 0.1)], 0, record={"seed": 0, "algo": "ppo"})
+    lines = _worst(entries["F-v0"], None, kind="guided")
+    assert lines[2:5] == [
+        "- episode seed 1001 (agent seed 3): score 0.200",
+        "- episode seed 1000 (agent seed 4): score 0.500",
+        "- episode seed 1000 (agent seed 3): score 0.900",
+    ]
+    assert _worst(entries["F-v0"], None)[2] == "- episode seed 1000 (agent seed 0): score 0.100"
