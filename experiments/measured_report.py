@@ -17,9 +17,6 @@ from agents.problems import PROBLEMS
 from experiments.measured import measured_groups, robustness, row_name
 from experiments.report_tools import algorithm_order, decisions_text, pyplot, save_figure
 
-CURVE_POINTS = 6
-"""Decision counts the sample-efficiency table shows per preset (evenly spread over the common ones)."""
-
 
 def _interval_text(stats: dict[str, Any], key: str = "ci95", value: str = "median") -> str:
     interval = stats[key]
@@ -170,30 +167,61 @@ def _profile_figure(aggregate: dict[str, Any], problem: str, path: Path) -> None
     save_figure(fig, axis, f"Performance profile: {problem}", path, legend_size=7)
 
 
+def decision_grid(low: int, high: int) -> list[int]:
+    """The counts 1, 2, 5 x 10^k from ``low`` to ``high`` (both included where they are on the grid)."""
+    counts = [m * 10**k for k in range(0, 10) for m in (1, 2, 5)]
+    return [c for c in counts if low <= c <= high]
+
+
 def efficiency_lines(results: dict[str, Any]) -> list[str]:
-    """Sample efficiency: per preset, each row's median test-subset score at decision counts common to its rows."""
+    """Sample efficiency: per preset, each row's test-subset score at common decision counts, from its learning curve.
+
+    The counts are the 1-2-5 grid (:func:`decision_grid`) from the first decision count at which any row of the
+    preset evaluated a trained checkpoint to its largest budget. A row's cell at ``n`` decisions is the median over
+    its seeds of the test-subset median of each seed's last checkpoint evaluated at or before ``n`` (the model that
+    seed had at ``n``); ``-`` where a seed had evaluated no checkpoint by then or its budget ended before ``n``. The
+    budgets differ between algorithms (each is the decisions that took about the same wall-clock), so a row's
+    cells stop at its budget; its score there is the main table's final model.
+    """
     groups = measured_groups(results["agents"])
     lines: list[str] = []
     for env_id in sorted({env_id for env_id, _ in groups}):
-        curves = {}
+        curves: dict[str, list[tuple[list[tuple[int, float]], int]]] = {}
         for (eid, label), runs in groups.items():
             if eid == env_id:
-                per_seed = [
-                    {p["timesteps"]: p["test"]["median"] for p in run["learning_curve"] if "test" in p} for run in runs
+                curves[label] = [
+                    (
+                        sorted(
+                            (int(p["timesteps"]), float(p["test"]["median"])) for p in run["learning_curve"] if "test" in p
+                        ),
+                        int(run["timesteps"]),
+                    )
+                    for run in runs
                 ]
-                curves[label] = per_seed
-        counts = sorted(set.intersection(*(set(seed) for per_seed in curves.values() for seed in per_seed)))
-        if not counts:
+        trained = [t for seeds in curves.values() for points, _ in seeds for t, _ in points if t > 0]
+        if not trained:
             continue
-        shown = [counts[int(i)] for i in np.unique(np.linspace(0, len(counts) - 1, min(CURVE_POINTS, len(counts))).round())]
+        shown = decision_grid(min(trained), max(budget for seeds in curves.values() for _, budget in seeds))
+        if not shown:
+            continue
         lines += [
-            f"| `{env_id}` | " + " | ".join(decisions_text(int(c)) for c in shown) + " |",
+            f"| `{env_id}` | " + " | ".join(decisions_text(c) for c in shown) + " |",
             "|---|" + "---|" * len(shown),
         ]
         for label in algorithm_order(curves):
-            values = [float(np.median([seed[c] for seed in curves[label]])) for c in shown]
+            cells = []
+            for count in shown:
+                reached = [[v for t, v in points if t <= count] for points, budget in curves[label] if budget >= count]
+                whole = len(reached) == len(curves[label]) and all(reached)
+                cells.append(f"{float(np.median([values[-1] for values in reached])):.3f}" if whole else "-")
+            budgets = sorted({budget for _, budget in curves[label]})
+            budget = (
+                decisions_text(budgets[0])
+                if len(budgets) == 1
+                else f"{decisions_text(budgets[0])}-{decisions_text(budgets[-1])}"
+            )
             name = row_name(label, groups[(env_id, label)])
-            lines.append(f"| {name} ({len(curves[label])} seeds) | " + " | ".join(f"{v:.3f}" for v in values) + " |")
+            lines.append(f"| {name} ({len(curves[label])} seeds; budget {budget}) | " + " | ".join(cells) + " |")
         lines.append("")
     if not lines:
         return []
@@ -201,7 +229,9 @@ def efficiency_lines(results: dict[str, Any]) -> list[str]:
         "## Sample efficiency",
         "",
         "Each row's median over seeds of the test-subset median (the first test episodes, scored at every checkpoint",
-        "evaluation) at decision counts every row of the preset reached.",
+        "evaluation; they chose nothing) of each seed's last checkpoint at or before each decision count; `-` where a",
+        "seed had no checkpoint by then or its budget had ended. The algorithms' budgets differ (each is the decisions",
+        "that took about the same wall-clock on the reference run), so their rows cover different ranges.",
         "",
         *lines,
     ]

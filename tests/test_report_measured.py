@@ -500,3 +500,31 @@ def test_a_reference_row_says_its_interval_is_the_iqms_over_its_episodes():
     assert cells[2] == "1.0000" and cells[3] == "0.7000"
     assert cells[4] == f"[{low:.4f}, {high:.4f}] (95 % CI of the IQM, n = 100 episodes)"
     assert high < 1.0  # the median lies outside it: unlabelled, it would read as the median's interval
+
+
+def test_the_sample_efficiency_table_gives_each_row_its_last_checkpoint_at_each_count_within_its_budget(results):
+    """PPO (5 seeds) evaluated at 1000-4000 decisions, test-subset medians 0.1 k + 0.01 seed; SAC (3 seeds) given one
+    checkpoint at 1500 (0.3 + 0.01 seed) and a budget of 2000. On the grid 1000, 2000: PPO 0.120 and 0.220 (the median
+    seed is 2); SAC '-' at 1000 (no checkpoint yet) and 0.310 at 2000 (its checkpoint at 1500; median seed 1); with one
+    SAC seed's budget ended at 1500, '-' at 2000. The table had been empty whenever no decision count was common to
+    every row's checkpoints, as on every preset of the campaign."""
+    from experiments.measured_report import decision_grid, efficiency_lines
+    from experiments.report import load_results
+
+    assert decision_grid(1000, 4000) == [1000, 2000]
+    assert decision_grid(1600, 483_328) == [2000, 5000, 10_000, 20_000, 50_000, 100_000, 200_000]
+
+    def sac_row(budgets: dict[int, int]) -> list[str]:
+        for path in (results / "agents").glob(f"{PRESETS[0]}__sac__*.json"):
+            data = json.loads(path.read_text())
+            data["learning_curve"] = [{"timesteps": 1500, "test": {"median": 0.3 + 0.01 * data["seed"]}}]
+            data["timesteps"] = budgets[data["seed"]]
+            path.write_text(json.dumps(data))
+        lines = efficiency_lines(load_results(results))
+        table = lines[lines.index(f"| `{PRESETS[0]}` | 1 k | 2 k |") :]
+        ppo = next(line for line in table if line.startswith("| PPO (5 seeds; budget 4 k) |"))
+        assert ppo.split("|")[2:4] == [" 0.120 ", " 0.220 "], ppo
+        return next(line for line in table if line.startswith("| SAC (3 seeds; budget ")).split("|")[1:4]
+
+    assert sac_row({0: 2000, 1: 2000, 2: 2000}) == [" SAC (3 seeds; budget 2 k) ", " - ", " 0.310 "]
+    assert sac_row({0: 2000, 1: 2000, 2: 1500}) == [" SAC (3 seeds; budget 1.5 k-2 k) ", " - ", " - "]
