@@ -259,9 +259,15 @@ def test_a_ctrl_c_while_a_worker_starts_stops_the_sweep(monkeypatch):
 
     monkeypatch.setattr(multiprocessing.context.SpawnProcess, "start", start_with_a_ctrl_c)
     results: list[str] = []
-    with pytest.raises(Interrupted):
-        run_in_workers([Task(f"sleep {k}", time.sleep, (30,)) for k in range(3)], 2, lambda key, _: results.append(key))
+    # Python's own handler, as in a terminal: a shell that starts the tests in the background hands them SIGINT ignored
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(Interrupted):
+            run_in_workers([Task(f"sleep {k}", time.sleep, (30,)) for k in range(3)], 2, lambda key, _: results.append(key))
+        after = signal.getsignal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert results == [] and len(started) == 1  # the first worker was interrupted, not slept out; no other started
     assert not pid_alive(started[0])
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the sweep's own handler is gone
+    assert after is signal.default_int_handler  # the sweep's own handler is gone, the one before it is back
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())  # and so is the mask
