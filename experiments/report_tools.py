@@ -296,8 +296,12 @@ def sign_changes(actions: list[float]) -> int:
 def reference_policy_row(title: str, label: str, evaluation: dict[str, Any], extra: str) -> str:
     """A table row of a reference or baseline policy: score statistics then ``extra`` cells."""
     s = evaluation["summary"]
-    # a reference's recorded interval is its IQM's over the episodes (``summarize``'s default), so it says so
-    interval = f"[{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] (95 % CI of the IQM, n = {int(s.get('count', 1))} episodes)"
+    # a reference's recorded interval is its IQM's over the episodes (``summarize``'s default), so it says so; one
+    # episode (the paper's start, on a preset without test episodes) has no interval
+    n = int(s.get("count", 1))
+    interval = "- (1 episode)"
+    if n > 1:
+        interval = f"[{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] (95 % CI of the IQM, n = {n} episodes)"
     return f"| {title} | {label} | {s['median']:.4f} | {s['iqm']:.4f} | {interval} | {extra} | | |"
 
 

@@ -500,6 +500,8 @@ def test_a_reference_row_says_its_interval_is_the_iqms_over_its_episodes():
     assert cells[2] == "1.0000" and cells[3] == "0.7000"
     assert cells[4] == f"[{low:.4f}, {high:.4f}] (95 % CI of the IQM, n = 100 episodes)"
     assert high < 1.0  # the median lies outside it: unlabelled, it would read as the median's interval
+    one = summarize([0.8]).as_dict()  # a preset without test episodes: the paper's start only
+    assert reference_policy_row("preset", "lp", {"summary": one}, "x").split("|")[5].strip() == "- (1 episode)"
 
 
 def test_the_sample_efficiency_table_gives_each_row_its_last_checkpoint_at_each_count_within_its_budget(results):
