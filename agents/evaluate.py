@@ -192,13 +192,20 @@ def evaluate_shipped(
     env_kwargs: dict[str, Any] | None = None,
     record_trajectory: bool = False,
     reset_options: dict[str, Any] | None = None,
+    weights: str = "float32",
 ) -> Evaluation:
     """Evaluate a shipped agent (:mod:`agents.shipping`) as :func:`evaluate_model` does a ``.zip`` model.
 
     The env is the recorded one (``env_id``, ``env_kwargs``) unless given; the recorded wrappers are
-    looked up by registry name. The shipped policy applies its own observation normaliser.
+    looked up by registry name. The shipped policy applies its own observation normaliser. ``weights``: the
+    policy as stored (``"float32"``), or with its weight matrices rounded to ``"float16"`` or ``"int8"``
+    (:func:`agents.shipping.precision.with_weights`: another policy, for ``ejgym diagnose weights``).
     """
     policy = load_shipped(folder)
+    if weights != "float32":
+        from agents.shipping.precision import with_weights
+
+        policy = with_weights(policy, weights)
     if env_id is None and policy.env_id is None:
         raise ValueError(f"--env: {Path(folder) / POLICY_JSON} records no env id; give --env")
     env_id = env_id or policy.env_id
