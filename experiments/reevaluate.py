@@ -65,7 +65,8 @@ def measured_units(folder: Path, units: str | None = None) -> list[tuple[str, di
     return found
 
 
-def _env(record: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+def unit_env(record: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The env id and keyword arguments a unit's test (and validation) episodes run on: its job's."""
     job = record.get("job") or {}
     kwargs = job.get("env_kwargs") or {}
     return str(job.get("env_id", record["env_id"])), dict(kwargs)
@@ -97,7 +98,7 @@ def rescore(
             unit, part, float(np.median(recorded)), None, None, f"shipped folder {path or '(not recorded)'} missing"
         )
     test = record["test"]
-    env_id, kwargs = _env(record)
+    env_id, kwargs = unit_env(record)
     try:
         count = int(test["episodes"]) if episodes is None else min(int(test["episodes"]), episodes)
         key = (str(Path(shipped).resolve()), env_id, repr(sorted(kwargs.items())), count, int(test["first_seed"]))
@@ -160,7 +161,7 @@ def reevaluate(
 
     groups: dict[str, list[tuple[str, dict[str, Any]]]] = {}
     for stem, record in found:
-        env_id, kwargs = _env(record)
+        env_id, kwargs = unit_env(record)
         groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append((stem, record))
     done: dict[str, Rescored] = {}
 

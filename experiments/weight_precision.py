@@ -20,7 +20,7 @@ import numpy as np
 from agents.evaluate import evaluate_shipped, load_shipped
 from agents.shipping.precision import PRECISIONS, stored_bytes
 from experiments.measured import episode_scores, resolve_path, unit_name
-from experiments.reevaluate import _env, measured_units
+from experiments.reevaluate import measured_units, unit_env
 
 CHANGED = 1e-3
 """An episode whose score moves by more than this counts as changed (a thousandth of the optimum)."""
@@ -52,7 +52,7 @@ def study_units(folder: Path, records: list[dict[str, Any]], episodes: int | Non
     """Each distinct shipped network of ``records`` on its validation episodes at every precision (a worker's task)."""
     rows = []
     for record in records:
-        env_id, kwargs = _env(record)
+        env_id, kwargs = unit_env(record)
         first, count = _validation(record, episodes)
         for parts, where in _networks(folder, record):
             scores = {
@@ -152,7 +152,7 @@ def study(
 
         groups: dict[str, list[dict[str, Any]]] = {}
         for record in records:
-            env_id, kwargs = _env(record)
+            env_id, kwargs = unit_env(record)
             groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append(record)
         done: dict[str, list[dict[str, Any]]] = {}
 
