@@ -78,6 +78,14 @@ def study_units(folder: Path, records: list[dict[str, Any]], episodes: int | Non
     return rows
 
 
+def _study_task(folder: Path, records: list[dict[str, Any]], episodes: int | None) -> list[dict[str, Any]] | str:
+    """:func:`study_units` in a worker: its rows, or the message of the ``ValueError`` a bad file raised."""
+    try:
+        return study_units(folder, records, episodes)
+    except ValueError as error:
+        return str(error)
+
+
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Per env and over all: the networks, and for each lower precision how far their scores moved.
 
@@ -154,16 +162,20 @@ def study(
         for record in records:
             env_id, kwargs = unit_env(record)
             groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append(record)
-        done: dict[str, list[dict[str, Any]]] = {}
+        done: dict[str, list[dict[str, Any]] | str] = {}
 
-        def finished(key: str, result: list[dict[str, Any]]) -> None:
+        def finished(key: str, result: list[dict[str, Any]] | str) -> None:
             done[key] = result
-            if log is not None:
+            if log is not None and not isinstance(result, str):
                 log(f"{key}: {len(result)} networks done")
 
-        tasks = [Task(key, study_units, (folder, members, episodes)) for key, members in groups.items()]
+        tasks = [Task(key, _study_task, (folder, members, episodes)) for key, members in groups.items()]
         run_in_workers(tasks, jobs, finished)
+        refused = [result for result in done.values() if isinstance(result, str)]
+        if refused:
+            raise ValueError(refused[0])  # a bad file, as in one process: one line, not a worker's traceback
         order = {unit_name(record): i for i, record in enumerate(records)}
-        rows = sorted((row for result in done.values() for row in result), key=lambda row: order[row["unit"]])
+        played = [row for result in done.values() if not isinstance(result, str) for row in result]
+        rows = sorted(played, key=lambda row: order[row["unit"]])
     head = {"results": str(folder), "episodes": "validation", "precisions": list(PRECISIONS)}
     return {**head, **summary(rows), "networks": rows}

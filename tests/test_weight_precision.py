@@ -192,6 +192,18 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, argv, needle):
     assert status == 2 and needle in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_damaged_shipped_file_is_one_line_naming_it_and_exit_2(tmp_path, jobs):
+    folder = _results(tmp_path, [APART], validation_episodes=1)
+    npz = folder / "shipped" / APART / "final" / POLICY_NPZ
+    arrays = dict(np.load(npz))
+    arrays["layers.2.weight"][0, 0] = np.nan
+    np.savez(npz, **arrays)
+    status, _, err = _cli(["diagnose", "weights", folder, "--jobs", jobs])
+    assert status == 2 and len(err.strip().splitlines()) == 1
+    assert f"{npz}: layers.2.weight: holds NaN or infinite values" in err and "Traceback" not in err
+
+
 def test_a_missing_folder_is_one_line_and_exit_2(tmp_path):
     status, _, err = _cli(["diagnose", "weights", tmp_path / "nowhere"])
     assert status == 2 and "results: no such folder" in err
