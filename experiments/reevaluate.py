@@ -72,6 +72,18 @@ def unit_env(record: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     return str(job.get("env_id", record["env_id"])), dict(kwargs)
 
 
+def env_groups(items: list[Any], record_of: Callable[[Any], dict[str, Any]]) -> dict[str, list[Any]]:
+    """``items`` by the env (id and keyword arguments) of their unit's record, in order: one worker's task each.
+
+    The units of one env share its episodes' optima, solved once in the worker that plays them all.
+    """
+    groups: dict[str, list[Any]] = {}
+    for item in items:
+        env_id, kwargs = unit_env(record_of(item))
+        groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append(item)
+    return groups
+
+
 def rescore(
     record: dict[str, Any], part: str, folder: Path, episodes: int | None = None, played: dict[Any, Any] | None = None
 ) -> Rescored:
@@ -159,10 +171,7 @@ def reevaluate(
         return outcomes
     from experiments.processes import Task, run_in_workers
 
-    groups: dict[str, list[tuple[str, dict[str, Any]]]] = {}
-    for stem, record in found:
-        env_id, kwargs = unit_env(record)
-        groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append((stem, record))
+    groups = env_groups(found, lambda item: item[1])
     done: dict[str, Rescored] = {}
 
     def finished(_key: str, outcomes: list[Rescored]) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from agents.evaluate import evaluate_shipped, load_shipped
 from agents.shipping.precision import PRECISIONS, stored_bytes
 from experiments.measured import episode_scores, resolve_path, unit_name
-from experiments.reevaluate import measured_units, unit_env
+from experiments.reevaluate import env_groups, measured_units, unit_env
 
 CHANGED = 1e-3
 """An episode whose score moves by more than this counts as changed (a thousandth of the optimum)."""
@@ -158,10 +158,7 @@ def study(
     else:
         from experiments.processes import Task, run_in_workers
 
-        groups: dict[str, list[dict[str, Any]]] = {}
-        for record in records:
-            env_id, kwargs = unit_env(record)
-            groups.setdefault(f"{env_id} {sorted(kwargs.items())!r}", []).append(record)
+        groups = env_groups(records, lambda record: record)
         done: dict[str, list[dict[str, Any]] | str] = {}
 
         def finished(key: str, result: list[dict[str, Any]] | str) -> None:

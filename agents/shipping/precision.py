@@ -32,7 +32,7 @@ def rounded_weight(weight: np.ndarray, precision: str) -> np.ndarray:
     ``q_ij = round(w_ij / s_i)`` (half to even) and read back as ``q_ij * s_i``. ``"float32"``: unchanged.
     """
     if precision not in PRECISIONS:
-        raise ValueError(f"--precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        raise ValueError(f"weights: the precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     w = np.asarray(weight, dtype=np.float32)
     if precision == "float32":
         return w.copy()
@@ -49,7 +49,7 @@ def rounded_weight(weight: np.ndarray, precision: str) -> np.ndarray:
 def stored_bytes(policy: ShippedPolicy, precision: str) -> int:
     """The bytes of ``policy``'s arrays with its weight matrices stored at ``precision`` (the rest as they are)."""
     if precision not in PRECISIONS:
-        raise ValueError(f"--precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        raise ValueError(f"weights: the precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     total = 0
     for key, array in policy._arrays.items():
         if _is_weight(key):
